@@ -1,0 +1,125 @@
+"""Run the closed-loop diagram push by push and collect the per-push figures."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from .diagrams import ClosedLoop, build_closed_loop
+from .scenario import ClosedLoopScenario
+
+
+@dataclass
+class ClosedLoopRun:
+    """The run's JSON-ready summary plus, if recorded, the image after every push."""
+
+    result: dict
+    images: list = field(default_factory=list)
+
+
+def _finite_or_none(x: float):
+    return float(x) if math.isfinite(x) else None
+
+
+def _metrics(loop: ClosedLoop, context) -> dict:
+    diagram = loop.diagram
+    image = diagram.GetOutputPort("image").Eval(context)
+    poses = diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3)
+    m = loop.lyapunov.metrics(image, poses)
+    return {k: _finite_or_none(v) for k, v in m.items()}, image
+
+
+def run_closed_loop(
+    scenario: ClosedLoopScenario,
+    model=None,
+    progress: bool = True,
+    record_images: bool = False,
+    meshcat=None,
+    on_push=None,
+) -> ClosedLoopRun:
+    """Simulate ``scenario.pushes`` pushes and return the per-push figures.
+
+    Step ``k`` (0-based) reports the action chosen from the image after push ``k - 1``,
+    its ``predicted_V`` and ``control_seconds``, and ``V``, ``V_true``, ``coverage``
+    measured once that push has settled. ``on_push(k, loop, context)`` is called after
+    each push (for visualisation)."""
+    loop = build_closed_loop(scenario, model=model, meshcat=meshcat)
+    simulator = Simulator(loop.diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    period = scenario.push_cycle.period
+    decided = 0.5 * scenario.push_cycle.latch_delay or 1e-6
+
+    initial, image = _metrics(loop, context)
+    images = [image.copy()] if record_images else []
+    steps = []
+    started = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push")
+    try:
+        for k in range(scenario.pushes):
+            simulator.AdvanceTo(k * period + decided)
+            out = loop.diagram
+            action = out.GetOutputPort("action").Eval(context).copy()
+            predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
+            seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
+                loop.controller.GetMyContextFromRoot(context))[0])
+            simulator.AdvanceTo((k + 1) * period)
+            metrics, image = _metrics(loop, context)
+            if record_images:
+                images.append(image.copy())
+            steps.append(
+                {
+                    "k": k,
+                    "action": [float(v) for v in action],
+                    **metrics,
+                    "predicted_V": _finite_or_none(predicted),
+                    "control_seconds": seconds,
+                }
+            )
+            if on_push is not None:
+                on_push(k, loop, context)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - started
+    state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
+    final = dict(steps[-1]) if steps else dict(initial)
+    final = {key: final[key] for key in ("V", "V_true", "coverage")}
+    final["carrots_off_board"] = loop.physics.off_board_count(state)
+    result = {
+        "model": getattr(loop.model, "name", str(scenario.model)),
+        "target": scenario.target,
+        "seed": int(scenario.seed),
+        "carrots": int(scenario.pile.count),
+        "resolution": int(scenario.resolution),
+        "norm": _finite_or_none(float(scenario.norm)) or "inf",
+        "actions_in_grid": int(len(loop.actions)),
+        "push_period_s": float(period),
+        "initial": initial,
+        "final": final,
+        "steps": steps,
+        "wall_seconds": wall,
+    }
+    return ClosedLoopRun(result, images)
+
+
+def summary_line(result: dict) -> str:
+    """One line: model, seed, V_true initial -> final (ratio), coverage, wall time."""
+    v0, v1 = result["initial"]["V_true"], result["final"]["V_true"]
+    ratio = v1 / v0 if v0 else float("nan")
+    return (
+        f"{result['model']} seed {result['seed']}: V_true {v0:.4f} -> {v1:.4f} m "
+        f"({100 * ratio:.1f}% of initial), coverage {result['initial']['coverage']:.2f} -> "
+        f"{result['final']['coverage']:.2f}, {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
+    )

@@ -1,0 +1,1 @@
+"""Drake-free cores: pile physics, rasterising, targets, Lyapunov function, actions."""

@@ -1,0 +1,128 @@
+"""Build, step and read back a throw-away Chipmunk space through pymunk's C bindings.
+
+:meth:`pile_drake.core.pile.PilePhysics.step` builds a fresh space on every update (see
+that module for why). Through pymunk's Python classes, building is ~50 us per piece of
+attribute guards and weak references, twenty times the cost of stepping. The same Chipmunk
+calls made directly through pymunk's cffi library (``pymunk._chipmunk``, the library
+pymunk itself wraps) cost a few microseconds per piece and give bit-identical results;
+``tests/test_pile_physics.py`` checks that against the plain pymunk build in
+:func:`step_space_reference`.
+
+All lengths here are in pymunk units (mm), as the caller converts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+from pymunk._chipmunk import ffi, lib
+
+_IDENTITY = ffi.new("cpTransform *", [1.0, 0.0, 0.0, 1.0, 0.0, 0.0])[0]
+
+
+class SpaceSpec:
+    """What is fixed between updates: piece geometry, masses, walls, solver settings."""
+
+    def __init__(self, verts_mm, masses, moments, walls_mm, friction, damping, iterations, bar_half_width, bar_radius):
+        self.verts = [ffi.new("cpVect[]", [tuple(p) for p in v]) for v in verts_mm]
+        self.nverts = [len(v) for v in verts_mm]
+        self.verts_py = [[tuple(p) for p in v] for v in verts_mm]
+        self.masses = [float(m) for m in masses]
+        self.moments = [float(i) for i in moments]
+        self.walls = [ffi.new("cpVect[]", [tuple(p) for p in w]) for w in walls_mm]
+        self.walls_py = [[tuple(p) for p in w] for w in walls_mm]
+        self.friction = float(friction)
+        self.damping = float(damping)
+        self.iterations = int(iterations)
+        self.bar_half_width = float(bar_half_width)
+        self.bar_radius = float(bar_radius)
+
+
+def step_space(spec: SpaceSpec, pieces: np.ndarray, bar, dt: float, substeps: int) -> np.ndarray:
+    """Build a space with ``pieces`` (n, 6: x, y, angle, vx, vy, omega, mm) and, if ``bar``
+    is not None, a kinematic bar ``(x, y, angle, vx, vy, omega)``; step it ``substeps``
+    times by ``dt``; return the pieces' new (n, 6) state."""
+    space = lib.cpSpaceNew()
+    shapes, bodies = [], []
+    try:
+        lib.cpSpaceSetIterations(space, spec.iterations)
+        lib.cpSpaceSetDamping(space, spec.damping)
+        static = lib.cpSpaceGetStaticBody(space)
+        for w in spec.walls:
+            s = lib.cpPolyShapeNew(static, 4, w, _IDENTITY, 0.0)
+            lib.cpShapeSetFriction(s, spec.friction)
+            lib.cpSpaceAddShape(space, s)
+            shapes.append(s)
+        for i, (x, y, a, vx, vy, w) in enumerate(pieces.tolist()):
+            b = lib.cpBodyNew(spec.masses[i], spec.moments[i])
+            bodies.append(b)
+            lib.cpSpaceAddBody(space, b)
+            lib.cpBodySetPosition(b, (x, y))
+            lib.cpBodySetAngle(b, a)
+            lib.cpBodySetVelocity(b, (vx, vy))
+            lib.cpBodySetAngularVelocity(b, w)
+            s = lib.cpPolyShapeNew(b, spec.nverts[i], spec.verts[i], _IDENTITY, 0.0)
+            lib.cpShapeSetFriction(s, spec.friction)
+            lib.cpSpaceAddShape(space, s)
+            shapes.append(s)
+        piece_bodies = list(bodies)
+        if bar is not None:
+            bx, by, ba, bvx, bvy, bw = bar
+            b = lib.cpBodyNewKinematic()
+            bodies.append(b)
+            lib.cpSpaceAddBody(space, b)
+            lib.cpBodySetPosition(b, (bx, by))
+            lib.cpBodySetAngle(b, ba)
+            lib.cpBodySetVelocity(b, (bvx, bvy))
+            lib.cpBodySetAngularVelocity(b, bw)
+            hw = spec.bar_half_width
+            s = lib.cpSegmentShapeNew(b, (0.0, -hw), (0.0, hw), spec.bar_radius)
+            lib.cpShapeSetFriction(s, spec.friction)
+            lib.cpSpaceAddShape(space, s)
+            shapes.append(s)
+        for _ in range(substeps):
+            lib.cpSpaceStep(space, dt)
+        out = np.empty((len(piece_bodies), 6))
+        for i, b in enumerate(piece_bodies):
+            p = lib.cpBodyGetPosition(b)
+            v = lib.cpBodyGetVelocity(b)
+            out[i] = (p.x, p.y, lib.cpBodyGetAngle(b), v.x, v.y, lib.cpBodyGetAngularVelocity(b))
+        return out
+    finally:
+        lib.cpSpaceFree(space)
+        for s in shapes:
+            lib.cpShapeFree(s)
+        for b in bodies:
+            lib.cpBodyFree(b)
+
+
+def step_space_reference(spec: SpaceSpec, pieces: np.ndarray, bar, dt: float, substeps: int) -> np.ndarray:
+    """:func:`step_space` written with pymunk's public classes: the readable reference
+    the fast path is tested against."""
+    space = pymunk.Space()
+    space.iterations = spec.iterations
+    space.damping = spec.damping
+    for w in spec.walls_py:
+        s = pymunk.Poly(space.static_body, w)
+        s.friction = spec.friction
+        space.add(s)
+    bodies = []
+    for i, (x, y, a, vx, vy, w) in enumerate(pieces.tolist()):
+        b = pymunk.Body(spec.masses[i], spec.moments[i])
+        b.position, b.angle, b.velocity, b.angular_velocity = (x, y), a, (vx, vy), w
+        s = pymunk.Poly(b, spec.verts_py[i])
+        s.friction = spec.friction
+        space.add(b, s)
+        bodies.append(b)
+    if bar is not None:
+        bx, by, ba, bvx, bvy, bw = bar
+        b = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        b.position, b.angle, b.velocity, b.angular_velocity = (bx, by), ba, (bvx, bvy), bw
+        s = pymunk.Segment(b, (0.0, -spec.bar_half_width), (0.0, spec.bar_half_width), spec.bar_radius)
+        s.friction = spec.friction
+        space.add(b, s)
+    for _ in range(substeps):
+        space.step(dt)
+    return np.array(
+        [(b.position.x, b.position.y, b.angle, b.velocity.x, b.velocity.y, b.angular_velocity) for b in bodies]
+    ).reshape(-1, 6)

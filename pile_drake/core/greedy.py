@@ -1,0 +1,34 @@
+"""The Lyapunov-greedy action search: u* = argmin_u V(f(I_k, u)) over the action grid."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GreedyChoice:
+    index: int
+    action: np.ndarray
+    predicted_value: float
+    scores: np.ndarray
+
+
+def greedy_action(model, image, actions, lyapunov, pile_state=None) -> GreedyChoice:
+    """Score every action with ``model`` and return the one of least predicted ``V``.
+
+    Ties go to the first action in grid order, so the choice is deterministic. A model
+    that returns NaN or the wrong number of scores is reported by name."""
+    actions = np.asarray(actions, dtype=float)
+    kwargs = {"pile_state": pile_state} if getattr(model, "requires_pile_state", False) else {}
+    scores = np.asarray(model.lyapunov_values(image, actions, lyapunov, **kwargs), dtype=float)
+    name = getattr(model, "name", type(model).__name__)
+    if scores.shape != (len(actions),):
+        raise ValueError(f"model {name!r} returned {scores.shape} scores for {len(actions)} actions")
+    if np.any(np.isnan(scores)):
+        raise ValueError(f"model {name!r} returned NaN Lyapunov values for {int(np.isnan(scores).sum())} actions")
+    if not np.any(np.isfinite(scores)):
+        raise ValueError(f"model {name!r} scored no action with a finite Lyapunov value")
+    i = int(np.argmin(scores))
+    return GreedyChoice(i, actions[i].copy(), float(scores[i]), scores)

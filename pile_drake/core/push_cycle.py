@@ -1,0 +1,122 @@
+"""One push cycle of the scripted bar, as a pose trajectory, and its simulation.
+
+A cycle lasts ``period`` seconds and starts ``latch_delay`` after the controller chose
+the action (so the pusher latches the new action, not the previous one): approach raised
+from the end of the previous push to above the start, lower, push at constant speed,
+lift, then wait for the pile to settle before the next image is taken.
+
+:func:`simulate_cycle` runs the same pile updates, at the same times, as the Drake
+diagram does, so the oracle and data collection see exactly the dynamics of the loop.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actions import effective_length, validate_action
+from .pile import PilePhysics, PusherPose, wrap_angle
+
+
+@dataclass
+class PushCycle:
+    """Timing (s), speed (m/s) and heights (m) of the scripted push cycle."""
+
+    period: float = 4.0
+    latch_delay: float = 0.05
+    approach_time: float = 0.5
+    lower_time: float = 0.25
+    lift_time: float = 0.25
+    speed: float = 0.1
+    raised_height: float = 0.1
+    rim_margin: float = 0.015
+    min_settle_time: float = 0.5
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field (also run after YAML loading)."""
+        for name in ("period", "approach_time", "lower_time", "lift_time", "speed", "raised_height"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"PushCycle.{name} must be positive, got {value!r}")
+        if self.latch_delay < 0:
+            raise ValueError(f"PushCycle.latch_delay must be >= 0, got {self.latch_delay!r}")
+
+    def check_fits(self, max_length: float) -> None:
+        """Raise if the longest push does not leave ``min_settle_time`` in the period."""
+        busy = self.latch_delay + self.push_start + max_length / self.speed + self.lift_time
+        if busy + self.min_settle_time > self.period + 1e-9:
+            raise ValueError(
+                f"a {max_length} m push at {self.speed} m/s needs a push period of at least "
+                f"{busy + self.min_settle_time:.2f} s, but PushCycle.period is {self.period} s"
+            )
+
+    @property
+    def push_start(self) -> float:
+        """Time after the latch at which the bar, lowered, starts to push."""
+        return self.approach_time + self.lower_time
+
+    def pose(self, action, start_from: PusherPose, tau: float, physics_params) -> PusherPose:
+        """The bar pose ``tau`` seconds after the latch of ``action``.
+
+        ``start_from`` is where the bar was when it latched (raised, at the end of the last
+        push). Before the latch (tau < 0) it stays there."""
+        x, y, theta, _ = (float(v) for v in action)
+        length = effective_length(action, physics_params.board, physics_params.bar_width, self.rim_margin)
+        up = self.raised_height
+        if tau < 0:
+            return start_from
+        if tau < self.approach_time:
+            a = tau / self.approach_time
+            dth = float(wrap_angle(theta - start_from.theta))
+            return PusherPose(
+                start_from.x + a * (x - start_from.x),
+                start_from.y + a * (y - start_from.y),
+                start_from.theta + a * dth,
+                up,
+            )
+        d = np.array([np.cos(theta), np.sin(theta)])
+        t = tau - self.approach_time
+        if t < self.lower_time:
+            return PusherPose(x, y, theta, up * (1.0 - t / self.lower_time))
+        t -= self.lower_time
+        push_time = length / self.speed
+        if t < push_time:
+            s = self.speed * t
+            return PusherPose(x + s * d[0], y + s * d[1], theta, 0.0)
+        t -= push_time
+        ex, ey = x + length * d[0], y + length * d[1]
+        z = up * min(t / self.lift_time, 1.0)
+        return PusherPose(ex, ey, theta, z)
+
+    def end_pose(self, action, physics_params) -> PusherPose:
+        x, y, theta, _ = (float(v) for v in action)
+        length = effective_length(action, physics_params.board, physics_params.bar_width, self.rim_margin)
+        return PusherPose(x + length * np.cos(theta), y + length * np.sin(theta), theta, self.raised_height)
+
+    def update_taus(self, time_step: float) -> np.ndarray:
+        """Cycle times (after the latch) at which the pile plant updates during one
+        period, when the period starts on an update (as the controller's does)."""
+        steps = int(round(self.period / time_step))
+        if abs(steps * time_step - self.period) > 1e-9:
+            raise ValueError(
+                f"PushCycle.period {self.period} s must be a whole number of pile time steps ({time_step} s)"
+            )
+        return np.arange(steps) * time_step - self.latch_delay
+
+
+def simulate_cycle(
+    physics: PilePhysics, state: np.ndarray, action, cycle: PushCycle, record: bool = False
+):
+    """Run one whole push cycle of ``action`` from ``state`` (taken at the controller's
+    decision time) and return the state one period later; with ``record``, also the
+    list of intermediate states."""
+    validate_action(action, physics.params.board)
+    start_from = physics.layout.pusher(state)
+    states = []
+    for tau in cycle.update_taus(physics.params.time_step):
+        state = physics.step(state, cycle.pose(action, start_from, float(tau), physics.params))
+        if record:
+            states.append(state)
+    return (state, states) if record else state

@@ -1,0 +1,98 @@
+"""Builder functions that wire the systems into diagrams."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import SceneGraph
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from .core.lyapunov import LyapunovFunction
+from .core.pile import PilePhysics
+from .core.targets import make_target
+from .foresight import make_model
+from .scenario import ClosedLoopScenario
+from .systems import LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
+
+
+@dataclass
+class ClosedLoop:
+    """The closed-loop diagram and handles to its parts."""
+
+    diagram: Diagram
+    plant: PilePlant
+    pusher: ScriptedPusher
+    camera: PileRasterCamera
+    controller: LyapunovGreedyController
+    scene_graph: SceneGraph
+    physics: PilePhysics
+    initial_state: np.ndarray
+    lyapunov: LyapunovFunction
+    actions: np.ndarray
+    model: object
+    scenario: ClosedLoopScenario
+
+
+def build_closed_loop(scenario: ClosedLoopScenario, model=None, builder: DiagramBuilder | None = None, meshcat=None) -> ClosedLoop:
+    """Pile plant <- scripted pusher <- greedy controller <- raster camera <- pile plant.
+
+    The pile (shapes and settled initial state) is drawn from ``scenario.seed``. ``model``
+    overrides ``scenario.model`` with any object that has the foresight interface. With
+    ``meshcat``, a ``MeshcatVisualizer`` is attached to the SceneGraph."""
+    scenario.validate()
+    physics, initial_state = PilePhysics.random(scenario.pile, scenario.seed)
+    board = scenario.pile.board
+    target = make_target(scenario.target, board, scenario.target_scale)
+    lyapunov = LyapunovFunction(target, scenario.resolution, scenario.norm)
+    actions = scenario.action_grid.build(board)
+    if model is None:
+        model = make_model(
+            scenario.model,
+            physics=physics,
+            cycle=scenario.push_cycle,
+            resolution=scenario.resolution,
+            oracle_max_simulated=scenario.oracle_max_simulated,
+            seed=scenario.seed,
+        )
+
+    builder = builder or DiagramBuilder()
+    scene_graph = builder.AddSystem(SceneGraph())
+    scene_graph.set_name("scene_graph")
+    plant = builder.AddSystem(PilePlant(physics, initial_state, scene_graph))
+    plant.set_name("pile_plant")
+    pusher = builder.AddSystem(ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
+    pusher.set_name("scripted_pusher")
+    camera = builder.AddSystem(PileRasterCamera(physics.shapes, board, scenario.resolution))
+    camera.set_name("raster_camera")
+    controller = builder.AddSystem(
+        LyapunovGreedyController(
+            model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size
+        )
+    )
+    controller.set_name("controller")
+
+    builder.Connect(pusher.GetOutputPort("pusher_pose"), plant.GetInputPort("pusher_pose"))
+    builder.Connect(plant.GetOutputPort("carrot_poses"), camera.GetInputPort("carrot_poses"))
+    builder.Connect(camera.GetOutputPort("image"), controller.GetInputPort("image"))
+    builder.Connect(controller.GetOutputPort("action"), pusher.GetInputPort("action"))
+    builder.Connect(plant.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(plant.source_id))
+    if model.requires_pile_state:
+        builder.Connect(plant.GetOutputPort("pile_state"), controller.GetInputPort("pile_state"))
+    for system, port in (
+        (camera, "image"),
+        (plant, "carrot_poses"),
+        (controller, "action"),
+        (controller, "lyapunov_value"),
+        (controller, "predicted_lyapunov_value"),
+    ):
+        builder.ExportOutput(system.GetOutputPort(port), port)
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("closed_loop")
+    return ClosedLoop(
+        diagram, plant, pusher, camera, controller, scene_graph, physics, initial_state, lyapunov, actions, model, scenario
+    )

@@ -1,0 +1,7 @@
+"""Foresight models f(I, u): one batched interface for all of them (see base.py)."""
+
+from .base import ForesightModel, IdentityModel
+from .oracle import OracleModel
+from .registry import MODEL_NAMES, make_model
+
+__all__ = ["ForesightModel", "IdentityModel", "OracleModel", "MODEL_NAMES", "make_model"]

@@ -1,0 +1,78 @@
+"""Scenario dataclasses for the closed loop, loadable from YAML with Drake's
+``yaml_load_typed``. (No ``from __future__ import annotations`` here: Drake's YAML loader
+reads the field types at run time.)"""
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from .core.actions import ActionGridSpec
+from .core.pile import PileParams
+from .core.push_cycle import PushCycle
+from .core.targets import NORMS
+
+
+@dataclass
+class ClosedLoopScenario:
+    """Everything that defines one closed-loop run.
+
+    ``target`` is a built-in shape name (square, circle, pentagon, L, ring) or the path of
+    a square mask image; ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
+    from :data:`pile_drake.foresight.MODEL_NAMES`. The pile's piece count is
+    ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
+    simulates per step (the rest of the touching ones are not scored)."""
+
+    seed: int = 0
+    model: str = "oracle"
+    target: str = "square"
+    target_scale: float = 1.0
+    norm: float = 2.0
+    resolution: int = 32
+    pushes: int = 30
+    oracle_max_simulated: int = 48
+    pile: PileParams = field(default_factory=PileParams)
+    push_cycle: PushCycle = field(default_factory=PushCycle)
+    action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field; run after every YAML load."""
+        if int(self.pushes) != self.pushes or self.pushes < 0:
+            raise ValueError(f"scenario.pushes must be a non-negative integer, got {self.pushes!r}")
+        if float(self.norm) not in NORMS:
+            raise ValueError(f"scenario.norm must be 1, 2 or inf, got {self.norm!r}")
+        if self.oracle_max_simulated < 1:
+            raise ValueError(f"scenario.oracle_max_simulated must be >= 1, got {self.oracle_max_simulated!r}")
+        self.pile.validate()
+        self.push_cycle.validate()
+        self.action_grid.validate()
+        self.push_cycle.check_fits(max(self.action_grid.lengths))
+        steps = self.push_cycle.period / self.pile.time_step
+        if abs(steps - round(steps)) > 1e-9:
+            raise ValueError(
+                f"push_cycle.period ({self.push_cycle.period} s) must be a whole number of "
+                f"pile.time_step ({self.pile.time_step} s)"
+            )
+
+    def replace(self, **changes) -> "ClosedLoopScenario":
+        return dataclasses.replace(self, **changes)
+
+
+def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
+    """Load a scenario from a YAML file (or string); unspecified fields keep defaults."""
+    kwargs = {"filename": str(path)} if path is not None else {"data": data}
+    scenario = yaml_load_typed(schema=ClosedLoopScenario, retain_map_defaults=True, **kwargs)
+    scenario.validate()
+    return scenario
+
+
+def dump_scenario(scenario: ClosedLoopScenario) -> str:
+    return yaml_dump_typed(scenario)
+
+
+def norm_from_cli(text: str) -> float:
+    return np.inf if str(text).lower() in ("inf", "infinity") else float(text)

@@ -1,0 +1,83 @@
+"""LyapunovGreedyController: u* = argmin_u V(f(I_k, u)) over the action grid, once per push."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from ..core.greedy import greedy_action
+
+# Discrete state: [action (4), V(I_k), predicted V, control seconds, decisions made]
+_ACTION, _V, _PRED, _SECONDS, _COUNT = slice(0, 4), 4, 5, 6, 7
+
+
+class LyapunovGreedyController(LeafSystem):
+    """Input ``image`` (N x N), and ``pile_state`` when the model needs the true pile (the
+    oracle). Outputs ``action`` (4), ``lyapunov_value`` (V of the image it decided on),
+    ``predicted_lyapunov_value`` (the model's V after the chosen push) and
+    ``control_seconds`` (wall time of the decision).
+
+    It decides every ``period`` seconds starting at ``offset``, reading the image taken
+    after the previous push settled; the decision is held in the Context until the next.
+    Any model with the batched interface of :class:`~pile_drake.foresight.ForesightModel`
+    plugs in."""
+
+    def __init__(self, model, lyapunov, actions: np.ndarray, period: float, offset: float = 0.0, pile_state_size: int | None = None):
+        LeafSystem.__init__(self)
+        self.model = model
+        self.lyapunov = lyapunov
+        self.actions = np.asarray(actions, dtype=float)
+        if self.actions.ndim != 2 or self.actions.shape[1] != 4 or len(self.actions) == 0:
+            raise ValueError(f"the action grid must be a non-empty (A, 4) array, got {self.actions.shape}")
+        if model.resolution != lyapunov.resolution:
+            raise ValueError(
+                f"model resolution {model.resolution} differs from the Lyapunov function's {lyapunov.resolution}"
+            )
+        n = lyapunov.resolution
+        initial = np.zeros(8)
+        initial[_ACTION] = self.actions[0]
+        initial[_V] = initial[_PRED] = np.nan
+        self._xd = self.DeclareDiscreteState(initial)
+        self._image_port = self.DeclareAbstractInputPort("image", AbstractValue.Make(np.zeros((n, n), np.float32)))
+        self._state_port = None
+        if model.requires_pile_state:
+            if pile_state_size is None:
+                raise ValueError(f"model {model.name!r} needs the pile state: pass pile_state_size")
+            self._state_port = self.DeclareVectorInputPort("pile_state", pile_state_size)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._decide)
+        ticket = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("action", 4, self._output(_ACTION), prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("lyapunov_value", 1, self._output(slice(_V, _V + 1)), prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "predicted_lyapunov_value", 1, self._output(slice(_PRED, _PRED + 1)), prerequisites_of_calc=ticket
+        )
+        self.DeclareVectorOutputPort(
+            "control_seconds", 1, self._output(slice(_SECONDS, _SECONDS + 1)), prerequisites_of_calc=ticket
+        )
+
+    def _output(self, index):
+        def calc(context, output):
+            output.SetFromVector(np.atleast_1d(context.get_discrete_state(self._xd).get_value()[index]))
+
+        return calc
+
+    def decisions(self, context) -> int:
+        return int(context.get_discrete_state(self._xd).get_value()[_COUNT])
+
+    def _decide(self, context, discrete_state):
+        image = self._image_port.Eval(context)
+        pile_state = self._state_port.Eval(context) if self._state_port is not None else None
+        start = time.perf_counter()
+        choice = greedy_action(self.model, image, self.actions, self.lyapunov, pile_state)
+        seconds = time.perf_counter() - start
+        old = context.get_discrete_state(self._xd).get_value()
+        new = np.empty(8)
+        new[_ACTION] = choice.action
+        new[_V] = self.lyapunov.value(image)
+        new[_PRED] = choice.predicted_value
+        new[_SECONDS] = seconds
+        new[_COUNT] = old[_COUNT] + 1
+        discrete_state.get_mutable_vector(self._xd).set_value(new)
