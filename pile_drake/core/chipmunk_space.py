@@ -1,10 +1,11 @@
 """Build, step and read back a throw-away Chipmunk space through pymunk's C bindings.
 
 :meth:`pile_drake.core.pile.PilePhysics.step` builds a fresh space on every update (see
-that module for why). Through pymunk's Python classes, building is ~50 us per piece of
-attribute guards and weak references, twenty times the cost of stepping. The same Chipmunk
-calls made directly through pymunk's cffi library (``pymunk._chipmunk``, the library
-pymunk itself wraps) cost a few microseconds per piece and give bit-identical results;
+that module for why). Through pymunk's Python classes, building costs ~40 us per piece of
+attribute guards and weak references, far more than stepping. The same Chipmunk calls
+made directly through pymunk's cffi library (``pymunk._chipmunk``, the library pymunk
+itself wraps) make a pushing update ~5x faster (``benchmarks/pile_update.py``) and give
+bit-identical results;
 ``tests/test_pile_physics.py`` checks that against the plain pymunk build in
 :func:`step_space_reference`.
 

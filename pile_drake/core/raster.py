@@ -17,7 +17,7 @@ from .board import Board, check_resolution
 
 
 def rasterize_polygons(
-    polygons: list[np.ndarray], board: Board, resolution: int, supersample: int = 8
+    polygons: list[np.ndarray], board: Board, resolution: int, supersample: int = 16
 ) -> np.ndarray:
     """Coverage image (N, N) float32 in [0, 1] of convex ``polygons`` (each (k, 2) in B, m)."""
     n = check_resolution(resolution)
@@ -85,7 +85,7 @@ def _fill_spans(coverage, polygons, board, n, supersample):
 class PileRasterizer:
     """Renders a pile (shapes + poses) to the image convention of DESIGN.md."""
 
-    def __init__(self, shapes, board: Board, resolution: int = 32, supersample: int = 8):
+    def __init__(self, shapes, board: Board, resolution: int = 32, supersample: int = 16):
         self.shapes = shapes
         self.board = board
         self.resolution = check_resolution(resolution)

@@ -14,7 +14,7 @@ class PileRasterCamera(LeafSystem):
     fraction of each pixel covered by carrots (area-exact,
     :func:`~pile_drake.core.raster.rasterize_polygons`). Any N >= 4."""
 
-    def __init__(self, shapes, board, resolution: int = 32, supersample: int = 8):
+    def __init__(self, shapes, board, resolution: int = 32, supersample: int = 16):
         LeafSystem.__init__(self)
         self.rasterizer = PileRasterizer(shapes, board, resolution, supersample)
         self.resolution = self.rasterizer.resolution

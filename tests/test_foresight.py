@@ -1,0 +1,69 @@
+import numpy as np
+import pytest
+
+from pile_drake.core.actions import ActionGridSpec
+from pile_drake.core.lyapunov import LyapunovFunction
+from pile_drake.core.push_cycle import PushCycle
+from pile_drake.core.raster import PileRasterizer
+from pile_drake.core.targets import make_target
+from pile_drake.foresight import IdentityModel, OracleModel, make_model
+
+
+@pytest.fixture(scope="module")
+def setup(pile100):
+    physics, state = pile100
+    board = physics.params.board
+    lyap = LyapunovFunction(make_target("square", board), 32)
+    image = PileRasterizer(physics.shapes, board, 32).render(physics.carrot_poses(state))
+    actions = ActionGridSpec(positions=5, headings=4).build(board)
+    return physics, state, lyap, image, actions
+
+
+def test_identity_predicts_no_change(setup):
+    _, _, lyap, image, actions = setup
+    model = IdentityModel(32)
+    pred = model.predict(image, actions[:3])
+    assert pred.shape == (3, 32, 32) and np.array_equal(pred[1], image)
+    assert np.allclose(model.lyapunov_values(image, actions, lyap), lyap.value(image))
+    with pytest.raises(ValueError, match="images must be"):
+        model.predict(np.zeros((16, 16)), actions[:2])
+
+
+def test_oracle_scores(setup):
+    physics, state, lyap, image, actions = setup
+    oracle = OracleModel(physics, PushCycle(), 32, max_simulated=12, seed=0)
+    scores = oracle.lyapunov_values(image, actions, lyap, pile_state=state)
+    touching = oracle.touching(state, actions)
+    chosen = oracle.simulated_subset(state, actions)
+    assert 0 < touching.sum() < len(actions) and len(chosen) == 12
+    assert np.all(scores[~touching] == lyap.value(image))  # empty sweeps change nothing
+    left_out = np.setdiff1d(np.flatnonzero(touching), chosen)
+    assert np.all(np.isinf(scores[left_out]))
+    direct = lyap.values(oracle.predict_from_state(state, actions[chosen]))
+    assert np.array_equal(scores[chosen], direct)
+    assert scores.min() < lyap.value(image)  # some push improves the scattered pile
+
+
+def test_oracle_subset_is_a_function_of_the_state(setup):
+    physics, state, _, _, actions = setup
+    a = OracleModel(physics, PushCycle(), 32, max_simulated=10, seed=3).simulated_subset(state, actions)
+    b = OracleModel(physics, PushCycle(), 32, max_simulated=10, seed=3).simulated_subset(state.copy(), actions)
+    c = OracleModel(physics, PushCycle(), 32, max_simulated=10, seed=4).simulated_subset(state, actions)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_oracle_needs_the_pile_state(setup):
+    physics, _, lyap, image, actions = setup
+    oracle = OracleModel(physics, PushCycle(), 32)
+    with pytest.raises(ValueError, match="needs the true pile state"):
+        oracle.lyapunov_values(image, actions, lyap)
+    with pytest.raises(ValueError, match="needs the true pile state"):
+        oracle.predict(image, actions)
+
+
+def test_registry(setup):
+    physics = setup[0]
+    assert isinstance(make_model("oracle", physics=physics, cycle=PushCycle()), OracleModel)
+    assert isinstance(make_model("identity", physics=physics, cycle=PushCycle()), IdentityModel)
+    with pytest.raises(ValueError, match="unknown foresight model 'dvf'"):
+        make_model("dvf", physics=physics, cycle=PushCycle())

@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+
+from pile_drake.core.pile import PileParams, PusherPose
+from pile_drake.core.push_cycle import PushCycle
+
+PARAMS = PileParams(count=5)
+HOME = PusherPose(0.0, -0.25, np.pi / 2, 0.1)
+
+
+def test_phases_of_one_cycle():
+    cycle = PushCycle()
+    action = [-0.1, 0.05, 0.0, 0.12]
+    pose = lambda tau: cycle.pose(action, HOME, tau, PARAMS)
+    assert pose(-0.01) == HOME
+    # approach: raised all the way, ends above the start
+    for tau in np.linspace(0, cycle.approach_time - 1e-6, 7):
+        assert pose(tau).z == cycle.raised_height
+    assert np.isclose(pose(cycle.approach_time - 1e-9).x, -0.1, atol=1e-6)
+    # lowering, then the push at constant speed on the board
+    mid_lower = pose(cycle.approach_time + cycle.lower_time / 2)
+    assert 0 < mid_lower.z < cycle.raised_height and (mid_lower.x, mid_lower.y) == (-0.1, 0.05)
+    t0 = cycle.push_start
+    p1, p2 = pose(t0 + 0.2), pose(t0 + 0.4)
+    assert p1.z == 0.0 and p2.z == 0.0
+    assert np.isclose(p2.x - p1.x, 0.2 * cycle.speed) and np.isclose(p1.y, 0.05)
+    # lift and hold at the end of the push
+    end = pose(t0 + 0.12 / cycle.speed + cycle.lift_time + 0.1)
+    assert np.isclose(end.x, 0.02) and end.z == cycle.raised_height
+    assert end == cycle.end_pose(action, PARAMS)
+
+
+def test_push_toward_the_rim_is_cut_short():
+    cycle = PushCycle()
+    end = cycle.end_pose([0.2, 0.0, 0.0, 0.2], PARAMS)
+    assert np.isclose(end.x, 0.25 - cycle.rim_margin)
+
+
+def test_update_times_and_fit_checks():
+    cycle = PushCycle()
+    taus = cycle.update_taus(0.05)
+    assert len(taus) == 80 and np.isclose(taus[0], -cycle.latch_delay)
+    cycle.check_fits(0.2)
+    with pytest.raises(ValueError, match="push period of at least"):
+        cycle.check_fits(0.4)
+    with pytest.raises(ValueError, match="whole number"):
+        PushCycle(period=4.01).update_taus(0.05)
+    with pytest.raises(ValueError, match="speed"):
+        PushCycle(speed=0.0)
