@@ -54,28 +54,15 @@ def step_space(spec: SpaceSpec, pieces: np.ndarray, bar, dt: float, substeps: in
             lib.cpShapeSetFriction(s, spec.friction)
             lib.cpSpaceAddShape(space, s)
             shapes.append(s)
-        for i, (x, y, a, vx, vy, w) in enumerate(pieces.tolist()):
-            b = lib.cpBodyNew(spec.masses[i], spec.moments[i])
-            bodies.append(b)
-            lib.cpSpaceAddBody(space, b)
-            lib.cpBodySetPosition(b, (x, y))
-            lib.cpBodySetAngle(b, a)
-            lib.cpBodySetVelocity(b, (vx, vy))
-            lib.cpBodySetAngularVelocity(b, w)
+        for i, row in enumerate(pieces.tolist()):
+            b = _add_body(space, lib.cpBodyNew(spec.masses[i], spec.moments[i]), row, bodies)
             s = lib.cpPolyShapeNew(b, spec.nverts[i], spec.verts[i], _IDENTITY, 0.0)
             lib.cpShapeSetFriction(s, spec.friction)
             lib.cpSpaceAddShape(space, s)
             shapes.append(s)
         piece_bodies = list(bodies)
         if bar is not None:
-            bx, by, ba, bvx, bvy, bw = bar
-            b = lib.cpBodyNewKinematic()
-            bodies.append(b)
-            lib.cpSpaceAddBody(space, b)
-            lib.cpBodySetPosition(b, (bx, by))
-            lib.cpBodySetAngle(b, ba)
-            lib.cpBodySetVelocity(b, (bvx, bvy))
-            lib.cpBodySetAngularVelocity(b, bw)
+            b = _add_body(space, lib.cpBodyNewKinematic(), bar, bodies)
             hw = spec.bar_half_width
             s = lib.cpSegmentShapeNew(b, (0.0, -hw), (0.0, hw), spec.bar_radius)
             lib.cpShapeSetFriction(s, spec.friction)
@@ -95,6 +82,18 @@ def step_space(spec: SpaceSpec, pieces: np.ndarray, bar, dt: float, substeps: in
             lib.cpShapeFree(s)
         for b in bodies:
             lib.cpBodyFree(b)
+
+
+def _add_body(space, body, state, bodies: list):
+    """Add ``body`` to ``space`` with pose and velocity ``(x, y, angle, vx, vy, omega)``."""
+    x, y, a, vx, vy, w = state
+    bodies.append(body)
+    lib.cpSpaceAddBody(space, body)
+    lib.cpBodySetPosition(body, (x, y))
+    lib.cpBodySetAngle(body, a)
+    lib.cpBodySetVelocity(body, (vx, vy))
+    lib.cpBodySetAngularVelocity(body, w)
+    return body
 
 
 def step_space_reference(spec: SpaceSpec, pieces: np.ndarray, bar, dt: float, substeps: int) -> np.ndarray:
