@@ -28,6 +28,8 @@ def _scenario_from_args(args):
         scenario.norm = norm_from_cli(args.norm)
     if args.oracle_subset is not None:
         scenario.oracle_max_simulated = args.oracle_subset
+    if getattr(args, "model_path", None):
+        scenario.model_path = args.model_path
     scenario.validate()
     return scenario
 
@@ -84,13 +86,109 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_collect(args) -> int:
+    from .core.collect import CollectConfig
+    from .core.dataset import PushDataset, collect
+
+    config = CollectConfig(kind=args.kind, samples=args.samples, seed=args.seed, resolution=args.resolution,
+                           chunk=args.chunk)
+    if args.carrots:
+        lo, _, hi = args.carrots.partition("-")
+        config.carrots_min, config.carrots_max = int(lo), int(hi or lo)
+        config.validate()
+    path = collect(config, args.out, workers=args.workers, progress=not args.no_progress)
+    data = PushDataset(path)
+    print(f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
+          f"{'' if data.complete else ' (incomplete)'}")
+    return 0
+
+
+def cmd_fit(args) -> int:
+    from .core.dataset import PushDataset
+    from .foresight.fit_linear import fit_switched_linear
+
+    data = PushDataset(args.data)
+    arrays = data.arrays()
+    print(f"fitting {args.method} switched-linear model on {len(arrays['action'])} pairs of {args.data}")
+    model = fit_switched_linear(arrays, data.config.action_grid.lengths, args.method, data.config.pile.board,
+                                workers=args.workers, progress=not args.no_progress,
+                                training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})")
+    if args.test:
+        from .foresight.evaluation import prediction_errors, summarize
+
+        model.metadata["test"] = {"set": Path(args.test).name, **summarize(prediction_errors(model, PushDataset(args.test).arrays()))}
+    npz, sidecar = model.save(args.out)
+    print(f"wrote {npz} and {sidecar} ({model.metadata['fit_seconds']:.1f} s of fitting)")
+    return 0
+
+
+def _load_models(names, resolution, board):
+    from .foresight import make_model
+
+    if "oracle" in names:
+        raise ValueError("the oracle needs the true pile, not a test image: it cannot be evaluated on a dataset")
+    return {name: make_model(name, board=board, resolution=resolution) for name in names}
+
+
+def cmd_evaluate(args) -> int:
+    from .core.dataset import PushDataset
+    from .foresight.evaluation import lstsq_comparison, prediction_errors, summarize
+
+    if args.what == "prediction":
+        test = PushDataset(args.test)
+        arrays = test.arrays()
+        models = _load_models([m.strip() for m in args.models.split(",") if m.strip()], test.resolution,
+                              test.config.pile.board)
+        result = {"n": int(len(arrays["action"])), "test": str(args.test), "models": {}}
+        for name, model in models.items():
+            result["models"][name] = {k: v for k, v in summarize(prediction_errors(model, arrays)).items() if k != "n"}
+        print(f"{'model':>10} {'mean ||.||_F':>13} {'std':>8}   ({result['n']} pairs of {args.test})")
+        for name, r in result["models"].items():
+            print(f"{name:>10} {r['mean_frobenius']:>13.4f} {r['std_frobenius']:>8.4f}")
+    else:
+        from .figures import save_lstsq_chart
+
+        data = PushDataset(args.data)
+        lengths = data.config.action_grid.lengths
+        length = lengths[len(lengths) // 2] if args.length is None else args.length
+        result = lstsq_comparison(data.arrays(), length, data.config.pile.board, args.train, args.test_pairs,
+                                  seed=args.seed, workers=args.workers, progress=not args.no_progress)
+        print(f"least squares, push length {length} m, {args.train}/{args.test_pairs} split")
+        print(f"{'method':>9} {'test mean':>10} {'test std':>9} {'train rms':>10} {'KKT res.':>9} {'fit (s)':>8}")
+        for name, r in result["results"].items():
+            print(f"{name:>9} {r['mean_frobenius']:>10.4f} {r['std_frobenius']:>9.4f} {r.get('train_frobenius', float('nan')):>10.4f} "
+                  f"{r.get('kkt_residual', float('nan')):>9.1e} {r.get('fit_seconds', 0.0):>8.1f}")
+        if args.plot:
+            save_lstsq_chart(result, args.plot)
+            print(f"wrote {args.plot}")
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
+def cmd_inspect(args) -> int:
+    from .figures import save_kernel_figure
+    from .foresight.registry import shipped_model_path
+    from .foresight.switched_linear import SwitchedLinearModel
+
+    model = SwitchedLinearModel.load(args.model_path or shipped_model_path("linear"))
+    out = Path(args.out)
+    bins = range(len(model.lengths)) if args.bin is None else [args.bin]
+    for b in bins:
+        path = out / f"kernels_l{model.lengths[b]:.2f}.png"
+        save_kernel_figure(model, path, b)
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pile-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run the closed loop and report per-push figures")
     run.add_argument("--scenario", help="scenario YAML (fields of ClosedLoopScenario); flags override it")
-    run.add_argument("--model", help="foresight model: oracle, identity")
+    run.add_argument("--model", help="foresight model: oracle, identity, linear")
+    run.add_argument("--model-path", help="file of a learned model (default: the shipped one)")
     run.add_argument("--target", help="square, circle, pentagon, L, ring, or a mask image path")
     run.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
     run.add_argument("--pushes", type=int, help="number of pushes (default 30)")
@@ -103,6 +201,50 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--plot", help="write the descent curve to this PNG")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+
+    col = sub.add_parser("collect", help="collect (image, action, image) pairs into a zarr store")
+    col.add_argument("--kind", choices=["push-frame", "random"], required=True,
+                     help="push-frame: per push-length bin, aimed at the pile; random: uniform over the grid")
+    col.add_argument("--samples", type=int, required=True)
+    col.add_argument("--seed", type=int, default=0)
+    col.add_argument("--out", required=True, help="zarr store path (resumed if it exists with the same arguments)")
+    col.add_argument("--workers", type=int, default=1)
+    col.add_argument("--resolution", type=int, default=32)
+    col.add_argument("--chunk", type=int, default=50, help="samples per chunk (the unit of writing and resuming)")
+    col.add_argument("--carrots", help="piece count range, e.g. 30-200 (the default)")
+    col.add_argument("--no-progress", action="store_true")
+    col.set_defaults(func=cmd_collect)
+
+    fit = sub.add_parser("fit", help="fit a switched-linear model on a push-frame dataset")
+    fit.add_argument("--data", required=True, help="push-frame zarr store (pile-drake collect --kind push-frame)")
+    fit.add_argument("--method", default="nnls", choices=["ols", "nnls", "rowsum", "colsum"])
+    fit.add_argument("--out", required=True, help="model path (.npz; a .json sidecar is written beside it)")
+    fit.add_argument("--test", help="random-action zarr store to record the model's test error in its metadata")
+    fit.add_argument("--workers", type=int, default=1)
+    fit.add_argument("--no-progress", action="store_true")
+    fit.set_defaults(func=cmd_fit)
+
+    ev = sub.add_parser("evaluate", help="prediction error of models, or the least-squares comparison")
+    ev.add_argument("what", choices=["prediction", "lstsq"])
+    ev.add_argument("--models", default="identity,linear", help="comma-separated model names (prediction)")
+    ev.add_argument("--test", help="random-action zarr store (prediction)")
+    ev.add_argument("--data", help="push-frame zarr store (lstsq)")
+    ev.add_argument("--length", type=float, help="push length whose pairs are compared (lstsq; default the middle bin)")
+    ev.add_argument("--train", type=int, default=800)
+    ev.add_argument("--test-pairs", type=int, default=200)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--plot", help="bar chart PNG (lstsq)")
+    ev.add_argument("--json")
+    ev.add_argument("--no-progress", action="store_true")
+    ev.set_defaults(func=cmd_evaluate)
+
+    ins = sub.add_parser("inspect", help="figures of a model's internals")
+    ins.add_argument("what", choices=["kernels"])
+    ins.add_argument("--model-path", help="switched-linear .npz (default: the shipped model)")
+    ins.add_argument("--bin", type=int, help="push-length bin (default: all)")
+    ins.add_argument("--out", default="kernels", help="output folder")
+    ins.set_defaults(func=cmd_inspect)
 
     demo = sub.add_parser("demo", help="the main job: closed loop, figures in --out")
     demo.add_argument("--out", default="demo_out", help="output folder (default demo_out)")

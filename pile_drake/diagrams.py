@@ -54,6 +54,7 @@ def build_closed_loop(scenario: ClosedLoopScenario, model=None, builder: Diagram
             resolution=scenario.resolution,
             oracle_max_simulated=scenario.oracle_max_simulated,
             seed=scenario.seed,
+            model_path=scenario.model_path or None,
         )
 
     builder = builder or DiagramBuilder()

@@ -66,3 +66,70 @@ def save_descent_plot(results: list[dict], path, title: str = "Lyapunov descent"
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def save_kernel_figure(model, path, length_bin: int | None = None):
+    """The paper's kernel figure: kernels A[i, j, :, :] of push-frame pixels outside,
+    inside and at the front edge of the push rectangle, and the step response from an
+    all-0.5 image, for one push-length bin (default: the longest)."""
+    from .core.push_frame import push_frame_origin  # noqa: F401  (documents the frame)
+
+    plt = _pyplot()
+    b = len(model.lengths) - 1 if length_bin is None else int(length_bin)
+    n = model.resolution
+    px = model.board.side / n
+    length = model.lengths[b]
+    # Push frame: the rectangle is centred on the image centre, pushing towards +column.
+    centre = n / 2.0
+    half_len = 0.5 * length / px
+    pixels = {
+        "outside (far behind)": (int(centre), int(max(0, centre - half_len - 6))),
+        "inside (rectangle middle)": (int(centre), int(centre)),
+        "front edge (ahead of the bar)": (int(centre), int(min(n - 1, centre + half_len + 1))),
+        "beside the rectangle": (int(min(n - 1, centre + 0.06 / px / 1.0 + 2)), int(centre + half_len)),
+    }
+    fig, axes = plt.subplots(1, len(pixels) + 1, figsize=(3.0 * (len(pixels) + 1), 3.3))
+    rect = dict(xy=(centre - half_len - 0.5, centre - 0.04 / px - 0.5), width=2 * half_len, height=0.08 / px)
+    for ax, (label, (r, c)) in zip(axes, pixels.items()):
+        k = model.kernel(b, r, c)
+        vmax = max(float(np.abs(k).max()), 1e-6)
+        im = ax.imshow(k, cmap="magma", vmin=0, vmax=vmax, interpolation="nearest")
+        ax.plot([c], [r], "c+", ms=10, mew=2)
+        ax.add_patch(plt.Rectangle(**rect, fill=False, ec="tab:cyan", lw=1, ls="--"))
+        ax.set_title(f"kernel of ({r}, {c})\n{label}", fontsize=9)
+        ax.axis("off")
+        fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02)
+    step = (model.matrices[b] @ np.full(n * n, 0.5)).reshape(n, n)
+    im = axes[-1].imshow(step, cmap="magma", interpolation="nearest")
+    axes[-1].add_patch(plt.Rectangle(**rect, fill=False, ec="tab:cyan", lw=1, ls="--"))
+    axes[-1].set_title("step response A·0.5\n(push frame, push → +col)", fontsize=9)
+    axes[-1].axis("off")
+    fig.colorbar(im, ax=axes[-1], fraction=0.046, pad=0.02)
+    fig.suptitle(f"switched-linear kernels, push length {length:.2f} m ({model.metadata.get('method', '?')})", fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def save_lstsq_chart(comparison: dict, path):
+    """Bar chart of test prediction error per least-squares family, identity beside."""
+    plt = _pyplot()
+    names = list(comparison["results"])
+    means = [comparison["results"][k]["mean_frobenius"] for k in names]
+    stds = [comparison["results"][k]["std_frobenius"] for k in names]
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    colors = ["tab:gray"] + ["tab:blue"] * (len(names) - 1)
+    ax.bar(names, means, yerr=stds, capsize=4, color=colors)
+    for i, m in enumerate(means):
+        ax.text(i, m, f"{m:.3f}", ha="center", va="bottom", fontsize=8)
+    ax.set_ylabel("test ||I_{k+1} - f(I_k, u)||_F")
+    ax.set_title(
+        f"least-squares families, push length {comparison['length']:.2f} m, "
+        f"{comparison['train']}/{comparison['test']} split", fontsize=9
+    )
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -22,7 +22,8 @@ class ClosedLoopScenario:
     a square mask image; ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
     from :data:`pile_drake.foresight.MODEL_NAMES`. The pile's piece count is
     ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
-    simulates per step (the rest of the touching ones are not scored)."""
+    simulates per step (the rest of the touching ones are not scored). ``model_path``
+    points a learned model at a file other than the shipped one."""
 
     seed: int = 0
     model: str = "oracle"
@@ -32,6 +33,7 @@ class ClosedLoopScenario:
     resolution: int = 32
     pushes: int = 30
     oracle_max_simulated: int = 48
+    model_path: str = ""
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)

@@ -219,15 +219,22 @@ class PilePhysics:
         """Where the bar waits, raised, before the first push: over the near rim."""
         return PusherPose(0.0, -self.params.board.half, 0.5 * np.pi, 0.1)
 
-    def spawn(self, rng: np.random.Generator) -> np.ndarray:
-        """Scatter the pieces uniformly over the board, rejecting most overlaps."""
+    def spawn(self, rng: np.random.Generator, center=(0.0, 0.0), half_size: float | None = None) -> np.ndarray:
+        """Scatter the pieces uniformly over a square region (default: the whole board
+        less ``spawn_margin``), rejecting most overlaps."""
         p = self.params
         lim = p.board.half - p.spawn_margin
+        half = lim if half_size is None else float(half_size)
+        cx, cy = (float(v) for v in center)
+        lo = np.array([max(cx - half, -lim), max(cy - half, -lim)])
+        hi = np.array([min(cx + half, lim), min(cy + half, lim)])
+        if np.any(hi <= lo):
+            raise ValueError(f"spawn region centre {center}, half size {half} m lies off the board")
         min_d2 = (1.8 * p.carrot_radius) ** 2
         placed = np.empty((p.count, 2))
         for i in range(p.count):
             for _attempt in range(50):
-                xy = rng.uniform(-lim, lim, 2)
+                xy = rng.uniform(lo, hi)
                 if i == 0 or np.min(np.sum((placed[:i] - xy) ** 2, axis=1)) >= min_d2:
                     break
             placed[i] = xy  # crowded piles keep the last draw; settling separates it

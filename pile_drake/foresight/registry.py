@@ -2,17 +2,58 @@
 
 from __future__ import annotations
 
+import os
+import sys
+from pathlib import Path
+
 from .base import IdentityModel
 from .oracle import OracleModel
 
-MODEL_NAMES = ("oracle", "identity")
+MODEL_NAMES = ("oracle", "identity", "linear")
+SHIPPED = {"linear": "linear_nnls_32"}
 
 
-def make_model(name: str, *, physics, cycle, resolution: int = 32, oracle_max_simulated: int = 48, seed: int = 0):
-    """A model by its CLI name; ``physics`` and ``cycle`` are the loop's own, which the
-    oracle simulates."""
+def models_dir() -> Path:
+    """Where the shipped models live: ``$PILE_DRAKE_MODELS``, else the repository's
+    ``models/foresight`` beside the package (source checkouts and editable installs),
+    else ``<prefix>/share/pile_drake/models/foresight`` (wheel installs)."""
+    if os.environ.get("PILE_DRAKE_MODELS"):
+        return Path(os.environ["PILE_DRAKE_MODELS"])
+    repo = Path(__file__).resolve().parents[2] / "models" / "foresight"
+    if repo.is_dir():
+        return repo
+    return Path(sys.prefix) / "share" / "pile_drake" / "models" / "foresight"
+
+
+def shipped_model_path(name: str) -> Path:
+    return models_dir() / f"{SHIPPED[name]}.npz"
+
+
+def make_model(
+    name: str,
+    *,
+    physics=None,
+    cycle=None,
+    board=None,
+    resolution: int = 32,
+    oracle_max_simulated: int = 48,
+    seed: int = 0,
+    model_path: str | None = None,
+):
+    """A model by its CLI name. ``physics`` and ``cycle`` are the loop's own (the oracle
+    simulates them; it needs both); ``board`` (default: the physics' board) is checked
+    against a learned model's; ``model_path`` overrides the shipped file of a learned model."""
+    if board is None and physics is not None:
+        board = physics.params.board
     if name == "oracle":
+        if physics is None or cycle is None:
+            raise ValueError("the oracle model needs the loop's pile physics and push cycle")
         return OracleModel(physics, cycle, resolution, max_simulated=oracle_max_simulated, seed=seed)
     if name == "identity":
         return IdentityModel(resolution)
+    if name == "linear":
+        from .switched_linear import SwitchedLinearModel
+
+        path = Path(model_path) if model_path else shipped_model_path("linear")
+        return SwitchedLinearModel.load(path, resolution=resolution, board=board)
     raise ValueError(f"unknown foresight model {name!r}; available: {', '.join(MODEL_NAMES)}")

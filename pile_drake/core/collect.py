@@ -1,0 +1,150 @@
+"""Data collection: (image before, action, image after, pile seed) from the loop's own
+simulator and camera, written chunk by chunk into a zarr store.
+
+Two kinds:
+
+- ``push-frame``: training pairs for the switched-linear model, sample ``i`` in push-length
+  bin ``i % bins`` (so each bin gets ``samples / bins`` pairs, 1,000 each in the paper).
+  Headings are uniform; with probability ``contact_fraction`` the push is aimed through a
+  random piece (the pair then shows the pile being pushed, which is what a model must
+  learn), otherwise its start is uniform over the action grid's extent.
+- ``random``: actions drawn uniformly from the controller's action grid (test sets, and
+  DVF-Original's training triples).
+
+Every sample draws a fresh pile from its own seed: between ``carrots_min`` and
+``carrots_max`` pieces, spawned in a random square region of the board (half size from
+just large enough to hold them to the whole board) and settled, so the data spans sparse
+scatters and dense heaps like those the closed loop produces. Sample ``i`` depends only on
+``(seed, i)``: any worker count, and any interruption and resumption, gives the same data.
+"""
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .actions import ActionGridSpec
+from .pile import CarrotShapes, PileParams, PilePhysics
+from .push_cycle import PushCycle, simulate_cycle
+from .raster import PileRasterizer
+
+KINDS = ("push-frame", "random")
+
+
+@dataclass
+class CollectConfig:
+    """Everything that determines a dataset; stored in the zarr store's attributes."""
+
+    kind: str = "push-frame"
+    samples: int = 5000
+    seed: int = 0
+    resolution: int = 32
+    chunk: int = 50
+    carrots_min: int = 30
+    carrots_max: int = 200
+    contact_fraction: float = 0.8
+    pile: PileParams = field(default_factory=PileParams)
+    push_cycle: PushCycle = field(default_factory=PushCycle)
+    action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"collection kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if int(self.samples) != self.samples or self.samples < 1:
+            raise ValueError(f"samples must be a positive integer, got {self.samples!r}")
+        if self.chunk < 1:
+            raise ValueError(f"chunk must be >= 1, got {self.chunk!r}")
+        if not 1 <= self.carrots_min <= self.carrots_max:
+            raise ValueError(f"need 1 <= carrots_min <= carrots_max, got {self.carrots_min}, {self.carrots_max}")
+        if not 0.0 <= self.contact_fraction <= 1.0:
+            raise ValueError(f"contact_fraction must be in [0, 1], got {self.contact_fraction!r}")
+        self.pile.validate()
+        self.push_cycle.validate()
+        self.action_grid.validate()
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> "CollectConfig":
+        d = dict(d)
+        d["pile"] = PileParams(**d["pile"])
+        d["push_cycle"] = PushCycle(**d["push_cycle"])
+        d["action_grid"] = ActionGridSpec(**d["action_grid"])
+        return CollectConfig(**d)
+
+    @property
+    def chunks(self) -> int:
+        return -(-self.samples // self.chunk)
+
+
+def sample_pile_seed(seed: int, i: int) -> int:
+    """The seed of sample ``i``'s pile: a function of (collection seed, i) only."""
+    return int(np.random.SeedSequence([int(seed), int(i)]).generate_state(1, np.uint32)[0])
+
+
+def random_pile(config: CollectConfig, pile_seed: int):
+    """(physics, settled state, rng) of one sample's pile."""
+    rng = np.random.default_rng(pile_seed)
+    count = int(rng.integers(config.carrots_min, config.carrots_max + 1))
+    params = dataclasses.replace(config.pile, count=count)
+    physics = PilePhysics(params, CarrotShapes.random(params, rng))
+    lim = params.board.half - params.spawn_margin
+    # Region just large enough to hold the pieces at ~60% packing, up to the whole board.
+    needed = 0.5 * np.sqrt(physics.shapes.areas.sum() / 0.6)
+    half = rng.uniform(min(max(needed, 0.05), lim), lim)
+    center = rng.uniform(-(lim - half), lim - half, 2) if half < lim else np.zeros(2)
+    state = physics.settle(physics.spawn(rng, center, half))
+    return physics, state, rng
+
+
+def sample_action(config: CollectConfig, i: int, physics: PilePhysics, state, rng) -> tuple[np.ndarray, int]:
+    """Sample ``i``'s action and its push-length bin."""
+    board = physics.params.board
+    lengths = np.asarray(config.action_grid.lengths, dtype=float)
+    if config.kind == "random":
+        grid = config.action_grid.build(board)
+        action = grid[rng.integers(len(grid))]
+        return action, int(config.action_grid.length_bin(action[3]))
+    b = i % len(lengths)
+    theta = rng.uniform(0.0, 2.0 * np.pi)
+    d = np.array([np.cos(theta), np.sin(theta)])
+    n = np.array([-d[1], d[0]])
+    extent = config.action_grid.extent
+    if rng.random() < config.contact_fraction:
+        piece = physics.layout.carrot_poses(state)[rng.integers(physics.params.count), :2]
+        s = rng.uniform(0.0, lengths[b])
+        t = rng.uniform(-0.5, 0.5) * physics.params.bar_width
+        start = piece - s * d - t * n
+    else:
+        start = rng.uniform(-extent, extent, 2)
+    start = np.clip(start, -extent, extent)
+    return np.array([start[0], start[1], theta, lengths[b]]), b
+
+
+def make_sample(config: CollectConfig, i: int) -> dict:
+    """One (before, action, after) pair, deterministic in (config, i)."""
+    pile_seed = sample_pile_seed(config.seed, i)
+    physics, state, rng = random_pile(config, pile_seed)
+    action, b = sample_action(config, i, physics, state, rng)
+    after = simulate_cycle(physics, state, action, config.push_cycle)
+    raster = PileRasterizer(physics.shapes, physics.params.board, config.resolution)
+    return {
+        "before": raster.render(physics.layout.carrot_poses(state)),
+        "after": raster.render(physics.layout.carrot_poses(after)),
+        "action": action,
+        "bin": b,
+        "pile_seed": pile_seed,
+        "carrots": physics.params.count,
+    }
+
+
+def make_chunk(job) -> dict:
+    """Samples ``[lo, hi)`` of a collection, stacked: the unit of work and of writing."""
+    config_dict, lo, hi = job
+    config = CollectConfig.from_dict(config_dict)
+    samples = [make_sample(config, i) for i in range(lo, hi)]
+    return {key: np.stack([s[key] for s in samples]) for key in samples[0]}

@@ -1,0 +1,162 @@
+"""Least-squares fits of a transition matrix: min_A ||Y - X A^T||_F over four families.
+
+Samples are rows: ``X`` (M, P) images before, ``Y`` (M, P) images after, so that the
+paper's ``Y_{k+1} = A Y_k`` reads ``Y = X A^T`` here and row ``i`` of ``A`` predicts pixel
+``i``. The families (the paper's Section 3.1.2):
+
+- ``ols``: unconstrained, minimum-norm solution (``numpy.linalg.lstsq``);
+- ``nnls``: ``A >= 0``; rows decouple, each solved exactly by scipy's active-set NNLS,
+  rows spread over worker processes;
+- ``rowsum``: ``A >= 0``, every row sums to 1; rows decouple too;
+- ``colsum``: ``A >= 0``, every column sums to 1 (a Markov matrix: mass is conserved).
+  Columns do not decouple in the objective, which is why the paper left it to ADMM.
+
+``rowsum`` and ``colsum`` are solved by one accelerated projected-gradient method (FISTA
+with adaptive restart) on the Gram form ``f(A) = 1/2 tr(A Q A^T) - tr(A B^T)``,
+``Q = X^T X``, ``B = Y^T X``: each iteration is one P x P x P product plus a projection that
+*does* decouple (onto a simplex per row, or per column), so all P^2 unknowns move at once.
+Optimality is measured by the KKT (natural) residual ``||A - proj(A - grad f(A))||``, which
+is zero exactly at a solution; :func:`kkt_residual` computes it for every family.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import nnls as scipy_nnls
+
+from .executor import map_unordered
+
+METHODS = ("ols", "nnls", "rowsum", "colsum")
+
+
+def project_simplex_rows(V: np.ndarray) -> np.ndarray:
+    """Euclidean projection of every row of ``V`` onto {a >= 0, sum(a) = 1}."""
+    V = np.asarray(V, dtype=float)
+    U = -np.sort(-V, axis=1)
+    css = np.cumsum(U, axis=1) - 1.0
+    k = np.arange(1, V.shape[1] + 1)
+    cond = U - css / k > 0
+    rho = V.shape[1] - 1 - np.argmax(cond[:, ::-1], axis=1)
+    tau = css[np.arange(len(V)), rho] / (rho + 1)
+    return np.maximum(V - tau[:, None], 0.0)
+
+
+PROJECTIONS = {
+    "nnls": lambda A: np.maximum(A, 0.0),
+    "rowsum": project_simplex_rows,
+    "colsum": lambda A: project_simplex_rows(A.T).T,
+}
+
+
+def gram(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    return X.T @ X, Y.T @ X
+
+
+def kkt_residual(A: np.ndarray, X: np.ndarray, Y: np.ndarray, method: str) -> float:
+    """Max-abs natural residual of the optimality conditions, relative to ``max|B|``:
+    ``A - proj(A - grad)`` for the constrained families, the gradient itself for OLS."""
+    Q, B = gram(X, Y)
+    G = A @ Q - B
+    scale = max(np.abs(B).max(), 1e-12)
+    if method == "ols":
+        # Minimum-norm OLS: the gradient vanishes on the row space of X.
+        return float(np.abs(G).max() / scale)
+    return float(np.abs(A - PROJECTIONS[method](A - G)).max() / scale)
+
+
+def fit_ols(X, Y) -> np.ndarray:
+    sol, *_ = np.linalg.lstsq(np.asarray(X, float), np.asarray(Y, float), rcond=None)
+    return sol.T
+
+
+def _nnls_rows(job):
+    X, Y, rows, maxiter = job
+    out = np.zeros((len(rows), X.shape[1]))
+    for k, i in enumerate(rows):
+        if np.any(Y[:, i]):
+            out[k], _ = scipy_nnls(X, Y[:, i], maxiter=maxiter)
+    return rows, out
+
+
+def fit_nnls(X, Y, workers: int = 1, progress: bool = False, maxiter: int | None = None) -> np.ndarray:
+    """Row-decomposed exact NNLS; a row whose pixel is never occupied after the push
+    is all zero (its least-squares optimum under A >= 0)."""
+    X = np.ascontiguousarray(X, dtype=float)
+    Y = np.ascontiguousarray(Y, dtype=float)
+    P = X.shape[1]
+    maxiter = maxiter or 10 * P
+    blocks = np.array_split(np.arange(P), max(1, 8 * workers))
+    A = np.zeros((P, P))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=P, desc="nnls rows", unit="row", leave=False)
+    for _, (rows, out) in map_unordered(_nnls_rows, [(X, Y, b, maxiter) for b in blocks], workers):
+        A[rows] = out
+        if bar is not None:
+            bar.update(len(rows))
+    if bar is not None:
+        bar.close()
+    return A
+
+
+def fit_projected_gradient(
+    X, Y, method: str, max_iter: int = 3000, tol: float = 1e-7, A0=None, progress: bool = False
+) -> tuple[np.ndarray, dict]:
+    """FISTA with adaptive (gradient) restart for ``nnls``, ``rowsum`` or ``colsum``.
+
+    Stops when the relative KKT residual falls below ``tol`` or after ``max_iter``
+    iterations; returns ``(A, info)`` with the iterations run and the final residual."""
+    project = PROJECTIONS[method]
+    Q, B = gram(X, Y)
+    P = Q.shape[0]
+    L = float(np.linalg.eigvalsh(Q)[-1]) or 1.0
+    scale = max(np.abs(B).max(), 1e-12)
+    A = project(np.zeros((P, P)) if A0 is None else np.asarray(A0, dtype=float))
+    Z, t = A.copy(), 1.0
+    residual = np.inf
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=max_iter, desc=f"{method} FISTA", unit="it", leave=False)
+    it = 0
+    for it in range(1, max_iter + 1):
+        G = Z @ Q - B
+        A_new = project(Z - G / L)
+        if it % 10 == 0 or it == max_iter:
+            GA = A_new @ Q - B
+            residual = float(np.abs(A_new - project(A_new - GA)).max() / scale)
+            if bar is not None:
+                bar.update(10)
+                bar.set_postfix(kkt=f"{residual:.1e}")
+            if residual < tol:
+                A = A_new
+                break
+        # Restart the momentum when it points uphill (O'Donoghue and Candes, 2015).
+        if np.vdot(G, A_new - A) > 0:
+            t = 1.0
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        Z = A_new + ((t - 1.0) / t_new) * (A_new - A)
+        A, t = A_new, t_new
+    if bar is not None:
+        bar.close()
+    return A, {"iterations": it, "kkt_residual": residual, "lipschitz": L}
+
+
+def fit(X, Y, method: str, workers: int = 1, progress: bool = False, **kwargs) -> np.ndarray:
+    """Fit ``A`` by one of :data:`METHODS`."""
+    if method not in METHODS:
+        raise ValueError(f"unknown least-squares method {method!r}; choose from {', '.join(METHODS)}")
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    if X.shape != Y.shape or X.ndim != 2:
+        raise ValueError(f"X and Y must be (samples, pixels) arrays of one shape, got {X.shape} and {Y.shape}")
+    if method == "ols":
+        return fit_ols(X, Y)
+    if method == "nnls":
+        return fit_nnls(X, Y, workers=workers, progress=progress, **kwargs)
+    return fit_projected_gradient(X, Y, method, progress=progress, **kwargs)[0]

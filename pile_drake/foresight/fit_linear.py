@@ -1,0 +1,54 @@
+"""Fit a switched-linear model from a push-frame dataset, one matrix per length bin."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..core import lstsq
+from ..core.board import Board
+from ..core.push_frame import push_frame_batch
+from .switched_linear import SwitchedLinearModel
+
+
+def push_frame_pairs(before, after, actions, board: Board) -> tuple[np.ndarray, np.ndarray]:
+    """(X, Y): the before and after images of every pair warped into its own push frame,
+    one row per pair."""
+    return push_frame_batch(before, actions, board), push_frame_batch(after, actions, board)
+
+
+def fit_switched_linear(
+    arrays: dict,
+    lengths,
+    method: str = "nnls",
+    board: Board = Board(),
+    workers: int = 1,
+    progress: bool = True,
+    training_set: str = "",
+) -> SwitchedLinearModel:
+    """One least-squares fit per push-length bin of the pairs in ``arrays`` (the fields of
+    a :class:`~pile_drake.core.dataset.PushDataset`)."""
+    lengths = np.asarray(lengths, dtype=float)
+    n = arrays["before"].shape[-1]
+    bins = np.argmin(np.abs(arrays["action"][:, 3][:, None] - lengths), axis=1)
+    mats, per_bin = [], []
+    started = time.perf_counter()
+    for b in range(len(lengths)):
+        idx = np.flatnonzero(bins == b)
+        if len(idx) == 0:
+            raise ValueError(f"no training pair has a push length near bin {b} ({lengths[b]} m)")
+        X, Y = push_frame_pairs(arrays["before"][idx], arrays["after"][idx], arrays["action"][idx], board)
+        t = time.perf_counter()
+        mats.append(lstsq.fit(X, Y, method, workers=workers, progress=progress))
+        per_bin.append({"bin": b, "length": float(lengths[b]), "pairs": int(len(idx)), "fit_seconds": time.perf_counter() - t})
+        if progress:
+            print(f"  bin {b} (l = {lengths[b]:.2f} m): {len(idx)} pairs, {method} in {per_bin[-1]['fit_seconds']:.1f} s")
+    meta = {
+        "method": method,
+        "training_set": training_set,
+        "training_pairs": int(len(bins)),
+        "bins": per_bin,
+        "fit_seconds": time.perf_counter() - started,
+    }
+    return SwitchedLinearModel(np.stack(mats), lengths, board, n, metadata=meta)

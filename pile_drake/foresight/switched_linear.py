@@ -1,0 +1,212 @@
+"""The switched-linear foresight model: one matrix per push-length bin, in the push frame.
+
+For an action u in length bin i, with push-frame operators ``W`` (= T), ``W'`` (= T^-1)
+and blend mask ``M = W' W 1`` (:mod:`pile_drake.core.push_frame`):
+
+    f(y, u) = M * (W' A_i W y) + (1 - M) * y
+
+This is linear in the image ``y`` for a fixed action, so ``V`` of the prediction is a ratio
+of two linear functionals of ``y``:
+
+    d . f(y, u) = g_u . y,   g_u = W^T A_i^T W'^T (d * M) + d * (1 - M)
+    1 . f(y, u) = h_u . y,   h_u = W^T A_i^T W'^T M       + (1 - M)
+
+and the scores of a whole action grid are ``(G y) / (H y)``: two matrix-vector products
+with ``G`` and ``H`` precomputed once per (action grid, target set). That is
+:class:`CompiledScorer`; :meth:`SwitchedLinearModel.predict` is the direct path.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..core.board import Board, check_resolution
+from ..core.lyapunov import ratio_values
+from ..core.push_frame import PushFrame
+from .base import ForesightModel
+
+FORMAT = "pile_drake.switched_linear/1"
+
+
+class CompiledScorer:
+    """``V(f(y, u))`` for every action of one grid and one Lyapunov function at once."""
+
+    def __init__(self, model: "SwitchedLinearModel", actions: np.ndarray, lyapunov):
+        actions = np.asarray(actions, dtype=float)
+        frames = model.push_frames(actions)
+        d = lyapunov.d
+        P = d.size
+        G = np.empty((len(actions), P))
+        H = np.empty((len(actions), P))
+        bins = model.length_bin(actions[:, 3])
+        for b in np.unique(bins):
+            idx = np.flatnonzero(bins == b)
+            # Back-projected weights W'^T (d * M) and W'^T M of every action in this bin,
+            # as columns; then one dense product with A_b^T for the whole bin.
+            Ud = np.column_stack([frames[i].inverse.T @ (d * frames[i].mask) for i in idx])
+            Um = np.column_stack([frames[i].inverse.T @ frames[i].mask for i in idx])
+            At = model.matrices[b].T.astype(float)
+            Vd, Vm = At @ Ud, At @ Um
+            for k, i in enumerate(idx):
+                f = frames[i]
+                G[i] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
+                H[i] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
+        # One stacked matrix: a single GEMV gives numerators and denominators.
+        self.GH = np.vstack([G, H])
+        self.count = len(actions)
+
+    def scores(self, image) -> np.ndarray:
+        out = self.GH @ np.asarray(image, dtype=float).ravel()
+        return ratio_values(out[: self.count], out[self.count :])
+
+
+class SwitchedLinearModel(ForesightModel):
+    """``matrices[i]`` (P x P, P = N^2) acts in the push frame on pushes of length
+    ``lengths[i]``; an action uses the bin of its nearest length."""
+
+    name = "linear"
+
+    def __init__(self, matrices, lengths, board: Board = Board(), resolution: int | None = None, metadata: dict | None = None):
+        matrices = np.asarray(matrices)
+        if matrices.ndim != 3 or matrices.shape[1] != matrices.shape[2]:
+            raise ValueError(f"matrices must have shape (bins, N^2, N^2), got {matrices.shape}")
+        n = int(round(np.sqrt(matrices.shape[1])))
+        if n * n != matrices.shape[1]:
+            raise ValueError(f"matrix size {matrices.shape[1]} is not the square of an image side")
+        if resolution is not None and check_resolution(resolution) != n:
+            raise ValueError(f"matrices are for {n}x{n} images, not {resolution}x{resolution}")
+        if len(lengths) != len(matrices):
+            raise ValueError(f"{len(matrices)} matrices for {len(lengths)} push lengths")
+        super().__init__(n)
+        self.matrices = matrices.astype(np.float32)
+        self.lengths = np.asarray(lengths, dtype=float)
+        self.board = board
+        self.metadata = dict(metadata or {})
+        self._frames: OrderedDict = OrderedDict()
+        self._scorers: OrderedDict = OrderedDict()
+
+    # -- structure -------------------------------------------------------------------
+    def length_bin(self, lengths) -> np.ndarray:
+        return np.argmin(np.abs(np.asarray(lengths, dtype=float)[..., None] - self.lengths), axis=-1)
+
+    def push_frames(self, actions) -> list[PushFrame]:
+        """Push-frame operators of every action, cached per action grid."""
+        actions = np.ascontiguousarray(actions, dtype=float)
+        key = hashlib.sha1(actions.tobytes()).hexdigest()
+        if key not in self._frames:
+            self._frames[key] = [PushFrame(a, self.board, self.resolution) for a in actions]
+            while len(self._frames) > 4:
+                self._frames.popitem(last=False)
+        return self._frames[key]
+
+    def kernel(self, length_bin: int, row: int, col: int) -> np.ndarray:
+        """The paper's kernel of push-frame pixel (row, col): A[i, j, :, :] as an image."""
+        n = self.resolution
+        return self.matrices[length_bin][row * n + col].reshape(n, n)
+
+    # -- prediction ------------------------------------------------------------------
+    def predict(self, images, actions):
+        images, actions = self._broadcast(images, actions)
+        n = self.resolution
+        out = np.empty((len(actions), n, n), np.float32)
+        bins = self.length_bin(actions[:, 3])
+        for i, (a, b) in enumerate(zip(actions, bins)):
+            f = PushFrame(a, self.board, n)
+            y = images[i].astype(float).ravel()
+            pred = f.inverse @ (self.matrices[b] @ (f.forward @ y))
+            out[i] = (f.mask * pred + (1.0 - f.mask) * y).reshape(n, n)
+        return out
+
+    def compile(self, actions, lyapunov) -> CompiledScorer:
+        """The compiled scorer for this grid and Lyapunov function (cached)."""
+        actions = np.ascontiguousarray(actions, dtype=float)
+        key = (hashlib.sha1(actions.tobytes()).hexdigest(), hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest())
+        if key not in self._scorers:
+            self._scorers[key] = CompiledScorer(self, actions, lyapunov)
+            while len(self._scorers) > 4:
+                self._scorers.popitem(last=False)
+        return self._scorers[key]
+
+    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+        if lyapunov.resolution != self.resolution:
+            raise ValueError(f"model is {self.resolution}x{self.resolution}, Lyapunov function {lyapunov.resolution}")
+        return self.compile(actions, lyapunov).scores(image)
+
+    # -- files -----------------------------------------------------------------------
+    def save(self, path) -> tuple[Path, Path]:
+        """Write ``path`` (.npz, no pickles) and its metadata sidecar ``path`` .json.
+        Each bin is stored sparse (CSR) when that is smaller than dense."""
+        path = Path(path).with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {"lengths": self.lengths, "board_side": np.array(self.board.side)}
+        storage = []
+        for b, A in enumerate(self.matrices):
+            S = sp.csr_matrix(A)
+            if S.data.nbytes + S.indices.nbytes + S.indptr.nbytes < A.nbytes:
+                arrays[f"A{b}_data"], arrays[f"A{b}_indices"], arrays[f"A{b}_indptr"] = S.data, S.indices.astype(np.int32), S.indptr.astype(np.int64)
+                storage.append("csr")
+            else:
+                arrays[f"A{b}"] = A
+                storage.append("dense")
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(path)
+        meta = {
+            **self.metadata,
+            "format": FORMAT,
+            "model": "switched-linear",
+            "resolution": self.resolution,
+            "board_side": self.board.side,
+            "push_lengths": [float(v) for v in self.lengths],
+            "storage": storage,
+            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        }
+        sidecar = path.with_suffix(".json")
+        sidecar.write_text(json.dumps(meta, indent=2))
+        return path, sidecar
+
+    @staticmethod
+    def load(path, resolution: int | None = None, board: Board | None = None) -> "SwitchedLinearModel":
+        """Load a model; a missing, truncated or corrupt file, or one of another
+        resolution or board size than asked for, raises with the reason."""
+        path = Path(path).with_suffix(".npz")
+        sidecar = path.with_suffix(".json")
+        if not path.is_file():
+            raise FileNotFoundError(f"switched-linear model {str(path)!r} does not exist")
+        if not sidecar.is_file():
+            raise FileNotFoundError(f"metadata sidecar {str(sidecar)!r} of the model is missing")
+        try:
+            meta = json.loads(sidecar.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"metadata sidecar {str(sidecar)!r} is not valid JSON: {err}") from None
+        if meta.get("format") != FORMAT:
+            raise ValueError(f"{str(path)!r} is not a {FORMAT} model (format {meta.get('format')!r})")
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if digest != meta.get("sha256"):
+            raise ValueError(f"model file {str(path)!r} is truncated or corrupt (checksum does not match its sidecar)")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                lengths = z["lengths"]
+                side = float(z["board_side"])
+                n = int(meta["resolution"])
+                mats = []
+                for b, kind in enumerate(meta["storage"]):
+                    if kind == "csr":
+                        S = sp.csr_matrix((z[f"A{b}_data"], z[f"A{b}_indices"], z[f"A{b}_indptr"]), shape=(n * n, n * n))
+                        mats.append(S.toarray())
+                    else:
+                        mats.append(z[f"A{b}"])
+        except (zipfile.BadZipFile, KeyError, ValueError, OSError) as err:
+            raise ValueError(f"model file {str(path)!r} is truncated or corrupt: {err}") from None
+        if resolution is not None and n != resolution:
+            raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
+        if board is not None and abs(side - board.side) > 1e-9:
+            raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
+        return SwitchedLinearModel(np.stack(mats), lengths, Board(side), n, metadata=meta)
