@@ -1,14 +1,17 @@
-"""The oracle's closed loop on several seeds: the foundation issue's acceptance table.
+"""Closed loop of one model on several seeds: the acceptance tables of issues 2 and 3.
 
     python benchmarks/oracle_closed_loop.py [--seeds 0-4] [--carrots 100] [--pushes 30] [--target square] [--workers 2]
 
 Prints, per seed, V_true initial and final, their ratio, coverage and wall time, and
 writes the runs to --json if given. Acceptance (issue 2): final V_true <= 20% of
-initial on every seed 0-4 with 100 carrots, the square target and 30 pushes.
+initial on every seed 0-4 with 100 carrots, the square target and 30 pushes. Issue 3:
+the same with ``--model linear`` on 9 of 10 seeds, and on 4 of 5 seeds for an L or ring
+target within 50 pushes. The control time per step is the median over the run's steps.
 """
 
 import argparse
 import json
+import statistics
 from concurrent.futures import ProcessPoolExecutor
 
 from pile_drake.closed_loop import run_closed_loop
@@ -43,11 +46,12 @@ def main():
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_one, jobs))
     print(f"{args.model}, {args.carrots} carrots, target {args.target}, {args.pushes} pushes")
-    print(f"{'seed':>4} {'V_true0 (m)':>11} {'V_true30 (m)':>12} {'ratio':>6} {'coverage':>13} {'wall (s)':>8} {'ctrl/step (s)':>13}")
+    final = f"V_true{args.pushes} (m)"
+    print(f"{'seed':>4} {'V_true0 (m)':>11} {final:>12} {'ratio':>6} {'coverage':>13} {'wall (s)':>8} {'ctrl/step (s)':>13}")
     ok = 0
     for r in results:
         v0, v1 = r["initial"]["V_true"], r["final"]["V_true"]
-        ctrl = sum(s["control_seconds"] for s in r["steps"]) / max(1, len(r["steps"]))
+        ctrl = statistics.median(s["control_seconds"] for s in r["steps"]) if r["steps"] else 0.0
         ok += v1 <= 0.2 * v0
         print(f"{r['seed']:>4} {v0:>11.4f} {v1:>12.4f} {v1 / v0:>6.3f} {r['initial']['coverage']:>5.2f} -> {r['final']['coverage']:.2f} "
               f"{r['wall_seconds']:>8.1f} {ctrl:>13.2f}")

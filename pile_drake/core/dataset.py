@@ -56,7 +56,7 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
         if found != wanted:
             diff = sorted(k for k in set(found) | set(wanted) if found.get(k) != wanted.get(k))
             raise ValueError(
-                f"{path} holds a collection with a different configuration ({', '.join(diff)} differ); "
+                f"{path} holds a collection with a different configuration ({', '.join(diff)} {'differs' if len(diff) == 1 else 'differ'}); "
                 "use the same arguments to resume it, or another --out"
             )
         return group

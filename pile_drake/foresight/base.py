@@ -31,6 +31,10 @@ class ForesightModel(ABC):
     def __init__(self, resolution: int = 32):
         self.resolution = check_resolution(resolution)
 
+    def prepare(self, actions, lyapunov) -> None:
+        """Precompute whatever depends only on the action grid and the target set, so
+        control steps pay only for scoring (called once when a controller is built)."""
+
     @abstractmethod
     def predict(self, images: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Predicted images (A, N, N) after each action; ``images`` is one (N, N) image

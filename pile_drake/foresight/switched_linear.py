@@ -1,19 +1,25 @@
 """The switched-linear foresight model: one matrix per push-length bin, in the push frame.
 
 For an action u in length bin i, with push-frame operators ``W`` (= T), ``W'`` (= T^-1)
-and blend mask ``M = W' W 1`` (:mod:`pile_drake.core.push_frame`):
+and blend mask ``M = W' W 1`` (:mod:`pile_drake.core.push_frame`), two blends are offered:
 
-    f(y, u) = M * (W' A_i W y) + (1 - M) * y
+- ``paper``: ``f(y, u) = M * (W' A_i W y) + (1 - M) * y``, the paper's formula;
+- ``residual`` (the default): ``f(y, u) = y + M * W' (A_i - I) W y``: the push-frame
+  *change* is mapped back and added to the image. With ``A_i = I`` it returns ``y``
+  exactly, whereas the paper's blend replaces every masked pixel by its bilinear round
+  trip ``W' W y``, a blur that alone costs more test error than predicting no change
+  (docs/decisions.md has the numbers). The matrices are fitted the same way for both.
 
-This is linear in the image ``y`` for a fixed action, so ``V`` of the prediction is a ratio
-of two linear functionals of ``y``:
+Both are linear in the image ``y`` for a fixed action, so ``V`` of the prediction is a
+ratio of two linear functionals of ``y``. With ``u_d = W'^T (d * M)``, ``u_1 = W'^T M``:
 
-    d . f(y, u) = g_u . y,   g_u = W^T A_i^T W'^T (d * M) + d * (1 - M)
-    1 . f(y, u) = h_u . y,   h_u = W^T A_i^T W'^T M       + (1 - M)
+    paper:     g_u = W^T A_i^T u_d + d * (1 - M),     h_u = W^T A_i^T u_1 + (1 - M)
+    residual:  g_u = d + W^T (A_i^T u_d - u_d),       h_u = 1 + W^T (A_i^T u_1 - u_1)
 
-and the scores of a whole action grid are ``(G y) / (H y)``: two matrix-vector products
-with ``G`` and ``H`` precomputed once per (action grid, target set). That is
-:class:`CompiledScorer`; :meth:`SwitchedLinearModel.predict` is the direct path.
+with ``d . f(y, u) = g_u . y`` and ``1 . f(y, u) = h_u . y``: the scores of a whole action
+grid are ``(G y) / (H y)``, two matrix-vector products with ``G`` and ``H`` precomputed
+once per (action grid, target set). That is :class:`CompiledScorer`;
+:meth:`SwitchedLinearModel.predict` is the direct path.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from ..core.push_frame import PushFrame
 from .base import ForesightModel
 
 FORMAT = "pile_drake.switched_linear/1"
+BLENDS = ("residual", "paper")
 
 
 class CompiledScorer:
@@ -56,8 +63,12 @@ class CompiledScorer:
             Vd, Vm = At @ Ud, At @ Um
             for k, i in enumerate(idx):
                 f = frames[i]
-                G[i] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
-                H[i] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
+                if model.blend == "paper":
+                    G[i] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
+                    H[i] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
+                else:
+                    G[i] = d + f.forward.T @ (Vd[:, k] - Ud[:, k])
+                    H[i] = 1.0 + f.forward.T @ (Vm[:, k] - Um[:, k])
         # One stacked matrix: a single GEMV gives numerators and denominators.
         self.GH = np.vstack([G, H])
         self.count = len(actions)
@@ -73,7 +84,15 @@ class SwitchedLinearModel(ForesightModel):
 
     name = "linear"
 
-    def __init__(self, matrices, lengths, board: Board = Board(), resolution: int | None = None, metadata: dict | None = None):
+    def __init__(
+        self,
+        matrices,
+        lengths,
+        board: Board = Board(),
+        resolution: int | None = None,
+        metadata: dict | None = None,
+        blend: str = "residual",
+    ):
         matrices = np.asarray(matrices)
         if matrices.ndim != 3 or matrices.shape[1] != matrices.shape[2]:
             raise ValueError(f"matrices must have shape (bins, N^2, N^2), got {matrices.shape}")
@@ -84,7 +103,10 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"matrices are for {n}x{n} images, not {resolution}x{resolution}")
         if len(lengths) != len(matrices):
             raise ValueError(f"{len(matrices)} matrices for {len(lengths)} push lengths")
+        if blend not in BLENDS:
+            raise ValueError(f"blend must be one of {', '.join(BLENDS)}, got {blend!r}")
         super().__init__(n)
+        self.blend = blend
         self.matrices = matrices.astype(np.float32)
         self.lengths = np.asarray(lengths, dtype=float)
         self.board = board
@@ -120,8 +142,12 @@ class SwitchedLinearModel(ForesightModel):
         for i, (a, b) in enumerate(zip(actions, bins)):
             f = PushFrame(a, self.board, n)
             y = images[i].astype(float).ravel()
-            pred = f.inverse @ (self.matrices[b] @ (f.forward @ y))
-            out[i] = (f.mask * pred + (1.0 - f.mask) * y).reshape(n, n)
+            z = f.forward @ y
+            if self.blend == "paper":
+                pred = f.mask * (f.inverse @ (self.matrices[b] @ z)) + (1.0 - f.mask) * y
+            else:
+                pred = y + f.mask * (f.inverse @ (self.matrices[b] @ z - z))
+            out[i] = pred.reshape(n, n)
         return out
 
     def compile(self, actions, lyapunov) -> CompiledScorer:
@@ -133,6 +159,9 @@ class SwitchedLinearModel(ForesightModel):
             while len(self._scorers) > 4:
                 self._scorers.popitem(last=False)
         return self._scorers[key]
+
+    def prepare(self, actions, lyapunov) -> None:
+        self.compile(actions, lyapunov)
 
     def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
         if lyapunov.resolution != self.resolution:
@@ -165,6 +194,7 @@ class SwitchedLinearModel(ForesightModel):
             "resolution": self.resolution,
             "board_side": self.board.side,
             "push_lengths": [float(v) for v in self.lengths],
+            "blend": self.blend,
             "storage": storage,
             "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         }
@@ -173,9 +203,10 @@ class SwitchedLinearModel(ForesightModel):
         return path, sidecar
 
     @staticmethod
-    def load(path, resolution: int | None = None, board: Board | None = None) -> "SwitchedLinearModel":
+    def load(path, resolution: int | None = None, board: Board | None = None, blend: str | None = None) -> "SwitchedLinearModel":
         """Load a model; a missing, truncated or corrupt file, or one of another
-        resolution or board size than asked for, raises with the reason."""
+        resolution or board size than asked for, raises with the reason. ``blend``
+        overrides the blend recorded in the metadata."""
         path = Path(path).with_suffix(".npz")
         sidecar = path.with_suffix(".json")
         if not path.is_file():
@@ -209,4 +240,4 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
         if board is not None and abs(side - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
-        return SwitchedLinearModel(np.stack(mats), lengths, Board(side), n, metadata=meta)
+        return SwitchedLinearModel(np.stack(mats), lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual"))

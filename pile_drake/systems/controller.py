@@ -36,6 +36,8 @@ class LyapunovGreedyController(LeafSystem):
             raise ValueError(
                 f"model resolution {model.resolution} differs from the Lyapunov function's {lyapunov.resolution}"
             )
+        if hasattr(model, "prepare"):
+            model.prepare(self.actions, lyapunov)
         n = lyapunov.resolution
         initial = np.zeros(8)
         initial[_ACTION] = self.actions[0]

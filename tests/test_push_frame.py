@@ -1,0 +1,70 @@
+import cv2
+import numpy as np
+import pytest
+
+from pile_drake.core.board import Board
+from pile_drake.core.push_frame import PushFrame, push_frame_origin
+
+BOARD = Board(0.5)
+N = 32
+
+
+def smooth_blob(n=N, cx=0.0, cy=0.0, sigma=0.04):
+    x, y = BOARD.pixel_centers(n)
+    return np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * sigma**2))
+
+
+def test_push_frame_puts_the_push_in_the_middle_heading_plus_x():
+    # A blob at the push rectangle's centre lands on the image centre.
+    action = [0.1, -0.05, np.pi / 2, 0.1]
+    c, _ = push_frame_origin(action)
+    assert np.allclose(c, [0.1, 0.0])
+    img = smooth_blob(cx=c[0], cy=c[1], sigma=0.02)
+    z = PushFrame(action, BOARD, N).to_push_frame(img)
+    r, col = np.unravel_index(np.argmax(z), z.shape)
+    assert abs(r - 15.5) <= 1 and abs(col - 15.5) <= 1
+    # A blob ahead of the push (+y in B for theta = pi/2) appears at +column.
+    ahead = smooth_blob(cx=c[0], cy=c[1] + 0.1, sigma=0.02)
+    z = PushFrame(action, BOARD, N).to_push_frame(ahead)
+    r, col = np.unravel_index(np.argmax(z), z.shape)
+    assert abs(r - 15.5) <= 1 and col >= 21
+
+
+def test_round_trip_away_from_the_border():
+    action = [0.03, 0.02, 0.7, 0.08]
+    f = PushFrame(action, BOARD, N)
+    img = smooth_blob(cx=0.04, cy=0.03, sigma=0.06)
+    back = f.from_push_frame(f.to_push_frame(img))
+    interior = f.mask.reshape(N, N) > 0.999
+    assert interior.sum() > 400
+    assert np.max(np.abs(back - img)[interior]) < 0.05  # bilinear twice: a small blur
+
+
+def test_mass_is_conserved_by_a_rotation_about_the_centre():
+    f = PushFrame([0.0, 0.0, 1.1, 1e-9], BOARD, N)  # rectangle centre at the board centre
+    img = smooth_blob(sigma=0.05)
+    assert f.to_push_frame(img).sum() == pytest.approx(img.sum(), rel=2e-3)
+
+
+def test_agrees_with_cv2_warp_affine():
+    action = [-0.06, 0.04, 0.9, 0.12]
+    f = PushFrame(action, BOARD, N)
+    img = smooth_blob(cx=-0.02, cy=0.05, sigma=0.05).astype(np.float32)
+    # The same map in cv2's index coordinates (pixel centres at integers), found from
+    # three push-frame pixel centres and where the operator samples them.
+    c, theta = push_frame_origin(action)
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    q_idx = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    q_board = BOARD.to_board(q_idx + 0.5, N)
+    p_idx = BOARD.to_pixel(q_board @ R.T + c, N) - 0.5
+    M = cv2.getAffineTransform(q_idx.astype(np.float32), p_idx.astype(np.float32))
+    ref = cv2.warpAffine(img, M, (N, N), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    ours = f.to_push_frame(img)
+    assert np.max(np.abs(ours - ref)) < 0.02  # cv2 quantises its weights to 1/32
+
+
+def test_operators_are_sparse_and_mask_is_one_inside():
+    f = PushFrame([0.0, 0.0, 0.3, 0.1], BOARD, N)
+    assert f.forward.nnz <= 4 * N * N and f.inverse.nnz <= 4 * N * N
+    assert f.mask.max() <= 1 + 1e-9 and np.isclose(f.mask.reshape(N, N)[16, 16], 1.0)

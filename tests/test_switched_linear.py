@@ -1,0 +1,120 @@
+import json
+
+import numpy as np
+import pytest
+
+from pile_drake.core.actions import ActionGridSpec
+from pile_drake.core.board import Board
+from pile_drake.core.lyapunov import LyapunovFunction
+from pile_drake.core.targets import make_target
+from pile_drake.foresight.switched_linear import SwitchedLinearModel
+
+BOARD = Board()
+N = 16
+LENGTHS = [0.05, 0.1]
+
+
+def shift_matrix(n, k):
+    """Moves every push-frame pixel k columns towards +x (the push direction)."""
+    A = np.zeros((n * n, n * n))
+    for r in range(n):
+        for c in range(n):
+            A[r * n + min(c + k, n - 1), r * n + c] = 1.0
+    return A
+
+
+@pytest.fixture(scope="module")
+def image():
+    rng = np.random.default_rng(0)
+    return (rng.uniform(size=(N, N)) * (rng.uniform(size=(N, N)) < 0.3)).astype(np.float32)
+
+
+def test_identity_matrices_predict_no_change(image):
+    model = SwitchedLinearModel(np.stack([np.eye(N * N)] * 2), LENGTHS, BOARD)
+    acts = np.array([[0.0, 0.0, 0.4, 0.05], [0.1, -0.1, 2.0, 0.1]])
+    assert np.allclose(model.predict(image, acts), image[None], atol=1e-6)
+    paper = SwitchedLinearModel(np.stack([np.eye(N * N)] * 2), LENGTHS, BOARD, blend="paper")
+    assert not np.allclose(paper.predict(image, acts), image[None], atol=1e-3)  # the round-trip blur
+
+
+def test_a_shift_matrix_moves_mass_along_the_push():
+    model = SwitchedLinearModel(np.stack([shift_matrix(N, 3)] * 2), LENGTHS, BOARD)
+    img = np.zeros((N, N), np.float32)
+    img[8, 5] = 1.0  # left of centre
+    pred = model.predict(img, np.array([[-0.1, 0.0, 0.0, 0.1]]))[0]  # push towards +x
+    cols = np.arange(N)
+    assert (pred.sum(axis=0) * cols).sum() / pred.sum() > 7.0
+
+
+@pytest.mark.parametrize("blend", ["residual", "paper"])
+def test_compiled_scores_equal_the_naive_path(image, blend):
+    rng = np.random.default_rng(1)
+    mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.01)
+    model = SwitchedLinearModel(mats + np.eye(N * N), LENGTHS, BOARD, blend=blend)
+    lyap = LyapunovFunction(make_target("circle", BOARD), N)
+    actions = ActionGridSpec(positions=3, headings=4, lengths=LENGTHS).build(BOARD)
+    compiled = model.lyapunov_values(image, actions, lyap)
+    naive = lyap.values(model.predict(image, actions))
+    np.testing.assert_allclose(compiled, naive, rtol=1e-6)  # predict() returns float32 images
+
+
+def test_save_and_load(tmp_path, image):
+    rng = np.random.default_rng(2)
+    mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.02)
+    model = SwitchedLinearModel(mats, LENGTHS, BOARD, metadata={"method": "nnls"})
+    npz, sidecar = model.save(tmp_path / "m")
+    meta = json.loads(sidecar.read_text())
+    assert meta["storage"] == ["csr", "csr"] and meta["resolution"] == N and meta["method"] == "nnls"
+    loaded = SwitchedLinearModel.load(tmp_path / "m.npz", resolution=N, board=BOARD)
+    assert np.array_equal(loaded.matrices, model.matrices) and loaded.blend == "residual"
+    acts = np.array([[0.0, 0.0, 1.0, 0.1]])
+    assert np.array_equal(loaded.predict(image, acts), model.predict(image, acts))
+
+
+def test_load_errors(tmp_path):
+    model = SwitchedLinearModel(np.stack([np.eye(N * N)] * 2), LENGTHS, BOARD)
+    npz, sidecar = model.save(tmp_path / "m")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        SwitchedLinearModel.load(tmp_path / "nope.npz")
+    with pytest.raises(ValueError, match="16x16 images, but the loop uses 32x32"):
+        SwitchedLinearModel.load(npz, resolution=32)
+    with pytest.raises(ValueError, match="0.5 m board, but the board is 0.6 m"):
+        SwitchedLinearModel.load(npz, board=Board(0.6))
+    data = npz.read_bytes()
+    npz.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="truncated or corrupt"):
+        SwitchedLinearModel.load(npz)
+    sidecar.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        SwitchedLinearModel.load(npz)
+    sidecar.unlink()
+    with pytest.raises(FileNotFoundError, match="sidecar"):
+        SwitchedLinearModel.load(npz)
+
+
+def test_bad_construction():
+    with pytest.raises(ValueError, match="square of an image side"):
+        SwitchedLinearModel(np.zeros((1, 10, 10)), [0.1])
+    with pytest.raises(ValueError, match="2 matrices for 1 push lengths"):
+        SwitchedLinearModel(np.zeros((2, 16, 16)), [0.1])
+    with pytest.raises(ValueError, match="blend"):
+        SwitchedLinearModel(np.zeros((1, 16, 16)), [0.1], blend="soft")
+
+
+def test_shipped_model_loads_and_beats_identity_on_a_push():
+    from pile_drake.core.pile import PileParams, PilePhysics
+    from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+    from pile_drake.core.raster import PileRasterizer
+    from pile_drake.foresight.registry import shipped_model_path
+
+    model = SwitchedLinearModel.load(shipped_model_path("linear"), resolution=32, board=BOARD)
+    assert model.metadata["method"] == "nnls" and len(model.lengths) == 5
+    physics, state = PilePhysics.random(PileParams(count=150), 5)
+    raster = PileRasterizer(physics.shapes, BOARD, 32)
+    errs = {"linear": [], "identity": []}
+    for action in ([-0.2, 0.0, 0.0, 0.2], [0.0, 0.2, -np.pi / 2, 0.16], [0.1, -0.1, 2.3, 0.12]):
+        before = raster.render(physics.carrot_poses(state))
+        after = raster.render(physics.carrot_poses(simulate_cycle(physics, state, action, PushCycle())))
+        errs["linear"].append(np.linalg.norm(after - model.predict(before, np.array([action]))[0]))
+        errs["identity"].append(np.linalg.norm(after - before))
+    assert np.mean(errs["linear"]) < np.mean(errs["identity"])
