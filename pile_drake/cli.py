@@ -63,13 +63,13 @@ def cmd_run(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """The main job: the closed loop with the best shipped model, figures written."""
+    """The main job: the closed loop with the shipped switched-linear model, figures written."""
     from .closed_loop import run_closed_loop, summary_line
     from .core.targets import make_target
     from .figures import save_descent_plot, save_image_sequence
     from .scenario import ClosedLoopScenario
 
-    scenario = ClosedLoopScenario(seed=args.seed, pushes=args.pushes, model="oracle")
+    scenario = ClosedLoopScenario(seed=args.seed, pushes=args.pushes, model=args.model, target=args.target)
     scenario.pile.count = args.carrots
     scenario.validate()
     out = Path(args.out)
@@ -77,7 +77,7 @@ def cmd_demo(args) -> int:
           f"{scenario.pushes} pushes; writing {out}/")
     run = run_closed_loop(scenario, progress=True, record_images=True)
     _write_json(out / "run.json", run.result)
-    mask = make_target(scenario.target, scenario.pile.board).mask(scenario.resolution)
+    mask = make_target(scenario.target, scenario.pile.board, scenario.target_scale).mask(scenario.resolution)
     save_image_sequence(run.images, out / "sequence.png", mask, every=max(1, scenario.pushes // 15),
                         title=summary_line(run.result))
     save_descent_plot([run.result], out / "descent.png")
@@ -251,6 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--carrots", type=int, default=100)
     demo.add_argument("--pushes", type=int, default=30)
+    demo.add_argument("--model", default="linear", help="foresight model (default: the shipped switched-linear one)")
+    demo.add_argument("--target", default="square")
     demo.set_defaults(func=cmd_demo)
     return parser
 

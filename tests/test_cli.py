@@ -23,3 +23,44 @@ def test_bad_input_is_a_clear_error(tmp_path, capsys):
     assert main(["run", "--norm", "3", "--pushes", "1", "--no-progress"]) == 2
     assert "norm" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_collect_fit_evaluate_inspect_and_run_linear(tmp_path, capsys):
+    push, test = tmp_path / "push.zarr", tmp_path / "test.zarr"
+    assert main(["collect", "--kind", "push-frame", "--samples", "20", "--seed", "0", "--out", str(push),
+                 "--resolution", "8", "--chunk", "10", "--carrots", "30-60", "--no-progress"]) == 0
+    assert main(["collect", "--kind", "random", "--samples", "10", "--seed", "1", "--out", str(test),
+                 "--resolution", "8", "--chunk", "10", "--no-progress"]) == 0
+    model = tmp_path / "m"
+    assert main(["fit", "--data", str(push), "--method", "nnls", "--out", str(model), "--test", str(test),
+                 "--no-progress"]) == 0
+    meta = json.loads((tmp_path / "m.json").read_text())
+    assert meta["test"]["n"] == 10 and meta["method"] == "nnls"
+    out = tmp_path / "pred.json"
+    # an 8x8 model cannot be used by the 32x32 default loop, but evaluates on 8x8 data
+    import os
+
+    os.environ["PILE_DRAKE_MODELS"] = str(tmp_path)
+    try:
+        (tmp_path / "m.npz").rename(tmp_path / "linear_nnls_32.npz")
+        (tmp_path / "m.json").rename(tmp_path / "linear_nnls_32.json")
+        assert main(["evaluate", "prediction", "--models", "identity,linear", "--test", str(test), "--json", str(out)]) == 0
+        r = json.loads(out.read_text())
+        assert r["n"] == 10 and set(r["models"]) == {"identity", "linear"}
+        assert set(r["models"]["linear"]) == {"mean_frobenius", "std_frobenius"}
+        assert main(["inspect", "kernels", "--out", str(tmp_path / "k"), "--bin", "2"]) == 0
+        assert (tmp_path / "k" / "kernels_l0.12.png").stat().st_size > 1000
+        assert main(["run", "--model", "linear", "--pushes", "1", "--no-progress"]) == 2
+        assert "8x8 images, but the loop uses 32x32" in capsys.readouterr().err
+    finally:
+        del os.environ["PILE_DRAKE_MODELS"]
+    assert main(["evaluate", "prediction", "--models", "oracle", "--test", str(test)]) == 2
+
+
+def test_run_with_the_shipped_linear_model(tmp_path):
+    out = tmp_path / "lin.json"
+    assert main(["run", "--model", "linear", "--carrots", "50", "--pushes", "3", "--json", str(out), "--no-progress"]) == 0
+    r = json.loads(out.read_text())
+    assert r["model"] == "linear" and len(r["steps"]) == 3
+    assert r["final"]["V_true"] < r["initial"]["V_true"]
+    assert all(s["control_seconds"] >= 0 for s in r["steps"])

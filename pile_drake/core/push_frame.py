@@ -10,6 +10,12 @@ Sampling is bilinear with zero padding, so ``T(I) = W vec(I)`` for a sparse matr
 with at most four entries per row; ``T^-1`` is the same construction the other way, and
 the blend mask of the paper is ``M = T^-1(T(1))``. Everything the switched-linear model
 does to an image is then a product of sparse and dense matrices: linear in the image.
+
+:attr:`PushFrame.splat` is the mass-conserving way back: each push-frame pixel *sends*
+its value to the board pixels around ``c + R q`` (bilinear splatting), and a position past
+the rim is clamped onto the edge pixels, because the rim walls keep carrots on the board.
+Sampling back instead (``T^-1``) drops whatever a prediction moves past the rim, and a
+model would then look as if it could push carrots off the board to lower ``V``.
 """
 
 from __future__ import annotations
@@ -26,18 +32,39 @@ def push_frame_origin(action) -> tuple[np.ndarray, float]:
     return np.array([x, y]) + 0.5 * length * np.array([np.cos(theta), np.sin(theta)]), theta
 
 
-def _bilinear(colrow: np.ndarray, n: int) -> sp.csr_matrix:
-    """Rows: output pixels; columns: source pixels; bilinear weights at continuous pixel
-    coordinates ``colrow`` (P, 2) (pixel (r, c) has its centre at (c + 0.5, r + 0.5))."""
+def _bilinear_weights(colrow: np.ndarray, n: int):
+    """The four (row, col, weight) neighbours of continuous pixel coordinates."""
     u = colrow[:, 0] - 0.5
     v = colrow[:, 1] - 0.5
     c0 = np.floor(u).astype(np.int64)
     r0 = np.floor(v).astype(np.int64)
     fu, fv = u - c0, v - r0
+    for dr, dc, w in ((0, 0, (1 - fu) * (1 - fv)), (0, 1, fu * (1 - fv)), (1, 0, (1 - fu) * fv), (1, 1, fu * fv)):
+        yield r0 + dr, c0 + dc, w
+
+
+def _splat(colrow: np.ndarray, n: int) -> sp.csr_matrix:
+    """Rows: board pixels; columns: source points (push-frame pixels). Each source point
+    spreads weight 1 bilinearly around its position, clamped onto the board."""
+    clamped = np.clip(colrow, 0.5, n - 0.5)
+    src = np.arange(len(colrow))
+    rows, cols, vals = [], [], []
+    for rr, cc, w in _bilinear_weights(clamped, n):
+        ok = w > 0
+        rows.append(np.clip(rr[ok], 0, n - 1) * n + np.clip(cc[ok], 0, n - 1))
+        cols.append(src[ok])
+        vals.append(w[ok])
+    return sp.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n, len(colrow))
+    )
+
+
+def _bilinear(colrow: np.ndarray, n: int) -> sp.csr_matrix:
+    """Rows: output pixels; columns: source pixels; bilinear weights at continuous pixel
+    coordinates ``colrow`` (P, 2) (pixel (r, c) has its centre at (c + 0.5, r + 0.5))."""
     rows, cols, vals = [], [], []
     out = np.arange(len(colrow))
-    for dr, dc, w in ((0, 0, (1 - fu) * (1 - fv)), (0, 1, fu * (1 - fv)), (1, 0, (1 - fu) * fv), (1, 1, fu * fv)):
-        rr, cc = r0 + dr, c0 + dc
+    for rr, cc, w in _bilinear_weights(colrow, n):
         ok = (rr >= 0) & (rr < n) & (cc >= 0) & (cc < n) & (w > 0)
         rows.append(out[ok])
         cols.append(rr[ok] * n + cc[ok])
@@ -58,7 +85,10 @@ class PushFrame:
         x, y = board.pixel_centers(n)
         grid = np.stack([x.ravel(), y.ravel()], axis=1)
         # T: push-frame pixel q samples the board image at c + R q.
-        self.forward = _bilinear(board.to_pixel(grid @ R.T + c, n), n)
+        sources = board.to_pixel(grid @ R.T + c, n)
+        self.forward = _bilinear(sources, n)
+        # The way back for mass: push-frame pixel q splats onto the board around c + R q.
+        self.splat = _splat(sources, n)
         # T^-1: board pixel p samples the push-frame image at R^T (p - c).
         self.inverse = _bilinear(board.to_pixel((grid - c) @ R, n), n)
         ones = np.ones(n * n)

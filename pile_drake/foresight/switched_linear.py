@@ -4,14 +4,17 @@ For an action u in length bin i, with push-frame operators ``W`` (= T), ``W'`` (
 and blend mask ``M = W' W 1`` (:mod:`pile_drake.core.push_frame`), two blends are offered:
 
 - ``paper``: ``f(y, u) = M * (W' A_i W y) + (1 - M) * y``, the paper's formula;
-- ``residual`` (the default): ``f(y, u) = y + M * W' (A_i - I) W y``: the push-frame
-  *change* is mapped back and added to the image. With ``A_i = I`` it returns ``y``
-  exactly, whereas the paper's blend replaces every masked pixel by its bilinear round
-  trip ``W' W y``, a blur that alone costs more test error than predicting no change
-  (docs/decisions.md has the numbers). The matrices are fitted the same way for both.
+- ``residual`` (the default): ``f(y, u) = y + S (A_i - I) W y``: the push-frame *change*
+  is splatted back (``S``, mass-conserving, clamped at the rim) and added to the image.
+  With ``A_i = I`` it returns ``y`` exactly, whereas the paper's blend replaces every
+  masked pixel by its bilinear round trip ``W' W y``, a blur that alone costs more test
+  error than predicting no change; and mass a push moves past the rim stays on the board,
+  as the rim walls keep it (docs/decisions.md has the numbers). The matrices are fitted
+  the same way for both blends.
 
 Both are linear in the image ``y`` for a fixed action, so ``V`` of the prediction is a
-ratio of two linear functionals of ``y``. With ``u_d = W'^T (d * M)``, ``u_1 = W'^T M``:
+ratio of two linear functionals of ``y``. With ``u_d = W'^T (d * M)``, ``u_1 = W'^T M``
+for the paper's blend and ``u_d = S^T d``, ``u_1 = S^T 1`` for the residual one:
 
     paper:     g_u = W^T A_i^T u_d + d * (1 - M),     h_u = W^T A_i^T u_1 + (1 - M)
     residual:  g_u = d + W^T (A_i^T u_d - u_d),       h_u = 1 + W^T (A_i^T u_1 - u_1)
@@ -55,10 +58,14 @@ class CompiledScorer:
         bins = model.length_bin(actions[:, 3])
         for b in np.unique(bins):
             idx = np.flatnonzero(bins == b)
-            # Back-projected weights W'^T (d * M) and W'^T M of every action in this bin,
-            # as columns; then one dense product with A_b^T for the whole bin.
-            Ud = np.column_stack([frames[i].inverse.T @ (d * frames[i].mask) for i in idx])
-            Um = np.column_stack([frames[i].inverse.T @ frames[i].mask for i in idx])
+            # Back-projected weights u_d and u_1 of every action in this bin, as columns;
+            # then one dense product with A_b^T for the whole bin.
+            if model.blend == "paper":
+                Ud = np.column_stack([frames[i].inverse.T @ (d * frames[i].mask) for i in idx])
+                Um = np.column_stack([frames[i].inverse.T @ frames[i].mask for i in idx])
+            else:
+                Ud = np.column_stack([frames[i].splat.T @ d for i in idx])
+                Um = np.column_stack([np.asarray(frames[i].splat.sum(axis=0)).ravel() for i in idx])
             At = model.matrices[b].T.astype(float)
             Vd, Vm = At @ Ud, At @ Um
             for k, i in enumerate(idx):
@@ -146,7 +153,7 @@ class SwitchedLinearModel(ForesightModel):
             if self.blend == "paper":
                 pred = f.mask * (f.inverse @ (self.matrices[b] @ z)) + (1.0 - f.mask) * y
             else:
-                pred = y + f.mask * (f.inverse @ (self.matrices[b] @ z - z))
+                pred = y + f.splat @ (self.matrices[b] @ z - z)
             out[i] = pred.reshape(n, n)
         return out
 

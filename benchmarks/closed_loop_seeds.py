@@ -1,6 +1,6 @@
 """Closed loop of one model on several seeds: the acceptance tables of issues 2 and 3.
 
-    python benchmarks/oracle_closed_loop.py [--seeds 0-4] [--carrots 100] [--pushes 30] [--target square] [--workers 2]
+    python benchmarks/closed_loop_seeds.py [--seeds 0-4] [--carrots 100] [--pushes 30] [--target square] [--workers 2]
 
 Prints, per seed, V_true initial and final, their ratio, coverage and wall time, and
 writes the runs to --json if given. Acceptance (issue 2): final V_true <= 20% of
