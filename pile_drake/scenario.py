@@ -12,10 +12,11 @@ from .core.actions import ActionGridSpec
 from .core.pile import PileParams
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS
+from .core.config import Validated
 
 
 @dataclass
-class ClosedLoopScenario:
+class ClosedLoopScenario(Validated):
     """Everything that defines one closed-loop run.
 
     ``target`` is a built-in shape name (square, circle, pentagon, L, ring) or the path of
@@ -37,9 +38,6 @@ class ClosedLoopScenario:
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field; run after every YAML load."""

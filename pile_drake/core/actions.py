@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .board import Board
+from .config import Validated
 
 ACTION_FIELDS = ("x", "y", "theta", "l")
 
@@ -95,7 +96,7 @@ def points_in_push_rectangles(points: np.ndarray, actions: np.ndarray, bar_width
 
 
 @dataclass
-class ActionGridSpec:
+class ActionGridSpec(Validated):
     """The discrete action set: start points on a ``positions`` x ``positions`` lattice
     spanning ``[-extent, extent]`` in x and y, ``headings`` equally spaced push
     directions, and the push lengths (m). The default, 9 x 9 x 8 x 5 = 3,240 actions,
@@ -106,9 +107,6 @@ class ActionGridSpec:
     extent: float = 0.24
     headings: int = 8
     lengths: list[float] = field(default_factory=lambda: [0.04, 0.08, 0.12, 0.16, 0.20])
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""

@@ -27,12 +27,13 @@ from .actions import ActionGridSpec
 from .pile import CarrotShapes, PileParams, PilePhysics
 from .push_cycle import PushCycle, simulate_cycle
 from .raster import PileRasterizer
+from .config import Validated
 
 KINDS = ("push-frame", "random")
 
 
 @dataclass
-class CollectConfig:
+class CollectConfig(Validated):
     """Everything that determines a dataset; stored in the zarr store's attributes."""
 
     kind: str = "push-frame"
@@ -46,9 +47,6 @@ class CollectConfig:
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         if self.kind not in KINDS:

@@ -22,6 +22,7 @@ import pymunk
 
 from .board import Board
 from .chipmunk_space import SpaceSpec, step_space
+from .config import Validated
 
 MM = 1000.0  # pymunk length unit per metre; the only SI <-> pymunk conversion factor
 PUSHER_DOF = 4  # pusher pose in the state vector: x, y, theta (B) and height z
@@ -29,7 +30,7 @@ PIECE_DOF = 6  # per piece: x, y, theta, vx, vy, omega (B)
 
 
 @dataclass
-class PileParams:
+class PileParams(Validated):
     """Physical parameters of the pile simulation (SI units).
 
     The defaults follow the authors' public simulator, scaled so that 1 pymunk unit is
@@ -57,9 +58,6 @@ class PileParams:
     bar_width: float = 0.08
     bar_thickness: float = 0.006
     contact_height: float = 0.02
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""

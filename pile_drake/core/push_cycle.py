@@ -15,10 +15,11 @@ import numpy as np
 
 from .actions import effective_length, validate_action
 from .pile import PilePhysics, PusherPose, wrap_angle
+from .config import Validated
 
 
 @dataclass
-class PushCycle:
+class PushCycle(Validated):
     """Timing (s), speed (m/s) and heights (m) of the scripted push cycle."""
 
     period: float = 4.0
@@ -30,9 +31,6 @@ class PushCycle:
     raised_height: float = 0.1
     rim_margin: float = 0.015
     min_settle_time: float = 0.5
-
-    def __post_init__(self):
-        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
