@@ -42,12 +42,33 @@ def _write_json(path, data):
     tmp.replace(path)  # a crash mid-write never leaves a truncated result file
 
 
+def _start_meshcat():
+    from pydrake.geometry import StartMeshcat
+
+    meshcat = StartMeshcat()
+    print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
+    return meshcat
+
+
+def _keep_open(meshcat):
+    import time
+
+    print(f"Meshcat stays open at {meshcat.web_url()}; press Ctrl+C to exit.", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+
+
 def cmd_run(args) -> int:
     from .closed_loop import run_closed_loop, summary_line
     from .figures import save_descent_plot, save_image_sequence
 
     scenario = _scenario_from_args(args)
-    run = run_closed_loop(scenario, progress=not args.no_progress, record_images=bool(args.images))
+    meshcat = _start_meshcat() if (args.meshcat or args.record or args.interactive) else None
+    run = run_closed_loop(scenario, progress=not args.no_progress, record_images=bool(args.images),
+                          meshcat=meshcat, record_html=args.record, interactive=args.interactive)
     if args.json:
         _write_json(args.json, run.result)
     if args.images:
@@ -59,11 +80,16 @@ def cmd_run(args) -> int:
     if args.plot:
         save_descent_plot([run.result], args.plot)
     print(summary_line(run.result))
+    if args.record:
+        print(f"wrote {args.record}")
+    if meshcat is not None and args.keep_open:
+        _keep_open(meshcat)
     return 0
 
 
 def cmd_demo(args) -> int:
-    """The main job: the closed loop with the shipped switched-linear model, figures written."""
+    """The main job: the closed loop with the shipped switched-linear model in Meshcat,
+    recorded to a replay page, with the descent plot and image sequence written."""
     from .closed_loop import run_closed_loop, summary_line
     from .core.targets import make_target
     from .figures import save_descent_plot, save_image_sequence
@@ -75,14 +101,19 @@ def cmd_demo(args) -> int:
     out = Path(args.out)
     print(f"pile-drake demo: {scenario.pile.count} carrots, target {scenario.target}, model {scenario.model}, "
           f"{scenario.pushes} pushes; writing {out}/")
-    run = run_closed_loop(scenario, progress=True, record_images=True)
+    meshcat = _start_meshcat()
+    run = run_closed_loop(scenario, progress=True, record_images=True, meshcat=meshcat,
+                          record_html=out / "demo.html", interactive=args.interactive)
     _write_json(out / "run.json", run.result)
     mask = make_target(scenario.target, scenario.pile.board, scenario.target_scale).mask(scenario.resolution)
     save_image_sequence(run.images, out / "sequence.png", mask, every=max(1, scenario.pushes // 15),
                         title=summary_line(run.result))
     save_descent_plot([run.result], out / "descent.png")
     print(summary_line(run.result))
-    print(f"wrote {out / 'run.json'}, {out / 'sequence.png'}, {out / 'descent.png'}")
+    print(f"wrote {out / 'demo.html'} (open it in any browser, offline), {out / 'descent.png'}, "
+          f"{out / 'sequence.png'}, {out / 'run.json'}")
+    if args.keep_open:
+        _keep_open(meshcat)
     return 0
 
 
@@ -199,6 +230,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", help="write the run's figures to this JSON file")
     run.add_argument("--images", help="write the image sequence to this PNG")
     run.add_argument("--plot", help="write the descent curve to this PNG")
+    run.add_argument("--meshcat", action="store_true", help="show the loop in Meshcat (prints the URL)")
+    run.add_argument("--record", help="record the run to this self-contained HTML replay (implies --meshcat)")
+    run.add_argument("--interactive", action="store_true",
+                     help="pause before every push for the Meshcat controls (step, run, stop, action sliders)")
+    run.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 
@@ -246,13 +282,15 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--out", default="kernels", help="output folder")
     ins.set_defaults(func=cmd_inspect)
 
-    demo = sub.add_parser("demo", help="the main job: closed loop, figures in --out")
+    demo = sub.add_parser("demo", help="the main job: the closed loop in Meshcat, demo.html and figures in --out")
     demo.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--carrots", type=int, default=100)
     demo.add_argument("--pushes", type=int, default=30)
     demo.add_argument("--model", default="linear", help="foresight model (default: the shipped switched-linear one)")
     demo.add_argument("--target", default="square")
+    demo.add_argument("--interactive", action="store_true", help="pause before every push for the Meshcat controls")
+    demo.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     demo.set_defaults(func=cmd_demo)
     return parser
 

@@ -39,6 +39,8 @@ def run_closed_loop(
     progress: bool = True,
     record_images: bool = False,
     meshcat=None,
+    record_html=None,
+    interactive: bool = False,
     on_push=None,
 ) -> ClosedLoopRun:
     """Simulate ``scenario.pushes`` pushes and return the per-push figures.
@@ -46,11 +48,25 @@ def run_closed_loop(
     Step ``k`` (0-based) reports the action chosen from the image after push ``k - 1``,
     its ``predicted_V`` and ``control_seconds``, and ``V``, ``V_true``, ``coverage``
     measured once that push has settled. ``on_push(k, loop, context)`` is called after
-    each push (for visualisation)."""
-    loop = build_closed_loop(scenario, model=model, meshcat=meshcat)
+    each push.
+
+    With ``meshcat`` the scene, the image panels and the Lyapunov curve are drawn live;
+    ``record_html`` also records the run and writes a self-contained replay page there;
+    ``interactive`` pauses before every push for the Meshcat controls of
+    :class:`~pile_drake.visualization.explorer.ActionExplorer` (step, run, stop, and
+    sliders to try other actions and models)."""
+    if (record_html or interactive) and meshcat is None:
+        raise ValueError("recording and interactive mode need a Meshcat instance")
+    loop = build_closed_loop(
+        scenario, model=model, meshcat=meshcat, recording=record_html is not None,
+        publish_period=0.1 if record_html else 0.05,  # recorded frames: 10 a second
+    )
     simulator = Simulator(loop.diagram)
     context = simulator.get_mutable_context()
+    if record_html:
+        meshcat.StartRecording(1.0 / 0.1, True)
     simulator.Initialize()
+    explorer = _make_explorer(meshcat, loop) if interactive else None
     period = scenario.push_cycle.period
     decided = 0.5 * scenario.push_cycle.latch_delay or 1e-6
 
@@ -66,6 +82,8 @@ def run_closed_loop(
     try:
         for k in range(scenario.pushes):
             simulator.AdvanceTo(k * period + decided)
+            if explorer is not None and explorer.wait(context) == "stop":
+                break
             out = loop.diagram
             action = out.GetOutputPort("action").Eval(context).copy()
             predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
@@ -93,6 +111,10 @@ def run_closed_loop(
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - started
+    if record_html:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        _write_text(record_html, meshcat.StaticHtml())
     state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
     final = dict(steps[-1]) if steps else dict(initial)
     final = {key: final[key] for key in ("V", "V_true", "coverage")}
@@ -112,6 +134,33 @@ def run_closed_loop(
         "wall_seconds": wall,
     }
     return ClosedLoopRun(result, images)
+
+
+def _write_text(path, text: str) -> None:
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _make_explorer(meshcat, loop):
+    """Controls offering the loop's model plus every other model that can be built."""
+    from .foresight import MODEL_NAMES, make_model
+    from .visualization.explorer import ActionExplorer
+
+    models = {getattr(loop.model, "name", "model"): loop.model}
+    for name in MODEL_NAMES:
+        if name in models:
+            continue
+        try:
+            models[name] = make_model(name, physics=loop.physics, cycle=loop.scenario.push_cycle,
+                                      resolution=loop.scenario.resolution, seed=loop.scenario.seed)
+        except (ValueError, FileNotFoundError):
+            continue  # e.g. no shipped file for a learned model
+    return ActionExplorer(meshcat, loop, models)
 
 
 def summary_line(result: dict) -> str:

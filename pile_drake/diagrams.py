@@ -13,7 +13,15 @@ from .core.pile import PilePhysics
 from .core.targets import make_target
 from .foresight import make_model
 from .scenario import ClosedLoopScenario
-from .systems import LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
+from .systems import (
+    ForesightPredictor,
+    LyapunovGreedyController,
+    PileInspector,
+    PileRecorder,
+    PilePlant,
+    PileRasterCamera,
+    ScriptedPusher,
+)
 
 
 @dataclass
@@ -32,14 +40,26 @@ class ClosedLoop:
     actions: np.ndarray
     model: object
     scenario: ClosedLoopScenario
+    visualizer: object = None
+    inspector: PileInspector | None = None
 
 
-def build_closed_loop(scenario: ClosedLoopScenario, model=None, builder: DiagramBuilder | None = None, meshcat=None) -> ClosedLoop:
+def build_closed_loop(
+    scenario: ClosedLoopScenario,
+    model=None,
+    builder: DiagramBuilder | None = None,
+    meshcat=None,
+    recording: bool = False,
+    publish_period: float = 0.05,
+) -> ClosedLoop:
     """Pile plant <- scripted pusher <- greedy controller <- raster camera <- pile plant.
 
     The pile (shapes and settled initial state) is drawn from ``scenario.seed``. ``model``
     overrides ``scenario.model`` with any object that has the foresight interface. With
-    ``meshcat``, a ``MeshcatVisualizer`` is attached to the SceneGraph."""
+    ``meshcat``, a ``MeshcatVisualizer`` is attached to the SceneGraph (publishing every
+    ``publish_period`` s) and a ``ForesightPredictor`` feeds a ``PileInspector`` that draws
+    the images, the push rectangle and the Lyapunov curve; ``recording`` keys every push's
+    panels to its time for a recorded replay."""
     scenario.validate()
     physics, initial_state = PilePhysics.random(scenario.pile, scenario.seed)
     board = scenario.pile.board
@@ -88,12 +108,39 @@ def build_closed_loop(scenario: ClosedLoopScenario, model=None, builder: Diagram
         (controller, "predicted_lyapunov_value"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
+    visualizer = inspector = None
     if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+        params = MeshcatVisualizerParams()
+        # While recording, the visualizer would keyframe every carrot at every publish;
+        # it then publishes once a push and PileRecorder records only what moves.
+        params.publish_period = scenario.push_cycle.period if recording else publish_period
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        if recording:
+            recorder = builder.AddSystem(PileRecorder(meshcat, physics.layout, plant.X_WB, publish_period))
+            recorder.set_name("pile_recorder")
+            builder.Connect(plant.GetOutputPort("pile_state"), recorder.GetInputPort("pile_state"))
+        predictor = builder.AddSystem(ForesightPredictor(model, pile_state_size=physics.layout.size))
+        predictor.set_name("foresight_predictor")
+        builder.Connect(camera.GetOutputPort("image"), predictor.GetInputPort("image"))
+        builder.Connect(controller.GetOutputPort("action"), predictor.GetInputPort("action"))
+        if model.requires_pile_state:
+            builder.Connect(plant.GetOutputPort("pile_state"), predictor.GetInputPort("pile_state"))
+        inspector = builder.AddSystem(
+            PileInspector(meshcat, lyapunov, board, scenario.push_cycle.period, 0.25 * scenario.push_cycle.latch_delay,
+                          scenario.pile.count, recording=recording)
+        )
+        inspector.set_name("pile_inspector")
+        builder.Connect(camera.GetOutputPort("image"), inspector.GetInputPort("image"))
+        builder.Connect(predictor.GetOutputPort("predicted_image"), inspector.GetInputPort("predicted_image"))
+        builder.Connect(controller.GetOutputPort("action"), inspector.GetInputPort("action"))
+        builder.Connect(controller.GetOutputPort("lyapunov_value"), inspector.GetInputPort("lyapunov_value"))
+        builder.Connect(controller.GetOutputPort("predicted_lyapunov_value"), inspector.GetInputPort("predicted_lyapunov_value"))
+        builder.Connect(plant.GetOutputPort("carrot_poses"), inspector.GetInputPort("carrot_poses"))
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return ClosedLoop(
-        diagram, plant, pusher, camera, controller, scene_graph, physics, initial_state, lyapunov, actions, model, scenario
+        diagram, plant, pusher, camera, controller, scene_graph, physics, initial_state, lyapunov, actions, model,
+        scenario, visualizer, inspector,
     )

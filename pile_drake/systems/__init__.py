@@ -6,6 +6,8 @@ from .scripted_pusher import ScriptedPusher
 from .raster_camera import PileRasterCamera
 from .controller import LyapunovGreedyController
 from .foresight_predictor import ForesightPredictor
+from .inspector import PileInspector
+from .pile_recorder import PileRecorder
 
 __all__ = [
     "PilePlant",
@@ -13,4 +15,6 @@ __all__ = [
     "PileRasterCamera",
     "LyapunovGreedyController",
     "ForesightPredictor",
+    "PileInspector",
+    "PileRecorder",
 ]
