@@ -26,8 +26,9 @@ def parse_seeds(text):
 
 
 def run_one(job):
-    seed, carrots, pushes, target, model = job
-    scenario = ClosedLoopScenario(seed=seed, pushes=pushes, target=target, model=model)
+    seed, carrots, pushes, target, model, model_path, resolution = job
+    scenario = ClosedLoopScenario(seed=seed, pushes=pushes, target=target, model=model, model_path=model_path or "",
+                                  resolution=resolution)
     scenario.pile.count = carrots
     return run_closed_loop(scenario, progress=False).result
 
@@ -39,10 +40,13 @@ def main():
     parser.add_argument("--pushes", type=int, default=30)
     parser.add_argument("--target", default="square")
     parser.add_argument("--model", default="oracle")
+    parser.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
+    parser.add_argument("--resolution", type=int, default=32)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json")
     args = parser.parse_args()
-    jobs = [(s, args.carrots, args.pushes, args.target, args.model) for s in parse_seeds(args.seeds)]
+    jobs = [(s, args.carrots, args.pushes, args.target, args.model, args.model_path, args.resolution)
+            for s in parse_seeds(args.seeds)]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_one, jobs))
     print(f"{args.model}, {args.carrots} carrots, target {args.target}, {args.pushes} pushes")

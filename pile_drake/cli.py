@@ -127,11 +127,17 @@ def cmd_collect(args) -> int:
         lo, _, hi = args.carrots.partition("-")
         config.carrots_min, config.carrots_max = int(lo), int(hi or lo)
         config.validate()
-    path = collect(config, args.out, workers=args.workers, progress=not args.no_progress)
+    path = collect(config, args.out, workers=args.workers, progress=not args.no_progress, executor=_executor(args))
     data = PushDataset(path)
     print(f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
           f"{'' if data.complete else ' (incomplete)'}")
     return 0
+
+
+def _executor(args):
+    from .core.executor import make_executor
+
+    return make_executor(args.workers, getattr(args, "ray_address", None))
 
 
 def cmd_fit(args) -> int:
@@ -140,10 +146,12 @@ def cmd_fit(args) -> int:
 
     data = PushDataset(args.data)
     arrays = data.arrays()
-    print(f"fitting {args.method} switched-linear model on {len(arrays['action'])} pairs of {args.data}")
+    support = args.support or ("local" if args.method == "nnls" else "full")
+    print(f"fitting {args.method} ({support} support) switched-linear model on {len(arrays['action'])} pairs of {args.data}")
     model = fit_switched_linear(arrays, data.config.action_grid.lengths, args.method, data.config.pile.board,
                                 workers=args.workers, progress=not args.no_progress,
-                                training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})")
+                                training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})",
+                                support=support, executor=_executor(args), bar_width=data.config.pile.bar_width)
     if args.test:
         from .foresight.evaluation import prediction_errors, summarize
 
@@ -245,6 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--seed", type=int, default=0)
     col.add_argument("--out", required=True, help="zarr store path (resumed if it exists with the same arguments)")
     col.add_argument("--workers", type=int, default=1)
+    col.add_argument("--ray-address", help="collect on Ray: 'auto' (running cluster), 'local' (start one) or an address")
     col.add_argument("--resolution", type=int, default=32)
     col.add_argument("--chunk", type=int, default=50, help="samples per chunk (the unit of writing and resuming)")
     col.add_argument("--carrots", help="piece count range, e.g. 30-200 (the default)")
@@ -256,7 +265,11 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--method", default="nnls", choices=["ols", "nnls", "rowsum", "colsum"])
     fit.add_argument("--out", required=True, help="model path (.npz; a .json sidecar is written beside it)")
     fit.add_argument("--test", help="random-action zarr store to record the model's test error in its metadata")
+    fit.add_argument("--support", choices=["local", "full"],
+                     help="nnls row support: local (default for nnls: the push-frame neighbourhood a pixel's mass "
+                          "can come from) or full (every entry, as in the paper; the only choice for other methods)")
     fit.add_argument("--workers", type=int, default=1)
+    fit.add_argument("--ray-address", help="fit rows on Ray: 'auto' (running cluster), 'local' (start one) or an address")
     fit.add_argument("--no-progress", action="store_true")
     fit.set_defaults(func=cmd_fit)
 

@@ -19,7 +19,7 @@ def arrays(tmp_path_factory):
 
 def test_fit_gives_one_matrix_per_bin(arrays):
     model = fit_switched_linear(arrays, [0.04, 0.08, 0.12, 0.16, 0.2], "nnls", progress=False, training_set="t")
-    assert model.matrices.shape == (5, 64, 64) and model.matrices.min() >= 0
+    assert len(model.matrices) == 5 and all(A.shape == (64, 64) and A.min() >= 0 for A in model.matrices)
     assert model.metadata["method"] == "nnls" and model.metadata["training_pairs"] == 60
     assert [b["pairs"] for b in model.metadata["bins"]] == [12] * 5
     # in-sample, the fit beats predicting no change
@@ -43,6 +43,21 @@ def test_lstsq_comparison_table(arrays):
     assert result["results"]["nnls"]["kkt_residual"] < 1e-6
     with pytest.raises(ValueError, match="need 1000"):
         lstsq_comparison(arrays, 0.12, Board(), train=800, test=200)
+
+
+def test_local_support_restricts_kernels_and_stays_close(arrays):
+    lengths = [0.04, 0.08, 0.12, 0.16, 0.2]
+    full = fit_switched_linear(arrays, lengths, "nnls", progress=False)
+    local = fit_switched_linear(arrays, lengths, "nnls", progress=False, support="local")
+    assert local.metadata["support"] == "local"
+    n = 8
+    for b in range(5):
+        rows, cols = local.matrices[b].nonzero()
+        # mass arrives from behind (smaller column) within the push length, never far ahead
+        assert np.all(cols % n - rows % n <= 2)
+    assert all(local.matrices[b].nnz <= full.matrices[b].nnz + 64 for b in range(5))
+    with pytest.raises(ValueError, match="nnls fit only"):
+        fit_switched_linear(arrays, lengths, "ols", progress=False, support="local")
 
 
 def test_missing_bin_is_reported(arrays):

@@ -66,7 +66,8 @@ def test_save_and_load(tmp_path, image):
     meta = json.loads(sidecar.read_text())
     assert meta["storage"] == ["csr", "csr"] and meta["resolution"] == N and meta["method"] == "nnls"
     loaded = SwitchedLinearModel.load(tmp_path / "m.npz", resolution=N, board=BOARD)
-    assert np.array_equal(loaded.matrices, model.matrices) and loaded.blend == "residual"
+    assert all(np.array_equal(a.toarray(), b.toarray()) for a, b in zip(loaded.matrices, model.matrices))
+    assert loaded.blend == "residual"
     acts = np.array([[0.0, 0.0, 1.0, 0.1]])
     assert np.array_equal(loaded.predict(image, acts), model.predict(image, acts))
 

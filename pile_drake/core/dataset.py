@@ -76,12 +76,14 @@ def collect(
     workers: int = 1,
     progress: bool = True,
     on_chunk: Callable[[int], None] | None = None,
+    executor=None,
 ) -> Path:
     """Collect ``config.samples`` pairs into the zarr store at ``path``.
 
     Resumes an interrupted collection of the same configuration: chunks already flagged
     done are neither recomputed nor rewritten. ``on_chunk(k)`` is called after chunk
-    ``k`` is safely written (tests use it to interrupt a collection)."""
+    ``k`` is safely written (tests use it to interrupt a collection). ``executor``
+    (:mod:`pile_drake.core.executor`, e.g. Ray) overrides the local pool of ``workers``."""
     config.validate()
     group = open_for_writing(path, config)
     done = group["chunk_done"][:]
@@ -95,7 +97,7 @@ def collect(
         already = config.samples - sum(hi - lo for _, lo, hi in jobs)
         bar = tqdm(total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair")
     try:
-        for (_, lo, hi), data in map_unordered(make_chunk, jobs, workers):
+        for (_, lo, hi), data in map_unordered(make_chunk, jobs, workers, executor):
             for name in FIELDS:
                 group[name][lo:hi] = data[name]
             k = lo // config.chunk
@@ -149,3 +151,13 @@ class PushDataset:
         if not self.complete and indices is None and len(idx) == 0:
             raise ValueError(f"dataset {str(self.path)!r} has no written chunk yet")
         return {name: self.group[name][:][idx] for name in FIELDS}
+
+    def digest(self) -> str:
+        """SHA-256 over every field of every written sample: equal digests, equal data."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for name, arr in self.arrays().items():
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(arr).tobytes())
+        return h.hexdigest()

@@ -1,8 +1,17 @@
-"""One executor interface for parallel work: in-process, or a local process pool.
+"""One executor interface for parallel work: in-process, a local process pool, or Ray.
 
-Work items must be picklable and the function importable from a core module, so worker
-processes import the cores only (no Drake). Results come back as they finish, tagged with
-their item, so a caller can write each one as soon as it exists.
+Data collection, the row-decomposed least-squares fits and closed-loop sweeps all hand
+their work items to :func:`map_unordered`. Items must be picklable and the function
+importable from a core module, so workers import the cores only (no Drake). Results come
+back as they finish, tagged with their item, so a caller can write each one as soon as it
+exists. Every item's result depends on the item alone, so the local pool and Ray give the
+same results for the same seeds.
+
+- ``LocalExecutor(workers)``: ``workers == 1`` runs in this process; more start a
+  ``spawn`` process pool (no extra service).
+- ``RayExecutor(address)``: Ray tasks. ``address="auto"`` joins a running cluster,
+  ``"local"`` starts a local Ray instance (``num_cpus`` of them), anything else is passed
+  to ``ray.init(address=...)``. Ray is imported only here, only when asked for.
 """
 
 from __future__ import annotations
@@ -12,17 +21,69 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Iterable, Iterator
 
 
-def map_unordered(fn: Callable, items: Iterable, workers: int = 1) -> Iterator[tuple[object, object]]:
-    """Yield ``(item, fn(item))`` for every item, in completion order."""
-    items = list(items)
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    if workers == 1 or len(items) <= 1:
-        for item in items:
-            yield item, fn(item)
-        return
-    # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        futures = {pool.submit(fn, item): item for item in items}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+class LocalExecutor:
+    def __init__(self, workers: int = 1):
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.workers = int(workers)
+
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
+        items = list(items)
+        if self.workers == 1 or len(items) <= 1:
+            for item in items:
+                yield item, fn(item)
+            return
+        # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
+        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(fn, item): item for item in items}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+
+    def __repr__(self) -> str:
+        return f"LocalExecutor(workers={self.workers})"
+
+
+class RayExecutor:
+    def __init__(self, address: str = "auto", num_cpus: int | None = None):
+        try:
+            import ray
+        except ImportError:  # pragma: no cover - depends on the environment
+            raise ValueError("--ray-address needs Ray: pip install 'pile-drake[ray]'") from None
+        self.ray = ray
+        if not ray.is_initialized():
+            if address == "local":
+                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        self.address = address
+
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
+        ray = self.ray
+        remote = ray.remote(fn)
+        pending = {remote.remote(item): item for item in items}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            ref = done[0]
+            item = pending.pop(ref)
+            yield item, ray.get(ref)
+
+    @property
+    def workers(self) -> int:
+        return int(self.ray.cluster_resources().get("CPU", 1))
+
+    def __repr__(self) -> str:
+        return f"RayExecutor(address={self.address!r})"
+
+
+def make_executor(workers: int = 1, ray_address: str | None = None, num_cpus: int | None = None):
+    """The local pool by default; Ray when ``ray_address`` is given."""
+    if ray_address:
+        return RayExecutor(ray_address, num_cpus=num_cpus or (workers if workers > 1 else None))
+    return LocalExecutor(workers)
+
+
+def map_unordered(fn: Callable, items: Iterable, workers: int = 1, executor=None) -> Iterator[tuple[object, object]]:
+    """Yield ``(item, fn(item))`` for every item, in completion order, on ``executor``
+    (default: a :class:`LocalExecutor` of ``workers``)."""
+    executor = executor or LocalExecutor(workers)
+    yield from executor.map_unordered(fn, items)

@@ -72,35 +72,69 @@ def fit_ols(X, Y) -> np.ndarray:
 
 
 def _nnls_rows(job):
-    X, Y, rows, maxiter = job
-    out = np.zeros((len(rows), X.shape[1]))
+    """NNLS of rows ``rows``, each over its own support (all columns when ``supports`` is
+    None); returns the rows' non-zeros as (row, column, value) triplets."""
+    X, Y, rows, maxiter, supports = job
+    ri, ci, vals = [], [], []
     for k, i in enumerate(rows):
-        if np.any(Y[:, i]):
-            out[k], _ = scipy_nnls(X, Y[:, i], maxiter=maxiter)
-    return rows, out
+        if not np.any(Y[:, i]):
+            continue  # never occupied after the push: the zero row is optimal
+        cols = np.arange(X.shape[1]) if supports is None else supports[k]
+        a, _ = scipy_nnls(X[:, cols], Y[:, i], maxiter=maxiter or 10 * len(cols))
+        nz = a > 0
+        ri.append(np.full(int(nz.sum()), i))
+        ci.append(cols[nz])
+        vals.append(a[nz])
+    cat = lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+    return cat(ri, np.int64), cat(ci, np.int64), cat(vals, float)
 
 
-def fit_nnls(X, Y, workers: int = 1, progress: bool = False, maxiter: int | None = None) -> np.ndarray:
+def fit_nnls(X, Y, workers: int = 1, progress: bool = False, maxiter: int | None = None,
+             support=None, executor=None, sparse: bool = False):
     """Row-decomposed exact NNLS; a row whose pixel is never occupied after the push
-    is all zero (its least-squares optimum under A >= 0)."""
+    is all zero (its least-squares optimum under A >= 0).
+
+    ``support(i)`` may restrict row ``i`` to the columns it returns (the kernels are local:
+    :func:`push_frame_support`); the problem is then far smaller at high resolution.
+    Rows go to ``executor`` (default: a local pool of ``workers``) in blocks. Returns a
+    dense array, or a CSR matrix with ``sparse``."""
+    import scipy.sparse as sp
+
     X = np.ascontiguousarray(X, dtype=float)
     Y = np.ascontiguousarray(Y, dtype=float)
     P = X.shape[1]
-    maxiter = maxiter or 10 * P
-    blocks = np.array_split(np.arange(P), max(1, 8 * workers))
-    A = np.zeros((P, P))
+    n_workers = getattr(executor, "workers", workers) if executor is not None else workers
+    blocks = np.array_split(np.arange(P), max(1, 8 * n_workers))
+    jobs = [(X, Y, b, maxiter, None if support is None else [support(i) for i in b]) for b in blocks]
+    triplets = []
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=P, desc="nnls rows", unit="row", leave=False)
-    for _, (rows, out) in map_unordered(_nnls_rows, [(X, Y, b, maxiter) for b in blocks], workers):
-        A[rows] = out
+    for job, result in map_unordered(_nnls_rows, jobs, workers, executor):
+        triplets.append(result)
         if bar is not None:
-            bar.update(len(rows))
+            bar.update(len(job[2]))
     if bar is not None:
         bar.close()
-    return A
+    r, c, v = (np.concatenate(parts) for parts in zip(*triplets))
+    A = sp.csr_matrix((v, (r, c)), shape=(P, P))
+    return A if sparse else A.toarray()
+
+
+def push_frame_support(n: int, length_px: float, lateral_px: float, margin_px: int = 2):
+    """Columns a push-frame pixel's kernel can draw from: mass arriving at (r, c) comes
+    from at most the push length (plus ``margin_px``) behind it along +column and at most
+    ``lateral_px`` (plus the margin) to either side. Returns ``support(i) -> columns``."""
+    back = int(np.ceil(length_px)) + margin_px
+    side = int(np.ceil(lateral_px)) + margin_px
+    def support(i: int) -> np.ndarray:
+        r, c = divmod(int(i), n)
+        rows = np.arange(max(0, r - side), min(n, r + side + 1))
+        cols = np.arange(max(0, c - back), min(n, c + margin_px + 1))
+        return (rows[:, None] * n + cols[None, :]).ravel()
+    return support
 
 
 def fit_projected_gradient(
@@ -148,7 +182,8 @@ def fit_projected_gradient(
 
 
 def fit(X, Y, method: str, workers: int = 1, progress: bool = False, **kwargs) -> np.ndarray:
-    """Fit ``A`` by one of :data:`METHODS`."""
+    """Fit ``A`` by one of :data:`METHODS` (``nnls`` takes ``support``, ``executor``,
+    ``sparse``; see :func:`fit_nnls`)."""
     if method not in METHODS:
         raise ValueError(f"unknown least-squares method {method!r}; choose from {', '.join(METHODS)}")
     X = np.asarray(X, dtype=float)

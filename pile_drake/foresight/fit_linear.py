@@ -26,9 +26,21 @@ def fit_switched_linear(
     workers: int = 1,
     progress: bool = True,
     training_set: str = "",
+    support: str = "full",
+    executor=None,
+    bar_width: float = 0.08,
 ) -> SwitchedLinearModel:
     """One least-squares fit per push-length bin of the pairs in ``arrays`` (the fields of
-    a :class:`~pile_drake.core.dataset.PushDataset`)."""
+    a :class:`~pile_drake.core.dataset.PushDataset`).
+
+    ``support="local"`` (NNLS only) restricts each row to the push-frame neighbourhood its
+    mass can come from (:func:`~pile_drake.core.lstsq.push_frame_support`): the push length
+    behind it and the bar's half width beside it, plus two pixels. That is what makes
+    N = 64 practical; ``"full"`` fits every entry, as the paper does."""
+    if support not in ("full", "local"):
+        raise ValueError(f"support must be 'full' or 'local', got {support!r}")
+    if support == "local" and method != "nnls":
+        raise ValueError("a local support is implemented for the nnls fit only")
     lengths = np.asarray(lengths, dtype=float)
     n = arrays["before"].shape[-1]
     bins = np.argmin(np.abs(arrays["action"][:, 3][:, None] - lengths), axis=1)
@@ -40,15 +52,22 @@ def fit_switched_linear(
             raise ValueError(f"no training pair has a push length near bin {b} ({lengths[b]} m)")
         X, Y = push_frame_pairs(arrays["before"][idx], arrays["after"][idx], arrays["action"][idx], board)
         t = time.perf_counter()
-        mats.append(lstsq.fit(X, Y, method, workers=workers, progress=progress))
+        kwargs = {}
+        if method == "nnls":
+            kwargs = {"executor": executor, "sparse": True}
+            if support == "local":
+                px = board.side / n
+                kwargs["support"] = lstsq.push_frame_support(n, lengths[b] / px, 0.5 * bar_width / px + 1)
+        mats.append(lstsq.fit(X, Y, method, workers=workers, progress=progress, **kwargs))
         per_bin.append({"bin": b, "length": float(lengths[b]), "pairs": int(len(idx)), "fit_seconds": time.perf_counter() - t})
         if progress:
             print(f"  bin {b} (l = {lengths[b]:.2f} m): {len(idx)} pairs, {method} in {per_bin[-1]['fit_seconds']:.1f} s")
     meta = {
         "method": method,
+        "support": support,
         "training_set": training_set,
         "training_pairs": int(len(bins)),
         "bins": per_bin,
         "fit_seconds": time.perf_counter() - started,
     }
-    return SwitchedLinearModel(np.stack(mats), lengths, board, n, metadata=meta)
+    return SwitchedLinearModel(mats, lengths, board, n, metadata=meta)

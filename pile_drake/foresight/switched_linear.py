@@ -66,7 +66,7 @@ class CompiledScorer:
             else:
                 Ud = np.column_stack([frames[i].splat.T @ d for i in idx])
                 Um = np.column_stack([np.asarray(frames[i].splat.sum(axis=0)).ravel() for i in idx])
-            At = model.matrices[b].T.astype(float)
+            At = model.matrices[b].T.astype(float).tocsr()
             Vd, Vm = At @ Ud, At @ Um
             for k, i in enumerate(idx):
                 f = frames[i]
@@ -86,8 +86,8 @@ class CompiledScorer:
 
 
 class SwitchedLinearModel(ForesightModel):
-    """``matrices[i]`` (P x P, P = N^2) acts in the push frame on pushes of length
-    ``lengths[i]``; an action uses the bin of its nearest length."""
+    """``matrices[i]`` (P x P, P = N^2, dense or scipy sparse) acts in the push frame on
+    pushes of length ``lengths[i]``; an action uses the bin of its nearest length."""
 
     name = "linear"
 
@@ -100,21 +100,25 @@ class SwitchedLinearModel(ForesightModel):
         metadata: dict | None = None,
         blend: str = "residual",
     ):
-        matrices = np.asarray(matrices)
-        if matrices.ndim != 3 or matrices.shape[1] != matrices.shape[2]:
-            raise ValueError(f"matrices must have shape (bins, N^2, N^2), got {matrices.shape}")
-        n = int(round(np.sqrt(matrices.shape[1])))
-        if n * n != matrices.shape[1]:
-            raise ValueError(f"matrix size {matrices.shape[1]} is not the square of an image side")
+        mats = [sp.csr_matrix(m, dtype=np.float32) for m in (matrices if isinstance(matrices, (list, tuple)) else np.asarray(matrices))]
+        if not mats or any(m.ndim != 2 or m.shape[0] != m.shape[1] or m.shape != mats[0].shape for m in mats):
+            raise ValueError(
+                f"matrices must be (bins, N^2, N^2), got {[m.shape for m in mats] or np.shape(matrices)}"
+            )
+        n = int(round(np.sqrt(mats[0].shape[0])))
+        if n * n != mats[0].shape[0]:
+            raise ValueError(f"matrix size {mats[0].shape[0]} is not the square of an image side")
         if resolution is not None and check_resolution(resolution) != n:
             raise ValueError(f"matrices are for {n}x{n} images, not {resolution}x{resolution}")
-        if len(lengths) != len(matrices):
-            raise ValueError(f"{len(matrices)} matrices for {len(lengths)} push lengths")
+        if len(lengths) != len(mats):
+            raise ValueError(f"{len(mats)} matrices for {len(lengths)} push lengths")
         if blend not in BLENDS:
             raise ValueError(f"blend must be one of {', '.join(BLENDS)}, got {blend!r}")
         super().__init__(n)
         self.blend = blend
-        self.matrices = matrices.astype(np.float32)
+        # Kept sparse (CSR): NNLS kernels are local, so at N = 64 a bin holds ~1% of its
+        # 16.8 million entries.
+        self.matrices = mats
         self.lengths = np.asarray(lengths, dtype=float)
         self.board = board
         self.metadata = dict(metadata or {})
@@ -138,7 +142,7 @@ class SwitchedLinearModel(ForesightModel):
     def kernel(self, length_bin: int, row: int, col: int) -> np.ndarray:
         """The paper's kernel of push-frame pixel (row, col): A[i, j, :, :] as an image."""
         n = self.resolution
-        return self.matrices[length_bin][row * n + col].reshape(n, n)
+        return self.matrices[length_bin][row * n + col].toarray().reshape(n, n)
 
     # -- prediction ------------------------------------------------------------------
     def predict(self, images, actions):
@@ -183,13 +187,13 @@ class SwitchedLinearModel(ForesightModel):
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {"lengths": self.lengths, "board_side": np.array(self.board.side)}
         storage = []
-        for b, A in enumerate(self.matrices):
-            S = sp.csr_matrix(A)
-            if S.data.nbytes + S.indices.nbytes + S.indptr.nbytes < A.nbytes:
+        for b, S in enumerate(self.matrices):
+            dense_bytes = S.shape[0] * S.shape[1] * 4
+            if S.data.nbytes + S.indices.nbytes + S.indptr.nbytes < dense_bytes:
                 arrays[f"A{b}_data"], arrays[f"A{b}_indices"], arrays[f"A{b}_indptr"] = S.data, S.indices.astype(np.int32), S.indptr.astype(np.int64)
                 storage.append("csr")
             else:
-                arrays[f"A{b}"] = A
+                arrays[f"A{b}"] = S.toarray()
                 storage.append("dense")
         tmp = path.with_name(path.name + ".tmp.npz")
         np.savez_compressed(tmp, **arrays)
@@ -237,8 +241,7 @@ class SwitchedLinearModel(ForesightModel):
                 mats = []
                 for b, kind in enumerate(meta["storage"]):
                     if kind == "csr":
-                        S = sp.csr_matrix((z[f"A{b}_data"], z[f"A{b}_indices"], z[f"A{b}_indptr"]), shape=(n * n, n * n))
-                        mats.append(S.toarray())
+                        mats.append(sp.csr_matrix((z[f"A{b}_data"], z[f"A{b}_indices"], z[f"A{b}_indptr"]), shape=(n * n, n * n)))
                     else:
                         mats.append(z[f"A{b}"])
         except (zipfile.BadZipFile, KeyError, ValueError, OSError) as err:
@@ -247,4 +250,4 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
         if board is not None and abs(side - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
-        return SwitchedLinearModel(np.stack(mats), lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual"))
+        return SwitchedLinearModel(mats, lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual"))
