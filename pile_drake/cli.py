@@ -220,6 +220,58 @@ def cmd_inspect(args) -> int:
     return 0
 
 
+def _seed_list(text: str) -> list[int]:
+    out = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.extend(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def cmd_sweep(args) -> int:
+    """Many closed loops (models x targets x seeds) on the executor; a summary table."""
+    import dataclasses
+    import statistics
+
+    from .core.executor import map_unordered
+    from .core.loop import run_scenario_job
+    from .scenario import ClosedLoopScenario
+
+    jobs = []
+    for model in args.models.split(","):
+        for target in args.targets.split(","):
+            for seed in _seed_list(args.seeds):
+                sc = ClosedLoopScenario(model=model.strip(), target=target.strip(), seed=seed, pushes=args.pushes,
+                                        resolution=args.resolution, model_path=args.model_path or "")
+                sc.pile.count = args.carrots
+                sc.validate()
+                jobs.append(dataclasses.asdict(sc))
+    results = []
+    from tqdm import tqdm
+
+    with tqdm(total=len(jobs), desc="sweep", unit="run", disable=args.no_progress) as bar:
+        for _, result in map_unordered(run_scenario_job, jobs, executor=_executor(args)):
+            results.append(result)
+            bar.update(1)
+    results.sort(key=lambda r: (r["model"], r["target"], r["seed"]))
+    print(f"{'model':>9} {'target':>8} {'runs':>4} {'final/initial V_true':>22} {'<= 20%':>7} {'control (ms)':>13}")
+    groups = {}
+    for r in results:
+        groups.setdefault((r["model"], r["target"]), []).append(r)
+    summary = []
+    for (model, target), rs in groups.items():
+        ratios = [r["final"]["V_true"] / r["initial"]["V_true"] for r in rs]
+        ctrl = statistics.median(s["control_seconds"] for r in rs for s in r["steps"]) if rs[0]["steps"] else 0.0
+        ok = sum(x <= 0.2 for x in ratios)
+        spread = statistics.pstdev(ratios) if len(ratios) > 1 else 0.0
+        print(f"{model:>9} {target:>8} {len(rs):>4} {statistics.mean(ratios):>12.3f} +- {spread:.3f} {ok:>4}/{len(rs)} {1e3 * ctrl:>12.2f}")
+        summary.append({"model": model, "target": target, "runs": len(rs), "ratios": ratios, "converged": ok,
+                        "median_control_seconds": ctrl})
+    if args.json:
+        _write_json(args.json, {"summary": summary, "runs": results})
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pile-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -294,6 +346,20 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--bin", type=int, help="push-length bin (default: all)")
     ins.add_argument("--out", default="kernels", help="output folder")
     ins.set_defaults(func=cmd_inspect)
+
+    sw = sub.add_parser("sweep", help="closed loops over models x targets x seeds, in parallel (local pool or Ray)")
+    sw.add_argument("--models", default="linear")
+    sw.add_argument("--targets", default="square")
+    sw.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,5")
+    sw.add_argument("--pushes", type=int, default=30)
+    sw.add_argument("--carrots", type=int, default=100)
+    sw.add_argument("--resolution", type=int, default=32)
+    sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
+    sw.add_argument("--workers", type=int, default=1)
+    sw.add_argument("--ray-address", help="run on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+    sw.add_argument("--json")
+    sw.add_argument("--no-progress", action="store_true")
+    sw.set_defaults(func=cmd_sweep)
 
     demo = sub.add_parser("demo", help="the main job: the closed loop in Meshcat, demo.html and figures in --out")
     demo.add_argument("--out", default="demo_out", help="output folder (default demo_out)")

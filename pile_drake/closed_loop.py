@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
+from .core.loop import finite_or_none as _finite_or_none
+from .core.loop import result_header
 from .diagrams import ClosedLoop, build_closed_loop
 from .scenario import ClosedLoopScenario
 
@@ -21,8 +22,6 @@ class ClosedLoopRun:
     images: list = field(default_factory=list)
 
 
-def _finite_or_none(x: float):
-    return float(x) if math.isfinite(x) else None
 
 
 def _metrics(loop: ClosedLoop, context) -> dict:
@@ -120,14 +119,7 @@ def run_closed_loop(
     final = {key: final[key] for key in ("V", "V_true", "coverage")}
     final["carrots_off_board"] = loop.physics.off_board_count(state)
     result = {
-        "model": getattr(loop.model, "name", str(scenario.model)),
-        "target": scenario.target,
-        "seed": int(scenario.seed),
-        "carrots": int(scenario.pile.count),
-        "resolution": int(scenario.resolution),
-        "norm": _finite_or_none(float(scenario.norm)) or "inf",
-        "actions_in_grid": int(len(loop.actions)),
-        "push_period_s": float(period),
+        **result_header(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions),
         "initial": initial,
         "final": final,
         "steps": steps,

@@ -1,12 +1,12 @@
 """Scenario dataclasses for the closed loop, loadable from YAML with Drake's
 ``yaml_load_typed``. (No ``from __future__ import annotations`` here: Drake's YAML loader
-reads the field types at run time.)"""
+reads the field types at run time.) Importing this module does not import Drake, so
+sweep workers can build scenarios; only the YAML loaders do."""
 
 import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from .core.actions import ActionGridSpec
 from .core.pile import PileParams
@@ -64,6 +64,8 @@ class ClosedLoopScenario(Validated):
 
 def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
     """Load a scenario from a YAML file (or string); unspecified fields keep defaults."""
+    from pydrake.common.yaml import yaml_load_typed
+
     kwargs = {"filename": str(path)} if path is not None else {"data": data}
     scenario = yaml_load_typed(schema=ClosedLoopScenario, retain_map_defaults=True, **kwargs)
     scenario.validate()
@@ -71,6 +73,8 @@ def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
 
 
 def dump_scenario(scenario: ClosedLoopScenario) -> str:
+    from pydrake.common.yaml import yaml_dump_typed
+
     return yaml_dump_typed(scenario)
 
 

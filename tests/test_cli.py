@@ -37,21 +37,26 @@ def test_collect_fit_evaluate_inspect_and_run_linear(tmp_path, capsys):
     meta = json.loads((tmp_path / "m.json").read_text())
     assert meta["test"]["n"] == 10 and meta["method"] == "nnls"
     out = tmp_path / "pred.json"
-    # an 8x8 model cannot be used by the 32x32 default loop, but evaluates on 8x8 data
+    # the registry finds a model of the test set's resolution in $PILE_DRAKE_MODELS
     import os
 
     os.environ["PILE_DRAKE_MODELS"] = str(tmp_path)
     try:
-        (tmp_path / "m.npz").rename(tmp_path / "linear_nnls_32.npz")
-        (tmp_path / "m.json").rename(tmp_path / "linear_nnls_32.json")
+        (tmp_path / "m.npz").rename(tmp_path / "linear_nnls_8.npz")
+        (tmp_path / "m.json").rename(tmp_path / "linear_nnls_8.json")
         assert main(["evaluate", "prediction", "--models", "identity,linear", "--test", str(test), "--json", str(out)]) == 0
         r = json.loads(out.read_text())
         assert r["n"] == 10 and set(r["models"]) == {"identity", "linear"}
         assert set(r["models"]["linear"]) == {"mean_frobenius", "std_frobenius"}
-        assert main(["inspect", "kernels", "--out", str(tmp_path / "k"), "--bin", "2"]) == 0
+        model8 = str(tmp_path / "linear_nnls_8.npz")
+        assert main(["inspect", "kernels", "--model-path", model8, "--out", str(tmp_path / "k"), "--bin", "2"]) == 0
         assert (tmp_path / "k" / "kernels_l0.12.png").stat().st_size > 1000
-        assert main(["run", "--model", "linear", "--pushes", "1", "--no-progress"]) == 2
+        # an 8x8 model cannot drive the 32x32 default loop
+        assert main(["run", "--model", "linear", "--model-path", model8, "--pushes", "1", "--no-progress"]) == 2
         assert "8x8 images, but the loop uses 32x32" in capsys.readouterr().err
+        # and without a 32x32 file in $PILE_DRAKE_MODELS the error says what is missing
+        assert main(["run", "--model", "linear", "--pushes", "1", "--no-progress"]) == 2
+        assert "linear_nnls_32.npz' does not exist" in capsys.readouterr().err
     finally:
         del os.environ["PILE_DRAKE_MODELS"]
     assert main(["evaluate", "prediction", "--models", "oracle", "--test", str(test)]) == 2

@@ -52,7 +52,9 @@ class RayExecutor:
         self.ray = ray
         if not ray.is_initialized():
             if address == "local":
-                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+                # Loopback only: a local instance needs no other interface.
+                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
+                         _node_ip_address="127.0.0.1")
             else:
                 ray.init(address=address, log_to_driver=False)
         self.address = address

@@ -10,7 +10,7 @@ from .base import IdentityModel
 from .oracle import OracleModel
 
 MODEL_NAMES = ("oracle", "identity", "linear")
-SHIPPED = {"linear": "linear_nnls_32"}
+SHIPPED = {"linear": "linear_nnls_{resolution}"}  # shipped at 32 and 64
 
 
 def models_dir() -> Path:
@@ -25,8 +25,8 @@ def models_dir() -> Path:
     return Path(sys.prefix) / "share" / "pile_drake" / "models" / "foresight"
 
 
-def shipped_model_path(name: str) -> Path:
-    return models_dir() / f"{SHIPPED[name]}.npz"
+def shipped_model_path(name: str, resolution: int = 32) -> Path:
+    return models_dir() / f"{SHIPPED[name].format(resolution=resolution)}.npz"
 
 
 def make_model(
@@ -54,6 +54,6 @@ def make_model(
     if name == "linear":
         from .switched_linear import SwitchedLinearModel
 
-        path = Path(model_path) if model_path else shipped_model_path("linear")
+        path = Path(model_path) if model_path else shipped_model_path("linear", resolution)
         return SwitchedLinearModel.load(path, resolution=resolution, board=board)
     raise ValueError(f"unknown foresight model {name!r}; available: {', '.join(MODEL_NAMES)}")

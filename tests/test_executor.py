@@ -1,0 +1,48 @@
+import numpy as np
+import pytest
+
+from pile_drake.core.collect import CollectConfig
+from pile_drake.core.dataset import PushDataset, collect
+from pile_drake.core.executor import LocalExecutor, RayExecutor, make_executor, map_unordered
+
+
+def square(x):
+    return x * x
+
+
+def test_local_executor_returns_every_item_once():
+    for workers in (1, 2):
+        out = dict(map_unordered(square, range(7), workers))
+        assert out == {i: i * i for i in range(7)}
+    with pytest.raises(ValueError, match="workers"):
+        LocalExecutor(0)
+    assert isinstance(make_executor(2), LocalExecutor)
+
+
+def small_config():
+    return CollectConfig(kind="random", samples=12, seed=5, resolution=8, chunk=4, carrots_min=20, carrots_max=30)
+
+
+@pytest.fixture(scope="module")
+def ray_executor():
+    ray = pytest.importorskip("ray")
+    executor = RayExecutor("local", num_cpus=2)
+    yield executor
+    ray.shutdown()
+
+
+def test_ray_collection_equals_the_local_one(tmp_path, ray_executor):
+    local, remote = tmp_path / "local.zarr", tmp_path / "ray.zarr"
+    collect(small_config(), local, workers=1, progress=False)
+    collect(small_config(), remote, progress=False, executor=ray_executor)
+    assert PushDataset(remote).digest() == PushDataset(local).digest()
+    assert ray_executor.workers == 2
+
+
+def test_ray_nnls_rows_equal_the_local_fit(ray_executor):
+    from pile_drake.core import lstsq
+
+    rng = np.random.default_rng(0)
+    X = rng.uniform(size=(40, 16)) * (rng.uniform(size=(40, 16)) < 0.5)
+    Y = X @ np.abs(rng.normal(size=(16, 16))).T * 0.1
+    assert np.array_equal(lstsq.fit_nnls(X, Y, executor=ray_executor), lstsq.fit_nnls(X, Y))
