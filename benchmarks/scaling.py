@@ -8,7 +8,7 @@ Fit cost: for each resolution and each sample count (250, 500, 1000 pairs of the
 push bin), the local-support NNLS of ``--rows`` random rows is timed in this process; the
 per-row cost times N^2 rows gives the time of one bin on one core, and times 5 bins / W
 workers an estimate for W workers (stated as an estimate: Ray's per-task overhead is not
-in it). Collection: 40 pairs at 32 x 32 with 1 and 2 local workers and, with ``--ray``,
+in it). Collection: 120 pairs at 32 x 32 with 1 and 2 local workers and, with ``--ray``,
 through a local Ray instance of 2 CPUs. Control: median of 30 compiled control steps
 (3,240 actions) with the shipped 64 x 64 model.
 """
@@ -56,12 +56,12 @@ def fit_costs(path, rows, counts, rng):
         lstsq._nnls_rows((X, Y, chosen, None, [support(i) for i in chosen]))
         per_row = (time.perf_counter() - t) / len(chosen)
         occupied_fraction = len(occupied) / (n * n)
-        out.append((n, count, per_row, per_row * n * n * occupied_fraction, len(support(n * n // 2))))
+        out.append((n, count, per_row, per_row * n * n * occupied_fraction, len(support((n // 2) * n + n // 2))))
     return out
 
 
 def collection_rate(executor_factory, tmp):
-    cfg = CollectConfig(kind="random", samples=40, seed=9, resolution=32, chunk=5)
+    cfg = CollectConfig(kind="random", samples=120, seed=9, resolution=32, chunk=10)
     path = Path(tmp) / f"rate_{time.monotonic_ns()}.zarr"
     t = time.perf_counter()
     collect(cfg, path, progress=False, **executor_factory())
@@ -94,7 +94,7 @@ def main():
         print(f"extrapolation (an estimate, not a measurement): N = 64, 1,000 pairs a bin, 32-worker Ray cluster: "
               f"{5 * per_row_64 * 4096 / 32:.1f} s of row work per worker, plus Ray task overheads")
 
-    print("\ncollection throughput, 40 random pairs at 32 x 32")
+    print("\ncollection throughput, 120 random pairs at 32 x 32 (process start-up included)")
     with tempfile.TemporaryDirectory() as tmp:
         rates = {}
         rates["local, 1 worker"] = collection_rate(lambda: {"workers": 1}, tmp)
