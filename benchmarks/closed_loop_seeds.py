@@ -14,15 +14,9 @@ import json
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 
+from pile_drake.cli import parse_seeds
 from pile_drake.closed_loop import run_closed_loop
 from pile_drake.scenario import ClosedLoopScenario
-
-
-def parse_seeds(text):
-    if "-" in text:
-        lo, hi = text.split("-")
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
 
 
 def run_one(job):

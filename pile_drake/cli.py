@@ -220,7 +220,8 @@ def cmd_inspect(args) -> int:
     return 0
 
 
-def _seed_list(text: str) -> list[int]:
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from "0-9", "0,3,5" or "0-2,7"."""
     out = []
     for part in text.split(","):
         lo, _, hi = part.partition("-")
@@ -240,7 +241,7 @@ def cmd_sweep(args) -> int:
     jobs = []
     for model in args.models.split(","):
         for target in args.targets.split(","):
-            for seed in _seed_list(args.seeds):
+            for seed in parse_seeds(args.seeds):
                 sc = ClosedLoopScenario(model=model.strip(), target=target.strip(), seed=seed, pushes=args.pushes,
                                         resolution=args.resolution, model_path=args.model_path or "")
                 sc.pile.count = args.carrots
@@ -270,6 +271,11 @@ def cmd_sweep(args) -> int:
     if args.json:
         _write_json(args.json, {"summary": summary, "runs": results})
     return 0
+
+
+def _add_executor_args(parser, what: str) -> None:
+    parser.add_argument("--workers", type=int, default=1, help="local worker processes")
+    parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -304,8 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--samples", type=int, required=True)
     col.add_argument("--seed", type=int, default=0)
     col.add_argument("--out", required=True, help="zarr store path (resumed if it exists with the same arguments)")
-    col.add_argument("--workers", type=int, default=1)
-    col.add_argument("--ray-address", help="collect on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+    _add_executor_args(col, "collect")
     col.add_argument("--resolution", type=int, default=32)
     col.add_argument("--chunk", type=int, default=50, help="samples per chunk (the unit of writing and resuming)")
     col.add_argument("--carrots", help="piece count range, e.g. 30-200 (the default)")
@@ -320,8 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--support", choices=["local", "full"],
                      help="nnls row support: local (default for nnls: the push-frame neighbourhood a pixel's mass "
                           "can come from) or full (every entry, as in the paper; the only choice for other methods)")
-    fit.add_argument("--workers", type=int, default=1)
-    fit.add_argument("--ray-address", help="fit rows on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+    _add_executor_args(fit, "fit the rows")
     fit.add_argument("--no-progress", action="store_true")
     fit.set_defaults(func=cmd_fit)
 
@@ -355,8 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--carrots", type=int, default=100)
     sw.add_argument("--resolution", type=int, default=32)
     sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
-    sw.add_argument("--workers", type=int, default=1)
-    sw.add_argument("--ray-address", help="run on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+    _add_executor_args(sw, "run")
     sw.add_argument("--json")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(func=cmd_sweep)
