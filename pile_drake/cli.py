@@ -284,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run the closed loop and report per-push figures")
     run.add_argument("--scenario", help="scenario YAML (fields of ClosedLoopScenario); flags override it")
-    run.add_argument("--model", help="foresight model: oracle, identity, linear")
+    run.add_argument("--model", help="foresight model: linear, object-centric, oracle, identity")
     run.add_argument("--model-path", help="file of a learned model (default: the shipped one)")
     run.add_argument("--target", help="square, circle, pentagon, L, ring, or a mask image path")
     run.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")

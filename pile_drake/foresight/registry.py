@@ -9,8 +9,8 @@ from pathlib import Path
 from .base import IdentityModel
 from .oracle import OracleModel
 
-MODEL_NAMES = ("oracle", "identity", "linear")
-SHIPPED = {"linear": "linear_nnls_{resolution}"}  # shipped at 32 and 64
+MODEL_NAMES = ("oracle", "identity", "linear", "object-centric")
+SHIPPED = {"linear": "linear_nnls_{resolution}", "object-centric": "object_centric"}  # linear at 32 and 64
 
 
 def models_dir() -> Path:
@@ -26,7 +26,8 @@ def models_dir() -> Path:
 
 
 def shipped_model_path(name: str, resolution: int = 32) -> Path:
-    return models_dir() / f"{SHIPPED[name].format(resolution=resolution)}.npz"
+    suffix = ".json" if name == "object-centric" else ".npz"
+    return models_dir() / f"{SHIPPED[name].format(resolution=resolution)}{suffix}"
 
 
 def make_model(
@@ -56,4 +57,9 @@ def make_model(
 
         path = Path(model_path) if model_path else shipped_model_path("linear", resolution)
         return SwitchedLinearModel.load(path, resolution=resolution, board=board)
+    if name == "object-centric":
+        from .object_centric import ObjectCentricModel
+
+        path = Path(model_path) if model_path else shipped_model_path("object-centric")
+        return ObjectCentricModel.load(path, resolution=resolution, board=board)
     raise ValueError(f"unknown foresight model {name!r}; available: {', '.join(MODEL_NAMES)}")
