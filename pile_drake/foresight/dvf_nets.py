@@ -1,0 +1,78 @@
+"""The deep visual-foresight networks of the paper's baselines (torch).
+
+``DVFNet`` is a convolutional autoencoder with skip connections between matching encoder
+and decoder levels and an MLP on the latent vector. With ``action_dim > 0`` the action is
+appended to the latent before the MLP (DVF-Original); with 0 it is an image-to-image
+network applied in the push frame (DVF-Affine, one per push-length bin).
+
+At 32 x 32 with the default widths DVF-Original (a 5-number action: x/half, y/half,
+cos theta, sin theta, l/0.2) has 2,383,927 parameters (the paper: 2,382,721) and one
+DVF-Affine network 2,381,552 (the paper: 2,317,185).
+
+Status: the architectures only. Training, weights and batched scoring are the open part of
+the baselines issue; on 2 CPU cores one training batch of 128 takes ~1-2 s and one forward
+pass of 512 images ~1-2 s, so the paper's 1,000-epoch schedule is out of reach here.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def _conv(cin, cout, stride=1):
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride=stride, padding=1), nn.ReLU(inplace=True))
+
+
+class DVFNet(nn.Module):
+    def __init__(self, resolution: int = 32, action_dim: int = 0, widths=(32, 64, 96, 96), hidden: int = 475):
+        super().__init__()
+        if resolution % 8:
+            raise ValueError(f"DVF networks need a resolution divisible by 8, got {resolution}")
+        w0, w1, w2, w3 = widths
+        self.resolution = resolution
+        self.action_dim = action_dim
+        self.enc1 = _conv(1, w0)  # N
+        self.enc2 = _conv(w0, w1, 2)  # N/2
+        self.enc3 = _conv(w1, w2, 2)  # N/4
+        self.enc4 = _conv(w2, w3, 2)  # N/8
+        self.latent_shape = (w3, resolution // 8, resolution // 8)
+        latent = w3 * (resolution // 8) ** 2
+        self.mlp = nn.Sequential(
+            nn.Linear(latent + action_dim, hidden), nn.ReLU(inplace=True),
+            nn.Linear(hidden, hidden), nn.ReLU(inplace=True),
+            nn.Linear(hidden, latent), nn.ReLU(inplace=True),
+        )
+        self.up3 = nn.ConvTranspose2d(w3, w2, 4, stride=2, padding=1)
+        self.dec3 = _conv(2 * w2, w2)
+        self.up2 = nn.ConvTranspose2d(w2, w1, 4, stride=2, padding=1)
+        self.dec2 = _conv(2 * w1, w1)
+        self.up1 = nn.ConvTranspose2d(w1, w0, 4, stride=2, padding=1)
+        self.dec1 = _conv(2 * w0, w0)
+        self.out = nn.Conv2d(w0, 1, 1)
+
+    def encode(self, images: torch.Tensor):
+        s1 = self.enc1(images[:, None])
+        s2 = self.enc2(s1)
+        s3 = self.enc3(s2)
+        return self.enc4(s3), (s1, s2, s3)
+
+    def decode(self, z: torch.Tensor, skips, actions: torch.Tensor | None = None) -> torch.Tensor:
+        s1, s2, s3 = skips
+        flat = z.flatten(1)
+        if self.action_dim:
+            flat = torch.cat([flat, actions], dim=1)
+        h = self.mlp(flat).view(-1, *self.latent_shape)
+        h = self.dec3(torch.cat([self.up3(h), s3.expand(len(h), -1, -1, -1)], 1))
+        h = self.dec2(torch.cat([self.up2(h), s2.expand(len(h), -1, -1, -1)], 1))
+        h = self.dec1(torch.cat([self.up1(h), s1.expand(len(h), -1, -1, -1)], 1))
+        # Coverage is non-negative; softplus keeps gradients where ReLU would not.
+        return nn.functional.softplus(self.out(h))[:, 0]
+
+    def forward(self, images: torch.Tensor, actions: torch.Tensor | None = None) -> torch.Tensor:
+        z, skips = self.encode(images)
+        return self.decode(z, skips, actions)
+
+
+def parameter_count(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())
