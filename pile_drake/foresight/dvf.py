@@ -1,0 +1,181 @@
+"""DVF-Original and DVF-Affine as foresight models, their training, and their files.
+
+- ``DVFOriginalModel``: one :class:`~pile_drake.foresight.dvf_nets.DVFNet` with the action
+  appended to the latent. Scoring a grid encodes the image once and decodes every action
+  in batches (skips broadcast), under ``torch.inference_mode``.
+- ``DVFAffineModel``: one image-to-image network per push-length bin, applied in the push
+  frame with the switched-linear model's operators: ``f(y, u) = y + S (net_i(T y) - T y)``
+  (the same rim-aware residual blend, :mod:`~pile_drake.foresight.switched_linear`).
+
+Training (:func:`train`) follows the paper's schedule by default: Adam, lr 0.01, StepLR
+x0.1 every 100 epochs for 500 epochs, then 500 more resumed from there (the scheduler
+restarted); Frobenius loss; a held-out validation split; a checkpoint (safetensors weights
+plus a JSON state) after every epoch, from which an interrupted run resumes. A GPU is used
+when torch sees one; nothing requires it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..core.board import Board
+from ..core.lyapunov import ratio_values
+from .base import ForesightModel
+from .dvf_nets import DVFNet, parameter_count
+
+FORMAT = "pile_drake.dvf/1"
+
+
+def encode_actions(actions, board: Board, max_length: float) -> np.ndarray:
+    """(A, 5) network inputs: x / half, y / half, cos theta, sin theta, l / max length."""
+    a = np.asarray(actions, dtype=float).reshape(-1, 4)
+    return np.stack([a[:, 0] / board.half, a[:, 1] / board.half, np.cos(a[:, 2]), np.sin(a[:, 2]),
+                     a[:, 3] / max_length], axis=1).astype(np.float32)
+
+
+def device() -> torch.device:
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+class DVFOriginalModel(ForesightModel):
+    name = "dvf-original"
+
+    def __init__(self, net: DVFNet, board: Board = Board(), max_length: float = 0.2, metadata: dict | None = None,
+                 batch_size: int = 256):
+        super().__init__(net.resolution)
+        self.net = net.eval()
+        self.board = board
+        self.max_length = float(max_length)
+        self.metadata = dict(metadata or {})
+        self.batch_size = batch_size
+
+    def predict(self, images, actions):
+        images, actions = self._broadcast(images, actions)
+        dev = next(self.net.parameters()).device
+        out = []
+        with torch.inference_mode():
+            for lo in range(0, len(actions), self.batch_size):
+                x = torch.as_tensor(np.ascontiguousarray(images[lo:lo + self.batch_size]), device=dev)
+                u = torch.as_tensor(encode_actions(actions[lo:lo + self.batch_size], self.board, self.max_length), device=dev)
+                out.append(self.net(x, u).cpu().numpy())
+        return np.concatenate(out).astype(np.float32)
+
+    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+        actions = np.asarray(actions, dtype=float).reshape(-1, 4)
+        dev = next(self.net.parameters()).device
+        d = torch.as_tensor(lyapunov.d, dtype=torch.float32, device=dev)
+        num, den = [], []
+        with torch.inference_mode():
+            z, skips = self.net.encode(torch.as_tensor(np.asarray(image, np.float32)[None], device=dev))
+            for lo in range(0, len(actions), self.batch_size):
+                u = torch.as_tensor(encode_actions(actions[lo:lo + self.batch_size], self.board, self.max_length), device=dev)
+                pred = self.net.decode(z.expand(len(u), -1, -1, -1), skips, u).flatten(1)
+                num.append((pred @ d).cpu().numpy())
+                den.append(pred.sum(1).cpu().numpy())
+        return ratio_values(np.concatenate(num), np.concatenate(den))
+
+
+def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndarray | None, checkpoint: Path,
+          epochs: int = 500, restarts: int = 2, lr: float = 0.01, step: int = 100, gamma: float = 0.1,
+          batch_size: int = 64, validation: float = 0.1, seed: int = 0, progress: bool = True) -> dict:
+    """Train ``net`` to map ``inputs`` (and ``actions``) to ``targets``; resumable.
+
+    ``restarts`` rounds of ``epochs`` epochs, each with a fresh StepLR schedule from
+    ``lr`` (the paper: 2 x 500). State is checkpointed after every epoch to
+    ``checkpoint`` (.safetensors + .json); calling again with the same arguments resumes
+    from the last finished epoch. Returns the history (train / validation loss per epoch)."""
+    from safetensors.torch import load_file, save_file
+
+    checkpoint = Path(checkpoint)
+    state_path = checkpoint.with_suffix(".json")
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(inputs))
+    n_val = max(1, int(round(validation * len(inputs))))
+    val, tr = order[:n_val], order[n_val:]
+    dev = device()
+    net.to(dev)
+    X = torch.as_tensor(np.asarray(inputs, np.float32))
+    Y = torch.as_tensor(np.asarray(targets, np.float32))
+    U = None if actions is None else torch.as_tensor(np.asarray(actions, np.float32))
+    history = {"train": [], "validation": [], "epoch_seconds": []}
+    done = 0
+    if state_path.exists() and checkpoint.with_suffix(".safetensors").exists():
+        state = json.loads(state_path.read_text())
+        net.load_state_dict(load_file(str(checkpoint.with_suffix(".safetensors"))))
+        history, done = state["history"], state["epochs_done"]
+    total = epochs * restarts
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=done, desc=f"train {checkpoint.stem}", unit="epoch")
+    for epoch in range(done, total):
+        round_epoch = epoch % epochs
+        opt = torch.optim.Adam(net.parameters(), lr=lr * gamma ** (round_epoch // step))
+        t = time.perf_counter()
+        net.train()
+        perm = torch.as_tensor(np.random.default_rng([seed, epoch]).permutation(tr))
+        losses = []
+        for lo in range(0, len(perm), batch_size):
+            idx = perm[lo:lo + batch_size]
+            x, y = X[idx].to(dev), Y[idx].to(dev)
+            pred = net(x, None if U is None else U[idx].to(dev))
+            loss = torch.linalg.matrix_norm(pred - y).mean()  # the paper's Frobenius loss
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(float(loss))
+        net.eval()
+        with torch.inference_mode():
+            vidx = torch.as_tensor(val)
+            vpred = net(X[vidx].to(dev), None if U is None else U[vidx].to(dev))
+            vloss = float(torch.linalg.matrix_norm(vpred - Y[vidx].to(dev)).mean())
+        history["train"].append(float(np.mean(losses)))
+        history["validation"].append(vloss)
+        history["epoch_seconds"].append(time.perf_counter() - t)
+        save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(checkpoint.with_suffix(".safetensors")))
+        state_path.write_text(json.dumps({"epochs_done": epoch + 1, "history": history}))
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(train=f"{history['train'][-1]:.3f}", val=f"{vloss:.3f}")
+    if bar is not None:
+        bar.close()
+    net.cpu().eval()
+    return history
+
+
+def save_dvf(net: DVFNet, path, metadata: dict) -> Path:
+    """Weights as safetensors plus a JSON sidecar (architecture, training, test error)."""
+    from safetensors.torch import save_file
+
+    path = Path(path).with_suffix(".safetensors")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(path))
+    meta = {**metadata, "format": FORMAT, "resolution": net.resolution, "action_dim": net.action_dim,
+            "parameters": parameter_count(net)}
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+    return path
+
+
+def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    path = Path(path).with_suffix(".safetensors")
+    if not path.is_file():
+        raise FileNotFoundError(f"DVF weights {str(path)!r} do not exist (train them with pile-drake train)")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{str(path)!r} is not a {FORMAT} model")
+    net = DVFNet(meta["resolution"], meta["action_dim"], **arch)
+    try:
+        net.load_state_dict(load_file(str(path)))
+    except (SafetensorError, RuntimeError, OSError) as err:
+        raise ValueError(f"DVF weights {str(path)!r} are truncated, corrupt or of another architecture: {err}") from None
+    return net.eval(), meta

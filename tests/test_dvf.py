@@ -1,0 +1,48 @@
+import numpy as np
+import pytest
+
+from pile_drake.core.board import Board
+from pile_drake.core.lyapunov import LyapunovFunction
+from pile_drake.core.targets import make_target
+from pile_drake.foresight.dvf import DVFOriginalModel, encode_actions, load_dvf_net, save_dvf, train
+from pile_drake.foresight.dvf_nets import DVFNet
+
+ARCH = {"widths": (4, 8, 8, 8), "hidden": 16}
+
+
+def data(n=40, res=16, seed=0):
+    rng = np.random.default_rng(seed)
+    x = (rng.uniform(size=(n, res, res)) > 0.7).astype(np.float32)
+    y = np.roll(x, 1, axis=2)  # "push" everything one pixel right
+    acts = np.column_stack([rng.uniform(-0.2, 0.2, (n, 2)), rng.uniform(0, 6, n), rng.uniform(0.04, 0.2, n)])
+    return x, y, encode_actions(acts, Board(), 0.2), acts
+
+
+def test_training_lowers_the_loss_and_resumes(tmp_path):
+    x, y, u, _ = data()
+    ckpt = tmp_path / "ckpt"
+    net = DVFNet(16, 5, **ARCH)
+    h1 = train(net, x, y, u, ckpt, epochs=3, restarts=1, lr=0.01, step=2, batch_size=8, progress=False)
+    assert len(h1["train"]) == 3 and h1["train"][-1] < h1["train"][0]
+    # asking for more epochs resumes from the checkpoint instead of starting again
+    net2 = DVFNet(16, 5, **ARCH)
+    h2 = train(net2, x, y, u, ckpt, epochs=3, restarts=2, lr=0.01, step=2, batch_size=8, progress=False)
+    assert len(h2["train"]) == 6 and h2["train"][:3] == h1["train"]
+
+
+def test_save_load_and_batched_scores(tmp_path):
+    x, y, u, acts = data()
+    net = DVFNet(16, 5, **ARCH)
+    path = save_dvf(net, tmp_path / "dvf", {"trained_on": "test"})
+    loaded, meta = load_dvf_net(path, **ARCH)
+    assert meta["parameters"] > 0 and meta["trained_on"] == "test"
+    model = DVFOriginalModel(loaded, Board(), 0.2, meta, batch_size=7)
+    lyap = LyapunovFunction(make_target("square"), 16)
+    scores = model.lyapunov_values(x[0], acts, lyap)
+    direct = lyap.values(model.predict(x[0], acts))
+    np.testing.assert_allclose(scores, direct, rtol=1e-4)
+    path.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(ValueError, match="truncated, corrupt"):
+        load_dvf_net(path, **ARCH)
+    with pytest.raises(FileNotFoundError, match="pile-drake train"):
+        load_dvf_net(tmp_path / "nothing", **ARCH)
