@@ -273,6 +273,29 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    from .core.dataset import PushDataset
+    from .figures import save_training_curves
+    from .foresight.dvf import train_dvf
+
+    data = PushDataset(args.data)
+    arrays = data.arrays()
+    if args.max_samples:
+        arrays = {k: v[: args.max_samples] for k, v in arrays.items()}
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
+                     epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step, batch_size=args.batch_size,
+                     seed=args.seed, progress=not args.no_progress)
+    curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
+    histories = meta.get("histories") or [meta["history"]]
+    save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")
+    print(f"wrote {args.out} and {curves}")
+    return 0
+
+
 def _add_executor_args(parser, what: str) -> None:
     parser.add_argument("--workers", type=int, default=1, help="local worker processes")
     parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
@@ -350,6 +373,21 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--bin", type=int, help="push-length bin (default: all)")
     ins.add_argument("--out", default="kernels", help="output folder")
     ins.set_defaults(func=cmd_inspect)
+
+    tr = sub.add_parser("train", help="train DVF-Original or DVF-Affine (resumable)")
+    tr.add_argument("kind", choices=["dvf-original", "dvf-affine"])
+    tr.add_argument("--data", required=True, help="random-action store (dvf-original) or push-frame store (dvf-affine)")
+    tr.add_argument("--out", required=True, help="model path (no suffix); checkpoints go to <out>.ckpt/")
+    tr.add_argument("--epochs", type=int, default=500, help="epochs per round (the paper: 500)")
+    tr.add_argument("--restarts", type=int, default=2, help="rounds, each restarting the StepLR schedule (the paper: 2)")
+    tr.add_argument("--lr", type=float, default=0.01)
+    tr.add_argument("--step", type=int, default=100, help="StepLR: multiply the rate by 0.1 every this many epochs")
+    tr.add_argument("--batch-size", type=int, default=64)
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--max-samples", type=int, help="use only the first N pairs")
+    tr.add_argument("--threads", type=int, help="torch CPU threads")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.set_defaults(func=cmd_train)
 
     sw = sub.add_parser("sweep", help="closed loops over models x targets x seeds, in parallel (local pool or Ray)")
     sw.add_argument("--models", default="linear")

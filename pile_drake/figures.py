@@ -133,3 +133,20 @@ def save_lstsq_chart(comparison: dict, path):
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def save_training_curves(histories: list[dict], path, title: str = "training"):
+    """Train and validation Frobenius loss per epoch, one line pair per network."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    for i, h in enumerate(histories):
+        label = f"net {i}: " if len(histories) > 1 else ""
+        line = ax.plot(h["train"], label=f"{label}train")[0]
+        ax.plot(h["validation"], "--", color=line.get_color(), label=f"{label}validation")
+    ax.set(xlabel="epoch", ylabel="mean ||prediction - I_{k+1}||_F", title=title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

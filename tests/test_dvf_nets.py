@@ -20,8 +20,12 @@ def test_shapes_skips_and_action_dependence():
     assert out.shape == (3, 16, 16) and torch.all(out >= 0)
     # one encoding, many actions: skips broadcast over the batch of actions
     z, skips = net.encode(images[:1])
-    many = net.decode(z.expand(4, -1, -1, -1), skips, torch.rand(4, 5))
+    many = net.decode(z.expand(4, -1, -1, -1), skips, torch.rand(4, 5), images[:1])
     assert many.shape == (4, 16, 16)
+    # an untrained network is the identity map (its output layer starts at zero) ...
+    assert torch.allclose(out, images)
+    # ... and once that layer has weights, the action changes the prediction
+    torch.nn.init.normal_(net.out.weight)
     assert not torch.allclose(net(images, a), net(images, a + 1.0))
     with pytest.raises(ValueError, match="divisible by 8"):
         DVFNet(20)

@@ -20,6 +20,9 @@ model would then look as if it could push carrots off the board to lower ``V``.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -109,3 +112,18 @@ def push_frame_batch(images: np.ndarray, actions: np.ndarray, board: Board) -> n
     for i, (img, a) in enumerate(zip(images, np.asarray(actions, dtype=float))):
         out[i] = PushFrame(a, board, n).forward @ img.ravel()
     return out
+
+
+_FRAMES: OrderedDict = OrderedDict()
+
+
+def push_frames(actions, board: Board, resolution: int) -> list[PushFrame]:
+    """Operators of every action of a grid, memoised for the last few grids (a pure
+    function of its arguments, so the memo is safe to share between models)."""
+    actions = np.ascontiguousarray(actions, dtype=float).reshape(-1, 4)
+    key = (hashlib.sha1(actions.tobytes()).hexdigest(), board.side, int(resolution))
+    if key not in _FRAMES:
+        _FRAMES[key] = [PushFrame(a, board, resolution) for a in actions]
+        while len(_FRAMES) > 4:
+            _FRAMES.popitem(last=False)
+    return _FRAMES[key]

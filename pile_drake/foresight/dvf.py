@@ -25,6 +25,7 @@ import torch
 
 from ..core.board import Board
 from ..core.lyapunov import ratio_values
+from ..core.push_frame import push_frames
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
 
@@ -71,10 +72,11 @@ class DVFOriginalModel(ForesightModel):
         d = torch.as_tensor(lyapunov.d, dtype=torch.float32, device=dev)
         num, den = [], []
         with torch.inference_mode():
-            z, skips = self.net.encode(torch.as_tensor(np.asarray(image, np.float32)[None], device=dev))
+            x = torch.as_tensor(np.asarray(image, np.float32)[None], device=dev)
+            z, skips = self.net.encode(x)
             for lo in range(0, len(actions), self.batch_size):
                 u = torch.as_tensor(encode_actions(actions[lo:lo + self.batch_size], self.board, self.max_length), device=dev)
-                pred = self.net.decode(z.expand(len(u), -1, -1, -1), skips, u).flatten(1)
+                pred = self.net.decode(z.expand(len(u), -1, -1, -1), skips, u, x).flatten(1)
                 num.append((pred @ d).cpu().numpy())
                 den.append(pred.sum(1).cpu().numpy())
         return ratio_values(np.concatenate(num), np.concatenate(den))
@@ -130,7 +132,7 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
             opt.zero_grad()
             loss.backward()
             opt.step()
-            losses.append(float(loss))
+            losses.append(loss.item())
         net.eval()
         with torch.inference_mode():
             vidx = torch.as_tensor(val)
@@ -179,3 +181,130 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
     except (SafetensorError, RuntimeError, OSError) as err:
         raise ValueError(f"DVF weights {str(path)!r} are truncated, corrupt or of another architecture: {err}") from None
     return net.eval(), meta
+
+
+class DVFAffineModel(ForesightModel):
+    """One image-to-image network per push-length bin, in the push frame:
+    ``f(y, u) = y + S (net_i(T y) - T y)``, the switched-linear model's blend."""
+
+    name = "dvf-affine"
+
+    def __init__(self, nets: list[DVFNet], lengths, board: Board = Board(), metadata: dict | None = None,
+                 batch_size: int = 256):
+        super().__init__(nets[0].resolution)
+        if len(nets) != len(lengths):
+            raise ValueError(f"{len(nets)} networks for {len(lengths)} push lengths")
+        self.nets = [n.eval() for n in nets]
+        self.lengths = np.asarray(lengths, dtype=float)
+        self.board = board
+        self.metadata = dict(metadata or {})
+        self.batch_size = batch_size
+
+    def _warped(self, image, actions):
+        """(A, P) push-frame images T_u y and the frames."""
+        frames = push_frames(actions, self.board, self.resolution)
+        y = np.asarray(image, dtype=float).ravel()
+        return np.stack([f.forward @ y for f in frames]), frames
+
+    def _net_outputs(self, Z: np.ndarray, bins: np.ndarray) -> np.ndarray:
+        n = self.resolution
+        out = np.empty_like(Z)
+        dev = next(self.nets[0].parameters()).device
+        with torch.inference_mode():
+            for b in np.unique(bins):
+                idx = np.flatnonzero(bins == b)
+                for lo in range(0, len(idx), self.batch_size):
+                    sel = idx[lo:lo + self.batch_size]
+                    x = torch.as_tensor(Z[sel].reshape(-1, n, n).astype(np.float32), device=dev)
+                    out[sel] = self.nets[b](x).flatten(1).cpu().numpy()
+        return out
+
+    def _bins(self, actions):
+        return np.argmin(np.abs(np.asarray(actions)[:, 3][:, None] - self.lengths), axis=1)
+
+    def predict(self, images, actions):
+        images, actions = self._broadcast(images, actions)
+        n = self.resolution
+        out = np.empty((len(actions), n, n), np.float32)
+        bins = self._bins(actions)
+        for i, (img, a) in enumerate(zip(images, actions)):
+            Z, frames = self._warped(img, a[None])
+            change = self._net_outputs(Z, bins[i:i + 1]) - Z
+            out[i] = (img.ravel() + frames[0].splat @ change[0]).reshape(n, n)
+        return out
+
+    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+        actions = np.asarray(actions, dtype=float).reshape(-1, 4)
+        Z, frames = self._warped(image, actions)
+        change = self._net_outputs(Z, self._bins(actions)) - Z
+        y = np.asarray(image, dtype=float).ravel()
+        d = lyapunov.d
+        # V of y + S c is (d.y + (S^T d).c) / (1.y + (S^T 1).c): two dot products an action.
+        num = np.array([d @ y + (f.splat.T @ d) @ c for f, c in zip(frames, change)])
+        den = np.array([y.sum() + np.asarray(f.splat.sum(axis=0)).ravel() @ c for f, c in zip(frames, change)])
+        return ratio_values(num, den)
+
+
+def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int = 500, restarts: int = 2,
+              lr: float = 0.01, step: int = 100, batch_size: int = 64, seed: int = 0, progress: bool = True,
+              **arch) -> dict:
+    """Train DVF-Original (``kind="dvf-original"``, on (I_k, u, I_{k+1}) triples) or
+    DVF-Affine (``"dvf-affine"``, one network per bin on push-frame pairs); checkpoints in
+    ``<out>.ckpt/`` so an interrupted run resumes; final weights and sidecars at ``out``.
+    Returns the metadata written."""
+    from .fit_linear import push_frame_pairs
+
+    out = Path(out)
+    ckpt = out.parent / (out.name + ".ckpt")
+    ckpt.mkdir(parents=True, exist_ok=True)
+    n = arrays["before"].shape[-1]
+    common = {"epochs": epochs, "restarts": restarts, "lr": lr, "step": step, "batch_size": batch_size, "seed": seed,
+              "device": str(device())}
+    if kind == "dvf-original":
+        net = DVFNet(n, 5, **arch)
+        u = encode_actions(arrays["action"], board, max(lengths))
+        hist = train(net, arrays["before"], arrays["after"], u, ckpt / "net", epochs, restarts, lr, step,
+                     batch_size=batch_size, seed=seed, progress=progress)
+        meta = {**common, "model": "dvf-original", "training_pairs": int(len(u)), "history": hist,
+                "max_length": float(max(lengths)), "board_side": board.side}
+        save_dvf(net, out, meta)
+        return meta
+    if kind != "dvf-affine":
+        raise ValueError(f"unknown DVF kind {kind!r}: dvf-original or dvf-affine")
+    lengths = np.asarray(lengths, dtype=float)
+    bins = np.argmin(np.abs(arrays["action"][:, 3][:, None] - lengths), axis=1)
+    histories = []
+    for b in range(len(lengths)):
+        idx = np.flatnonzero(bins == b)
+        X, Y = push_frame_pairs(arrays["before"][idx], arrays["after"][idx], arrays["action"][idx], board)
+        net = DVFNet(n, 0, **arch)
+        hist = train(net, X.reshape(-1, n, n), Y.reshape(-1, n, n), None, ckpt / f"bin{b}", epochs, restarts, lr, step,
+                     batch_size=batch_size, seed=seed + b, progress=progress)
+        save_dvf(net, out.parent / f"{out.name}_bin{b}", {**common, "model": "dvf-affine", "bin": b,
+                                                           "length": float(lengths[b]), "training_pairs": int(len(idx)), "history": hist})
+        histories.append(hist)
+    meta = {**common, "model": "dvf-affine", "push_lengths": lengths.tolist(), "board_side": board.side,
+            "bins": [f"{out.name}_bin{b}" for b in range(len(lengths))], "training_pairs": int(len(bins)),
+            "format": FORMAT, "resolution": n}
+    out.with_suffix(".json").write_text(json.dumps({**meta, "histories": histories}, indent=2))
+    return {**meta, "histories": histories}
+
+
+def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board | None = None):
+    """A trained DVF-Original or DVF-Affine model from its files."""
+    path = Path(path)
+    if kind == "dvf-original":
+        net, meta = load_dvf_net(path)
+        model = DVFOriginalModel(net, Board(meta["board_side"]), meta["max_length"], meta)
+    else:
+        index = path.with_suffix(".json")
+        if not index.is_file():
+            raise FileNotFoundError(f"DVF-Affine index {str(index)!r} does not exist (train it with pile-drake train dvf-affine)")
+        meta = json.loads(index.read_text())
+        nets = [load_dvf_net(path.parent / name)[0] for name in meta["bins"]]
+        model = DVFAffineModel(nets, meta["push_lengths"], Board(meta["board_side"]), meta)
+    if resolution is not None and model.resolution != resolution:
+        raise ValueError(f"{kind} model {str(path)!r} is {model.resolution}x{model.resolution}, the loop {resolution}x{resolution}")
+    if board is not None and abs(model.board.side - board.side) > 1e-9:
+        raise ValueError(f"{kind} model {str(path)!r} was trained on a {model.board.side} m board, not {board.side} m")
+    return model

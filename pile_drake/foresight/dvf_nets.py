@@ -1,7 +1,8 @@
 """The deep visual-foresight networks of the paper's baselines (torch).
 
 ``DVFNet`` is a convolutional autoencoder with skip connections between matching encoder
-and decoder levels and an MLP on the latent vector. With ``action_dim > 0`` the action is
+and decoder levels (and from the input image to the output: it predicts the image's change)
+and an MLP on the latent vector. With ``action_dim > 0`` the action is
 appended to the latent before the MLP (DVF-Original); with 0 it is an image-to-image
 network applied in the push frame (DVF-Affine, one per push-length bin).
 
@@ -50,6 +51,11 @@ class DVFNet(nn.Module):
         self.up1 = nn.ConvTranspose2d(w1, w0, 4, stride=2, padding=1)
         self.dec1 = _conv(2 * w0, w0)
         self.out = nn.Conv2d(w0, 1, 1)
+        # Start as the identity map (the output layer adds nothing to the input image):
+        # trained from scratch through a non-negative output, the networks otherwise
+        # collapse to predicting an empty image, whose gradient vanishes.
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
 
     def encode(self, images: torch.Tensor):
         s1 = self.enc1(images[:, None])
@@ -57,7 +63,7 @@ class DVFNet(nn.Module):
         s3 = self.enc3(s2)
         return self.enc4(s3), (s1, s2, s3)
 
-    def decode(self, z: torch.Tensor, skips, actions: torch.Tensor | None = None) -> torch.Tensor:
+    def decode(self, z: torch.Tensor, skips, actions: torch.Tensor | None = None, images=None) -> torch.Tensor:
         s1, s2, s3 = skips
         flat = z.flatten(1)
         if self.action_dim:
@@ -66,12 +72,13 @@ class DVFNet(nn.Module):
         h = self.dec3(torch.cat([self.up3(h), s3.expand(len(h), -1, -1, -1)], 1))
         h = self.dec2(torch.cat([self.up2(h), s2.expand(len(h), -1, -1, -1)], 1))
         h = self.dec1(torch.cat([self.up1(h), s1.expand(len(h), -1, -1, -1)], 1))
-        # Coverage is non-negative; softplus keeps gradients where ReLU would not.
-        return nn.functional.softplus(self.out(h))[:, 0]
+        # The top-level skip: the network predicts the change to the input image, and
+        # coverage stays non-negative.
+        return torch.relu(images.expand(len(h), -1, -1) + self.out(h)[:, 0])
 
     def forward(self, images: torch.Tensor, actions: torch.Tensor | None = None) -> torch.Tensor:
         z, skips = self.encode(images)
-        return self.decode(z, skips, actions)
+        return self.decode(z, skips, actions, images)
 
 
 def parameter_count(module: nn.Module) -> int:

@@ -9,8 +9,13 @@ from pathlib import Path
 from .base import IdentityModel
 from .oracle import OracleModel
 
-MODEL_NAMES = ("oracle", "identity", "linear", "object-centric")
-SHIPPED = {"linear": "linear_nnls_{resolution}", "object-centric": "object_centric"}  # linear at 32 and 64
+MODEL_NAMES = ("oracle", "identity", "linear", "object-centric", "dvf-original", "dvf-affine")
+SHIPPED = {  # linear at 32 and 64
+    "linear": "linear_nnls_{resolution}",
+    "object-centric": "object_centric",
+    "dvf-original": "dvf_original_{resolution}",
+    "dvf-affine": "dvf_affine_{resolution}",
+}
 
 
 def models_dir() -> Path:
@@ -26,7 +31,7 @@ def models_dir() -> Path:
 
 
 def shipped_model_path(name: str, resolution: int = 32) -> Path:
-    suffix = ".json" if name == "object-centric" else ".npz"
+    suffix = {"object-centric": ".json", "dvf-original": ".safetensors", "dvf-affine": ".json"}.get(name, ".npz")
     return models_dir() / f"{SHIPPED[name].format(resolution=resolution)}{suffix}"
 
 
@@ -62,4 +67,9 @@ def make_model(
 
         path = Path(model_path) if model_path else shipped_model_path("object-centric")
         return ObjectCentricModel.load(path, resolution=resolution, board=board)
+    if name in ("dvf-original", "dvf-affine"):
+        from .dvf import load_dvf_model
+
+        path = Path(model_path) if model_path else shipped_model_path(name, resolution)
+        return load_dvf_model(name, path, resolution=resolution, board=board)
     raise ValueError(f"unknown foresight model {name!r}; available: {', '.join(MODEL_NAMES)}")

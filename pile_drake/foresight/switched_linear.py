@@ -38,7 +38,7 @@ import scipy.sparse as sp
 
 from ..core.board import Board, check_resolution
 from ..core.lyapunov import ratio_values
-from ..core.push_frame import PushFrame
+from ..core.push_frame import PushFrame, push_frames
 from .base import ForesightModel
 
 FORMAT = "pile_drake.switched_linear/1"
@@ -122,7 +122,6 @@ class SwitchedLinearModel(ForesightModel):
         self.lengths = np.asarray(lengths, dtype=float)
         self.board = board
         self.metadata = dict(metadata or {})
-        self._frames: OrderedDict = OrderedDict()
         self._scorers: OrderedDict = OrderedDict()
 
     # -- structure -------------------------------------------------------------------
@@ -131,13 +130,7 @@ class SwitchedLinearModel(ForesightModel):
 
     def push_frames(self, actions) -> list[PushFrame]:
         """Push-frame operators of every action, cached per action grid."""
-        actions = np.ascontiguousarray(actions, dtype=float)
-        key = hashlib.sha1(actions.tobytes()).hexdigest()
-        if key not in self._frames:
-            self._frames[key] = [PushFrame(a, self.board, self.resolution) for a in actions]
-            while len(self._frames) > 4:
-                self._frames.popitem(last=False)
-        return self._frames[key]
+        return push_frames(actions, self.board, self.resolution)
 
     def kernel(self, length_bin: int, row: int, col: int) -> np.ndarray:
         """The paper's kernel of push-frame pixel (row, col): A[i, j, :, :] as an image."""
