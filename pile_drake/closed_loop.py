@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from .core.loop import finite_or_none as _finite_or_none

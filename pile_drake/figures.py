@@ -72,8 +72,6 @@ def save_kernel_figure(model, path, length_bin: int | None = None):
     """The paper's kernel figure: kernels A[i, j, :, :] of push-frame pixels outside,
     inside and at the front edge of the push rectangle, and the step response from an
     all-0.5 image, for one push-length bin (default: the longest)."""
-    from .core.push_frame import push_frame_origin  # noqa: F401  (documents the frame)
-
     plt = _pyplot()
     b = len(model.lengths) - 1 if length_bin is None else int(length_bin)
     n = model.resolution
@@ -86,7 +84,7 @@ def save_kernel_figure(model, path, length_bin: int | None = None):
         "outside (far behind)": (int(centre), int(max(0, centre - half_len - 6))),
         "inside (rectangle middle)": (int(centre), int(centre)),
         "front edge (ahead of the bar)": (int(centre), int(min(n - 1, centre + half_len + 1))),
-        "beside the rectangle": (int(min(n - 1, centre + 0.06 / px / 1.0 + 2)), int(centre + half_len)),
+        "beside the rectangle": (int(min(n - 1, centre + 0.06 / px + 2)), int(centre + half_len)),
     }
     fig, axes = plt.subplots(1, len(pixels) + 1, figsize=(3.0 * (len(pixels) + 1), 3.3))
     rect = dict(xy=(centre - half_len - 0.5, centre - 0.04 / px - 0.5), width=2 * half_len, height=0.08 / px)

@@ -14,9 +14,3 @@ def small_pile():
 def pile100():
     return PilePhysics.random(PileParams(count=100), 0)
 
-
-def polygon_contains(poly: np.ndarray, pt) -> bool:
-    """Point-in-convex-polygon (counter-clockwise vertices)."""
-    d = np.roll(poly, -1, axis=0) - poly
-    rel = np.asarray(pt) - poly
-    return bool(np.all(d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] >= -1e-12))

@@ -1,7 +1,6 @@
 """Kill a real collection process mid-run, restart it, and get exactly the dataset an
 uninterrupted collection gives."""
 
-import os
 import signal
 import subprocess
 import sys

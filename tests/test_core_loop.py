@@ -1,6 +1,5 @@
 import sys
 
-import numpy as np
 import pytest
 
 from pile_drake.closed_loop import run_closed_loop

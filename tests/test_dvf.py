@@ -46,3 +46,35 @@ def test_save_load_and_batched_scores(tmp_path):
         load_dvf_net(path, **ARCH)
     with pytest.raises(FileNotFoundError, match="pile-drake train"):
         load_dvf_net(tmp_path / "nothing", **ARCH)
+
+
+def test_dvf_affine_batched_scores_and_identity_start(tmp_path):
+    from pile_drake.foresight.dvf import DVFAffineModel, load_dvf_model, train_dvf
+
+    x, y, _, acts = data(n=30)
+    lyap = LyapunovFunction(make_target("square"), 16)
+    nets = [DVFNet(16, 0, **ARCH) for _ in range(2)]
+    model = DVFAffineModel(nets, [0.1, 0.2], Board())
+    # untrained = identity map in the push frame, so the residual blend returns the image
+    np.testing.assert_allclose(model.predict(x[0], acts[:3]), np.broadcast_to(x[0], (3, 16, 16)), atol=1e-6)
+    for net in nets:
+        torch_init(net)
+    scores = model.lyapunov_values(x[0], acts, lyap)
+    np.testing.assert_allclose(scores, lyap.values(model.predict(x[0], acts)), rtol=1e-4)
+    arrays = {"before": x, "after": y, "action": np.column_stack([acts[:, :3], np.where(np.arange(30) % 2, 0.2, 0.1)])}
+    meta = train_dvf("dvf-affine", arrays, [0.1, 0.2], Board(), tmp_path / "aff", epochs=1, restarts=1,
+                     batch_size=8, progress=False, **ARCH)
+    assert [h["train"][0] > 0 for h in meta["histories"]] == [True, True]
+    import pile_drake.foresight.dvf as dvf
+
+    loaded = dvf.DVFAffineModel([dvf.load_dvf_net(tmp_path / name, **ARCH)[0] for name in meta["bins"]], meta["push_lengths"])
+    assert loaded.resolution == 16
+    with pytest.raises(FileNotFoundError, match="train it with"):
+        load_dvf_model("dvf-affine", tmp_path / "missing")
+
+
+def torch_init(net):
+    import torch
+
+    torch.manual_seed(0)
+    torch.nn.init.normal_(net.out.weight, std=0.1)

@@ -53,7 +53,6 @@ def test_oracle_predictions_are_drawn_too(meshcat):
 
 
 def test_recording_writes_a_replay_with_sparse_keyframes(tmp_path, meshcat):
-    from pile_drake.diagrams import build_closed_loop
 
     html = tmp_path / "replay.html"
     run_closed_loop(small(pushes=2), progress=False, meshcat=meshcat, record_html=html)

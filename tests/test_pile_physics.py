@@ -5,7 +5,6 @@ from pile_drake.core import chipmunk_space
 from pile_drake.core.pile import CarrotShapes, PileParams, PilePhysics, PusherPose, polygon_area, polygon_centroid
 from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 
-from conftest import polygon_contains
 
 
 def test_same_seed_same_pile_and_other_seed_differs():

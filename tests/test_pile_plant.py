@@ -6,7 +6,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from pile_drake.core.pile import PileParams, PilePhysics
 from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 from pile_drake.systems import PilePlant, ScriptedPusher
 
@@ -103,7 +102,7 @@ def test_carrot_frames_follow_the_pile(small_pile):
     builder = DiagramBuilder()
     sg = builder.AddSystem(SceneGraph())
     plant = builder.AddSystem(PilePlant(physics, state, sg, X_WB=X_WB))
-    diagram = builder.Build()
+    builder.Build()
     ctx = plant.CreateDefaultContext()
     poses = plant.GetOutputPort("geometry_pose").Eval(ctx)
     x, y, _ = physics.carrot_poses(state)[0]

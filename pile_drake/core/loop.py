@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
 
 from .greedy import greedy_action
 from .lyapunov import LyapunovFunction
