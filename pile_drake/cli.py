@@ -288,7 +288,7 @@ def cmd_train(args) -> int:
         torch.set_num_threads(args.threads)
     meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
                      epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step, batch_size=args.batch_size,
-                     seed=args.seed, progress=not args.no_progress)
+                     seed=args.seed, progress=not args.no_progress, half=args.half)
     curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
     histories = meta.get("histories") or [meta["history"]]
     save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")
@@ -386,6 +386,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--max-samples", type=int, help="use only the first N pairs")
     tr.add_argument("--threads", type=int, help="torch CPU threads")
+    tr.add_argument("--half", action="store_true", help="store the final weights as float16 (half the size)")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(func=cmd_train)
 

@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from pile_drake.core.pile import PileParams, PilePhysics

@@ -152,15 +152,17 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
     return history
 
 
-def save_dvf(net: DVFNet, path, metadata: dict) -> Path:
-    """Weights as safetensors plus a JSON sidecar (architecture, training, test error)."""
+def save_dvf(net: DVFNet, path, metadata: dict, half: bool = False) -> Path:
+    """Weights as safetensors plus a JSON sidecar (architecture, training, test error);
+    ``half`` stores them as float16 (half the size; loading casts them back)."""
     from safetensors.torch import save_file
 
     path = Path(path).with_suffix(".safetensors")
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(path))
+    dtype = torch.float16 if half else torch.float32
+    save_file({k: v.detach().cpu().to(dtype).contiguous() for k, v in net.state_dict().items()}, str(path))
     meta = {**metadata, "format": FORMAT, "resolution": net.resolution, "action_dim": net.action_dim,
-            "parameters": parameter_count(net)}
+            "parameters": parameter_count(net), "stored_as": str(dtype).replace("torch.", "")}
     path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
     return path
 
@@ -247,7 +249,7 @@ class DVFAffineModel(ForesightModel):
 
 def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int = 500, restarts: int = 2,
               lr: float = 0.01, step: int = 100, batch_size: int = 64, seed: int = 0, progress: bool = True,
-              **arch) -> dict:
+              half: bool = False, **arch) -> dict:
     """Train DVF-Original (``kind="dvf-original"``, on (I_k, u, I_{k+1}) triples) or
     DVF-Affine (``"dvf-affine"``, one network per bin on push-frame pairs); checkpoints in
     ``<out>.ckpt/`` so an interrupted run resumes; final weights and sidecars at ``out``.
@@ -267,7 +269,7 @@ def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int =
                      batch_size=batch_size, seed=seed, progress=progress)
         meta = {**common, "model": "dvf-original", "training_pairs": int(len(u)), "history": hist,
                 "max_length": float(max(lengths)), "board_side": board.side}
-        save_dvf(net, out, meta)
+        save_dvf(net, out, meta, half)
         return meta
     if kind != "dvf-affine":
         raise ValueError(f"unknown DVF kind {kind!r}: dvf-original or dvf-affine")
@@ -281,7 +283,7 @@ def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int =
         hist = train(net, X.reshape(-1, n, n), Y.reshape(-1, n, n), None, ckpt / f"bin{b}", epochs, restarts, lr, step,
                      batch_size=batch_size, seed=seed + b, progress=progress)
         save_dvf(net, out.parent / f"{out.name}_bin{b}", {**common, "model": "dvf-affine", "bin": b,
-                                                           "length": float(lengths[b]), "training_pairs": int(len(idx)), "history": hist})
+                                                           "length": float(lengths[b]), "training_pairs": int(len(idx)), "history": hist}, half)
         histories.append(hist)
     meta = {**common, "model": "dvf-affine", "push_lengths": lengths.tolist(), "board_side": board.side,
             "bins": [f"{out.name}_bin{b}" for b in range(len(lengths))], "training_pairs": int(len(bins)),
