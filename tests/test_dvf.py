@@ -78,3 +78,22 @@ def torch_init(net):
 
     torch.manual_seed(0)
     torch.nn.init.normal_(net.out.weight, std=0.1)
+
+
+@pytest.mark.parametrize("name", ["dvf-original", "dvf-affine"])
+def test_shipped_dvf_models_load_and_predict(name):
+    from pile_drake.foresight import make_model
+
+    model = make_model(name, board=Board(), resolution=32)
+    x = np.zeros((32, 32), np.float32)
+    x[10:14, 10:14] = 1.0
+    acts = np.array([[-0.1, 0.1, 0.0, 0.12], [0.1, -0.1, 3.0, 0.04]])
+    pred = model.predict(x, acts)
+    assert pred.shape == (2, 32, 32) and np.all(np.isfinite(pred))
+    assert model.metadata["training_pairs"] >= 5000
+    from pile_drake.foresight.registry import shipped_model_path
+
+    with pytest.raises(ValueError, match="is 32x32, the loop 16x16"):
+        make_model(name, board=Board(), resolution=16, model_path=str(shipped_model_path(name, 32)))
+    with pytest.raises(FileNotFoundError, match="_16"):
+        make_model(name, board=Board(), resolution=16)
