@@ -18,11 +18,16 @@ W, H = 1400, 900
 
 
 def screenshot(url, out, profile):
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-           "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
-           f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-           f"--window-size={W},{H}", "--virtual-time-budget=10000", f"--screenshot={out}", url]
-    subprocess.run(cmd, capture_output=True, timeout=240, check=True)
+    base = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
+            f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+            f"--window-size={W},{H}", f"--screenshot={out}"]
+    try:
+        # Virtual time lets the page finish loading and drawing however slow the machine.
+        subprocess.run(base + ["--virtual-time-budget=10000", url], capture_output=True, timeout=150, check=True)
+    except subprocess.TimeoutExpired:
+        # Under heavy load software WebGL can starve virtual time; a wall-clock cap then.
+        subprocess.run(base + ["--timeout=30000", url], capture_output=True, timeout=150, check=True)
     image = cv2.imread(str(out))
     assert image is not None and image.shape[:2] == (H, W)
     return image[..., ::-1].astype(int)  # RGB
