@@ -16,6 +16,16 @@ def _pyplot():
     return plt
 
 
+def _save(fig, path) -> None:
+    """Lay out, write (creating the folder) and close a figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def save_image_sequence(images, path, target_mask=None, every: int = 1, columns: int = 8, title: str = ""):
     """Grid of pile images I_0, I_every, ... with the target outlined."""
     plt = _pyplot()
@@ -34,10 +44,7 @@ def save_image_sequence(images, path, target_mask=None, every: int = 1, columns:
         ax.set_title(f"$I_{{{k}}}$", fontsize=9)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def save_descent_plot(results: list[dict], path, title: str = "Lyapunov descent"):
@@ -62,10 +69,7 @@ def save_descent_plot(results: list[dict], path, title: str = "Lyapunov descent"
     if len(results) <= 6:
         axes[1].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def save_kernel_figure(model, path, length_bin: int | None = None):
@@ -104,10 +108,7 @@ def save_kernel_figure(model, path, length_bin: int | None = None):
     axes[-1].axis("off")
     fig.colorbar(im, ax=axes[-1], fraction=0.046, pad=0.02)
     fig.suptitle(f"switched-linear kernels, push length {length:.2f} m ({model.metadata.get('method', '?')})", fontsize=10)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def save_lstsq_chart(comparison: dict, path):
@@ -127,10 +128,7 @@ def save_lstsq_chart(comparison: dict, path):
         f"{comparison['train']}/{comparison['test']} split", fontsize=9
     )
     ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def save_training_curves(histories: list[dict], path, title: str = "training"):
@@ -144,7 +142,4 @@ def save_training_curves(histories: list[dict], path, title: str = "training"):
     ax.set(xlabel="epoch", ylabel="mean ||prediction - I_{k+1}||_F", title=title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)

@@ -28,6 +28,7 @@ from ..core.lyapunov import ratio_values
 from ..core.push_frame import push_frames
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
+from .files import read_json
 
 FORMAT = "pile_drake.dvf/1"
 
@@ -174,9 +175,7 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
     path = Path(path).with_suffix(".safetensors")
     if not path.is_file():
         raise FileNotFoundError(f"DVF weights {str(path)!r} do not exist (train them with pile-drake train)")
-    meta = json.loads(path.with_suffix(".json").read_text())
-    if meta.get("format") != FORMAT:
-        raise ValueError(f"{str(path)!r} is not a {FORMAT} model")
+    meta = read_json(path.with_suffix(".json"), "DVF metadata sidecar", FORMAT)
     net = DVFNet(meta["resolution"], meta["action_dim"], **arch)
     try:
         net.load_state_dict(load_file(str(path)))
@@ -299,10 +298,7 @@ def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board 
         net, meta = load_dvf_net(path)
         model = DVFOriginalModel(net, Board(meta["board_side"]), meta["max_length"], meta)
     else:
-        index = path.with_suffix(".json")
-        if not index.is_file():
-            raise FileNotFoundError(f"DVF-Affine index {str(index)!r} does not exist (train it with pile-drake train dvf-affine)")
-        meta = json.loads(index.read_text())
+        meta = read_json(path.with_suffix(".json"), "DVF-Affine index (train it with pile-drake train dvf-affine)")
         nets = [load_dvf_net(path.parent / name)[0] for name in meta["bins"]]
         model = DVFAffineModel(nets, meta["push_lengths"], Board(meta["board_side"]), meta)
     if resolution is not None and model.resolution != resolution:

@@ -29,6 +29,7 @@ import numpy as np
 from ..core.actions import points_in_push_rectangles
 from ..core.board import Board
 from .base import ForesightModel
+from .files import read_json
 
 FORMAT = "pile_drake.object_centric/1"
 
@@ -146,14 +147,7 @@ class ObjectCentricModel(ForesightModel):
     @staticmethod
     def load(path, resolution: int | None = None, board: Board | None = None) -> "ObjectCentricModel":
         path = Path(path).with_suffix(".json")
-        if not path.is_file():
-            raise FileNotFoundError(f"object-centric model {str(path)!r} does not exist")
-        try:
-            doc = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"object-centric model {str(path)!r} is truncated or corrupt: {err}") from None
-        if doc.get("format") != FORMAT:
-            raise ValueError(f"{str(path)!r} is not a {FORMAT} model")
+        doc = read_json(path, "object-centric model", FORMAT)
         if board is not None and abs(doc["board_side"] - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was fitted on a {doc['board_side']} m board, but the board is {board.side} m")
         n = int(resolution or doc["resolution"])

@@ -40,6 +40,7 @@ from ..core.board import Board, check_resolution
 from ..core.lyapunov import ratio_values
 from ..core.push_frame import PushFrame, push_frames
 from .base import ForesightModel
+from .files import read_json
 
 FORMAT = "pile_drake.switched_linear/1"
 BLENDS = ("residual", "paper")
@@ -215,14 +216,7 @@ class SwitchedLinearModel(ForesightModel):
         sidecar = path.with_suffix(".json")
         if not path.is_file():
             raise FileNotFoundError(f"switched-linear model {str(path)!r} does not exist")
-        if not sidecar.is_file():
-            raise FileNotFoundError(f"metadata sidecar {str(sidecar)!r} of the model is missing")
-        try:
-            meta = json.loads(sidecar.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"metadata sidecar {str(sidecar)!r} is not valid JSON: {err}") from None
-        if meta.get("format") != FORMAT:
-            raise ValueError(f"{str(path)!r} is not a {FORMAT} model (format {meta.get('format')!r})")
+        meta = read_json(sidecar, "metadata sidecar of the model", FORMAT)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
         if digest != meta.get("sha256"):
             raise ValueError(f"model file {str(path)!r} is truncated or corrupt (checksum does not match its sidecar)")
