@@ -11,7 +11,6 @@ medians and their ratio, and asserts the two paths agree on every score to 1e-5 
 """
 
 import argparse
-import statistics
 import time
 
 import numpy as np
@@ -23,20 +22,12 @@ from pile_drake.core.raster import PileRasterizer
 from pile_drake.core.targets import make_target
 from pile_drake.foresight.registry import shipped_model_path
 from pile_drake.foresight.switched_linear import SwitchedLinearModel
+from timing import median_seconds
 
 
 def naive_scores(model, image, actions, lyapunov):
     """Warp, multiply, unwarp, blend and evaluate V, one action at a time."""
     return np.array([lyapunov.values(model.predict(image, a[None]))[0] for a in actions])
-
-
-def median_seconds(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def main():

@@ -11,8 +11,6 @@ For 100 and 300 carrots it times, in the same process and on the same states:
 """
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -21,15 +19,11 @@ from pile_drake.core import chipmunk_space
 from pile_drake.core.pile import PileParams, PilePhysics, PusherPose
 from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 from pile_drake.systems import PilePlant
+from timing import median_seconds
 
 
 def median_ms(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * statistics.median(times)
+    return 1e3 * median_seconds(fn, repeats)
 
 
 def main():
