@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -28,6 +30,18 @@ def test_training_lowers_the_loss_and_resumes(tmp_path):
     net2 = DVFNet(16, 5, **ARCH)
     h2 = train(net2, x, y, u, ckpt, epochs=3, restarts=2, lr=0.01, step=2, batch_size=8, progress=False)
     assert len(h2["train"]) == 6 and h2["train"][:3] == h1["train"]
+
+
+def test_an_interrupted_run_resumes_to_the_same_result(tmp_path):
+    x, y, u, _ = data()
+    whole = DVFNet(16, 5, **ARCH)
+    h_whole = train(whole, x, y, u, tmp_path / "whole", epochs=4, restarts=1, step=2, batch_size=8, progress=False)
+    # 2 epochs, "killed", then resumed with the same arguments: Adam's state comes back too
+    train(DVFNet(16, 5, **ARCH), x, y, u, tmp_path / "cut", epochs=2, restarts=1, step=2, batch_size=8, progress=False)
+    resumed = DVFNet(16, 5, **ARCH)
+    assert json.loads((tmp_path / "cut.json").read_text())["epochs_done"] == 2
+    h_resumed = train(resumed, x, y, u, tmp_path / "cut", epochs=4, restarts=1, step=2, batch_size=8, progress=False)
+    assert np.allclose(h_resumed["train"], h_whole["train"]) and np.allclose(h_resumed["validation"], h_whole["validation"])
 
 
 def test_save_load_and_batched_scores(tmp_path):

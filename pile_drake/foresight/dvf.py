@@ -108,9 +108,15 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
     U = None if actions is None else torch.as_tensor(np.asarray(actions, np.float32))
     history = {"train": [], "validation": [], "epoch_seconds": []}
     done = 0
+    # One Adam for the whole run: its moment estimates carry from epoch to epoch (and,
+    # through the checkpoint, across an interruption); StepLR only sets its rate.
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    opt_path = checkpoint.parent / (checkpoint.name + ".adam.safetensors")
     if state_path.exists() and checkpoint.with_suffix(".safetensors").exists():
         state = json.loads(state_path.read_text())
         net.load_state_dict(load_file(str(checkpoint.with_suffix(".safetensors"))))
+        if opt_path.exists():
+            _load_adam(opt, load_file(str(opt_path)))
         history, done = state["history"], state["epochs_done"]
     total = epochs * restarts
     bar = None
@@ -120,7 +126,8 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
         bar = tqdm(total=total, initial=done, desc=f"train {checkpoint.stem}", unit="epoch")
     for epoch in range(done, total):
         round_epoch = epoch % epochs
-        opt = torch.optim.Adam(net.parameters(), lr=lr * gamma ** (round_epoch // step))
+        for group in opt.param_groups:
+            group["lr"] = lr * gamma ** (round_epoch // step)
         t = time.perf_counter()
         net.train()
         perm = torch.as_tensor(np.random.default_rng([seed, epoch]).permutation(tr))
@@ -143,6 +150,7 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
         history["validation"].append(vloss)
         history["epoch_seconds"].append(time.perf_counter() - t)
         save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(checkpoint.with_suffix(".safetensors")))
+        save_file(_adam_tensors(opt), str(opt_path))
         state_path.write_text(json.dumps({"epochs_done": epoch + 1, "history": history}))
         if bar is not None:
             bar.update(1)
@@ -151,6 +159,23 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
         bar.close()
     net.cpu().eval()
     return history
+
+
+def _adam_tensors(opt: torch.optim.Adam) -> dict:
+    """Adam's per-parameter state as flat named tensors (safetensors holds no pickles)."""
+    out = {}
+    for i, st in opt.state_dict()["state"].items():
+        for key, value in st.items():
+            out[f"{i}.{key}"] = torch.as_tensor(value).detach().cpu().contiguous()
+    return out
+
+
+def _load_adam(opt: torch.optim.Adam, tensors: dict) -> None:
+    state = {}
+    for name, value in tensors.items():
+        i, key = name.split(".", 1)
+        state.setdefault(int(i), {})[key] = value
+    opt.load_state_dict({"state": state, "param_groups": opt.state_dict()["param_groups"]})
 
 
 def save_dvf(net: DVFNet, path, metadata: dict, half: bool = False) -> Path:
