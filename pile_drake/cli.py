@@ -9,9 +9,14 @@ from pathlib import Path
 
 
 def _scenario_from_args(args):
-    from .scenario import ClosedLoopScenario, load_scenario, norm_from_cli
+    from .scenario import ClosedLoopScenario, arm_scenario, load_scenario, norm_from_cli
 
     scenario = load_scenario(args.scenario) if args.scenario else ClosedLoopScenario()
+    if getattr(args, "arm", False) and not scenario.arm:
+        # The arm's push cycle (slower approach, retreat) unless the YAML set the arm up.
+        scenario = arm_scenario(scenario, scenario.camera)
+    if getattr(args, "camera", None):
+        scenario.camera = args.camera
     if args.model is not None:
         scenario.model = args.model
     if args.target is not None:
@@ -316,6 +321,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resolution", type=int, help="image resolution N (default 32)")
     run.add_argument("--norm", help="distance p-norm: 1, 2 or inf (default 2)")
     run.add_argument("--oracle-subset", type=int, help="max candidate pushes the oracle simulates per step")
+    run.add_argument("--arm", action="store_true",
+                     help="the iiwa arm executes the pushes (push period 6 s; see docs/arm.md)")
+    run.add_argument("--camera", choices=["raster", "rendered"],
+                     help="pile image from the raster camera (default) or a rendered RGB camera + colour threshold")
     run.add_argument("--json", help="write the run's figures to this JSON file")
     run.add_argument("--images", help="write the image sequence to this PNG")
     run.add_argument("--plot", help="write the descent curve to this PNG")

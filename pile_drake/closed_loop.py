@@ -98,6 +98,7 @@ def run_closed_loop(
                     **metrics,
                     "predicted_V": _finite_or_none(predicted),
                     "control_seconds": seconds,
+                    **_arm_and_camera_figures(loop, context, image),
                 }
             )
             if on_push is not None:
@@ -124,7 +125,37 @@ def run_closed_loop(
         "steps": steps,
         "wall_seconds": wall,
     }
+    if scenario.arm or scenario.camera != "raster":
+        result["arm"] = scenario.arm
+        result["camera"] = scenario.camera
+        result["wall_seconds_per_push"] = wall / max(len(steps), 1)
+    if scenario.arm:
+        m = loop.diagram.GetOutputPort("arm_metrics").Eval(context)
+        status = loop.diagram.GetOutputPort("push_status").Eval(context)
+        result["arm_tracking"] = {
+            "max_contact_tracking_error_m": float(m[0]),
+            "max_joint_speed_over_limit": float(m[1]),
+            "max_joint_position_over_limit": float(m[2]),
+            "contact_samples": int(m[3]),
+            "pushes": int(status[0]),
+            "unreachable_pushes": int(status[1]),
+        }
+    if scenario.camera == "rendered":
+        diffs = [s["camera_vs_raster_mean_abs"] for s in steps]
+        result["camera_vs_raster_mean_abs"] = float(sum(diffs) / len(diffs)) if diffs else None
     return ClosedLoopRun(result, images)
+
+
+def _arm_and_camera_figures(loop: ClosedLoop, context, image) -> dict:
+    """Per-push extras of the arm / rendered-camera runs: whether the push was
+    executed, and how far the camera's pile image is from the raster one."""
+    out = {}
+    if loop.arm is not None:
+        out["push_reachable"] = bool(loop.diagram.GetOutputPort("push_status").Eval(context)[2])
+    if loop.rendered_camera is not None:
+        raster = loop.diagram.GetOutputPort("raster_image").Eval(context)
+        out["camera_vs_raster_mean_abs"] = float(abs(image - raster).mean())
+    return out
 
 
 def _write_text(path, text: str) -> None:
@@ -158,8 +189,15 @@ def summary_line(result: dict) -> str:
     """One line: model, seed, V_true initial -> final (ratio), coverage, wall time."""
     v0, v1 = result["initial"]["V_true"], result["final"]["V_true"]
     ratio = v1 / v0 if v0 else float("nan")
-    return (
+    line = (
         f"{result['model']} seed {result['seed']}: V_true {v0:.4f} -> {v1:.4f} m "
         f"({100 * ratio:.1f}% of initial), coverage {result['initial']['coverage']:.2f} -> "
         f"{result['final']['coverage']:.2f}, {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
     )
+    arm = result.get("arm_tracking")
+    if arm:
+        line += (f"; arm: tracking <= {1000 * arm['max_contact_tracking_error_m']:.1f} mm, "
+                 f"{arm['unreachable_pushes']} unreachable")
+    if result.get("camera_vs_raster_mean_abs") is not None:
+        line += f"; camera vs raster {result['camera_vs_raster_mean_abs']:.4f}"
+    return line

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import SceneGraph
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from .core.lyapunov import LyapunovFunction
@@ -13,6 +14,7 @@ from .core.pile import PilePhysics
 from .core.targets import make_target
 from .foresight import make_model
 from .scenario import ClosedLoopScenario
+from .systems.inspector import CameraPanel
 from .systems import (
     ForesightPredictor,
     LyapunovGreedyController,
@@ -42,6 +44,13 @@ class ClosedLoop:
     scenario: ClosedLoopScenario
     visualizer: object = None
     inspector: PileInspector | None = None
+    arm: object = None  # pile_drake.arm.station.ArmStation when scenario.arm
+    rendered_camera: object = None  # pile_drake.arm.camera.RenderedCamera when scenario.camera == "rendered"
+
+    @property
+    def image_system(self):
+        """The system whose ``image`` output the controller reads."""
+        return self.rendered_camera.to_image if self.rendered_camera is not None else self.camera
 
 
 def build_closed_loop(
@@ -52,7 +61,13 @@ def build_closed_loop(
     recording: bool = False,
     publish_period: float = 0.05,
 ) -> ClosedLoop:
-    """Pile plant <- scripted pusher <- greedy controller <- raster camera <- pile plant.
+    """Pile plant <- pusher <- greedy controller <- camera <- pile plant.
+
+    The pusher is the scripted bar, or with ``scenario.arm`` the iiwa station
+    (:func:`~pile_drake.arm.station.add_arm_station`: the arm's MultibodyPlant shares the
+    SceneGraph, the tool's actual pose drives the pile). The camera is the raster one, or
+    with ``scenario.camera == "rendered"`` an ``RgbdSensor`` and ``RgbToPileImage``; the
+    raster image is then still exported (``raster_image``) for comparison.
 
     The pile (shapes and settled initial state) is drawn from ``scenario.seed``. ``model``
     overrides ``scenario.model`` with any object that has the foresight interface. With
@@ -80,12 +95,37 @@ def build_closed_loop(
     builder = builder or DiagramBuilder()
     scene_graph = builder.AddSystem(SceneGraph())
     scene_graph.set_name("scene_graph")
-    plant = builder.AddSystem(PilePlant(physics, initial_state, scene_graph))
+    rendered = scenario.camera == "rendered"
+    if rendered:
+        from .arm.camera import add_renderer
+
+        add_renderer(scene_graph)  # before any perception geometry is registered
+    arm = None
+    X_WB = RigidTransform()
+    if scenario.arm:
+        from .arm.station import add_arm_station
+
+        arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile)
+        X_WB = arm.X_WB
+    plant = builder.AddSystem(PilePlant(physics, initial_state, scene_graph, X_WB=X_WB,
+                                        register_pusher_geometry=arm is None, register_board_geometry=arm is None))
     plant.set_name("pile_plant")
-    pusher = builder.AddSystem(ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
-    pusher.set_name("scripted_pusher")
+    if arm is None:
+        pusher = builder.AddSystem(ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
+        pusher.set_name("scripted_pusher")
+        pusher_action, pusher_pose = pusher.GetInputPort("action"), pusher.GetOutputPort("pusher_pose")
+    else:
+        pusher = arm.executor
+        pusher_action, pusher_pose = pusher.GetInputPort("action"), arm.pusher_pose.GetOutputPort("pose")
     camera = builder.AddSystem(PileRasterCamera(physics.shapes, board, scenario.resolution))
     camera.set_name("raster_camera")
+    rendered_camera = None
+    if rendered:
+        from .arm.camera import add_rendered_camera
+
+        rendered_camera = add_rendered_camera(builder, scene_graph, scenario.rendered_camera, X_WB, board,
+                                              scenario.resolution, plant.carrot_height)
+    image = (rendered_camera.to_image if rendered else camera).GetOutputPort("image")
     controller = builder.AddSystem(
         LyapunovGreedyController(
             model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size
@@ -93,15 +133,21 @@ def build_closed_loop(
     )
     controller.set_name("controller")
 
-    builder.Connect(pusher.GetOutputPort("pusher_pose"), plant.GetInputPort("pusher_pose"))
+    builder.Connect(pusher_pose, plant.GetInputPort("pusher_pose"))
     builder.Connect(plant.GetOutputPort("carrot_poses"), camera.GetInputPort("carrot_poses"))
-    builder.Connect(camera.GetOutputPort("image"), controller.GetInputPort("image"))
-    builder.Connect(controller.GetOutputPort("action"), pusher.GetInputPort("action"))
+    builder.Connect(image, controller.GetInputPort("image"))
+    builder.Connect(controller.GetOutputPort("action"), pusher_action)
     builder.Connect(plant.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(plant.source_id))
     if model.requires_pile_state:
         builder.Connect(plant.GetOutputPort("pile_state"), controller.GetInputPort("pile_state"))
+    builder.ExportOutput(image, "image")
+    if rendered:
+        builder.ExportOutput(camera.GetOutputPort("image"), "raster_image")
+        builder.ExportOutput(rendered_camera.sensor.color_image_output_port(), "color_image")
+    if arm is not None:
+        builder.ExportOutput(arm.monitor.GetOutputPort("metrics"), "arm_metrics")
+        builder.ExportOutput(arm.executor.GetOutputPort("push_status"), "push_status")
     for system, port in (
-        (camera, "image"),
         (plant, "carrot_poses"),
         (controller, "action"),
         (controller, "lyapunov_value"),
@@ -115,7 +161,7 @@ def build_closed_loop(
         params = MeshcatVisualizerParams()
         # While recording, the visualizer would keyframe every carrot at every publish;
         # it then publishes once a push and PileRecorder records only what moves.
-        params.publish_period = scenario.push_cycle.period if recording else publish_period
+        params.publish_period = scenario.push_cycle.period if recording and arm is None else publish_period
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
         if recording:
             recorder = builder.AddSystem(PileRecorder(meshcat, physics.layout, plant.X_WB, publish_period))
@@ -123,24 +169,30 @@ def build_closed_loop(
             builder.Connect(plant.GetOutputPort("pile_state"), recorder.GetInputPort("pile_state"))
         predictor = builder.AddSystem(ForesightPredictor(model, pile_state_size=physics.layout.size))
         predictor.set_name("foresight_predictor")
-        builder.Connect(camera.GetOutputPort("image"), predictor.GetInputPort("image"))
+        builder.Connect(image, predictor.GetInputPort("image"))
         builder.Connect(controller.GetOutputPort("action"), predictor.GetInputPort("action"))
         if model.requires_pile_state:
             builder.Connect(plant.GetOutputPort("pile_state"), predictor.GetInputPort("pile_state"))
         inspector = builder.AddSystem(
             PileInspector(meshcat, lyapunov, board, scenario.push_cycle.period, 0.25 * scenario.push_cycle.latch_delay,
-                          scenario.pile.count, recording=recording)
+                          scenario.pile.count, recording=recording, X_WB=X_WB)
         )
         inspector.set_name("pile_inspector")
-        builder.Connect(camera.GetOutputPort("image"), inspector.GetInputPort("image"))
+        builder.Connect(image, inspector.GetInputPort("image"))
         builder.Connect(predictor.GetOutputPort("predicted_image"), inspector.GetInputPort("predicted_image"))
         builder.Connect(controller.GetOutputPort("action"), inspector.GetInputPort("action"))
         builder.Connect(controller.GetOutputPort("lyapunov_value"), inspector.GetInputPort("lyapunov_value"))
         builder.Connect(controller.GetOutputPort("predicted_lyapunov_value"), inspector.GetInputPort("predicted_lyapunov_value"))
         builder.Connect(plant.GetOutputPort("carrot_poses"), inspector.GetInputPort("carrot_poses"))
+        if rendered_camera is not None:
+            info = rendered_camera.info
+            panel = builder.AddSystem(CameraPanel(meshcat, board, info.width(), info.height(),
+                                                  scenario.push_cycle.period, 0.0, X_WB))
+            panel.set_name("camera_panel")
+            builder.Connect(rendered_camera.sensor.color_image_output_port(), panel.GetInputPort("color_image"))
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return ClosedLoop(
         diagram, plant, pusher, camera, controller, scene_graph, physics, initial_state, lyapunov, actions, model,
-        scenario, visualizer, inspector,
+        scenario, visualizer, inspector, arm, rendered_camera,
     )

@@ -8,11 +8,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .arm.config import ArmPushCycle, RenderedCameraSpec
 from .core.actions import ActionGridSpec
 from .core.pile import PileParams
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS
 from .core.config import Validated
+
+
+CAMERAS = ("raster", "rendered")
 
 
 @dataclass
@@ -24,7 +28,12 @@ class ClosedLoopScenario(Validated):
     from :data:`pile_drake.foresight.MODEL_NAMES`. The pile's piece count is
     ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
     simulates per step (the rest of the touching ones are not scored). ``model_path``
-    points a learned model at a file other than the shipped one."""
+    points a learned model at a file other than the shipped one.
+
+    ``arm``: the iiwa executes the pushes (``arm_cycle``; use :func:`arm_scenario` for the
+    push cycle the arm needs). ``camera``: ``"raster"`` (area-exact rasterisation of the
+    carrot polygons) or ``"rendered"`` (a VTK-rendered colour camera at
+    ``rendered_camera`` and ``RgbToPileImage``)."""
 
     seed: int = 0
     model: str = "oracle"
@@ -38,6 +47,10 @@ class ClosedLoopScenario(Validated):
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
+    arm: bool = False
+    camera: str = "raster"
+    arm_cycle: ArmPushCycle = field(default_factory=ArmPushCycle)
+    rendered_camera: RenderedCameraSpec = field(default_factory=RenderedCameraSpec)
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field; run after every YAML load."""
@@ -51,6 +64,13 @@ class ClosedLoopScenario(Validated):
         self.push_cycle.validate()
         self.action_grid.validate()
         self.push_cycle.check_fits(max(self.action_grid.lengths))
+        if self.camera not in CAMERAS:
+            raise ValueError(f"scenario.camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
+        if self.arm:
+            self.arm_cycle.validate()
+            self.arm_cycle.check_fits(self.push_cycle, max(self.action_grid.lengths))
+        if self.camera == "rendered":
+            self.rendered_camera.validate()
         steps = self.push_cycle.period / self.pile.time_step
         if abs(steps - round(steps)) > 1e-9:
             raise ValueError(
@@ -60,6 +80,14 @@ class ClosedLoopScenario(Validated):
 
     def replace(self, **changes) -> "ClosedLoopScenario":
         return dataclasses.replace(self, **changes)
+
+
+def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "rendered") -> ClosedLoopScenario:
+    """``scenario`` (default: the defaults) with the iiwa executing the pushes, the push
+    cycle the arm needs (:func:`~pile_drake.arm.config.arm_push_cycle`) and ``camera``."""
+    from .arm.config import arm_push_cycle
+
+    return (scenario or ClosedLoopScenario()).replace(arm=True, camera=camera, push_cycle=arm_push_cycle())
 
 
 def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:

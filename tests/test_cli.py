@@ -69,3 +69,14 @@ def test_run_with_the_shipped_linear_model(tmp_path):
     assert r["model"] == "linear" and len(r["steps"]) == 3
     assert r["final"]["V_true"] < r["initial"]["V_true"]
     assert all(s["control_seconds"] >= 0 for s in r["steps"])
+
+
+def test_run_with_the_arm_and_the_rendered_camera(tmp_path, capsys):
+    out = tmp_path / "arm.json"
+    assert main(["run", "--arm", "--camera", "rendered", "--model", "linear", "--pushes", "1", "--seed", "3",
+                 "--json", str(out), "--no-progress"]) == 0
+    r = json.loads(out.read_text())
+    assert r["arm"] is True and r["camera"] == "rendered" and r["push_period_s"] == 6.0
+    assert r["arm_tracking"]["pushes"] == 1 and r["arm_tracking"]["max_contact_tracking_error_m"] < 0.005
+    assert 0 <= r["camera_vs_raster_mean_abs"] < 0.05
+    assert "arm: tracking" in capsys.readouterr().out

@@ -8,6 +8,8 @@ from .controller import LyapunovGreedyController
 from .foresight_predictor import ForesightPredictor
 from .inspector import PileInspector
 from .pile_recorder import PileRecorder
+from .rgb_to_pile_image import RgbToPileImage
+from .arm_push_executor import ArmPushExecutor, ArmTrackingMonitor, BodyPoseSelector
 
 __all__ = [
     "PilePlant",
@@ -17,4 +19,8 @@ __all__ = [
     "ForesightPredictor",
     "PileInspector",
     "PileRecorder",
+    "RgbToPileImage",
+    "ArmPushExecutor",
+    "ArmTrackingMonitor",
+    "BodyPoseSelector",
 ]

@@ -83,9 +83,10 @@ class PileInspector(LeafSystem):
     decision); it draws at ``1.5 * offset``. ``max_pushes`` sizes the history."""
 
     def __init__(self, meshcat, lyapunov, board: Board, period: float, offset: float, carrot_count: int,
-                 max_pushes: int = 1000, recording: bool = False):
+                 max_pushes: int = 1000, recording: bool = False, X_WB: RigidTransform = RigidTransform()):
         LeafSystem.__init__(self)
         self.meshcat = meshcat
+        self.X_WB = RigidTransform(X_WB)
         self.lyapunov = lyapunov
         self.board = board
         self.recording = recording
@@ -137,6 +138,8 @@ class PileInspector(LeafSystem):
         mc = self.meshcat
         mc.SetProperty("/Grid", "visible", False)
         mc.SetProperty("/Axes", "visible", False)
+        # Everything drawn here is in the board frame.
+        mc.SetTransform(ROOT, self.X_WB)
         # Target outline on the board, from the fine mask.
         mask = self.lyapunov.target.fine_mask.astype(np.uint8)
         contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
@@ -150,7 +153,7 @@ class PileInspector(LeafSystem):
         for name, (cx, cy) in self._centers.items():
             draw_text(mc, f"{ROOT}/labels/{name}", LABELS[name], (cx - PANEL / 2, cy + PANEL / 2 + 0.028), 0.022)
         draw_text(mc, f"{ROOT}/labels/title", "pile_drake: Lyapunov-greedy closed loop", (-self.board.half, self.board.half + 0.08), 0.03)
-        mc.SetCameraPose([0.42, -0.5, 1.05], [0.42, -0.1, 0.0])
+        mc.SetCameraPose(self.X_WB @ np.array([0.42, -0.5, 1.05]), self.X_WB @ np.array([0.42, -0.1, 0.0]))
 
     def _draw_panel(self, path, where, colors):
         draw_texture(self.meshcat, f"{ROOT}/{path}", panels.png_bytes(colors), self._centers[where], PANEL, PANEL)
@@ -216,3 +219,33 @@ class PileInspector(LeafSystem):
                 mc.SetLine(f"{ROOT}/{step_root}/curve/{name}", pts(values, shift), 3.0, rgba)
         legend = f"V (orange), V_true (blue), predicted V (grey) per push; top = {vmax:.3f} m, right = push {kmax}"
         draw_text(mc, f"{ROOT}/curve_legend", legend, (x0, y0 - 0.01), 0.02)
+
+
+class CameraPanel(LeafSystem):
+    """Input ``color_image`` (``ImageRgba8U``). Draws it in Meshcat beside the inspector's
+    panels (board frame ``X_WB``), once per ``period`` at ``offset``: the rendered camera's
+    view at the moment the controller reads it."""
+
+    def __init__(self, meshcat, board: Board, width: int, height: int, period: float, offset: float = 0.0,
+                 X_WB: RigidTransform = RigidTransform(), pixels: int = 160):
+        from pydrake.systems.sensors import ImageRgba8U
+
+        LeafSystem.__init__(self)
+        self.meshcat = meshcat
+        self.pixels = int(pixels)
+        self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U(width, height)))
+        c = panel_centers(board)
+        step = PANEL + _GAP
+        self.center = (c["difference"][0] + step, c["difference"][1])
+        self.aspect = width / height
+        self.DeclarePeriodicPublishEvent(period, offset, self._draw)
+        meshcat.SetTransform(ROOT, RigidTransform(X_WB))
+        draw_text(meshcat, f"{ROOT}/labels/camera", "rendered camera",
+                  (self.center[0] - PANEL / 2, self.center[1] + PANEL / 2 + 0.028), 0.022)
+
+    def _draw(self, context):
+        rgb = self._image.Eval(context).data[..., :3]
+        h = self.pixels
+        small = cv2.resize(np.ascontiguousarray(rgb), (int(round(h * self.aspect)), h), interpolation=cv2.INTER_AREA)
+        draw_texture(self.meshcat, f"{ROOT}/camera", panels.png_bytes(small / 255.0, 1), self.center,
+                     PANEL * self.aspect, PANEL)

@@ -56,7 +56,8 @@ class PilePlant(LeafSystem):
     of :class:`~pile_drake.core.pile.PileLayout`, updated every ``time_step``: cloning a
     Context clones the pile, and Contexts never share anything.
 
-    With ``scene_graph`` the plant registers the board and its rim (anchored), every
+    With ``scene_graph`` the plant registers the board and its rim (anchored; unless
+    ``register_board_geometry`` is False: the arm scene has its own board model), every
     carrot (a Drake ``Convex`` extruded from its polygon) and, unless
     ``register_pusher_geometry`` is False (an arm carries its own tool), the bar, each
     with illustration and perception roles.
@@ -70,6 +71,7 @@ class PilePlant(LeafSystem):
         X_WB: RigidTransform = RigidTransform(),
         carrot_height: float = 0.015,
         register_pusher_geometry: bool = True,
+        register_board_geometry: bool = True,
     ):
         LeafSystem.__init__(self)
         self.physics = physics
@@ -90,7 +92,7 @@ class PilePlant(LeafSystem):
         )
         self.source_id = None
         if scene_graph is not None:
-            self._register_geometry(scene_graph, register_pusher_geometry)
+            self._register_geometry(scene_graph, register_pusher_geometry, register_board_geometry)
             self.DeclareAbstractOutputPort(
                 "geometry_pose",
                 lambda: AbstractValue.Make(FramePoseVector()),
@@ -124,15 +126,15 @@ class PilePlant(LeafSystem):
         output.SetFromVector(context.get_discrete_state(self._xd).get_value())
 
     # -- geometry --------------------------------------------------------------------
-    def _register_geometry(self, scene_graph, register_pusher: bool):
+    def _register_geometry(self, scene_graph, register_pusher: bool, register_board: bool):
         params = self.physics.params
         sid = scene_graph.RegisterSource("pile_plant")
         self.source_id = sid
         board_side, half = params.board_side, params.board.half
-        anchored = [
-            ("board", Box(board_side, board_side, 0.02), [0, 0, -0.01], BOARD_RGBA, 1),
-        ]
-        if params.rim_walls:
+        anchored = []
+        if register_board:
+            anchored.append(("board", Box(board_side, board_side, 0.02), [0, 0, -0.01], BOARD_RGBA, 1))
+        if register_board and params.rim_walls:
             t, hgt = 0.02, 0.03
             anchored += [
                 ("rim_+y", Box(board_side + 2 * t, t, hgt), [0, half + t / 2, hgt / 2], RIM_RGBA, 2),

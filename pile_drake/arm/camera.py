@@ -1,0 +1,68 @@
+"""The rendered top-down (or oblique) camera: an RgbdSensor with RenderEngineVtk on the
+closed loop's SceneGraph and the RgbToPileImage that turns its colour image into the
+pile image."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydrake.geometry import (
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    LightParameter,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+
+from ..core.board import Board
+from ..systems.rgb_to_pile_image import RgbToPileImage
+from .config import RenderedCameraSpec
+
+RENDERER = "pile_drake_vtk"
+
+
+def add_renderer(scene_graph) -> None:
+    """Add the VTK renderer (headless), before any perception geometry is registered.
+
+    One white directional light straight down in the world (not VTK's default headlight):
+    the carrots' top faces then look the same from any camera pose and their vertical
+    sides are dark, so the colour threshold sees each piece's footprint, as the raster
+    camera does, and an oblique camera does not count the sides it sees."""
+    if not scene_graph.HasRenderer(RENDERER):
+        light = LightParameter(type="directional", frame="world", direction=[0.0, 0.0, -1.0], intensity=1.0)
+        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams(lights=[light])))
+
+
+@dataclass
+class RenderedCamera:
+    sensor: RgbdSensor
+    to_image: RgbToPileImage
+    X_WC: RigidTransform
+    info: CameraInfo
+
+
+def camera_pose(spec: RenderedCameraSpec, X_WB: RigidTransform) -> RigidTransform:
+    return X_WB @ RigidTransform(RotationMatrix(spec.rotation_BC()), spec.eye)
+
+
+def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform, board: Board,
+                        resolution: int, plane_height: float) -> RenderedCamera:
+    """An ``RgbdSensor`` at ``spec``'s pose (given in B) and its ``RgbToPileImage``."""
+    spec.validate()
+    add_renderer(scene_graph)
+    info = CameraInfo(spec.width, spec.height, spec.fov_y)
+    core = RenderCameraCore(RENDERER, info, ClippingRange(0.01, 10.0), RigidTransform())
+    X_WC = camera_pose(spec, X_WB)
+    sensor = builder.AddSystem(RgbdSensor(scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False),
+                                          DepthRenderCamera(core, DepthRange(0.01, 9.9))))
+    sensor.set_name("rendered_camera")
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    to_image = builder.AddSystem(RgbToPileImage(info, X_WC, X_WB, board, resolution, plane_height))
+    to_image.set_name("rgb_to_pile_image")
+    builder.Connect(sensor.color_image_output_port(), to_image.GetInputPort("color_image"))
+    return RenderedCamera(sensor, to_image, X_WC, info)

@@ -1,0 +1,93 @@
+"""Scenario dataclasses of the arm and the rendered camera (no Drake imports; no
+``from __future__ import annotations``: Drake's YAML loader reads the field types)."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.config import Validated
+from ..core.push_cycle import PushCycle
+
+
+@dataclass
+class ArmPushCycle(Validated):
+    """What the arm adds to the push cycle: the home pose (bar centre in B and height, m;
+    beside the board, out of the camera's view), the retreat duration (s), the IK waypoint
+    spacing (s), the allowed tool pitch about the bar's bottom edge (rad), the IK's anchor
+    posture (rad) and the simulated arm's time step and controller gains."""
+
+    home: list[float] = field(default_factory=lambda: [-0.4, -0.2, 0.15])
+    retreat_time: float = 1.25
+    dt_free: float = 0.1
+    dt_contact: float = 0.05
+    max_pitch: float = 0.5
+    position_tolerance: float = 2e-4
+    nominal_posture: list[float] = field(default_factory=lambda: [1.5708, 0.5, 0.0, -1.5, 0.0, 1.1, 0.0])
+    time_step: float = 0.002
+    kp: float = 400.0
+    kd: float = 40.0
+    ki: float = 0.0
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field."""
+        if len(self.home) != 3 or not np.all(np.isfinite(self.home)):
+            raise ValueError(f"ArmPushCycle.home must be 3 finite numbers (x, y, z in B), got {self.home!r}")
+        if len(self.nominal_posture) != 7 or not np.all(np.isfinite(self.nominal_posture)):
+            raise ValueError(f"ArmPushCycle.nominal_posture must be 7 joint angles, got {self.nominal_posture!r}")
+        for name in ("retreat_time", "dt_free", "dt_contact", "position_tolerance", "time_step", "kp"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"ArmPushCycle.{name} must be positive, got {value!r}")
+        if not 0 <= self.max_pitch < np.pi / 2:
+            raise ValueError(f"ArmPushCycle.max_pitch must be in [0, pi/2), got {self.max_pitch!r}")
+
+    def check_fits(self, cycle: PushCycle, max_length: float) -> None:
+        """Raise if push, lift, retreat and settling do not fit in the push period."""
+        busy = cycle.latch_delay + cycle.push_start + max_length / cycle.speed + cycle.lift_time + self.retreat_time
+        if busy + cycle.min_settle_time > cycle.period + 1e-9:
+            raise ValueError(
+                f"with the arm's {self.retreat_time} s retreat, a {max_length} m push needs a push period of at "
+                f"least {busy + cycle.min_settle_time:.2f} s, but push_cycle.period is {cycle.period} s"
+            )
+
+
+def arm_push_cycle() -> PushCycle:
+    """The push cycle the arm scenario uses: slower approach (from home), a lower raised
+    height (reach) and a 6 s period for the retreat."""
+    return PushCycle(period=6.0, approach_time=1.5, lower_time=0.4, raised_height=0.05)
+
+
+@dataclass
+class RenderedCameraSpec(Validated):
+    """A pinhole colour camera looking at ``target`` from ``eye`` (both in B, m), image
+    ``width`` x ``height`` pixels, vertical field of view ``fov_y`` (rad). ``up`` (in B)
+    fixes the roll: it points to the top of the image."""
+
+    eye: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    target: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    up: list[float] = field(default_factory=lambda: [0.0, 1.0, 0.0])
+    width: int = 480
+    height: int = 480
+    fov_y: float = 0.62
+
+    def validate(self) -> None:
+        for name in ("eye", "target", "up"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (3,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"RenderedCameraSpec.{name} must be 3 finite numbers, got {getattr(self, name)!r}")
+        if np.linalg.norm(np.subtract(self.target, self.eye)) < 1e-6:
+            raise ValueError("RenderedCameraSpec.eye and target must differ")
+        if self.width < 8 or self.height < 8:
+            raise ValueError(f"RenderedCameraSpec needs at least 8 x 8 pixels, got {self.width} x {self.height}")
+        if not 0 < self.fov_y < np.pi:
+            raise ValueError(f"RenderedCameraSpec.fov_y must be in (0, pi), got {self.fov_y!r}")
+
+    def rotation_BC(self) -> np.ndarray:
+        """Columns: the optical frame's x (image right), y (image down), z (forward) in B."""
+        z = np.subtract(self.target, self.eye).astype(float)
+        z /= np.linalg.norm(z)
+        x = np.cross(z, np.asarray(self.up, dtype=float))
+        if np.linalg.norm(x) < 1e-9:
+            raise ValueError("RenderedCameraSpec.up is parallel to the viewing direction")
+        x /= np.linalg.norm(x)
+        return np.column_stack([x, np.cross(z, x), z])

@@ -1,0 +1,96 @@
+"""The arm scenario's scene: the iiwa14 with its pusher tool, the table and the board,
+loaded from Drake model directives under ``models/`` (``package://pile_drake/...``)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import (
+    LoadModelDirectives,
+    Parser,
+    ProcessModelDirectives,
+)
+from pydrake.multibody.plant import MultibodyPlant
+
+ARM = "iiwa"
+PUSHER_FRAME = "pusher"
+BOARD_FRAME = "board"
+ARM_BODIES_URDF = "iiwa14/iiwa14_primitive.urdf"
+TOOL_URDF = "pusher_tool.urdf"
+# The board model is the 0.5 m board: the pile's board must match it.
+BOARD_MODEL_SIDE = 0.5
+
+
+def scene_models_dir() -> Path:
+    """``models/`` of the repository (source and editable installs), else
+    ``<prefix>/share/pile_drake/models`` (wheel installs); ``$PILE_DRAKE_SCENE_MODELS`` wins."""
+    if os.environ.get("PILE_DRAKE_SCENE_MODELS"):
+        return Path(os.environ["PILE_DRAKE_SCENE_MODELS"])
+    repo = Path(__file__).resolve().parents[2] / "models"
+    if (repo / "package.xml").is_file():
+        return repo
+    return Path(sys.prefix) / "share" / "pile_drake" / "models"
+
+
+def make_parser(plant: MultibodyPlant) -> Parser:
+    parser = Parser(plant)
+    models = scene_models_dir()
+    if not (models / "package.xml").is_file():
+        raise FileNotFoundError(f"the scene models are missing: no package.xml in {models}")
+    parser.package_map().Add("pile_drake", str(models))
+    return parser
+
+
+@dataclass
+class ArmScene:
+    """Handles into a plant holding the arm scene."""
+
+    plant: MultibodyPlant
+    arm: object  # ModelInstanceIndex
+    X_WB: RigidTransform
+
+    @property
+    def pusher_frame(self):
+        return self.plant.GetFrameByName(PUSHER_FRAME)
+
+    def joint_limits(self):
+        """(lower, upper, velocity) arrays of the arm's 7 joints."""
+        p = self.plant
+        return p.GetPositionLowerLimits(), p.GetPositionUpperLimits(), p.GetVelocityUpperLimits()
+
+
+def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None = None) -> ArmScene:
+    """Add the scene of ``directives`` (default ``models/arm_station.dmd.yaml``) to an
+    unfinalised ``plant``, finalise it and return handles. ``X_WB`` is the pose of the
+    ``board`` frame (the board frame B of DESIGN.md)."""
+    path = Path(directives) if directives else scene_models_dir() / "arm_station.dmd.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"arm scenario directives {str(path)!r} not found")
+    ProcessModelDirectives(LoadModelDirectives(str(path)), plant, make_parser(plant))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    X_WB = plant.GetFrameByName(BOARD_FRAME).CalcPoseInWorld(context)
+    return ArmScene(plant, plant.GetModelInstanceByName(ARM), X_WB)
+
+
+def make_arm_control_plant(time_step: float = 0.0) -> tuple[MultibodyPlant, object]:
+    """The arm and its tool alone, base welded at the origin: the model an inverse-dynamics
+    controller and the planner's IK use (the station's arm also stands at the origin)."""
+    plant = MultibodyPlant(time_step)
+    parser = make_parser(plant)
+    models = scene_models_dir()
+    (arm,) = parser.AddModels(str(models / ARM_BODIES_URDF))
+    (tool,) = parser.AddModels(str(models / TOOL_URDF))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+    plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", arm), plant.GetFrameByName("pusher_tool_base", tool))
+    plant.Finalize()
+    return plant, arm
+
+
+def arm_positions(plant: MultibodyPlant, arm, context) -> np.ndarray:
+    return plant.GetPositions(context, arm)

@@ -1,0 +1,84 @@
+"""The arm station: the iiwa, its tool, the table and the board in a MultibodyPlant that
+shares the closed loop's SceneGraph, an inverse-dynamics controller, the push executor,
+and the pusher tool's actual pose as the output that drives the PilePlant."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+
+from ..core.pile import PileParams
+from ..core.push_cycle import PushCycle
+from ..systems.arm_push_executor import (
+    ArmPushExecutor,
+    ArmTrackingMonitor,
+    BodyPoseSelector,
+)
+from .config import ArmPushCycle
+from .push_planner import ArmPushPlanner
+from .scene import (
+    BOARD_MODEL_SIDE,
+    PUSHER_FRAME,
+    load_arm_scene,
+    make_arm_control_plant,
+)
+
+
+@dataclass
+class ArmStation:
+    plant: MultibodyPlant
+    arm: object
+    executor: ArmPushExecutor
+    controller: InverseDynamicsController
+    monitor: ArmTrackingMonitor
+    pusher_pose: BodyPoseSelector
+    planner: ArmPushPlanner
+    X_WB: RigidTransform
+
+
+def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
+                    pile_params: PileParams, directives=None) -> ArmStation:
+    """Add the station to ``builder`` on ``scene_graph``. Wire ``executor`` input ``action``
+    and use ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
+    arm_cycle.validate()
+    if abs(pile_params.board_side - BOARD_MODEL_SIDE) > 1e-9:
+        raise ValueError(f"the arm scenario's board model is {BOARD_MODEL_SIDE} m; pile.board_side is "
+                         f"{pile_params.board_side} m")
+    plant = builder.AddSystem(MultibodyPlant(arm_cycle.time_step))
+    plant.set_name("arm_plant")
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    scene = load_arm_scene(plant, directives)
+    builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
+
+    control_plant, _ = make_arm_control_plant()
+    planner = ArmPushPlanner(control_plant, control_plant.GetFrameByName(PUSHER_FRAME), scene.X_WB, cycle, arm_cycle,
+                             pile_params)
+    plant.SetDefaultPositions(scene.arm, planner.q_home)
+
+    n = control_plant.num_positions()
+    controller = builder.AddSystem(InverseDynamicsController(
+        control_plant, np.full(n, arm_cycle.kp), np.full(n, arm_cycle.ki), np.full(n, arm_cycle.kd), False))
+    controller.set_name("arm_controller")
+    executor = builder.AddSystem(ArmPushExecutor(planner))
+    executor.set_name("arm_push_executor")
+    builder.Connect(executor.GetOutputPort("iiwa_state_desired"), controller.get_input_port_desired_state())
+    builder.Connect(plant.get_state_output_port(scene.arm), controller.get_input_port_estimated_state())
+    builder.Connect(controller.get_output_port_control(), plant.get_actuation_input_port(scene.arm))
+
+    selector = builder.AddSystem(BodyPoseSelector(plant, plant.GetBodyByName(PUSHER_FRAME)))
+    selector.set_name("pusher_pose_from_arm")
+    builder.Connect(plant.get_body_poses_output_port(), selector.GetInputPort("body_poses"))
+
+    monitor = builder.AddSystem(ArmTrackingMonitor(scene.X_WB, pile_params.contact_height,
+                                                   planner.q_upper, planner.v_limit))
+    monitor.set_name("arm_tracking_monitor")
+    builder.Connect(executor.GetOutputPort("commanded_pusher_pose"), monitor.GetInputPort("commanded_pusher_pose"))
+    builder.Connect(selector.GetOutputPort("pose"), monitor.GetInputPort("pusher_pose"))
+    builder.Connect(plant.get_state_output_port(scene.arm), monitor.GetInputPort("arm_state"))
+    return ArmStation(plant, scene.arm, executor, controller, monitor, selector, planner, scene.X_WB)

@@ -1,0 +1,49 @@
+"""RgbToPileImage: a colour camera image in, the N x N pile image out."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import CameraInfo, ImageRgba8U
+
+from ..core.board import Board
+from ..core.rgb_image import CarrotColor, PileImageFromRgb
+
+
+def camera_matrix(info: CameraInfo) -> np.ndarray:
+    """The 3 x 3 intrinsic matrix of a Drake ``CameraInfo``."""
+    return np.array([[info.focal_x(), 0.0, info.center_x()], [0.0, info.focal_y(), info.center_y()], [0.0, 0.0, 1.0]])
+
+
+class RgbToPileImage(LeafSystem):
+    """Input ``color_image`` (``ImageRgba8U``, e.g. an ``RgbdSensor``'s). Output ``image``:
+    the (N, N) float32 fraction of each board pixel seen as carrot
+    (:class:`~pile_drake.core.rgb_image.PileImageFromRgb`: colour threshold, then the
+    board-plane homography from ``camera_info`` and the camera pose ``X_WC``; the optical
+    frame C has x right, y down, z forward, as Drake's cameras do).
+
+    A camera that does not see the whole board is refused at construction."""
+
+    def __init__(self, camera_info: CameraInfo, X_WC: RigidTransform, X_WB: RigidTransform, board: Board = Board(),
+                 resolution: int = 32, plane_height: float = 0.015, color: CarrotColor = CarrotColor()):
+        LeafSystem.__init__(self)
+        X_CB = (X_WC.inverse() @ X_WB).GetAsMatrix4()
+        self.converter = PileImageFromRgb(camera_matrix(camera_info), X_CB, board, resolution, plane_height, color=color)
+        self.width, self.height = camera_info.width(), camera_info.height()
+        if not self.converter.sees_whole_board(self.width, self.height):
+            raise ValueError(
+                f"the camera does not see the whole board: its corners project to pixels "
+                f"{np.round(self.converter.board_corners_px, 1).tolist()} of a {self.width} x {self.height} image"
+            )
+        self.resolution = self.converter.resolution
+        self._color_port = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U(self.width, self.height)))
+        n = self.resolution
+        self.DeclareAbstractOutputPort("image", lambda: AbstractValue.Make(np.zeros((n, n), np.float32)), self._calc_image)
+
+    def _calc_image(self, context, output):
+        image = self._color_port.Eval(context)
+        if (image.width(), image.height()) != (self.width, self.height):
+            raise ValueError(f"color_image is {image.width()} x {image.height()}, expected {self.width} x {self.height}")
+        output.set_value(self.converter(image.data))
