@@ -105,7 +105,7 @@ def build_closed_loop(
     if scenario.arm:
         from .arm.station import add_arm_station
 
-        arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile)
+        arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions)
         X_WB = arm.X_WB
     plant = builder.AddSystem(PilePlant(physics, initial_state, scene_graph, X_WB=X_WB,
                                         register_pusher_geometry=arm is None, register_board_geometry=arm is None))
@@ -128,7 +128,8 @@ def build_closed_loop(
     image = (rendered_camera.to_image if rendered else camera).GetOutputPort("image")
     controller = builder.AddSystem(
         LyapunovGreedyController(
-            model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size
+            model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size,
+            action_mask=arm is not None,
         )
     )
     controller.set_name("controller")
@@ -137,6 +138,8 @@ def build_closed_loop(
     builder.Connect(plant.GetOutputPort("carrot_poses"), camera.GetInputPort("carrot_poses"))
     builder.Connect(image, controller.GetInputPort("image"))
     builder.Connect(controller.GetOutputPort("action"), pusher_action)
+    if arm is not None:
+        builder.Connect(arm.executor.GetOutputPort("allowed_actions"), controller.GetInputPort("allowed_actions"))
     builder.Connect(plant.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(plant.source_id))
     if model.requires_pile_state:
         builder.Connect(plant.GetOutputPort("pile_state"), controller.GetInputPort("pile_state"))

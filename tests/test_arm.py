@@ -145,6 +145,16 @@ def test_unreachable_push_in_the_loop_is_logged_and_counted(caplog):
     sim.Initialize()
     with caplog.at_level(logging.WARNING, logger="pile_drake.arm"):
         sim.AdvanceTo(sc.push_cycle.period - 0.01)
-    status = loop.diagram.GetOutputPort("push_status").Eval(sim.get_context())
+    ctx = sim.get_context()
+    status = loop.diagram.GetOutputPort("push_status").Eval(ctx)
     assert status.tolist() == [1.0, 1.0, 0.0]
     assert "cannot reach" in caplog.text
+    # the controller will not choose that push again
+    executor_ctx = loop.arm.executor.GetMyContextFromRoot(ctx)
+    allowed = loop.arm.executor.GetOutputPort("allowed_actions").Eval(executor_ctx)
+    chosen = loop.controller.GetOutputPort("action").Eval(loop.controller.GetMyContextFromRoot(ctx))
+    banned = np.flatnonzero(allowed == 0)
+    assert len(banned) == 1 and np.allclose(loop.actions[banned[0]], chosen)
+    sim.AdvanceTo(sc.push_cycle.period + 0.01)
+    assert not np.allclose(loop.controller.GetOutputPort("action").Eval(loop.controller.GetMyContextFromRoot(ctx)),
+                           loop.actions[banned[0]])

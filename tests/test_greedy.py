@@ -59,3 +59,19 @@ def test_ties_go_to_the_first_action_and_bad_scores_are_reported():
         greedy_action(Scripted([1.0, 2.0]), image, acts, lyap)
     with pytest.raises(ValueError, match="no action with a finite"):
         greedy_action(Scripted([np.inf] * 3), image, acts, lyap)
+
+
+def test_disallowed_actions_are_never_chosen():
+    lyap = LyapunovFunction(make_target("square"), 16)
+    image = np.zeros((16, 16), np.float32)
+    image[0, 0] = 1
+    actions = np.array([[0.2, 0.2, 0.0, 0.04], [0.0, 0.2, -np.pi / 2, 0.2], [0.2, 0.0, np.pi, 0.05]])
+    model = ToyModel(16)
+    best = greedy_action(model, image, actions, lyap)
+    allowed = np.ones(3, bool)
+    allowed[best.index] = False
+    second = greedy_action(model, image, actions, lyap, allowed=allowed)
+    assert second.index != best.index
+    assert second.predicted_value == pytest.approx(np.sort(best.scores)[1])
+    with pytest.raises(ValueError, match="at least one True"):
+        greedy_action(model, image, actions, lyap, allowed=np.zeros(3, bool))

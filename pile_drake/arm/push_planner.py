@@ -168,30 +168,32 @@ class ArmPushPlanner:
         contact = taus[(taus >= c.approach_time - 1e-9) & (taus <= lift_end + 1e-9)].copy()
         contact[0], contact[-1] = c.approach_time, lift_end  # exact, for ConcatenateInTime
         reasons, best, solves = [], None, 0
+        # Two bar headings (the bar is symmetric) x two anchors for the first IK (the
+        # nominal posture, the current one): the feasible plan of least peak joint speed.
         for heading in (float(wrap_angle(action[2])), float(wrap_angle(action[2] + np.pi))):
-            qs, q = [], None
             for seed in (self.q_nominal, q_start):
-                q = self.solve_ik(self.pose(action, heading, heading, float(contact[0])), seed, weight=0.1)
-                solves += 1
-                if q is not None:
-                    break
-            for tau in contact:
-                if qs:
-                    q = self.solve_ik(self.pose(action, heading, heading, float(tau)), qs[-1])
+                qs = []
+                for tau in contact:
+                    q = self.solve_ik(self.pose(action, heading, heading, float(tau)),
+                                      qs[-1] if qs else seed, weight=1.0 if qs else 0.1)
                     solves += 1
-                if q is None:
-                    pose = self.pose(action, heading, heading, float(tau))
-                    reasons.append(f"heading {heading:+.2f}: no IK solution at tau={tau:.2f} s "
-                                   f"(bar at x={pose.x:+.3f}, y={pose.y:+.3f}, z={pose.z:.3f} m in B)")
-                    break
-                qs.append(q)
-            else:
-                traj = self._join(q_start, np.array(qs), contact, lift_end)
-                speed = self.max_speed_ratio(traj)
-                if speed > 1.0:
-                    reasons.append(f"heading {heading:+.2f}: the joint path needs {speed:.2f}x a velocity limit")
-                elif best is None or speed < best[0]:
-                    best = (speed, PushPlan(action, heading, traj, True, "", 0))
+                    if q is None:
+                        pose = self.pose(action, heading, heading, float(tau))
+                        reasons.append(f"heading {heading:+.2f}: no IK solution at tau={tau:.2f} s "
+                                       f"(bar at x={pose.x:+.3f}, y={pose.y:+.3f}, z={pose.z:.3f} m in B)")
+                        break
+                    qs.append(q)
+                else:
+                    traj = self._join(q_start, np.array(qs), contact, lift_end)
+                    speed = self.max_speed_ratio(traj)
+                    if speed > 1.0:
+                        reasons.append(f"heading {heading:+.2f}: the joint path needs {speed:.2f}x a velocity limit")
+                    elif best is None or speed < best[0]:
+                        best = (speed, PushPlan(action, heading, traj, True, "", 0))
+                        if speed < 0.8:
+                            break  # comfortably within the limits: no need to try more
+            if best is not None and best[0] < 0.8:
+                break
         if best is not None:
             best[1].ik_solves = solves
             return best[1]

@@ -42,9 +42,10 @@ class ArmStation:
 
 
 def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
-                    pile_params: PileParams, directives=None) -> ArmStation:
+                    pile_params: PileParams, actions, directives=None) -> ArmStation:
     """Add the station to ``builder`` on ``scene_graph``. Wire ``executor`` input ``action``
-    and use ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
+    (and its ``allowed_actions`` output to the controller: ``actions`` is its grid) and use
+    ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
     arm_cycle.validate()
     if abs(pile_params.board_side - BOARD_MODEL_SIDE) > 1e-9:
         raise ValueError(f"the arm scenario's board model is {BOARD_MODEL_SIDE} m; pile.board_side is "
@@ -65,7 +66,7 @@ def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_
     controller = builder.AddSystem(InverseDynamicsController(
         control_plant, np.full(n, arm_cycle.kp), np.full(n, arm_cycle.ki), np.full(n, arm_cycle.kd), False))
     controller.set_name("arm_controller")
-    executor = builder.AddSystem(ArmPushExecutor(planner))
+    executor = builder.AddSystem(ArmPushExecutor(planner, actions))
     executor.set_name("arm_push_executor")
     builder.Connect(executor.GetOutputPort("iiwa_state_desired"), controller.get_input_port_desired_state())
     builder.Connect(plant.get_state_output_port(scene.arm), controller.get_input_port_estimated_state())

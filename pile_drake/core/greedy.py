@@ -15,11 +15,12 @@ class GreedyChoice:
     scores: np.ndarray
 
 
-def greedy_action(model, image, actions, lyapunov, pile_state=None) -> GreedyChoice:
+def greedy_action(model, image, actions, lyapunov, pile_state=None, allowed=None) -> GreedyChoice:
     """Score every action with ``model`` and return the one of least predicted ``V``.
 
     Ties go to the first action in grid order, so the choice is deterministic. A model
-    that returns NaN or the wrong number of scores is reported by name."""
+    that returns NaN or the wrong number of scores is reported by name. ``allowed`` (a
+    boolean per action) leaves out actions the robot cannot execute."""
     actions = np.asarray(actions, dtype=float)
     kwargs = {"pile_state": pile_state} if getattr(model, "requires_pile_state", False) else {}
     scores = np.asarray(model.lyapunov_values(image, actions, lyapunov, **kwargs), dtype=float)
@@ -30,5 +31,12 @@ def greedy_action(model, image, actions, lyapunov, pile_state=None) -> GreedyCho
         raise ValueError(f"model {name!r} returned NaN Lyapunov values for {int(np.isnan(scores).sum())} actions")
     if not np.any(np.isfinite(scores)):
         raise ValueError(f"model {name!r} scored no action with a finite Lyapunov value")
+    if allowed is not None:
+        allowed = np.asarray(allowed, dtype=bool)
+        if allowed.shape != (len(actions),) or not allowed.any():
+            raise ValueError(f"allowed must be a boolean per action with at least one True, got shape {allowed.shape}")
+        scores = np.where(allowed, scores, np.inf)
+        if not np.any(np.isfinite(scores)):
+            raise ValueError(f"model {name!r} scored no allowed action with a finite Lyapunov value")
     i = int(np.argmin(scores))
     return GreedyChoice(i, actions[i].copy(), float(scores[i]), scores)

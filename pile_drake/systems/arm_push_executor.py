@@ -24,21 +24,25 @@ class ArmPushExecutor(LeafSystem):
     for an inverse-dynamics controller), ``commanded_pusher_pose`` (P in W: the planned
     Cartesian path while lowering, pushing and lifting, the forward kinematics of the
     joint plan in free motion) and ``push_status`` (3: pushes latched, unreachable pushes,
-    last push reachable).
+    last push reachable) and ``allowed_actions`` (one 0/1 per action of ``actions``, the
+    controller's grid: 0 once a push of that action was found unreachable).
 
     Every ``cycle.period`` s, ``latch_delay`` after the period starts, it latches the action
     and plans the cycle with :class:`~pile_drake.arm.push_planner.ArmPushPlanner` (the plan
     lives in abstract state). A push the arm cannot reach is logged with the reason,
-    counted in ``push_status`` and not executed: the arm holds at home for that cycle."""
+    counted in ``push_status``, marked in ``allowed_actions`` so the controller does not
+    choose it again, and not executed: the arm holds at home for that cycle."""
 
-    def __init__(self, planner: ArmPushPlanner):
+    def __init__(self, planner: ArmPushPlanner, actions: np.ndarray):
         LeafSystem.__init__(self)
         self.planner = planner
         self.cycle = planner.cycle
         self._plant_context = planner.plant.CreateDefaultContext()
         self._action_port = self.DeclareVectorInputPort("action", 4)
         self._plan = self.DeclareAbstractState(AbstractValue.Make(hold_plan(planner.q_home, 0.0)))
+        self.actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         self._xd = self.DeclareDiscreteState(np.array([0.0, 0.0, 1.0, 0.0]))
+        self._allowed = self.DeclareDiscreteState(np.ones(len(self.actions)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.cycle.period, self.cycle.latch_delay, self._latch)
         n = len(planner.q_home)
         self.DeclareVectorOutputPort("iiwa_state_desired", 2 * n, self._calc_state_desired,
@@ -47,6 +51,10 @@ class ArmPushExecutor(LeafSystem):
                                        self._calc_commanded_pose,
                                        prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
         self.DeclareVectorOutputPort("push_status", 3, self._calc_status, prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "allowed_actions", len(self.actions),
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._allowed).get_value()),
+            prerequisites_of_calc={self.xd_ticket()})
 
     def plan(self, context) -> PushPlan:
         return context.get_abstract_state(self._plan).get_value()
@@ -67,6 +75,11 @@ class ArmPushExecutor(LeafSystem):
             xd[_UNREACHABLE] += 1
             log.warning("push %d, action %s, not executed: the arm cannot reach it (%s)",
                         int(xd[_PUSHES]), np.round(action, 4).tolist(), plan.reason)
+            match = np.flatnonzero(np.all(np.isclose(self.actions, action, atol=1e-9), axis=1))
+            if len(match):
+                allowed = context.get_discrete_state(self._allowed).get_value().copy()
+                allowed[match] = 0.0
+                state.get_mutable_discrete_state(self._allowed).set_value(allowed)
         state.get_mutable_abstract_state(self._plan).set_value(plan)
         state.get_mutable_discrete_state(self._xd).set_value(xd)
 

@@ -23,9 +23,12 @@ class LyapunovGreedyController(LeafSystem):
     It decides every ``period`` seconds starting at ``offset``, reading the image taken
     after the previous push settled; the decision is held in the Context until the next.
     Any model with the batched interface of :class:`~pile_drake.foresight.ForesightModel`
-    plugs in."""
+    plugs in. With ``action_mask`` it has an input ``allowed_actions`` (one 0/1 per grid
+    action; the arm's executor marks the pushes it cannot reach) and chooses among the
+    allowed ones only."""
 
-    def __init__(self, model, lyapunov, actions: np.ndarray, period: float, offset: float = 0.0, pile_state_size: int | None = None):
+    def __init__(self, model, lyapunov, actions: np.ndarray, period: float, offset: float = 0.0, pile_state_size: int | None = None,
+                 action_mask: bool = False):
         LeafSystem.__init__(self)
         self.model = model
         self.lyapunov = lyapunov
@@ -49,6 +52,9 @@ class LyapunovGreedyController(LeafSystem):
             if pile_state_size is None:
                 raise ValueError(f"model {model.name!r} needs the pile state: pass pile_state_size")
             self._state_port = self.DeclareVectorInputPort("pile_state", pile_state_size)
+        self._mask_port = None
+        if action_mask:
+            self._mask_port = self.DeclareVectorInputPort("allowed_actions", len(self.actions))
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._decide)
         ticket = {self.xd_ticket()}
         self.DeclareVectorOutputPort("action", 4, self._output(_ACTION), prerequisites_of_calc=ticket)
@@ -73,7 +79,8 @@ class LyapunovGreedyController(LeafSystem):
         image = self._image_port.Eval(context)
         pile_state = self._state_port.Eval(context) if self._state_port is not None else None
         start = time.perf_counter()
-        choice = greedy_action(self.model, image, self.actions, self.lyapunov, pile_state)
+        allowed = self._mask_port.Eval(context) > 0.5 if self._mask_port is not None else None
+        choice = greedy_action(self.model, image, self.actions, self.lyapunov, pile_state, allowed)
         seconds = time.perf_counter() - start
         old = context.get_discrete_state(self._xd).get_value()
         new = np.empty(8)
