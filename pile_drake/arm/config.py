@@ -13,8 +13,9 @@ from ..core.push_cycle import PushCycle
 class ArmPushCycle(Validated):
     """What the arm adds to the push cycle: the home pose (bar centre in B and height, m;
     beside the board, out of the camera's view), the retreat duration (s), the IK waypoint
-    spacing (s), the allowed tool pitch about the bar's bottom edge (rad), the IK's anchor
-    posture (rad) and the simulated arm's time step and controller gains."""
+    spacing (s), the allowed tool pitch about the bar's bottom edge (rad), the margin (rad)
+    kept from every joint limit, the IK's anchor posture (rad) and the simulated arm's
+    time step and controller gains."""
 
     home: list[float] = field(default_factory=lambda: [-0.4, -0.2, 0.15])
     retreat_time: float = 1.25
@@ -22,6 +23,7 @@ class ArmPushCycle(Validated):
     dt_contact: float = 0.05
     max_pitch: float = 0.5
     position_tolerance: float = 2e-4
+    joint_margin: float = 0.03
     nominal_posture: list[float] = field(default_factory=lambda: [1.5708, 0.5, 0.0, -1.5, 0.0, 1.1, 0.0])
     time_step: float = 0.002
     kp: float = 400.0
@@ -38,6 +40,8 @@ class ArmPushCycle(Validated):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"ArmPushCycle.{name} must be positive, got {value!r}")
+        if not 0 <= self.joint_margin < 0.5:
+            raise ValueError(f"ArmPushCycle.joint_margin must be in [0, 0.5) rad, got {self.joint_margin!r}")
         if not 0 <= self.max_pitch < np.pi / 2:
             raise ValueError(f"ArmPushCycle.max_pitch must be in [0, pi/2), got {self.max_pitch!r}")
 

@@ -55,9 +55,15 @@ class PushPlan:
         return self.trajectory.value(t).ravel()
 
     def v(self, tau: float) -> np.ndarray:
+        return self._derivative(tau, 1)
+
+    def a(self, tau: float) -> np.ndarray:
+        return self._derivative(tau, 2)
+
+    def _derivative(self, tau: float, order: int) -> np.ndarray:
         if tau <= self.trajectory.start_time() or tau >= self.trajectory.end_time():
             return np.zeros(self.trajectory.rows())
-        return self.trajectory.EvalDerivative(tau, 1).ravel()
+        return self.trajectory.EvalDerivative(tau, order).ravel()
 
 
 def hold_plan(q: np.ndarray, heading: float, action=None, reason: str = "") -> PushPlan:
@@ -138,13 +144,15 @@ class ArmPushPlanner:
         X = self.X_WP(pose)
         p = X.translation()
         tol = self.arm_cycle.position_tolerance
-        ik = InverseKinematics(plant, with_joint_limits=True)
+        ik = InverseKinematics(plant, with_joint_limits=False)
         ik.AddPositionConstraint(self.P, np.zeros(3), W, p - tol, p + tol)
         ik.AddAngleBetweenVectorsConstraint(self.P, [0.0, 1.0, 0.0], W, X.rotation().col(1), 0.0, 1e-3)
         ik.AddAngleBetweenVectorsConstraint(self.P, [0.0, 0.0, 1.0], W, self.X_WB.rotation().col(2), 0.0,
                                             self.arm_cycle.max_pitch)
         prog = ik.get_mutable_prog()
         q = ik.q()
+        # The joint limits less a margin, so the tracked arm never touches a limit.
+        prog.AddBoundingBoxConstraint(self.q_lower + self.arm_cycle.joint_margin, self.q_upper - self.arm_cycle.joint_margin, q)
         prog.AddQuadraticErrorCost(weight * np.eye(len(q_seed)), q_seed, q)
         prog.SetInitialGuess(q, q_seed)
         result = Solve(prog)

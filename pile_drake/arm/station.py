@@ -64,11 +64,12 @@ def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_
 
     n = control_plant.num_positions()
     controller = builder.AddSystem(InverseDynamicsController(
-        control_plant, np.full(n, arm_cycle.kp), np.full(n, arm_cycle.ki), np.full(n, arm_cycle.kd), False))
+        control_plant, np.full(n, arm_cycle.kp), np.full(n, arm_cycle.ki), np.full(n, arm_cycle.kd), True))
     controller.set_name("arm_controller")
     executor = builder.AddSystem(ArmPushExecutor(planner, actions))
     executor.set_name("arm_push_executor")
     builder.Connect(executor.GetOutputPort("iiwa_state_desired"), controller.get_input_port_desired_state())
+    builder.Connect(executor.GetOutputPort("iiwa_acceleration_desired"), controller.get_input_port_desired_acceleration())
     builder.Connect(plant.get_state_output_port(scene.arm), controller.get_input_port_estimated_state())
     builder.Connect(controller.get_output_port_control(), plant.get_actuation_input_port(scene.arm))
 

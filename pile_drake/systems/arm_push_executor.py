@@ -20,8 +20,9 @@ _PUSHES, _UNREACHABLE, _LAST_OK, _T_LATCH = range(4)
 
 
 class ArmPushExecutor(LeafSystem):
-    """Input ``action`` (4: x, y, theta, l in B). Outputs ``iiwa_state_desired`` (14: q, v
-    for an inverse-dynamics controller), ``commanded_pusher_pose`` (P in W: the planned
+    """Input ``action`` (4: x, y, theta, l in B). Outputs ``iiwa_state_desired`` (14: q, v)
+    and ``iiwa_acceleration_desired`` (7) for an inverse-dynamics controller,
+    ``commanded_pusher_pose`` (P in W: the planned
     Cartesian path while lowering, pushing and lifting, the forward kinematics of the
     joint plan in free motion) and ``push_status`` (3: pushes latched, unreachable pushes,
     last push reachable) and ``allowed_actions`` (one 0/1 per action of ``actions``, the
@@ -46,6 +47,9 @@ class ArmPushExecutor(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.cycle.period, self.cycle.latch_delay, self._latch)
         n = len(planner.q_home)
         self.DeclareVectorOutputPort("iiwa_state_desired", 2 * n, self._calc_state_desired,
+                                     prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
+        self.DeclareVectorOutputPort("iiwa_acceleration_desired", n,
+                                     lambda c, o: o.SetFromVector(self.plan(c).a(self._tau(c))),
                                      prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
         self.DeclareAbstractOutputPort("commanded_pusher_pose", lambda: AbstractValue.Make(RigidTransform()),
                                        self._calc_commanded_pose,
