@@ -301,6 +301,17 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from .report.build import build_report
+    from .report.config import ReportConfig
+
+    cfg = ReportConfig.quick() if args.quick else ReportConfig.full()
+    command = "pile-drake report" + (" --quick" if args.quick else "")
+    path = build_report(cfg, args.out, args.work, workers=args.workers, progress=not args.no_progress, command=command)
+    print(f"wrote {path}")
+    return 0
+
+
 def _add_executor_args(parser, what: str) -> None:
     parser.add_argument("--workers", type=int, default=1, help="local worker processes")
     parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
@@ -422,6 +433,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--interactive", action="store_true", help="pause before every push for the Meshcat controls")
     demo.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     demo.set_defaults(func=cmd_demo)
+
+    rep = sub.add_parser("report", help="regenerate docs/results.md: the paper's tables and figures, and more")
+    rep.add_argument("--quick", action="store_true", help="the reduced run (under 30 minutes on 2 cores)")
+    rep.add_argument("--out", default="docs", help="folder of results.md and results/ (default docs)")
+    rep.add_argument("--work", default="report_work", help="datasets and refitted models (default report_work)")
+    rep.add_argument("--workers", type=int, default=2, help="local worker processes")
+    rep.add_argument("--no-progress", action="store_true")
+    rep.set_defaults(func=cmd_report)
     return parser
 
 

@@ -1,0 +1,50 @@
+"""What a report run does: the full protocol or the reduced ``--quick`` one."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class ReportConfig:
+    """Sizes of every experiment of the report. ``full()`` is the protocol of
+    ``shared/reference/paper_protocol.md`` where 2 cores allow it; ``quick()`` the same
+    experiments, smaller, in under 30 minutes on 2 cores."""
+
+    name: str = "full"
+    push_pairs: int = 5000  # push-frame pairs collected (seed 100) to refit the linear model
+    test_pairs: int = 1000  # random-action test pairs (seed 101)
+    lstsq_train: int = 800
+    lstsq_test: int = 200
+    lstsq_resolution: int = 32  # images block-averaged to this size for the four fits (FISTA is the cost)
+    seeds: int = 10  # closed-loop initial conditions per model and pile size
+    pushes: int = 30
+    pile_sizes: tuple = (50, 200)
+    loop_models: tuple = ("oracle", "linear", "object-centric", "dvf-affine", "dvf-original", "identity")
+    target_models: tuple = ("linear", "object-centric")
+    target_seeds: int = 5
+    target_pushes: int = 50
+    targets: tuple = ("L", "ring", "letter")
+    generalisation_seeds: int = 5
+    ranking_states: int = 5
+    ranking_actions: int = 400
+    arm_models: tuple = ("linear", "object-centric")
+    arm_seeds: int = 5
+    arm_pushes: int = 30
+    oracle_max_simulated: int = 48
+    timing_repeats: int = 3
+    train_dvf: bool = False  # retrain the DVF networks (hours on 2 cores) instead of the shipped ones
+    extra: dict = field(default_factory=dict)
+
+    @staticmethod
+    def full() -> "ReportConfig":
+        return ReportConfig()
+
+    @staticmethod
+    def quick() -> "ReportConfig":
+        return ReportConfig(
+            name="quick", push_pairs=1000, test_pairs=200, lstsq_train=150, lstsq_test=50, lstsq_resolution=16, seeds=3, pushes=15,
+            loop_models=("oracle", "linear", "object-centric", "identity"), target_seeds=2, target_pushes=25,
+            generalisation_seeds=2, ranking_states=2, ranking_actions=120, arm_models=("linear",), arm_seeds=1,
+            arm_pushes=8, oracle_max_simulated=24, timing_repeats=1,
+        )

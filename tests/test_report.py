@@ -1,0 +1,102 @@
+"""The report: its bookkeeping, figures and markdown (fast), and one tiny end-to-end run
+(slow; `python -m pytest -m slow tests/test_report.py`)."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from pile_drake.report import figures, sections
+from pile_drake.report.build import _markdown, build_report
+from pile_drake.report.config import ReportConfig
+
+
+def fake_run(model, seed, v_true, actions=None, v=None):
+    actions = actions or [[0.0, 0.0, 0.0, 0.04]] * (len(v_true) - 1)
+    v = v or v_true
+    return {"model": model, "seed": seed, "target": "square", "carrots": 100,
+            "initial": {"V": v[0], "V_true": v_true[0], "coverage": 0.2},
+            "steps": [{"k": k, "action": a, "V": v[k + 1], "V_true": v_true[k + 1], "predicted_V": v[k + 1] * 0.9,
+                       "control_seconds": 0.01 * (k + 1)} for k, a in enumerate(actions)],
+            "final": {"V": v[-1], "V_true": v_true[-1], "coverage": 0.9}}
+
+
+def test_summaries_count_convergence_and_stuck_streaks():
+    good = fake_run("linear", 0, [0.05, 0.03, 0.01, 0.005])
+    stuck = fake_run("dvf-original", 0, [0.05, 0.049, 0.049, 0.049, 0.049],
+                     actions=[[0.1, 0, 0, 0.2]] * 4)
+    s = sections.summarize_runs([good])
+    assert s["converged"] == 1 and s["mean"] == pytest.approx(0.1) and s["max_repeats"] == 0
+    assert s["median_control_seconds"] == pytest.approx(0.02)
+    t = sections.summarize_runs([stuck])
+    assert t["converged"] == 0 and t["max_repeats"] == 3
+    assert sections.summarize_runs([good], converge_at=0.05)["converged"] == 0
+
+
+def test_letter_mask_is_a_usable_target(tmp_path):
+    from pile_drake.core.targets import make_target
+
+    path = sections.letter_mask(tmp_path / "S.png")
+    mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    assert mask.shape == (256, 256) and 0.05 < (mask > 127).mean() < 0.5
+    target = make_target(str(path))
+    assert 0.05 < target.fine_mask.mean() < 0.5
+
+
+def test_figures_are_written(tmp_path):
+    runs = {"linear": [fake_run("linear", s, [0.05, 0.03, 0.01]) for s in range(2)],
+            "oracle": [fake_run("oracle", 0, [0.05, 0.02, 0.004])]}
+    figures.descent_curves(runs, tmp_path / "d.png", "t")
+    figures.delta_v_scatter(runs, tmp_path / "dv.png")
+    figures.ranking_bars({"linear": {"spearman_mean": 0.8, "regret_mean": 0.001},
+                          "identity": {"spearman_mean": float("nan"), "regret_mean": 0.01}}, tmp_path / "r.png")
+    figures.prediction_bars({"linear": {"mean_frobenius": 1.0, "std_frobenius": 0.5}}, tmp_path / "p.png")
+    img = np.full((8, 8), 0.3, np.float32)
+    figures.step_response({"linear": img}, img, np.array([0, 0, 0, 0.1]), tmp_path / "s.png")
+    for name in ("d", "dv", "r", "p", "s"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 2000
+
+
+def test_markdown_states_how_every_table_was_made():
+    summary = {"linear": sections.summarize_runs([fake_run("linear", 0, [0.05, 0.01])])}
+    table = {"mean_frobenius": 1.0, "std_frobenius": 0.5, "parameters": "5", "training_pairs": "100", "paper": 1.858}
+    arm = {**summary["linear"], "max_tracking_mm": 1.0, "max_speed_ratio": 0.7, "unreachable": 0, "camera_diff": 0.01,
+           "seconds_per_push": 1.2}
+    r = {"total_seconds": 600.0, "seconds": {"datasets": 10.0},
+         "datasets": {"push-frame": {"pairs": 100, "seconds": 3.0}, "random": {"pairs": 20, "seconds": 1.0}},
+         "prediction": {"pairs": 20, "table": {"linear": table}},
+         "lstsq": {"length": 0.12, "resolution": 16, "results": {"nnls": {"mean_frobenius": 1.0, "std_frobenius": 0.1, "fit_seconds": 2.0}}},
+         "kernels": {"mass_before": 300.0, "mass_after": {"linear": 299.0}},
+         "loops": {"50": summary}, "targets": {"L": summary}, "compute": {"linear": {"seconds": 0.002, "paper": "1.00 s"}},
+         "arm": {"linear": arm}, "generalisation": {"300 pieces": summary["linear"]},
+         "ranking": {"linear": {"spearman_mean": 0.7, "regret_mean": 0.001}}}
+    md = _markdown(ReportConfig.quick(), r, "pile-drake report --quick", 2)
+    assert "`pile-drake report --quick` (quick run)" in md and "10.0 min" in md
+    for heading in ("Prediction error (the paper's Table 1)", "Least squares", "Kernels and step response",
+                    "descent curves", "Non-convex targets", "Compute per control step", "arm and rendered camera",
+                    "Generalisation", "ranks the pushes"):
+        assert heading in md
+    assert "| linear | 1.000 | 0.500 | 5 | 100 | 1.858 |" in md
+    assert "seeds 0-2" in md  # the quick run's 3 initial conditions are stated
+
+
+def test_quick_is_smaller_than_full_everywhere():
+    q, f = ReportConfig.quick(), ReportConfig.full()
+    for name in ("push_pairs", "test_pairs", "seeds", "pushes", "ranking_actions", "arm_seeds"):
+        assert getattr(q, name) < getattr(f, name)
+    assert f.seeds == 10 and set(f.pile_sizes) == {50, 200} and "oracle" in f.loop_models
+
+
+@pytest.mark.slow
+def test_tiny_report_end_to_end(tmp_path):
+    cfg = ReportConfig(name="tiny", push_pairs=100, test_pairs=20, lstsq_train=10, lstsq_test=5, lstsq_resolution=8,
+                       seeds=1, pushes=2,
+                       pile_sizes=(20,), loop_models=("linear", "identity", "oracle"), target_models=("linear",),
+                       target_seeds=1, target_pushes=2, generalisation_seeds=1, ranking_states=1, ranking_actions=12,
+                       arm_models=("linear",), arm_seeds=1, arm_pushes=1, oracle_max_simulated=4, timing_repeats=1)
+    path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False)
+    md = path.read_text()
+    assert "Reproduction report" in md and (tmp_path / "docs" / "results" / "descent_20.png").exists()
+    data = json.loads((tmp_path / "docs" / "results" / "results.json").read_text())
+    assert set(data["prediction"]["table"]) >= {"identity", "linear", "linear (refit)"}
