@@ -79,6 +79,7 @@ def test_markdown_states_how_every_table_was_made():
         assert heading in md
     assert "| linear | 1.000 | 0.500 | 5 | 100 | 1.858 |" in md
     assert "seeds 0-2" in md  # the quick run's 3 initial conditions are stated
+    assert "The paper's claims, checked by this run" in md and "the linear model's control step is the cheapest" in md
 
 
 def test_quick_is_smaller_than_full_everywhere():

@@ -72,6 +72,49 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     return path
 
 
+def _yes(flag) -> str:
+    return "n/a" if flag is None else ("yes" if flag else "no")
+
+
+def _claims(r) -> list[tuple[str, str, str]]:
+    """(claim, what this run measured, reproduced?) for the paper's main claims."""
+    out = []
+    t = r["prediction"]["table"]
+    if all(k in t for k in ("linear", "dvf-original", "dvf-affine")):
+        lin, orig, aff = (t[k]["mean_frobenius"] for k in ("linear", "dvf-original", "dvf-affine"))
+        out.append(("the linear model predicts better than DVF-Original and DVF-Affine (Table 1)",
+                    f"test error linear {lin:.3f}, DVF-Original {orig:.3f}, DVF-Affine {aff:.3f}",
+                    _yes(lin < orig and lin < aff)))
+    ls = r["lstsq"]["results"]
+    if all(k in ls for k in ("ols", "nnls", "rowsum")):
+        e = {k: ls[k]["mean_frobenius"] for k in ls}
+        out.append(("NNLS fits better than OLS; the row-sum constraint over-regularises",
+                    ", ".join(f"{k} {v:.3f}" for k, v in e.items()),
+                    _yes(e["nnls"] < e["ols"] and e["rowsum"] > e["nnls"])))
+    big = r["loops"][max(r["loops"], key=int)]
+    if "linear" in big and "oracle" in big:
+        out.append((f"the switched-linear loop drives the pile into the target ({max(r['loops'], key=int)} carrots)",
+                    f"converged linear {big['linear']['converged']}/{big['linear']['runs']}, oracle "
+                    f"{big['oracle']['converged']}/{big['oracle']['runs']}",
+                    _yes(big["linear"]["converged"] >= 0.8 * big["linear"]["runs"])))
+    if "dvf-original" in big:
+        out.append(("DVF-Original gets stuck repeating actions that do not change the scene",
+                    f"longest streak {big['dvf-original']['max_repeats']} pushes",
+                    _yes(big["dvf-original"]["max_repeats"] >= 3)))
+    c = r["compute"]
+    learned = {k: v["seconds"] for k, v in c.items() if k != "oracle"}
+    if "linear" in learned:
+        out.append(("the linear model's control step is the cheapest (paper: 1 s vs 27 s and 4 s)",
+                    ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in learned.items()),
+                    _yes(min(learned, key=learned.get) == "linear")))
+    if "linear" in r["arm"]:
+        a = r["arm"]["linear"]
+        out.append(("models trained on simulated 2D images work on the arm + camera setup without retraining",
+                    f"linear with the arm: {a['converged']}/{a['runs']} seeds at <= 30% of the initial V_true",
+                    _yes(a["converged"] >= 0.8 * a["runs"])))
+    return out
+
+
 def _markdown(cfg, r, command, workers) -> str:
     L = []
     now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -81,6 +124,9 @@ def _markdown(cfg, r, command, workers) -> str:
           f"**{r['total_seconds'] / 60:.1f} min** ({', '.join(f'{k} {v:.0f} s' for k, v in r['seconds'].items())}).",
           "Every number below was measured in this run; figures are in `results/`, raw numbers in "
           "`results/results.json`.", ""]
+    L += ["## The paper's claims, checked by this run", "", "| claim (paper) | here | reproduced? |", "|---|---|---|"]
+    L += [f"| {c} | {h} | {ok} |" for c, h, ok in _claims(r)]
+    L += [""]
     d = r["datasets"]
     L += ["## Data", "",
           f"- push-frame pairs: {d['push-frame']['pairs']} (`pile-drake collect --kind push-frame --seed 100`, "
