@@ -111,3 +111,23 @@ def test_shipped_dvf_models_load_and_predict(name):
         make_model(name, board=Board(), resolution=16, model_path=str(shipped_model_path(name, 32)))
     with pytest.raises(FileNotFoundError, match="_16"):
         make_model(name, board=Board(), resolution=16)
+
+
+def test_scoring_precision_is_chosen_and_bfloat16_scores_agree(monkeypatch):
+    import torch
+
+    from pile_drake.foresight.dvf import DVFAffineModel, scoring_dtype
+
+    assert scoring_dtype("float32") == torch.float32 and scoring_dtype("bfloat16") == torch.bfloat16
+    monkeypatch.setenv("PILE_DRAKE_DVF_PRECISION", "float32")
+    assert scoring_dtype() == torch.float32
+    with pytest.raises(ValueError, match="precision must be one of"):
+        scoring_dtype("float8")
+    x, _, _, acts = data(n=30)
+    lyap = LyapunovFunction(make_target("square"), 16)
+    nets = [DVFNet(16, 0, **ARCH) for _ in range(2)]
+    for net in nets:
+        torch_init(net)
+    full = DVFAffineModel(nets, [0.1, 0.2], Board(), precision="float32").lyapunov_values(x[0], acts, lyap)
+    half = DVFAffineModel(nets, [0.1, 0.2], Board(), precision="bfloat16").lyapunov_values(x[0], acts, lyap)
+    np.testing.assert_allclose(half, full, rtol=2e-2)

@@ -44,17 +44,45 @@ def device() -> torch.device:
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
 
 
+PRECISIONS = ("auto", "float32", "bfloat16")
+
+
+def scoring_dtype(precision: str | None = None) -> torch.dtype:
+    """The dtype control steps score in: ``precision`` (default ``$PILE_DRAKE_DVF_PRECISION``,
+    else ``auto``). ``auto`` is bfloat16 where the CPU computes it natively (AVX512-BF16 /
+    AMX: 2-3x faster here, V changes by ~1e-4 m) and float32 elsewhere. Prediction
+    (``predict``, the evaluation tables) always runs in float32."""
+    import os
+
+    precision = precision or os.environ.get("PILE_DRAKE_DVF_PRECISION", "auto")
+    if precision not in PRECISIONS:
+        raise ValueError(f"DVF scoring precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    if precision == "auto":
+        native = torch.cuda.is_available() or torch.ops.mkldnn._is_mkldnn_bf16_supported()
+        return torch.bfloat16 if native else torch.float32
+    return torch.bfloat16 if precision == "bfloat16" else torch.float32
+
+
+def scoring_context(dtype: torch.dtype, dev: torch.device):
+    """Autocast to ``dtype`` (weights stay float32, so a net trained in place is scored as
+    it is now), or nothing for float32."""
+    import contextlib
+
+    return contextlib.nullcontext() if dtype == torch.float32 else torch.autocast(dev.type, dtype=dtype)
+
+
 class DVFOriginalModel(ForesightModel):
     name = "dvf-original"
 
     def __init__(self, net: DVFNet, board: Board = Board(), max_length: float = 0.2, metadata: dict | None = None,
-                 batch_size: int = 256):
+                 batch_size: int = 256, precision: str | None = None):
         super().__init__(net.resolution)
         self.net = net.eval()
         self.board = board
         self.max_length = float(max_length)
         self.metadata = dict(metadata or {})
         self.batch_size = batch_size
+        self.dtype = scoring_dtype(precision)
 
     def predict(self, images, actions):
         images, actions = self._broadcast(images, actions)
@@ -74,10 +102,13 @@ class DVFOriginalModel(ForesightModel):
         num, den = [], []
         with torch.inference_mode():
             x = torch.as_tensor(np.asarray(image, np.float32)[None], device=dev)
-            z, skips = self.net.encode(x)
+            with scoring_context(self.dtype, dev):
+                z, skips = self.net.encode(x)
             for lo in range(0, len(actions), self.batch_size):
                 u = torch.as_tensor(encode_actions(actions[lo:lo + self.batch_size], self.board, self.max_length), device=dev)
-                pred = self.net.decode(z.expand(len(u), -1, -1, -1), skips, u, x).flatten(1)
+                with scoring_context(self.dtype, dev):  # the network only; the sums in float32
+                    pred = self.net.decode(z.expand(len(u), -1, -1, -1), skips, u, x)
+                pred = pred.float().flatten(1)
                 num.append((pred @ d).cpu().numpy())
                 den.append(pred.sum(1).cpu().numpy())
         return ratio_values(np.concatenate(num), np.concatenate(den))
@@ -216,11 +247,12 @@ class DVFAffineModel(ForesightModel):
     name = "dvf-affine"
 
     def __init__(self, nets: list[DVFNet], lengths, board: Board = Board(), metadata: dict | None = None,
-                 batch_size: int = 256):
+                 batch_size: int = 256, precision: str | None = None):
         super().__init__(nets[0].resolution)
         if len(nets) != len(lengths):
             raise ValueError(f"{len(nets)} networks for {len(lengths)} push lengths")
         self.nets = [n.eval() for n in nets]
+        self.dtype = scoring_dtype(precision)
         self.lengths = np.asarray(lengths, dtype=float)
         self.board = board
         self.metadata = dict(metadata or {})
@@ -232,17 +264,21 @@ class DVFAffineModel(ForesightModel):
         y = np.asarray(image, dtype=float).ravel()
         return np.stack([f.forward @ y for f in frames]), frames
 
-    def _net_outputs(self, Z: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    def _net_outputs(self, Z: np.ndarray, bins: np.ndarray, scoring: bool = False) -> np.ndarray:
+        """The networks' push-frame outputs; with ``scoring`` in the scoring dtype."""
         n = self.resolution
         out = np.empty_like(Z)
         dev = next(self.nets[0].parameters()).device
+        dtype = self.dtype if scoring else torch.float32
         with torch.inference_mode():
             for b in np.unique(bins):
                 idx = np.flatnonzero(bins == b)
                 for lo in range(0, len(idx), self.batch_size):
                     sel = idx[lo:lo + self.batch_size]
                     x = torch.as_tensor(Z[sel].reshape(-1, n, n).astype(np.float32), device=dev)
-                    out[sel] = self.nets[b](x).flatten(1).cpu().numpy()
+                    with scoring_context(dtype, dev):
+                        y = self.nets[b](x)
+                    out[sel] = y.float().flatten(1).cpu().numpy()
         return out
 
     def _bins(self, actions):
@@ -262,7 +298,7 @@ class DVFAffineModel(ForesightModel):
     def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
         actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         Z, frames = self._warped(image, actions)
-        change = self._net_outputs(Z, self._bins(actions)) - Z
+        change = self._net_outputs(Z, self._bins(actions), scoring=True) - Z
         y = np.asarray(image, dtype=float).ravel()
         d = lyapunov.d
         # V of y + S c is (d.y + (S^T d).c) / (1.y + (S^T 1).c): two dot products an action.
