@@ -82,7 +82,7 @@ def _parameters(name: str, model) -> tuple[str, str]:
         n = model.resolution ** 2
         return f"{len(model.matrices) * n * n:,} ({nnz:,} non-zero)", str(meta.get("training_pairs", meta.get("pairs", "")))
     if name == "object-centric":
-        return f"{len(model.lengths)} front depths", str(meta.get("training_pairs", ""))
+        return f"{len(model.lengths)} front depths", str(meta.get("fitted_from", meta.get("training_pairs", "")))
     if name.startswith("dvf"):
         from ..foresight.dvf_nets import parameter_count
 
