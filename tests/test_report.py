@@ -101,3 +101,8 @@ def test_tiny_report_end_to_end(tmp_path):
     assert "Reproduction report" in md and (tmp_path / "docs" / "results" / "descent_20.png").exists()
     data = json.loads((tmp_path / "docs" / "results" / "results.json").read_text())
     assert set(data["prediction"]["table"]) >= {"identity", "linear", "linear (refit)"}
+
+
+def test_repeats_after_convergence_are_not_stuck():
+    done = fake_run("dvf-original", 0, [0.05, 0.005, 0.005, 0.005, 0.005], actions=[[0.1, 0, 0, 0.2]] * 4)
+    assert sections.summarize_runs([done])["max_repeats"] == 0

@@ -165,7 +165,7 @@ def _markdown(cfg, r, command, workers) -> str:
           f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
           f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates at most "
           f"{cfg.oracle_max_simulated} candidates a step. *Converged*: final `V_true` <= 20% of initial. "
-          "*Stuck*: the longest run of one action repeated with `V_true` unchanged.", ""]
+          "*Stuck*: the longest run of one action repeated with `V_true` unchanged before the pile converged.", ""]
     for count, summary in r["loops"].items():
         L += [f"### {count} carrots", "", "| model | final / initial V_true (mean +- std) | converged | stuck (pushes) "
               "| control step (median) |", "|---|---|---|---|---|"]

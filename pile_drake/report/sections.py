@@ -158,12 +158,16 @@ def summarize_runs(runs: list[dict], converge_at: float = 0.2) -> dict:
             "max_repeats": max(stuck) if stuck else 0}
 
 
-def _repeats(run) -> int:
-    """The longest streak of one action repeated while V_true does not change."""
+def _repeats(run, converged: float = 0.2) -> int:
+    """The longest streak of one action repeated while V_true does not change, before the
+    pile has converged (V_true > ``converged`` x initial): once it is in the target, pushes
+    that touch nothing are harmless, and every model makes them."""
     best = cur = 0
-    prev_a, prev_v = None, run["initial"]["V_true"]
+    v0 = run["initial"]["V_true"]
+    prev_a, prev_v = None, v0
     for s in run["steps"]:
-        same = prev_a is not None and np.allclose(s["action"], prev_a) and abs(s["V_true"] - prev_v) < 1e-5
+        same = (prev_a is not None and np.allclose(s["action"], prev_a) and abs(s["V_true"] - prev_v) < 1e-5
+                and prev_v > converged * v0)
         cur = cur + 1 if same else 0
         best = max(best, cur)
         prev_a, prev_v = s["action"], s["V_true"]
