@@ -33,7 +33,6 @@ class ReportConfig:
     arm_pushes: int = 30
     oracle_max_simulated: int = 48
     timing_repeats: int = 3
-    train_dvf: bool = False  # retrain the DVF networks (hours on 2 cores) instead of the shipped ones
     extra: dict = field(default_factory=dict)
 
     @staticmethod
