@@ -158,3 +158,15 @@ def test_unreachable_push_in_the_loop_is_logged_and_counted(caplog):
     sim.AdvanceTo(sc.push_cycle.period + 0.01)
     assert not np.allclose(loop.controller.GetOutputPort("action").Eval(loop.controller.GetMyContextFromRoot(ctx)),
                            loop.actions[banned[0]])
+
+
+def test_the_example_arm_scenario_yaml_loads():
+    from pathlib import Path
+
+    from pile_drake.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "examples" / "arm_oblique.yaml")
+    assert sc.arm and sc.camera == "rendered" and sc.push_cycle.period == 6.0
+    assert sc.rendered_camera.eye == [0.75, 0.1, 0.65]
+    with pytest.raises(ValueError, match="camera must be one of"):
+        sc.replace(camera="lidar").validate()
