@@ -65,7 +65,7 @@ def test_planned_pushes_keep_the_bar_flat_on_the_path_within_limits(planner):
             assert np.all(q <= planner.q_upper + 1e-9) and np.all(q >= planner.q_lower - 1e-9)
             plant.SetPositions(ctx, q)
             X_WP = planner.P.CalcPoseInWorld(ctx)
-            X_cmd = planner.X_WP(planner.pose(action, plan.heading, plan.heading, tau))
+            X_cmd = planner.X_WP(planner.pose(action, plan.heading, tau))
             assert np.linalg.norm(X_WP.translation() - X_cmd.translation()) < 2e-3
             # bar flat: its axis (P y) level and along the commanded bar
             assert abs(X_WP.rotation().col(1) @ X_cmd.rotation().col(1)) > 0.999

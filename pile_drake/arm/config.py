@@ -13,13 +13,12 @@ from ..core.push_cycle import PushCycle
 class ArmPushCycle(Validated):
     """What the arm adds to the push cycle: the home pose (bar centre in B and height, m;
     beside the board, out of the camera's view), the retreat duration (s), the IK waypoint
-    spacing (s), the allowed tool pitch about the bar's bottom edge (rad), the margin (rad)
+    spacing in contact (s), the allowed tool pitch about the bar's bottom edge (rad), the margin (rad)
     kept from every joint limit, the IK's anchor posture (rad) and the simulated arm's
     time step and controller gains."""
 
     home: list[float] = field(default_factory=lambda: [-0.4, -0.2, 0.15])
     retreat_time: float = 1.25
-    dt_free: float = 0.1
     dt_contact: float = 0.05
     max_pitch: float = 0.5
     position_tolerance: float = 2e-4
@@ -36,7 +35,7 @@ class ArmPushCycle(Validated):
             raise ValueError(f"ArmPushCycle.home must be 3 finite numbers (x, y, z in B), got {self.home!r}")
         if len(self.nominal_posture) != 7 or not np.all(np.isfinite(self.nominal_posture)):
             raise ValueError(f"ArmPushCycle.nominal_posture must be 7 joint angles, got {self.nominal_posture!r}")
-        for name in ("retreat_time", "dt_free", "dt_contact", "position_tolerance", "time_step", "kp"):
+        for name in ("retreat_time", "dt_contact", "position_tolerance", "time_step", "kp"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"ArmPushCycle.{name} must be positive, got {value!r}")

@@ -1,14 +1,14 @@
 """Plans one push cycle of the iiwa: pusher poses in B, then joint positions by IK.
 
 A cycle (times after the latch, as the scripted pusher's, so the pile sees the same
-contact phase): approach from the camera-clear home pose to above the push start (smooth
-in time), lower, push along theta for the effective length at constant speed, lift (these
-three exactly :meth:`PushCycle.pose`), retreat to home, hold.
+contact phase): a joint-space approach (rest to rest) from the camera-clear home
+posture to above the push start; lower, push along theta for the effective length at
+constant speed, lift (these three exactly :meth:`PushCycle.pose`); a joint-space retreat
+to home; hold.
 
-Joint positions come from Drake's ``InverseKinematics`` at waypoints along that path
-(every ``dt_free`` s in free motion, every ``dt_contact`` s while lowering, pushing and
-lifting), each seeded with and drawn towards the previous solution, joined by a
-shape-preserving cubic in joint space. The bar stays *flat*: its bottom edge is level
+The contact phase's joint positions come from Drake's ``InverseKinematics`` at
+waypoints every ``dt_contact`` s, each seeded with and drawn towards the previous
+solution, joined by a shape-preserving cubic in joint space. The bar stays *flat*: its bottom edge is level
 and along the bar; the tool may pitch about that edge by up to ``max_pitch`` (a vertical
 tool leaves no reach margin over a 0.5 m board). The bar is symmetric, so its heading is
 taken as theta or theta + pi, whichever the arm reaches with less joint motion.
@@ -32,11 +32,6 @@ from ..core.actions import effective_length
 from ..core.pile import PileParams, PusherPose, wrap_angle
 from ..core.push_cycle import PushCycle
 from .config import ArmPushCycle
-
-
-def smoothstep(a: float) -> float:
-    a = min(max(a, 0.0), 1.0)
-    return a * a * (3.0 - 2.0 * a)
 
 
 @dataclass
@@ -97,26 +92,13 @@ class ArmPushPlanner:
         x, y, z = self.arm_cycle.home
         return PusherPose(x, y, heading, z)
 
-    def pose(self, action, heading: float, start_heading: float, tau: float) -> PusherPose:
-        """The commanded pusher pose in B ``tau`` s after the latch (heading = bar heading)."""
-        c, a = self.cycle, self.arm_cycle
-        home = self.home_pose(start_heading)
-        if tau <= 0:
-            return home
-        x, y = float(action[0]), float(action[1])
-        if tau < c.approach_time:
-            s = smoothstep(tau / c.approach_time)
-            dth = float(wrap_angle(heading - start_heading))
-            return PusherPose(home.x + s * (x - home.x), home.y + s * (y - home.y), start_heading + s * dth,
-                              home.z + s * (c.raised_height - home.z))
-        lift_end = self.lift_end(action)
-        if tau <= lift_end:
-            p = c.pose(action, home, tau, self.pile_params)
-            return PusherPose(p.x, p.y, heading, p.z)
-        end = c.pose(action, home, lift_end, self.pile_params)
-        s = smoothstep((tau - lift_end) / a.retreat_time)
-        return PusherPose(end.x + s * (home.x - end.x), end.y + s * (home.y - end.y), heading,
-                          end.z + s * (home.z - end.z))
+    def pose(self, action, heading: float, tau: float) -> PusherPose:
+        """The commanded pusher pose in B ``tau`` s after the latch, during the contact
+        phase (``approach_time <= tau <= lift_end``): the scripted bar's
+        (:meth:`PushCycle.pose`) with the bar heading ``heading`` (theta or theta + pi).
+        Outside it the arm moves in joint space and has no Cartesian command."""
+        p = self.cycle.pose(action, self.home_pose(heading), tau, self.pile_params)
+        return PusherPose(p.x, p.y, heading, p.z)
 
     def lift_end(self, action) -> float:
         length = effective_length(action, self.pile_params.board, self.pile_params.bar_width, self.cycle.rim_margin)
@@ -126,15 +108,10 @@ class ArmPushPlanner:
         """The level pusher frame of ``pose`` in W (the commanded pose, zero pitch)."""
         return self.X_WB @ RigidTransform(RotationMatrix.MakeZRotation(pose.theta), [pose.x, pose.y, pose.z])
 
-    def waypoint_times(self, action) -> np.ndarray:
-        c, a = self.cycle, self.arm_cycle
-        lift_end = self.lift_end(action)
-        pieces = [
-            np.linspace(0.0, c.approach_time, max(2, int(np.ceil(c.approach_time / a.dt_free)) + 1)),
-            np.linspace(c.approach_time, lift_end, max(2, int(np.ceil((lift_end - c.approach_time) / a.dt_contact)) + 1)),
-            np.linspace(lift_end, lift_end + a.retreat_time, max(2, int(np.ceil(a.retreat_time / a.dt_free)) + 1)),
-        ]
-        return np.unique(np.concatenate(pieces).round(9))
+    def contact_times(self, action) -> np.ndarray:
+        """IK waypoint times: every ``dt_contact`` s from the approach's end to the lift's."""
+        start, end = self.cycle.approach_time, self.lift_end(action)
+        return np.linspace(start, end, max(2, int(np.ceil((end - start) / self.arm_cycle.dt_contact)) + 1))
 
     # --- IK ------------------------------------------------------------------------------
     def solve_ik(self, pose: PusherPose, q_seed: np.ndarray, weight: float = 1.0):
@@ -170,11 +147,8 @@ class ArmPushPlanner:
         ``reachable=False`` and the reason."""
         action = np.asarray(action, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
-        c = self.cycle
         lift_end = self.lift_end(action)
-        taus = self.waypoint_times(action)
-        contact = taus[(taus >= c.approach_time - 1e-9) & (taus <= lift_end + 1e-9)].copy()
-        contact[0], contact[-1] = c.approach_time, lift_end  # exact, for ConcatenateInTime
+        contact = self.contact_times(action)
         reasons, best, solves = [], None, 0
         # Two bar headings (the bar is symmetric) x two anchors for the first IK (the
         # nominal posture, the current one): the feasible plan of least peak joint speed.
@@ -182,11 +156,11 @@ class ArmPushPlanner:
             for seed in (self.q_nominal, q_start):
                 qs = []
                 for tau in contact:
-                    q = self.solve_ik(self.pose(action, heading, heading, float(tau)),
+                    q = self.solve_ik(self.pose(action, heading, float(tau)),
                                       qs[-1] if qs else seed, weight=1.0 if qs else 0.1)
                     solves += 1
                     if q is None:
-                        pose = self.pose(action, heading, heading, float(tau))
+                        pose = self.pose(action, heading, float(tau))
                         reasons.append(f"heading {heading:+.2f}: no IK solution at tau={tau:.2f} s "
                                        f"(bar at x={pose.x:+.3f}, y={pose.y:+.3f}, z={pose.z:.3f} m in B)")
                         break

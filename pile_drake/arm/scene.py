@@ -8,7 +8,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import (
     LoadModelDirectives,
@@ -58,11 +57,6 @@ class ArmScene:
     def pusher_frame(self):
         return self.plant.GetFrameByName(PUSHER_FRAME)
 
-    def joint_limits(self):
-        """(lower, upper, velocity) arrays of the arm's 7 joints."""
-        p = self.plant
-        return p.GetPositionLowerLimits(), p.GetPositionUpperLimits(), p.GetVelocityUpperLimits()
-
 
 def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None = None) -> ArmScene:
     """Add the scene of ``directives`` (default ``models/arm_station.dmd.yaml``) to an
@@ -91,6 +85,3 @@ def make_arm_control_plant(time_step: float = 0.0) -> tuple[MultibodyPlant, obje
     plant.Finalize()
     return plant, arm
 
-
-def arm_positions(plant: MultibodyPlant, arm, context) -> np.ndarray:
-    return plant.GetPositions(context, arm)

@@ -95,7 +95,7 @@ class ArmPushExecutor(LeafSystem):
         plan, tau = self.plan(context), self._tau(context)
         c = self.cycle
         if plan.reachable and plan.action is not None and c.approach_time <= tau <= self.planner.lift_end(plan.action):
-            pose = self.planner.pose(plan.action, plan.heading, plan.heading, tau)
+            pose = self.planner.pose(plan.action, plan.heading, tau)
             output.set_value(self.planner.X_WP(pose))
             return
         plant = self.planner.plant
