@@ -17,12 +17,10 @@ import argparse
 import json
 from concurrent.futures import ProcessPoolExecutor
 
-from pile_drake.arm.config import RenderedCameraSpec
+from pile_drake.arm.config import oblique_camera
 from pile_drake.cli import parse_seeds
 from pile_drake.closed_loop import run_closed_loop
 from pile_drake.scenario import ClosedLoopScenario, arm_scenario
-
-OBLIQUE = dict(eye=[0.75, 0.1, 0.65], fov_y=0.8)
 
 
 def run_one(job):
@@ -32,7 +30,7 @@ def run_one(job):
     torch.set_num_threads(1)
     scenario = arm_scenario(ClosedLoopScenario(model=model, seed=seed, pushes=pushes))
     if oblique:
-        scenario.rendered_camera = RenderedCameraSpec(**OBLIQUE)
+        scenario.rendered_camera = oblique_camera()
     return run_closed_loop(scenario, progress=False).result
 
 

@@ -14,7 +14,7 @@ import argparse
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from pile_drake.arm.config import RenderedCameraSpec
+from pile_drake.arm.config import oblique_camera
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.scenario import ClosedLoopScenario, arm_scenario
 
@@ -30,7 +30,7 @@ def main():
 
     scenario = arm_scenario(ClosedLoopScenario(model=args.model, seed=args.seed, pushes=args.pushes))
     if args.oblique:
-        scenario.rendered_camera = RenderedCameraSpec(eye=[0.75, 0.1, 0.65], fov_y=0.8)
+        scenario.rendered_camera = oblique_camera()
     meshcat = None
     if args.meshcat:
         from pydrake.geometry import StartMeshcat

@@ -239,7 +239,7 @@ def cmd_sweep(args) -> int:
     import dataclasses
     import statistics
 
-    from .core.executor import map_unordered
+    from .core.executor import map_with_progress
     from .core.loop import run_scenario_job
     from .scenario import ClosedLoopScenario
 
@@ -252,13 +252,7 @@ def cmd_sweep(args) -> int:
                 sc.pile.count = args.carrots
                 sc.validate()
                 jobs.append(dataclasses.asdict(sc))
-    results = []
-    from tqdm import tqdm
-
-    with tqdm(total=len(jobs), desc="sweep", unit="run", disable=args.no_progress) as bar:
-        for _, result in map_unordered(run_scenario_job, jobs, executor=_executor(args)):
-            results.append(result)
-            bar.update(1)
+    results = [r for _, r in map_with_progress(run_scenario_job, jobs, _executor(args), "sweep", not args.no_progress)]
     results.sort(key=lambda r: (r["model"], r["target"], r["seed"]))
     print(f"{'model':>9} {'target':>8} {'runs':>4} {'final/initial V_true':>22} {'<= 20%':>7} {'control (ms)':>13}")
     groups = {}

@@ -7,13 +7,13 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
-from pile_drake.arm.config import RenderedCameraSpec
+from pile_drake.arm.config import RenderedCameraSpec, oblique_camera
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.scenario import ClosedLoopScenario
 from pile_drake.systems.rgb_to_pile_image import RgbToPileImage
 
 
-@pytest.mark.parametrize("spec", [RenderedCameraSpec(), RenderedCameraSpec(eye=[0.75, 0.1, 0.65], fov_y=0.8),
+@pytest.mark.parametrize("spec", [RenderedCameraSpec(), oblique_camera(),
                                   RenderedCameraSpec(eye=[-0.4, -0.6, 0.7], fov_y=0.8)],
                          ids=["straight-down", "oblique-right", "oblique-front-left"])
 def test_rendered_image_matches_the_raster_image(spec):

@@ -94,3 +94,9 @@ class RenderedCameraSpec(Validated):
             raise ValueError("RenderedCameraSpec.up is parallel to the viewing direction")
         x /= np.linalg.norm(x)
         return np.column_stack([x, np.cross(z, x), z])
+
+
+def oblique_camera() -> RenderedCameraSpec:
+    """The oblique camera of the tests, examples and benchmarks: 0.75 m to the right of the
+    board's centre and 0.65 m up (about 40 degrees down), looking at the centre."""
+    return RenderedCameraSpec(eye=[0.75, 0.1, 0.65], fov_y=0.8)

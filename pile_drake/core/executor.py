@@ -89,3 +89,15 @@ def map_unordered(fn: Callable, items: Iterable, workers: int = 1, executor=None
     (default: a :class:`LocalExecutor` of ``workers``)."""
     executor = executor or LocalExecutor(workers)
     yield from executor.map_unordered(fn, items)
+
+
+def map_with_progress(fn: Callable, items: Iterable, executor=None, desc: str = "", progress: bool = True,
+                      unit: str = "run") -> Iterator[tuple[object, object]]:
+    """:func:`map_unordered` with a tqdm bar counting finished items."""
+    from tqdm import tqdm
+
+    items = list(items)
+    with tqdm(total=len(items), desc=desc, unit=unit, disable=not progress) as bar:
+        for item, result in map_unordered(fn, items, executor=executor):
+            bar.update(1)
+            yield item, result

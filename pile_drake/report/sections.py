@@ -134,16 +134,10 @@ def _scenario_job(model, seed, pushes, count=100, target="square", pile=None, or
 
 
 def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:
-    from tqdm import tqdm
-
-    from ..core.executor import map_unordered
+    from ..core.executor import map_with_progress
     from ..core.loop import run_scenario_job
 
-    results = []
-    with tqdm(total=len(jobs), desc=desc, unit="run", disable=not progress) as bar:
-        for _, r in map_unordered(run_scenario_job, jobs, executor=executor):
-            results.append(r)
-            bar.update(1)
+    results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor, desc, progress)]
     return sorted(results, key=lambda r: (r["model"], r["target"], r["carrots"], r["seed"]))
 
 
@@ -227,15 +221,11 @@ def generalisation_section(cfg, executor, progress: bool) -> dict:
     }
     items = [(name, _scenario_job("linear", s, cfg.pushes, pile.count, pile=pile))
              for name, pile in conditions.items() for s in range(cfg.generalisation_seeds)]
-    from tqdm import tqdm
-
-    from ..core.executor import map_unordered
+    from ..core.executor import map_with_progress
 
     by_name = {name: [] for name in conditions}
-    with tqdm(total=len(items), desc="generalisation", unit="run", disable=not progress) as bar:
-        for (name, _), r in map_unordered(_named_job, items, executor=executor):
-            by_name[name].append(r)
-            bar.update(1)
+    for (name, _), r in map_with_progress(_named_job, items, executor, "generalisation", progress):
+        by_name[name].append(r)
     return {name: summarize_runs(runs) for name, runs in by_name.items()}
 
 
