@@ -33,6 +33,8 @@ def _scenario_from_args(args):
         scenario.norm = norm_from_cli(args.norm)
     if args.oracle_subset is not None:
         scenario.oracle_max_simulated = args.oracle_subset
+    if getattr(args, "oracle_proposal", None):
+        scenario.oracle_proposal = args.oracle_proposal
     if getattr(args, "model_path", None):
         scenario.model_path = args.model_path
     scenario.validate()
@@ -312,6 +314,8 @@ def _add_executor_args(parser, what: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .foresight.registry import ORACLE_PROPOSALS
+
     parser = argparse.ArgumentParser(prog="pile-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -326,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resolution", type=int, help="image resolution N (default 32)")
     run.add_argument("--norm", help="distance p-norm: 1, 2 or inf (default 2)")
     run.add_argument("--oracle-subset", type=int, help="max candidate pushes the oracle simulates per step")
+    run.add_argument("--oracle-proposal", choices=ORACLE_PROPOSALS,
+                     help="which candidates the oracle simulates: those this shipped model predicts best, random, "
+                          "or auto (default: linear where a shipped model fits the board and resolution)")
     run.add_argument("--arm", action="store_true",
                      help="the iiwa arm executes the pushes (push period 6 s; see docs/arm.md)")
     run.add_argument("--camera", choices=["raster", "rendered"],

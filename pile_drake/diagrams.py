@@ -88,6 +88,7 @@ def build_closed_loop(
             cycle=scenario.push_cycle,
             resolution=scenario.resolution,
             oracle_max_simulated=scenario.oracle_max_simulated,
+            oracle_proposal=scenario.oracle_proposal,
             seed=scenario.seed,
             model_path=scenario.model_path or None,
         )

@@ -14,6 +14,7 @@ from .core.pile import PileParams
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS
 from .core.config import Validated
+from .foresight.registry import ORACLE_PROPOSALS
 
 
 CAMERAS = ("raster", "rendered")
@@ -27,7 +28,10 @@ class ClosedLoopScenario(Validated):
     a square mask image; ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
     from :data:`pile_drake.foresight.MODEL_NAMES`. The pile's piece count is
     ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
-    simulates per step (the rest of the touching ones are not scored). ``model_path``
+    simulates per step (the rest of the touching ones are not scored), and
+    ``oracle_proposal`` which ones: those the named shipped model predicts best,
+    ``random``, or ``auto`` (the default: the shipped linear model where it fits the
+    board and resolution, else random). ``model_path``
     points a learned model at a file other than the shipped one.
 
     ``arm``: the iiwa executes the pushes (``arm_cycle``; use :func:`arm_scenario` for the
@@ -43,6 +47,7 @@ class ClosedLoopScenario(Validated):
     resolution: int = 32
     pushes: int = 30
     oracle_max_simulated: int = 48
+    oracle_proposal: str = "auto"
     model_path: str = ""
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
@@ -60,6 +65,9 @@ class ClosedLoopScenario(Validated):
             raise ValueError(f"scenario.norm must be 1, 2 or inf, got {self.norm!r}")
         if self.oracle_max_simulated < 1:
             raise ValueError(f"scenario.oracle_max_simulated must be >= 1, got {self.oracle_max_simulated!r}")
+        if self.oracle_proposal not in ORACLE_PROPOSALS:
+            raise ValueError(f"scenario.oracle_proposal must be one of {', '.join(ORACLE_PROPOSALS)}, "
+                             f"got {self.oracle_proposal!r}")
         self.pile.validate()
         self.push_cycle.validate()
         self.action_grid.validate()

@@ -31,7 +31,7 @@ def test_identity_predicts_no_change(setup):
 
 def test_oracle_scores(setup):
     physics, state, lyap, image, actions = setup
-    oracle = OracleModel(physics, PushCycle(), 32, max_simulated=12, seed=0)
+    oracle = OracleModel(physics, PushCycle(), 32, max_simulated=12, seed=0)  # random subset
     scores = oracle.lyapunov_values(image, actions, lyap, pile_state=state)
     touching = oracle.touching(state, actions)
     chosen = oracle.simulated_subset(state, actions)
@@ -61,9 +61,47 @@ def test_oracle_needs_the_pile_state(setup):
         oracle.predict(image, actions)
 
 
+def test_guided_oracle_simulates_what_its_proposal_ranks_best(setup):
+    physics, state, lyap, _, _ = setup
+    board = physics.params.board
+    image = PileRasterizer(physics.shapes, board, 32).render(physics.carrot_poses(state))
+    actions = ActionGridSpec(positions=9, headings=8).build(board)
+    linear = make_model("linear", board=board)
+    oracle = make_model("oracle", physics=physics, cycle=PushCycle(), oracle_max_simulated=8)
+    assert oracle.proposal is not None and oracle.proposal.name == linear.name
+    chosen = oracle.simulated_subset(state, actions, image, lyap)
+    touching = np.flatnonzero(oracle.touching(state, actions))
+    predicted = linear.lyapunov_values(image, actions, lyap)
+    assert len(chosen) == 8 and set(chosen) <= set(touching)
+    # every touching action left out is predicted no better than the worst one simulated
+    left_out = np.setdiff1d(touching, chosen)
+    assert predicted[left_out].min() >= predicted[chosen].max()
+    # so the oracle's step reaches a true V no higher than the linear controller's step
+    scores = oracle.lyapunov_values(image, actions, lyap, pile_state=state)
+    linear_choice = int(np.argmin(predicted))
+    linear_true = lyap.value(oracle.predict_from_state(state, actions[[linear_choice]])[0])
+    assert scores.min() <= linear_true + 1e-12
+    with pytest.raises(ValueError, match="pass image and lyapunov"):
+        oracle.simulated_subset(state, actions)
+    with pytest.raises(ValueError, match="unknown oracle proposal 'best'"):
+        make_model("oracle", physics=physics, cycle=PushCycle(), oracle_proposal="best")
+    with pytest.raises(ValueError, match="proposal must be an image model at 32x32"):
+        OracleModel(physics, PushCycle(), 32, proposal=IdentityModel(64))
+
+
 def test_registry(setup):
     physics = setup[0]
     assert isinstance(make_model("oracle", physics=physics, cycle=PushCycle()), OracleModel)
+    assert make_model("oracle", physics=physics, cycle=PushCycle(), oracle_proposal="random").proposal is None
+    assert make_model("oracle", physics=physics, cycle=PushCycle()).proposal.name == "linear"  # auto
+
+
+def test_auto_proposal_falls_back_to_random_where_no_linear_model_fits(setup, caplog):
+    physics = setup[0]
+    oracle = make_model("oracle", physics=physics, cycle=PushCycle(), resolution=16)  # no 16x16 model shipped
+    assert oracle.proposal is None and "random subset" in caplog.text
+    with pytest.raises(FileNotFoundError):
+        make_model("oracle", physics=physics, cycle=PushCycle(), resolution=16, oracle_proposal="linear")
     assert isinstance(make_model("identity", physics=physics, cycle=PushCycle()), IdentityModel)
     with pytest.raises(ValueError, match="unknown foresight model 'dvf'"):
         make_model("dvf", physics=physics, cycle=PushCycle())

@@ -59,7 +59,8 @@ def test_figures_are_written(tmp_path):
 
 
 def test_markdown_states_how_every_table_was_made():
-    summary = {"linear": sections.summarize_runs([fake_run("linear", 0, [0.05, 0.01])])}
+    summary = {"linear": sections.summarize_runs([fake_run("linear", 0, [0.05, 0.01])]),
+               "oracle": sections.summarize_runs([fake_run("oracle", 0, [0.05, 0.02])])}
     table = {"mean_frobenius": 1.0, "std_frobenius": 0.5, "parameters": "5", "training_pairs": "100", "paper": 1.858}
     arm = {**summary["linear"], "max_tracking_mm": 1.0, "max_speed_ratio": 0.7, "unreachable": 0, "camera_diff": 0.01,
            "seconds_per_push": 1.2}
@@ -80,6 +81,8 @@ def test_markdown_states_how_every_table_was_made():
     assert "| linear | 1.000 | 0.500 | 5 | 100 | 1.858 |" in md
     assert "seeds 0-2" in md  # the quick run's 3 initial conditions are stated
     assert "The paper's claims, checked by this run" in md and "the linear model's control step is the cheapest" in md
+    bound = next(line for line in md.splitlines() if "the oracle is the upper bound" in line)
+    assert "oracle 0.400, best model linear 0.200 | no |" in bound  # it ended higher here: reported, not hidden
 
 
 def test_quick_is_smaller_than_full_everywhere():

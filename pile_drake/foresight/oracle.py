@@ -7,10 +7,19 @@ the same ``V``. Its price is one pile simulation per candidate, so it scores:
 - every action whose push rectangle (grown by a piece radius and the bar thickness)
   touches no piece centroid as ``V`` of the current image, exactly: a bar sweeping empty
   board moves nothing while the pile is at rest;
-- a random subset of at most ``max_simulated`` of the touching actions by simulation,
-  drawn from a generator seeded by ``seed`` and the pile state (so the same state gives
-  the same subset in any Context or process);
+- at most ``max_simulated`` of the touching actions by simulation: with a ``proposal``
+  model (the default is the shipped switched-linear one, see
+  :func:`pile_drake.foresight.make_model`) the ones it predicts lowest ``V`` for; without
+  one a random subset, drawn from a generator seeded by ``seed`` and the pile state (so
+  the same state gives the same subset in any Context or process);
 - the touching actions left out as ``inf`` (never chosen).
+
+Why a proposal: the grid has 3,240 pushes and a simulation costs ~15 ms, so the oracle
+can only afford a few dozen per step. Drawn at random those dozens rarely contain the
+best push, and the oracle fell behind the models it should bound. Ranked by the proposal
+they contain the proposal's own choice, so each greedy step of the oracle reaches a true
+``V`` no higher than the proposal's controller would from the same state: a per-step
+upper bound on that controller (not a global one: both are greedy in one step).
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ class OracleModel(ForesightModel):
         resolution: int = 32,
         max_simulated: int = 48,
         seed: int = 0,
+        proposal: ForesightModel | None = None,
     ):
         super().__init__(resolution)
         if max_simulated < 1:
@@ -45,6 +55,12 @@ class OracleModel(ForesightModel):
         self.cycle = cycle
         self.max_simulated = int(max_simulated)
         self.seed = int(seed)
+        if proposal is not None and (proposal.requires_pile_state or proposal.resolution != resolution):
+            raise ValueError(
+                f"the oracle's proposal must be an image model at {resolution}x{resolution}, "
+                f"got {proposal.name!r} at {proposal.resolution}"
+            )
+        self.proposal = proposal
         self.rasterizer = PileRasterizer(physics.shapes, physics.params.board, resolution)
 
     def _require_state(self, pile_state):
@@ -64,11 +80,24 @@ class OracleModel(ForesightModel):
         pad = p.carrot_radius + 0.5 * p.bar_thickness
         return points_in_push_rectangles(xy, actions, p.bar_width, pad).any(axis=1)
 
-    def simulated_subset(self, pile_state, actions) -> np.ndarray:
-        """Indices of the actions the oracle simulates for this state."""
+    def prepare(self, actions, lyapunov) -> None:
+        if self.proposal is not None:
+            self.proposal.prepare(actions, lyapunov)
+
+    def simulated_subset(self, pile_state, actions, image=None, lyapunov=None) -> np.ndarray:
+        """Indices (ascending) of the actions the oracle simulates for this state: the
+        ``max_simulated`` touching ones with the lowest proposal ``V`` (ties by index),
+        or, without a proposal, a seeded random subset. ``image`` and ``lyapunov`` are
+        the proposal's inputs, needed only when there is one."""
         candidates = np.flatnonzero(self.touching(pile_state, actions))
         if len(candidates) <= self.max_simulated:
             return candidates
+        if self.proposal is not None:
+            if image is None or lyapunov is None:
+                raise ValueError("the oracle's proposal ranks candidates from the image: pass image and lyapunov")
+            predicted = np.asarray(self.proposal.lyapunov_values(image, actions, lyapunov), dtype=float)[candidates]
+            best = np.argsort(predicted, kind="stable")[: self.max_simulated]
+            return np.sort(candidates[best])
         digest = zlib.crc32(np.ascontiguousarray(pile_state).tobytes())
         rng = np.random.default_rng([self.seed, digest])
         return np.sort(rng.choice(candidates, self.max_simulated, replace=False))
@@ -92,7 +121,7 @@ class OracleModel(ForesightModel):
         scores = np.full(len(actions), np.inf)
         touching = self.touching(state, actions)
         scores[~touching] = lyapunov.value(image)
-        chosen = self.simulated_subset(state, actions)
+        chosen = self.simulated_subset(state, actions, image, lyapunov)
         if len(chosen):
             scores[chosen] = lyapunov.values(np.stack([self._simulate(state, a) for a in actions[chosen]]))
         return scores

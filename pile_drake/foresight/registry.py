@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 from pathlib import Path
@@ -10,6 +11,9 @@ from .base import IdentityModel
 from .oracle import OracleModel
 
 MODEL_NAMES = ("oracle", "identity", "linear", "object-centric", "dvf-original", "dvf-affine")
+# What ranks the oracle's candidates: a learned image model, "random" (a seeded draw), or
+# "auto": the shipped linear model where it fits the board and resolution, else random.
+ORACLE_PROPOSALS = ("auto", "linear", "object-centric", "dvf-original", "dvf-affine", "random")
 SHIPPED = {  # linear at 32 and 64
     "linear": "linear_nnls_{resolution}",
     "object-centric": "object_centric",
@@ -43,18 +47,28 @@ def make_model(
     board=None,
     resolution: int = 32,
     oracle_max_simulated: int = 48,
+    oracle_proposal: str = "auto",
     seed: int = 0,
     model_path: str | None = None,
 ):
     """A model by its CLI name. ``physics`` and ``cycle`` are the loop's own (the oracle
-    simulates them; it needs both); ``board`` (default: the physics' board) is checked
-    against a learned model's; ``model_path`` overrides the shipped file of a learned model."""
+    simulates them; it needs both); ``oracle_proposal`` (one of :data:`ORACLE_PROPOSALS`,
+    the shipped model of that name) picks which ``oracle_max_simulated`` candidates the
+    oracle simulates; ``board`` (default: the physics' board) is checked against a learned
+    model's; ``model_path`` overrides the shipped file of a learned model."""
     if board is None and physics is not None:
         board = physics.params.board
     if name == "oracle":
         if physics is None or cycle is None:
             raise ValueError("the oracle model needs the loop's pile physics and push cycle")
-        return OracleModel(physics, cycle, resolution, max_simulated=oracle_max_simulated, seed=seed)
+        if oracle_proposal not in ORACLE_PROPOSALS:
+            raise ValueError(f"unknown oracle proposal {oracle_proposal!r}; available: {', '.join(ORACLE_PROPOSALS)}")
+        proposal = None
+        if oracle_proposal == "auto":
+            proposal = _auto_proposal(board, resolution)
+        elif oracle_proposal != "random":
+            proposal = make_model(oracle_proposal, board=board, resolution=resolution)
+        return OracleModel(physics, cycle, resolution, max_simulated=oracle_max_simulated, seed=seed, proposal=proposal)
     if name == "identity":
         return IdentityModel(resolution)
     if name == "linear":
@@ -73,3 +87,20 @@ def make_model(
         path = Path(model_path) if model_path else shipped_model_path(name, resolution)
         return load_dvf_model(name, path, resolution=resolution, board=board)
     raise ValueError(f"unknown foresight model {name!r}; available: {', '.join(MODEL_NAMES)}")
+
+
+def _auto_proposal(board, resolution: int):
+    """The shipped linear model if there is one for ``resolution`` trained on ``board``;
+    else None (a random subset), said once in the log: the oracle must work on any board
+    and at any resolution, the shipped models exist for one board and two resolutions."""
+    from .switched_linear import SwitchedLinearModel
+
+    path = shipped_model_path("linear", resolution)
+    if path.exists():
+        model = SwitchedLinearModel.load(path)  # a corrupt shipped file still raises
+        if model.resolution == resolution and abs(model.board.side - board.side) <= 1e-9:
+            return model
+    logging.getLogger(__name__).warning(
+        "no shipped linear model for a %s m board at %dx%d: the oracle simulates a random subset "
+        "of the touching pushes", board.side, resolution, resolution)
+    return None

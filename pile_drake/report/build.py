@@ -97,6 +97,17 @@ def _claims(r) -> list[tuple[str, str, str]]:
                     f"converged linear {big['linear']['converged']}/{big['linear']['runs']}, oracle "
                     f"{big['oracle']['converged']}/{big['oracle']['runs']}",
                     _yes(big["linear"]["converged"] >= 0.8 * big["linear"]["runs"])))
+    bounds = {n: loops for n, loops in r["loops"].items() if "oracle" in loops and len(loops) > 1}
+    if bounds:
+        rows = []
+        for n, loops in bounds.items():
+            best = min((m for m in loops if m not in ("oracle", "identity")), key=lambda m: loops[m]["mean"], default=None)
+            if best is not None:
+                rows.append((n, loops["oracle"]["mean"], best, loops[best]["mean"]))
+        if rows:
+            out.append(("(design) the oracle is the upper bound: no learned model ends lower on average",
+                        "; ".join(f"{n} carrots: oracle {o:.3f}, best model {b} {v:.3f}" for n, o, b, v in rows),
+                        _yes(all(o <= v for _, o, _, v in rows))))
     if "dvf-original" in big:
         out.append(("DVF-Original gets stuck repeating actions that do not change the scene",
                     f"longest streak {big['dvf-original']['max_repeats']} pushes",
@@ -163,8 +174,8 @@ def _markdown(cfg, r, command, workers) -> str:
 
     L += ["## Closed loop: descent curves", "",
           f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
-          f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates at most "
-          f"{cfg.oracle_max_simulated} candidates a step. *Converged*: final `V_true` <= 20% of initial. "
+          f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates the "
+          f"{cfg.oracle_max_simulated} candidates a step the switched-linear model predicts best. *Converged*: final `V_true` <= 20% of initial. "
           "*Stuck*: the longest run of one action repeated with `V_true` unchanged before the pile converged.", ""]
     for count, summary in r["loops"].items():
         L += [f"### {count} carrots", "", "| model | final / initial V_true (mean +- std) | converged | stuck (pushes) "
