@@ -301,9 +301,13 @@ def cmd_report(args) -> int:
     from .report.build import build_report
     from .report.config import ReportConfig
 
+    from .report.training import parse_train
+
     cfg = ReportConfig.quick() if args.quick else ReportConfig.full()
-    command = "pile-drake report" + (" --quick" if args.quick else "")
-    path = build_report(cfg, args.out, args.work, workers=args.workers, progress=not args.no_progress, command=command)
+    train = parse_train(args.train)
+    command = "pile-drake report" + (" --quick" if args.quick else "") + (f" --train {','.join(train)}" if train else "")
+    path = build_report(cfg, args.out, args.work, workers=args.workers, progress=not args.no_progress, command=command,
+                        train=train)
     print(f"wrote {path}")
     return 0
 
@@ -440,6 +444,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="docs", help="folder of results.md and results/ (default docs)")
     rep.add_argument("--work", default="report_work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=int, default=2, help="local worker processes")
+    rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
+                                     "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
+                                     "(DVF: hours on 2 cores in the full run)")
     rep.add_argument("--no-progress", action="store_true")
     rep.set_defaults(func=cmd_report)
     return parser

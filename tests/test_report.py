@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from pile_drake.report import figures, sections
+from pile_drake.report import figures, sections, training
 from pile_drake.report.build import _markdown, build_report
 from pile_drake.report.config import ReportConfig
 
@@ -109,3 +109,37 @@ def test_tiny_report_end_to_end(tmp_path):
 def test_repeats_after_convergence_are_not_stuck():
     done = fake_run("dvf-original", 0, [0.05, 0.005, 0.005, 0.005, 0.005], actions=[[0.1, 0, 0, 0.2]] * 4)
     assert sections.summarize_runs([done])["max_repeats"] == 0
+
+
+def test_train_spec_is_parsed_and_checked():
+    assert training.parse_train(None) == () and training.parse_train("") == ()
+    assert training.parse_train("all") == training.TRAINABLE
+    assert training.parse_train("dvf-affine, linear,linear") == ("dvf-affine", "linear")
+    with pytest.raises(ValueError, match="cannot train 'oracle'"):
+        training.parse_train("linear,oracle")
+
+
+def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkeypatch):
+    from pile_drake.core.executor import LocalExecutor
+    from pile_drake.foresight import make_model
+
+    monkeypatch.delenv("PILE_DRAKE_MODELS", raising=False)
+    cfg = ReportConfig(name="tiny", push_pairs=30, test_pairs=4, train_random_pairs=12, train_epochs=1, train_step=1)
+    executor = LocalExecutor(1)
+    data = sections.collect_data(cfg, tmp_path, executor, False)
+    refit = sections.refit_models(data["push-frame"], tmp_path, 1, False, executor)
+    out = training.train_models(("linear", "object-centric", "dvf-affine", "dvf-original"), cfg, data, refit,
+                                tmp_path, executor, False)
+    assert {k: v["pairs"] for k, v in out["trained"].items()} == {
+        "linear": 30, "object-centric": 30, "dvf-affine": 30, "dvf-original": 12}
+    shipped = {name: make_model(name) for name in ("linear", "object-centric", "dvf-affine")}
+    with training.using_models(out["dir"]):
+        linear = make_model("linear")
+        assert linear.metadata["training_set"] == "push-frame_30_s100.zarr"
+        assert make_model("object-centric").metadata["fitted_from"] == 30
+        assert make_model("dvf-affine").metadata["training_pairs"] == 30
+        assert make_model("dvf-original").metadata["training_pairs"] == 12
+        assert make_model("linear", resolution=64).resolution == 64  # untrained files are the shipped copies
+    # and outside the run the shipped models are back
+    assert make_model("object-centric").front_depths.tolist() == shipped["object-centric"].front_depths.tolist()
+    assert make_model("dvf-affine").metadata["training_pairs"] == shipped["dvf-affine"].metadata["training_pairs"] != 30

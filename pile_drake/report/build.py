@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import sections
+from . import sections, training
 from .config import ReportConfig
 
 
@@ -32,9 +32,11 @@ class _Timer:
 
 
 def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progress: bool = True,
-                 command: str = "pile-drake report") -> Path:
+                 command: str = "pile-drake report", train: tuple[str, ...] = ()) -> Path:
     """Run the report's experiments with ``cfg`` (datasets in ``work_dir``) and write
-    ``out_dir/results.md`` and ``out_dir/results/*.png``; returns the markdown's path."""
+    ``out_dir/results.md`` and ``out_dir/results/*.png``; returns the markdown's path.
+    ``train`` names models (of :data:`training.TRAINABLE`) to fit on this run's data and
+    evaluate instead of the shipped ones."""
     from ..core.executor import make_executor
 
     out_dir, work_dir = Path(out_dir), Path(work_dir)
@@ -48,19 +50,24 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     data = timer.run("datasets", sections.collect_data, cfg, work_dir, executor, progress)
     lstsq = timer.run("least squares", sections.lstsq_section, cfg, data["push-frame"], fig_dir, workers, progress)
     refit = timer.run("refit", sections.refit_models, data["push-frame"], work_dir, workers, progress, executor)
-    prediction = timer.run("prediction table", sections.prediction_section, data["random"], refit, fig_dir)
-    kernels = timer.run("kernels", sections.kernel_section, fig_dir)
-    loops = timer.run("closed loops", sections.loop_section, cfg, fig_dir, executor, progress)
-    targets = timer.run("targets", sections.target_section, cfg, work_dir, fig_dir, executor, progress)
-    compute = timer.run("compute", sections.compute_section, cfg)
-    arm = timer.run("arm", sections.arm_section, cfg, progress)
-    general = timer.run("generalisation", sections.generalisation_section, cfg, executor, progress)
-    ranking = timer.run("ranking", sections.ranking_section, cfg, fig_dir)
+    trained = {"dir": None, "trained": {}}
+    if train:
+        trained = timer.run("training", training.train_models, train, cfg, data, refit, work_dir, executor, progress)
+    with training.using_models(trained["dir"]):
+        prediction = timer.run("prediction table", sections.prediction_section, data["random"], refit, fig_dir,
+                               "linear" not in train)
+        kernels = timer.run("kernels", sections.kernel_section, fig_dir)
+        loops = timer.run("closed loops", sections.loop_section, cfg, fig_dir, executor, progress)
+        targets = timer.run("targets", sections.target_section, cfg, work_dir, fig_dir, executor, progress)
+        compute = timer.run("compute", sections.compute_section, cfg)
+        arm = timer.run("arm", sections.arm_section, cfg, progress)
+        general = timer.run("generalisation", sections.generalisation_section, cfg, executor, progress)
+        ranking = timer.run("ranking", sections.ranking_section, cfg, fig_dir)
     total = time.perf_counter() - started
 
     results = {"config": {k: v for k, v in cfg.__dict__.items()}, "seconds": timer.seconds, "total_seconds": total,
                "datasets": {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in data.items()},
-               "lstsq": lstsq, "prediction": prediction, "kernels": kernels,
+               "training": trained, "lstsq": lstsq, "prediction": prediction, "kernels": kernels,
                "loops": {str(k): v["summary"] for k, v in loops.items()}, "targets": targets, "compute": compute,
                "arm": arm, "generalisation": general, "ranking": ranking}
     (fig_dir / "results.json").write_text(json.dumps(results, indent=1, default=str))
@@ -143,12 +150,22 @@ def _markdown(cfg, r, command, workers) -> str:
           f"- push-frame pairs: {d['push-frame']['pairs']} (`pile-drake collect --kind push-frame --seed 100`, "
           f"{d['push-frame']['seconds']:.0f} s); random-action test pairs: {d['random']['pairs']} (seed 101, "
           f"{d['random']['seconds']:.0f} s). 30-200 carrots, 32 x 32, the 3,240-action grid.", ""]
+    trained = r.get("training", {}).get("trained", {})
+    if trained:
+        L += ["- models trained in this run and evaluated in every section instead of the shipped ones (`--train`): "
+              + "; ".join(f"{k} on {v['pairs']} pairs" + (f", {v['epochs']} epochs" if "epochs" in v else "")
+                          + f" ({v['seconds']:.0f} s)" for k, v in trained.items())
+              + ". DVF-Original trains on random-action triples collected with seed 102. The other models are "
+                "the shipped ones.", ""]
+    else:
+        L += ["- models: the shipped ones (`models/foresight/`); `pile-drake report --train all` trains them on "
+              "this run's data first.", ""]
 
     p = r["prediction"]
     L += ["## Prediction error (the paper's Table 1)", "",
           f"Mean and standard deviation of `||f(I, u) - I'||_F` over the {p['pairs']} random-action test pairs "
-          "(`pile-drake evaluate prediction`). Shipped models unless marked *refit* (fitted in this run on its "
-          "push-frame pairs, local-support NNLS).", "",
+          "(`pile-drake evaluate prediction`). Models as listed under Data; *refit*: the linear model fitted in "
+          "this run on its push-frame pairs (local-support NNLS) beside the shipped one.", "",
           "| model | mean | std | parameters | training pairs | paper (its own data) |", "|---|---|---|---|---|---|"]
     for name, t in p["table"].items():
         L.append(f"| {name} | {_f(t['mean_frobenius'])} | {_f(t['std_frobenius'])} | {t['parameters']} | "

@@ -33,6 +33,11 @@ class ReportConfig:
     arm_pushes: int = 30
     oracle_max_simulated: int = 48
     timing_repeats: int = 3
+    # --train only (see report/training.py): DVF epochs and rate-step period, and the
+    # random-action triples DVF-Original trains on (the shipped one's 23,000)
+    train_epochs: int = 12
+    train_step: int = 5
+    train_random_pairs: int = 23000
     extra: dict = field(default_factory=dict)
 
     @staticmethod
@@ -45,5 +50,6 @@ class ReportConfig:
             name="quick", push_pairs=1000, test_pairs=200, lstsq_train=150, lstsq_test=50, lstsq_resolution=16, seeds=3, pushes=15,
             loop_models=("oracle", "linear", "object-centric", "identity"), target_seeds=2, target_pushes=25,
             generalisation_seeds=2, ranking_states=2, ranking_actions=120, arm_models=("linear",), arm_seeds=1,
-            arm_pushes=8, oracle_max_simulated=24, timing_repeats=1,
+            arm_pushes=8, oracle_max_simulated=24, timing_repeats=1, train_epochs=2, train_step=1,
+            train_random_pairs=1000,
         )

@@ -91,14 +91,18 @@ def _parameters(name: str, model) -> tuple[str, str]:
     return "0", "-"
 
 
-def prediction_section(test_data, refit: dict, fig_dir: Path) -> dict:
+def prediction_section(test_data, refit: dict, fig_dir: Path, refit_row: bool = True) -> dict:
+    """Table 1 on the random-action test pairs; ``refit_row`` adds the linear model refitted
+    on this run's pairs beside the shipped one (not when the run trained it: then the
+    ``linear`` row is the refit)."""
     from ..foresight import make_model
     from ..foresight.evaluation import prediction_errors, summarize
 
     arrays = test_data["data"].arrays()
     models = {name: make_model(name, board=BOARD) for name in ("identity", "linear", "object-centric", "dvf-original",
                                                                  "dvf-affine")}
-    models["linear (refit)"] = make_model("linear", board=BOARD, model_path=refit["linear_refit"])
+    if refit_row:
+        models["linear (refit)"] = make_model("linear", board=BOARD, model_path=refit["linear_refit"])
     table = {}
     for name, model in models.items():
         t = time.perf_counter()
