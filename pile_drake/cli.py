@@ -298,16 +298,18 @@ def cmd_train(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report.build import build_report
+    from .report.build import build_report, render_report
     from .report.config import ReportConfig
-
     from .report.training import parse_train
 
+    if args.render:
+        print(f"wrote {render_report(args.render, args.out)}")
+        return 0
     cfg = ReportConfig.quick() if args.quick else ReportConfig.full()
     train = parse_train(args.train)
     command = "pile-drake report" + (" --quick" if args.quick else "") + (f" --train {','.join(train)}" if train else "")
-    path = build_report(cfg, args.out, args.work, workers=args.workers, progress=not args.no_progress, command=command,
-                        train=train)
+    path = build_report(cfg, args.out or "docs", args.work, workers=args.workers, progress=not args.no_progress,
+                        command=command, train=train)
     print(f"wrote {path}")
     return 0
 
@@ -441,12 +443,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("report", help="regenerate docs/results.md: the paper's tables and figures, and more")
     rep.add_argument("--quick", action="store_true", help="the reduced run (under 30 minutes on 2 cores)")
-    rep.add_argument("--out", default="docs", help="folder of results.md and results/ (default docs)")
+    rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
     rep.add_argument("--work", default="report_work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=int, default=2, help="local worker processes")
     rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
                                      "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
                                      "(DVF: hours on 2 cores in the full run)")
+    rep.add_argument("--render", metavar="RESULTS_JSON",
+                     help="only rewrite results.md from a run's results/results.json (no experiment is rerun)")
     rep.add_argument("--no-progress", action="store_true")
     rep.set_defaults(func=cmd_report)
     return parser

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pile_drake.report import figures, sections, training
-from pile_drake.report.build import _markdown, build_report
+from pile_drake.report.build import _markdown, build_report, render_report
 from pile_drake.report.config import ReportConfig
 
 
@@ -58,7 +58,7 @@ def test_figures_are_written(tmp_path):
         assert (tmp_path / f"{name}.png").stat().st_size > 2000
 
 
-def test_markdown_states_how_every_table_was_made():
+def fake_results():
     summary = {"linear": sections.summarize_runs([fake_run("linear", 0, [0.05, 0.01])]),
                "oracle": sections.summarize_runs([fake_run("oracle", 0, [0.05, 0.02])])}
     table = {"mean_frobenius": 1.0, "std_frobenius": 0.5, "parameters": "5", "training_pairs": "100", "paper": 1.858}
@@ -72,6 +72,11 @@ def test_markdown_states_how_every_table_was_made():
          "loops": {"50": summary}, "targets": {"L": summary}, "compute": {"linear": {"seconds": 0.002, "paper": "1.00 s"}},
          "arm": {"linear": arm}, "generalisation": {"300 pieces": summary["linear"]},
          "ranking": {"linear": {"spearman_mean": 0.7, "regret_mean": 0.001}}}
+    return r
+
+
+def test_markdown_states_how_every_table_was_made():
+    r = fake_results()
     md = _markdown(ReportConfig.quick(), r, "pile-drake report --quick", 2)
     assert "`pile-drake report --quick` (quick run)" in md and "10.0 min" in md
     for heading in ("Prediction error (the paper's Table 1)", "Least squares", "Kernels and step response",
@@ -143,3 +148,22 @@ def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkey
     # and outside the run the shipped models are back
     assert make_model("object-centric").front_depths.tolist() == shipped["object-centric"].front_depths.tolist()
     assert make_model("dvf-affine").metadata["training_pairs"] == shipped["dvf-affine"].metadata["training_pairs"] != 30
+
+
+def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):
+    from pile_drake.cli import main
+
+    r = fake_results()
+    r["config"] = dict(ReportConfig.quick().__dict__)
+    r["run"] = {"command": "pile-drake report --quick", "workers": 2, "generated": "2026-01-02 03:04 UTC"}
+    results = tmp_path / "docs" / "results" / "results.json"
+    results.parent.mkdir(parents=True)
+    results.write_text(json.dumps(r, default=str))
+    assert main(["report", "--render", str(results)]) == 0 and "results.md" in capsys.readouterr().out
+    md = (tmp_path / "docs" / "results.md").read_text()
+    assert md == _markdown(ReportConfig.quick(), r, "pile-drake report --quick", 2)
+    assert "on 2026-01-02 03:04 UTC" in md and "10.0 min" in md  # the run's time and duration, not now
+    results.write_text("{not json")
+    with pytest.raises(ValueError, match="is not a report's results.json"):
+        render_report(results)
+    assert main(["report", "--render", str(tmp_path / "missing.json")]) == 2

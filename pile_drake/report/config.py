@@ -32,6 +32,7 @@ class ReportConfig:
     arm_seeds: int = 5
     arm_pushes: int = 30
     oracle_max_simulated: int = 48
+    oracle_proposal: str = "auto"  # which candidates the oracle simulates (ClosedLoopScenario.oracle_proposal)
     timing_repeats: int = 3
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
     # random-action triples DVF-Original trains on (the shipped one's 23,000)

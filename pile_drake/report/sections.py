@@ -129,8 +129,9 @@ def kernel_section(fig_dir: Path) -> dict:
     return {"mass_after": {k: float(v.sum()) for k, v in preds.items()}, "mass_before": float(image.sum())}
 
 
-def _scenario_job(model, seed, pushes, count=100, target="square", pile=None, oracle_max=48):
+def _scenario_job(model, seed, pushes, count=100, target="square", pile=None, oracle_max=48, oracle_proposal="auto"):
     sc = ClosedLoopScenario(model=model, seed=seed, pushes=pushes, target=target, oracle_max_simulated=oracle_max,
+                            oracle_proposal=oracle_proposal,
                             pile=pile or PileParams())
     sc.pile.count = count
     sc.validate()
@@ -175,7 +176,8 @@ def _repeats(run, converged: float = 0.2) -> int:
 def loop_section(cfg, fig_dir: Path, executor, progress: bool) -> dict:
     out = {}
     for count in cfg.pile_sizes:
-        jobs = [_scenario_job(m, s, cfg.pushes, count, oracle_max=cfg.oracle_max_simulated)
+        jobs = [_scenario_job(m, s, cfg.pushes, count, oracle_max=cfg.oracle_max_simulated,
+                              oracle_proposal=cfg.oracle_proposal)
                 for m in cfg.loop_models for s in range(cfg.seeds)]
         runs = run_loops(jobs, executor, progress, f"closed loops, {count} carrots")
         by_model = {m: [r for r in runs if r["model"] == m] for m in cfg.loop_models}
@@ -288,7 +290,7 @@ def compute_section(cfg) -> dict:
     out = {}
     for name in ("linear", "object-centric", "dvf-affine", "dvf-original", "oracle"):
         model = make_model(name, physics=physics, cycle=PushCycle(), board=BOARD,
-                           oracle_max_simulated=cfg.oracle_max_simulated)
+                           oracle_max_simulated=cfg.oracle_max_simulated, oracle_proposal=cfg.oracle_proposal)
         if hasattr(model, "prepare"):
             model.prepare(grid, lyap)
         greedy_action(model, image, grid, lyap, state)  # warm-up (caches, first-call costs)
