@@ -19,6 +19,23 @@ def test_local_executor_returns_every_item_once():
     assert isinstance(make_executor(2), LocalExecutor)
 
 
+def torch_threads(_):
+    import os
+
+    import torch
+
+    return os.environ.get("OMP_NUM_THREADS"), torch.get_num_threads()
+
+
+def test_pool_workers_share_the_cores(monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr("os.cpu_count", lambda: 4)  # the parent decides; workers read the variable
+    assert LocalExecutor(2).threads_per_worker == 2 and LocalExecutor(8).threads_per_worker == 1
+    # one thread each, below torch's own default on any multi-core machine
+    seen = {result for _, result in LocalExecutor(4).map_unordered(torch_threads, range(2))}
+    assert seen == {("1", 1)}
+
+
 def small_config():
     return CollectConfig(kind="random", samples=12, seed=5, resolution=8, chunk=4, carrots_min=20, carrots_max=30)
 

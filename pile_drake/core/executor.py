@@ -8,7 +8,8 @@ exists. Every item's result depends on the item alone, so the local pool and Ray
 same results for the same seeds.
 
 - ``LocalExecutor(workers)``: ``workers == 1`` runs in this process; more start a
-  ``spawn`` process pool (no extra service).
+  ``spawn`` process pool (no extra service) whose workers share the cores evenly
+  (``OMP_NUM_THREADS`` and friends, unless already set).
 - ``RayExecutor(address)``: Ray tasks. ``address="auto"`` joins a running cluster,
   ``"local"`` starts a local Ray instance (``num_cpus`` of them), anything else is passed
   to ``ray.init(address=...)``. Ray is imported only here, only when asked for.
@@ -17,8 +18,21 @@ same results for the same seeds.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Iterable, Iterator
+
+
+# Thread pools that torch, OpenMP and BLAS size to the whole machine in each process.
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def _share_cores(threads: int) -> None:
+    """Pool-worker initializer: ``threads`` threads for each compute library, set before
+    any of them is imported. Without it every worker sizes its pools to every core, and
+    2 workers on 2 cores ran 4 busy threads (a fifth of the time in the kernel)."""
+    for name in _THREAD_VARIABLES:
+        os.environ.setdefault(name, str(threads))
 
 
 class LocalExecutor:
@@ -27,6 +41,11 @@ class LocalExecutor:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = int(workers)
 
+    @property
+    def threads_per_worker(self) -> int:
+        """Cores each pool worker may use: the machine's, shared evenly."""
+        return max(1, (os.cpu_count() or 1) // self.workers)
+
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         items = list(items)
         if self.workers == 1 or len(items) <= 1:
@@ -34,7 +53,8 @@ class LocalExecutor:
                 yield item, fn(item)
             return
         # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_share_cores, initargs=(self.threads_per_worker,)) as pool:
             futures = {pool.submit(fn, item): item for item in items}
             for future in as_completed(futures):
                 yield futures[future], future.result()
