@@ -104,11 +104,14 @@ def test_tiny_report_end_to_end(tmp_path):
                        pile_sizes=(20,), loop_models=("linear", "identity", "oracle"), target_models=("linear",),
                        target_seeds=1, target_pushes=2, generalisation_seeds=1, ranking_states=1, ranking_actions=12,
                        arm_models=("linear",), arm_seeds=1, arm_pushes=1, oracle_max_simulated=4, timing_repeats=1)
-    path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False)
+    path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False,
+                        train=("object-centric",))
     md = path.read_text()
     assert "Reproduction report" in md and (tmp_path / "docs" / "results" / "descent_20.png").exists()
+    assert "models trained in this run" in md and "object-centric on 100 pairs" in md
     data = json.loads((tmp_path / "docs" / "results" / "results.json").read_text())
     assert set(data["prediction"]["table"]) >= {"identity", "linear", "linear (refit)"}
+    assert data["prediction"]["table"]["object-centric"]["training_pairs"] == "100"  # the run's fit was evaluated
 
 
 def test_repeats_after_convergence_are_not_stuck():
