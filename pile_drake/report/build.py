@@ -227,7 +227,7 @@ def _markdown(cfg, r, command, workers) -> str:
     L += ["## Closed loop: descent curves", "",
           f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
           f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates "
-          f"{_oracle_subset(cfg)} a step. *Converged*: final `V_true` <= 20% of initial. "
+          f"{_oracle_subset(cfg)} at each step. *Converged*: final `V_true` <= 20% of initial. "
           "*Stuck*: the longest run of one action repeated with `V_true` unchanged before the pile converged.", ""]
     for count, summary in r["loops"].items():
         L += [f"### {count} carrots", "", "| model | final / initial V_true (mean +- std) | converged | stuck (pushes) "
