@@ -190,8 +190,9 @@ def _markdown(cfg, r, command, workers) -> str:
         L += ["- models trained in this run and evaluated in every section instead of the shipped ones (`--train`): "
               + "; ".join(f"{k} on {v['pairs']} pairs" + (f", {v['epochs']} epochs" if "epochs" in v else "")
                           + f" ({v['seconds']:.0f} s)" for k, v in trained.items())
-              + ". DVF-Original trains on random-action triples collected with seed 102. The other models are "
-                "the shipped ones.", ""]
+              + (". DVF-Original trained on random-action triples collected with seed 102" if "dvf-original" in trained else "")
+              + (f". Shipped: {', '.join(m for m in training.TRAINABLE if m not in trained)}."
+                 if set(training.TRAINABLE) - set(trained) else "."), ""]
     else:
         L += ["- models: the shipped ones (`models/foresight/`); `pile-drake report --train all` trains them on "
               "this run's data first.", ""]
