@@ -71,13 +71,14 @@ def fake_results():
          "kernels": {"mass_before": 300.0, "mass_after": {"linear": 299.0}},
          "loops": {"50": summary}, "targets": {"L": summary}, "compute": {"linear": {"seconds": 0.002, "paper": "1.00 s"}},
          "arm": {"linear": arm}, "generalisation": {"300 pieces": summary["linear"]},
-         "ranking": {"linear": {"spearman_mean": 0.7, "regret_mean": 0.001}}}
+         "ranking": {"linear": {"spearman_mean": 0.7, "regret_mean": 0.001}},
+         "run": {"command": "pile-drake report --quick", "workers": 2, "generated": "2026-01-02 03:04 UTC"}}
     return r
 
 
 def test_markdown_states_how_every_table_was_made():
     r = fake_results()
-    md = _markdown(ReportConfig.quick(), r, "pile-drake report --quick", 2)
+    md = _markdown(ReportConfig.quick(), r)
     assert "`pile-drake report --quick` (quick run)" in md and "10.0 min" in md
     for heading in ("Prediction error (the paper's Table 1)", "Least squares", "Kernels and step response",
                     "descent curves", "Non-convex targets", "Compute per control step", "arm and rendered camera",
@@ -158,13 +159,12 @@ def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):
 
     r = fake_results()
     r["config"] = dict(ReportConfig.quick().__dict__)
-    r["run"] = {"command": "pile-drake report --quick", "workers": 2, "generated": "2026-01-02 03:04 UTC"}
     results = tmp_path / "docs" / "results" / "results.json"
     results.parent.mkdir(parents=True)
     results.write_text(json.dumps(r, default=str))
     assert main(["report", "--render", str(results)]) == 0 and "results.md" in capsys.readouterr().out
     md = (tmp_path / "docs" / "results.md").read_text()
-    assert md == _markdown(ReportConfig.quick(), r, "pile-drake report --quick", 2)
+    assert md == _markdown(ReportConfig.quick(), r)
     assert "on 2026-01-02 03:04 UTC" in md and "10.0 min" in md  # the run's time and duration, not now
     results.write_text("{not json")
     with pytest.raises(ValueError, match="is not a report's results.json"):

@@ -51,8 +51,7 @@ def run_core_loop(scenario, model=None) -> dict:
     if model is None:
         model = make_model(scenario.model, physics=physics, cycle=scenario.push_cycle, resolution=scenario.resolution,
                            oracle_max_simulated=scenario.oracle_max_simulated, oracle_proposal=scenario.oracle_proposal,
-                           seed=scenario.seed,
-                           model_path=scenario.model_path or None)
+                           seed=scenario.seed, model_path=scenario.model_path or None)
     if hasattr(model, "prepare"):
         model.prepare(actions, lyapunov)
     raster = PileRasterizer(physics.shapes, board, scenario.resolution)

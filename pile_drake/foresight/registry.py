@@ -97,8 +97,8 @@ def _auto_proposal(board, resolution: int):
 
     path = shipped_model_path("linear", resolution)
     if path.exists():
-        model = SwitchedLinearModel.load(path)  # a corrupt shipped file still raises
-        if model.resolution == resolution and abs(model.board.side - board.side) <= 1e-9:
+        model = SwitchedLinearModel.load(path, resolution=resolution)  # a corrupt shipped file still raises
+        if abs(model.board.side - board.side) <= 1e-9:
             return model
     logging.getLogger(__name__).warning(
         "no shipped linear model for a %s m board at %dx%d: the oracle simulates a random subset "

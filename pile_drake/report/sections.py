@@ -27,17 +27,20 @@ PAPER_TABLE1 = {"identity": None, "linear": 1.858, "dvf-original": 2.062, "dvf-a
 
 def collect_data(cfg, work: Path, executor, progress: bool) -> dict:
     """Push-frame pairs (seed 100) and random-action test pairs (seed 101), at 32 x 32."""
+    return {kind: collect_pairs(kind, n, seed, work, executor, progress)
+            for kind, n, seed in (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101))}
+
+
+def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: bool) -> dict:
+    """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there): the dataset
+    (``data``), its path, size, seed and the seconds the collection took."""
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
 
-    out = {}
-    for kind, n, seed in (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101)):
-        t = time.perf_counter()
-        path = collect(CollectConfig(kind=kind, samples=n, seed=seed), work / f"{kind}_{n}_s{seed}.zarr",
-                       executor=executor, progress=progress)
-        out[kind] = {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t,
-                     "data": PushDataset(path)}
-    return out
+    t = time.perf_counter()
+    path = collect(CollectConfig(kind=kind, samples=n, seed=seed), Path(work) / f"{kind}_{n}_s{seed}.zarr",
+                   executor=executor, progress=progress)
+    return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
 
 
 def lstsq_section(cfg, push_data, fig_dir: Path, workers: int, progress: bool) -> dict:

@@ -30,10 +30,9 @@ import shutil
 import time
 from pathlib import Path
 
-from ..core.board import Board
+from .sections import BOARD, collect_pairs
 
 TRAINABLE = ("linear", "object-centric", "dvf-affine", "dvf-original")
-BOARD = Board()
 
 
 def parse_train(spec: str | None) -> tuple[str, ...]:
@@ -78,7 +77,7 @@ def train_models(names, cfg, data: dict, refit: dict, work: Path, executor, prog
             from ..foresight.dvf import train_dvf
 
             if name == "dvf-original":
-                arrays = _random_training_set(cfg, work, executor, progress).arrays()
+                arrays = collect_pairs("random", cfg.train_random_pairs, 102, work, executor, progress)["data"].arrays()
             else:
                 arrays = push.arrays()
             train_dvf(name, arrays, lengths, BOARD, stem, epochs=cfg.train_epochs, restarts=1, lr=1e-3,
@@ -86,16 +85,6 @@ def train_models(names, cfg, data: dict, refit: dict, work: Path, executor, prog
             info = {"pairs": int(len(arrays["action"])), "epochs": cfg.train_epochs}
         trained[name] = {**info, "seconds": time.perf_counter() - t}
     return {"dir": str(model_dir), "trained": trained}
-
-
-def _random_training_set(cfg, work: Path, executor, progress: bool):
-    from ..core.collect import CollectConfig
-    from ..core.dataset import PushDataset, collect
-
-    n = cfg.train_random_pairs
-    path = collect(CollectConfig(kind="random", samples=n, seed=102), Path(work) / f"random_{n}_s102.zarr",
-                   executor=executor, progress=progress)
-    return PushDataset(path)
 
 
 @contextlib.contextmanager
