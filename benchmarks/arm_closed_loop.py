@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from pile_drake.arm.config import oblique_camera
 from pile_drake.cli import parse_seeds
-from pile_drake.closed_loop import run_closed_loop
+from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.scenario import ClosedLoopScenario, arm_scenario
 
 

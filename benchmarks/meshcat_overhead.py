@@ -16,7 +16,7 @@ from pathlib import Path
 
 from pydrake.geometry import StartMeshcat
 
-from pile_drake.closed_loop import run_closed_loop
+from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.scenario import ClosedLoopScenario
 
 

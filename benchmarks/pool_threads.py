@@ -16,7 +16,7 @@ import statistics
 import time
 
 from pile_drake.core.executor import LocalExecutor
-from pile_drake.core.loop import run_scenario_job
+from pile_drake.loops.core_loop import run_scenario_job
 from pile_drake.scenario import ClosedLoopScenario
 
 

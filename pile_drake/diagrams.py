@@ -11,19 +11,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from .core.lyapunov import LyapunovFunction
 from .core.pile import PilePhysics
-from .core.targets import make_target
-from .foresight import make_model
 from .scenario import ClosedLoopScenario
-from .systems.inspector import CameraPanel
-from .systems import (
-    ForesightPredictor,
-    LyapunovGreedyController,
-    PileInspector,
-    PileRecorder,
-    PilePlant,
-    PileRasterCamera,
-    ScriptedPusher,
-)
+from .systems import ForesightPredictor, LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
 
 
 @dataclass
@@ -43,14 +32,9 @@ class ClosedLoop:
     model: object
     scenario: ClosedLoopScenario
     visualizer: object = None
-    inspector: PileInspector | None = None
+    inspector: object = None  # pile_drake.visualization.inspector.PileInspector with meshcat
     arm: object = None  # pile_drake.arm.station.ArmStation when scenario.arm
     rendered_camera: object = None  # pile_drake.arm.camera.RenderedCamera when scenario.camera == "rendered"
-
-    @property
-    def image_system(self):
-        """The system whose ``image`` output the controller reads."""
-        return self.rendered_camera.to_image if self.rendered_camera is not None else self.camera
 
 
 def build_closed_loop(
@@ -76,26 +60,15 @@ def build_closed_loop(
     the images, the push rectangle and the Lyapunov curve; ``recording`` keys every push's
     panels to its time for a recorded replay."""
     scenario.validate()
-    physics, initial_state = PilePhysics.random(scenario.pile, scenario.seed)
+    physics, initial_state = scenario.make_pile()
     board = scenario.pile.board
-    target = make_target(scenario.target, board, scenario.target_scale)
-    lyapunov = LyapunovFunction(target, scenario.resolution, scenario.norm)
-    actions = scenario.action_grid.build(board)
+    lyapunov = scenario.make_lyapunov()
+    actions = scenario.make_actions()
     if model is None:
-        model = make_model(
-            scenario.model,
-            physics=physics,
-            cycle=scenario.push_cycle,
-            resolution=scenario.resolution,
-            oracle_max_simulated=scenario.oracle_max_simulated,
-            oracle_proposal=scenario.oracle_proposal,
-            seed=scenario.seed,
-            model_path=scenario.model_path or None,
-        )
+        model = scenario.make_model(physics)
 
     builder = builder or DiagramBuilder()
-    scene_graph = builder.AddSystem(SceneGraph())
-    scene_graph.set_name("scene_graph")
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     rendered = scenario.camera == "rendered"
     if rendered:
         from .arm.camera import add_renderer
@@ -108,18 +81,17 @@ def build_closed_loop(
 
         arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions)
         X_WB = arm.X_WB
-    plant = builder.AddSystem(PilePlant(physics, initial_state, scene_graph, X_WB=X_WB,
-                                        register_pusher_geometry=arm is None, register_board_geometry=arm is None))
-    plant.set_name("pile_plant")
+    plant = builder.AddNamedSystem("pile_plant", PilePlant(
+        physics, initial_state, scene_graph, X_WB=X_WB, register_pusher_geometry=arm is None,
+        register_board_geometry=arm is None))
     if arm is None:
-        pusher = builder.AddSystem(ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
-        pusher.set_name("scripted_pusher")
+        pusher = builder.AddNamedSystem("scripted_pusher",
+                                        ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
         pusher_action, pusher_pose = pusher.GetInputPort("action"), pusher.GetOutputPort("pusher_pose")
     else:
         pusher = arm.executor
         pusher_action, pusher_pose = pusher.GetInputPort("action"), arm.pusher_pose.GetOutputPort("pose")
-    camera = builder.AddSystem(PileRasterCamera(physics.shapes, board, scenario.resolution))
-    camera.set_name("raster_camera")
+    camera = builder.AddNamedSystem("raster_camera", PileRasterCamera(physics.shapes, board, scenario.resolution))
     rendered_camera = None
     if rendered:
         from .arm.camera import add_rendered_camera
@@ -127,13 +99,9 @@ def build_closed_loop(
         rendered_camera = add_rendered_camera(builder, scene_graph, scenario.rendered_camera, X_WB, board,
                                               scenario.resolution, plant.carrot_height)
     image = (rendered_camera.to_image if rendered else camera).GetOutputPort("image")
-    controller = builder.AddSystem(
-        LyapunovGreedyController(
-            model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size,
-            action_mask=arm is not None,
-        )
-    )
-    controller.set_name("controller")
+    controller = builder.AddNamedSystem("controller", LyapunovGreedyController(
+        model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size,
+        action_mask=arm is not None))
 
     builder.Connect(pusher_pose, plant.GetInputPort("pusher_pose"))
     builder.Connect(plant.GetOutputPort("carrot_poses"), camera.GetInputPort("carrot_poses"))
@@ -162,26 +130,27 @@ def build_closed_loop(
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
+        from .visualization.inspector import CameraPanel, PileInspector
+        from .visualization.pile_recorder import PileRecorder
+
         params = MeshcatVisualizerParams()
         # While recording, the visualizer would keyframe every carrot at every publish;
         # it then publishes once a push and PileRecorder records only what moves.
         params.publish_period = scenario.push_cycle.period if recording and arm is None else publish_period
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
         if recording:
-            recorder = builder.AddSystem(PileRecorder(meshcat, physics.layout, plant.X_WB, publish_period))
-            recorder.set_name("pile_recorder")
+            recorder = builder.AddNamedSystem("pile_recorder",
+                                              PileRecorder(meshcat, physics.layout, plant.X_WB, publish_period))
             builder.Connect(plant.GetOutputPort("pile_state"), recorder.GetInputPort("pile_state"))
-        predictor = builder.AddSystem(ForesightPredictor(model, pile_state_size=physics.layout.size))
-        predictor.set_name("foresight_predictor")
+        predictor = builder.AddNamedSystem("foresight_predictor",
+                                           ForesightPredictor(model, pile_state_size=physics.layout.size))
         builder.Connect(image, predictor.GetInputPort("image"))
         builder.Connect(controller.GetOutputPort("action"), predictor.GetInputPort("action"))
         if model.requires_pile_state:
             builder.Connect(plant.GetOutputPort("pile_state"), predictor.GetInputPort("pile_state"))
-        inspector = builder.AddSystem(
-            PileInspector(meshcat, lyapunov, board, scenario.push_cycle.period, 0.25 * scenario.push_cycle.latch_delay,
-                          scenario.pile.count, recording=recording, X_WB=X_WB)
-        )
-        inspector.set_name("pile_inspector")
+        inspector = builder.AddNamedSystem("pile_inspector", PileInspector(
+            meshcat, lyapunov, board, scenario.push_cycle.period, 0.25 * scenario.push_cycle.latch_delay,
+            scenario.pile.count, scenario.pile.bar_width, recording=recording, X_WB=X_WB))
         builder.Connect(image, inspector.GetInputPort("image"))
         builder.Connect(predictor.GetOutputPort("predicted_image"), inspector.GetInputPort("predicted_image"))
         builder.Connect(controller.GetOutputPort("action"), inspector.GetInputPort("action"))
@@ -190,9 +159,8 @@ def build_closed_loop(
         builder.Connect(plant.GetOutputPort("carrot_poses"), inspector.GetInputPort("carrot_poses"))
         if rendered_camera is not None:
             info = rendered_camera.info
-            panel = builder.AddSystem(CameraPanel(meshcat, board, info.width(), info.height(),
-                                                  scenario.push_cycle.period, 0.0, X_WB))
-            panel.set_name("camera_panel")
+            panel = builder.AddNamedSystem("camera_panel", CameraPanel(meshcat, board, info.width(), info.height(),
+                                                                       scenario.push_cycle.period, 0.0, X_WB))
             builder.Connect(rendered_camera.sensor.color_image_output_port(), panel.GetInputPort("color_image"))
     diagram = builder.Build()
     diagram.set_name("closed_loop")

@@ -10,11 +10,12 @@ import numpy as np
 
 from .arm.config import ArmPushCycle, RenderedCameraSpec
 from .core.actions import ActionGridSpec
-from .core.pile import PileParams
-from .core.push_cycle import PushCycle
-from .core.targets import NORMS
 from .core.config import Validated
-from .foresight.registry import ORACLE_PROPOSALS
+from .core.lyapunov import LyapunovFunction
+from .core.pile import PileParams, PilePhysics
+from .core.push_cycle import PushCycle
+from .core.targets import NORMS, TargetSet, make_target
+from .foresight.registry import ORACLE_PROPOSALS, make_model
 
 
 CAMERAS = ("raster", "rendered")
@@ -88,6 +89,29 @@ class ClosedLoopScenario(Validated):
 
     def replace(self, **changes) -> "ClosedLoopScenario":
         return dataclasses.replace(self, **changes)
+
+    # -- what a run is made of: one place, for the diagram and the Drake-free loop ------
+    def make_pile(self) -> tuple[PilePhysics, np.ndarray]:
+        """The pile's physics (its piece shapes) and settled initial state, from ``seed``."""
+        return PilePhysics.random(self.pile, self.seed)
+
+    def make_target(self) -> TargetSet:
+        return make_target(self.target, self.pile.board, self.target_scale)
+
+    def make_lyapunov(self) -> LyapunovFunction:
+        """``V`` of this scenario's target, resolution and norm."""
+        return LyapunovFunction(self.make_target(), self.resolution, self.norm)
+
+    def make_actions(self) -> np.ndarray:
+        """The controller's action grid, (A, 4)."""
+        return self.action_grid.build(self.pile.board)
+
+    def make_model(self, physics: PilePhysics):
+        """The foresight model ``model`` names (the shipped file, or ``model_path``); the
+        oracle simulates ``physics`` with this scenario's push cycle."""
+        return make_model(self.model, physics=physics, cycle=self.push_cycle, resolution=self.resolution,
+                          oracle_max_simulated=self.oracle_max_simulated, oracle_proposal=self.oracle_proposal,
+                          seed=self.seed, model_path=self.model_path or None)
 
 
 def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "rendered") -> ClosedLoopScenario:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pydrake.geometry import StartMeshcat
 
-from pile_drake.closed_loop import run_closed_loop
+from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.scenario import ClosedLoopScenario
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

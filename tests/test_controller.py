@@ -16,7 +16,7 @@ class Scripted(IdentityModel):
         super().__init__(16)
         self.scores = np.asarray(scores, float)
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         return self.scores
 
 

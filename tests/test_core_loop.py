@@ -2,8 +2,8 @@ import sys
 
 import pytest
 
-from pile_drake.closed_loop import run_closed_loop
-from pile_drake.core.loop import run_core_loop
+from pile_drake.loops.diagram_loop import run_closed_loop
+from pile_drake.loops.core_loop import run_core_loop
 from pile_drake.scenario import ClosedLoopScenario
 
 
@@ -24,7 +24,7 @@ def test_core_loop_matches_the_drake_diagram(model):
 
 
 def test_sweep_workers_do_not_import_drake():
-    code = ("import sys; from pile_drake.core.loop import run_scenario_job; "
+    code = ("import sys; from pile_drake.loops.core_loop import run_scenario_job; "
             "from pile_drake.scenario import ClosedLoopScenario; import dataclasses; "
             "sc = ClosedLoopScenario(model='identity', pushes=1); sc.pile.count = 20; "
             "run_scenario_job(dataclasses.asdict(sc)); print('pydrake' in sys.modules)")

@@ -1,12 +1,10 @@
-import json
-
 import numpy as np
 import pytest
 
 from pile_drake.core.board import Board
 from pile_drake.core.lyapunov import LyapunovFunction
 from pile_drake.core.targets import make_target
-from pile_drake.foresight.dvf import DVFOriginalModel, encode_actions, load_dvf_net, save_dvf, train
+from pile_drake.foresight.dvf import DVFOriginalModel, encode_actions, load_dvf_net, save_dvf
 from pile_drake.foresight.dvf_nets import DVFNet
 
 ARCH = {"widths": (4, 8, 8, 8), "hidden": 16}
@@ -18,30 +16,6 @@ def data(n=40, res=16, seed=0):
     y = np.roll(x, 1, axis=2)  # "push" everything one pixel right
     acts = np.column_stack([rng.uniform(-0.2, 0.2, (n, 2)), rng.uniform(0, 6, n), rng.uniform(0.04, 0.2, n)])
     return x, y, encode_actions(acts, Board(), 0.2), acts
-
-
-def test_training_lowers_the_loss_and_resumes(tmp_path):
-    x, y, u, _ = data()
-    ckpt = tmp_path / "ckpt"
-    net = DVFNet(16, 5, **ARCH)
-    h1 = train(net, x, y, u, ckpt, epochs=3, restarts=1, lr=0.01, step=2, batch_size=8, progress=False)
-    assert len(h1["train"]) == 3 and h1["train"][-1] < h1["train"][0]
-    # asking for more epochs resumes from the checkpoint instead of starting again
-    net2 = DVFNet(16, 5, **ARCH)
-    h2 = train(net2, x, y, u, ckpt, epochs=3, restarts=2, lr=0.01, step=2, batch_size=8, progress=False)
-    assert len(h2["train"]) == 6 and h2["train"][:3] == h1["train"]
-
-
-def test_an_interrupted_run_resumes_to_the_same_result(tmp_path):
-    x, y, u, _ = data()
-    whole = DVFNet(16, 5, **ARCH)
-    h_whole = train(whole, x, y, u, tmp_path / "whole", epochs=4, restarts=1, step=2, batch_size=8, progress=False)
-    # 2 epochs, "killed", then resumed with the same arguments: Adam's state comes back too
-    train(DVFNet(16, 5, **ARCH), x, y, u, tmp_path / "cut", epochs=2, restarts=1, step=2, batch_size=8, progress=False)
-    resumed = DVFNet(16, 5, **ARCH)
-    assert json.loads((tmp_path / "cut.json").read_text())["epochs_done"] == 2
-    h_resumed = train(resumed, x, y, u, tmp_path / "cut", epochs=4, restarts=1, step=2, batch_size=8, progress=False)
-    assert np.allclose(h_resumed["train"], h_whole["train"]) and np.allclose(h_resumed["validation"], h_whole["validation"])
 
 
 def test_save_load_and_batched_scores(tmp_path):
@@ -62,8 +36,8 @@ def test_save_load_and_batched_scores(tmp_path):
         load_dvf_net(tmp_path / "nothing", **ARCH)
 
 
-def test_dvf_affine_batched_scores_and_identity_start(tmp_path):
-    from pile_drake.foresight.dvf import DVFAffineModel, load_dvf_model, train_dvf
+def test_dvf_affine_batched_scores_and_identity_start():
+    from pile_drake.foresight.dvf import DVFAffineModel, load_dvf_model
 
     x, y, _, acts = data(n=30)
     lyap = LyapunovFunction(make_target("square"), 16)
@@ -75,16 +49,8 @@ def test_dvf_affine_batched_scores_and_identity_start(tmp_path):
         torch_init(net)
     scores = model.lyapunov_values(x[0], acts, lyap)
     np.testing.assert_allclose(scores, lyap.values(model.predict(x[0], acts)), rtol=1e-4)
-    arrays = {"before": x, "after": y, "action": np.column_stack([acts[:, :3], np.where(np.arange(30) % 2, 0.2, 0.1)])}
-    meta = train_dvf("dvf-affine", arrays, [0.1, 0.2], Board(), tmp_path / "aff", epochs=1, restarts=1,
-                     batch_size=8, progress=False, **ARCH)
-    assert [h["train"][0] > 0 for h in meta["histories"]] == [True, True]
-    import pile_drake.foresight.dvf as dvf
-
-    loaded = dvf.DVFAffineModel([dvf.load_dvf_net(tmp_path / name, **ARCH)[0] for name in meta["bins"]], meta["push_lengths"])
-    assert loaded.resolution == 16
     with pytest.raises(FileNotFoundError, match="train it with"):
-        load_dvf_model("dvf-affine", tmp_path / "missing")
+        load_dvf_model("dvf-affine", "missing")
 
 
 def torch_init(net):

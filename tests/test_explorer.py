@@ -2,7 +2,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from pile_drake.closed_loop import _make_explorer
+from pile_drake.loops.diagram_loop import make_explorer
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.scenario import ClosedLoopScenario
 from pile_drake.visualization.explorer import RUN, SLIDERS, STEP, STOP
@@ -23,7 +23,7 @@ def setup():
     loop = build_closed_loop(sc, meshcat=meshcat)
     sim = Simulator(loop.diagram)
     sim.AdvanceTo(0.03)
-    return meshcat, loop, sim, _make_explorer(meshcat, loop)
+    return meshcat, loop, sim, make_explorer(meshcat, loop)
 
 
 def test_sliders_preview_the_chosen_model():

@@ -39,7 +39,7 @@ def test_oracle_scores(setup):
     assert np.all(scores[~touching] == lyap.value(image))  # empty sweeps change nothing
     left_out = np.setdiff1d(np.flatnonzero(touching), chosen)
     assert np.all(np.isinf(scores[left_out]))
-    direct = lyap.values(oracle.predict_from_state(state, actions[chosen]))
+    direct = lyap.values(oracle.predict(None, actions[chosen], pile_state=state))
     assert np.array_equal(scores[chosen], direct)
     assert scores.min() < lyap.value(image)  # some push improves the scattered pile
 
@@ -79,7 +79,7 @@ def test_guided_oracle_simulates_what_its_proposal_ranks_best(setup):
     # so the oracle's step reaches a true V no higher than the linear controller's step
     scores = oracle.lyapunov_values(image, actions, lyap, pile_state=state)
     linear_choice = int(np.argmin(predicted))
-    linear_true = lyap.value(oracle.predict_from_state(state, actions[[linear_choice]])[0])
+    linear_true = lyap.value(oracle.predict(None, actions[[linear_choice]], pile_state=state)[0])
     assert scores.min() <= linear_true + 1e-12
     with pytest.raises(ValueError, match="pass image and lyapunov"):
         oracle.simulated_subset(state, actions)

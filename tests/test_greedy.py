@@ -13,7 +13,7 @@ class ToyModel(ForesightModel):
 
     name = "toy"
 
-    def predict(self, images, actions):
+    def predict(self, images, actions, pile_state=None):
         images, actions = self._broadcast(images, actions)
         board = Board()
         out = np.zeros_like(images)
@@ -43,7 +43,7 @@ class Scripted:
     def __init__(self, scores):
         self.scores = np.asarray(scores, dtype=float)
 
-    def lyapunov_values(self, image, actions, lyapunov):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         return self.scores
 
 

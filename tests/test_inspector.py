@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pydrake.geometry import Meshcat
 
-from pile_drake.closed_loop import run_closed_loop
+from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.scenario import ClosedLoopScenario
 
 

@@ -4,16 +4,6 @@ import numpy as np
 from pile_drake.visualization import panels
 
 
-def test_colour_maps():
-    c = panels.carrot_colors(np.array([0.0, 0.3, 1.0]))
-    assert np.allclose(c[0], 1.0)  # empty is white
-    assert c[1][2] < 0.9 and c[2][2] < c[1][2]  # more carrot, less blue: orange to brown
-    d = panels.diverging_colors(np.array([-1.0, 0.0, 1.0]))
-    assert d[0][2] > d[0][0] and np.allclose(d[1], 1.0) and d[2][0] > d[2][2]
-    D = panels.distance_colors(np.array([0.0, 0.5, 1.0]))
-    assert D.shape == (3, 3) and D[0].sum() < D[2].sum()
-
-
 def test_png_texture_keeps_pixels_and_orientation():
     colors = np.ones((4, 4, 3))
     colors[0, 3] = [1.0, 0.0, 0.0]  # top-right cell red

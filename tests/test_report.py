@@ -7,31 +7,13 @@ import cv2
 import numpy as np
 import pytest
 
+from pile_drake.loops.results import summarize_runs
 from pile_drake.report import figures, sections, training
-from pile_drake.report.build import _markdown, build_report, render_report
+from pile_drake.report.build import build_report, render_report
+from pile_drake.report.markdown import markdown
 from pile_drake.report.config import ReportConfig
 
-
-def fake_run(model, seed, v_true, actions=None, v=None):
-    actions = actions or [[0.0, 0.0, 0.0, 0.04]] * (len(v_true) - 1)
-    v = v or v_true
-    return {"model": model, "seed": seed, "target": "square", "carrots": 100,
-            "initial": {"V": v[0], "V_true": v_true[0], "coverage": 0.2},
-            "steps": [{"k": k, "action": a, "V": v[k + 1], "V_true": v_true[k + 1], "predicted_V": v[k + 1] * 0.9,
-                       "control_seconds": 0.01 * (k + 1)} for k, a in enumerate(actions)],
-            "final": {"V": v[-1], "V_true": v_true[-1], "coverage": 0.9}}
-
-
-def test_summaries_count_convergence_and_stuck_streaks():
-    good = fake_run("linear", 0, [0.05, 0.03, 0.01, 0.005])
-    stuck = fake_run("dvf-original", 0, [0.05, 0.049, 0.049, 0.049, 0.049],
-                     actions=[[0.1, 0, 0, 0.2]] * 4)
-    s = sections.summarize_runs([good])
-    assert s["converged"] == 1 and s["mean"] == pytest.approx(0.1) and s["max_repeats"] == 0
-    assert s["median_control_seconds"] == pytest.approx(0.02)
-    t = sections.summarize_runs([stuck])
-    assert t["converged"] == 0 and t["max_repeats"] == 3
-    assert sections.summarize_runs([good], converge_at=0.05)["converged"] == 0
+from test_results import fake_run
 
 
 def test_letter_mask_is_a_usable_target(tmp_path):
@@ -59,8 +41,8 @@ def test_figures_are_written(tmp_path):
 
 
 def fake_results():
-    summary = {"linear": sections.summarize_runs([fake_run("linear", 0, [0.05, 0.01])]),
-               "oracle": sections.summarize_runs([fake_run("oracle", 0, [0.05, 0.02])])}
+    summary = {"linear": summarize_runs([fake_run("linear", 0, [0.05, 0.01])]),
+               "oracle": summarize_runs([fake_run("oracle", 0, [0.05, 0.02])])}
     table = {"mean_frobenius": 1.0, "std_frobenius": 0.5, "parameters": "5", "training_pairs": "100", "paper": 1.858}
     arm = {**summary["linear"], "max_tracking_mm": 1.0, "max_speed_ratio": 0.7, "unreachable": 0, "camera_diff": 0.01,
            "seconds_per_push": 1.2}
@@ -78,7 +60,7 @@ def fake_results():
 
 def test_markdown_states_how_every_table_was_made():
     r = fake_results()
-    md = _markdown(ReportConfig.quick(), r)
+    md = markdown(ReportConfig.quick(), r)
     assert "`pile-drake report --quick` (quick run)" in md and "10.0 min" in md
     for heading in ("Prediction error (the paper's Table 1)", "Least squares", "Kernels and step response",
                     "descent curves", "Non-convex targets", "Compute per control step", "arm and rendered camera",
@@ -113,11 +95,6 @@ def test_tiny_report_end_to_end(tmp_path):
     data = json.loads((tmp_path / "docs" / "results" / "results.json").read_text())
     assert set(data["prediction"]["table"]) >= {"identity", "linear", "linear (refit)"}
     assert data["prediction"]["table"]["object-centric"]["training_pairs"] == "100"  # the run's fit was evaluated
-
-
-def test_repeats_after_convergence_are_not_stuck():
-    done = fake_run("dvf-original", 0, [0.05, 0.005, 0.005, 0.005, 0.005], actions=[[0.1, 0, 0, 0.2]] * 4)
-    assert sections.summarize_runs([done])["max_repeats"] == 0
 
 
 def test_train_spec_is_parsed_and_checked():
@@ -164,7 +141,7 @@ def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):
     results.write_text(json.dumps(r, default=str))
     assert main(["report", "--render", str(results)]) == 0 and "results.md" in capsys.readouterr().out
     md = (tmp_path / "docs" / "results.md").read_text()
-    assert md == _markdown(ReportConfig.quick(), r)
+    assert md == markdown(ReportConfig.quick(), r)
     assert "on 2026-01-02 03:04 UTC" in md and "10.0 min" in md  # the run's time and duration, not now
     results.write_text("{not json")
     with pytest.raises(ValueError, match="is not a report's results.json"):

@@ -58,11 +58,10 @@ def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: Ri
     info = CameraInfo(spec.width, spec.height, spec.fov_y)
     core = RenderCameraCore(RENDERER, info, ClippingRange(0.01, 10.0), RigidTransform())
     X_WC = camera_pose(spec, X_WB)
-    sensor = builder.AddSystem(RgbdSensor(scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False),
-                                          DepthRenderCamera(core, DepthRange(0.01, 9.9))))
-    sensor.set_name("rendered_camera")
+    sensor = builder.AddNamedSystem("rendered_camera", RgbdSensor(
+        scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False), DepthRenderCamera(core, DepthRange(0.01, 9.9))))
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    to_image = builder.AddSystem(RgbToPileImage(info, X_WC, X_WB, board, resolution, plane_height))
-    to_image.set_name("rgb_to_pile_image")
+    to_image = builder.AddNamedSystem("rgb_to_pile_image",
+                                      RgbToPileImage(info, X_WC, X_WB, board, resolution, plane_height))
     builder.Connect(sensor.color_image_output_port(), to_image.GetInputPort("color_image"))
     return RenderedCamera(sensor, to_image, X_WC, info)

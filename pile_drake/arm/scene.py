@@ -4,7 +4,6 @@ loaded from Drake model directives under ``models/`` (``package://pile_drake/...
 from __future__ import annotations
 
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +15,8 @@ from pydrake.multibody.parsing import (
 )
 from pydrake.multibody.plant import MultibodyPlant
 
+from ..core.files import shipped_models_dir
+
 ARM = "iiwa"
 PUSHER_FRAME = "pusher"
 BOARD_FRAME = "board"
@@ -26,14 +27,11 @@ BOARD_MODEL_SIDE = 0.5
 
 
 def scene_models_dir() -> Path:
-    """``models/`` of the repository (source and editable installs), else
-    ``<prefix>/share/pile_drake/models`` (wheel installs); ``$PILE_DRAKE_SCENE_MODELS`` wins."""
+    """The folder ``package://pile_drake/`` resolves to: ``$PILE_DRAKE_SCENE_MODELS`` if
+    set, else the shipped scene (:func:`~pile_drake.core.files.shipped_models_dir`)."""
     if os.environ.get("PILE_DRAKE_SCENE_MODELS"):
         return Path(os.environ["PILE_DRAKE_SCENE_MODELS"])
-    repo = Path(__file__).resolve().parents[2] / "models"
-    if (repo / "package.xml").is_file():
-        return repo
-    return Path(sys.prefix) / "share" / "pile_drake" / "models"
+    return shipped_models_dir()
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:
@@ -61,7 +59,7 @@ class ArmScene:
 def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None = None) -> ArmScene:
     """Add the scene of ``directives`` (default ``models/arm_station.dmd.yaml``) to an
     unfinalised ``plant``, finalise it and return handles. ``X_WB`` is the pose of the
-    ``board`` frame (the board frame B of DESIGN.md)."""
+    ``board`` frame (the board frame B, docs/architecture.md)."""
     path = Path(directives) if directives else scene_models_dir() / "arm_station.dmd.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"arm scenario directives {str(path)!r} not found")

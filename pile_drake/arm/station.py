@@ -14,12 +14,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ..core.pile import PileParams
 from ..core.push_cycle import PushCycle
-from ..systems.arm_push_executor import (
-    ArmPushExecutor,
-    ArmTrackingMonitor,
-    BodyPoseSelector,
-)
 from .config import ArmPushCycle
+from .push_executor import ArmPushExecutor, ArmTrackingMonitor, BodyPoseSelector
 from .push_planner import ArmPushPlanner
 from .scene import (
     BOARD_MODEL_SIDE,
@@ -50,8 +46,7 @@ def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_
     if abs(pile_params.board_side - BOARD_MODEL_SIDE) > 1e-9:
         raise ValueError(f"the arm scenario's board model is {BOARD_MODEL_SIDE} m; pile.board_side is "
                          f"{pile_params.board_side} m")
-    plant = builder.AddSystem(MultibodyPlant(arm_cycle.time_step))
-    plant.set_name("arm_plant")
+    plant = builder.AddNamedSystem("arm_plant", MultibodyPlant(arm_cycle.time_step))
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     scene = load_arm_scene(plant, directives)
     builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
@@ -63,23 +58,20 @@ def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_
     plant.SetDefaultPositions(scene.arm, planner.q_home)
 
     n = control_plant.num_positions()
-    controller = builder.AddSystem(InverseDynamicsController(
+    controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
         control_plant, np.full(n, arm_cycle.kp), np.full(n, arm_cycle.ki), np.full(n, arm_cycle.kd), True))
-    controller.set_name("arm_controller")
-    executor = builder.AddSystem(ArmPushExecutor(planner, actions))
-    executor.set_name("arm_push_executor")
+    executor = builder.AddNamedSystem("arm_push_executor", ArmPushExecutor(planner, actions))
     builder.Connect(executor.GetOutputPort("iiwa_state_desired"), controller.get_input_port_desired_state())
     builder.Connect(executor.GetOutputPort("iiwa_acceleration_desired"), controller.get_input_port_desired_acceleration())
     builder.Connect(plant.get_state_output_port(scene.arm), controller.get_input_port_estimated_state())
     builder.Connect(controller.get_output_port_control(), plant.get_actuation_input_port(scene.arm))
 
-    selector = builder.AddSystem(BodyPoseSelector(plant, plant.GetBodyByName(PUSHER_FRAME)))
-    selector.set_name("pusher_pose_from_arm")
+    selector = builder.AddNamedSystem("pusher_pose_from_arm",
+                                      BodyPoseSelector(plant, plant.GetBodyByName(PUSHER_FRAME)))
     builder.Connect(plant.get_body_poses_output_port(), selector.GetInputPort("body_poses"))
 
-    monitor = builder.AddSystem(ArmTrackingMonitor(scene.X_WB, pile_params.contact_height,
-                                                   planner.q_upper, planner.v_limit))
-    monitor.set_name("arm_tracking_monitor")
+    monitor = builder.AddNamedSystem("arm_tracking_monitor", ArmTrackingMonitor(
+        scene.X_WB, pile_params.contact_height, planner.q_upper, planner.v_limit))
     builder.Connect(executor.GetOutputPort("commanded_pusher_pose"), monitor.GetInputPort("commanded_pusher_pose"))
     builder.Connect(selector.GetOutputPort("pose"), monitor.GetInputPort("pusher_pose"))
     builder.Connect(plant.get_state_output_port(scene.arm), monitor.GetInputPort("arm_state"))

@@ -130,5 +130,12 @@ class ActionGridSpec(Validated):
 
     def length_bin(self, lengths) -> np.ndarray:
         """Index of the nearest push-length bin for each length."""
-        bins = np.asarray(self.lengths)
-        return np.argmin(np.abs(np.asarray(lengths, dtype=float)[..., None] - bins), axis=-1)
+        return nearest_length_bin(lengths, self.lengths)
+
+
+def nearest_length_bin(lengths, bin_lengths) -> np.ndarray:
+    """Index into ``bin_lengths`` of the bin nearest to each of ``lengths`` (any shape;
+    ties go to the shorter bin): how a switched model picks the matrix, network or front
+    depth for a push, and how datasets are split by push length."""
+    bins = np.asarray(bin_lengths, dtype=float)
+    return np.argmin(np.abs(np.asarray(lengths, dtype=float)[..., None] - bins), axis=-1)

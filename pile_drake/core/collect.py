@@ -26,8 +26,8 @@ import numpy as np
 from .actions import ActionGridSpec
 from .pile import CarrotShapes, PileParams, PilePhysics
 from .push_cycle import PushCycle, simulate_cycle
-from .raster import PileRasterizer
 from .config import Validated
+from .raster import PileRasterizer
 
 KINDS = ("push-frame", "random")
 
@@ -62,17 +62,6 @@ class CollectConfig(Validated):
         self.pile.validate()
         self.push_cycle.validate()
         self.action_grid.validate()
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @staticmethod
-    def from_dict(d: dict) -> "CollectConfig":
-        d = dict(d)
-        d["pile"] = PileParams(**d["pile"])
-        d["push_cycle"] = PushCycle(**d["push_cycle"])
-        d["action_grid"] = ActionGridSpec(**d["action_grid"])
-        return CollectConfig(**d)
 
     @property
     def chunks(self) -> int:

@@ -20,6 +20,7 @@ from typing import Callable
 
 import numpy as np
 import zarr
+from tqdm import tqdm
 
 from .collect import CollectConfig, make_chunk
 from .executor import map_unordered
@@ -90,25 +91,17 @@ def collect(
     todo = [k for k in range(config.chunks) if not done[k]]
     cfg = config.to_dict()
     jobs = [(cfg, k * config.chunk, min((k + 1) * config.chunk, config.samples)) for k in todo]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        already = config.samples - sum(hi - lo for _, lo, hi in jobs)
-        bar = tqdm(total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair")
-    try:
+    already = config.samples - sum(hi - lo for _, lo, hi in jobs)
+    with tqdm(total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair",
+              disable=not progress) as bar:
         for (_, lo, hi), data in map_unordered(make_chunk, jobs, workers, executor):
             for name in FIELDS:
                 group[name][lo:hi] = data[name]
             k = lo // config.chunk
             group["chunk_done"][k] = True  # only after the chunk's data is on disk
-            if bar is not None:
-                bar.update(hi - lo)
+            bar.update(hi - lo)
             if on_chunk is not None:
                 on_chunk(k)
-    finally:
-        if bar is not None:
-            bar.close()
     return Path(path)
 
 

@@ -22,8 +22,7 @@ def greedy_action(model, image, actions, lyapunov, pile_state=None, allowed=None
     that returns NaN or the wrong number of scores is reported by name. ``allowed`` (a
     boolean per action) leaves out actions the robot cannot execute."""
     actions = np.asarray(actions, dtype=float)
-    kwargs = {"pile_state": pile_state} if getattr(model, "requires_pile_state", False) else {}
-    scores = np.asarray(model.lyapunov_values(image, actions, lyapunov, **kwargs), dtype=float)
+    scores = np.asarray(model.lyapunov_values(image, actions, lyapunov, pile_state), dtype=float)
     name = getattr(model, "name", type(model).__name__)
     if scores.shape != (len(actions),):
         raise ValueError(f"model {name!r} returned {scores.shape} scores for {len(actions)} actions")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import nnls as scipy_nnls
+from tqdm import tqdm
 
 from .executor import map_unordered
 
@@ -107,17 +108,10 @@ def fit_nnls(X, Y, workers: int = 1, progress: bool = False, maxiter: int | None
     blocks = np.array_split(np.arange(P), max(1, 8 * n_workers))
     jobs = [(X, Y, b, maxiter, None if support is None else [support(i) for i in b]) for b in blocks]
     triplets = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=P, desc="nnls rows", unit="row", leave=False)
-    for job, result in map_unordered(_nnls_rows, jobs, workers, executor):
-        triplets.append(result)
-        if bar is not None:
+    with tqdm(total=P, desc="nnls rows", unit="row", leave=False, disable=not progress) as bar:
+        for job, result in map_unordered(_nnls_rows, jobs, workers, executor):
+            triplets.append(result)
             bar.update(len(job[2]))
-    if bar is not None:
-        bar.close()
     r, c, v = (np.concatenate(parts) for parts in zip(*triplets))
     A = sp.csr_matrix((v, (r, c)), shape=(P, P))
     return A if sparse else A.toarray()
@@ -152,11 +146,7 @@ def fit_projected_gradient(
     A = project(np.zeros((P, P)) if A0 is None else np.asarray(A0, dtype=float))
     Z, t = A.copy(), 1.0
     residual = np.inf
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=max_iter, desc=f"{method} FISTA", unit="it", leave=False)
+    bar = tqdm(total=max_iter, desc=f"{method} FISTA", unit="it", leave=False, disable=not progress)
     it = 0
     for it in range(1, max_iter + 1):
         G = Z @ Q - B
@@ -164,9 +154,8 @@ def fit_projected_gradient(
         if it % 10 == 0 or it == max_iter:
             GA = A_new @ Q - B
             residual = float(np.abs(A_new - project(A_new - GA)).max() / scale)
-            if bar is not None:
-                bar.update(10)
-                bar.set_postfix(kkt=f"{residual:.1e}")
+            bar.update(10)
+            bar.set_postfix(kkt=f"{residual:.1e}")
             if residual < tol:
                 A = A_new
                 break
@@ -176,8 +165,7 @@ def fit_projected_gradient(
         t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
         Z = A_new + ((t - 1.0) / t_new) * (A_new - A)
         A, t = A_new, t_new
-    if bar is not None:
-        bar.close()
+    bar.close()
     return A, {"iterations": it, "kkt_residual": residual, "lipschitz": L}
 
 

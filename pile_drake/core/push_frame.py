@@ -11,7 +11,7 @@ with at most four entries per row; ``T^-1`` is the same construction the other w
 the blend mask of the paper is ``M = T^-1(T(1))``. Everything the switched-linear model
 does to an image is then a product of sparse and dense matrices: linear in the image.
 
-:attr:`PushFrame.splat` is the mass-conserving way back: each push-frame pixel *sends*
+:attr:`PushFrame.splat` (:func:`bilinear_splat`) is the mass-conserving way back: each push-frame pixel *sends*
 its value to the board pixels around ``c + R q`` (bilinear splatting), and a position past
 the rim is clamped onto the edge pixels, because the rim walls keep carrots on the board.
 Sampling back instead (``T^-1``) drops whatever a prediction moves past the rim, and a
@@ -46,9 +46,11 @@ def _bilinear_weights(colrow: np.ndarray, n: int):
         yield r0 + dr, c0 + dc, w
 
 
-def _splat(colrow: np.ndarray, n: int) -> sp.csr_matrix:
-    """Rows: board pixels; columns: source points (push-frame pixels). Each source point
-    spreads weight 1 bilinearly around its position, clamped onto the board."""
+def bilinear_splat(colrow: np.ndarray, n: int) -> sp.csr_matrix:
+    """The mass-conserving splat of points at continuous pixel coordinates ``colrow``
+    (P, 2) onto an N x N image, as a sparse (N^2, P) matrix: each point spreads weight 1
+    bilinearly around its position, clamped onto the board (a point past the rim lands
+    on the edge pixels, as the rim walls keep carrots on the board)."""
     clamped = np.clip(colrow, 0.5, n - 0.5)
     src = np.arange(len(colrow))
     rows, cols, vals = [], [], []
@@ -91,7 +93,7 @@ class PushFrame:
         sources = board.to_pixel(grid @ R.T + c, n)
         self.forward = _bilinear(sources, n)
         # The way back for mass: push-frame pixel q splats onto the board around c + R q.
-        self.splat = _splat(sources, n)
+        self.splat = bilinear_splat(sources, n)
         # T^-1: board pixel p samples the push-frame image at R^T (p - c).
         self.inverse = _bilinear(board.to_pixel((grid - c) @ R, n), n)
         ones = np.ones(n * n)

@@ -3,9 +3,12 @@
 Models are scored in batches over the action grid: ``lyapunov_values(image, actions,
 lyapunov)`` returns ``V(f(I, u))`` for every action at once, so a model whose prediction
 has structure (the switched-linear model's is linear in the image) can score the grid far
-faster than by predicting each image. ``predict(images, actions)`` produces images where
-the model can. Models are immutable after construction: nothing about one control step
-is remembered for the next, which keeps Drake Contexts independent.
+faster than by predicting each image; ``predict(images, actions)`` produces the images.
+Both take ``pile_state``, the simulator's true pile state vector, which only a model that
+declares ``requires_pile_state`` (the oracle) reads and every other model ignores, so a
+caller never asks which kind of model it holds. Models are immutable after construction:
+nothing about one control step is remembered for the next, which keeps Drake Contexts
+independent.
 """
 
 from __future__ import annotations
@@ -36,17 +39,17 @@ class ForesightModel(ABC):
         control steps pay only for scoring (called once when a controller is built)."""
 
     @abstractmethod
-    def predict(self, images: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    def predict(self, images: np.ndarray, actions: np.ndarray, pile_state=None) -> np.ndarray:
         """Predicted images (A, N, N) after each action; ``images`` is one (N, N) image
         applied to every action, or (A, N, N) aligned with ``actions`` (A, 4)."""
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None) -> np.ndarray:
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None) -> np.ndarray:
         """``V(f(image, u))`` for every action row, shape (A,)."""
         actions = np.asarray(actions, dtype=float)
         out = np.empty(len(actions))
         for lo in range(0, len(actions), self.batch_size):
             batch = actions[lo : lo + self.batch_size]
-            out[lo : lo + len(batch)] = lyapunov.values(self.predict(image, batch))
+            out[lo : lo + len(batch)] = lyapunov.values(self.predict(image, batch, pile_state))
         return out
 
     def _broadcast(self, images, actions) -> tuple[np.ndarray, np.ndarray]:
@@ -71,9 +74,9 @@ class IdentityModel(ForesightModel):
 
     name = "identity"
 
-    def predict(self, images, actions):
+    def predict(self, images, actions, pile_state=None):
         images, _ = self._broadcast(images, actions)
         return np.array(images, dtype=np.float32)
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         return np.full(len(np.asarray(actions).reshape(-1, 4)), lyapunov.value(image))

@@ -1,4 +1,4 @@
-"""DVF-Original and DVF-Affine as foresight models, their training, and their files.
+"""DVF-Original and DVF-Affine as foresight models, and their weight files.
 
 - ``DVFOriginalModel``: one :class:`~pile_drake.foresight.dvf_nets.DVFNet` with the action
   appended to the latent. Scoring a grid encodes the image once and decodes every action
@@ -7,28 +7,26 @@
   frame with the switched-linear model's operators: ``f(y, u) = y + S (net_i(T y) - T y)``
   (the same rim-aware residual blend, :mod:`~pile_drake.foresight.switched_linear`).
 
-Training (:func:`train`) follows the paper's schedule by default: Adam, lr 0.01, StepLR
-x0.1 every 100 epochs for 500 epochs, then 500 more resumed from there (the scheduler
-restarted); Frobenius loss; a held-out validation split; a checkpoint (safetensors weights
-plus a JSON state) after every epoch, from which an interrupted run resumes. A GPU is used
-when torch sees one; nothing requires it.
+Weights are safetensors files with a JSON sidecar (:func:`save_dvf`, :func:`load_dvf_net`);
+training them is :mod:`pile_drake.foresight.dvf_training`.
 """
 
 from __future__ import annotations
 
-import json
-import time
+import contextlib
+import os
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from ..core.actions import nearest_length_bin
 from ..core.board import Board
+from ..core.files import atomic_path, atomic_write_json, read_json
 from ..core.lyapunov import ratio_values
 from ..core.push_frame import push_frames
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
-from .files import read_json
 
 FORMAT = "pile_drake.dvf/1"
 
@@ -52,8 +50,6 @@ def scoring_dtype(precision: str | None = None) -> torch.dtype:
     else ``auto``). ``auto`` is bfloat16 where the CPU computes it natively (AVX512-BF16 /
     AMX: 2-3x faster here, V changes by ~1e-4 m) and float32 elsewhere. Prediction
     (``predict``, the evaluation tables) always runs in float32."""
-    import os
-
     precision = precision or os.environ.get("PILE_DRAKE_DVF_PRECISION", "auto")
     if precision not in PRECISIONS:
         raise ValueError(f"DVF scoring precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
@@ -66,8 +62,6 @@ def scoring_dtype(precision: str | None = None) -> torch.dtype:
 def scoring_context(dtype: torch.dtype, dev: torch.device):
     """Autocast to ``dtype`` (weights stay float32, so a net trained in place is scored as
     it is now), or nothing for float32."""
-    import contextlib
-
     return contextlib.nullcontext() if dtype == torch.float32 else torch.autocast(dev.type, dtype=dtype)
 
 
@@ -84,7 +78,7 @@ class DVFOriginalModel(ForesightModel):
         self.batch_size = batch_size
         self.dtype = scoring_dtype(precision)
 
-    def predict(self, images, actions):
+    def predict(self, images, actions, pile_state=None):
         images, actions = self._broadcast(images, actions)
         dev = next(self.net.parameters()).device
         out = []
@@ -95,7 +89,7 @@ class DVFOriginalModel(ForesightModel):
                 out.append(self.net(x, u).cpu().numpy())
         return np.concatenate(out).astype(np.float32)
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         dev = next(self.net.parameters()).device
         d = torch.as_tensor(lyapunov.d, dtype=torch.float32, device=dev)
@@ -114,113 +108,18 @@ class DVFOriginalModel(ForesightModel):
         return ratio_values(np.concatenate(num), np.concatenate(den))
 
 
-def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndarray | None, checkpoint: Path,
-          epochs: int = 500, restarts: int = 2, lr: float = 0.01, step: int = 100, gamma: float = 0.1,
-          batch_size: int = 64, validation: float = 0.1, seed: int = 0, progress: bool = True) -> dict:
-    """Train ``net`` to map ``inputs`` (and ``actions``) to ``targets``; resumable.
-
-    ``restarts`` rounds of ``epochs`` epochs, each with a fresh StepLR schedule from
-    ``lr`` (the paper: 2 x 500). State is checkpointed after every epoch to
-    ``checkpoint`` (.safetensors + .json); calling again with the same arguments resumes
-    from the last finished epoch. Returns the history (train / validation loss per epoch)."""
-    from safetensors.torch import load_file, save_file
-
-    checkpoint = Path(checkpoint)
-    state_path = checkpoint.with_suffix(".json")
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    order = rng.permutation(len(inputs))
-    n_val = max(1, int(round(validation * len(inputs))))
-    val, tr = order[:n_val], order[n_val:]
-    dev = device()
-    net.to(dev)
-    X = torch.as_tensor(np.asarray(inputs, np.float32))
-    Y = torch.as_tensor(np.asarray(targets, np.float32))
-    U = None if actions is None else torch.as_tensor(np.asarray(actions, np.float32))
-    history = {"train": [], "validation": [], "epoch_seconds": []}
-    done = 0
-    # One Adam for the whole run: its moment estimates carry from epoch to epoch (and,
-    # through the checkpoint, across an interruption); StepLR only sets its rate.
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
-    opt_path = checkpoint.parent / (checkpoint.name + ".adam.safetensors")
-    if state_path.exists() and checkpoint.with_suffix(".safetensors").exists():
-        state = json.loads(state_path.read_text())
-        net.load_state_dict(load_file(str(checkpoint.with_suffix(".safetensors"))))
-        if opt_path.exists():
-            _load_adam(opt, load_file(str(opt_path)))
-        history, done = state["history"], state["epochs_done"]
-    total = epochs * restarts
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, initial=done, desc=f"train {checkpoint.stem}", unit="epoch")
-    for epoch in range(done, total):
-        round_epoch = epoch % epochs
-        for group in opt.param_groups:
-            group["lr"] = lr * gamma ** (round_epoch // step)
-        t = time.perf_counter()
-        net.train()
-        perm = torch.as_tensor(np.random.default_rng([seed, epoch]).permutation(tr))
-        losses = []
-        for lo in range(0, len(perm), batch_size):
-            idx = perm[lo:lo + batch_size]
-            x, y = X[idx].to(dev), Y[idx].to(dev)
-            pred = net(x, None if U is None else U[idx].to(dev))
-            loss = torch.linalg.matrix_norm(pred - y).mean()  # the paper's Frobenius loss
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            losses.append(loss.item())
-        net.eval()
-        with torch.inference_mode():
-            vidx = torch.as_tensor(val)
-            vpred = net(X[vidx].to(dev), None if U is None else U[vidx].to(dev))
-            vloss = float(torch.linalg.matrix_norm(vpred - Y[vidx].to(dev)).mean())
-        history["train"].append(float(np.mean(losses)))
-        history["validation"].append(vloss)
-        history["epoch_seconds"].append(time.perf_counter() - t)
-        save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(checkpoint.with_suffix(".safetensors")))
-        save_file(_adam_tensors(opt), str(opt_path))
-        state_path.write_text(json.dumps({"epochs_done": epoch + 1, "history": history}))
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(train=f"{history['train'][-1]:.3f}", val=f"{vloss:.3f}")
-    if bar is not None:
-        bar.close()
-    net.cpu().eval()
-    return history
-
-
-def _adam_tensors(opt: torch.optim.Adam) -> dict:
-    """Adam's per-parameter state as flat named tensors (safetensors holds no pickles)."""
-    out = {}
-    for i, st in opt.state_dict()["state"].items():
-        for key, value in st.items():
-            out[f"{i}.{key}"] = torch.as_tensor(value).detach().cpu().contiguous()
-    return out
-
-
-def _load_adam(opt: torch.optim.Adam, tensors: dict) -> None:
-    state = {}
-    for name, value in tensors.items():
-        i, key = name.split(".", 1)
-        state.setdefault(int(i), {})[key] = value
-    opt.load_state_dict({"state": state, "param_groups": opt.state_dict()["param_groups"]})
-
-
 def save_dvf(net: DVFNet, path, metadata: dict, half: bool = False) -> Path:
     """Weights as safetensors plus a JSON sidecar (architecture, training, test error);
     ``half`` stores them as float16 (half the size; loading casts them back)."""
     from safetensors.torch import save_file
 
     path = Path(path).with_suffix(".safetensors")
-    path.parent.mkdir(parents=True, exist_ok=True)
     dtype = torch.float16 if half else torch.float32
-    save_file({k: v.detach().cpu().to(dtype).contiguous() for k, v in net.state_dict().items()}, str(path))
+    with atomic_path(path) as tmp:
+        save_file({k: v.detach().cpu().to(dtype).contiguous() for k, v in net.state_dict().items()}, str(tmp))
     meta = {**metadata, "format": FORMAT, "resolution": net.resolution, "action_dim": net.action_dim,
             "parameters": parameter_count(net), "stored_as": str(dtype).replace("torch.", "")}
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+    atomic_write_json(path.with_suffix(".json"), meta)
     return path
 
 
@@ -282,9 +181,9 @@ class DVFAffineModel(ForesightModel):
         return out
 
     def _bins(self, actions):
-        return np.argmin(np.abs(np.asarray(actions)[:, 3][:, None] - self.lengths), axis=1)
+        return nearest_length_bin(np.asarray(actions)[:, 3], self.lengths)
 
-    def predict(self, images, actions):
+    def predict(self, images, actions, pile_state=None):
         images, actions = self._broadcast(images, actions)
         n = self.resolution
         out = np.empty((len(actions), n, n), np.float32)
@@ -295,7 +194,7 @@ class DVFAffineModel(ForesightModel):
             out[i] = (img.ravel() + frames[0].splat @ change[0]).reshape(n, n)
         return out
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         Z, frames = self._warped(image, actions)
         change = self._net_outputs(Z, self._bins(actions), scoring=True) - Z
@@ -305,51 +204,6 @@ class DVFAffineModel(ForesightModel):
         num = np.array([d @ y + (f.splat.T @ d) @ c for f, c in zip(frames, change)])
         den = np.array([y.sum() + np.asarray(f.splat.sum(axis=0)).ravel() @ c for f, c in zip(frames, change)])
         return ratio_values(num, den)
-
-
-def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int = 500, restarts: int = 2,
-              lr: float = 0.01, step: int = 100, batch_size: int = 64, seed: int = 0, progress: bool = True,
-              half: bool = False, **arch) -> dict:
-    """Train DVF-Original (``kind="dvf-original"``, on (I_k, u, I_{k+1}) triples) or
-    DVF-Affine (``"dvf-affine"``, one network per bin on push-frame pairs); checkpoints in
-    ``<out>.ckpt/`` so an interrupted run resumes; final weights and sidecars at ``out``.
-    Returns the metadata written."""
-    from .fit_linear import push_frame_pairs
-
-    out = Path(out)
-    ckpt = out.parent / (out.name + ".ckpt")
-    ckpt.mkdir(parents=True, exist_ok=True)
-    n = arrays["before"].shape[-1]
-    common = {"epochs": epochs, "restarts": restarts, "lr": lr, "step": step, "batch_size": batch_size, "seed": seed,
-              "device": str(device())}
-    if kind == "dvf-original":
-        net = DVFNet(n, 5, **arch)
-        u = encode_actions(arrays["action"], board, max(lengths))
-        hist = train(net, arrays["before"], arrays["after"], u, ckpt / "net", epochs, restarts, lr, step,
-                     batch_size=batch_size, seed=seed, progress=progress)
-        meta = {**common, "model": "dvf-original", "training_pairs": int(len(u)), "history": hist,
-                "max_length": float(max(lengths)), "board_side": board.side}
-        save_dvf(net, out, meta, half)
-        return meta
-    if kind != "dvf-affine":
-        raise ValueError(f"unknown DVF kind {kind!r}: dvf-original or dvf-affine")
-    lengths = np.asarray(lengths, dtype=float)
-    bins = np.argmin(np.abs(arrays["action"][:, 3][:, None] - lengths), axis=1)
-    histories = []
-    for b in range(len(lengths)):
-        idx = np.flatnonzero(bins == b)
-        X, Y = push_frame_pairs(arrays["before"][idx], arrays["after"][idx], arrays["action"][idx], board)
-        net = DVFNet(n, 0, **arch)
-        hist = train(net, X.reshape(-1, n, n), Y.reshape(-1, n, n), None, ckpt / f"bin{b}", epochs, restarts, lr, step,
-                     batch_size=batch_size, seed=seed + b, progress=progress)
-        save_dvf(net, out.parent / f"{out.name}_bin{b}", {**common, "model": "dvf-affine", "bin": b,
-                                                           "length": float(lengths[b]), "training_pairs": int(len(idx)), "history": hist}, half)
-        histories.append(hist)
-    meta = {**common, "model": "dvf-affine", "push_lengths": lengths.tolist(), "board_side": board.side,
-            "bins": [f"{out.name}_bin{b}" for b in range(len(lengths))], "training_pairs": int(len(bins)),
-            "format": FORMAT, "resolution": n}
-    out.with_suffix(".json").write_text(json.dumps({**meta, "histories": histories}, indent=2))
-    return {**meta, "histories": histories}
 
 
 def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board | None = None):

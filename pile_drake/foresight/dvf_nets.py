@@ -10,9 +10,8 @@ At 32 x 32 with the default widths DVF-Original (a 5-number action: x/half, y/ha
 cos theta, sin theta, l/0.2) has 2,383,927 parameters (the paper: 2,382,721) and one
 DVF-Affine network 2,381,552 (the paper: 2,317,185).
 
-Status: the architectures only. Training, weights and batched scoring are the open part of
-the baselines issue; on 2 CPU cores one training batch of 128 takes ~1-2 s and one forward
-pass of 512 images ~1-2 s, so the paper's 1,000-epoch schedule is out of reach here.
+This module holds the architectures only: the foresight models that score with them are
+:mod:`pile_drake.foresight.dvf`, their training :mod:`pile_drake.foresight.dvf_training`.
 """
 
 from __future__ import annotations

@@ -7,9 +7,14 @@ import time
 import numpy as np
 
 from ..core import lstsq
+from ..core.actions import nearest_length_bin
 from ..core.board import Board
 from ..core.push_frame import push_frame_batch
 from .switched_linear import SwitchedLinearModel
+
+# Which entries of a matrix row are fitted: only the push-frame neighbourhood its mass can
+# come from ("local"), or every one, as the paper does ("full").
+SUPPORTS = ("local", "full")
 
 
 def push_frame_pairs(before, after, actions, board: Board) -> tuple[np.ndarray, np.ndarray]:
@@ -37,13 +42,13 @@ def fit_switched_linear(
     mass can come from (:func:`~pile_drake.core.lstsq.push_frame_support`): the push length
     behind it and the bar's half width beside it, plus two pixels. That is what makes
     N = 64 practical; ``"full"`` fits every entry, as the paper does."""
-    if support not in ("full", "local"):
-        raise ValueError(f"support must be 'full' or 'local', got {support!r}")
+    if support not in SUPPORTS:
+        raise ValueError(f"support must be one of {', '.join(SUPPORTS)}, got {support!r}")
     if support == "local" and method != "nnls":
         raise ValueError("a local support is implemented for the nnls fit only")
     lengths = np.asarray(lengths, dtype=float)
     n = arrays["before"].shape[-1]
-    bins = np.argmin(np.abs(arrays["action"][:, 3][:, None] - lengths), axis=1)
+    bins = nearest_length_bin(arrays["action"][:, 3], lengths)
     mats, per_bin = [], []
     started = time.perf_counter()
     for b in range(len(lengths)):

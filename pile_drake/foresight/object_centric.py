@@ -25,11 +25,13 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import qmc
 
-from ..core.actions import points_in_push_rectangles
+from ..core.actions import nearest_length_bin, points_in_push_rectangles
 from ..core.board import Board
+from ..core.push_frame import bilinear_splat, push_frame_batch
 from .base import ForesightModel
-from .files import read_json
+from ..core.files import read_json
 
 FORMAT = "pile_drake.object_centric/1"
 
@@ -49,16 +51,16 @@ class ObjectCentricModel(ForesightModel):
         self.threshold = float(threshold)
         self.seed = int(seed)
         self.metadata = dict(metadata or {})
-        # Quasi-random (2-D Halton) points in the unit square: a deterministic, even
-        # stand-in for the uniform distribution.
-        k = np.arange(1, samples + 1)
-        self._unit = np.stack([_halton(k, 2), _halton(k, 3)], axis=1)
+        # Quasi-random (2-D Halton, from its second point: the first is the corner) points
+        # in the unit square: a deterministic, even stand-in for the uniform distribution.
+        halton = qmc.Halton(d=2, scramble=False)
+        halton.fast_forward(1)
+        self._unit = halton.random(samples)
         x, y = board.pixel_centers(resolution)
         self._centers = np.stack([x.ravel(), y.ravel()], axis=1)
 
     def depth(self, lengths) -> np.ndarray:
-        idx = np.argmin(np.abs(np.asarray(lengths, float)[..., None] - self.lengths), axis=-1)
-        return self.front_depths[idx]
+        return self.front_depths[nearest_length_bin(lengths, self.lengths)]
 
     def front_points(self, actions, unit=None) -> np.ndarray:
         """(A, S, 2) points of each action's front distribution, clamped onto the board."""
@@ -77,7 +79,7 @@ class ObjectCentricModel(ForesightModel):
         keep = flat > self.threshold
         return self._centers[keep], flat[keep]
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         xy, m = self.particles(image)
         actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         total = m.sum()
@@ -91,7 +93,7 @@ class ObjectCentricModel(ForesightModel):
         d_front = lyapunov.target.distance_at(front.reshape(-1, 2), lyapunov.p).reshape(front.shape[:2]).mean(axis=1)
         return (np.dot(m, d) - d_in + m_in * d_front) / total
 
-    def predict(self, images, actions):
+    def predict(self, images, actions, pile_state=None):
         images, actions = self._broadcast(images, actions)
         n = self.resolution
         out = np.empty((len(actions), n, n), np.float32)
@@ -102,7 +104,7 @@ class ObjectCentricModel(ForesightModel):
             moved = xy.copy()
             if inside.any():
                 moved[inside] = self.front_points(a[None], rng.uniform(size=(int(inside.sum()), 2)))[0]
-            out[i] = _splat(moved, m, self.board, n)
+            out[i] = (bilinear_splat(self.board.to_pixel(moved, n), n) @ m).reshape(n, n)
         return out
 
     # -- fitting and files -----------------------------------------------------------
@@ -110,12 +112,10 @@ class ObjectCentricModel(ForesightModel):
     def fit(arrays: dict, lengths, board: Board = Board(), bar_width: float = 0.08, threshold: float = 0.1,
             quantile: float = 0.9, **kwargs) -> "ObjectCentricModel":
         """Fit the front depth of every length bin from push-frame pairs."""
-        from ..core.push_frame import push_frame_batch
-
         n = arrays["before"].shape[-1]
         px = board.side / n
         lengths = np.asarray(lengths, dtype=float)
-        bins = np.argmin(np.abs(arrays["action"][:, 3][:, None] - lengths), axis=1)
+        bins = nearest_length_bin(arrays["action"][:, 3], lengths)
         cols = (np.arange(n) + 0.5) * px - board.half  # push-frame x of every column (m)
         rows = board.half - (np.arange(n) + 0.5) * px
         depths = []
@@ -153,27 +153,3 @@ class ObjectCentricModel(ForesightModel):
         n = int(resolution or doc["resolution"])
         return ObjectCentricModel(doc["push_lengths"], doc["front_depths"], Board(doc["board_side"]), n,
                                   doc["bar_width"], seed=doc.get("seed", 0), metadata=doc)
-
-
-def _halton(k: np.ndarray, base: int) -> np.ndarray:
-    out = np.zeros(len(k))
-    f = np.ones(len(k))
-    k = k.copy()
-    while np.any(k > 0):
-        f /= base
-        out += f * (k % base)
-        k //= base
-    return out
-
-
-def _splat(xy: np.ndarray, mass: np.ndarray, board: Board, n: int) -> np.ndarray:
-    """Bilinear, mass-conserving splat of weighted points onto the N x N grid."""
-    img = np.zeros((n, n))
-    if len(xy) == 0:
-        return img
-    cr = np.clip(board.to_pixel(xy, n), 0.5, n - 0.5) - 0.5
-    c0, r0 = np.floor(cr[:, 0]).astype(int), np.floor(cr[:, 1]).astype(int)
-    fc, fr = cr[:, 0] - c0, cr[:, 1] - r0
-    for dr, dc, w in ((0, 0, (1 - fr) * (1 - fc)), (0, 1, (1 - fr) * fc), (1, 0, fr * (1 - fc)), (1, 1, fr * fc)):
-        np.add.at(img, (np.minimum(r0 + dr, n - 1), np.minimum(c0 + dc, n - 1)), mass * w)
-    return img

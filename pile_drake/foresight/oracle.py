@@ -102,8 +102,9 @@ class OracleModel(ForesightModel):
         rng = np.random.default_rng([self.seed, digest])
         return np.sort(rng.choice(candidates, self.max_simulated, replace=False))
 
-    def predict_from_state(self, pile_state, actions) -> np.ndarray:
-        """Images (A, N, N) after each action, by simulating it from ``pile_state``."""
+    def predict(self, images, actions, pile_state=None):
+        """Images (A, N, N) after each action, by simulating it from ``pile_state`` (the
+        images are not used: the oracle predicts from the true pile)."""
         state = self._require_state(pile_state)
         actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         return np.stack([self._simulate(state, a) for a in actions])
@@ -112,10 +113,7 @@ class OracleModel(ForesightModel):
         final = simulate_cycle(self.physics, state, action, self.cycle)
         return self.rasterizer.render(self.physics.layout.carrot_poses(final))
 
-    def predict(self, images, actions):
-        self._require_state(None)
-
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         state = self._require_state(pile_state)
         actions = np.asarray(actions, dtype=float).reshape(-1, 4)
         scores = np.full(len(actions), np.inf)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import logging
 import os
-import sys
 from pathlib import Path
 
+from ..core.files import shipped_models_dir
 from .base import IdentityModel
 from .oracle import OracleModel
 
 MODEL_NAMES = ("oracle", "identity", "linear", "object-centric", "dvf-original", "dvf-affine")
+DVF_MODELS = ("dvf-original", "dvf-affine")  # the deep baselines, trained by foresight.dvf_training
 # What ranks the oracle's candidates: a learned image model, "random" (a seeded draw), or
 # "auto": the shipped linear model where it fits the board and resolution, else random.
 ORACLE_PROPOSALS = ("auto", "linear", "object-centric", "dvf-original", "dvf-affine", "random")
@@ -23,15 +24,12 @@ SHIPPED = {  # linear at 32 and 64
 
 
 def models_dir() -> Path:
-    """Where the shipped models live: ``$PILE_DRAKE_MODELS``, else the repository's
-    ``models/foresight`` beside the package (source checkouts and editable installs),
-    else ``<prefix>/share/pile_drake/models/foresight`` (wheel installs)."""
+    """Where the foresight models are looked up by name: ``$PILE_DRAKE_MODELS`` if set
+    (a folder of files under the shipped names), else the shipped ones
+    (``foresight/`` of the package data :func:`~pile_drake.core.files.shipped_models_dir`)."""
     if os.environ.get("PILE_DRAKE_MODELS"):
         return Path(os.environ["PILE_DRAKE_MODELS"])
-    repo = Path(__file__).resolve().parents[2] / "models" / "foresight"
-    if repo.is_dir():
-        return repo
-    return Path(sys.prefix) / "share" / "pile_drake" / "models" / "foresight"
+    return shipped_models_dir() / "foresight"
 
 
 def shipped_model_path(name: str, resolution: int = 32) -> Path:
@@ -81,7 +79,7 @@ def make_model(
 
         path = Path(model_path) if model_path else shipped_model_path("object-centric")
         return ObjectCentricModel.load(path, resolution=resolution, board=board)
-    if name in ("dvf-original", "dvf-affine"):
+    if name in DVF_MODELS:
         from .dvf import load_dvf_model
 
         path = Path(model_path) if model_path else shipped_model_path(name, resolution)

@@ -28,7 +28,6 @@ once per (action grid, target set). That is :class:`CompiledScorer`;
 from __future__ import annotations
 
 import hashlib
-import json
 import zipfile
 from collections import OrderedDict
 from pathlib import Path
@@ -36,11 +35,12 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from ..core.actions import nearest_length_bin
 from ..core.board import Board, check_resolution
+from ..core.files import atomic_path, atomic_write_json, read_json
 from ..core.lyapunov import ratio_values
 from ..core.push_frame import PushFrame, push_frames
 from .base import ForesightModel
-from .files import read_json
 
 FORMAT = "pile_drake.switched_linear/1"
 BLENDS = ("residual", "paper")
@@ -127,7 +127,7 @@ class SwitchedLinearModel(ForesightModel):
 
     # -- structure -------------------------------------------------------------------
     def length_bin(self, lengths) -> np.ndarray:
-        return np.argmin(np.abs(np.asarray(lengths, dtype=float)[..., None] - self.lengths), axis=-1)
+        return nearest_length_bin(lengths, self.lengths)
 
     def push_frames(self, actions) -> list[PushFrame]:
         """Push-frame operators of every action, cached per action grid."""
@@ -139,7 +139,7 @@ class SwitchedLinearModel(ForesightModel):
         return self.matrices[length_bin][row * n + col].toarray().reshape(n, n)
 
     # -- prediction ------------------------------------------------------------------
-    def predict(self, images, actions):
+    def predict(self, images, actions, pile_state=None):
         images, actions = self._broadcast(images, actions)
         n = self.resolution
         out = np.empty((len(actions), n, n), np.float32)
@@ -168,7 +168,7 @@ class SwitchedLinearModel(ForesightModel):
     def prepare(self, actions, lyapunov) -> None:
         self.compile(actions, lyapunov)
 
-    def lyapunov_values(self, image, actions, lyapunov, *, pile_state=None):
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         if lyapunov.resolution != self.resolution:
             raise ValueError(f"model is {self.resolution}x{self.resolution}, Lyapunov function {lyapunov.resolution}")
         return self.compile(actions, lyapunov).scores(image)
@@ -178,7 +178,6 @@ class SwitchedLinearModel(ForesightModel):
         """Write ``path`` (.npz, no pickles) and its metadata sidecar ``path`` .json.
         Each bin is stored sparse (CSR) when that is smaller than dense."""
         path = Path(path).with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {"lengths": self.lengths, "board_side": np.array(self.board.side)}
         storage = []
         for b, S in enumerate(self.matrices):
@@ -189,9 +188,8 @@ class SwitchedLinearModel(ForesightModel):
             else:
                 arrays[f"A{b}"] = S.toarray()
                 storage.append("dense")
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez_compressed(tmp, **arrays)
-        tmp.replace(path)
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, **arrays)
         meta = {
             **self.metadata,
             "format": FORMAT,
@@ -203,8 +201,7 @@ class SwitchedLinearModel(ForesightModel):
             "storage": storage,
             "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         }
-        sidecar = path.with_suffix(".json")
-        sidecar.write_text(json.dumps(meta, indent=2))
+        sidecar = atomic_write_json(path.with_suffix(".json"), meta)
         return path, sidecar
 
     @staticmethod

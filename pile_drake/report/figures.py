@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..figures import _pyplot, _save
+from ..visualization import colormaps
+from ..visualization.figures import _pyplot, _save
 
 COLORS = {"oracle": "black", "linear": "tab:orange", "object-centric": "tab:green", "dvf-original": "tab:purple",
           "dvf-affine": "tab:red", "identity": "tab:gray", "linear (refit)": "tab:brown"}
@@ -78,7 +79,7 @@ def step_response(predictions: dict[str, np.ndarray], image: np.ndarray, action,
     axes = axes[0]
     panels = [("input (uniform 0.3)", image)] + [(n, predictions[n]) for n in names]
     for ax, (name, img) in zip(axes, panels):
-        ax.imshow(img, cmap="Oranges", vmin=0, vmax=1, interpolation="nearest")
+        ax.imshow(img, cmap=colormaps.IMAGE, vmin=0, vmax=1, interpolation="nearest")
         ax.set_title(name, fontsize=8)
         ax.axis("off")
     fig.suptitle(f"step response (coverage 0 white - 1 dark orange): push from ({action[0]:+.2f}, "

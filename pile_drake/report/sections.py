@@ -3,7 +3,6 @@ return the measured numbers (JSON-ready). Markdown is written by :mod:`.build`."
 
 from __future__ import annotations
 
-import dataclasses
 import statistics
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ from ..core.pile import PileParams, PilePhysics
 from ..core.push_cycle import PushCycle, simulate_cycle
 from ..core.raster import PileRasterizer
 from ..core.targets import make_target
+from ..loops.results import summarize_runs
 from ..scenario import ClosedLoopScenario
 from . import figures
 
@@ -44,8 +44,8 @@ def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: 
 
 
 def lstsq_section(cfg, push_data, fig_dir: Path, workers: int, progress: bool) -> dict:
-    from ..figures import save_lstsq_chart
     from ..foresight.evaluation import lstsq_comparison
+    from ..visualization.figures import save_lstsq_chart
 
     data = push_data["data"]
     lengths = data.config.action_grid.lengths
@@ -119,11 +119,11 @@ def prediction_section(test_data, refit: dict, fig_dir: Path, refit_row: bool = 
 
 
 def kernel_section(fig_dir: Path) -> dict:
-    from ..figures import save_kernel_figure
     from ..foresight import make_model
+    from ..visualization.figures import save_kernel_figure
 
     linear = make_model("linear", board=BOARD)
-    save_kernel_figure(linear, fig_dir / "kernels.png", 2)
+    save_kernel_figure(linear, fig_dir / "kernels.png", PileParams().bar_width, 2)
     image = np.full((32, 32), 0.3, np.float32)
     action = np.array([0.0, -0.1, np.pi / 2, 0.12])
     preds = {name: make_model(name, board=BOARD).predict(image[None], action[None])[0]
@@ -138,42 +138,15 @@ def _scenario_job(model, seed, pushes, count=100, target="square", pile=None, or
                             pile=pile or PileParams())
     sc.pile.count = count
     sc.validate()
-    return dataclasses.asdict(sc)
+    return sc.to_dict()
 
 
 def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:
     from ..core.executor import map_with_progress
-    from ..core.loop import run_scenario_job
+    from ..loops.core_loop import run_scenario_job
 
     results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor, desc, progress)]
     return sorted(results, key=lambda r: (r["model"], r["target"], r["carrots"], r["seed"]))
-
-
-def summarize_runs(runs: list[dict], converge_at: float = 0.2) -> dict:
-    ratios = [r["final"]["V_true"] / r["initial"]["V_true"] for r in runs]
-    ctrl = [s["control_seconds"] for r in runs for s in r["steps"]]
-    stuck = [_repeats(r) for r in runs]
-    return {"runs": len(runs), "ratios": ratios, "mean": statistics.mean(ratios),
-            "std": statistics.pstdev(ratios) if len(ratios) > 1 else 0.0,
-            "converged": sum(x <= converge_at for x in ratios),
-            "median_control_seconds": statistics.median(ctrl) if ctrl else 0.0,
-            "max_repeats": max(stuck) if stuck else 0}
-
-
-def _repeats(run, converged: float = 0.2) -> int:
-    """The longest streak of one action repeated while V_true does not change, before the
-    pile has converged (V_true > ``converged`` x initial): once it is in the target, pushes
-    that touch nothing are harmless, and every model makes them."""
-    best = cur = 0
-    v0 = run["initial"]["V_true"]
-    prev_a, prev_v = None, v0
-    for s in run["steps"]:
-        same = (prev_a is not None and np.allclose(s["action"], prev_a) and abs(s["V_true"] - prev_v) < 1e-5
-                and prev_v > converged * v0)
-        cur = cur + 1 if same else 0
-        best = max(best, cur)
-        prev_a, prev_v = s["action"], s["V_true"]
-    return best
 
 
 def loop_section(cfg, fig_dir: Path, executor, progress: bool) -> dict:
@@ -239,10 +212,9 @@ def generalisation_section(cfg, executor, progress: bool) -> dict:
 
 
 def _named_job(item):
-    from ..core.loop import run_scenario_job
+    from ..loops.core_loop import run_scenario_job
 
     return run_scenario_job(item[1])
-
 
 
 def ranking_section(cfg, fig_dir: Path) -> dict:
@@ -307,7 +279,7 @@ def compute_section(cfg) -> dict:
 
 
 def arm_section(cfg, progress: bool) -> dict:
-    from ..closed_loop import run_closed_loop
+    from ..loops.diagram_loop import run_closed_loop
     from ..scenario import arm_scenario
 
     out = {}

@@ -74,7 +74,7 @@ def train_models(names, cfg, data: dict, refit: dict, work: Path, executor, prog
             ObjectCentricModel.fit(push.arrays(), lengths, BOARD).save(stem)
             info = {"pairs": len(push)}
         else:
-            from ..foresight.dvf import train_dvf
+            from ..foresight.dvf_training import train_dvf
 
             if name == "dvf-original":
                 arrays = collect_pairs("random", cfg.train_random_pairs, 102, work, executor, progress)["data"].arrays()

@@ -1,15 +1,14 @@
-"""Drake LeafSystems: thin wrappers that own ports, state and events and delegate every
-computation to a core object (``pile_drake.core``, ``pile_drake.foresight``)."""
+"""The closed loop's Drake LeafSystems: thin wrappers that own ports, state and events and
+delegate every computation to a core object (``pile_drake.core``, ``pile_drake.foresight``).
+The arm's systems live in :mod:`pile_drake.arm`, the Meshcat ones in
+:mod:`pile_drake.visualization`."""
 
-from .pile_plant import PilePlant
-from .scripted_pusher import ScriptedPusher
-from .raster_camera import PileRasterCamera
 from .controller import LyapunovGreedyController
 from .foresight_predictor import ForesightPredictor
-from .inspector import PileInspector
-from .pile_recorder import PileRecorder
+from .pile_plant import PilePlant
+from .raster_camera import PileRasterCamera
 from .rgb_to_pile_image import RgbToPileImage
-from .arm_push_executor import ArmPushExecutor, ArmTrackingMonitor, BodyPoseSelector
+from .scripted_pusher import ScriptedPusher
 
 __all__ = [
     "PilePlant",
@@ -17,10 +16,5 @@ __all__ = [
     "PileRasterCamera",
     "LyapunovGreedyController",
     "ForesightPredictor",
-    "PileInspector",
-    "PileRecorder",
     "RgbToPileImage",
-    "ArmPushExecutor",
-    "ArmTrackingMonitor",
-    "BodyPoseSelector",
 ]

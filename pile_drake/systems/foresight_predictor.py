@@ -30,8 +30,6 @@ class ForesightPredictor(LeafSystem):
     def _calc(self, context, output):
         image = self._image_port.Eval(context)
         action = np.asarray(self._action_port.Eval(context), dtype=float)
-        if self._state_port is not None:
-            predicted = self.model.predict_from_state(self._state_port.Eval(context), action[None, :])[0]
-        else:
-            predicted = self.model.predict(image, action[None, :])[0]
+        pile_state = self._state_port.Eval(context) if self._state_port is not None else None
+        predicted = self.model.predict(image, action[None, :], pile_state)[0]
         output.set_value(np.asarray(predicted, dtype=np.float32))

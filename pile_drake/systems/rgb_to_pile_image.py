@@ -12,11 +12,6 @@ from ..core.board import Board
 from ..core.rgb_image import CarrotColor, PileImageFromRgb
 
 
-def camera_matrix(info: CameraInfo) -> np.ndarray:
-    """The 3 x 3 intrinsic matrix of a Drake ``CameraInfo``."""
-    return np.array([[info.focal_x(), 0.0, info.center_x()], [0.0, info.focal_y(), info.center_y()], [0.0, 0.0, 1.0]])
-
-
 class RgbToPileImage(LeafSystem):
     """Input ``color_image`` (``ImageRgba8U``, e.g. an ``RgbdSensor``'s). Output ``image``:
     the (N, N) float32 fraction of each board pixel seen as carrot
@@ -30,7 +25,7 @@ class RgbToPileImage(LeafSystem):
                  resolution: int = 32, plane_height: float = 0.015, color: CarrotColor = CarrotColor()):
         LeafSystem.__init__(self)
         X_CB = (X_WC.inverse() @ X_WB).GetAsMatrix4()
-        self.converter = PileImageFromRgb(camera_matrix(camera_info), X_CB, board, resolution, plane_height, color=color)
+        self.converter = PileImageFromRgb(camera_info.intrinsic_matrix(), X_CB, board, resolution, plane_height, color=color)
         self.width, self.height = camera_info.width(), camera_info.height()
         if not self.converter.sees_whole_board(self.width, self.height):
             raise ValueError(

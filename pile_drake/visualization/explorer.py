@@ -14,8 +14,8 @@ import numpy as np
 from pydrake.geometry import Rgba
 
 from ..core.actions import push_rectangle, validate_action
-from ..systems.inspector import PANEL, ROOT, draw_text, draw_texture, panel_centers
-from . import panels
+from . import colormaps, panels
+from .inspector import PANEL, ROOT, draw_text, draw_texture, panel_centers
 
 STEP, RUN, STOP = "Step one push", "Run to the end", "Stop"
 SLIDERS = ("x (m)", "y (m)", "theta (rad)", "l (m)")
@@ -69,15 +69,12 @@ class ActionExplorer:
         model = self.models[name]
         diagram = self.loop.diagram
         image = diagram.GetOutputPort("image").Eval(context)
-        if model.requires_pile_state:
-            state = self.loop.plant.get_pile_state(self.loop.plant.GetMyContextFromRoot(context))
-            predicted = model.predict_from_state(state, action[None])[0]
-        else:
-            predicted = model.predict(image, action[None])[0]
+        state = self.loop.plant.get_pile_state(self.loop.plant.GetMyContextFromRoot(context))
+        predicted = model.predict(image, action[None], state)[0]
         value = self.loop.lyapunov.value(predicted)
         m = self.meshcat
-        draw_texture(m, f"{ROOT}/explore/image", panels.png_bytes(panels.carrot_colors(predicted)), self._center, PANEL, PANEL)
-        m.SetLine(f"{ROOT}/explore/push_rectangle", panels.rectangle_outline(push_rectangle(action, 0.08), 0.025), 4.0,
+        draw_texture(m, f"{ROOT}/explore/image", panels.png_bytes(colormaps.image_colors(predicted)), self._center, PANEL, PANEL)
+        m.SetLine(f"{ROOT}/explore/push_rectangle", panels.rectangle_outline(push_rectangle(action, self.loop.scenario.pile.bar_width), 0.025), 4.0,
                   Rgba(0.8, 0.1, 0.7, 1.0))
         label = f"explore: {name}, predicted V = {value:.4f} m"
         draw_text(m, f"{ROOT}/explore/label", label, (self._center[0] - PANEL / 2, self._center[1] + PANEL / 2 + 0.028), 0.022)

@@ -1,4 +1,5 @@
-"""Pictures for Meshcat panels: colour maps, PNG textures, text, outlines (no Drake here).
+"""Pictures for Meshcat panels: PNG textures, text, outlines (no Drake here; the colour
+maps are :mod:`~pile_drake.visualization.colormaps`).
 
 Each image panel is one textured rectangle (an in-memory OBJ whose texture is a PNG of the
 image, each pixel upscaled to 8 x 8 so the browser keeps edges sharp). A 32 x 32 panel is
@@ -10,35 +11,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-
-# Colour maps: value in [0, 1] -> RGB in [0, 1].
-_CARROT = np.array([[1.0, 1.0, 1.0], [1.0, 0.6, 0.2], [0.85, 0.3, 0.0], [0.4, 0.12, 0.0]])
-
-
-def carrot_colors(values: np.ndarray) -> np.ndarray:
-    """White (empty) through orange to dark brown (full, or more than full in a
-    prediction): a third of a pixel covered is already clearly orange."""
-    t = np.clip(np.asarray(values, dtype=float), 0.0, 1.2) / 1.2 * (len(_CARROT) - 1)
-    i = np.minimum(np.floor(t).astype(int), len(_CARROT) - 2)
-    f = (t - i)[..., None]
-    return _CARROT[i] * (1 - f) + _CARROT[i + 1] * f
-
-
-def diverging_colors(values: np.ndarray, scale: float = 1.0) -> np.ndarray:
-    """Blue (negative) - white - red (positive)."""
-    t = np.clip(np.asarray(values, dtype=float) / max(scale, 1e-9), -1.0, 1.0)[..., None]
-    white = np.ones(3)
-    return np.where(t >= 0, white * (1 - t) + np.array([0.85, 0.1, 0.1]) * t, white * (1 + t) + np.array([0.1, 0.3, 0.85]) * (-t))
-
-
-def distance_colors(values: np.ndarray) -> np.ndarray:
-    """Dark blue (0, in the target) to yellow (far), a viridis-like ramp."""
-    stops = np.array([[0.27, 0.0, 0.33], [0.23, 0.32, 0.55], [0.13, 0.57, 0.55], [0.37, 0.79, 0.38], [0.99, 0.91, 0.14]])
-    v = np.asarray(values, dtype=float)
-    t = np.clip(v / max(float(v.max()), 1e-9), 0, 1) * (len(stops) - 1)
-    i = np.minimum(np.floor(t).astype(int), len(stops) - 2)
-    f = (t - i)[..., None]
-    return stops[i] * (1 - f) + stops[i + 1] * f
 
 
 def text_mask(text: str, height_px: int = 18) -> np.ndarray:

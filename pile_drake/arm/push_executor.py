@@ -10,8 +10,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from ..arm.push_planner import ArmPushPlanner, PushPlan, hold_plan
 from ..core.actions import validate_action
+from .push_planner import ArmPushPlanner, PushPlan, hold_plan
 
 log = logging.getLogger("pile_drake.arm")
 

@@ -3,7 +3,8 @@ import json
 import numpy as np
 import pytest
 
-from pile_drake.closed_loop import run_closed_loop, summary_line
+from pile_drake.loops.diagram_loop import run_closed_loop
+from pile_drake.loops.results import summary_line
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.scenario import ClosedLoopScenario, dump_scenario, load_scenario
 

@@ -25,7 +25,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..core.actions import push_rectangle
 from ..core.board import Board
-from ..visualization import panels
+from . import colormaps, panels
 
 ROOT = "/pile_inspector"
 PANEL = 0.2  # panel side (m)
@@ -83,12 +83,14 @@ class PileInspector(LeafSystem):
     decision); it draws at ``1.5 * offset``. ``max_pushes`` sizes the history."""
 
     def __init__(self, meshcat, lyapunov, board: Board, period: float, offset: float, carrot_count: int,
-                 max_pushes: int = 1000, recording: bool = False, X_WB: RigidTransform = RigidTransform()):
+                 bar_width: float, max_pushes: int = 1000, recording: bool = False,
+                 X_WB: RigidTransform = RigidTransform()):
         LeafSystem.__init__(self)
         self.meshcat = meshcat
         self.X_WB = RigidTransform(X_WB)
         self.lyapunov = lyapunov
         self.board = board
+        self.bar_width = float(bar_width)
         self.recording = recording
         self.period = period
         n = lyapunov.resolution
@@ -149,7 +151,7 @@ class PileInspector(LeafSystem):
             mc.SetLine(f"{ROOT}/target/{i}", np.asfortranarray(np.column_stack([pts, np.full(len(pts), 0.001)]).T),
                        3.0, Rgba(0.1, 0.35, 0.9, 1.0))
         d = self.lyapunov.D
-        self._draw_panel("static/distance", "distance", panels.distance_colors(d))
+        self._draw_panel("static/distance", "distance", colormaps.distance_colors(d))
         for name, (cx, cy) in self._centers.items():
             draw_text(mc, f"{ROOT}/labels/{name}", LABELS[name], (cx - PANEL / 2, cy + PANEL / 2 + 0.028), 0.022)
         draw_text(mc, f"{ROOT}/labels/title", "pile_drake: Lyapunov-greedy closed loop", (-self.board.half, self.board.half + 0.08), 0.03)
@@ -159,7 +161,7 @@ class PileInspector(LeafSystem):
         draw_texture(self.meshcat, f"{ROOT}/{path}", panels.png_bytes(colors), self._centers[where], PANEL, PANEL)
 
     def _image_panel(self, path, where, image):
-        self._draw_panel(path, where, panels.carrot_colors(np.asarray(image, dtype=float)))
+        self._draw_panel(path, where, colormaps.image_colors(image))
 
     def _draw(self, context):
         x = context.get_discrete_state(self._xd).get_value()
@@ -186,9 +188,9 @@ class PileInspector(LeafSystem):
         if k > 0:
             self._image_panel(f"{step_root}/previous_prediction", "previous_prediction", previous)
             diff = image - previous
-            self._draw_panel(f"{step_root}/difference", "difference", panels.diverging_colors(diff, 0.5))
+            self._draw_panel(f"{step_root}/difference", "difference", colormaps.difference_colors(diff, 0.5))
         action = self._action.Eval(context)
-        rect = push_rectangle(action, 0.08)
+        rect = push_rectangle(action, self.bar_width)
         self.meshcat.SetLine(f"{ROOT}/{step_root}/push_rectangle", panels.rectangle_outline(rect, 0.02), 4.0,
                              Rgba(0.1, 0.7, 0.2, 1.0))
         self._draw_curve(step_root, hist)

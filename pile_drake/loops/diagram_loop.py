@@ -6,11 +6,12 @@ import time
 from dataclasses import dataclass, field
 
 from pydrake.systems.analysis import Simulator
+from tqdm import tqdm
 
-from .core.loop import finite_or_none as _finite_or_none
-from .core.loop import result_header
-from .diagrams import ClosedLoop, build_closed_loop
-from .scenario import ClosedLoopScenario
+from ..core.files import atomic_write_text
+from ..diagrams import ClosedLoop, build_closed_loop
+from ..scenario import ClosedLoopScenario
+from .results import metrics_record, run_result, step_record
 
 
 @dataclass
@@ -21,14 +22,11 @@ class ClosedLoopRun:
     images: list = field(default_factory=list)
 
 
-
-
-def _metrics(loop: ClosedLoop, context) -> dict:
+def _metrics(loop: ClosedLoop, context) -> tuple[dict, object]:
     diagram = loop.diagram
     image = diagram.GetOutputPort("image").Eval(context)
     poses = diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3)
-    m = loop.lyapunov.metrics(image, poses)
-    return {k: _finite_or_none(v) for k, v in m.items()}, image
+    return metrics_record(loop.lyapunov.metrics(image, poses)), image
 
 
 def run_closed_loop(
@@ -64,7 +62,7 @@ def run_closed_loop(
     if record_html:
         meshcat.StartRecording(1.0 / 0.1, True)
     simulator.Initialize()
-    explorer = _make_explorer(meshcat, loop) if interactive else None
+    explorer = make_explorer(meshcat, loop) if interactive else None
     period = scenario.push_cycle.period
     decided = 0.5 * scenario.push_cycle.latch_delay or 1e-6
 
@@ -72,12 +70,7 @@ def run_closed_loop(
     images = [image.copy()] if record_images else []
     steps = []
     started = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push")
-    try:
+    with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar:
         for k in range(scenario.pushes):
             simulator.AdvanceTo(k * period + decided)
             if explorer is not None and explorer.wait(context) == "stop":
@@ -91,40 +84,20 @@ def run_closed_loop(
             metrics, image = _metrics(loop, context)
             if record_images:
                 images.append(image.copy())
-            steps.append(
-                {
-                    "k": k,
-                    "action": [float(v) for v in action],
-                    **metrics,
-                    "predicted_V": _finite_or_none(predicted),
-                    "control_seconds": seconds,
-                    **_arm_and_camera_figures(loop, context, image),
-                }
-            )
+            steps.append({**step_record(k, action, metrics, predicted, seconds),
+                          **_arm_and_camera_figures(loop, context, image)})
             if on_push is not None:
                 on_push(k, loop, context)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
-    finally:
-        if bar is not None:
-            bar.close()
+            bar.update(1)
+            bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
     wall = time.perf_counter() - started
     if record_html:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-        _write_text(record_html, meshcat.StaticHtml())
+        atomic_write_text(record_html, meshcat.StaticHtml())
     state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
-    final = dict(steps[-1]) if steps else dict(initial)
-    final = {key: final[key] for key in ("V", "V_true", "coverage")}
-    final["carrots_off_board"] = loop.physics.off_board_count(state)
-    result = {
-        **result_header(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions),
-        "initial": initial,
-        "final": final,
-        "steps": steps,
-        "wall_seconds": wall,
-    }
+    result = run_result(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions, initial, steps,
+                        loop.physics.off_board_count(state), wall)
     if scenario.arm or scenario.camera != "raster":
         result["arm"] = scenario.arm
         result["camera"] = scenario.camera
@@ -158,46 +131,18 @@ def _arm_and_camera_figures(loop: ClosedLoop, context, image) -> dict:
     return out
 
 
-def _write_text(path, text: str) -> None:
-    from pathlib import Path
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
-def _make_explorer(meshcat, loop):
-    """Controls offering the loop's model plus every other model that can be built."""
-    from .foresight import MODEL_NAMES, make_model
-    from .visualization.explorer import ActionExplorer
+def make_explorer(meshcat, loop: ClosedLoop):
+    """Meshcat controls offering the loop's model plus every other model that can be built
+    for its scenario."""
+    from ..foresight import MODEL_NAMES
+    from ..visualization.explorer import ActionExplorer
 
     models = {getattr(loop.model, "name", "model"): loop.model}
     for name in MODEL_NAMES:
         if name in models:
             continue
         try:
-            models[name] = make_model(name, physics=loop.physics, cycle=loop.scenario.push_cycle,
-                                      resolution=loop.scenario.resolution, seed=loop.scenario.seed)
+            models[name] = loop.scenario.replace(model=name, model_path="").make_model(loop.physics)
         except (ValueError, FileNotFoundError):
             continue  # e.g. no shipped file for a learned model
     return ActionExplorer(meshcat, loop, models)
-
-
-def summary_line(result: dict) -> str:
-    """One line: model, seed, V_true initial -> final (ratio), coverage, wall time."""
-    v0, v1 = result["initial"]["V_true"], result["final"]["V_true"]
-    ratio = v1 / v0 if v0 else float("nan")
-    line = (
-        f"{result['model']} seed {result['seed']}: V_true {v0:.4f} -> {v1:.4f} m "
-        f"({100 * ratio:.1f}% of initial), coverage {result['initial']['coverage']:.2f} -> "
-        f"{result['final']['coverage']:.2f}, {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
-    )
-    arm = result.get("arm_tracking")
-    if arm:
-        line += (f"; arm: tracking <= {1000 * arm['max_contact_tracking_error_m']:.1f} mm, "
-                 f"{arm['unreachable_pushes']} unreachable")
-    if result.get("camera_vs_raster_mean_abs") is not None:
-        line += f"; camera vs raster {result['camera_vs_raster_mean_abs']:.4f}"
-    return line

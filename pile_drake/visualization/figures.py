@@ -1,10 +1,14 @@
-"""Plots people would rather look at than read: image sequences and descent curves."""
+"""Plots people would rather look at than read: image sequences, descent curves, kernels,
+the least-squares chart and training curves (matplotlib, no Drake; the colour maps of
+:mod:`~pile_drake.visualization.colormaps`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+
+from . import colormaps
 
 
 def _pyplot():
@@ -38,7 +42,7 @@ def save_image_sequence(images, path, target_mask=None, every: int = 1, columns:
     for ax in axes.ravel():
         ax.axis("off")
     for ax, k in zip(axes.ravel(), idx):
-        ax.imshow(images[k], cmap="Oranges", vmin=0, vmax=1, interpolation="nearest")
+        ax.imshow(images[k], cmap=colormaps.IMAGE, vmin=0, vmax=1, interpolation="nearest")
         if target_mask is not None:
             ax.contour(target_mask.astype(float), levels=[0.5], colors="tab:blue", linewidths=1.0)
         ax.set_title(f"$I_{{{k}}}$", fontsize=9)
@@ -72,10 +76,11 @@ def save_descent_plot(results: list[dict], path, title: str = "Lyapunov descent"
     _save(fig, path)
 
 
-def save_kernel_figure(model, path, length_bin: int | None = None):
+def save_kernel_figure(model, path, bar_width: float, length_bin: int | None = None):
     """The paper's kernel figure: kernels A[i, j, :, :] of push-frame pixels outside,
-    inside and at the front edge of the push rectangle, and the step response from an
-    all-0.5 image, for one push-length bin (default: the longest)."""
+    inside and at the front edge of the push rectangle (of a bar ``bar_width`` m wide),
+    and the step response from an all-0.5 image, for one push-length bin (default: the
+    longest)."""
     plt = _pyplot()
     b = len(model.lengths) - 1 if length_bin is None else int(length_bin)
     n = model.resolution
@@ -88,21 +93,22 @@ def save_kernel_figure(model, path, length_bin: int | None = None):
         "outside (far behind)": (int(centre), int(max(0, centre - half_len - 6))),
         "inside (rectangle middle)": (int(centre), int(centre)),
         "front edge (ahead of the bar)": (int(centre), int(min(n - 1, centre + half_len + 1))),
-        "beside the rectangle": (int(min(n - 1, centre + 0.06 / px + 2)), int(centre + half_len)),
+        "beside the rectangle": (int(min(n - 1, centre + (0.5 * bar_width + 0.02) / px + 2)), int(centre + half_len)),
     }
     fig, axes = plt.subplots(1, len(pixels) + 1, figsize=(3.0 * (len(pixels) + 1), 3.3))
-    rect = dict(xy=(centre - half_len - 0.5, centre - 0.04 / px - 0.5), width=2 * half_len, height=0.08 / px)
+    rect = dict(xy=(centre - half_len - 0.5, centre - 0.5 * bar_width / px - 0.5), width=2 * half_len,
+                height=bar_width / px)
     for ax, (label, (r, c)) in zip(axes, pixels.items()):
         k = model.kernel(b, r, c)
         vmax = max(float(np.abs(k).max()), 1e-6)
-        im = ax.imshow(k, cmap="magma", vmin=0, vmax=vmax, interpolation="nearest")
+        im = ax.imshow(k, cmap=colormaps.KERNEL, vmin=0, vmax=vmax, interpolation="nearest")
         ax.plot([c], [r], "c+", ms=10, mew=2)
         ax.add_patch(plt.Rectangle(**rect, fill=False, ec="tab:cyan", lw=1, ls="--"))
         ax.set_title(f"kernel of ({r}, {c})\n{label}", fontsize=9)
         ax.axis("off")
         fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02)
     step = (model.matrices[b] @ np.full(n * n, 0.5)).reshape(n, n)
-    im = axes[-1].imshow(step, cmap="magma", interpolation="nearest")
+    im = axes[-1].imshow(step, cmap=colormaps.KERNEL, interpolation="nearest")
     axes[-1].add_patch(plt.Rectangle(**rect, fill=False, ec="tab:cyan", lw=1, ls="--"))
     axes[-1].set_title("step response A·0.5\n(push frame, push → +col)", fontsize=9)
     axes[-1].axis("off")

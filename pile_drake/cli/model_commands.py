@@ -1,0 +1,130 @@
+"""``pile-drake collect``, ``fit``, ``train``, ``evaluate`` and ``inspect``: commands that
+make datasets and foresight models and measure them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .loop_commands import executor_from_args, write_result_json
+
+
+def cmd_collect(args) -> int:
+    from ..core.collect import CollectConfig
+    from ..core.dataset import PushDataset, collect
+
+    config = CollectConfig(kind=args.kind, samples=args.samples, seed=args.seed, resolution=args.resolution,
+                           chunk=args.chunk)
+    if args.carrots:
+        lo, _, hi = args.carrots.partition("-")
+        config.carrots_min, config.carrots_max = int(lo), int(hi or lo)
+        config.validate()
+    path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
+                   executor=executor_from_args(args))
+    data = PushDataset(path)
+    print(f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
+          f"{'' if data.complete else ' (incomplete)'}")
+    return 0
+
+
+def cmd_fit(args) -> int:
+    from ..core.dataset import PushDataset
+    from ..foresight.fit_linear import fit_switched_linear
+
+    data = PushDataset(args.data)
+    arrays = data.arrays()
+    support = args.support or ("local" if args.method == "nnls" else "full")
+    print(f"fitting {args.method} ({support} support) switched-linear model on {len(arrays['action'])} pairs of {args.data}")
+    model = fit_switched_linear(arrays, data.config.action_grid.lengths, args.method, data.config.pile.board,
+                                workers=args.workers, progress=not args.no_progress,
+                                training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})",
+                                support=support, executor=executor_from_args(args), bar_width=data.config.pile.bar_width)
+    if args.test:
+        from ..foresight.evaluation import prediction_errors, summarize
+
+        model.metadata["test"] = {"set": Path(args.test).name, **summarize(prediction_errors(model, PushDataset(args.test).arrays()))}
+    npz, sidecar = model.save(args.out)
+    print(f"wrote {npz} and {sidecar} ({model.metadata['fit_seconds']:.1f} s of fitting)")
+    return 0
+
+
+def _load_models(names, resolution, board):
+    from ..foresight import make_model
+
+    if "oracle" in names:
+        raise ValueError("the oracle needs the true pile, not a test image: it cannot be evaluated on a dataset")
+    return {name: make_model(name, board=board, resolution=resolution) for name in names}
+
+
+def cmd_evaluate(args) -> int:
+    from ..core.dataset import PushDataset
+    from ..foresight.evaluation import lstsq_comparison, prediction_errors, summarize
+
+    if args.what == "prediction":
+        test = PushDataset(args.test)
+        arrays = test.arrays()
+        models = _load_models([m.strip() for m in args.models.split(",") if m.strip()], test.resolution,
+                              test.config.pile.board)
+        result = {"n": int(len(arrays["action"])), "test": str(args.test), "models": {}}
+        for name, model in models.items():
+            result["models"][name] = {k: v for k, v in summarize(prediction_errors(model, arrays)).items() if k != "n"}
+        print(f"{'model':>10} {'mean ||.||_F':>13} {'std':>8}   ({result['n']} pairs of {args.test})")
+        for name, r in result["models"].items():
+            print(f"{name:>10} {r['mean_frobenius']:>13.4f} {r['std_frobenius']:>8.4f}")
+    else:
+        from ..visualization.figures import save_lstsq_chart
+
+        data = PushDataset(args.data)
+        lengths = data.config.action_grid.lengths
+        length = lengths[len(lengths) // 2] if args.length is None else args.length
+        result = lstsq_comparison(data.arrays(), length, data.config.pile.board, args.train, args.test_pairs,
+                                  seed=args.seed, workers=args.workers, progress=not args.no_progress)
+        print(f"least squares, push length {length} m, {args.train}/{args.test_pairs} split")
+        print(f"{'method':>9} {'test mean':>10} {'test std':>9} {'train rms':>10} {'KKT res.':>9} {'fit (s)':>8}")
+        for name, r in result["results"].items():
+            print(f"{name:>9} {r['mean_frobenius']:>10.4f} {r['std_frobenius']:>9.4f} {r.get('train_frobenius', float('nan')):>10.4f} "
+                  f"{r.get('kkt_residual', float('nan')):>9.1e} {r.get('fit_seconds', 0.0):>8.1f}")
+        if args.plot:
+            save_lstsq_chart(result, args.plot)
+            print(f"wrote {args.plot}")
+    if args.json:
+        write_result_json(args.json, result)
+    return 0
+
+
+def cmd_inspect(args) -> int:
+    from ..core.pile import PileParams
+    from ..foresight.registry import shipped_model_path
+    from ..foresight.switched_linear import SwitchedLinearModel
+    from ..visualization.figures import save_kernel_figure
+
+    model = SwitchedLinearModel.load(args.model_path or shipped_model_path("linear"))
+    out = Path(args.out)
+    bins = range(len(model.lengths)) if args.bin is None else [args.bin]
+    for b in bins:
+        path = out / f"kernels_l{model.lengths[b]:.2f}.png"
+        save_kernel_figure(model, path, PileParams().bar_width, b)
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_train(args) -> int:
+    from ..core.dataset import PushDataset
+    from ..foresight.dvf_training import train_dvf
+    from ..visualization.figures import save_training_curves
+
+    data = PushDataset(args.data)
+    arrays = data.arrays()
+    if args.max_samples:
+        arrays = {k: v[: args.max_samples] for k, v in arrays.items()}
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
+                     epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step, batch_size=args.batch_size,
+                     seed=args.seed, progress=not args.no_progress, half=args.half)
+    curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
+    histories = meta.get("histories") or [meta["history"]]
+    save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")
+    print(f"wrote {args.out} and {curves}")
+    return 0

@@ -1,0 +1,162 @@
+"""The ``pile-drake`` command line: every subcommand and its flags. The lists of choices
+come from the modules that own them, so the help never falls behind the code."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..core.collect import KINDS
+from ..core.lstsq import METHODS
+from ..foresight.fit_linear import SUPPORTS
+from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
+from ..scenario import CAMERAS, ClosedLoopScenario
+from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
+from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
+
+DESCRIPTION = """Linear visual foresight for object-pile manipulation, in Drake: run the
+Lyapunov-greedy closed loop with any foresight model, collect data, fit and train models,
+evaluate them, and regenerate the reproduction report."""
+
+
+def _add_executor_args(parser, what: str) -> None:
+    parser.add_argument("--workers", type=int, default=1, help="local worker processes")
+    parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pile-drake", description=DESCRIPTION)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run the closed loop and report per-push figures")
+    run.add_argument("--scenario", help="scenario YAML (fields of ClosedLoopScenario); flags override it")
+    run.add_argument("--model", choices=MODEL_NAMES,
+                     help=f"foresight model: {', '.join(MODEL_NAMES)} (default {ClosedLoopScenario().model}; "
+                          "linear, object-centric and the DVF models are the shipped trained files)")
+    run.add_argument("--model-path", help="file of a learned model (default: the shipped one)")
+    run.add_argument("--target", help="square, circle, pentagon, L, ring, or a mask image path")
+    run.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
+    run.add_argument("--pushes", type=int, help="number of pushes (default 30)")
+    run.add_argument("--seed", type=int, help="pile seed (default 0)")
+    run.add_argument("--resolution", type=int, help="image resolution N (default 32)")
+    run.add_argument("--norm", help="distance p-norm: 1, 2 or inf (default 2)")
+    run.add_argument("--oracle-subset", type=int, help="max candidate pushes the oracle simulates per step")
+    run.add_argument("--oracle-proposal", choices=ORACLE_PROPOSALS,
+                     help="which candidates the oracle simulates: those this shipped model predicts best, random, "
+                          "or auto (default: linear where a shipped model fits the board and resolution)")
+    run.add_argument("--arm", action="store_true",
+                     help="the iiwa arm executes the pushes (push period 6 s; see docs/arm.md)")
+    run.add_argument("--camera", choices=CAMERAS,
+                     help="pile image from the raster camera (default) or a rendered RGB camera + colour threshold")
+    run.add_argument("--json", help="write the run's figures to this JSON file")
+    run.add_argument("--images", help="write the image sequence to this PNG")
+    run.add_argument("--plot", help="write the descent curve to this PNG")
+    run.add_argument("--meshcat", action="store_true", help="show the loop in Meshcat (prints the URL)")
+    run.add_argument("--record", help="record the run to this self-contained HTML replay (implies --meshcat)")
+    run.add_argument("--interactive", action="store_true",
+                     help="pause before every push for the Meshcat controls (step, run, stop, action sliders)")
+    run.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+
+    col = sub.add_parser("collect", help="collect (image, action, image) pairs into a zarr store")
+    col.add_argument("--kind", choices=KINDS, required=True,
+                     help="push-frame: per push-length bin, aimed at the pile; random: uniform over the grid")
+    col.add_argument("--samples", type=int, required=True)
+    col.add_argument("--seed", type=int, default=0)
+    col.add_argument("--out", required=True, help="zarr store path (resumed if it exists with the same arguments)")
+    _add_executor_args(col, "collect")
+    col.add_argument("--resolution", type=int, default=32)
+    col.add_argument("--chunk", type=int, default=50, help="samples per chunk (the unit of writing and resuming)")
+    col.add_argument("--carrots", help="piece count range, e.g. 30-200 (the default)")
+    col.add_argument("--no-progress", action="store_true")
+    col.set_defaults(func=cmd_collect)
+
+    fit = sub.add_parser("fit", help="fit a switched-linear model on a push-frame dataset")
+    fit.add_argument("--data", required=True, help="push-frame zarr store (pile-drake collect --kind push-frame)")
+    fit.add_argument("--method", default="nnls", choices=METHODS, help="least-squares family (default nnls)")
+    fit.add_argument("--out", required=True, help="model path (.npz; a .json sidecar is written beside it)")
+    fit.add_argument("--test", help="random-action zarr store to record the model's test error in its metadata")
+    fit.add_argument("--support", choices=SUPPORTS,
+                     help="nnls row support: local (default for nnls: the push-frame neighbourhood a pixel's mass "
+                          "can come from) or full (every entry, as in the paper; the only choice for other methods)")
+    _add_executor_args(fit, "fit the rows")
+    fit.add_argument("--no-progress", action="store_true")
+    fit.set_defaults(func=cmd_fit)
+
+    ev = sub.add_parser("evaluate", help="prediction error of models, or the least-squares comparison")
+    ev.add_argument("what", choices=["prediction", "lstsq"])
+    ev.add_argument("--models", default="identity,linear",
+                    help=f"comma-separated model names (prediction): any of {', '.join(m for m in MODEL_NAMES if m != 'oracle')}")
+    ev.add_argument("--test", help="random-action zarr store (prediction)")
+    ev.add_argument("--data", help="push-frame zarr store (lstsq)")
+    ev.add_argument("--length", type=float, help="push length whose pairs are compared (lstsq; default the middle bin)")
+    ev.add_argument("--train", type=int, default=800)
+    ev.add_argument("--test-pairs", type=int, default=200)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--plot", help="bar chart PNG (lstsq)")
+    ev.add_argument("--json")
+    ev.add_argument("--no-progress", action="store_true")
+    ev.set_defaults(func=cmd_evaluate)
+
+    ins = sub.add_parser("inspect", help="figures of a model's internals")
+    ins.add_argument("what", choices=["kernels"])
+    ins.add_argument("--model-path", help="switched-linear .npz (default: the shipped model)")
+    ins.add_argument("--bin", type=int, help="push-length bin (default: all)")
+    ins.add_argument("--out", default="kernels", help="output folder")
+    ins.set_defaults(func=cmd_inspect)
+
+    tr = sub.add_parser("train", help="train DVF-Original or DVF-Affine (resumable)")
+    tr.add_argument("kind", choices=DVF_MODELS)
+    tr.add_argument("--data", required=True, help="random-action store (dvf-original) or push-frame store (dvf-affine)")
+    tr.add_argument("--out", required=True, help="model path (no suffix); checkpoints go to <out>.ckpt/")
+    tr.add_argument("--epochs", type=int, default=500, help="epochs per round (the paper: 500)")
+    tr.add_argument("--restarts", type=int, default=2, help="rounds, each restarting the StepLR schedule (the paper: 2)")
+    tr.add_argument("--lr", type=float, default=0.01)
+    tr.add_argument("--step", type=int, default=100, help="StepLR: multiply the rate by 0.1 every this many epochs")
+    tr.add_argument("--batch-size", type=int, default=64)
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--max-samples", type=int, help="use only the first N pairs")
+    tr.add_argument("--threads", type=int, help="torch CPU threads")
+    tr.add_argument("--half", action="store_true", help="store the final weights as float16 (half the size)")
+    tr.add_argument("--no-progress", action="store_true")
+    tr.set_defaults(func=cmd_train)
+
+    sw = sub.add_parser("sweep", help="closed loops over models x targets x seeds, in parallel (local pool or Ray)")
+    sw.add_argument("--models", default="linear", help=f"comma-separated, of {', '.join(MODEL_NAMES)} (default linear)")
+    sw.add_argument("--targets", default="square")
+    sw.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,5")
+    sw.add_argument("--pushes", type=int, default=30)
+    sw.add_argument("--carrots", type=int, default=100)
+    sw.add_argument("--resolution", type=int, default=32)
+    sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
+    _add_executor_args(sw, "run")
+    sw.add_argument("--json")
+    sw.add_argument("--no-progress", action="store_true")
+    sw.set_defaults(func=cmd_sweep)
+
+    demo = sub.add_parser("demo", help="the main job: the closed loop in Meshcat, demo.html and figures in --out")
+    demo.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--carrots", type=int, default=100)
+    demo.add_argument("--pushes", type=int, default=30)
+    demo.add_argument("--model", default="linear", choices=MODEL_NAMES,
+                      help=f"foresight model: {', '.join(MODEL_NAMES)} (default linear, the shipped switched-linear one)")
+    demo.add_argument("--target", default="square")
+    demo.add_argument("--interactive", action="store_true", help="pause before every push for the Meshcat controls")
+    demo.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
+    demo.set_defaults(func=cmd_demo)
+
+    rep = sub.add_parser("report", help="regenerate docs/results.md: the paper's tables and figures, and more")
+    rep.add_argument("--quick", action="store_true", help="the reduced run (under 30 minutes on 2 cores)")
+    rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
+    rep.add_argument("--work", default="report_work", help="datasets and refitted models (default report_work)")
+    rep.add_argument("--workers", type=int, default=2, help="local worker processes")
+    rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
+                                     "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
+                                     "(DVF: hours on 2 cores in the full run)")
+    rep.add_argument("--render", metavar="RESULTS_JSON",
+                     help="only rewrite results.md from a run's results/results.json (no experiment is rerun)")
+    rep.add_argument("--no-progress", action="store_true")
+    rep.set_defaults(func=cmd_report)
+    return parser

@@ -1,0 +1,71 @@
+"""Files written whole or not at all, and metadata read with errors that say what is wrong.
+
+Every result, model and page the package writes goes through :func:`atomic_path`: the
+content is written to a temporary file beside the target and renamed over it only once
+complete, so a crash, a full disk or Ctrl-C mid-write never leaves a truncated file where
+a good one was expected, and a failed write leaves no temporary file behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def atomic_path(path, suffix: str = ""):
+    """Yield a temporary path beside ``path`` to write to; on success it replaces
+    ``path`` (creating the folder), on an exception it is removed. ``suffix`` is appended
+    to the temporary name for writers that insist on an extension (``np.savez`` adds
+    ``.npz`` to any name without it)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.tmp{suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def atomic_write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def atomic_write_json(path, data, indent: int = 2, **kwargs) -> Path:
+    """``data`` as JSON at ``path``, atomically; ``kwargs`` go to :func:`json.dumps`
+    (``allow_nan=False`` for result files, so a NaN is an error, not invalid JSON)."""
+    return atomic_write_text(path, json.dumps(data, indent=indent, **kwargs))
+
+
+def read_json(path, what: str, expected_format: str | None = None) -> dict:
+    """The JSON document at ``path``: FileNotFoundError if missing, ValueError if it is
+    not valid JSON or (with ``expected_format``) not of that format."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {str(path)!r} does not exist")
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{what} {str(path)!r} is truncated or corrupt (not valid JSON: {err})") from None
+    if expected_format is not None and doc.get("format") != expected_format:
+        raise ValueError(f"{str(path)!r} is not a {expected_format} file (format {doc.get('format')!r})")
+    return doc
+
+
+def shipped_models_dir() -> Path:
+    """The folder of the shipped models (the package data ``pile_drake.models``: the arm
+    scene, and ``foresight/`` with the trained foresight models), found by
+    :mod:`importlib.resources` in a source checkout, an editable or a wheel install."""
+    import importlib.resources
+
+    root = importlib.resources.files("pile_drake.models")
+    if not isinstance(root, Path):  # pragma: no cover - only a zipped install has no folder
+        raise FileNotFoundError(f"the shipped models are not a folder on disk ({root!r}): install pile-drake unzipped")
+    return root

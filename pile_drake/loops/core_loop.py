@@ -1,0 +1,54 @@
+"""The closed loop without Drake: the same pile updates, camera, controller and figures
+as the diagram of :mod:`pile_drake.diagrams`, for sweep workers that import cores only.
+
+The diagram and this loop agree to round-off (``tests/test_core_loop.py``): the plant's
+updates are :func:`~pile_drake.core.push_cycle.simulate_cycle`'s, the camera is the same
+rasteriser and the controller the same greedy search.
+"""
+
+from __future__ import annotations
+
+import time
+
+from ..core.greedy import greedy_action
+from ..core.push_cycle import simulate_cycle
+from ..core.raster import PileRasterizer
+from ..scenario import ClosedLoopScenario
+from .results import metrics_record, run_result, step_record
+
+
+def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
+    """Run ``scenario`` and return the same JSON-ready result as
+    :func:`~pile_drake.loops.diagram_loop.run_closed_loop` (``wall_seconds`` included)."""
+    scenario.validate()
+    physics, state = scenario.make_pile()
+    lyapunov = scenario.make_lyapunov()
+    actions = scenario.make_actions()
+    if model is None:
+        model = scenario.make_model(physics)
+    if hasattr(model, "prepare"):  # any object with the batched interface plugs in
+        model.prepare(actions, lyapunov)
+    raster = PileRasterizer(physics.shapes, scenario.pile.board, scenario.resolution)
+
+    def metrics(s):
+        poses = physics.layout.carrot_poses(s)
+        return metrics_record(lyapunov.metrics(raster.render(poses), poses))
+
+    started = time.perf_counter()
+    initial = metrics(state)
+    steps = []
+    for k in range(scenario.pushes):
+        image = raster.render(physics.layout.carrot_poses(state))
+        t = time.perf_counter()
+        choice = greedy_action(model, image, actions, lyapunov, state)
+        seconds = time.perf_counter() - t
+        state = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
+        steps.append(step_record(k, choice.action, metrics(state), choice.predicted_value, seconds))
+    return run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
+                      physics.off_board_count(state), time.perf_counter() - started)
+
+
+def run_scenario_job(job: dict) -> dict:
+    """Sweep work item: a scenario as :meth:`ClosedLoopScenario.to_dict` (picklable,
+    Drake-free)."""
+    return run_core_loop(ClosedLoopScenario.from_dict(job))

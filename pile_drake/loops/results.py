@@ -1,0 +1,114 @@
+"""What a closed-loop run reports, in one place: the JSON result both loops write, the
+one-line summary the CLI prints, and the statistics over runs that ``sweep`` and the
+report tabulate. Drake-free, so sweep workers and the report share it.
+
+A result (``pile-drake run --json``) is :func:`result_header` (what was run) plus
+``initial`` and ``final`` (``{V, V_true, coverage}``, final also ``carrots_off_board``),
+``steps`` (:func:`step_record` per push) and ``wall_seconds``.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+
+import numpy as np
+
+# A run has converged when its final V_true is at most this fraction of the initial one.
+CONVERGED = 0.2
+
+
+def finite_or_none(x: float):
+    """``x`` as a float, or None (JSON null) where it is infinite or NaN."""
+    return float(x) if math.isfinite(x) else None
+
+
+def metrics_record(metrics: dict) -> dict:
+    """``{V, V_true, coverage}`` of one state, JSON-ready."""
+    return {k: finite_or_none(v) for k, v in metrics.items()}
+
+
+def result_header(scenario, model_name: str, actions) -> dict:
+    """The run-describing fields every result file starts with."""
+    return {
+        "model": model_name,
+        "target": scenario.target,
+        "seed": int(scenario.seed),
+        "carrots": int(scenario.pile.count),
+        "resolution": int(scenario.resolution),
+        "norm": finite_or_none(float(scenario.norm)) or "inf",
+        "actions_in_grid": int(len(actions)),
+        "push_period_s": float(scenario.push_cycle.period),
+    }
+
+
+def step_record(k: int, action, metrics: dict, predicted_value: float, control_seconds: float) -> dict:
+    """One push: the action chosen, ``metrics`` (:func:`metrics_record` of the state once
+    it settled), the ``V`` the model predicted for it and the decision's wall time."""
+    return {"k": int(k), "action": [float(v) for v in action], **metrics,
+            "predicted_V": finite_or_none(predicted_value), "control_seconds": float(control_seconds)}
+
+
+def run_result(scenario, model_name: str, actions, initial: dict, steps: list[dict], carrots_off_board: int,
+               wall_seconds: float) -> dict:
+    """The whole result of a run (see the module docstring)."""
+    final = {key: (steps[-1] if steps else initial)[key] for key in ("V", "V_true", "coverage")}
+    final["carrots_off_board"] = int(carrots_off_board)
+    return {**result_header(scenario, model_name, actions), "initial": initial, "final": final, "steps": steps,
+            "wall_seconds": wall_seconds}
+
+
+def summary_line(result: dict) -> str:
+    """One line: model, seed, V_true initial -> final (ratio), coverage, wall time."""
+    v0, v1 = result["initial"]["V_true"], result["final"]["V_true"]
+    ratio = v1 / v0 if v0 else float("nan")
+    line = (
+        f"{result['model']} seed {result['seed']}: V_true {v0:.4f} -> {v1:.4f} m "
+        f"({100 * ratio:.1f}% of initial), coverage {result['initial']['coverage']:.2f} -> "
+        f"{result['final']['coverage']:.2f}, {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
+    )
+    arm = result.get("arm_tracking")
+    if arm:
+        line += (f"; arm: tracking <= {1000 * arm['max_contact_tracking_error_m']:.1f} mm, "
+                 f"{arm['unreachable_pushes']} unreachable")
+    if result.get("camera_vs_raster_mean_abs") is not None:
+        line += f"; camera vs raster {result['camera_vs_raster_mean_abs']:.4f}"
+    return line
+
+
+def summarize_runs(runs: list[dict], converge_at: float = CONVERGED) -> dict:
+    """Statistics over runs of one model and condition: the final / initial ``V_true``
+    ratios, their mean and spread, how many converged (ratio <= ``converge_at``), the
+    median control step and the longest stuck streak (:func:`longest_stuck_streak`)."""
+    ratios = [r["final"]["V_true"] / r["initial"]["V_true"] for r in runs]
+    ctrl = [s["control_seconds"] for r in runs for s in r["steps"]]
+    stuck = [longest_stuck_streak(r) for r in runs]
+    return {"runs": len(runs), "ratios": ratios, "mean": statistics.mean(ratios),
+            "std": statistics.pstdev(ratios) if len(ratios) > 1 else 0.0,
+            "converged": sum(x <= converge_at for x in ratios),
+            "median_control_seconds": statistics.median(ctrl) if ctrl else 0.0,
+            "max_repeats": max(stuck) if stuck else 0}
+
+
+def longest_stuck_streak(run: dict, converged: float = CONVERGED) -> int:
+    """The longest streak of one action repeated while V_true does not change, before the
+    pile has converged (V_true > ``converged`` x initial): once it is in the target, pushes
+    that touch nothing are harmless, and every model makes them."""
+    best = cur = 0
+    v0 = run["initial"]["V_true"]
+    prev_a, prev_v = None, v0
+    for s in run["steps"]:
+        same = (prev_a is not None and np.allclose(s["action"], prev_a) and abs(s["V_true"] - prev_v) < 1e-5
+                and prev_v > converged * v0)
+        cur = cur + 1 if same else 0
+        best = max(best, cur)
+        prev_a, prev_v = s["action"], s["V_true"]
+    return best
+
+
+def group_runs(runs: list[dict], *keys: str) -> dict[tuple, list[dict]]:
+    """Runs grouped by the values of ``keys`` (e.g. ``"model", "target"``), in first-seen order."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in runs:
+        groups.setdefault(tuple(r[k] for k in keys), []).append(r)
+    return groups
