@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- The pusher tool on the iiwa flange: a rod and an 8 cm bar. The link "pusher" is the
-     pusher frame P of DESIGN.md: origin at the centre of the bar's bottom edge, z up when
+     pusher frame P of docs/architecture.md: origin at the centre of the bar's bottom edge, z up when
      the tool points down (P is the flange frame turned by pi about x and moved down the
      rod), x the push direction, y along the bar. Visual geometry only: the bar's contact
      with the carrots is simulated by the PilePlant, from P's pose. -->

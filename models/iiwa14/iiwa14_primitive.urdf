@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- KUKA LBR iiwa 14 R820 with primitive geometry, written for pile_drake.
-     Kinematics, limits and inertias: shared/reference/iiwa14.md (the public iiwa14
-     descriptions and the data sheet). Visual geometry only (illustration and perception
+     Kinematics, limits and inertias: the values of the public iiwa14 descriptions and of
+     the manufacturer's data sheet (docs/arm.md). Visual geometry only (illustration and perception
      roles in Drake): the arm never touches the pile, and the pile is pymunk's. -->
 <robot name="iiwa14">
   <material name="grey"><color rgba="0.72 0.72 0.74 1"/></material>

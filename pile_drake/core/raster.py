@@ -83,7 +83,7 @@ def _fill_spans(coverage, polygons, board, n, supersample):
 
 
 class PileRasterizer:
-    """Renders a pile (shapes + poses) to the image convention of DESIGN.md."""
+    """Renders a pile (shapes + poses) to the image convention of :mod:`pile_drake.core.board`."""
 
     def __init__(self, shapes, board: Board, resolution: int = 32, supersample: int = 16):
         self.shapes = shapes

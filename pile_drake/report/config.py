@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 
 @dataclass
 class ReportConfig:
-    """Sizes of every experiment of the report. ``full()`` is the protocol of
-    ``shared/reference/paper_protocol.md`` where 2 cores allow it; ``quick()`` the same
-    experiments, smaller, in under 30 minutes on 2 cores."""
+    """Sizes of every experiment of the report. ``full()`` is the paper's protocol (5,000
+    push-frame pairs, 1,000 test pairs, an 800/200 least-squares split, 10 initial
+    conditions per model; docs/architecture.md) where 2 cores allow it; ``quick()`` the
+    same experiments, smaller, in under 30 minutes on 2 cores."""
 
     name: str = "full"
     push_pairs: int = 5000  # push-frame pairs collected (seed 100) to refit the linear model
