@@ -32,7 +32,20 @@ class ArmPushExecutor(LeafSystem):
     and plans the cycle with :class:`~pile_drake.arm.push_planner.ArmPushPlanner` (the plan
     lives in abstract state). A push the arm cannot reach is logged with the reason,
     counted in ``push_status``, marked in ``allowed_actions`` so the controller does not
-    choose it again, and not executed: the arm holds at home for that cycle."""
+    choose it again, and not executed: the arm holds at home for that cycle.
+
+    .. pydrake_system::
+
+        name: ArmPushExecutor
+        input_ports:
+        - action
+        output_ports:
+        - iiwa_state_desired
+        - iiwa_acceleration_desired
+        - commanded_pusher_pose
+        - push_status
+        - allowed_actions
+    """
 
     def __init__(self, planner: ArmPushPlanner, actions: np.ndarray):
         LeafSystem.__init__(self)
@@ -108,7 +121,16 @@ class ArmPushExecutor(LeafSystem):
 
 class BodyPoseSelector(LeafSystem):
     """Input ``body_poses`` (a MultibodyPlant's). Output ``pose``: one body's X_WB. Drives
-    ``PilePlant.pusher_pose`` with the pusher tool's actual pose."""
+    ``PilePlant.pusher_pose`` with the pusher tool's actual pose.
+
+    .. pydrake_system::
+
+        name: BodyPoseSelector
+        input_ports:
+        - body_poses
+        output_ports:
+        - pose
+    """
 
     def __init__(self, plant, body):
         LeafSystem.__init__(self)
@@ -126,7 +148,19 @@ class ArmTrackingMonitor(LeafSystem):
     contact range (commanded height in B below ``contact_height``), the largest joint
     speed as a fraction of its limit, and the largest joint position as a fraction of its
     limit. The running maxima are discrete state (``metrics`` output: tracking error m,
-    speed ratio, position ratio, samples in contact)."""
+    speed ratio, position ratio, samples in contact). Inputs ``commanded_pusher_pose``
+    (P in W, the executor's), ``pusher_pose`` (P in W, actual) and ``arm_state`` (14: q, v).
+
+    .. pydrake_system::
+
+        name: ArmTrackingMonitor
+        input_ports:
+        - commanded_pusher_pose
+        - pusher_pose
+        - arm_state
+        output_ports:
+        - metrics
+    """
 
     def __init__(self, X_WB: RigidTransform, contact_height: float, q_limits, v_limits, period: float = 0.01):
         LeafSystem.__init__(self)

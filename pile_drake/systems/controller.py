@@ -25,7 +25,21 @@ class LyapunovGreedyController(LeafSystem):
     Any model with the batched interface of :class:`~pile_drake.foresight.ForesightModel`
     plugs in. With ``action_mask`` it has an input ``allowed_actions`` (one 0/1 per grid
     action; the arm's executor marks the pushes it cannot reach) and chooses among the
-    allowed ones only."""
+    allowed ones only.
+
+    .. pydrake_system::
+
+        name: LyapunovGreedyController
+        input_ports:
+        - image
+        - pile_state  # only when the model requires the pile state
+        - allowed_actions  # only with action_mask
+        output_ports:
+        - action
+        - lyapunov_value
+        - predicted_lyapunov_value
+        - control_seconds
+    """
 
     def __init__(self, model, lyapunov, actions: np.ndarray, period: float, offset: float = 0.0, pile_state_size: int | None = None,
                  action_mask: bool = False):

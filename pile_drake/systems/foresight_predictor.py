@@ -10,7 +10,18 @@ from pydrake.systems.framework import LeafSystem
 class ForesightPredictor(LeafSystem):
     """Inputs ``image`` (N x N) and ``action`` (4), and ``pile_state`` for a model that
     needs the true pile (the oracle). Output ``predicted_image`` ``f(image, action)``,
-    computed on demand (e.g. to display beside the real image)."""
+    computed on demand (e.g. to display beside the real image).
+
+    .. pydrake_system::
+
+        name: ForesightPredictor
+        input_ports:
+        - image
+        - action
+        - pile_state  # only when the model requires the pile state
+        output_ports:
+        - predicted_image
+    """
 
     def __init__(self, model, pile_state_size: int | None = None):
         LeafSystem.__init__(self)

@@ -61,6 +61,16 @@ class PilePlant(LeafSystem):
     carrot (a Drake ``Convex`` extruded from its polygon) and, unless
     ``register_pusher_geometry`` is False (an arm carries its own tool), the bar, each
     with illustration and perception roles.
+
+    .. pydrake_system::
+
+        name: PilePlant
+        input_ports:
+        - pusher_pose
+        output_ports:
+        - carrot_poses
+        - pile_state
+        - geometry_pose  # only with a SceneGraph
     """
 
     def __init__(

@@ -12,7 +12,16 @@ from ..core.raster import PileRasterizer
 class PileRasterCamera(LeafSystem):
     """Input ``carrot_poses`` (3n). Output ``image``: an (N, N) float32 array, the
     fraction of each pixel covered by carrots (area-exact,
-    :func:`~pile_drake.core.raster.rasterize_polygons`). Any N >= 4."""
+    :func:`~pile_drake.core.raster.rasterize_polygons`). Any N >= 4.
+
+    .. pydrake_system::
+
+        name: PileRasterCamera
+        input_ports:
+        - carrot_poses
+        output_ports:
+        - image
+    """
 
     def __init__(self, shapes, board, resolution: int = 32, supersample: int = 16):
         LeafSystem.__init__(self)

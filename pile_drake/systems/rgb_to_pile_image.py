@@ -19,7 +19,16 @@ class RgbToPileImage(LeafSystem):
     board-plane homography from ``camera_info`` and the camera pose ``X_WC``; the optical
     frame C has x right, y down, z forward, as Drake's cameras do).
 
-    A camera that does not see the whole board is refused at construction."""
+    A camera that does not see the whole board is refused at construction.
+
+    .. pydrake_system::
+
+        name: RgbToPileImage
+        input_ports:
+        - color_image
+        output_ports:
+        - image
+    """
 
     def __init__(self, camera_info: CameraInfo, X_WC: RigidTransform, X_WB: RigidTransform, board: Board = Board(),
                  resolution: int = 32, plane_height: float = 0.015, color: CarrotColor = CarrotColor()):

@@ -23,7 +23,16 @@ class ScriptedPusher(LeafSystem):
     latches the action on its input and plays one push cycle (approach raised, lower,
     push at constant speed, lift, settle; :class:`~pile_drake.core.push_cycle.PushCycle`).
     An invalid action (NaN, non-positive length, start off the board) raises at the latch
-    with the bad field named. Before the first latch the bar waits at ``home``."""
+    with the bad field named. Before the first latch the bar waits at ``home``.
+
+    .. pydrake_system::
+
+        name: ScriptedPusher
+        input_ports:
+        - action
+        output_ports:
+        - pusher_pose
+    """
 
     def __init__(self, cycle: PushCycle, pile_params: PileParams, home: PusherPose, X_WB=RigidTransform()):
         LeafSystem.__init__(self)

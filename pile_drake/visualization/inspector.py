@@ -80,7 +80,19 @@ class PileInspector(LeafSystem):
     ``predicted_lyapunov_value``, ``carrot_poses``. No outputs: it draws into ``meshcat``.
 
     ``offset`` is when in each ``period`` it records (just after the controller's
-    decision); it draws at ``1.5 * offset``. ``max_pushes`` sizes the history."""
+    decision); it draws at ``1.5 * offset``. ``max_pushes`` sizes the history.
+
+    .. pydrake_system::
+
+        name: PileInspector
+        input_ports:
+        - image
+        - predicted_image
+        - action
+        - lyapunov_value
+        - predicted_lyapunov_value
+        - carrot_poses
+    """
 
     def __init__(self, meshcat, lyapunov, board: Board, period: float, offset: float, carrot_count: int,
                  bar_width: float, max_pushes: int = 1000, recording: bool = False,
@@ -226,7 +238,14 @@ class PileInspector(LeafSystem):
 class CameraPanel(LeafSystem):
     """Input ``color_image`` (``ImageRgba8U``). Draws it in Meshcat beside the inspector's
     panels (board frame ``X_WB``), once per ``period`` at ``offset``: the rendered camera's
-    view at the moment the controller reads it."""
+    view at the moment the controller reads it. No outputs.
+
+    .. pydrake_system::
+
+        name: CameraPanel
+        input_ports:
+        - color_image
+    """
 
     def __init__(self, meshcat, board: Board, width: int, height: int, period: float, offset: float = 0.0,
                  X_WB: RigidTransform = RigidTransform(), pixels: int = 160):

@@ -18,7 +18,14 @@ from ..core.pile import PUSHER_DOF, PileLayout
 
 
 class PileRecorder(LeafSystem):
-    """Input ``pile_state`` (the plant's). Publishes every ``frame_period`` seconds."""
+    """Input ``pile_state`` (the plant's). Publishes every ``frame_period`` seconds.
+
+    .. pydrake_system::
+
+        name: PileRecorder
+        input_ports:
+        - pile_state
+    """
 
     def __init__(self, meshcat, layout: PileLayout, X_WB: RigidTransform, frame_period: float = 0.1,
                  prefix: str = "/drake/visualizer", tolerance: float = 1e-6):
