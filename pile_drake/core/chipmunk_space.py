@@ -9,14 +9,107 @@ bit-identical results;
 ``tests/test_pile_physics.py`` checks that against the plain pymunk build in
 :func:`step_space_reference`.
 
+``pymunk._chipmunk`` is private: pymunk may rename or drop any of it in any release. So
+the functions and types used here are listed in :data:`PRIVATE_FUNCTIONS` and
+:data:`PRIVATE_TYPES`, and importing this module checks they all exist
+(:func:`require_private_api`), raising one :class:`ImportError` that names the installed
+pymunk version, what is missing and the range this was tested with
+(:data:`TESTED_PYMUNK`), rather than failing mid-step. The check sees names only, not
+signatures; ``tests/test_chipmunk_space.py`` checks the lists match the code.
+
 All lengths here are in pymunk units (mm), as the caller converts.
 """
 
 from __future__ import annotations
 
+import importlib.metadata
+
 import numpy as np
 import pymunk
-from pymunk._chipmunk import ffi, lib
+
+#: pymunk releases whose private cffi library was checked to have everything below.
+TESTED_PYMUNK = ">=7.0,<7.5"
+
+#: Every ``lib.<name>`` this module calls.
+PRIVATE_FUNCTIONS = (
+    "cpSpaceNew",
+    "cpSpaceSetIterations",
+    "cpSpaceSetDamping",
+    "cpSpaceGetStaticBody",
+    "cpSpaceAddShape",
+    "cpSpaceAddBody",
+    "cpSpaceStep",
+    "cpSpaceFree",
+    "cpBodyNew",
+    "cpBodyNewKinematic",
+    "cpBodySetPosition",
+    "cpBodySetAngle",
+    "cpBodySetVelocity",
+    "cpBodySetAngularVelocity",
+    "cpBodyGetPosition",
+    "cpBodyGetVelocity",
+    "cpBodyGetAngle",
+    "cpBodyGetAngularVelocity",
+    "cpBodyFree",
+    "cpPolyShapeNew",
+    "cpSegmentShapeNew",
+    "cpShapeSetFriction",
+    "cpShapeFree",
+)
+
+#: Every C type this module makes with ``ffi.new``.
+PRIVATE_TYPES = ("cpTransform *", "cpVect[]")
+
+
+def check_private_api(lib, ffi) -> list[str]:
+    """What of :data:`PRIVATE_FUNCTIONS` ``lib`` lacks and of :data:`PRIVATE_TYPES` ``ffi``
+    cannot make, as ``lib.<name>`` and ``ffi type '<type>'``; empty when all is there."""
+    missing = [f"lib.{name}" for name in PRIVATE_FUNCTIONS if not hasattr(lib, name)]
+    for ctype in PRIVATE_TYPES:
+        try:
+            ffi.typeof(ctype)
+        except Exception:  # cffi raises ffi.error, a plain Exception subclass
+            missing.append(f"ffi type '{ctype}'")
+    return missing
+
+
+def installed_pymunk_version() -> str:
+    """The installed pymunk's release: its distribution metadata, else ``pymunk.version``
+    (pymunk 7.0.0 sets ``pymunk.version`` to "2.0.0", its Chipmunk fork's version)."""
+    try:
+        return importlib.metadata.version("pymunk")
+    except importlib.metadata.PackageNotFoundError:
+        return getattr(pymunk, "version", "of unknown version")
+
+
+def _private_api_error(missing: list[str]) -> ImportError:
+    version = installed_pymunk_version()
+    return ImportError(
+        f"pile_drake.core.chipmunk_space drives Chipmunk through pymunk's private cffi "
+        f"library (pymunk._chipmunk), but the installed pymunk {version} lacks: "
+        f"{', '.join(missing)}. It was tested with pymunk{TESTED_PYMUNK}; "
+        f'install one of those: pip install "pymunk{TESTED_PYMUNK}"'
+    )
+
+
+def require_private_api(lib, ffi) -> None:
+    """Raise :class:`ImportError` unless :func:`check_private_api` finds nothing missing."""
+    missing = check_private_api(lib, ffi)
+    if missing:
+        raise _private_api_error(missing)
+
+
+def load_private_api():
+    """Import pymunk's cffi ``(ffi, lib)`` and :func:`require_private_api` them."""
+    try:
+        from pymunk._chipmunk import ffi, lib
+    except ImportError as e:
+        raise _private_api_error([f"pymunk._chipmunk.ffi/lib ({e})"]) from e
+    require_private_api(lib, ffi)
+    return ffi, lib
+
+
+ffi, lib = load_private_api()
 
 _IDENTITY = ffi.new("cpTransform *", [1.0, 0.0, 0.0, 1.0, 0.0, 0.0])[0]
 
