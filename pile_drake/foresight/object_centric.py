@@ -20,7 +20,6 @@ display and for the prediction-error table.
 
 from __future__ import annotations
 
-import json
 import zlib
 from pathlib import Path
 
@@ -31,7 +30,7 @@ from ..core.actions import nearest_length_bin, points_in_push_rectangles
 from ..core.board import Board
 from ..core.push_frame import bilinear_splat, push_frame_batch
 from .base import ForesightModel
-from ..core.files import read_json
+from ..core.files import atomic_write_json, read_json
 
 FORMAT = "pile_drake.object_centric/1"
 
@@ -137,12 +136,10 @@ class ObjectCentricModel(ForesightModel):
 
     def save(self, path) -> Path:
         path = Path(path).with_suffix(".json")
-        path.parent.mkdir(parents=True, exist_ok=True)
         doc = {**self.metadata, "format": FORMAT, "model": "object-centric transport", "resolution": self.resolution,
                "board_side": self.board.side, "push_lengths": self.lengths.tolist(),
                "front_depths": self.front_depths.tolist(), "bar_width": self.bar_width, "seed": self.seed}
-        path.write_text(json.dumps(doc, indent=2))
-        return path
+        return atomic_write_json(path, doc)
 
     @staticmethod
     def load(path, resolution: int | None = None, board: Board | None = None) -> "ObjectCentricModel":

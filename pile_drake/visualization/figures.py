@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.files import atomic_path
 from . import colormaps
 
 
@@ -21,13 +22,16 @@ def _pyplot():
 
 
 def _save(fig, path) -> None:
-    """Lay out, write (creating the folder) and close a figure."""
+    """Lay out, write (atomically, creating the folder) and close a figure."""
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    path = Path(path)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
 
 
 def save_image_sequence(images, path, target_mask=None, every: int = 1, columns: int = 8, title: str = ""):
