@@ -35,10 +35,7 @@ class ArmPushCycle(Validated):
             raise ValueError(f"ArmPushCycle.home must be 3 finite numbers (x, y, z in B), got {self.home!r}")
         if len(self.nominal_posture) != 7 or not np.all(np.isfinite(self.nominal_posture)):
             raise ValueError(f"ArmPushCycle.nominal_posture must be 7 joint angles, got {self.nominal_posture!r}")
-        for name in ("retreat_time", "dt_contact", "position_tolerance", "time_step", "kp"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"ArmPushCycle.{name} must be positive, got {value!r}")
+        self.require_positive("retreat_time", "dt_contact", "position_tolerance", "time_step", "kp")
         if not 0 <= self.joint_margin < 0.5:
             raise ValueError(f"ArmPushCycle.joint_margin must be in [0, 0.5) rad, got {self.joint_margin!r}")
         if not 0 <= self.max_pitch < np.pi / 2:

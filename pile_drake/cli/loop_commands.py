@@ -12,36 +12,31 @@ def write_result_json(path, data) -> None:
     atomic_write_json(path, data, allow_nan=False)
 
 
+# run's flags that override a scenario field: flag -> field (dotted for nested ones)
+SCENARIO_FLAGS = {
+    "camera": "camera", "model": "model", "target": "target", "carrots": "pile.count", "pushes": "pushes",
+    "seed": "seed", "resolution": "resolution", "norm": "norm", "oracle_subset": "oracle_max_simulated",
+    "oracle_proposal": "oracle_proposal", "model_path": "model_path",
+}
+
+
 def scenario_from_args(args):
     """The scenario of ``run``: ``--scenario`` YAML (or the defaults), then the flags."""
     from ..scenario import ClosedLoopScenario, arm_scenario, load_scenario, norm_from_cli
 
     scenario = load_scenario(args.scenario) if args.scenario else ClosedLoopScenario()
-    if getattr(args, "arm", False) and not scenario.arm:
+    if args.arm and not scenario.arm:
         # The arm's push cycle (slower approach, retreat) unless the YAML set the arm up.
         scenario = arm_scenario(scenario, scenario.camera)
-    if getattr(args, "camera", None):
-        scenario.camera = args.camera
-    if args.model is not None:
-        scenario.model = args.model
-    if args.target is not None:
-        scenario.target = args.target
-    if args.carrots is not None:
-        scenario.pile.count = args.carrots
-    if args.pushes is not None:
-        scenario.pushes = args.pushes
-    if args.seed is not None:
-        scenario.seed = args.seed
-    if args.resolution is not None:
-        scenario.resolution = args.resolution
-    if args.norm is not None:
-        scenario.norm = norm_from_cli(args.norm)
-    if args.oracle_subset is not None:
-        scenario.oracle_max_simulated = args.oracle_subset
-    if getattr(args, "oracle_proposal", None):
-        scenario.oracle_proposal = args.oracle_proposal
-    if getattr(args, "model_path", None):
-        scenario.model_path = args.model_path
+    for flag, field in SCENARIO_FLAGS.items():
+        value = getattr(args, flag)
+        if value is None:
+            continue
+        *parents, name = field.split(".")
+        owner = scenario
+        for parent in parents:
+            owner = getattr(owner, parent)
+        setattr(owner, name, norm_from_cli(value) if flag == "norm" else value)
     scenario.validate()
     return scenario
 

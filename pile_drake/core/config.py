@@ -2,6 +2,7 @@
 as plain dicts)."""
 
 import dataclasses
+import math
 import typing
 
 
@@ -17,6 +18,14 @@ class Validated:
 
     def validate(self) -> None:  # pragma: no cover - every subclass overrides it
         raise NotImplementedError
+
+    def require_positive(self, *names: str) -> None:
+        """Raise ValueError naming the first of the fields ``names`` that is not a
+        finite positive number."""
+        for name in names:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{type(self).__name__}.{name} must be positive, got {value!r}")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -63,10 +63,7 @@ class PileParams(Validated):
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
         if isinstance(self.count, bool) or int(self.count) != self.count or not 1 <= self.count <= 2000:
             raise ValueError(f"PileParams.count must be an integer in [1, 2000], got {self.count!r}")
-        for name in ("carrot_radius", "board_side", "time_step", "bar_width", "bar_thickness"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"PileParams.{name} must be positive, got {value!r}")
+        self.require_positive("carrot_radius", "board_side", "time_step", "bar_width", "bar_thickness")
         if self.hull_points < 3:
             raise ValueError(f"PileParams.hull_points must be >= 3, got {self.hull_points!r}")
         if not 0 < self.damping <= 1:

@@ -34,10 +34,7 @@ class PushCycle(Validated):
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
-        for name in ("period", "approach_time", "lower_time", "lift_time", "speed", "raised_height"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"PushCycle.{name} must be positive, got {value!r}")
+        self.require_positive("period", "approach_time", "lower_time", "lift_time", "speed", "raised_height")
         if self.latch_delay < 0:
             raise ValueError(f"PushCycle.latch_delay must be >= 0, got {self.latch_delay!r}")
 
