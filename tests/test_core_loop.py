@@ -7,20 +7,28 @@ from pile_drake.loops.core_loop import run_core_loop
 from pile_drake.scenario import ClosedLoopScenario
 
 
-@pytest.mark.parametrize("model", ["linear", "oracle"])
-def test_core_loop_matches_the_drake_diagram(model):
-    sc = ClosedLoopScenario(model=model, pushes=3, oracle_max_simulated=6)
-    sc.pile.count = 30
+def without_timings(result: dict) -> dict:
+    result = dict(result, steps=[{k: v for k, v in s.items() if k != "control_seconds"} for s in result["steps"]])
+    result.pop("wall_seconds")
+    return result
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_sweep_reproduces_the_drake_diagram_bit_for_bit(seed):
+    """30 pushes: every action, V, V_true and coverage equal to the last bit (the core loop
+    updates the pile with the poses as the plant receives them, at the same cycle times)."""
+    sc = ClosedLoopScenario(model="linear", seed=seed, pushes=30)
+    sc.pile.count = 60
     core = run_core_loop(sc)
     drake = run_closed_loop(sc, progress=False).result
-    # The oracle's candidate subset is seeded by the exact pile-state bytes, which the two
-    # loops share only before the first push (they agree to 1e-9 after it).
-    compared = 1 if model == "oracle" else len(core["steps"])
-    assert [s["action"] for s in core["steps"][:compared]] == [s["action"] for s in drake["steps"][:compared]]
-    for a, b in zip(core["steps"][:compared], drake["steps"][:compared]):
-        # the two agree to 1e-9 per push; contact chaos grows that over pushes
-        assert a["V_true"] == pytest.approx(b["V_true"], rel=1e-3)
-    assert set(core) == set(drake)
+    assert without_timings(core) == without_timings(drake)
+
+
+def test_the_oracle_too_with_its_state_seeded_random_subset():
+    # The random subset is seeded by the pile state's bytes: equal only if the states are.
+    sc = ClosedLoopScenario(model="oracle", pushes=4, oracle_max_simulated=6, oracle_proposal="random")
+    sc.pile.count = 30
+    assert without_timings(run_core_loop(sc)) == without_timings(run_closed_loop(sc, progress=False).result)
 
 
 def test_sweep_workers_do_not_import_drake():

@@ -61,3 +61,10 @@ def test_ground_truth_metrics(lyap):
 def test_p_norms_order(lyap):
     maps = {p: LyapunovFunction(make_target("square", BOARD), 32, p).D for p in (1, 2, np.inf)}
     assert np.all(maps[1] >= maps[2] - 1e-9) and np.all(maps[2] >= maps[np.inf] - 1e-9)
+
+
+def test_predicted_values_never_dip_below_zero():
+    from pile_drake.core.lyapunov import ratio_values
+
+    v = ratio_values(np.array([-6.8e-6, 0.5, 1.0]), np.array([1.0, 1.0, 0.0]))
+    assert v[0] == 0.0 and v[1] == 0.5 and np.isinf(v[2])

@@ -47,3 +47,15 @@ def test_update_times_and_fit_checks():
         PushCycle(period=4.01).update_taus(0.05)
     with pytest.raises(ValueError, match="speed"):
         PushCycle(speed=0.0)
+
+
+def test_cycle_times_on_the_update_grid_are_those_of_the_drake_free_loop():
+    cycle = PushCycle()
+    h = 0.05
+    taus = cycle.update_taus(h)
+    t_latch = 40.0 + cycle.latch_delay  # a diagram's clock, ten periods in
+    for i in (0, 1, 2, 3, 17, 79):
+        since = (40.0 + i * h) - t_latch  # rounds differently from i * h - latch_delay
+        assert cycle.tau_at(since, h) == taus[i]
+    assert any((40.0 + i * h) - t_latch != taus[i] for i in range(80))  # the subtraction really differs
+    assert cycle.tau_at(0.123, h) == 0.123  # off the grid (e.g. a Meshcat publish): the clock's value

@@ -67,11 +67,13 @@ class LyapunovFunction:
 
 
 def ratio_values(weighted: np.ndarray, mass: np.ndarray) -> np.ndarray:
-    """``weighted / mass`` with ``inf`` where the mass is empty: the one place the
-    empty-image rule lives, shared by direct and compiled scoring."""
+    """``weighted / mass`` with ``inf`` where the mass is empty and never below 0: the one
+    place the rules of ``V`` live, shared by direct and compiled scoring. ``V`` is a mean
+    distance, so a predicted image whose pixels dip below zero (a linear model's can, by a
+    few 1e-6) must not score below a pile that is entirely in the target."""
     weighted = np.asarray(weighted, dtype=float)
     mass = np.asarray(mass, dtype=float)
     out = np.full(weighted.shape, np.inf)
     ok = mass >= EMPTY_MASS
-    out[ok] = weighted[ok] / mass[ok]
+    out[ok] = np.maximum(weighted[ok] / mass[ok], 0.0)
     return out

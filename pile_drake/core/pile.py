@@ -15,6 +15,7 @@ pymunk works in millimetres internally: its collision slop and tolerances assume
 much larger than 0.1 units. :data:`MM` is the single conversion point.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,6 +90,23 @@ class PusherPose:
 
     def as_array(self) -> np.ndarray:
         return np.array([self.x, self.y, self.theta, self.z], dtype=float)
+
+    def as_received(self) -> "PusherPose":
+        """This pose as the pile plant receives it in the Drake diagram, where it travels as
+        a ``RigidTransform`` (a rotation matrix from the heading's cosine and sine, read
+        back with :func:`heading_of`): the heading comes back in (-pi, pi], and its last
+        bit can change. The Drake-free loop updates the pile with received poses too, so
+        that both loops compute the very same numbers (the round trip is not idempotent:
+        it is applied exactly once to every pose the pusher produces)."""
+        return PusherPose(self.x, self.y, heading_of(math.cos(self.theta), math.sin(self.theta)), self.z)
+
+
+def heading_of(cos_theta, sin_theta) -> float:
+    """The heading (rad, in (-pi, pi]) of a rotation about z with this cosine and sine:
+    the one way the package reads a heading off a rotation matrix. (``math.cos`` and
+    ``math.sin`` give the very bits of Drake's ``RotationMatrix.MakeZRotation``;
+    ``numpy.arctan2`` and ``math.atan2`` differ in the last bit, so only this is used.)"""
+    return float(np.arctan2(sin_theta, cos_theta))
 
 
 @dataclass(frozen=True)
@@ -234,7 +252,7 @@ class PilePhysics:
                     break
             placed[i] = xy  # crowded piles keep the last draw; settling separates it
         state = np.zeros(self.layout.size)
-        state[:PUSHER_DOF] = self.home_pusher().as_array()
+        state[:PUSHER_DOF] = self.home_pusher().as_received().as_array()
         pieces = self.layout.pieces(state)
         pieces[:, :2] = placed
         pieces[:, 2] = rng.uniform(-np.pi, np.pi, p.count)

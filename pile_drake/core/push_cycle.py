@@ -98,7 +98,22 @@ class PushCycle(Validated):
             raise ValueError(
                 f"PushCycle.period {self.period} s must be a whole number of pile time steps ({time_step} s)"
             )
-        return np.arange(steps) * time_step - self.latch_delay
+        return np.array([self.update_tau(i, time_step) for i in range(steps)])
+
+    def update_tau(self, index: int, time_step: float) -> float:
+        """The cycle time of the pile's ``index``-th update of a period (0 at the period's
+        start, before the latch)."""
+        return index * time_step - self.latch_delay
+
+    def tau_at(self, since_latch: float, time_step: float) -> float:
+        """The cycle time ``since_latch`` s after the latch. On the pile's update grid it
+        is :meth:`update_tau`'s value, bit for bit: a diagram's clock subtraction
+        (``t - t_latch``) rounds differently, and the pile would drift from the Drake-free
+        loop's by the last bit of every push position."""
+        index = round((since_latch + self.latch_delay) / time_step)
+        if abs(since_latch + self.latch_delay - index * time_step) <= 1e-9:
+            return self.update_tau(index, time_step)
+        return since_latch
 
 
 def simulate_cycle(
@@ -106,12 +121,19 @@ def simulate_cycle(
 ):
     """Run one whole push cycle of ``action`` from ``state`` (taken at the controller's
     decision time) and return the state one period later; with ``record``, also the
-    list of intermediate states."""
+    list of intermediate states.
+
+    The pile is updated with the poses as the plant receives them in the diagram
+    (:meth:`~pile_drake.core.pile.PusherPose.as_received`), so this loop and the diagram
+    compute the same numbers, bit for bit."""
     validate_action(action, physics.params.board)
     start_from = physics.layout.pusher(state)
     states = []
     for tau in cycle.update_taus(physics.params.time_step):
-        state = physics.step(state, cycle.pose(action, start_from, float(tau), physics.params))
+        # Until the latch has taken effect (tau <= 0) the plant still receives the last
+        # pose of the previous cycle, which is ``start_from``, already as received.
+        pose = start_from if tau <= 0 else cycle.pose(action, start_from, float(tau), physics.params).as_received()
+        state = physics.step(state, pose)
         if record:
             states.append(state)
     return (state, states) if record else state

@@ -19,7 +19,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from ..core.pile import PilePhysics, PusherPose
+from ..core.pile import PilePhysics, PusherPose, heading_of
 
 CARROT_RGBA = Rgba(0.95, 0.45, 0.05, 1.0)
 PUSHER_RGBA = Rgba(0.25, 0.25, 0.3, 1.0)
@@ -32,7 +32,7 @@ def pusher_pose_in_board(X_WB: RigidTransform, X_WP: RigidTransform) -> PusherPo
     X_BP = X_WB.inverse() @ X_WP
     p = X_BP.translation()
     R = X_BP.rotation().matrix()
-    return PusherPose(float(p[0]), float(p[1]), float(np.arctan2(R[1, 0], R[0, 0])), float(p[2]))
+    return PusherPose(float(p[0]), float(p[1]), heading_of(R[0, 0], R[1, 0]), float(p[2]))
 
 
 def board_pose_of_pusher(X_WB: RigidTransform, pose: PusherPose) -> RigidTransform:

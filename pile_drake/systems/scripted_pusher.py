@@ -57,7 +57,7 @@ class ScriptedPusher(LeafSystem):
         start = PusherPose(*xd[_START])
         if xd[_LATCHED] == 0:
             return start
-        tau = context.get_time() - xd[_T_LATCH]
+        tau = self.cycle.tau_at(context.get_time() - xd[_T_LATCH], self.pile_params.time_step)
         return self.cycle.pose(xd[_ACTION], start, tau, self.pile_params)
 
     def _latch(self, context, discrete_state):
@@ -65,7 +65,8 @@ class ScriptedPusher(LeafSystem):
         new = np.empty(10)
         new[_LATCHED] = 1.0
         new[_ACTION] = action
-        new[_START] = self.board_pose(context).as_array()
+        # The cycle starts from the pose the plant received last (as the Drake-free loop's does).
+        new[_START] = self.board_pose(context).as_received().as_array()
         new[_T_LATCH] = context.get_time()
         discrete_state.get_mutable_vector(self._xd).set_value(new)
 
