@@ -93,3 +93,204 @@ def test_errors(store, tmp_path):
         PushDataset(tmp_path / "plain")
     with pytest.raises(ValueError, match="kind"):
         config(kind="video")
+
+
+# --- verification: a damaged store is an error naming the damage, never wrong numbers ---
+
+import logging
+import os
+import shutil
+
+from pile_drake.cli import main as cli_main
+
+
+def chunk_file(path, name, k):
+    """The file of chunk ``k`` of array ``name``, found by listing the store on disk."""
+    files = sorted(p for p in (path / name).rglob("*") if p.is_file() and p.name != "zarr.json")
+    matches = [p for p in files if p.relative_to(path / name).parts[:2] == ("c", str(k))]
+    assert len(matches) == 1, f"no single chunk file {k} of {name} in {files}"
+    return matches[0]
+
+
+@pytest.fixture
+def damaged(store, tmp_path):
+    """A fresh copy of the module's complete store, to damage."""
+    path = tmp_path / "damaged.zarr"
+    shutil.copytree(store, path)
+    return path
+
+
+def truncate(f):
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) // 2])
+
+
+def garble(f):
+    f.write_bytes(os.urandom(f.stat().st_size))
+
+
+def test_store_holds_checksums_and_every_flag_on_disk(store):
+    g = zarr.open_group(str(store), mode="r")
+    assert g.attrs["format"] == "pile_drake.push_dataset/2"
+    assert g["chunk_sha256"].shape == (4, 6, 32) and g["chunk_sha256"].chunks == (1, 6, 32)
+    assert g["chunk_sha256"].attrs["fields"] == list(dataset_module.FIELDS)
+    assert sorted(p.name for p in (store / "chunk_done" / "c").iterdir()) == ["0", "1", "2", "3"]
+    assert chunk_file(store, "before", 2) == store / "before" / "c" / "2" / "0" / "0"
+    data = PushDataset(store)
+    assert data.verify() == []
+    a = data.arrays()
+    lo, hi = 5, 10
+    expect = dataset_module.chunk_checksums({k: v[lo:hi] for k, v in a.items()})
+    assert np.array_equal(g["chunk_sha256"][1], expect)
+
+
+@pytest.mark.parametrize("damage, problem", [
+    (os.remove, "before does not match its checksum \\(its chunk file is missing\\)"),
+    (truncate, "before unreadable \\("),
+    (garble, "before unreadable \\("),
+    (lambda f: f.write_bytes(b""), "before unreadable \\("),
+])
+def test_a_damaged_chunk_is_named_not_read(damaged, damage, problem):
+    damage(chunk_file(damaged, "before", 1))
+    data = PushDataset(damaged)  # the layout is sound: opening works
+    assert data.verify() == [1]
+    with pytest.raises(ValueError, match=f"chunk 1 \\(samples 5-9\\): {problem}.*rerun the same `pile-drake collect`"):
+        data.arrays()
+    with pytest.raises(ValueError, match="chunk 1 "):
+        data.digest()
+    assert len(data.arrays(indices=[0, 12, 19])["before"]) == 3  # the sound chunks still read
+
+
+def test_a_chunk_file_that_decodes_to_other_data_is_caught(damaged):
+    a, b = chunk_file(damaged, "after", 0), chunk_file(damaged, "after", 3)
+    a_bytes = a.read_bytes()
+    a.write_bytes(b.read_bytes())
+    b.write_bytes(a_bytes)
+    chunk_file(damaged, "chunk_sha256", 2).unlink()
+    data = PushDataset(damaged)
+    assert data.verify() == [0, 2, 3]
+    with pytest.raises(ValueError) as err:
+        data.arrays()
+    msg = str(err.value)
+    assert "3 chunks fail verification" in msg and "\n" not in msg
+    assert "chunk 0 (samples 0-4): after does not match its checksum;" in msg
+    assert "chunk 2 (samples 10-14): its checksums are missing" in msg
+
+
+def test_damaged_done_flags_are_damage(damaged):
+    chunk_file(damaged, "chunk_done", 2).unlink()
+    garble(chunk_file(damaged, "chunk_done", 3))
+    data = PushDataset(damaged)
+    assert data.complete and data.verify() == [2, 3]
+    with pytest.raises(ValueError, match="chunk 2 \\(samples 10-14\\): its done flag file is missing; "
+                                         "chunk 3 \\(samples 15-19\\): its done flag is unreadable"):
+        data.arrays()
+
+
+@pytest.mark.parametrize("damage, problem", [
+    (lambda p: (p / "before" / "zarr.json").write_text("garbage{"), "the metadata of array 'before' cannot be read"),
+    (lambda p: (p / "before" / "zarr.json").write_text('{"zarr_format": 3, "node_type": "array"}'),
+     "the metadata of array 'before' cannot be read"),
+    (lambda p: shutil.rmtree(p / "after"), "it has no array 'after'"),
+    (lambda p: shutil.rmtree(p / "chunk_sha256"), "it has no array 'chunk_sha256'"),
+    (lambda p: (p / "zarr.json").write_text("garbage{"), "is not a readable zarr store"),
+])
+def test_damaged_metadata_is_a_clear_error(damaged, damage, problem):
+    damage(damaged)
+    with pytest.raises(ValueError, match=f"'{damaged}'.*{problem}") as err:
+        PushDataset(damaged)
+    assert "\n" not in str(err.value)
+    with pytest.raises(ValueError, match=f"'{damaged}'"):
+        collect(config(), damaged, progress=False)
+
+
+def test_wrong_array_layout_is_a_clear_error(damaged):
+    g = zarr.open_group(str(damaged), mode="a")
+    del g["bin"]
+    g.create_array("bin", shape=(20,), chunks=(5,), dtype=np.int32, fill_value=0)
+    with pytest.raises(ValueError, match="array 'bin' has dtype int32, expected int16"):
+        PushDataset(damaged)
+
+
+def test_stores_without_checksums_are_refused(damaged):
+    g = zarr.open_group(str(damaged), mode="a")
+    g.attrs["format"] = "pile_drake.push_dataset/1"
+    del g["chunk_sha256"]
+    older = "was written by an older pile_drake without checksums .*collect it again into a new --out"
+    with pytest.raises(ValueError, match=older):
+        PushDataset(damaged)
+    with pytest.raises(ValueError, match=older):
+        collect(config(), damaged, progress=False)
+
+
+def test_collect_recollects_exactly_the_damaged_chunks(store, damaged, caplog):
+    os.remove(chunk_file(damaged, "before", 0))
+    garble(chunk_file(damaged, "after", 2))
+    truncate(chunk_file(damaged, "chunk_sha256", 3))
+    redone = []
+    with caplog.at_level(logging.WARNING, logger="pile_drake.core.dataset"):
+        collect(config(), damaged, progress=False, on_chunk=redone.append)
+    assert sorted(redone) == [0, 2, 3]
+    assert [r.getMessage().count("chunk ") for r in caplog.records] == [3]  # one line naming them
+    assert "re-collecting 3 damaged chunks: chunk 0 (samples 0-4), chunk 2" in caplog.text
+    repaired = PushDataset(damaged)
+    assert repaired.verify() == [] and repaired.digest() == PushDataset(store).digest()
+    again = []
+    collect(config(), damaged, progress=False, on_chunk=again.append)
+    assert again == []
+
+
+def test_a_repair_killed_part_way_resumes(store, damaged):
+    os.remove(chunk_file(damaged, "action", 1))
+    garble(chunk_file(damaged, "before", 3))
+    chunk_file(damaged, "chunk_done", 2).unlink()
+
+    class Interrupt(Exception):
+        pass
+
+    def stop(k):
+        raise Interrupt
+
+    with pytest.raises(Interrupt):
+        collect(config(), damaged, progress=False, on_chunk=stop)
+    partial = PushDataset(damaged)
+    assert partial.verify() == []  # the chunks still to repair are flagged not done
+    assert not partial.complete and len(partial) == 10
+    with pytest.raises(ValueError, match="not collected yet"):
+        partial.arrays(indices=range(20))
+    redone = []
+    collect(config(), damaged, progress=False, on_chunk=redone.append)
+    assert len(redone) == 2 and set(redone) < {1, 2, 3}
+    assert PushDataset(damaged).digest() == PushDataset(store).digest()
+
+
+def test_cli_reader_gives_one_line_error(damaged, capsys):
+    os.remove(chunk_file(damaged, "before", 0))
+    assert cli_main(["evaluate", "prediction", "--models", "identity", "--test", str(damaged)]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err and "mean" not in captured.out
+    assert lines[0].startswith("pile-drake: error: dataset ")
+    assert "chunk 0 (samples 0-4): before does not match its checksum (its chunk file is missing)" in lines[0]
+
+
+def test_a_short_last_chunk_is_checked_over_its_samples_only(tmp_path):
+    path = tmp_path / "short.zarr"
+    collect(config(samples=7), path, progress=False)
+    assert PushDataset(path).verify() == []
+    garble(chunk_file(path, "pile_seed", 1))
+    with pytest.raises(ValueError, match="1 chunk fails verification: chunk 1 \\(samples 5-6\\): pile_seed unreadable"):
+        PushDataset(path).arrays()
+
+
+def test_a_chunk_in_flight_when_killed_is_not_damage(store, damaged):
+    flags = zarr.open_group(str(damaged), mode="a")["chunk_done"].with_config({"write_empty_chunks": True})
+    flags[3] = False  # as if killed while writing chunk 3: its flag unset, its file half written
+    truncate(chunk_file(damaged, "before", 3))
+    data = PushDataset(damaged)
+    assert data.verify() == [] and len(data) == 15
+    a, b = data.arrays(), PushDataset(store).arrays(indices=range(15))
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    redone = []
+    collect(config(), damaged, progress=False, on_chunk=redone.append)
+    assert redone == [3] and PushDataset(damaged).digest() == PushDataset(store).digest()

@@ -1,20 +1,34 @@
-"""Push datasets in chunked zarr stores, written chunk by chunk so collection resumes.
+"""Push datasets in chunked zarr stores, written chunk by chunk so collection resumes, and
+verified chunk by chunk when read.
 
 Layout of a store (one zarr group):
 
 - ``before``, ``after``: (S, N, N) float32 images, chunked ``chunk`` samples at a time
 - ``action``: (S, 4) float64; ``bin``: (S,) int16 push-length bin; ``pile_seed``: (S,)
   int64; ``carrots``: (S,) int32
+- ``chunk_sha256``: (chunks, fields, 32) uint8, chunked one data chunk at a time: row
+  ``[k, f]`` is the SHA-256 of field ``f`` (in the order of :data:`FIELDS`, also in the
+  array's ``fields`` attribute) over chunk ``k``'s samples, the exact little-endian bytes
+  of the stored dtype, C order. Written after the chunk's data and before its flag.
 - ``chunk_done``: (chunks,) bool, one flag per zarr chunk, set only after that chunk's
-  data is written: a collection killed at any point loses at most the chunks in flight,
-  and a restart redoes exactly the chunks whose flag is unset
+  data and checksums are written: a collection killed at any point loses at most the
+  chunks in flight, and a restart redoes exactly the chunks whose flag is unset. Every
+  flag is written out (as False) when the store is created, so a missing flag file is
+  damage, not "not done".
 - attributes: ``config`` (the :class:`~pile_drake.core.collect.CollectConfig`),
   ``format`` (this layout's version)
+
+Reading (:class:`PushDataset`) checks the layout up front and every chunk it returns
+against its checksums, so a missing, truncated or garbled chunk file is an error naming
+the chunk, never zeros or a codec traceback; :func:`collect` on an existing store
+re-collects exactly the chunks that fail.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 from pathlib import Path
 from typing import Callable
 
@@ -25,7 +39,8 @@ from tqdm import tqdm
 from .collect import CollectConfig, make_chunk
 from .executor import map_unordered
 
-FORMAT = "pile_drake.push_dataset/1"
+FORMAT = "pile_drake.push_dataset/2"
+OLD_FORMATS = ("pile_drake.push_dataset/1",)  # no checksums: refused
 FIELDS = {
     "before": np.float32,
     "after": np.float32,
@@ -34,6 +49,9 @@ FIELDS = {
     "pile_seed": np.int64,
     "carrots": np.int32,
 }
+DETAILED = 8  # bad chunks described in full in an error; the rest are only named
+
+log = logging.getLogger(__name__)
 
 
 def _shape(name: str, config: CollectConfig) -> tuple[tuple, tuple]:
@@ -42,7 +60,53 @@ def _shape(name: str, config: CollectConfig) -> tuple[tuple, tuple]:
         return (s, n, n), (c, n, n)
     if name == "action":
         return (s, 4), (c, 4)
+    if name == "chunk_done":
+        return (config.chunks,), (1,)
+    if name == "chunk_sha256":
+        return (config.chunks, len(FIELDS), 32), (1, len(FIELDS), 32)
     return (s,), (c,)
+
+
+def _layout(config: CollectConfig) -> dict:
+    """name -> (shape, chunk shape, dtype) of every array of a store of ``config``."""
+    dtypes = {**FIELDS, "chunk_done": np.bool_, "chunk_sha256": np.uint8}
+    return {name: (*_shape(name, config), np.dtype(dtype)) for name, dtype in dtypes.items()}
+
+
+def chunk_checksums(data: dict) -> np.ndarray:
+    """(fields, 32) uint8: the SHA-256 of each field of one chunk's samples (``data[name]``,
+    in the stored dtype), over its little-endian bytes in C order."""
+    out = np.empty((len(FIELDS), 32), dtype=np.uint8)
+    for f, (name, dtype) in enumerate(FIELDS.items()):
+        arr = np.ascontiguousarray(data[name], dtype=np.dtype(dtype).newbyteorder("<"))
+        out[f] = np.frombuffer(hashlib.sha256(arr).digest(), dtype=np.uint8)
+    return out
+
+
+def _error_text(err: Exception) -> str:
+    text = str(err).splitlines()[0] if str(err) else ""
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+def _samples(k: int, config: CollectConfig) -> str:
+    lo, hi = k * config.chunk, min((k + 1) * config.chunk, config.samples)
+    return f"chunk {k} (samples {lo}-{hi - 1})"
+
+
+def _open_group(path: Path, mode: str, what: str) -> zarr.Group:
+    try:
+        return zarr.open_group(str(path), mode=mode)
+    except Exception as err:  # zarr raises several types for a non-store or damaged folder
+        raise ValueError(f"{what} {str(path)!r} is not a readable zarr store ({_error_text(err)})") from None
+
+
+def _check_format(group: zarr.Group, path: Path, what: str, advice: str = "") -> None:
+    found = group.attrs.get("format")
+    if found in OLD_FORMATS:
+        raise ValueError(f"{what} {str(path)!r} was written by an older pile_drake without checksums ({found}); "
+                         "collect it again into a new --out")
+    if found != FORMAT or group.attrs.get("config") is None:
+        raise ValueError(f"{what} {str(path)!r} is not a pile_drake push dataset{advice}")
 
 
 def open_for_writing(path, config: CollectConfig) -> zarr.Group:
@@ -50,11 +114,12 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
     path = Path(path)
     wanted = json.loads(json.dumps(config.to_dict()))
     if path.exists():
-        group = zarr.open_group(str(path), mode="a")
+        group = _open_group(path, "a", "--out")
+        _check_format(group, path, "--out", "; choose another --out")
         found = group.attrs.get("config")
-        if group.attrs.get("format") != FORMAT or found is None:
-            raise ValueError(f"{path} exists but is not a pile_drake push dataset; choose another --out")
         if found != wanted:
+            if not isinstance(found, dict):
+                raise ValueError(f"--out {str(path)!r} has a damaged config attribute; collect into a new --out")
             diff = sorted(k for k in set(found) | set(wanted) if found.get(k) != wanted.get(k))
             raise ValueError(
                 f"{path} holds a collection with a different configuration ({', '.join(diff)} {'differs' if len(diff) == 1 else 'differ'}); "
@@ -62,11 +127,14 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
             )
         return group
     group = zarr.open_group(str(path), mode="w")
-    for name, dtype in FIELDS.items():
-        shape, chunks = _shape(name, config)
-        group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=0)
-    group.create_array("chunk_done", shape=(config.chunks,), chunks=(1,), dtype=bool, fill_value=False)
-    group.attrs["format"] = FORMAT
+    for name, (shape, chunks, dtype) in _layout(config).items():
+        arr = group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=0,
+                                 config={"write_empty_chunks": True} if name == "chunk_done" else None)
+        if name == "chunk_sha256":
+            arr.attrs["fields"] = list(FIELDS)
+        if name == "chunk_done":
+            arr[:] = False  # every flag on disk: a missing one is then damage
+    group.attrs["format"] = FORMAT  # last: a store with a format attribute has all its arrays
     group.attrs["config"] = wanted
     return group
 
@@ -82,23 +150,37 @@ def collect(
     """Collect ``config.samples`` pairs into the zarr store at ``path``.
 
     Resumes an interrupted collection of the same configuration: chunks already flagged
-    done are neither recomputed nor rewritten. ``on_chunk(k)`` is called after chunk
-    ``k`` is safely written (tests use it to interrupt a collection). ``executor``
+    done and whose data match their checksums are neither recomputed nor rewritten; done
+    chunks that fail verification (a missing, truncated or garbled file) have their flag
+    cleared and are collected again. ``on_chunk(k)`` is called after chunk ``k`` is
+    safely written (tests use it to interrupt a collection). ``executor``
     (:mod:`pile_drake.core.executor`, e.g. Ray) overrides the local pool of ``workers``."""
     config.validate()
     group = open_for_writing(path, config)
-    done = group["chunk_done"][:]
+    existing = PushDataset(path)  # checks the layout (ValueError on damaged metadata)
+    bad = existing.verify()
+    done = existing._done.copy()
+    if bad:
+        log.warning("%s: re-collecting %d damaged chunk%s: %s", path, len(bad), "" if len(bad) == 1 else "s",
+                    ", ".join(_samples(k, config) for k in bad))
+        flags = group["chunk_done"].with_config({"write_empty_chunks": True})
+        for k in bad:
+            flags[k] = False  # before any rewrite: a kill during the repair leaves it not done
+            done[k] = False
     todo = [k for k in range(config.chunks) if not done[k]]
     cfg = config.to_dict()
     jobs = [(cfg, k * config.chunk, min((k + 1) * config.chunk, config.samples)) for k in todo]
     already = config.samples - sum(hi - lo for _, lo, hi in jobs)
+    sha = group["chunk_sha256"]
     with tqdm(total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair",
               disable=not progress) as bar:
         for (_, lo, hi), data in map_unordered(make_chunk, jobs, workers, executor):
+            k = lo // config.chunk
+            data = {name: np.asarray(data[name], dtype=dtype) for name, dtype in FIELDS.items()}
             for name in FIELDS:
                 group[name][lo:hi] = data[name]
-            k = lo // config.chunk
-            group["chunk_done"][k] = True  # only after the chunk's data is on disk
+            sha[k] = chunk_checksums(data)  # of exactly what was written
+            group["chunk_done"][k] = True  # only after the chunk's data and checksums are on disk
             bar.update(hi - lo)
             if on_chunk is not None:
                 on_chunk(k)
@@ -106,20 +188,71 @@ def collect(
 
 
 class PushDataset:
-    """Read access to a completed (or partially completed) push dataset."""
+    """Read access to a completed (or partially completed) push dataset.
+
+    Opening checks the store's layout (format, configuration, every array's shape, dtype
+    and chunks) and raises ValueError naming what is wrong; :meth:`arrays` checks every
+    chunk it returns against the checksums written at collection."""
 
     def __init__(self, path):
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(f"dataset {str(self.path)!r} does not exist")
+        self.group = _open_group(self.path, "r", "dataset")
+        _check_format(self.group, self.path, "dataset")
         try:
-            self.group = zarr.open_group(str(self.path), mode="r")
-        except Exception as err:  # zarr raises several types for a non-store folder
-            raise ValueError(f"{str(self.path)!r} is not a zarr store: {err}") from None
-        if self.group.attrs.get("format") != FORMAT:
-            raise ValueError(f"{str(self.path)!r} is not a pile_drake push dataset")
-        self.config = CollectConfig.from_dict(self.group.attrs["config"])
-        self._done = self.group["chunk_done"][:]
+            self.config = CollectConfig.from_dict(self.group.attrs["config"])
+            self.config.validate()
+        except Exception as err:
+            raise ValueError(f"dataset {str(self.path)!r} has a damaged config attribute ({_error_text(err)})") from None
+        self._arrays = {name: self._check_array(name, *spec) for name, spec in _layout(self.config).items()}
+        fields = self._arrays["chunk_sha256"].attrs.get("fields")
+        if fields != list(FIELDS):
+            raise ValueError(f"dataset {str(self.path)!r} is damaged: chunk_sha256 lists fields {fields!r}, "
+                             f"expected {list(FIELDS)!r}")
+        self._done, self._flag_faults = self._read_flags()
+
+    def _damaged(self, what: str) -> ValueError:
+        return ValueError(f"dataset {str(self.path)!r} is damaged: {what}; collect it again into a new --out")
+
+    def _check_array(self, name: str, shape: tuple, chunks: tuple, dtype: np.dtype) -> zarr.Array:
+        try:
+            arr = self.group[name]
+        except Exception as err:  # a damaged zarr.json: JSONDecodeError, KeyError of a field, ...
+            if not (self.path / name / "zarr.json").exists():
+                raise self._damaged(f"it has no array {name!r}") from None
+            raise self._damaged(f"the metadata of array {name!r} cannot be read ({_error_text(err)})") from None
+        if not isinstance(arr, zarr.Array):
+            raise self._damaged(f"{name!r} is not an array")
+        for what, found, wanted in (("shape", tuple(arr.shape), shape), ("chunk shape", tuple(arr.chunks), chunks),
+                                    ("dtype", np.dtype(arr.dtype), dtype)):
+            if found != wanted:
+                raise self._damaged(f"array {name!r} has {what} {found}, expected {wanted} for its configuration")
+        return arr
+
+    def _chunk_file(self, name: str, k: int) -> Path:
+        arr = self._arrays[name]
+        key = arr.metadata.encode_chunk_key((k,) + (0,) * (arr.ndim - 1))
+        return self.path.joinpath(name, *key.split("/"))
+
+    def _read_flags(self) -> tuple[np.ndarray, dict]:
+        """The done flags, and {chunk: problem} for flags that are unreadable or missing
+        (such a chunk counts as done, so that reading it fails and collect redoes it)."""
+        arr, faults = self._arrays["chunk_done"], {}
+        try:
+            done = arr[:]
+        except Exception:
+            done = np.zeros(arr.shape, dtype=bool)
+            for k in range(len(done)):
+                try:
+                    done[k] = arr[k]
+                except Exception as err:
+                    faults[k] = f"its done flag is unreadable ({_error_text(err)})"
+        for k in range(len(done)):
+            if k not in faults and not self._chunk_file("chunk_done", k).exists():
+                faults[k] = "its done flag file is missing"
+        done[list(faults)] = True
+        return done, faults
 
     @property
     def complete(self) -> bool:
@@ -138,17 +271,85 @@ class PushDataset:
     def resolution(self) -> int:
         return self.config.resolution
 
+    def _read_verified(self, chunks) -> tuple[dict, dict]:
+        """(every field as a whole numpy array, {chunk: [problem, ...]}) with ``chunks``
+        (done chunks) checked against their checksums. Chunks not in ``chunks`` may hold
+        anything (zeros, or what a killed write left)."""
+        chunks = sorted(int(k) for k in chunks)
+        c, s = self.config.chunk, self.config.samples
+        problems = {k: [self._flag_faults[k]] for k in chunks if k in self._flag_faults}
+        unreadable = set()  # (chunk, field) pairs that failed to decode
+
+        def read(name):
+            arr = self._arrays[name]
+            try:
+                return arr[:]  # fast: zarr decodes the chunks concurrently
+            except Exception:  # some chunk does not decode: find which, chunk by chunk
+                out = np.zeros(arr.shape, dtype=arr.dtype)
+                for k in chunks:
+                    sel = slice(k, k + 1) if name == "chunk_sha256" else slice(k * c, min((k + 1) * c, s))
+                    try:
+                        out[sel] = arr[sel]
+                    except Exception as err:
+                        unreadable.add((k, name))
+                        problems.setdefault(k, []).append(f"{name} unreadable ({_error_text(err)})")
+                return out
+
+        data = {name: read(name) for name in FIELDS}
+        sha = read("chunk_sha256")
+        for k in chunks:
+            if (k, "chunk_sha256") in unreadable:
+                continue
+            if not sha[k].any():
+                problems.setdefault(k, []).append("its checksums are missing")
+                continue
+            lo, hi = k * c, min((k + 1) * c, s)
+            got = chunk_checksums({name: data[name][lo:hi] for name in FIELDS})
+            for f, name in enumerate(FIELDS):
+                if (k, name) not in unreadable and not np.array_equal(got[f], sha[k, f]):
+                    missing = not self._chunk_file(name, k).exists()
+                    problems.setdefault(k, []).append(
+                        f"{name} does not match its checksum{' (its chunk file is missing)' if missing else ''}")
+        return data, problems
+
+    def verify(self) -> list[int]:
+        """Indices of the chunks flagged done whose data fail their checksums (or do not
+        decode, or whose flag is damaged); empty for a sound store. Never raises for a
+        bad chunk (a damaged layout already failed when the dataset was opened)."""
+        done = np.flatnonzero(self._done)
+        return sorted(self._read_verified(done)[1]) if len(done) else []
+
+    def _bad_chunks_error(self, problems: dict) -> ValueError:
+        bad = sorted(problems)
+        parts = [f"{_samples(k, self.config)}: {', '.join(problems[k])}" for k in bad[:DETAILED]]
+        if len(bad) > DETAILED:
+            parts.append("and likewise " + ", ".join(_samples(k, self.config) for k in bad[DETAILED:]))
+        return ValueError(
+            f"dataset {str(self.path)!r} is damaged: {len(bad)} chunk{'' if len(bad) == 1 else 's'} "
+            f"{'fails' if len(bad) == 1 else 'fail'} verification: {'; '.join(parts)}; rerun the same "
+            f"`pile-drake collect` command (same --out and arguments) to re-collect {'it' if len(bad) == 1 else 'them'}")
+
     def arrays(self, indices=None) -> dict:
-        """All fields as numpy arrays (of ``indices``, default every written sample)."""
-        idx = self.valid_indices() if indices is None else np.asarray(indices)
+        """All fields as numpy arrays (of ``indices``, default every written sample), every
+        chunk they come from checked against its checksums: ValueError naming each bad
+        chunk rather than wrong data."""
+        idx = self.valid_indices() if indices is None else np.asarray(indices, dtype=np.int64)
         if not self.complete and indices is None and len(idx) == 0:
             raise ValueError(f"dataset {str(self.path)!r} has no written chunk yet")
-        return {name: self.group[name][:][idx] for name in FIELDS}
+        if idx.size and (idx.min() < 0 or idx.max() >= self.config.samples):
+            raise ValueError(f"sample indices must be in [0, {self.config.samples}) for dataset {str(self.path)!r}")
+        chunks = np.unique(idx // self.config.chunk)
+        pending = [int(k) for k in chunks if not self._done[k]]
+        if pending:
+            raise ValueError(f"dataset {str(self.path)!r}: the requested samples include chunks not collected yet "
+                             f"({', '.join(_samples(k, self.config) for k in pending)})")
+        data, problems = self._read_verified(chunks)
+        if problems:
+            raise self._bad_chunks_error(problems)
+        return {name: data[name][idx] for name in FIELDS}
 
     def digest(self) -> str:
         """SHA-256 over every field of every written sample: equal digests, equal data."""
-        import hashlib
-
         h = hashlib.sha256()
         for name, arr in self.arrays().items():
             h.update(name.encode())
