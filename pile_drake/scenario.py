@@ -5,20 +5,24 @@ sweep workers can build scenarios; only the YAML loaders do."""
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from .arm.config import ArmPushCycle, RenderedCameraSpec
 from .core.actions import ActionGridSpec
-from .core.config import Validated
+from .core.config import SEED, Range, Validated, check_mapping
 from .core.lyapunov import LyapunovFunction
 from .core.pile import PileParams, PilePhysics
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS, TargetSet, make_target
-from .foresight.registry import ORACLE_PROPOSALS, make_model
+from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
 
 
 CAMERAS = ("raster", "rendered")
+# Pushes a run may ask for: a run of 20,000 was measured with flat memory; a day of pushes
+# at the 4 s period is 21,600.
+MAX_PUSHES = 100_000
 
 
 @dataclass
@@ -27,7 +31,8 @@ class ClosedLoopScenario(Validated):
 
     ``target`` is a built-in shape name (square, circle, pentagon, L, ring) or the path of
     a square mask image; ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
-    from :data:`pile_drake.foresight.MODEL_NAMES`. The pile's piece count is
+    from :data:`pile_drake.foresight.MODEL_NAMES` (default ``linear``, the shipped
+    switched-linear model). The pile's piece count is
     ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
     simulates per step (the rest of the touching ones are not scored), and
     ``oracle_proposal`` which ones: those the named shipped model predicts best,
@@ -41,7 +46,7 @@ class ClosedLoopScenario(Validated):
     ``rendered_camera`` and ``RgbToPileImage``)."""
 
     seed: int = 0
-    model: str = "oracle"
+    model: str = "linear"
     target: str = "square"
     target_scale: float = 1.0
     norm: float = 2.0
@@ -58,14 +63,22 @@ class ClosedLoopScenario(Validated):
     arm_cycle: ArmPushCycle = field(default_factory=ArmPushCycle)
     rendered_camera: RenderedCameraSpec = field(default_factory=RenderedCameraSpec)
 
+    RANGES = {
+        "seed": SEED,
+        "target_scale": Range(0.0, 10.0, lo_open=True),
+        "resolution": Range(4, 4096),
+        "pushes": Range(0, MAX_PUSHES),
+        "oracle_max_simulated": Range(1, 1_000_000),
+    }
+    INFINITE_OK = ("norm",)
+
     def validate(self) -> None:
         """Raise ValueError naming the first bad field; run after every YAML load."""
-        if int(self.pushes) != self.pushes or self.pushes < 0:
-            raise ValueError(f"scenario.pushes must be a non-negative integer, got {self.pushes!r}")
+        super().validate()
+        if self.model not in MODEL_NAMES:
+            raise ValueError(f"unknown foresight model {self.model!r}; available: {', '.join(MODEL_NAMES)}")
         if float(self.norm) not in NORMS:
             raise ValueError(f"scenario.norm must be 1, 2 or inf, got {self.norm!r}")
-        if self.oracle_max_simulated < 1:
-            raise ValueError(f"scenario.oracle_max_simulated must be >= 1, got {self.oracle_max_simulated!r}")
         if self.oracle_proposal not in ORACLE_PROPOSALS:
             raise ValueError(f"scenario.oracle_proposal must be one of {', '.join(ORACLE_PROPOSALS)}, "
                              f"got {self.oracle_proposal!r}")
@@ -123,12 +136,41 @@ def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "re
 
 
 def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
-    """Load a scenario from a YAML file (or string); unspecified fields keep defaults."""
-    from pydrake.common.yaml import yaml_load_typed
+    """Load a scenario from a YAML file (or string); unspecified fields keep defaults.
 
-    kwargs = {"filename": str(path)} if path is not None else {"data": data}
-    scenario = yaml_load_typed(schema=ClosedLoopScenario, retain_map_defaults=True, **kwargs)
-    scenario.validate()
+    Anything wrong with the document (not YAML, empty, not a mapping, an unknown key at
+    any depth, a value of the wrong type or out of range) raises ValueError with one line
+    naming the file and the key (``scenario.yaml: 'pile.friction' must be in [0, 10], got
+    -1.0``), before any work."""
+    from pydrake.common.yaml import yaml_load, yaml_load_typed
+
+    where = str(path) if path is not None else "scenario"
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"scenario file {where!r} does not exist" if not p.exists()
+                                    else f"scenario file {where!r} is not a file")
+        try:
+            data = p.read_text()
+        except (OSError, UnicodeDecodeError) as err:
+            raise ValueError(f"{where}: cannot be read as text ({err})") from None
+    if not data.strip():
+        raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
+    try:
+        document = yaml_load(data=data)
+    except Exception as err:  # PyYAML's parser and scanner errors, under Drake's loader
+        mark = getattr(err, "problem_mark", None)
+        problem = getattr(err, "problem", None) or " ".join(str(err).split())
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ValueError(f"{where}: not valid YAML: {problem}{at}") from None
+    if document is None:
+        raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
+    try:
+        check_mapping(ClosedLoopScenario, document)
+        scenario = yaml_load_typed(schema=ClosedLoopScenario, data=data, retain_map_defaults=True)
+        scenario.validate()
+    except (ValueError, RuntimeError, TypeError) as err:
+        raise ValueError(f"{where}: {err}") from None
     return scenario
 
 

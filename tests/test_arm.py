@@ -97,7 +97,8 @@ def test_arm_config_is_validated():
     with pytest.raises(ValueError, match="push period of at least"):
         arm_scenario().replace(push_cycle=ClosedLoopScenario().push_cycle).validate()
     with pytest.raises(ValueError, match="board model is 0.5 m"):
-        build_closed_loop(arm_scenario(camera="raster").replace(pile=PileParams(board_side=0.6)))
+        build_closed_loop(arm_scenario(ClosedLoopScenario(model="identity"), camera="raster")
+                          .replace(pile=PileParams(board_side=0.6)))
 
 
 def test_arm_closed_loop_pushes_the_pile_tracks_the_path_and_sees_it_through_the_camera():

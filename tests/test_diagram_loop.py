@@ -17,7 +17,7 @@ def small(**kw):
 
 @pytest.fixture(scope="module")
 def oracle_run():
-    return run_closed_loop(small(seed=2), progress=False, record_images=True)
+    return run_closed_loop(small(seed=2, model="oracle"), progress=False, record_images=True)
 
 
 def test_result_has_the_documented_fields(oracle_run):
@@ -46,7 +46,7 @@ def test_oracle_loop_descends(oracle_run):
 
 
 def test_same_seed_same_run(oracle_run):
-    again = run_closed_loop(small(seed=2), progress=False, record_images=True)
+    again = run_closed_loop(small(seed=2, model="oracle"), progress=False, record_images=True)
     strip = lambda r: [{k: v for k, v in s.items() if k != "control_seconds"} for s in r["steps"]]
     assert strip(again.result) == strip(oracle_run.result)
     assert all(np.array_equal(a, b) for a, b in zip(again.images, oracle_run.images))

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.config import Validated
+from ..core.config import NON_NEGATIVE, POSITIVE, Range, Validated
 from ..core.push_cycle import PushCycle
 
 
@@ -29,17 +29,25 @@ class ArmPushCycle(Validated):
     kd: float = 40.0
     ki: float = 0.0
 
+    RANGES = {
+        "retreat_time": POSITIVE,
+        "dt_contact": Range(0.0, 1.0, lo_open=True),
+        "max_pitch": Range(0.0, 1.5),
+        "position_tolerance": Range(0.0, 0.05, lo_open=True),
+        "joint_margin": Range(0.0, 0.49),
+        "time_step": Range(0.0, 0.1, lo_open=True),
+        "kp": POSITIVE,
+        "kd": NON_NEGATIVE,
+        "ki": NON_NEGATIVE,
+    }
+
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
-        if len(self.home) != 3 or not np.all(np.isfinite(self.home)):
-            raise ValueError(f"ArmPushCycle.home must be 3 finite numbers (x, y, z in B), got {self.home!r}")
-        if len(self.nominal_posture) != 7 or not np.all(np.isfinite(self.nominal_posture)):
+        super().validate()
+        if len(self.home) != 3:
+            raise ValueError(f"ArmPushCycle.home must be 3 numbers (x, y, z in B), got {self.home!r}")
+        if len(self.nominal_posture) != 7:
             raise ValueError(f"ArmPushCycle.nominal_posture must be 7 joint angles, got {self.nominal_posture!r}")
-        self.require_positive("retreat_time", "dt_contact", "position_tolerance", "time_step", "kp")
-        if not 0 <= self.joint_margin < 0.5:
-            raise ValueError(f"ArmPushCycle.joint_margin must be in [0, 0.5) rad, got {self.joint_margin!r}")
-        if not 0 <= self.max_pitch < np.pi / 2:
-            raise ValueError(f"ArmPushCycle.max_pitch must be in [0, pi/2), got {self.max_pitch!r}")
 
     def check_fits(self, cycle: PushCycle, max_length: float) -> None:
         """Raise if push, lift, retreat and settling do not fit in the push period."""
@@ -70,17 +78,16 @@ class RenderedCameraSpec(Validated):
     height: int = 480
     fov_y: float = 0.62
 
+    RANGES = {"width": Range(8, 8192), "height": Range(8, 8192), "fov_y": Range(0.0, 3.1, lo_open=True)}
+
     def validate(self) -> None:
+        super().validate()
         for name in ("eye", "target", "up"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (3,) or not np.all(np.isfinite(v)):
                 raise ValueError(f"RenderedCameraSpec.{name} must be 3 finite numbers, got {getattr(self, name)!r}")
         if np.linalg.norm(np.subtract(self.target, self.eye)) < 1e-6:
             raise ValueError("RenderedCameraSpec.eye and target must differ")
-        if self.width < 8 or self.height < 8:
-            raise ValueError(f"RenderedCameraSpec needs at least 8 x 8 pixels, got {self.width} x {self.height}")
-        if not 0 < self.fov_y < np.pi:
-            raise ValueError(f"RenderedCameraSpec.fov_y must be in (0, pi), got {self.fov_y!r}")
 
     def rotation_BC(self) -> np.ndarray:
         """Columns: the optical frame's x (image right), y (image down), z (forward) in B."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .board import Board
-from .config import Validated
+from .config import Range, Validated
 
 ACTION_FIELDS = ("x", "y", "theta", "l")
 
@@ -108,14 +108,21 @@ class ActionGridSpec(Validated):
     headings: int = 8
     lengths: list[float] = field(default_factory=lambda: [0.04, 0.08, 0.12, 0.16, 0.20])
 
+    RANGES = {
+        "positions": Range(1, 201),
+        "extent": Range(0.0, 5.0),
+        "headings": Range(1, 360),
+        "lengths": Range(0.0, 10.0, lo_open=True),  # each push length
+    }
+
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
-        if self.positions < 1 or self.headings < 1:
-            raise ValueError("ActionGridSpec.positions and .headings must be >= 1")
-        if not self.lengths or any(not (np.isfinite(v) and v > 0) for v in self.lengths):
-            raise ValueError(f"ActionGridSpec.lengths must be positive, got {self.lengths!r}")
-        if not (np.isfinite(self.extent) and self.extent >= 0):
-            raise ValueError(f"ActionGridSpec.extent must be >= 0, got {self.extent!r}")
+        super().validate()
+        if not 1 <= len(self.lengths) <= 100:
+            raise ValueError(f"ActionGridSpec.lengths must hold 1 to 100 push lengths, got {self.lengths!r}")
+        if self.positions ** 2 * self.headings * len(self.lengths) > 1_000_000:
+            raise ValueError(f"ActionGridSpec: {self.positions} x {self.positions} x {self.headings} x "
+                             f"{len(self.lengths)} actions is more than the 1,000,000 a grid may hold")
 
     def build(self, board: Board) -> np.ndarray:
         """All actions as an (A, 4) array, ordered by (x, y, theta, length)."""

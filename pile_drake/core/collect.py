@@ -26,7 +26,7 @@ import numpy as np
 from .actions import ActionGridSpec
 from .pile import CarrotShapes, PileParams, PilePhysics
 from .push_cycle import PushCycle, simulate_cycle
-from .config import Validated
+from .config import SEED, Range, Validated
 from .raster import PileRasterizer
 
 KINDS = ("push-frame", "random")
@@ -48,17 +48,22 @@ class CollectConfig(Validated):
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
 
+    RANGES = {
+        "samples": Range(1, 10_000_000),
+        "seed": SEED,
+        "resolution": Range(4, 1024),
+        "chunk": Range(1, 100_000),
+        "carrots_min": Range(1, 2000),
+        "carrots_max": Range(1, 2000),
+        "contact_fraction": Range(0.0, 1.0),
+    }
+
     def validate(self) -> None:
+        super().validate()
         if self.kind not in KINDS:
             raise ValueError(f"collection kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
-        if int(self.samples) != self.samples or self.samples < 1:
-            raise ValueError(f"samples must be a positive integer, got {self.samples!r}")
-        if self.chunk < 1:
-            raise ValueError(f"chunk must be >= 1, got {self.chunk!r}")
-        if not 1 <= self.carrots_min <= self.carrots_max:
-            raise ValueError(f"need 1 <= carrots_min <= carrots_max, got {self.carrots_min}, {self.carrots_max}")
-        if not 0.0 <= self.contact_fraction <= 1.0:
-            raise ValueError(f"contact_fraction must be in [0, 1], got {self.contact_fraction!r}")
+        if self.carrots_min > self.carrots_max:
+            raise ValueError(f"need carrots_min <= carrots_max, got {self.carrots_min}, {self.carrots_max}")
         self.pile.validate()
         self.push_cycle.validate()
         self.action_grid.validate()

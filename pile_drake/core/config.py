@@ -1,31 +1,70 @@
 """Shared behaviour of the configuration dataclasses (YAML-loadable, validated, picklable
-as plain dicts)."""
+as plain dicts).
+
+Every field of every configuration dataclass is checked against its declared type
+(an ``int`` field holds an integer, not ``2.5`` nor ``True``; a ``float`` field a finite
+number) and against the class's :class:`Range` for it, with the field named in the
+message: a value the physics cannot take (a negative friction aborts Chipmunk) stops
+before any work, as one line.
+"""
 
 import dataclasses
 import math
+import numbers
 import typing
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """The values a numeric field may take: ``lo`` to ``hi`` (None: unbounded), the lower
+    end excluded with ``lo_open``."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+
+    def __contains__(self, value) -> bool:
+        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
+            return False
+        return self.hi is None or value <= self.hi
+
+    def __str__(self) -> str:
+        if self.hi is None:
+            return f"{'>' if self.lo_open else '>='} {self.lo:g}"
+        if self.lo is None:
+            return f"<= {self.hi:g}"
+        return f"in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}]"
+
+
+POSITIVE = Range(0.0, lo_open=True)
+NON_NEGATIVE = Range(0.0)
+SEED = Range(0, 2**63 - 1)  # numpy seeds are non-negative integers
 
 
 class Validated:
     """Dataclass mixin: ``validate()`` runs on construction. Drake's YAML loader sets
     fields after construction, so loaders call ``validate()`` again once loaded.
 
+    A subclass lists the allowed values of its numeric fields in ``RANGES`` (a class
+    attribute, field name -> :class:`Range`), and names the float fields that may be
+    infinite in ``INFINITE_OK``; its ``validate()`` calls ``super().validate()`` (the type
+    and range checks of every field) before its own checks between fields.
+
     ``to_dict()`` / ``from_dict()`` turn a configuration into nested plain dicts and back:
     the form worker processes receive (picklable, Drake-free) and dataset attributes store."""
+
+    RANGES = {}
+    INFINITE_OK = ()
 
     def __post_init__(self):
         self.validate()
 
-    def validate(self) -> None:  # pragma: no cover - every subclass overrides it
-        raise NotImplementedError
-
-    def require_positive(self, *names: str) -> None:
-        """Raise ValueError naming the first of the fields ``names`` that is not a
-        finite positive number."""
-        for name in names:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{type(self).__name__}.{name} must be positive, got {value!r}")
+    def validate(self) -> None:
+        """Raise ValueError naming the first field of a wrong type or out of range."""
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):
+            check_value(f"{type(self).__name__}.{f.name}", getattr(self, f.name), hints.get(f.name),
+                        self.RANGES.get(f.name), f.name in self.INFINITE_OK)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -37,7 +76,59 @@ class Validated:
         return _from_dict(cls, data)
 
 
+def check_value(where: str, value, kind, allowed: "Range | None" = None, infinite_ok: bool = False) -> None:
+    """Raise ValueError if ``value`` is not of type ``kind`` (bool, int, float, str, a
+    list of those) or lies outside ``allowed``; ``where`` names it in the message."""
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+        return
+    if kind is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{where} must be a string, got {value!r}")
+        return
+    if kind in (int, float):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise ValueError(f"{where} must be {'an integer' if kind is int else 'a number'}, got {value!r}")
+        if kind is int and not (isinstance(value, numbers.Integral) or float(value).is_integer()):
+            raise ValueError(f"{where} must be an integer, got {value!r}")
+        if math.isnan(value) or (math.isinf(value) and not infinite_ok):
+            raise ValueError(f"{where} must be finite, got {value!r}")
+        if allowed is not None and value not in allowed:
+            raise ValueError(f"{where} must be {allowed}, got {value!r}")
+        return
+    if typing.get_origin(kind) is list:
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{where} must be a list, got {value!r}")
+        (item,) = typing.get_args(kind)
+        for i, v in enumerate(value):
+            check_value(f"{where}[{i}]", v, item, allowed, infinite_ok)
+
+
+def check_mapping(cls, data, where: str = "") -> None:
+    """Check plain data (e.g. a parsed YAML document) against the fields of dataclass
+    ``cls`` before building one: it must be a mapping; every key a field (nested ones
+    too); every value of its field's type and range. Raises ValueError naming the key by
+    its dotted path (``pile.friction``)."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where.rstrip('.') or 'the document'} must be a mapping of {cls.__name__} fields, "
+                         f"got {type(data).__name__} {data!r}"[:300])
+    fields = {f.name for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    for key, value in data.items():
+        if key not in fields:
+            raise ValueError(f"unknown key '{where}{key}' ({cls.__name__} has the fields {', '.join(sorted(fields))})")
+        kind = hints[key]
+        if dataclasses.is_dataclass(kind):
+            check_mapping(kind, value, f"{where}{key}.")
+        else:
+            check_value(f"'{where}{key}'", value, kind, getattr(cls, "RANGES", {}).get(key),
+                        key in getattr(cls, "INFINITE_OK", ()))
+
+
 def _from_dict(cls, data: dict):
+    if not isinstance(data, dict):
+        raise ValueError(f"{cls.__name__} must be a mapping of its fields, got {data!r}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:

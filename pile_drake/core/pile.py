@@ -23,7 +23,7 @@ import pymunk
 
 from .board import Board
 from .chipmunk_space import SpaceSpec, step_space
-from .config import Validated
+from .config import NON_NEGATIVE, POSITIVE, Range, Validated
 
 MM = 1000.0  # pymunk length unit per metre; the only SI <-> pymunk conversion factor
 PUSHER_DOF = 4  # pusher pose in the state vector: x, y, theta (B) and height z
@@ -60,19 +60,35 @@ class PileParams(Validated):
     bar_thickness: float = 0.006
     contact_height: float = 0.02
 
+    RANGES = {
+        "count": Range(1, 2000),
+        "carrot_radius": POSITIVE,
+        "hull_points": Range(3, 64),
+        "board_side": Range(0.0, 10.0, lo_open=True),
+        "spawn_margin": NON_NEGATIVE,
+        "friction": Range(0.0, 10.0),
+        "damping": Range(0.0, 1.0, lo_open=True),
+        "time_step": Range(0.0, 1.0, lo_open=True),
+        "substeps": Range(1, 1000),
+        "solver_iterations": Range(1, 1000),
+        "rest_speed": NON_NEGATIVE,
+        "rest_angular_speed": NON_NEGATIVE,
+        "max_settle_time": Range(0.0, 3600.0),
+        "bar_width": POSITIVE,
+        "bar_thickness": POSITIVE,
+        "contact_height": NON_NEGATIVE,
+    }
+
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
-        if isinstance(self.count, bool) or int(self.count) != self.count or not 1 <= self.count <= 2000:
-            raise ValueError(f"PileParams.count must be an integer in [1, 2000], got {self.count!r}")
-        self.require_positive("carrot_radius", "board_side", "time_step", "bar_width", "bar_thickness")
-        if self.hull_points < 3:
-            raise ValueError(f"PileParams.hull_points must be >= 3, got {self.hull_points!r}")
-        if not 0 < self.damping <= 1:
-            raise ValueError(f"PileParams.damping must be in (0, 1], got {self.damping!r}")
-        if self.substeps < 1:
-            raise ValueError(f"PileParams.substeps must be >= 1, got {self.substeps!r}")
+        super().validate()
         if self.carrot_radius * 4 > self.board_side:
             raise ValueError("PileParams.carrot_radius is too large for the board")
+        if self.spawn_margin + 2 * self.carrot_radius >= self.board.half:
+            raise ValueError(f"PileParams.spawn_margin {self.spawn_margin} m leaves no room on a "
+                             f"{self.board_side} m board")
+        if self.bar_width > self.board_side:
+            raise ValueError(f"PileParams.bar_width {self.bar_width} m is wider than the {self.board_side} m board")
 
     @property
     def board(self) -> Board:

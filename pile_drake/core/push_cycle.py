@@ -15,7 +15,7 @@ import numpy as np
 
 from .actions import effective_length, validate_action
 from .pile import PilePhysics, PusherPose, wrap_angle
-from .config import Validated
+from .config import NON_NEGATIVE, POSITIVE, Range, Validated
 
 
 @dataclass
@@ -32,11 +32,24 @@ class PushCycle(Validated):
     rim_margin: float = 0.015
     min_settle_time: float = 0.5
 
+    RANGES = {
+        "period": Range(0.0, 3600.0, lo_open=True),
+        "latch_delay": NON_NEGATIVE,
+        "approach_time": POSITIVE,
+        "lower_time": POSITIVE,
+        "lift_time": POSITIVE,
+        "speed": Range(0.0, 10.0, lo_open=True),
+        "raised_height": POSITIVE,
+        "rim_margin": NON_NEGATIVE,
+        "min_settle_time": NON_NEGATIVE,
+    }
+
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
-        self.require_positive("period", "approach_time", "lower_time", "lift_time", "speed", "raised_height")
-        if self.latch_delay < 0:
-            raise ValueError(f"PushCycle.latch_delay must be >= 0, got {self.latch_delay!r}")
+        super().validate()
+        if self.latch_delay >= self.period:
+            raise ValueError(f"PushCycle.latch_delay ({self.latch_delay} s) must be shorter than the period "
+                             f"({self.period} s)")
 
     def check_fits(self, max_length: float) -> None:
         """Raise if the longest push does not leave ``min_settle_time`` in the period."""

@@ -1,0 +1,65 @@
+"""The scenario: YAML files that are wrong in any way stop with one line naming the file
+and the key; what a scenario builds."""
+
+import numpy as np
+import pytest
+
+from pile_drake.scenario import ClosedLoopScenario, load_scenario
+
+
+@pytest.mark.parametrize("text, message", [
+    ("pile: {friction: -1}\n", r"'pile.friction' must be in \[0, 10\], got -1"),
+    ("pile: {friction: .nan}\n", "'pile.friction' must be finite"),
+    ("pile: {solver_iterations: 0}\n", "'pile.solver_iterations' must be in"),
+    ("pile: {max_settle_time: -1}\n", "'pile.max_settle_time' must be in"),
+    ("bogus: 1\n", "unknown key 'bogus'"),
+    ("pile: {bogus: 2}\n", "unknown key 'pile.bogus'"),
+    ("action_grid: {lengths: [0.1], extra: 1}\n", "unknown key 'action_grid.extra'"),
+    ("pushes: 2.5\n", "'pushes' must be an integer, got 2.5"),
+    ("seed: three\n", "'seed' must be an integer, got 'three'"),
+    ("pushes: true\n", "'pushes' must be an integer, got True"),
+    ("pile: [1, 2\n", "not valid YAML: .* at line"),
+    ("", "the file is empty"),
+    ("# nothing but a comment\n", "the file is empty"),
+    ("- 1\n- 2\n", "the document must be a mapping"),
+    ("pile: 3\n", "pile must be a mapping of PileParams fields"),
+    ("action_grid: {lengths: 0.1}\n", "'action_grid.lengths' must be a list"),
+    ("model: hexagon\n", "unknown foresight model 'hexagon'"),
+    ("push_cycle: {period: 1.0}\n", "push period of at least"),
+])
+def test_a_bad_scenario_file_is_one_line_naming_the_file_and_the_key(tmp_path, text, message):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as err:
+        load_scenario(path)
+    assert str(err.value).startswith(f"{path}: ") and "\n" not in str(err.value)
+
+
+def test_missing_files_and_folders_are_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_scenario(tmp_path / "nothing.yaml")
+    with pytest.raises(FileNotFoundError, match="is not a file"):
+        load_scenario(tmp_path)
+
+
+def test_a_good_file_loads_with_defaults_kept(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("seed: 3\ntarget: L\nnorm: .inf\npile: {count: 150, friction: 0.5}\n")
+    sc = load_scenario(path)
+    assert (sc.seed, sc.target, sc.pile.count, sc.pile.friction) == (3, "L", 150, 0.5)
+    assert np.isinf(sc.norm) and sc.pushes == ClosedLoopScenario().pushes
+
+
+def test_the_default_model_is_the_shipped_linear_one():
+    assert ClosedLoopScenario().model == "linear"
+
+
+def test_a_scenario_builds_its_pile_target_grid_and_model():
+    sc = ClosedLoopScenario(seed=3, target="ring", pushes=1)
+    sc.pile.count = 20
+    physics, state = sc.make_pile()
+    again = sc.make_pile()[1]
+    assert np.array_equal(state, again) and physics.params.count == 20
+    assert sc.make_lyapunov().target.name == "ring" and sc.make_actions().shape == (3240, 4)
+    assert sc.make_model(physics).name == "linear"
+    assert sc.replace(model="oracle").make_model(physics).physics is physics
