@@ -60,6 +60,7 @@ def build_closed_loop(
     the images, the push rectangle and the Lyapunov curve; ``recording`` keys every push's
     panels to its time for a recorded replay."""
     scenario.validate()
+    scenario.check_memory()
     physics, initial_state = scenario.make_pile()
     board = scenario.pile.board
     lyapunov = scenario.make_lyapunov()

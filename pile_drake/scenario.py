@@ -14,6 +14,7 @@ from .core.actions import ActionGridSpec
 from .core.config import SEED, Range, Validated, check_mapping
 from .core.lyapunov import LyapunovFunction
 from .core.pile import PileParams, PilePhysics
+from .core.resources import check_memory, closed_loop_memory
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS, TargetSet, make_target
 from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
@@ -66,7 +67,7 @@ class ClosedLoopScenario(Validated):
     RANGES = {
         "seed": SEED,
         "target_scale": Range(0.0, 10.0, lo_open=True),
-        "resolution": Range(4, 4096),
+        "resolution": Range(4, 65536),  # in practice the memory check (check_memory) bounds it
         "pushes": Range(0, MAX_PUSHES),
         "oracle_max_simulated": Range(1, 1_000_000),
     }
@@ -102,6 +103,15 @@ class ClosedLoopScenario(Validated):
 
     def replace(self, **changes) -> "ClosedLoopScenario":
         return dataclasses.replace(self, **changes)
+
+    def check_memory(self, available: int | None = None) -> None:
+        """Raise ValueError, with the estimate, if a run of this scenario cannot fit in the
+        memory the system has (:mod:`pile_drake.core.resources`)."""
+        g = self.action_grid
+        actions = g.positions * g.positions * g.headings * len(g.lengths)
+        parts = closed_loop_memory(self.resolution, actions, self.model, self.oracle_proposal)
+        check_memory(parts, f"a {self.resolution}x{self.resolution} {self.model} run over {actions} actions",
+                     "choose a smaller resolution or action grid", available)
 
     # -- what a run is made of: one place, for the diagram and the Drake-free loop ------
     def make_pile(self) -> tuple[PilePhysics, np.ndarray]:

@@ -94,3 +94,13 @@ def test_bad_arguments(problem):
         lstsq.fit(X, Y, "ridge")
     with pytest.raises(ValueError, match="one shape"):
         lstsq.fit(X, Y[:, :5], "ols")
+
+
+def test_a_fit_stopped_at_its_cap_says_so(caplog):
+    rng = np.random.default_rng(3)
+    X = rng.uniform(0, 1, (6, 16))  # fewer pairs than unknowns per row
+    Y = X @ rng.uniform(0, 0.2, (16, 16))
+    with caplog.at_level("WARNING"):
+        _, info = lstsq.fit_projected_gradient(X, Y, "rowsum", max_iter=20, tol=1e-12)
+    assert not info["converged"] and info["iterations"] == 20
+    assert "underdetermined" in caplog.text and "stopped at the iteration cap (20)" in caplog.text

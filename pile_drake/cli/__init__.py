@@ -1,26 +1,44 @@
 """The ``pile-drake`` command: ``parser`` declares every subcommand and its flags, the
-``*_commands`` modules run them. Heavy imports (Drake, torch) happen inside the commands,
-so ``pile-drake --help`` is instant."""
+``*_commands`` modules run them, ``checks`` holds what they check first. Heavy imports
+(Drake, torch) happen inside the commands, so ``pile-drake --help`` is instant."""
 
 from __future__ import annotations
 
+import signal
 import sys
 
+from .checks import Interrupted
 from .loop_commands import parse_seeds
 from .parser import build_parser
 
 __all__ = ["main", "build_parser", "parse_seeds"]
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code:
-    0, or 2 with a one-line error for bad input."""
+    0; 2 with a one-line error for bad input; 130 with one line saying what was kept when
+    interrupted (Ctrl-C, or SIGTERM, which is handled the same way)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        previous = signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        previous = None
+    try:
         return args.func(args)
+    except Interrupted as stop:
+        print(f"pile-drake: interrupted: {stop}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("pile-drake: interrupted before anything was finished; nothing was written", file=sys.stderr)
+        return 130
     except (ValueError, FileNotFoundError) as err:
         print(f"pile-drake: error: {err}", file=sys.stderr)
         return 2
-
-
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)

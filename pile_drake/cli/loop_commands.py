@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..core.files import atomic_write_json
+from .checks import Interrupted, check_model_path, check_outputs, reject
 
 
 def write_result_json(path, data) -> None:
@@ -38,6 +39,11 @@ def scenario_from_args(args):
             owner = getattr(owner, parent)
         setattr(owner, name, norm_from_cli(value) if flag == "norm" else value)
     scenario.validate()
+    check_model_path([scenario.model], args.model_path)
+    if scenario.model != "oracle":
+        reject(args, ("oracle_subset", "oracle_proposal"), f"to model {scenario.model!r} (only to the oracle)")
+    if not (args.meshcat or args.record or args.interactive):
+        reject(args, ("keep_open",), "without --meshcat, --record or --interactive")
     return scenario
 
 
@@ -66,9 +72,12 @@ def cmd_run(args) -> int:
     from ..visualization.figures import save_descent_plot, save_image_sequence
 
     scenario = scenario_from_args(args)
+    check_outputs(args, files=("json", "images", "plot", "record"))
+    scenario.make_target()  # an unknown target or a bad mask image stops here, before Drake starts
     meshcat = start_meshcat() if (args.meshcat or args.record or args.interactive) else None
     run = run_closed_loop(scenario, progress=not args.no_progress, record_images=bool(args.images),
                           meshcat=meshcat, record_html=args.record, interactive=args.interactive)
+    written = [path for path in (args.json, args.images, args.plot, args.record) if path]
     if args.json:
         write_result_json(args.json, run.result)
     if args.images:
@@ -80,6 +89,9 @@ def cmd_run(args) -> int:
     print(summary_line(run.result))
     if args.record:
         print(f"wrote {args.record}")
+    if run.result.get("partial"):
+        raise Interrupted(f"after {len(run.result['steps'])} of {scenario.pushes} pushes"
+                          + (f"; wrote them, marked partial, to {', '.join(map(str, written))}" if written else ""))
     if meshcat is not None and args.keep_open:
         keep_open(meshcat)
     return 0
@@ -96,6 +108,8 @@ def cmd_demo(args) -> int:
     scenario = ClosedLoopScenario(seed=args.seed, pushes=args.pushes, model=args.model, target=args.target)
     scenario.pile.count = args.carrots
     scenario.validate()
+    check_outputs(args, folders=("out",))
+    scenario.make_target()
     out = Path(args.out)
     print(f"pile-drake demo: {scenario.pile.count} carrots, target {scenario.target}, model {scenario.model}, "
           f"{scenario.pushes} pushes; writing {out}/")
@@ -110,17 +124,27 @@ def cmd_demo(args) -> int:
     print(summary_line(run.result))
     print(f"wrote {out / 'demo.html'} (open it in any browser, offline), {out / 'descent.png'}, "
           f"{out / 'sequence.png'}, {out / 'run.json'}")
+    if run.result.get("partial"):
+        raise Interrupted(f"after {len(run.result['steps'])} of {scenario.pushes} pushes; wrote them, marked partial, "
+                          f"to {out}/")
     if args.keep_open:
         keep_open(meshcat)
     return 0
 
 
 def parse_seeds(text: str) -> list[int]:
-    """Seeds from "0-9", "0,3,5" or "0-2,7"."""
+    """Seeds from "0-9", "0,3,5" or "0-2,7"; ValueError naming ``--seeds`` otherwise."""
     out = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi or lo) + 1))
+    try:
+        for part in text.split(","):
+            lo, _, hi = part.strip().partition("-")
+            out.extend(range(int(lo), int(hi or lo) + 1))
+    except ValueError:
+        raise ValueError(f"--seeds: cannot read {text!r}; write seeds as 0-9, 0,3,5 or 0-2,7") from None
+    if not out:
+        raise ValueError(f"--seeds: {text!r} names no seed (a range is low-high, low <= high)")
+    if len(out) > 100_000:
+        raise ValueError(f"--seeds: {len(out)} seeds is more than a sweep may run (100,000)")
     return out
 
 
@@ -137,17 +161,32 @@ def cmd_sweep(args) -> int:
     from ..loops.results import group_runs, summarize_runs
     from ..scenario import ClosedLoopScenario
 
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
+    targets = [t.strip() for t in args.targets.split(",") if t.strip()]
+    if not models or not targets:
+        raise ValueError(f"--{'models' if not models else 'targets'} names none")
+    check_model_path(models, args.model_path)
+    check_outputs(args, files=("json",))
     jobs = []
-    for model in args.models.split(","):
-        for target in args.targets.split(","):
+    for model in models:
+        for target in targets:
             for seed in parse_seeds(args.seeds):
-                sc = ClosedLoopScenario(model=model.strip(), target=target.strip(), seed=seed, pushes=args.pushes,
+                sc = ClosedLoopScenario(model=model, target=target, seed=seed, pushes=args.pushes,
                                         resolution=args.resolution, model_path=args.model_path or "")
                 sc.pile.count = args.carrots
                 sc.validate()
                 jobs.append(sc.to_dict())
-    results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor_from_args(args), "sweep",
-                                               not args.no_progress)]
+        sc.check_memory()
+        sc.make_model(sc.make_pile()[0])  # a missing or mismatched model file stops here, not in a worker
+    for target in targets:
+        sc.replace(target=target).make_target()
+    results = []
+    try:
+        for _, r in map_with_progress(run_scenario_job, jobs, executor_from_args(args), "sweep", not args.no_progress):
+            results.append(r)
+    except KeyboardInterrupt:
+        pass
+    partial = len(results) < len(jobs)
     results.sort(key=lambda r: (r["model"], r["target"], r["seed"]))
     print(f"{'model':>9} {'target':>8} {'runs':>4} {'final/initial V_true':>22} {'<= 20%':>7} {'control (ms)':>13}")
     summary = []
@@ -157,7 +196,10 @@ def cmd_sweep(args) -> int:
               f"{s['converged']:>4}/{s['runs']} {1e3 * s['median_control_seconds']:>12.2f}")
         summary.append({"model": model, "target": target, **s})
     if args.json:
-        write_result_json(args.json, {"summary": summary, "runs": results})
+        write_result_json(args.json, {"summary": summary, "runs": results, **({"partial": True} if partial else {})})
+    if partial:
+        raise Interrupted(f"after {len(results)} of {len(jobs)} runs"
+                          + (f"; wrote them, marked partial, to {args.json}" if args.json else ""))
     return 0
 
 
@@ -167,13 +209,20 @@ def cmd_report(args) -> int:
     from ..report.training import parse_train
 
     if args.render:
+        reject(args, ("quick", "train", "work", "workers"), "with --render (it reruns nothing)")
+        check_outputs(args, folders=("out",))
         print(f"wrote {render_report(args.render, args.out)}")
         return 0
     cfg = ReportConfig.quick() if args.quick else ReportConfig.full()
     train = parse_train(args.train)
-    command = ("pile-drake report" + (" --quick" if args.quick else "") + f" --workers {args.workers}"
+    workers = args.workers or 2
+    args.out, args.work = args.out or "docs", args.work or "report_work"
+    check_outputs(args, folders=("out", "work"))
+    command = ("pile-drake report" + (" --quick" if args.quick else "") + f" --workers {workers}"
                + (f" --train {','.join(train)}" if train else ""))
-    path = build_report(cfg, args.out or "docs", args.work, workers=args.workers, progress=not args.no_progress,
+    path = build_report(cfg, args.out, args.work, workers=workers, progress=not args.no_progress,
                         command=command, train=train)
+    if path.suffix == ".json":  # interrupted: the sections that finished, marked partial
+        raise Interrupted(f"wrote the finished sections, marked partial, to {path}; results.md was not changed")
     print(f"wrote {path}")
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..core.resources import check_memory, least_squares_memory
+from .checks import Interrupted, check_outputs, reject
 from .loop_commands import executor_from_args, write_result_json
 
 
@@ -16,32 +18,80 @@ def cmd_collect(args) -> int:
                            chunk=args.chunk)
     if args.carrots:
         lo, _, hi = args.carrots.partition("-")
-        config.carrots_min, config.carrots_max = int(lo), int(hi or lo)
+        try:
+            config.carrots_min, config.carrots_max = int(lo), int(hi or lo)
+        except ValueError:
+            raise ValueError(f"--carrots: cannot read {args.carrots!r}; write a piece count range such as 30-200")
         config.validate()
-    path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
-                   executor=executor_from_args(args))
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out: {args.out!r} is a file, not a dataset (a zarr store is a folder)")
+    check_outputs(args, folders=("out",))
+    check_memory(collection_memory(config, args.workers), f"collecting {config.resolution}x{config.resolution} "
+                 f"pairs with {args.workers} workers", "choose a smaller --resolution or fewer --workers")
+    try:
+        path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
+                       executor=executor_from_args(args))
+    except KeyboardInterrupt:
+        written = _written_chunks(args.out)
+        raise Interrupted(f"{written} of {config.chunks} chunks of {args.out} are written and kept; rerun the same "
+                          "command to collect the rest") from None
     data = PushDataset(path)
     print(f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
           f"{'' if data.complete else ' (incomplete)'}")
     return 0
 
 
+def _written_chunks(path) -> int:
+    """How many chunks of the store at ``path`` are flagged written (0 if unreadable)."""
+    try:
+        import zarr
+
+        return int(zarr.open_group(str(path), mode="r")["chunk_done"][:].sum())
+    except Exception:
+        return 0
+
+
+def collection_memory(config, workers: int) -> dict:
+    from ..core.resources import BASELINE, raster_bytes
+
+    n = config.resolution
+    return {"interpreter and libraries": BASELINE * (1 + workers),
+            "workers' rasterisers": workers * raster_bytes(n),
+            "chunks in flight": 2 * workers * config.chunk * 2 * n * n * 4}
+
+
 def cmd_fit(args) -> int:
     from ..core.dataset import PushDataset
     from ..foresight.fit_linear import fit_switched_linear
 
+    if args.support == "local" and args.method != "nnls":
+        raise ValueError(f"--support local is implemented for --method nnls only, not {args.method}")
+    check_outputs(args, files=("out",))
     data = PushDataset(args.data)
+    test = PushDataset(args.test) if args.test else None
+    if test is not None and test.resolution != data.resolution:
+        raise ValueError(f"--test is {test.resolution}x{test.resolution}, --data {data.resolution}x{data.resolution}")
+    n = data.resolution
+    per_bin = -(-len(data) // len(data.config.action_grid.lengths))
+    check_memory(least_squares_memory(per_bin, n, args.method), f"an {args.method} fit at {n}x{n}",
+                 "fit at a lower resolution")
     arrays = data.arrays()
+    test_arrays = test.arrays() if test is not None else None
     support = args.support or ("local" if args.method == "nnls" else "full")
     print(f"fitting {args.method} ({support} support) switched-linear model on {len(arrays['action'])} pairs of {args.data}")
-    model = fit_switched_linear(arrays, data.config.action_grid.lengths, args.method, data.config.pile.board,
-                                workers=args.workers, progress=not args.no_progress,
-                                training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})",
-                                support=support, executor=executor_from_args(args), bar_width=data.config.pile.bar_width)
-    if args.test:
-        from ..foresight.evaluation import prediction_errors, summarize
+    try:
+        model = fit_switched_linear(
+            arrays, data.config.action_grid.lengths, args.method, data.config.pile.board, workers=args.workers,
+            progress=not args.no_progress,
+            training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})",
+            support=support, executor=executor_from_args(args), bar_width=data.config.pile.bar_width)
+        if test_arrays is not None:
+            from ..foresight.evaluation import prediction_errors, summarize
 
-        model.metadata["test"] = {"set": Path(args.test).name, **summarize(prediction_errors(model, PushDataset(args.test).arrays()))}
+            model.metadata["test"] = {"set": Path(args.test).name, **summarize(prediction_errors(model, test_arrays))}
+    except KeyboardInterrupt:
+        raise Interrupted(f"before the fit finished; nothing was written to {args.out} (a model with bins missing "
+                          "would predict wrongly): rerun the same command") from None
     npz, sidecar = model.save(args.out)
     print(f"wrote {npz} and {sidecar} ({model.metadata['fit_seconds']:.1f} s of fitting)")
     return 0
@@ -60,10 +110,14 @@ def cmd_evaluate(args) -> int:
     from ..foresight.evaluation import lstsq_comparison, prediction_errors, summarize
 
     if args.what == "prediction":
+        reject(args, ("data", "length", "train", "test_pairs", "seed", "plot"), "to evaluate prediction (lstsq only)")
+        if not args.test:
+            raise ValueError("evaluate prediction needs --test (a random-action dataset)")
+        check_outputs(args, files=("json",))
         test = PushDataset(args.test)
         arrays = test.arrays()
-        models = _load_models([m.strip() for m in args.models.split(",") if m.strip()], test.resolution,
-                              test.config.pile.board)
+        models = _load_models([m.strip() for m in (args.models or "identity,linear").split(",") if m.strip()],
+                              test.resolution, test.config.pile.board)
         result = {"n": int(len(arrays["action"])), "test": str(args.test), "models": {}}
         for name, model in models.items():
             result["models"][name] = {k: v for k, v in summarize(prediction_errors(model, arrays)).items() if k != "n"}
@@ -71,14 +125,24 @@ def cmd_evaluate(args) -> int:
         for name, r in result["models"].items():
             print(f"{name:>10} {r['mean_frobenius']:>13.4f} {r['std_frobenius']:>8.4f}")
     else:
+        from ..core.lstsq import METHODS
         from ..visualization.figures import save_lstsq_chart
 
+        reject(args, ("models", "test"), "to evaluate lstsq (prediction only)")
+        if not args.data:
+            raise ValueError("evaluate lstsq needs --data (a push-frame dataset)")
+        check_outputs(args, files=("json", "plot"))
+        train, test_pairs, seed = args.train or 800, args.test_pairs or 200, args.seed or 0
         data = PushDataset(args.data)
         lengths = data.config.action_grid.lengths
         length = lengths[len(lengths) // 2] if args.length is None else args.length
-        result = lstsq_comparison(data.arrays(), length, data.config.pile.board, args.train, args.test_pairs,
-                                  seed=args.seed, workers=args.workers, progress=not args.no_progress)
-        print(f"least squares, push length {length} m, {args.train}/{args.test_pairs} split")
+        n = data.resolution
+        for method in METHODS:
+            check_memory(least_squares_memory(train, n, method), f"the {method} fit at {n}x{n}",
+                         "compare at a lower resolution")
+        result = lstsq_comparison(data.arrays(), length, data.config.pile.board, train, test_pairs,
+                                  seed=seed, workers=args.workers, progress=not args.no_progress)
+        print(f"least squares, push length {length} m, {train}/{test_pairs} split")
         print(f"{'method':>9} {'test mean':>10} {'test std':>9} {'train rms':>10} {'KKT res.':>9} {'fit (s)':>8}")
         for name, r in result["results"].items():
             print(f"{name:>9} {r['mean_frobenius']:>10.4f} {r['std_frobenius']:>9.4f} {r.get('train_frobenius', float('nan')):>10.4f} "
@@ -97,8 +161,12 @@ def cmd_inspect(args) -> int:
     from ..foresight.switched_linear import SwitchedLinearModel
     from ..visualization.figures import save_kernel_figure
 
+    check_outputs(args, folders=("out",))
     model = SwitchedLinearModel.load(args.model_path or shipped_model_path("linear"))
     out = Path(args.out)
+    if args.bin is not None and args.bin >= len(model.lengths):
+        raise ValueError(f"--bin {args.bin}: the model has {len(model.lengths)} push-length bins (0 to "
+                         f"{len(model.lengths) - 1})")
     bins = range(len(model.lengths)) if args.bin is None else [args.bin]
     for b in bins:
         path = out / f"kernels_l{model.lengths[b]:.2f}.png"
@@ -112,7 +180,11 @@ def cmd_train(args) -> int:
     from ..foresight.dvf_training import train_dvf
     from ..visualization.figures import save_training_curves
 
+    check_outputs(args, files=("out",))
     data = PushDataset(args.data)
+    if data.resolution % 8:
+        raise ValueError(f"--data is {data.resolution}x{data.resolution}; the DVF networks need a resolution "
+                         "divisible by 8")
     arrays = data.arrays()
     if args.max_samples:
         arrays = {k: v[: args.max_samples] for k, v in arrays.items()}
@@ -120,9 +192,12 @@ def cmd_train(args) -> int:
         import torch
 
         torch.set_num_threads(args.threads)
-    meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
-                     epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step, batch_size=args.batch_size,
-                     seed=args.seed, progress=not args.no_progress, half=args.half)
+    try:
+        meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
+                         epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step,
+                         batch_size=args.batch_size, seed=args.seed, progress=not args.no_progress, half=args.half)
+    except KeyboardInterrupt:
+        raise Interrupted(f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume") from None
     curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
     histories = meta.get("histories") or [meta["history"]]
     save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")

@@ -18,8 +18,34 @@ Lyapunov-greedy closed loop with any foresight model, collect data, fit and trai
 evaluate them, and regenerate the reproduction report."""
 
 
+def bounded_int(lo: int, hi: int):
+    """An argparse type: an integer in [lo, hi], else argparse's one-line error (exit 2)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} is not in [{lo}, {hi}]")
+        return value
+    return parse
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{value} is not a positive finite number")
+    return value
+
+
+WORKERS = bounded_int(1, 512)
+
+
 def _add_executor_args(parser, what: str) -> None:
-    parser.add_argument("--workers", type=int, default=1, help="local worker processes")
+    parser.add_argument("--workers", type=WORKERS, default=1, help="local worker processes")
     parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
 
 
@@ -85,15 +111,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="prediction error of models, or the least-squares comparison")
     ev.add_argument("what", choices=["prediction", "lstsq"])
-    ev.add_argument("--models", default="identity,linear",
-                    help=f"comma-separated model names (prediction): any of {', '.join(m for m in MODEL_NAMES if m != 'oracle')}")
+    ev.add_argument("--models", help="comma-separated model names (prediction; default identity,linear): any of "
+                                      f"{', '.join(m for m in MODEL_NAMES if m != 'oracle')}")
     ev.add_argument("--test", help="random-action zarr store (prediction)")
     ev.add_argument("--data", help="push-frame zarr store (lstsq)")
     ev.add_argument("--length", type=float, help="push length whose pairs are compared (lstsq; default the middle bin)")
-    ev.add_argument("--train", type=int, default=800)
-    ev.add_argument("--test-pairs", type=int, default=200)
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--train", type=bounded_int(1, 10**7), help="training pairs (lstsq; default 800)")
+    ev.add_argument("--test-pairs", type=bounded_int(1, 10**7), help="test pairs (lstsq; default 200)")
+    ev.add_argument("--seed", type=bounded_int(0, 2**63 - 1), help="seed of the train/test split (lstsq; default 0)")
+    ev.add_argument("--workers", type=WORKERS, default=1)
     ev.add_argument("--plot", help="bar chart PNG (lstsq)")
     ev.add_argument("--json")
     ev.add_argument("--no-progress", action="store_true")
@@ -102,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     ins = sub.add_parser("inspect", help="figures of a model's internals")
     ins.add_argument("what", choices=["kernels"])
     ins.add_argument("--model-path", help="switched-linear .npz (default: the shipped model)")
-    ins.add_argument("--bin", type=int, help="push-length bin (default: all)")
+    ins.add_argument("--bin", type=bounded_int(0, 99), help="push-length bin (default: all)")
     ins.add_argument("--out", default="kernels", help="output folder")
     ins.set_defaults(func=cmd_inspect)
 
@@ -110,14 +136,16 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("kind", choices=DVF_MODELS)
     tr.add_argument("--data", required=True, help="random-action store (dvf-original) or push-frame store (dvf-affine)")
     tr.add_argument("--out", required=True, help="model path (no suffix); checkpoints go to <out>.ckpt/")
-    tr.add_argument("--epochs", type=int, default=500, help="epochs per round (the paper: 500)")
-    tr.add_argument("--restarts", type=int, default=2, help="rounds, each restarting the StepLR schedule (the paper: 2)")
-    tr.add_argument("--lr", type=float, default=0.01)
-    tr.add_argument("--step", type=int, default=100, help="StepLR: multiply the rate by 0.1 every this many epochs")
-    tr.add_argument("--batch-size", type=int, default=64)
-    tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--max-samples", type=int, help="use only the first N pairs")
-    tr.add_argument("--threads", type=int, help="torch CPU threads")
+    tr.add_argument("--epochs", type=bounded_int(1, 100_000), default=500, help="epochs per round (the paper: 500)")
+    tr.add_argument("--restarts", type=bounded_int(1, 100), default=2,
+                    help="rounds, each restarting the StepLR schedule (the paper: 2)")
+    tr.add_argument("--lr", type=positive_float, default=0.01)
+    tr.add_argument("--step", type=bounded_int(1, 100_000), default=100,
+                    help="StepLR: multiply the rate by 0.1 every this many epochs")
+    tr.add_argument("--batch-size", type=bounded_int(1, 65536), default=64)
+    tr.add_argument("--seed", type=bounded_int(0, 2**63 - 1), default=0)
+    tr.add_argument("--max-samples", type=bounded_int(2, 10**8), help="use only the first N pairs")
+    tr.add_argument("--threads", type=bounded_int(1, 1024), help="torch CPU threads")
     tr.add_argument("--half", action="store_true", help="store the final weights as float16 (half the size)")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(func=cmd_train)
@@ -150,8 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="regenerate docs/results.md: the paper's tables and figures, and more")
     rep.add_argument("--quick", action="store_true", help="the reduced run (under 30 minutes on 2 cores)")
     rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
-    rep.add_argument("--work", default="report_work", help="datasets and refitted models (default report_work)")
-    rep.add_argument("--workers", type=int, default=2, help="local worker processes")
+    rep.add_argument("--work", help="datasets and refitted models (default report_work)")
+    rep.add_argument("--workers", type=WORKERS, help="local worker processes (default 2)")
     rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
                                      "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
                                      "(DVF: hours on 2 cores in the full run)")

@@ -69,3 +69,36 @@ def shipped_models_dir() -> Path:
     if not isinstance(root, Path):  # pragma: no cover - only a zipped install has no folder
         raise FileNotFoundError(f"the shipped models are not a folder on disk ({root!r}): install pile-drake unzipped")
     return root
+
+
+def check_output(path, what: str, folder: bool = False) -> Path:
+    """Check, before any work, that ``path`` can be written: a file path that is not a
+    folder (or, with ``folder``, a path that is not a file), inside a folder that exists
+    or can be made, writable (tested by creating and removing a file there: permissions
+    alone do not say so for root or a read-only mount). Raises ValueError naming ``what``
+    (e.g. ``--json``); writes nothing that stays."""
+    import tempfile
+
+    path = Path(path)
+    if folder:
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"{what}: {str(path)!r} is a file, not a folder")
+    elif path.is_dir():
+        raise ValueError(f"{what}: {str(path)!r} is a folder; give a file name")
+    existing = path if folder and path.is_dir() else path.parent
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ValueError(f"{what}: cannot create {str(path)!r}: {str(existing)!r} is a file")
+    try:
+        with tempfile.NamedTemporaryFile(dir=existing, prefix=".pile_drake_probe_"):
+            pass
+    except OSError as err:
+        raise ValueError(f"{what}: cannot write in {str(existing)!r} ({err.strerror or err})") from None
+    if not folder and path.exists():
+        try:
+            with open(path, "ab"):
+                pass
+        except OSError as err:
+            raise ValueError(f"{what}: cannot write {str(path)!r} ({err.strerror or err})") from None
+    return path

@@ -21,6 +21,8 @@ is zero exactly at a solution; :func:`kkt_residual` computes it for every family
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 from scipy.optimize import nnls as scipy_nnls
 from tqdm import tqdm
@@ -28,6 +30,7 @@ from tqdm import tqdm
 from .executor import map_unordered
 
 METHODS = ("ols", "nnls", "rowsum", "colsum")
+log = logging.getLogger(__name__)
 
 
 def project_simplex_rows(V: np.ndarray) -> np.ndarray:
@@ -141,6 +144,10 @@ def fit_projected_gradient(
     project = PROJECTIONS[method]
     Q, B = gram(X, Y)
     P = Q.shape[0]
+    if len(X) < P:
+        log.warning("%s: %d pairs for %d unknowns per row: the fit is underdetermined, so FISTA converges slowly "
+                    "and may stop at its cap of %d iterations (more pairs, or a lower resolution, help)",
+                    method, len(X), P, max_iter)
     L = float(np.linalg.eigvalsh(Q)[-1]) or 1.0
     scale = max(np.abs(B).max(), 1e-12)
     A = project(np.zeros((P, P)) if A0 is None else np.asarray(A0, dtype=float))
@@ -166,7 +173,10 @@ def fit_projected_gradient(
         Z = A_new + ((t - 1.0) / t_new) * (A_new - A)
         A, t = A_new, t_new
     bar.close()
-    return A, {"iterations": it, "kkt_residual": residual, "lipschitz": L}
+    if not residual < tol:
+        log.warning("%s: stopped at the iteration cap (%d) with a KKT residual of %.1e, above the tolerance %.0e: "
+                    "the fit has not converged", method, max_iter, residual, tol)
+    return A, {"iterations": it, "kkt_residual": residual, "lipschitz": L, "converged": bool(residual < tol)}
 
 
 def fit(X, Y, method: str, workers: int = 1, progress: bool = False, **kwargs) -> np.ndarray:

@@ -19,8 +19,10 @@ from .results import metrics_record, run_result, step_record
 
 def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     """Run ``scenario`` and return the same JSON-ready result as
-    :func:`~pile_drake.loops.diagram_loop.run_closed_loop` (``wall_seconds`` included)."""
+    :func:`~pile_drake.loops.diagram_loop.run_closed_loop` (``wall_seconds`` included;
+    interrupted, the pushes that finished, with ``"partial": True``)."""
     scenario.validate()
+    scenario.check_memory()
     physics, state = scenario.make_pile()
     lyapunov = scenario.make_lyapunov()
     actions = scenario.make_actions()
@@ -37,15 +39,23 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     started = time.perf_counter()
     initial = metrics(state)
     steps = []
-    for k in range(scenario.pushes):
-        image = raster.render(physics.layout.carrot_poses(state))
-        t = time.perf_counter()
-        choice = greedy_action(model, image, actions, lyapunov, state)
-        seconds = time.perf_counter() - t
-        state = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
-        steps.append(step_record(k, choice.action, metrics(state), choice.predicted_value, seconds))
-    return run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
-                      physics.off_board_count(state), time.perf_counter() - started)
+    interrupted = False
+    try:
+        for k in range(scenario.pushes):
+            image = raster.render(physics.layout.carrot_poses(state))
+            t = time.perf_counter()
+            choice = greedy_action(model, image, actions, lyapunov, state)
+            seconds = time.perf_counter() - t
+            after = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
+            steps.append(step_record(k, choice.action, metrics(after), choice.predicted_value, seconds))
+            state = after
+    except KeyboardInterrupt:
+        interrupted = True
+    result = run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
+                        physics.off_board_count(state), time.perf_counter() - started)
+    if interrupted:
+        result["partial"] = True
+    return result
 
 
 def run_scenario_job(job: dict) -> dict:

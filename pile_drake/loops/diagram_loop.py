@@ -44,7 +44,8 @@ def run_closed_loop(
     Step ``k`` (0-based) reports the action chosen from the image after push ``k - 1``,
     its ``predicted_V`` and ``control_seconds``, and ``V``, ``V_true``, ``coverage``
     measured once that push has settled. ``on_push(k, loop, context)`` is called after
-    each push.
+    each push. Interrupted (KeyboardInterrupt, which ``pile-drake`` also raises on
+    SIGTERM), it returns the pushes that finished, with ``result["partial"] = True``.
 
     With ``meshcat`` the scene, the image panels and the Lyapunov curve are drawn live;
     ``record_html`` also records the run and writes a self-contained replay page there;
@@ -70,34 +71,43 @@ def run_closed_loop(
     images = [image.copy()] if record_images else []
     steps = []
     started = time.perf_counter()
+    interrupted = False
     with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar:
-        for k in range(scenario.pushes):
-            simulator.AdvanceTo(k * period + decided)
-            if explorer is not None and explorer.wait(context) == "stop":
-                break
-            out = loop.diagram
-            action = out.GetOutputPort("action").Eval(context).copy()
-            predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
-            seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
-                loop.controller.GetMyContextFromRoot(context))[0])
-            simulator.AdvanceTo((k + 1) * period)
-            metrics, image = _metrics(loop, context)
-            if record_images:
-                images.append(image.copy())
-            steps.append({**step_record(k, action, metrics, predicted, seconds),
-                          **_arm_and_camera_figures(loop, context, image)})
-            if on_push is not None:
-                on_push(k, loop, context)
-            bar.update(1)
-            bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
+        try:
+            for k in range(scenario.pushes):
+                simulator.AdvanceTo(k * period + decided)
+                if explorer is not None and explorer.wait(context) == "stop":
+                    break
+                out = loop.diagram
+                action = out.GetOutputPort("action").Eval(context).copy()
+                predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
+                seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
+                    loop.controller.GetMyContextFromRoot(context))[0])
+                simulator.AdvanceTo((k + 1) * period)
+                metrics, image = _metrics(loop, context)
+                step = {**step_record(k, action, metrics, predicted, seconds),
+                        **_arm_and_camera_figures(loop, context, image)}
+                # a push counts once it has settled and been measured, never half of one
+                if record_images:
+                    images.append(image.copy())
+                steps.append(step)
+                if on_push is not None:
+                    on_push(k, loop, context)
+                bar.update(1)
+                bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
+        except KeyboardInterrupt:
+            interrupted = True
     wall = time.perf_counter() - started
     if record_html:
         meshcat.StopRecording()
         meshcat.PublishRecording()
         atomic_write_text(record_html, meshcat.StaticHtml())
+    # interrupted mid-push, the Context is past the last measured push: count what that one left
     state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
     result = run_result(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions, initial, steps,
                         loop.physics.off_board_count(state), wall)
+    if interrupted:
+        result["partial"] = True
     if scenario.arm or scenario.camera != "raster":
         result["arm"] = scenario.arm
         result["camera"] = scenario.camera

@@ -31,7 +31,11 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     """Run the report's experiments with ``cfg`` (datasets in ``work_dir``) and write
     ``out_dir/results.md`` and ``out_dir/results/*.png``; returns the markdown's path.
     ``train`` names models (of :data:`training.TRAINABLE`) to fit on this run's data and
-    evaluate instead of the shipped ones."""
+    evaluate instead of the shipped ones.
+
+    Interrupted (Ctrl-C, SIGTERM), it writes the sections that finished, marked
+    ``"partial": true``, to ``results/results.partial.json`` and returns that path; the
+    last complete ``results.md`` and ``results.json`` stay as they were."""
     from ..core.executor import make_executor
 
     out_dir, work_dir = Path(out_dir), Path(work_dir)
@@ -41,33 +45,52 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     executor = make_executor(workers)
     timer = _Timer()
     started = time.perf_counter()
+    done = {}
 
-    data = timer.run("datasets", sections.collect_data, cfg, work_dir, executor, progress)
-    lstsq = timer.run("least squares", sections.lstsq_section, cfg, data["push-frame"], fig_dir, workers, progress)
-    refit = timer.run("refit", sections.refit_models, data["push-frame"], work_dir, workers, progress, executor)
-    trained = {"dir": None, "trained": {}}
-    if train:
-        trained = timer.run("training", training.train_models, train, cfg, data, refit, work_dir, executor, progress)
-    with training.using_models(trained["dir"]):
-        prediction = timer.run("prediction table", sections.prediction_section, data["random"], refit, fig_dir,
-                               "linear" not in train)
-        kernels = timer.run("kernels", sections.kernel_section, fig_dir)
-        loops = timer.run("closed loops", sections.loop_section, cfg, fig_dir, executor, progress)
-        targets = timer.run("targets", sections.target_section, cfg, work_dir, fig_dir, executor, progress)
-        compute = timer.run("compute", sections.compute_section, cfg)
-        arm = timer.run("arm", sections.arm_section, cfg, progress)
-        general = timer.run("generalisation", sections.generalisation_section, cfg, executor, progress)
-        ranking = timer.run("ranking", sections.ranking_section, cfg, fig_dir)
-    total = time.perf_counter() - started
+    def head():
+        return {"config": {k: v for k, v in cfg.__dict__.items()}, "seconds": timer.seconds,
+                "total_seconds": time.perf_counter() - started,
+                "run": {"command": command, "workers": workers, "generated": _now()}}
 
-    results = {"config": {k: v for k, v in cfg.__dict__.items()}, "seconds": timer.seconds, "total_seconds": total,
-               "datasets": {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in data.items()},
-               "training": trained, "lstsq": lstsq, "prediction": prediction, "kernels": kernels,
-               "loops": {str(k): v["summary"] for k, v in loops.items()}, "targets": targets, "compute": compute,
-               "arm": arm, "generalisation": general, "ranking": ranking,
-               "run": {"command": command, "workers": workers, "generated": _now()}}
+    try:
+        results = _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, timer, done)
+    except KeyboardInterrupt:
+        path = fig_dir / "results.partial.json"
+        atomic_write_json(path, {**head(), **done, "partial": True}, indent=1, default=str)
+        return path
+    results = {**head(), **results}
     atomic_write_json(fig_dir / "results.json", results, indent=1, default=str)
     return _write_markdown(out_dir, markdown(cfg, results))
+
+
+def _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, timer, done: dict) -> dict:
+    """Every section in order; each one's JSON-ready numbers go into ``done`` as soon as it
+    finishes (what an interrupted run keeps)."""
+    def keep(key, value, shown=None):
+        done[key] = value if shown is None else shown
+        return value
+
+    data = timer.run("datasets", sections.collect_data, cfg, work_dir, executor, progress)
+    keep("datasets", None, {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in data.items()})
+    keep("lstsq", timer.run("least squares", sections.lstsq_section, cfg, data["push-frame"], fig_dir, workers,
+                            progress))
+    refit = timer.run("refit", sections.refit_models, data["push-frame"], work_dir, workers, progress, executor)
+    trained = keep("training", {"dir": None, "trained": {}})
+    if train:
+        trained = keep("training", timer.run("training", training.train_models, train, cfg, data, refit, work_dir,
+                                             executor, progress))
+    with training.using_models(trained["dir"]):
+        keep("prediction", timer.run("prediction table", sections.prediction_section, data["random"], refit,
+                                     fig_dir, "linear" not in train))
+        keep("kernels", timer.run("kernels", sections.kernel_section, fig_dir))
+        loops = timer.run("closed loops", sections.loop_section, cfg, fig_dir, executor, progress)
+        keep("loops", None, {str(k): v["summary"] for k, v in loops.items()})
+        keep("targets", timer.run("targets", sections.target_section, cfg, work_dir, fig_dir, executor, progress))
+        keep("compute", timer.run("compute", sections.compute_section, cfg))
+        keep("arm", timer.run("arm", sections.arm_section, cfg, progress))
+        keep("generalisation", timer.run("generalisation", sections.generalisation_section, cfg, executor, progress))
+        keep("ranking", timer.run("ranking", sections.ranking_section, cfg, fig_dir))
+    return dict(done)
 
 
 def render_report(results_json, out_dir=None) -> Path:

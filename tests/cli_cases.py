@@ -1,0 +1,148 @@
+"""Bad input and faults given to ``pile-drake``, each with the exit code and the message it
+must give (one line, before any work, nothing written). Shared by tests/test_cli_errors.py
+(in process) and benchmarks/bad_input_table.py (real processes, printed as a table).
+
+``{x}`` in a command stands for a file that :func:`make_files` prepares in a folder.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+# (what is wrong, command, exit code, a regular expression the message must match)
+CASES = [
+    # closed loop: values
+    ("unknown target", "run --target hexagon --pushes 1", 2, "unknown target 'hexagon'"),
+    ("no carrots", "run --carrots 0 --pushes 1", 2, r"PileParams.count must be in \[1, 2000\], got 0"),
+    ("norm 3", "run --norm 3 --pushes 1", 2, "norm must be 1, 2 or inf"),
+    ("resolution beyond memory", "run --model identity --resolution 10000 --pushes 1", 2,
+     r"10000x10000 identity run .* needs about \d+\.\d GB of memory \(rasteriser"),
+    ("linear model beyond memory", "run --resolution 256 --pushes 1", 2, r"needs about \d+\.\d GB .*push-frame"),
+    ("negative pushes", "run --pushes -1", 2, r"pushes must be in \[0, 100000\]"),
+    ("a million pushes", "run --pushes 1000000", 2, r"pushes must be in \[0, 100000\]"),
+    ("negative seed", "run --seed -1 --pushes 1", 2, "seed must be in"),
+    ("unknown model", "run --model hexagon", 2, "invalid choice: 'hexagon'"),
+    ("missing model file", "run --model-path {missing}.npz --pushes 1", 2, "does not exist"),
+    ("model file of another resolution", "run --model-path {model8} --pushes 1", 2,
+     "8x8 images, but the loop uses 32x32"),
+    ("corrupt model file", "run --model-path {corrupt_model} --pushes 1", 2, "truncated or corrupt"),
+    ("--model-path with the oracle", "run --model oracle --model-path {model8} --pushes 1", 2,
+     "--model-path is the file of one learned model .* does not apply to oracle"),
+    ("--oracle-subset without the oracle", "run --model identity --oracle-subset 5 --pushes 1", 2,
+     "--oracle-subset does not apply to model 'identity'"),
+    ("--oracle-proposal without the oracle", "run --oracle-proposal random --pushes 1", 2,
+     "--oracle-proposal does not apply to model 'linear'"),
+    ("--keep-open without Meshcat", "run --keep-open --pushes 1", 2, "--keep-open does not apply without --meshcat"),
+    ("non-square target mask", "run --target {wide_mask} --pushes 1", 2, "it must be square"),
+    ("missing target mask", "run --target {missing}.png --pushes 1", 2, "does not exist"),
+    # closed loop: output paths
+    ("--json is a folder", "run --json {folder} --pushes 1", 2, "--json: .* is a folder; give a file name"),
+    ("--json under a file", "run --json {a_file}/out.json --pushes 1", 2, "--json: cannot create .* is a file"),
+    ("--json unwritable", "run --json /proc/out.json --pushes 1", 2, "--json: cannot write in '/proc'"),
+    ("--images unwritable", "run --images /sys/seq.png --pushes 1", 2, "--images: cannot write in '/sys'"),
+    ("--plot is a folder", "run --plot {folder} --pushes 1", 2, "--plot: .* is a folder"),
+    ("--record unwritable", "run --record /proc/replay.html --pushes 1", 2, "--record: cannot write in"),
+    # scenario files
+    ("negative friction", "run --scenario {yaml_friction}", 2, r"'pile.friction' must be in \[0, 10\], got -1"),
+    ("NaN friction", "run --scenario {yaml_nan}", 2, "'pile.friction' must be finite, got nan"),
+    ("no solver iterations", "run --scenario {yaml_iterations}", 2, "'pile.solver_iterations' must be in"),
+    ("negative settle time", "run --scenario {yaml_settle}", 2, "'pile.max_settle_time' must be in"),
+    ("unknown key", "run --scenario {yaml_key}", 2, "unknown key 'pushs'"),
+    ("unknown nested key", "run --scenario {yaml_nested}", 2, "unknown key 'pile.frction'"),
+    ("fractional pushes", "run --scenario {yaml_float}", 2, "'pushes' must be an integer, got 2.5"),
+    ("a word for the seed", "run --scenario {yaml_word}", 2, "'seed' must be an integer, got 'three'"),
+    ("malformed YAML", "run --scenario {yaml_broken}", 2, r"not valid YAML: .* at line \d+, column \d+"),
+    ("empty scenario", "run --scenario {yaml_empty}", 2, "the file is empty"),
+    ("a list at the root", "run --scenario {yaml_list}", 2, "the document must be a mapping"),
+    ("missing scenario", "run --scenario {missing}.yaml", 2, "scenario file .* does not exist"),
+    ("push period too short", "run --scenario {yaml_period}", 2, "needs a push period of at least"),
+    # data collection
+    ("--out is a file", "collect --kind random --samples 10 --out {a_file}", 2, "--out: .* is a file, not a dataset"),
+    ("unreadable piece range", "collect --kind random --samples 10 --carrots 30-x --out {new}", 2,
+     "--carrots: cannot read '30-x'"),
+    ("no samples", "collect --kind random --samples 0 --out {new}", 2, "CollectConfig.samples must be in"),
+    ("resolution 3", "collect --kind random --samples 5 --resolution 3 --out {new}", 2,
+     r"CollectConfig.resolution must be in \[4, 1024\]"),
+    ("resume with other arguments", "collect --kind random --samples 10 --seed 9 --out {random}", 2,
+     "different configuration"),
+    ("collection beyond memory", "collect --kind random --samples 10 --resolution 1000 --workers 64 --out {new}", 2,
+     r"needs about \d+\.\d GB of memory"),
+    ("unknown collection kind", "collect --kind sideways --samples 10 --out {new}", 2, "invalid choice: 'sideways'"),
+    # fitting, training, evaluating, inspecting
+    ("damaged dataset (fit)", "fit --data {damaged} --out {new}", 2, r"is damaged: .*chunk 0 \(samples 0-9\)"),
+    ("damaged test set (fit --test)", "fit --data {push} --test {damaged} --out {new}", 2, "is damaged"),
+    ("missing dataset", "fit --data {missing}.zarr --out {new}", 2, "does not exist"),
+    ("not a dataset", "fit --data {folder} --out {new}", 2, "is not a readable zarr store"),
+    ("local support for OLS", "fit --data {push} --method ols --support local --out {new}", 2,
+     "--support local is implemented for --method nnls only"),
+    ("fit --out unwritable", "fit --data {push} --out /proc/model", 2, "--out: cannot write in '/proc'"),
+    ("damaged dataset (evaluate)", "evaluate prediction --models identity,linear --test {damaged}", 2,
+     r"chunk 0 \(samples 0-9\): before does not match its checksum"),
+    ("evaluate the oracle", "evaluate prediction --models oracle --test {random}", 2, "the oracle needs the true pile"),
+    ("lstsq flag for prediction", "evaluate prediction --test {random} --plot {new}.png", 2,
+     "--plot does not apply to evaluate prediction"),
+    ("prediction flag for lstsq", "evaluate lstsq --data {push} --models linear", 2,
+     "--models does not apply to evaluate lstsq"),
+    ("prediction without a test set", "evaluate prediction", 2, "evaluate prediction needs --test"),
+    ("more pairs than collected", "evaluate lstsq --data {push} --train 100000", 2, "only .* pairs with push length"),
+    ("zero epochs", "train dvf-affine --data {push} --out {new} --epochs 0", 2, r"0 is not in \[1, 100000\]"),
+    ("negative learning rate", "train dvf-affine --data {push} --out {new} --lr -1", 2,
+     "is not a positive finite number"),
+    ("DVF on 12 x 12", "train dvf-affine --data {push12} --out {new}", 2, "divisible by 8"),
+    ("a bin the model lacks", "inspect kernels --bin 7 --out {new}", 2, "--bin 7: the model has 5 push-length bins"),
+    # sweeps, demo, report
+    ("unreadable seeds", "sweep --seeds 3-x --pushes 1", 2, "--seeds: cannot read '3-x'"),
+    ("--model-path for two models", "sweep --models linear,identity --model-path {model8} --pushes 1", 2,
+     "--model-path is the file of one learned model"),
+    ("unknown target in a sweep", "sweep --targets hexagon --seeds 0 --pushes 1", 2, "unknown target 'hexagon'"),
+    ("unknown model in a sweep", "sweep --models hexagon --seeds 0 --pushes 1", 2, "unknown foresight model 'hexagon'"),
+    ("demo --out is a file", "demo --out {a_file}", 2, "--out: .* is a file, not a folder"),
+    ("demo without carrots", "demo --carrots 0 --out {new}", 2, "PileParams.count must be in"),
+    ("render a missing run", "report --render {missing}.json", 2, "not a report's results.json"),
+    ("--quick with --render", "report --render {missing}.json --quick", 2, "--quick does not apply with --render"),
+]
+
+
+def make_files(folder: Path) -> dict[str, str]:
+    """Prepare the files the commands name, in ``folder``; returns the placeholders."""
+    import cv2
+
+    from pile_drake.cli import main
+
+    folder = Path(folder)
+    files = {"folder": folder / "a_folder", "a_file": folder / "a_file.txt", "missing": folder / "missing",
+             "new": folder / "new_output", "push": folder / "push8.zarr", "random": folder / "random8.zarr",
+             "push12": folder / "push12.zarr", "damaged": folder / "damaged8.zarr", "model8": folder / "linear8.npz",
+             "corrupt_model": folder / "corrupt.npz", "wide_mask": folder / "wide.png"}
+    files["folder"].mkdir()
+    files["a_file"].write_text("not a dataset\n")
+    collect = ["collect", "--samples", "20", "--chunk", "10", "--carrots", "30-50", "--no-progress"]
+    assert main([*collect, "--kind", "push-frame", "--resolution", "8", "--out", str(files["push"])]) == 0
+    assert main([*collect, "--kind", "random", "--resolution", "8", "--seed", "1", "--out", str(files["random"])]) == 0
+    assert main([*collect, "--kind", "push-frame", "--resolution", "12", "--samples", "10",
+                 "--out", str(files["push12"])]) == 0
+    shutil.copytree(files["random"], files["damaged"])
+    chunk = next(p for p in sorted((files["damaged"] / "before").rglob("*")) if p.is_file() and p.name != "zarr.json")
+    chunk.unlink()  # the first chunk of 'before'
+    assert main(["fit", "--data", str(files["push"]), "--out", str(folder / "linear8"), "--no-progress"]) == 0
+    shutil.copy(files["model8"], files["corrupt_model"])
+    shutil.copy(files["model8"].with_suffix(".json"), files["corrupt_model"].with_suffix(".json"))
+    files["corrupt_model"].write_bytes(files["corrupt_model"].read_bytes()[:200])
+    cv2.imwrite(str(files["wide_mask"]), np.full((40, 60), 255, np.uint8))
+    yamls = {"friction": "pile: {friction: -1}\n", "nan": "pile: {friction: .nan}\n",
+             "iterations": "pile: {solver_iterations: 0}\n", "settle": "pile: {max_settle_time: -1}\n",
+             "key": "pushs: 3\n", "nested": "pile: {frction: 0.5}\n", "float": "pushes: 2.5\n",
+             "word": "seed: three\n", "broken": "pile: [1, 2\n", "empty": "", "list": "- 1\n- 2\n",
+             "period": "push_cycle: {period: 1.0}\n"}
+    for name, text in yamls.items():
+        files[f"yaml_{name}"] = folder / f"{name}.yaml"
+        files[f"yaml_{name}"].write_text(text)
+    return {k: str(v) for k, v in files.items()}
+
+
+def command(case, files: dict[str, str]) -> list[str]:
+    """The argv of a case with its placeholders filled in."""
+    return case[1].format(**files).split()
