@@ -1,3 +1,9 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
@@ -63,3 +69,60 @@ def test_ray_nnls_rows_equal_the_local_fit(ray_executor):
     X = rng.uniform(size=(40, 16)) * (rng.uniform(size=(40, 16)) < 0.5)
     Y = X @ np.abs(rng.normal(size=(16, 16))).T * 0.1
     assert np.array_equal(lstsq.fit_nnls(X, Y, executor=ray_executor), lstsq.fit_nnls(X, Y))
+
+
+WORKER_SCRIPT = '''
+import os, sys, time
+from pathlib import Path
+
+from pile_drake.core.executor import LocalExecutor
+
+
+def sleeper(item):
+    folder = Path(sys.argv[1])
+    (folder / f"{item}.tmp").write_text(str(os.getpid()))
+    os.replace(folder / f"{item}.tmp", folder / f"{item}.pid")
+    time.sleep(120)
+    return item
+
+
+if __name__ == "__main__":
+    for _ in LocalExecutor(2).map_unordered(sleeper, range(2)):
+        pass
+'''
+
+
+def alive(pid):
+    """Whether ``pid`` runs: a zombie (exited, not yet reaped by whoever adopted it) is not."""
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_pool_workers_die_with_a_killed_parent(tmp_path):
+    script = tmp_path / "pool.py"
+    script.write_text(WORKER_SCRIPT)
+    proc = subprocess.Popen([sys.executable, str(script), str(tmp_path)])
+    pids = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(pids) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+            pids = [int(p.read_text()) for p in sorted(tmp_path.glob("*.pid"))]
+        assert len(pids) == 2, "both workers should have started their task"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 5
+        while any(alive(pid) for pid in pids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(alive(pid) for pid in pids), "the workers outlived their killed parent"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in pids:  # without the fix, the orphans this test started
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)

@@ -9,7 +9,9 @@ same results for the same seeds.
 
 - ``LocalExecutor(workers)``: ``workers == 1`` runs in this process; more start a
   ``spawn`` process pool (no extra service) whose workers share the cores evenly
-  (``OMP_NUM_THREADS`` and friends, unless already set).
+  (``OMP_NUM_THREADS`` and friends, unless already set) and die with the process that
+  started them, however it ends (SIGKILL included), instead of finishing their task for
+  nobody (:func:`_die_with_parent`).
 - ``RayExecutor(address)``: Ray tasks. ``address="auto"`` joins a running cluster,
   ``"local"`` starts a local Ray instance (``num_cpus`` of them), anything else is passed
   to ``ray.init(address=...)``. Ray is imported only here, only when asked for.
@@ -19,6 +21,10 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import sys
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Iterable, Iterator
 
@@ -33,6 +39,57 @@ def _share_cores(threads: int) -> None:
     2 workers on 2 cores ran 4 busy threads (a fifth of the time in the kernel)."""
     for name in _THREAD_VARIABLES:
         os.environ.setdefault(name, str(threads))
+
+
+# How often a pool worker checks that the process that started it is still there.
+_PARENT_POLL_SECONDS = 0.5
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def _die_with_parent(parent_pid: int, deathsig: bool) -> None:
+    """Make this pool worker exit as soon as ``parent_pid`` (the process that started it)
+    is gone. Without it a SIGKILLed ``pile-drake collect --workers 2`` left its workers
+    running their chunks for a minute or more, for nobody.
+
+    Two mechanisms, since neither covers every case alone:
+
+    - ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (Linux, when ``deathsig``): the kernel kills
+      the worker the moment its parent dies, even while the worker is deep in C code
+      holding the GIL. The kernel's "parent" is the *thread* that spawned the worker, and
+      the signal also fires when that thread exits with the process still alive. Python
+      3.11+'s pool spawns its 'spawn' workers from the thread that calls ``submit`` (the
+      management thread only respawns with ``max_tasks_per_child``, unused here), so the
+      parent sets ``deathsig`` only when that thread is the main thread, which lives as
+      long as the process.
+    - A daemon thread that polls ``os.getppid()`` every :data:`_PARENT_POLL_SECONDS` and
+      calls ``os._exit(1)`` once the worker has been re-parented: the portable complement
+      (other systems, a pool started from another thread). It also covers a parent that
+      died before the ``prctl`` call, which the kernel would not signal.
+    """
+    if deathsig and sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - a libc without prctl
+            pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(_PARENT_POLL_SECONDS)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="pile-drake-parent-watch", daemon=True).start()
+
+
+def _init_worker(threads: int, parent_pid: int, deathsig: bool) -> None:
+    """Pool-worker initializer: :func:`_share_cores` and :func:`_die_with_parent`."""
+    _share_cores(threads)
+    _die_with_parent(parent_pid, deathsig)
 
 
 class LocalExecutor:
@@ -53,8 +110,10 @@ class LocalExecutor:
                 yield item, fn(item)
             return
         # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_share_cores, initargs=(self.threads_per_worker,)) as pool:
+        # The workers are spawned by submit() below, from this thread: see _die_with_parent.
+        deathsig = threading.current_thread() is threading.main_thread()
+        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+                                 initargs=(self.threads_per_worker, os.getpid(), deathsig)) as pool:
             futures = {pool.submit(fn, item): item for item in items}
             for future in as_completed(futures):
                 yield futures[future], future.result()
