@@ -29,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import shutil
 from pathlib import Path
 from typing import Callable
 
@@ -126,7 +127,13 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
                 "use the same arguments to resume it, or another --out"
             )
         return group
-    group = zarr.open_group(str(path), mode="w")
+    # Built beside the target and renamed into place: a kill while the arrays are being
+    # created leaves a hidden temporary folder, never a half-made store that every rerun
+    # would refuse.
+    building = path.with_name(f".{path.name}.creating")
+    if building.exists():
+        shutil.rmtree(building)  # a creation killed earlier: nothing in it was collected
+    group = zarr.open_group(str(building), mode="w")
     for name, (shape, chunks, dtype) in _layout(config).items():
         arr = group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=0,
                                  config={"write_empty_chunks": True} if name == "chunk_done" else None)
@@ -134,9 +141,10 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
             arr.attrs["fields"] = list(FIELDS)
         if name == "chunk_done":
             arr[:] = False  # every flag on disk: a missing one is then damage
-    group.attrs["format"] = FORMAT  # last: a store with a format attribute has all its arrays
+    group.attrs["format"] = FORMAT
     group.attrs["config"] = wanted
-    return group
+    building.rename(path)
+    return zarr.open_group(str(path), mode="a")
 
 
 def collect(
