@@ -126,3 +126,22 @@ def test_pool_workers_die_with_a_killed_parent(tmp_path):
         for pid in pids:  # without the fix, the orphans this test started
             if alive(pid):
                 os.kill(pid, signal.SIGKILL)
+
+
+def _slow_square(x):
+    import time
+
+    time.sleep(0.5)
+    return x * x
+
+
+def test_stopping_a_map_part_way_drops_the_queued_items_and_ends_the_workers():
+    import time
+
+    executor = LocalExecutor(2)
+    results = executor.map_unordered(_slow_square, range(40))
+    first = [next(results) for _ in range(2)]
+    started = time.monotonic()
+    results.close()  # what an interrupted consumer does (KeyboardInterrupt unwinds through it)
+    assert time.monotonic() - started < 5, "the queued items ran for nobody"
+    assert sorted(x * x for x, _ in first) == sorted(r for _, r in first)

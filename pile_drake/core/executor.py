@@ -87,7 +87,11 @@ def _die_with_parent(parent_pid: int, deathsig: bool) -> None:
 
 
 def _init_worker(threads: int, parent_pid: int, deathsig: bool) -> None:
-    """Pool-worker initializer: :func:`_share_cores` and :func:`_die_with_parent`."""
+    """Pool-worker initializer: :func:`_share_cores` and :func:`_die_with_parent`; and
+    Ctrl-C, which a terminal sends to the whole process group, is left to the parent: it
+    stops the pool and keeps what was finished (a worker raising KeyboardInterrupt would
+    only break the pool)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _share_cores(threads)
     _die_with_parent(parent_pid, deathsig)
 
@@ -112,11 +116,27 @@ class LocalExecutor:
         # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
         # The workers are spawned by submit() below, from this thread: see _die_with_parent.
         deathsig = threading.current_thread() is threading.main_thread()
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
-                                 initargs=(self.threads_per_worker, os.getpid(), deathsig)) as pool:
+        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                   initializer=_init_worker, initargs=(self.threads_per_worker, os.getpid(), deathsig))
+        finished = False
+        try:
             futures = {pool.submit(fn, item): item for item in items}
             for future in as_completed(futures):
                 yield futures[future], future.result()
+            finished = True
+        finally:
+            if finished:
+                pool.shutdown(wait=True)
+            else:
+                # Interrupted (Ctrl-C, SIGTERM, an error, or the caller stopped iterating):
+                # drop the queued items and end the workers now, rather than waiting for
+                # every item to run for nobody.
+                workers = list(getattr(pool, "_processes", {}).values())
+                pool.shutdown(wait=False, cancel_futures=True)
+                for process in workers:
+                    process.terminate()
+                for process in workers:
+                    process.join(timeout=5)
 
     def __repr__(self) -> str:
         return f"LocalExecutor(workers={self.workers})"
