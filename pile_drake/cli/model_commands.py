@@ -42,12 +42,12 @@ def cmd_collect(args) -> int:
 
 
 def _written_chunks(path) -> int:
-    """How many chunks of the store at ``path`` are flagged written (0 if unreadable)."""
-    try:
-        import zarr
+    """How many chunks of the store at ``path`` are flagged written (0 if none can be read)."""
+    from ..core.dataset import PushDataset
 
-        return int(zarr.open_group(str(path), mode="r")["chunk_done"][:].sum())
-    except Exception:
+    try:
+        return PushDataset(path).chunks_written
+    except (ValueError, FileNotFoundError):
         return 0
 
 

@@ -266,6 +266,11 @@ class PushDataset:
     def complete(self) -> bool:
         return bool(self._done.all())
 
+    @property
+    def chunks_written(self) -> int:
+        """How many chunks are flagged written (whether or not their data verify)."""
+        return int(self._done.sum())
+
     def valid_indices(self) -> np.ndarray:
         """Indices of samples whose chunk has been written."""
         c = self.config.chunk
