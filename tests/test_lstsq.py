@@ -104,3 +104,14 @@ def test_a_fit_stopped_at_its_cap_says_so(caplog):
         _, info = lstsq.fit_projected_gradient(X, Y, "rowsum", max_iter=20, tol=1e-12)
     assert not info["converged"] and info["iterations"] == 20
     assert "underdetermined" in caplog.text and "stopped at the iteration cap (20)" in caplog.text
+
+
+def test_an_nnls_row_at_its_cap_is_retried_then_named(caplog):
+    rng = np.random.default_rng(0)
+    A, b = rng.normal(size=(30, 20)), rng.normal(size=30)
+    with caplog.at_level("WARNING"):
+        x = lstsq._nnls_row(A, b, 2, 7)  # this row needs 13 iterations: 2 are too few, 20 enough
+    assert np.all(x >= 0) and "row 7 stopped at the iteration cap (2)" in caplog.text
+    X = rng.normal(size=(200, 60))
+    with pytest.raises(ValueError, match="row 3 did not converge in 20 iterations"):
+        lstsq._nnls_row(X, X @ rng.uniform(-1, 1, 60), 2, 3)  # needs 28

@@ -66,6 +66,9 @@ def cmd_fit(args) -> int:
 
     if args.support == "local" and args.method != "nnls":
         raise ValueError(f"--support local is implemented for --method nnls only, not {args.method}")
+    if args.method != "nnls" and (args.workers > 1 or args.ray_address):
+        raise ValueError(f"--{'workers' if args.workers > 1 else 'ray-address'} does not apply to --method "
+                         f"{args.method} (only the nnls fit splits its rows over workers)")
     check_outputs(args, files=("out",))
     data = PushDataset(args.data)
     test = PushDataset(args.test) if args.test else None
@@ -111,6 +114,8 @@ def cmd_evaluate(args) -> int:
 
     if args.what == "prediction":
         reject(args, ("data", "length", "train", "test_pairs", "seed", "plot"), "to evaluate prediction (lstsq only)")
+        if args.workers > 1:
+            raise ValueError("--workers does not apply to evaluate prediction (lstsq only)")
         if not args.test:
             raise ValueError("evaluate prediction needs --test (a random-action dataset)")
         check_outputs(args, files=("json",))

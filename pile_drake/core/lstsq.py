@@ -84,13 +84,26 @@ def _nnls_rows(job):
         if not np.any(Y[:, i]):
             continue  # never occupied after the push: the zero row is optimal
         cols = np.arange(X.shape[1]) if supports is None else supports[k]
-        a, _ = scipy_nnls(X[:, cols], Y[:, i], maxiter=maxiter or 10 * len(cols))
+        a = _nnls_row(X[:, cols], Y[:, i], maxiter or 10 * len(cols), i)
         nz = a > 0
         ri.append(np.full(int(nz.sum()), i))
         ci.append(cols[nz])
         vals.append(a[nz])
     cat = lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
     return cat(ri, np.int64), cat(ci, np.int64), cat(vals, float)
+
+
+def _nnls_row(X, y, maxiter: int, row: int) -> np.ndarray:
+    """scipy's active-set NNLS of one row; at its iteration cap, once more with ten times
+    the cap (said in the log), then a ValueError naming the row rather than a traceback."""
+    for cap in (maxiter, 10 * maxiter):
+        try:
+            return scipy_nnls(X, y, maxiter=cap)[0]
+        except RuntimeError:  # scipy: "Maximum number of iterations reached."
+            log.warning("nnls: row %d stopped at the iteration cap (%d)%s", row, cap,
+                        "; retrying with ten times the cap" if cap == maxiter else "")
+    raise ValueError(f"nnls: row {row} did not converge in {10 * maxiter} iterations; the pairs are too few or too "
+                     "alike for this fit (collect more, or use a local support)")
 
 
 def fit_nnls(X, Y, workers: int = 1, progress: bool = False, maxiter: int | None = None,
