@@ -10,6 +10,7 @@ from ..core.lstsq import METHODS
 from ..foresight.fit_linear import SUPPORTS
 from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
 from ..scenario import CAMERAS, ClosedLoopScenario
+from .hardware_commands import cmd_calibrate, cmd_markers
 from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
 from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
 
@@ -47,6 +48,14 @@ WORKERS = bounded_int(1, 512)
 def _add_executor_args(parser, what: str) -> None:
     parser.add_argument("--workers", type=WORKERS, default=1, help="local worker processes")
     parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+
+
+def _add_marker_args(parser) -> None:
+    parser.add_argument("--board-side", type=positive_float, default=0.5, help="board side (m; default 0.5)")
+    parser.add_argument("--marker-side", type=positive_float, default=0.06,
+                        help="edge of a marker's black square (m; default 0.06)")
+    parser.add_argument("--gap", type=positive_float, default=0.01,
+                        help="gap between the board's edge and each marker (m; default 0.01)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -187,4 +196,17 @@ def build_parser() -> argparse.ArgumentParser:
                      help="only rewrite results.md from a run's results/results.json (no experiment is rerun)")
     rep.add_argument("--no-progress", action="store_true")
     rep.set_defaults(func=cmd_report)
+
+    mk = sub.add_parser("markers", help="write the printable sheet of the four ArUco board markers (PNG)")
+    mk.add_argument("--out", required=True, help="PNG path of the sheet")
+    mk.add_argument("--pixels-per-metre", type=bounded_int(100, 20000), default=2000,
+                    help="sheet scale in pixels per metre (default 2000; the command prints the dpi to print it at)")
+    _add_marker_args(mk)
+    mk.set_defaults(func=cmd_markers)
+
+    cal = sub.add_parser("calibrate", help="measure the camera-to-board homography from a photo of the four markers")
+    cal.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) showing all four board markers")
+    cal.add_argument("--out", required=True, help="calibration JSON path")
+    _add_marker_args(cal)
+    cal.set_defaults(func=cmd_calibrate)
     return parser

@@ -77,6 +77,23 @@ class PileImageFromRgb:
 
     def __init__(self, K, X_CB, board: Board = Board(), resolution: int = 32, plane_height: float = 0.015,
                  supersample: int = 8, color: CarrotColor = CarrotColor()):
+        self._setup(board_to_pixel_homography(K, X_CB, plane_height), board, resolution, supersample, color)
+
+    @classmethod
+    def from_homography(cls, H, board: Board = Board(), resolution: int = 32, supersample: int = 8,
+                        color: CarrotColor = CarrotColor()) -> "PileImageFromRgb":
+        """The converter of a measured board-to-pixel homography ``H`` (e.g. from markers,
+        :mod:`pile_drake.core.markers`) instead of a camera model. ``H`` may have either
+        sign (a fitted one is defined up to scale): it is oriented so that the board lies
+        in front of the camera."""
+        H = np.asarray(H, dtype=float)
+        corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float) * board.half
+        depths = (np.column_stack([corners, np.ones(4)]) @ H.T)[:, 2]
+        converter = cls.__new__(cls)
+        converter._setup(H * np.sign(depths.mean()), board, resolution, supersample, color)
+        return converter
+
+    def _setup(self, H, board: Board, resolution: int, supersample: int, color: CarrotColor) -> None:
         self.board = board
         self.resolution = check_resolution(resolution)
         self.supersample = int(supersample)
@@ -85,7 +102,7 @@ class PileImageFromRgb:
         s = board.side / fine
         # Fine-grid pixel (col, row), centres at integers, to board (x, y): the Board convention.
         fine_to_board = np.array([[s, 0.0, -board.half + 0.5 * s], [0.0, -s, board.half - 0.5 * s], [0.0, 0.0, 1.0]])
-        self.H = board_to_pixel_homography(K, X_CB, plane_height)
+        self.H = np.asarray(H, dtype=float)
         self._fine_to_pixel = self.H @ fine_to_board
         self._fine = fine
         corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float) * board.half

@@ -1,0 +1,337 @@
+"""Camera-to-board calibration from the image itself, with four ArUco markers (no Drake).
+
+A real camera's pose is not known to the millimetre, and a board that is nudged moves
+under a fixed camera. So instead of ``K`` and ``X_CB`` (:mod:`pile_drake.core.rgb_image`),
+the board-plane homography is measured from every photo that shows four printed markers:
+
+- **Layout** (:class:`MarkerLayout`): one marker diagonally beyond each corner of the
+  board's square, ``gap`` metres out from both edges, so a carrot on the board never
+  covers one and the pusher rarely does. Drawn upright (the marker's top edge faces +y of
+  board frame B), so the marker's own corner order (top-left, top-right, bottom-right,
+  bottom-left) is a fixed order of board points.
+- **Sheet** (:func:`marker_sheet`): the board area and the markers at true scale, to print
+  and lay under (or cut out and glue beside) the board.
+- **Calibration** (:func:`calibrate`): the 16 detected marker corners and their board
+  coordinates give the 3 x 3 board-to-pixel homography by least squares
+  (``cv2.findHomography``), with its reprojection error, in the convention of
+  :func:`pile_drake.core.rgb_image.board_to_pixel_homography` (pixel centres at integer
+  coordinates, ``[u, v, 1] ~ H [x, y, 1]`` for points of the plane z = 0 of B).
+- **Pile image** (:func:`pile_image_converter`): the colour-threshold-and-warp of
+  :class:`~pile_drake.core.rgb_image.PileImageFromRgb`, built from that homography.
+
+The markers lie on the board plane, so the homography is exact for z = 0; the carrots'
+top faces (~15 mm up) are seen slightly displaced in an oblique view (parallax), which a
+homography of the board plane alone cannot correct.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .board import Board
+from .config import Range, Validated
+from .rgb_image import CarrotColor, PileImageFromRgb
+
+#: ArUco dictionaries a layout may name: the 4 x 4 to 7 x 7 families OpenCV predefines.
+DICTIONARIES = tuple(f"DICT_{b}X{b}_{n}" for b in (4, 5, 6, 7) for n in (50, 100, 250, 1000))
+
+CALIBRATION_FORMAT = "pile_drake.board_calibration"
+
+# Board corners in the order of MarkerLayout.ids: (-x,+y), (+x,+y), (+x,-y), (-x,-y).
+_CORNER_SIGNS = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
+
+
+@dataclass
+class MarkerLayout(Validated):
+    """Four ArUco markers, one diagonally beyond each corner of the board.
+
+    ``ids`` are the markers at the board corners (-x,+y), (+x,+y), (+x,-y), (-x,-y), in
+    that order (far-left, far-right, near-right, near-left as seen from the robot).
+    ``marker_side`` is the edge (m) of the marker's black square (its border included);
+    ``gap`` (m) separates the marker from both edges of the board at its corner. Every
+    marker is drawn upright: its top edge faces +y of B."""
+
+    dictionary: str = "DICT_4X4_50"
+    ids: list[int] = field(default_factory=lambda: [0, 1, 2, 3])
+    marker_side: float = 0.06
+    gap: float = 0.01
+
+    RANGES = {
+        "ids": Range(0, 999),
+        "marker_side": Range(0.0, 1.0, lo_open=True),
+        "gap": Range(0.0, 1.0),
+    }
+
+    def validate(self) -> None:
+        super().validate()
+        if self.dictionary not in DICTIONARIES:
+            raise ValueError(f"MarkerLayout.dictionary must be one of {', '.join(DICTIONARIES)}, got {self.dictionary!r}")
+        if len(self.ids) != 4 or len(set(self.ids)) != 4:
+            raise ValueError(f"MarkerLayout.ids must be 4 different marker ids, got {list(self.ids)!r}")
+        size = int(self.dictionary.rsplit("_", 1)[1])
+        if max(self.ids) >= size:
+            raise ValueError(f"MarkerLayout.ids must be < {size} for {self.dictionary}, got {list(self.ids)!r}")
+
+    def aruco_dictionary(self):
+        """The OpenCV ``aruco.Dictionary`` named by :attr:`dictionary`."""
+        return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
+
+    def extent(self, board: Board) -> float:
+        """Half-width (m) of the square that holds the board and the four markers."""
+        return board.half + self.gap + self.marker_side
+
+
+def marker_corners(layout: MarkerLayout, board: Board = Board()) -> dict[int, np.ndarray]:
+    """Board coordinates (m) of every marker's four corners: id -> (4, 2), in ArUco's
+    corner order (top-left, top-right, bottom-right, bottom-left of the marker as drawn,
+    top = +y)."""
+    near, far = board.half + layout.gap, board.half + layout.gap + layout.marker_side
+    out = {}
+    for marker_id, (sx, sy) in zip(layout.ids, _CORNER_SIGNS):
+        xs = sorted((sx * near, sx * far))  # left, right edge of this marker
+        ys = sorted((sy * near, sy * far))  # bottom, top edge
+        out[int(marker_id)] = np.array([[xs[0], ys[1]], [xs[1], ys[1]], [xs[1], ys[0]], [xs[0], ys[0]]])
+    return out
+
+
+def sheet_homography(layout: MarkerLayout, board: Board, pixels_per_metre: float) -> np.ndarray:
+    """3 x 3 board-to-pixel homography of :func:`marker_sheet`'s image (pixel centres at
+    integer coordinates, as everywhere in OpenCV): what a camera looking straight down at
+    the printed sheet, one pixel per ``1 / pixels_per_metre`` metres, would measure."""
+    p, e = float(pixels_per_metre), _sheet_half(layout, board)
+    return np.array([[p, 0.0, e * p - 0.5], [0.0, -p, e * p - 0.5], [0.0, 0.0, 1.0]])
+
+
+def _sheet_half(layout: MarkerLayout, board: Board) -> float:
+    # A white quiet zone outside the markers as wide as one marker cell (at least the
+    # gap): ArUco needs white around the black border to find it.
+    bits = int(layout.dictionary.split("_")[1].split("X")[0])
+    return layout.extent(board) + max(layout.gap, layout.marker_side / (bits + 2))
+
+
+def marker_sheet(layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
+                 pixels_per_metre: float = 2000.0) -> np.ndarray:
+    """The printable sheet, an (S, S) uint8 grey image: white, the board's square outlined
+    thin grey, the four markers at true scale beyond its corners (scale
+    ``pixels_per_metre``; the sheet's board-to-pixel map is :func:`sheet_homography`).
+
+    Marker edges are rounded to whole pixels, an error of at most half a pixel; choose a
+    scale at which the marker side, the gap and the board's half side are whole pixels
+    (the default layout at 1000 or 2000 px/m) to make it exact."""
+    if not (np.isfinite(pixels_per_metre) and 50 <= pixels_per_metre <= 20000):
+        raise ValueError(f"pixels_per_metre must be in [50, 20000], got {pixels_per_metre!r}")
+    p = float(pixels_per_metre)
+    size = int(round(2 * _sheet_half(layout, board) * p))
+    sheet = np.full((size, size), 255, np.uint8)
+    H = sheet_homography(layout, board, p)
+
+    def to_px(xy):  # board point -> continuous pixel-edge coordinates (pixel k covers [k, k+1))
+        uv = np.column_stack([xy, np.ones(len(xy))]) @ H.T
+        return uv[:, :2] / uv[:, 2:3] + 0.5
+
+    # Board outline: about 1 mm wide (at least one pixel), grey so it is not mistaken for
+    # a marker's black border.
+    corners = np.round(to_px(_CORNER_SIGNS * board.half)).astype(np.int32)
+    cv2.polylines(sheet, [corners], True, 160, max(1, int(round(0.001 * p))), lineType=cv2.LINE_8)
+    dictionary = layout.aruco_dictionary()
+    for marker_id, pts in marker_corners(layout, board).items():
+        (c0, r0), (c1, r1) = np.round(to_px(pts[[0, 2]])).astype(int)  # top-left, bottom-right edges
+        side = c1 - c0
+        sheet[r0:r0 + side, c0:c0 + side] = cv2.aruco.generateImageMarker(dictionary, marker_id, side)
+    return sheet
+
+
+def _as_gray(image) -> np.ndarray:
+    arr = np.asarray(image) if image is not None else None
+    if arr is None or not isinstance(arr, np.ndarray) or arr.dtype != np.uint8 or arr.ndim not in (2, 3) \
+            or (arr.ndim == 3 and arr.shape[2] not in (1, 3, 4)):
+        what = "None" if arr is None else f"shape {arr.shape} dtype {arr.dtype}"
+        raise ValueError(f"expected a uint8 grey (H, W) or colour (H, W, 3|4) image, got {what}")
+    if min(arr.shape[:2]) < 16:
+        raise ValueError(f"the image is {arr.shape[1]}x{arr.shape[0]} pixels: too small to show markers")
+    if arr.ndim == 2:
+        return arr
+    if arr.shape[2] == 1:
+        return arr[..., 0]
+    # RGB and BGR give nearly the same grey for black-and-white markers; the mean is
+    # channel-order blind, so either order works.
+    return np.ascontiguousarray(arr[..., :3].mean(axis=2).round().astype(np.uint8))
+
+
+def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.ndarray]:
+    """Detect the layout's markers in a uint8 grey, RGB or BGR image: id -> (4, 2) pixel
+    corners (u, v; pixel centres at integers) in ArUco's order. Markers of the dictionary
+    that are not the layout's are ignored; one of the layout's seen twice is an error."""
+    gray = _as_gray(image)
+    params = cv2.aruco.DetectorParameters()
+    # Sub-pixel corners: the default (no refinement) leaves ~0.5 px of corner noise, which
+    # is ~1 mm on the board in a 800 x 600 view.
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    detector = cv2.aruco.ArucoDetector(layout.aruco_dictionary(), params)
+    corners, ids, _ = detector.detectMarkers(gray)
+    found: dict[int, np.ndarray] = {}
+    if ids is None:
+        return found
+    wanted = set(int(i) for i in layout.ids)
+    for c, i in zip(corners, np.asarray(ids).ravel()):
+        i = int(i)
+        if i not in wanted:
+            continue
+        if i in found:
+            raise ValueError(f"marker {i} is seen twice in the image; only one of each of the ids "
+                             f"{list(layout.ids)} may be in view")
+        found[i] = np.asarray(c, dtype=float).reshape(4, 2)
+    return found
+
+
+@dataclass(frozen=True)
+class BoardCalibration:
+    """A measured board-to-pixel homography of one camera.
+
+    ``homography``: 3 x 3, ``[u, v, 1] ~ H [x, y, 1]`` for points (x, y) of the board plane
+    z = 0 of B (pixel centres at integer coordinates). ``image_size``: (width, height) of
+    the photo it was measured in. ``marker_ids``: the markers used. ``rms_px``,
+    ``max_px``: reprojection error of their corners (pixels)."""
+
+    homography: np.ndarray
+    image_size: tuple[int, int]
+    marker_ids: tuple[int, ...]
+    rms_px: float
+    max_px: float
+    board_side: float = 0.5
+    layout: MarkerLayout = field(default_factory=MarkerLayout)
+
+    def __post_init__(self):
+        H = np.asarray(self.homography, dtype=float)
+        if H.shape != (3, 3) or not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-300:
+            raise ValueError(f"a board calibration's homography must be a finite invertible 3 x 3 matrix, got {H.tolist()}")
+        w, h = self.image_size
+        if int(w) != w or int(h) != h or w < 1 or h < 1:
+            raise ValueError(f"a board calibration's image size must be two positive integers, got {self.image_size!r}")
+        object.__setattr__(self, "homography", H / H[2, 2] if abs(H[2, 2]) > 1e-12 else H)
+        object.__setattr__(self, "image_size", (int(w), int(h)))
+        object.__setattr__(self, "marker_ids", tuple(int(i) for i in self.marker_ids))
+        Board(self.board_side)  # checks the side
+
+    @property
+    def board(self) -> Board:
+        return Board(self.board_side)
+
+    def project(self, xy) -> np.ndarray:
+        """Pixel coordinates (u, v) of board points (..., 2)."""
+        xy = np.asarray(xy, dtype=float)
+        p = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1) @ self.homography.T
+        return p[..., :2] / p[..., 2:3]
+
+    def check_image(self, width: int, height: int) -> None:
+        """Raise ValueError unless a photo of ``width`` x ``height`` pixels is of the size
+        this calibration was measured in (another size is another camera mode: the
+        homography does not carry over)."""
+        if (int(width), int(height)) != self.image_size:
+            raise ValueError(f"the photo is {int(width)}x{int(height)} pixels but the calibration was measured in a "
+                             f"{self.image_size[0]}x{self.image_size[1]} photo; recalibrate for this camera mode")
+
+    def to_dict(self) -> dict:
+        """Plain lists and numbers (JSON / YAML)."""
+        return {
+            "format": CALIBRATION_FORMAT,
+            "homography": self.homography.tolist(),
+            "image_size": list(self.image_size),
+            "marker_ids": list(self.marker_ids),
+            "rms_px": float(self.rms_px),
+            "max_px": float(self.max_px),
+            "board_side": float(self.board_side),
+            "layout": self.layout.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "BoardCalibration":
+        """Inverse of :meth:`to_dict`; ValueError naming what is missing or wrong."""
+        if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT:
+            got = data.get("format") if isinstance(data, dict) else type(data).__name__
+            raise ValueError(f"not a board calibration (format {got!r}, expected {CALIBRATION_FORMAT!r})")
+        names = {f.name for f in dataclasses.fields(cls)}
+        missing = sorted(n for n in names - {"board_side", "layout"} if n not in data)
+        if missing:
+            raise ValueError(f"the board calibration lacks {', '.join(missing)}")
+        kwargs = {k: v for k, v in data.items() if k in names}
+        try:
+            kwargs["homography"] = np.asarray(data["homography"], dtype=float)
+            kwargs["image_size"] = tuple(data["image_size"])
+        except (TypeError, ValueError):
+            raise ValueError("the board calibration's homography or image_size is not a list of numbers") from None
+        if len(kwargs["image_size"]) != 2:
+            raise ValueError(f"the board calibration's image_size must be [width, height], got {data['image_size']!r}")
+        if "layout" in data:
+            kwargs["layout"] = MarkerLayout.from_dict(data["layout"])
+        return cls(**kwargs)
+
+
+def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board()) -> BoardCalibration:
+    """Measure the board-to-pixel homography from one photo showing the four markers.
+
+    All 16 corners are fitted at once by least squares (``cv2.findHomography``, no
+    outlier rejection: with only four markers a wrongly detected one should fail loudly
+    through the reported error, not be silently dropped). Raises ValueError with one line
+    if the image is not a uint8 image, if a marker is not found (naming the missing ids),
+    or if the fit is degenerate."""
+    gray = _as_gray(image)
+    found = find_markers(gray, layout)
+    missing = [i for i in layout.ids if i not in found]
+    if missing:
+        raise ValueError(
+            f"found {len(found)} of the 4 board markers; missing id{'s' if len(missing) > 1 else ''} "
+            f"{', '.join(map(str, missing))} (a marker may be hidden, out of frame or too small in the image)")
+    truth = marker_corners(layout, board)
+    ids = [int(i) for i in layout.ids]
+    board_pts = np.concatenate([truth[i] for i in ids])
+    pixel_pts = np.concatenate([found[i] for i in ids])
+    H, _ = cv2.findHomography(board_pts, pixel_pts, 0)
+    if H is None or not np.all(np.isfinite(H)):
+        raise ValueError("the marker corners do not determine a board homography (are the markers in a line?)")
+    projected = cv2.perspectiveTransform(board_pts.reshape(-1, 1, 2), H).reshape(-1, 2)
+    err = np.linalg.norm(projected - pixel_pts, axis=1)
+    # The board's corners must be in front of the camera (positive depth w), else the
+    # markers were matched to the wrong corners (e.g. the sheet is upside down in a mirror).
+    w = (np.column_stack([_CORNER_SIGNS * board.half, np.ones(4)]) @ H.T)[:, 2]
+    if not (np.all(w > 0) or np.all(w < 0)):
+        raise ValueError("the fitted board homography puts part of the board behind the camera; "
+                         "check that the markers are the layout's, at the board's corners")
+    height, width = gray.shape[:2]
+    return BoardCalibration(H, (width, height), tuple(ids), float(np.sqrt(np.mean(err ** 2))), float(err.max()),
+                            board.side, layout)
+
+
+class _CalibratedPileImage:
+    """:class:`PileImageFromRgb` of a measured calibration, refusing photos of another size."""
+
+    def __init__(self, calibration: BoardCalibration, converter: PileImageFromRgb):
+        self.calibration = calibration
+        self.converter = converter
+
+    def __getattr__(self, name):  # resolution, board, project, sees_whole_board, ...
+        return getattr(self.converter, name)
+
+    def __call__(self, rgb: np.ndarray) -> np.ndarray:
+        rgb = np.asarray(rgb)
+        if rgb.ndim == 3:
+            self.calibration.check_image(rgb.shape[1], rgb.shape[0])
+        return self.converter(rgb)
+
+
+def pile_image_converter(calibration: BoardCalibration, resolution: int = 32, board: Board | None = None,
+                         color: CarrotColor = CarrotColor(), supersample: int = 8):
+    """A :class:`~pile_drake.core.rgb_image.PileImageFromRgb`-like converter, built from a
+    measured calibration: called on an (H, W, 3|4) uint8 RGB photo of the calibration's
+    size, it returns the (N, N) float32 pile image (fraction of each pixel's area seen as
+    carrot). A photo of another size is a ValueError naming both sizes. ``board``
+    defaults to the calibration's."""
+    board = calibration.board if board is None else board
+    if not (isinstance(supersample, (int, np.integer)) and 1 <= supersample <= 64):
+        raise ValueError(f"supersample must be an integer in [1, 64], got {supersample!r}")
+    converter = PileImageFromRgb.from_homography(calibration.homography, board, resolution, int(supersample), color)
+    return _CalibratedPileImage(calibration, converter)

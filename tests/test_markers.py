@@ -1,0 +1,228 @@
+"""Camera-to-board calibration from four ArUco markers (pile_drake.core.markers), on a
+synthetic oblique photo of the printed sheet with carrots on it, whose true homography is
+known."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from pile_drake.cli import main
+from pile_drake.core.board import Board
+from pile_drake.core.markers import (
+    BoardCalibration,
+    MarkerLayout,
+    calibrate,
+    find_markers,
+    marker_corners,
+    marker_sheet,
+    pile_image_converter,
+    sheet_homography,
+)
+from pile_drake.core.pile import PileParams, PilePhysics
+from pile_drake.core.raster import PileRasterizer
+
+BOARD, LAYOUT = Board(), MarkerLayout()
+CARROT = (242, 115, 13)
+PPM = 1000.0  # sheet scale: marker side, gap and board half side are whole pixels
+PHOTO = (800, 600)  # width, height
+# An oblique view: the far (+y) edge of the sheet appears narrower than the near one.
+SHEET_QUAD_IN_PHOTO = np.float32([[190, 40], [610, 40], [770, 570], [30, 570]])
+
+
+def project(H, xy):
+    p = np.column_stack([xy, np.ones(len(xy))]) @ np.asarray(H).T
+    return p[:, :2] / p[:, 2:3]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """(photo RGB, true board-to-photo homography, carrot poses, physics)."""
+    physics, state = PilePhysics.random(PileParams(count=40), 3)
+    poses = physics.carrot_poses(state)
+    sheet = cv2.cvtColor(marker_sheet(LAYOUT, BOARD, PPM), cv2.COLOR_GRAY2RGB)
+    S = sheet_homography(LAYOUT, BOARD, PPM)
+    for poly in physics.shapes.world_polygons(poses):
+        # fillPoly's vertices are in pixel-centre-at-integer coordinates, like S; 4
+        # fractional bits keep the outline to 1/16 px.
+        pts = np.round(project(S, poly) * 16).astype(np.int32)
+        cv2.fillPoly(sheet, [pts], CARROT, lineType=cv2.LINE_8, shift=4)
+    side = sheet.shape[0]
+    # Render the photo at twice the size and average 2 x 2 blocks (INTER_AREA): a camera
+    # integrates light over each pixel instead of point-sampling the sheet.
+    quad2 = (SHEET_QUAD_IN_PHOTO + 0.5) * 2 - 0.5
+    src = np.float32([[-0.5, -0.5], [side - 0.5, -0.5], [side - 0.5, side - 0.5], [-0.5, side - 0.5]])
+    W2 = cv2.getPerspectiveTransform(src, quad2)
+    big = cv2.warpPerspective(sheet, W2, (2 * PHOTO[0], 2 * PHOTO[1]), flags=cv2.INTER_LINEAR,
+                              borderMode=cv2.BORDER_CONSTANT, borderValue=(90, 90, 90))
+    photo = cv2.resize(big, PHOTO, interpolation=cv2.INTER_AREA)
+    D = np.array([[0.5, 0, -0.25], [0, 0.5, -0.25], [0, 0, 1.0]])  # 2x-photo pixel -> photo pixel (centres)
+    return photo, D @ W2 @ S, poses, physics
+
+
+def board_error_mm(H_fit, H_true):
+    """Largest distance (mm) on the board between grid points and where the fitted H puts
+    them, read back through the true H."""
+    g = np.linspace(-BOARD.half, BOARD.half, 11)
+    xy = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    back = project(np.linalg.inv(H_true), project(H_fit, xy))
+    return 1000 * np.linalg.norm(back - xy, axis=1).max()
+
+
+def test_layout_puts_upright_markers_outside_the_board_beyond_each_corner():
+    corners = marker_corners(LAYOUT, BOARD)
+    assert sorted(corners) == [0, 1, 2, 3]
+    for marker_id, sign in zip(LAYOUT.ids, [(-1, 1), (1, 1), (1, -1), (-1, -1)]):
+        c = corners[marker_id]
+        # Diagonally beyond its corner: every point is at least the gap outside both edges.
+        assert np.all(c * sign >= BOARD.half + LAYOUT.gap - 1e-12)
+        # ArUco order TL, TR, BR, BL with top = +y: x grows TL->TR, y falls TR->BR.
+        assert c[1, 0] - c[0, 0] == pytest.approx(LAYOUT.marker_side)
+        assert c[1, 1] - c[2, 1] == pytest.approx(LAYOUT.marker_side)
+        assert np.allclose(c[0], [c[3, 0], c[0, 1]]) and np.allclose(c[2], [c[1, 0], c[3, 1]])
+
+
+@pytest.mark.parametrize("bad", [dict(ids=[0, 1, 2]), dict(ids=[0, 1, 1, 2]), dict(ids=[0, 1, 2, 50]),
+                                 dict(marker_side=0.0), dict(gap=-0.01), dict(dictionary="DICT_9X9_1")])
+def test_bad_layouts_are_one_line_errors(bad):
+    with pytest.raises(ValueError) as err:
+        MarkerLayout(**bad)
+    assert "\n" not in str(err.value)
+
+
+def test_sheet_is_white_with_the_markers_where_the_sheet_homography_says():
+    sheet = marker_sheet(LAYOUT, BOARD, PPM)
+    assert sheet.dtype == np.uint8 and sheet.shape == (660, 660)
+    assert sheet[330, 330] == 255  # board centre: blank
+    found = find_markers(sheet)
+    assert sorted(found) == [0, 1, 2, 3]
+    S = sheet_homography(LAYOUT, BOARD, PPM)
+    for marker_id, xy in marker_corners(LAYOUT, BOARD).items():
+        assert np.abs(found[marker_id] - project(S, xy)).max() < 0.3
+
+
+def test_calibration_from_an_oblique_photo(scene):
+    photo, H_true, poses, physics = scene
+    cal = calibrate(photo, LAYOUT, BOARD)
+    assert cal.marker_ids == (0, 1, 2, 3) and cal.image_size == PHOTO
+    err = board_error_mm(cal.homography, H_true)
+    print(f"\noblique photo: board error {err:.3f} mm, reprojection {cal.rms_px:.3f} px RMS {cal.max_px:.3f} px max")
+    assert err < 1.0
+    assert cal.rms_px < 1.0 and cal.max_px >= cal.rms_px
+
+    convert = pile_image_converter(cal, 32, BOARD)
+    image = convert(photo)
+    truth = PileRasterizer(physics.shapes, BOARD, 32).render(poses)
+    diff = float(np.abs(image - truth).mean())
+    print(f"pile image: mean abs difference {diff:.4f} (max {np.abs(image - truth).max():.3f}), "
+          f"mass {image.sum():.2f} vs {truth.sum():.2f}")
+    assert image.shape == (32, 32) and image.dtype == np.float32
+    assert truth.sum() > 5  # the pile is really there
+    assert diff < 0.02
+    assert convert.sees_whole_board(*PHOTO)
+    with pytest.raises(ValueError, match="640x480.*800x600"):
+        convert(np.zeros((480, 640, 3), np.uint8))
+
+
+def test_calibration_round_trips_through_json(scene):
+    cal = calibrate(scene[0], LAYOUT, BOARD)
+    back = BoardCalibration.from_dict(json.loads(json.dumps(cal.to_dict())))
+    assert np.allclose(back.homography, cal.homography) and back.image_size == cal.image_size
+    assert back.marker_ids == cal.marker_ids and back.layout == cal.layout and back.rms_px == cal.rms_px
+    back.check_image(800, 600)
+    with pytest.raises(ValueError, match="1024x768.*800x600"):
+        back.check_image(1024, 768)
+    with pytest.raises(ValueError, match="not a board calibration"):
+        BoardCalibration.from_dict({"format": "something else"})
+    with pytest.raises(ValueError, match="lacks homography"):
+        BoardCalibration.from_dict({k: v for k, v in cal.to_dict().items() if k != "homography"})
+
+
+def test_a_covered_marker_is_named(scene):
+    photo, H_true, _, _ = scene
+    covered = photo.copy()
+    quad = project(H_true, marker_corners(LAYOUT, BOARD)[2])
+    centre = quad.mean(axis=0)
+    cv2.fillConvexPoly(covered, np.round(centre + 1.3 * (quad - centre)).astype(np.int32), (255, 255, 255))
+    with pytest.raises(ValueError) as err:
+        calibrate(covered, LAYOUT, BOARD)
+    msg = str(err.value)
+    assert "missing id 2 " in msg and "hidden" in msg and "\n" not in msg
+    assert sorted(find_markers(covered)) == [0, 1, 3]
+
+
+@pytest.mark.parametrize("image, match", [
+    (np.full((600, 800), 128, np.uint8), "missing ids 0, 1, 2, 3"),
+    (np.zeros((600, 800, 3), np.float32), "uint8"),
+    (np.zeros((600, 800, 2), np.uint8), "uint8"),
+    (np.zeros((8, 8), np.uint8), "too small"),
+    (None, "None"),
+])
+def test_images_without_markers_or_not_images_are_errors(image, match):
+    with pytest.raises(ValueError, match=match):
+        calibrate(image)
+
+
+def _tint(photo):
+    out = photo.astype(np.float32)
+    out[..., 0] *= 1.1
+    out[..., 2] *= 0.9
+    return out
+
+
+CASES = {
+    "dark x0.5": lambda p: p.astype(np.float32) * 0.5,
+    "bright x1.5": lambda p: p.astype(np.float32) * 1.5,
+    "warm tint": _tint,
+    "noise sigma 5": lambda p: p + np.random.default_rng(0).normal(0, 5, p.shape),
+    "blur 5x5": lambda p: cv2.GaussianBlur(p, (5, 5), 0),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_calibration_survives_lighting_noise_and_blur(scene, case):
+    photo, H_true, poses, physics = scene
+    changed = np.clip(np.round(CASES[case](photo)), 0, 255).astype(np.uint8)
+    cal = calibrate(changed, LAYOUT, BOARD)
+    err = board_error_mm(cal.homography, H_true)
+    truth = PileRasterizer(physics.shapes, BOARD, 32).render(poses)
+    diff = float(np.abs(pile_image_converter(cal, 32, BOARD)(changed) - truth).mean())
+    print(f"\n{case}: board error {err:.3f} mm, reprojection {cal.rms_px:.3f} px RMS, pile image MAD {diff:.4f}")
+    assert cal.marker_ids == (0, 1, 2, 3)
+    assert err < 1.0 and cal.rms_px < 1.0
+    assert diff < 0.02
+
+
+def test_cli_markers_writes_the_sheet(tmp_path, capsys):
+    out = tmp_path / "sheet.png"
+    assert main(["markers", "--out", str(out), "--pixels-per-metre", "1000"]) == 0
+    sheet = cv2.imread(str(out), cv2.IMREAD_GRAYSCALE)
+    assert np.array_equal(sheet, marker_sheet(LAYOUT, BOARD, 1000))
+    assert "25.4 dpi" in capsys.readouterr().out
+
+
+def test_cli_calibrate_writes_a_calibration_that_loads_back(scene, tmp_path, capsys):
+    photo, H_true, _, _ = scene
+    frame, out = tmp_path / "frame.png", tmp_path / "cal" / "cal.json"
+    cv2.imwrite(str(frame), cv2.cvtColor(photo, cv2.COLOR_RGB2BGR))
+    assert main(["calibrate", "--image", str(frame), "--out", str(out)]) == 0
+    assert "px RMS" in capsys.readouterr().out
+    cal = BoardCalibration.from_dict(json.loads(out.read_text()))
+    assert cal.image_size == PHOTO and board_error_mm(cal.homography, H_true) < 1.0
+
+
+@pytest.mark.parametrize("argv_tail, match", [
+    (["--image", "{txt}", "--out", "{out}"], "is not an image"),
+    (["--image", "{missing}", "--out", "{out}"], "does not exist"),
+    (["--image", "{frame}", "--out", "{tmp}"], "is a folder"),
+])
+def test_cli_calibrate_bad_input_is_one_line_exit_2(tmp_path, capsys, argv_tail, match):
+    txt = tmp_path / "frame.png"
+    txt.write_text("not a picture\n")
+    names = dict(txt=txt, out=tmp_path / "cal.json", missing=tmp_path / "nope.png", frame=txt, tmp=tmp_path)
+    argv = ["calibrate"] + [a.format(**names) for a in argv_tail]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
+    assert not (tmp_path / "cal.json").exists()
