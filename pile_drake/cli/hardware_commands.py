@@ -1,6 +1,7 @@
-"""``pile-drake markers`` and ``calibrate``: the printed ArUco marker sheet and the
-camera-to-board calibration measured from a photo of it (``pile_drake.core.markers``).
-OpenCV is imported inside the commands, so ``pile-drake --help`` stays instant."""
+"""``pile-drake markers``, ``calibrate`` and ``plan``: the printed ArUco marker sheet, the
+camera-to-board calibration measured from a photo of it (``pile_drake.core.markers``),
+and one push decided from one photo (``pile_drake.loops.photo_plan``). OpenCV is imported
+inside the commands, so ``pile-drake --help`` stays instant."""
 
 from __future__ import annotations
 
@@ -36,22 +37,56 @@ def cmd_markers(args) -> int:
     return 0
 
 
-def cmd_calibrate(args) -> int:
+def read_photo(path):
+    """An RGB uint8 photo (PNG, JPEG, ...), or a one-line error naming ``--image``."""
     import cv2
 
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"--image {str(path)!r} does not exist")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise ValueError(f"--image: {str(path)!r} is not an image OpenCV can read")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def cmd_calibrate(args) -> int:
     from ..core.markers import calibrate
 
-    image_path = Path(args.image)
-    if not image_path.is_file():
-        raise FileNotFoundError(f"--image {args.image!r} does not exist")
     check_outputs(args, files=("out",))
-    image = cv2.imread(str(image_path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise ValueError(f"--image: {args.image!r} is not an image OpenCV can read")
+    rgb = read_photo(args.image)
     layout, board = _layout_and_board(args)
-    calibration = calibrate(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), layout, board)
+    calibration = calibrate(rgb, layout, board)
     atomic_write_json(args.out, calibration.to_dict(), allow_nan=False)
     w, h = calibration.image_size
     print(f"{args.out}: board homography of a {w}x{h} photo from markers {list(calibration.marker_ids)}; "
           f"reprojection error {calibration.rms_px:.3f} px RMS, {calibration.max_px:.3f} px max")
+    return 0
+
+
+def cmd_plan(args) -> int:
+    """The best push for the pile in one photo, as JSON and as an overlay on the photo."""
+    import cv2
+
+    from ..core.files import read_json
+    from ..core.markers import BoardCalibration
+    from ..loops.photo_plan import overlay, plan_from_photo
+
+    check_outputs(args, files=("json", "overlay"))
+    if args.overlay and Path(args.overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        raise ValueError(f"--overlay: {args.overlay!r} must be a .png or .jpg file")
+    calibration = BoardCalibration.from_dict(read_json(args.calibration, "--calibration"))
+    rgb = read_photo(args.image)
+    calibration.check_image(rgb.shape[1], rgb.shape[0])
+    plan = plan_from_photo(rgb, calibration, args.model, args.target, args.resolution)
+    result = plan.to_dict(args.model, args.target, calibration)
+    if args.json:
+        atomic_write_json(args.json, result, allow_nan=False)
+    if args.overlay:
+        with atomic_path(args.overlay, suffix=Path(args.overlay).suffix) as tmp:
+            cv2.imwrite(str(tmp), cv2.cvtColor(overlay(rgb, plan, calibration, args.target), cv2.COLOR_RGB2BGR))
+    a = result["action"]
+    (u0, v0), (u1, v1) = result["push_start_pixel"], result["push_end_pixel"]
+    print(f"push from ({a['x']:+.3f}, {a['y']:+.3f}) m along {a['theta']:.2f} rad for {a['l']:.2f} m "
+          f"(pixels ({u0:.0f}, {v0:.0f}) -> ({u1:.0f}, {v1:.0f})); V {plan.value:.4f} m, predicted "
+          f"{plan.predicted_value:.4f} m")
     return 0

@@ -10,7 +10,7 @@ from ..core.lstsq import METHODS
 from ..foresight.fit_linear import SUPPORTS
 from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
 from ..scenario import CAMERAS, ClosedLoopScenario
-from .hardware_commands import cmd_calibrate, cmd_markers
+from .hardware_commands import cmd_calibrate, cmd_markers, cmd_plan
 from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
 from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
 
@@ -209,4 +209,15 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--out", required=True, help="calibration JSON path")
     _add_marker_args(cal)
     cal.set_defaults(func=cmd_calibrate)
+
+    plan = sub.add_parser("plan", help="the best push for the pile in one photo (JSON, and the photo with it drawn)")
+    plan.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) of the board, taken by the calibrated camera")
+    plan.add_argument("--calibration", required=True, help="the camera's calibration (pile-drake calibrate --out)")
+    plan.add_argument("--model", default="linear", choices=[m for m in MODEL_NAMES if m != "oracle"],
+                      help="foresight model (default linear, the shipped switched-linear one)")
+    plan.add_argument("--target", default="square", help="square, circle, pentagon, L, ring, or a mask image path")
+    plan.add_argument("--resolution", type=bounded_int(8, 256), default=32, help="pile image size N (default 32)")
+    plan.add_argument("--json", help="write the push, the pile image and the prediction to this JSON file")
+    plan.add_argument("--overlay", help="write the photo with the target and the push drawn on it (PNG/JPEG)")
+    plan.set_defaults(func=cmd_plan)
     return parser

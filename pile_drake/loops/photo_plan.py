@@ -1,0 +1,96 @@
+"""One decision from one photo: the Lyapunov-greedy push for the pile a calibrated camera
+sees, for users who move their robot some other way (``pile-drake plan``).
+
+The photo becomes the N x N pile image through the measured board homography
+(:mod:`pile_drake.core.markers`), the foresight model scores the action grid, and the
+chosen push is returned in board coordinates and in the photo's pixels, with the
+predicted image and ``V``; :func:`overlay` draws it and the target on the photo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..core.actions import ActionGridSpec, push_rectangle
+from ..core.greedy import greedy_action
+from ..core.lyapunov import LyapunovFunction
+from ..core.markers import BoardCalibration, pile_image_converter
+from ..core.pile import PileParams
+from ..core.targets import make_target
+from ..foresight.registry import make_model
+from .results import finite_or_none
+
+
+@dataclass
+class PhotoPlan:
+    """The chosen push for one photo (SI units in board frame B; pixels in the photo)."""
+
+    action: np.ndarray
+    rectangle_board: np.ndarray  # (4, 2) corners of the push rectangle, m
+    rectangle_pixels: np.ndarray  # (4, 2) the same in the photo, pixels (u, v)
+    image: np.ndarray  # (N, N) pile image seen
+    predicted_image: np.ndarray
+    value: float  # V of the pile image
+    predicted_value: float  # V of the prediction for the chosen push
+
+    def to_dict(self, model: str, target: str, calibration: BoardCalibration) -> dict:
+        x, y, theta, length = (float(v) for v in self.action)
+        start, end = calibration.project(np.array([[x, y], [x + length * np.cos(theta), y + length * np.sin(theta)]]))
+        return {
+            "model": model, "target": target, "resolution": int(self.image.shape[0]),
+            "action": {"x": x, "y": y, "theta": theta, "l": length},
+            "push_start_pixel": start.tolist(), "push_end_pixel": end.tolist(),
+            "push_rectangle_board": self.rectangle_board.tolist(),
+            "push_rectangle_pixels": self.rectangle_pixels.tolist(),
+            "V": finite_or_none(self.value), "predicted_V": finite_or_none(self.predicted_value),
+            "pile_image": np.round(self.image, 5).tolist(), "predicted_image": np.round(self.predicted_image, 5).tolist(),
+        }
+
+
+def plan_from_photo(rgb: np.ndarray, calibration: BoardCalibration, model_name: str = "linear",
+                    target: str = "square", resolution: int = 32, bar_width: float | None = None,
+                    grid: ActionGridSpec = ActionGridSpec()) -> PhotoPlan:
+    """The greedy push for the pile in ``rgb`` (an (H, W, 3) uint8 RGB photo of the
+    calibration's size) over ``grid``, with a bar ``bar_width`` wide (default the
+    simulated pile's). ValueError, before any scoring, for a model that needs the true
+    pile (the oracle), a photo of another size, or a photo in which no carrot is seen."""
+    bar_width = PileParams().bar_width if bar_width is None else bar_width
+    if model_name == "oracle":
+        raise ValueError("the oracle needs the true pile, which a photo does not give; choose a learned model")
+    board = calibration.board
+    converter = pile_image_converter(calibration, resolution)
+    image = converter(rgb)
+    lyapunov = LyapunovFunction(make_target(target, board), resolution)
+    value = lyapunov.value(image)
+    if not np.isfinite(value):
+        raise ValueError("no carrot is seen in the photo (check the lighting and the carrot colour range)")
+    model = make_model(model_name, board=board, resolution=resolution)
+    actions = grid.build(board)
+    model.prepare(actions, lyapunov)
+    choice = greedy_action(model, image, actions, lyapunov)
+    rectangle = push_rectangle(choice.action, bar_width)
+    return PhotoPlan(choice.action, rectangle, calibration.project(rectangle), image,
+                     model.predict(image, choice.action[None])[0], value, choice.predicted_value)
+
+
+def overlay(rgb: np.ndarray, plan: PhotoPlan, calibration: BoardCalibration, target: str) -> np.ndarray:
+    """The photo with the target's outline (blue), the push rectangle (green) and an arrow
+    along the push drawn on it, as an RGB uint8 image."""
+    out = np.ascontiguousarray(np.asarray(rgb)[..., :3]).copy()
+    mask = make_target(target, calibration.board).fine_mask.astype(np.uint8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
+    for contour in contours:
+        board_pts = calibration.board.to_board(contour[:, 0, :].astype(float) + 0.5, mask.shape[0])
+        pixels = np.round(calibration.project(board_pts)).astype(np.int32)
+        cv2.polylines(out, [pixels], True, (30, 90, 230), 2, cv2.LINE_AA)
+    cv2.polylines(out, [np.round(plan.rectangle_pixels).astype(np.int32)], True, (30, 200, 60), 2, cv2.LINE_AA)
+    x, y, theta, length = plan.action
+    ends = calibration.project(np.array([[x, y], [x + length * np.cos(theta), y + length * np.sin(theta)]]))
+    start, end = (tuple(int(round(v)) for v in p) for p in ends)
+    cv2.arrowedLine(out, start, end, (30, 200, 60), 2, cv2.LINE_AA, tipLength=0.2)
+    text = f"V {plan.value:.4f} m -> predicted {plan.predicted_value:.4f} m"
+    cv2.putText(out, text, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (20, 20, 20), 2, cv2.LINE_AA)
+    return out
