@@ -82,3 +82,25 @@ def test_bad_inputs_are_one_line_errors(files, capsys, change, message):
         code = stop.code
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("pile-drake")]
     assert code == 2 and len(err) == 1 and re.search(message, err[0]), err
+
+
+def test_the_colour_range_is_part_of_the_calibration_and_its_overlay_shows_it(files, capsys):
+    photo = str(files / "photo.png")
+    check = files / "check.png"
+    assert main(["calibrate", "--image", photo, "--out", str(files / "cal_check.json"), "--overlay", str(check)]) == 0
+    from pile_drake.core.rgb_image import carrot_mask
+
+    original = cv2.cvtColor(cv2.imread(photo), cv2.COLOR_BGR2RGB)
+    drawn = cv2.cvtColor(cv2.imread(str(check)), cv2.COLOR_BGR2RGB).astype(int)
+    seen = carrot_mask(original) > 0
+    tinted = np.abs(drawn[..., 2] - (0.4 * original[..., 2] + 0.6 * 230)) <= 2  # blue pulled towards magenta's
+    assert drawn.shape == (600, 800, 3) and seen.sum() > 500
+    assert tinted[seen].mean() > 0.95 and tinted[~seen].mean() < 0.01  # the carrots, and only they, tinted
+    # a range that excludes orange: saved with the calibration, so plan sees no carrot
+    blue = files / "cal_blue.json"
+    assert main(["calibrate", "--image", photo, "--out", str(blue), "--hue-min", "190", "--hue-max", "250"]) == 0
+    assert json.loads(blue.read_text())["carrot_color"]["hue_min"] == 190.0
+    assert main(["plan", "--image", photo, "--calibration", str(blue)]) == 2
+    assert "no carrot is seen" in capsys.readouterr().err
+    assert main(["calibrate", "--image", photo, "--out", str(files / "x.json"), "--hue-min", "50", "--hue-max", "10"]) == 2
+    assert "hue_min 50.0 is above hue_max 10.0" in capsys.readouterr().err

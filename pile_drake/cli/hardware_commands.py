@@ -50,12 +50,18 @@ def read_photo(path):
 
 
 def cmd_calibrate(args) -> int:
-    from ..core.markers import calibrate
+    import cv2
 
-    check_outputs(args, files=("out",))
+    from ..core.markers import calibrate, carrot_color, segmentation_overlay
+
+    color = carrot_color(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
+    check_outputs(args, files=("out", "overlay"))
     rgb = read_photo(args.image)
     layout, board = _layout_and_board(args)
-    calibration = calibrate(rgb, layout, board)
+    calibration = calibrate(rgb, layout, board, color)
+    if args.overlay:
+        with atomic_path(args.overlay, suffix=Path(args.overlay).suffix or ".png") as tmp:
+            cv2.imwrite(str(tmp), cv2.cvtColor(segmentation_overlay(rgb, calibration), cv2.COLOR_RGB2BGR))
     atomic_write_json(args.out, calibration.to_dict(), allow_nan=False)
     w, h = calibration.image_size
     print(f"{args.out}: board homography of a {w}x{h} photo from markers {list(calibration.marker_ids)}; "

@@ -207,6 +207,11 @@ def build_parser() -> argparse.ArgumentParser:
     cal = sub.add_parser("calibrate", help="measure the camera-to-board homography from a photo of the four markers")
     cal.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) showing all four board markers")
     cal.add_argument("--out", required=True, help="calibration JSON path")
+    cal.add_argument("--overlay", help="write the photo with the board outline and the pixels seen as carrot (PNG)")
+    for name, default, text in (("hue-min", 8.0, "lowest carrot hue (degrees)"), ("hue-max", 45.0, "highest carrot hue"),
+                                ("saturation-min", 0.75, "lowest carrot saturation (0-1)"),
+                                ("value-min", 0.45, "lowest carrot brightness (0-1)")):
+        cal.add_argument(f"--{name}", type=float, default=default, help=f"{text}; default {default:g}")
     _add_marker_args(cal)
     cal.set_defaults(func=cmd_calibrate)
 

@@ -204,6 +204,7 @@ class BoardCalibration:
     max_px: float
     board_side: float = 0.5
     layout: MarkerLayout = field(default_factory=MarkerLayout)
+    carrot_color: CarrotColor = CarrotColor()  # the segmentation's colour range for this camera
 
     def __post_init__(self):
         H = np.asarray(self.homography, dtype=float)
@@ -246,6 +247,7 @@ class BoardCalibration:
             "max_px": float(self.max_px),
             "board_side": float(self.board_side),
             "layout": self.layout.to_dict(),
+            "carrot_color": dataclasses.asdict(self.carrot_color),
         }
 
     @classmethod
@@ -255,7 +257,7 @@ class BoardCalibration:
             got = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise ValueError(f"not a board calibration (format {got!r}, expected {CALIBRATION_FORMAT!r})")
         names = {f.name for f in dataclasses.fields(cls)}
-        missing = sorted(n for n in names - {"board_side", "layout"} if n not in data)
+        missing = sorted(n for n in names - {"board_side", "layout", "carrot_color"} if n not in data)
         if missing:
             raise ValueError(f"the board calibration lacks {', '.join(missing)}")
         kwargs = {k: v for k, v in data.items() if k in names}
@@ -268,10 +270,39 @@ class BoardCalibration:
             raise ValueError(f"the board calibration's image_size must be [width, height], got {data['image_size']!r}")
         if "layout" in data:
             kwargs["layout"] = MarkerLayout.from_dict(data["layout"])
+        if "carrot_color" in data:
+            kwargs["carrot_color"] = carrot_color(**data["carrot_color"])
         return cls(**kwargs)
 
 
-def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board()) -> BoardCalibration:
+def carrot_color(hue_min: float = 8.0, hue_max: float = 45.0, saturation_min: float = 0.75,
+                 value_min: float = 0.45) -> CarrotColor:
+    """A checked colour range of carrot pixels (hue in degrees, saturation and value in [0, 1])."""
+    for name, value, lo, hi in (("hue_min", hue_min, 0, 360), ("hue_max", hue_max, 0, 360),
+                                ("saturation_min", saturation_min, 0, 1), ("value_min", value_min, 0, 1)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+            raise ValueError(f"carrot colour {name} must be a number in [{lo}, {hi}], got {value!r}")
+    if hue_min > hue_max:
+        raise ValueError(f"carrot colour hue_min {hue_min} is above hue_max {hue_max}")
+    return CarrotColor(float(hue_min), float(hue_max), float(saturation_min), float(value_min))
+
+
+def segmentation_overlay(rgb: np.ndarray, calibration: BoardCalibration) -> np.ndarray:
+    """The photo with what the calibration sees drawn on it, to check both by eye: the
+    board's outline (green) where the homography puts it, and every pixel the colour range
+    counts as carrot tinted magenta. RGB uint8, the photo's size."""
+    from .rgb_image import carrot_mask
+
+    out = np.ascontiguousarray(np.asarray(rgb)[..., :3]).copy()
+    mask = carrot_mask(out, calibration.carrot_color) > 0
+    out[mask] = (0.4 * out[mask] + 0.6 * np.array([230, 20, 230])).astype(np.uint8)
+    corners = calibration.project(_CORNER_SIGNS * calibration.board.half)
+    cv2.polylines(out, [np.round(corners).astype(np.int32)], True, (40, 220, 40), 2, cv2.LINE_AA)
+    return out
+
+
+def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
+              color: CarrotColor = CarrotColor()) -> BoardCalibration:
     """Measure the board-to-pixel homography from one photo showing the four markers.
 
     All 16 corners are fitted at once by least squares (``cv2.findHomography``, no
@@ -303,7 +334,7 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
                          "check that the markers are the layout's, at the board's corners")
     height, width = gray.shape[:2]
     return BoardCalibration(H, (width, height), tuple(ids), float(np.sqrt(np.mean(err ** 2))), float(err.max()),
-                            board.side, layout)
+                            board.side, layout, color)
 
 
 class _CalibratedPileImage:
@@ -324,13 +355,14 @@ class _CalibratedPileImage:
 
 
 def pile_image_converter(calibration: BoardCalibration, resolution: int = 32, board: Board | None = None,
-                         color: CarrotColor = CarrotColor(), supersample: int = 8):
+                         color: CarrotColor | None = None, supersample: int = 8):
     """A :class:`~pile_drake.core.rgb_image.PileImageFromRgb`-like converter, built from a
     measured calibration: called on an (H, W, 3|4) uint8 RGB photo of the calibration's
     size, it returns the (N, N) float32 pile image (fraction of each pixel's area seen as
     carrot). A photo of another size is a ValueError naming both sizes. ``board``
     defaults to the calibration's."""
     board = calibration.board if board is None else board
+    color = calibration.carrot_color if color is None else color
     if not (isinstance(supersample, (int, np.integer)) and 1 <= supersample <= 64):
         raise ValueError(f"supersample must be an integer in [1, 64], got {supersample!r}")
     converter = PileImageFromRgb.from_homography(calibration.homography, board, resolution, int(supersample), color)
