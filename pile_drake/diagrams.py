@@ -10,6 +10,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from .core.lyapunov import LyapunovFunction
+from .core.markers import MarkerLayout
 from .core.pile import PilePhysics
 from .scenario import ClosedLoopScenario
 from .systems import ForesightPredictor, LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
@@ -82,9 +83,13 @@ def build_closed_loop(
 
         arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions)
         X_WB = arm.X_WB
+    # The simulated board carries the calibration markers a real one has (the rendered
+    # camera can then be calibrated from its own frames); the arm scene's board model
+    # has none yet.
+    markers = MarkerLayout() if rendered and arm is None else None
     plant = builder.AddNamedSystem("pile_plant", PilePlant(
         physics, initial_state, scene_graph, X_WB=X_WB, register_pusher_geometry=arm is None,
-        register_board_geometry=arm is None))
+        register_board_geometry=arm is None, marker_layout=markers))
     if arm is None:
         pusher = builder.AddNamedSystem("scripted_pusher",
                                         ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))

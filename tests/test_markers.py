@@ -38,6 +38,10 @@ def project(H, xy):
 
 @pytest.fixture(scope="module")
 def scene():
+    return make_scene()
+
+
+def make_scene():
     """(photo RGB, true board-to-photo homography, carrot poses, physics)."""
     physics, state = PilePhysics.random(PileParams(count=40), 3)
     poses = physics.carrot_poses(state)
@@ -93,8 +97,10 @@ def test_bad_layouts_are_one_line_errors(bad):
 
 def test_sheet_is_white_with_the_markers_where_the_sheet_homography_says():
     sheet = marker_sheet(LAYOUT, BOARD, PPM)
-    assert sheet.dtype == np.uint8 and sheet.shape == (660, 660)
-    assert sheet[330, 330] == 255  # board centre: blank
+    # the board, the gap and the markers, then a quiet zone of one cell or the gap
+    side = int(round(2 * (BOARD.half + LAYOUT.gap + LAYOUT.marker_side + max(LAYOUT.gap, LAYOUT.marker_side / 6)) * PPM))
+    assert sheet.dtype == np.uint8 and sheet.shape == (side, side) == (740, 740)
+    assert sheet[side // 2, side // 2] == 255  # board centre: blank
     found = find_markers(sheet)
     assert sorted(found) == [0, 1, 2, 3]
     S = sheet_homography(LAYOUT, BOARD, PPM)
@@ -226,3 +232,50 @@ def test_cli_calibrate_bad_input_is_one_line_exit_2(tmp_path, capsys, argv_tail,
     err = capsys.readouterr().err
     assert match in err and err.count("\n") == 1
     assert not (tmp_path / "cal.json").exists()
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    """A rendered oblique 1280 x 960 frame of the simulated board (which carries the
+    markers), its camera's intrinsics and true board homography, and the raster image."""
+    from pile_drake.arm.config import RenderedCameraSpec
+    from pile_drake.core.rgb_image import board_to_pixel_homography
+    from pile_drake.diagrams import build_closed_loop
+    from pile_drake.scenario import ClosedLoopScenario
+
+    spec = RenderedCameraSpec(eye=[0.0, -0.7, 0.8], target=[0.0, 0.0, 0.0], width=1280, height=960, fov_y=0.9)
+    sc = ClosedLoopScenario(model="identity", pushes=0, camera="rendered", rendered_camera=spec)
+    sc.pile.count = 40
+    loop = build_closed_loop(sc)
+    ctx = loop.diagram.CreateDefaultContext()
+    rgb = loop.diagram.GetOutputPort("color_image").Eval(ctx).data[..., :3].copy()
+    K = loop.rendered_camera.info.intrinsic_matrix()
+    H_true = board_to_pixel_homography(K, loop.rendered_camera.X_WC.inverse().GetAsMatrix4(), 0.0)
+    return rgb, K, H_true, loop.diagram.GetOutputPort("raster_image").Eval(ctx)
+
+
+def test_a_rendered_frame_of_the_simulated_board_calibrates_like_a_photo(rendered):
+    rgb, K, H_true, raster = rendered
+    plain = calibrate(rgb)  # the homography alone: the board's plane, carrot tops seen with parallax
+    assert plain.marker_ids == (0, 1, 2, 3) and plain.rms_px < 1.5
+    with_pose = calibrate(rgb, camera_matrix=K)  # PnP: the pose, and the carrots' own plane
+    assert board_error_mm(with_pose.homography, H_true) < 1.0
+    pile = pile_image_converter(with_pose, 32)(rgb)
+    assert np.abs(pile - raster).mean() < 0.02
+    # without the pose the carrots' 15 mm height shows: the pose-corrected image is closer
+    assert np.abs(pile - raster).mean() < np.abs(pile_image_converter(plain, 32)(rgb) - raster).mean()
+    again = BoardCalibration.from_dict(json.loads(json.dumps(with_pose.to_dict())))
+    np.testing.assert_allclose(again.carrot_plane_homography, with_pose.carrot_plane_homography)
+
+
+def test_calibrate_reads_the_intrinsics_file(rendered, tmp_path, capsys):
+    rgb, K, _, _ = rendered
+    cv2.imwrite(str(tmp_path / "frame.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    (tmp_path / "K.yaml").write_text(f"camera_matrix: {np.asarray(K).tolist()}\n")
+    assert main(["calibrate", "--image", str(tmp_path / "frame.png"), "--intrinsics", str(tmp_path / "K.yaml"),
+                 "--out", str(tmp_path / "cal.json")]) == 0
+    assert json.loads((tmp_path / "cal.json").read_text())["board_pose"] is not None
+    (tmp_path / "bad.yaml").write_text("focal: 3\n")
+    assert main(["calibrate", "--image", str(tmp_path / "frame.png"), "--intrinsics", str(tmp_path / "bad.yaml"),
+                 "--out", str(tmp_path / "cal2.json")]) == 2
+    assert "has no camera_matrix" in capsys.readouterr().err

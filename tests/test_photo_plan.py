@@ -11,11 +11,16 @@ from pile_drake.cli import main
 from pile_drake.core.markers import calibrate
 from pile_drake.loops.photo_plan import overlay, plan_from_photo
 
-from test_markers import BOARD, LAYOUT, scene  # noqa: F401  (the module fixture)
+from test_markers import BOARD, LAYOUT, make_scene
 
 
 @pytest.fixture(scope="module")
-def files(scene, tmp_path_factory):  # noqa: F811
+def scene():
+    return make_scene()
+
+
+@pytest.fixture(scope="module")
+def files(scene, tmp_path_factory):
     photo = scene[0]
     folder = tmp_path_factory.mktemp("plan")
     cv2.imwrite(str(folder / "photo.png"), cv2.cvtColor(photo, cv2.COLOR_RGB2BGR))
@@ -23,7 +28,7 @@ def files(scene, tmp_path_factory):  # noqa: F811
     return folder
 
 
-def test_the_chosen_push_is_the_greedy_one_in_board_and_photo_coordinates(scene):  # noqa: F811
+def test_the_chosen_push_is_the_greedy_one_in_board_and_photo_coordinates(scene):
     photo, H_true, _, _ = scene
     cal = calibrate(photo, LAYOUT, BOARD)
     plan = plan_from_photo(photo, cal, "linear", "square")

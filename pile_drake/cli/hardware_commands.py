@@ -49,6 +49,22 @@ def read_photo(path):
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
+def read_intrinsics(path):
+    """The 3 x 3 camera matrix in a YAML or JSON file (``camera_matrix: [[fx, 0, cx],
+    [0, fy, cy], [0, 0, 1]]``), or a one-line error naming ``--intrinsics``."""
+    from pydrake.common.yaml import yaml_load
+
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"--intrinsics {str(path)!r} does not exist")
+    try:
+        doc = yaml_load(filename=str(path))
+    except Exception as err:
+        raise ValueError(f"--intrinsics: {str(path)!r} is not YAML or JSON ({' '.join(str(err).split())[:120]})") from None
+    if not isinstance(doc, dict) or "camera_matrix" not in doc:
+        raise ValueError(f"--intrinsics: {str(path)!r} has no camera_matrix (a 3 x 3 list)")
+    return doc["camera_matrix"]
+
+
 def cmd_calibrate(args) -> int:
     import cv2
 
@@ -56,9 +72,10 @@ def cmd_calibrate(args) -> int:
 
     color = carrot_color(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
     check_outputs(args, files=("out", "overlay"))
+    K = read_intrinsics(args.intrinsics) if args.intrinsics else None
     rgb = read_photo(args.image)
     layout, board = _layout_and_board(args)
-    calibration = calibrate(rgb, layout, board, color)
+    calibration = calibrate(rgb, layout, board, color, camera_matrix=K)
     if args.overlay:
         with atomic_path(args.overlay, suffix=Path(args.overlay).suffix or ".png") as tmp:
             cv2.imwrite(str(tmp), cv2.cvtColor(segmentation_overlay(rgb, calibration), cv2.COLOR_RGB2BGR))

@@ -51,11 +51,15 @@ def _add_executor_args(parser, what: str) -> None:
 
 
 def _add_marker_args(parser) -> None:
+    from ..core.markers import MarkerLayout
+
+    layout = MarkerLayout()
     parser.add_argument("--board-side", type=positive_float, default=0.5, help="board side (m; default 0.5)")
-    parser.add_argument("--marker-side", type=positive_float, default=0.06,
-                        help="edge of a marker's black square (m; default 0.06)")
-    parser.add_argument("--gap", type=positive_float, default=0.01,
-                        help="gap between the board's edge and each marker (m; default 0.01)")
+    parser.add_argument("--marker-side", type=positive_float, default=layout.marker_side,
+                        help=f"edge of a marker's black square (m; default {layout.marker_side:g})")
+    parser.add_argument("--gap", type=positive_float, default=layout.gap,
+                        help=f"gap between the board's edge and each marker (m; default {layout.gap:g}, clear of a "
+                             "2 cm rim)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -208,6 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) showing all four board markers")
     cal.add_argument("--out", required=True, help="calibration JSON path")
     cal.add_argument("--overlay", help="write the photo with the board outline and the pixels seen as carrot (PNG)")
+    cal.add_argument("--intrinsics", help="YAML/JSON with the camera's camera_matrix (3 x 3): the camera's pose is then "
+                                          "measured too, and the pile image read on the carrots' top faces")
     for name, default, text in (("hue-min", 8.0, "lowest carrot hue (degrees)"), ("hue-max", 45.0, "highest carrot hue"),
                                 ("saturation-min", 0.75, "lowest carrot saturation (0-1)"),
                                 ("value-min", 0.45, "lowest carrot brightness (0-1)")):

@@ -34,7 +34,7 @@ import numpy as np
 
 from .board import Board
 from .config import Range, Validated
-from .rgb_image import CarrotColor, PileImageFromRgb
+from .rgb_image import CarrotColor, PileImageFromRgb, board_to_pixel_homography
 
 #: ArUco dictionaries a layout may name: the 4 x 4 to 7 x 7 families OpenCV predefines.
 DICTIONARIES = tuple(f"DICT_{b}X{b}_{n}" for b in (4, 5, 6, 7) for n in (50, 100, 250, 1000))
@@ -58,7 +58,7 @@ class MarkerLayout(Validated):
     dictionary: str = "DICT_4X4_50"
     ids: list[int] = field(default_factory=lambda: [0, 1, 2, 3])
     marker_side: float = 0.06
-    gap: float = 0.01
+    gap: float = 0.03  # clear of a 2 cm rim around the board, as the simulated board has
 
     RANGES = {
         "ids": Range(0, 999),
@@ -145,6 +145,30 @@ def marker_sheet(layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
     return sheet
 
 
+def marker_texture_files(layout: MarkerLayout, board: Board, folder, pixels_per_cell: int = 24) -> dict[int, tuple]:
+    """PNG images of the layout's markers, each with a one-cell white quiet zone, written
+    once into ``folder`` (for a renderer that textures geometry from files): id ->
+    (path, centre (x, y) in B, side (m) of the textured square)."""
+    from pathlib import Path
+
+    from .files import atomic_path
+
+    folder = Path(folder)
+    bits = int(layout.dictionary.split("_")[1].split("X")[0])
+    cells = bits + 2  # the marker's black border is one cell on each side
+    cell = layout.marker_side / cells
+    out = {}
+    for marker_id, pts in marker_corners(layout, board).items():
+        path = folder / f"{layout.dictionary}_{marker_id}_{pixels_per_cell}.png"
+        if not path.is_file():
+            image = cv2.aruco.generateImageMarker(layout.aruco_dictionary(), marker_id, cells * pixels_per_cell)
+            image = cv2.copyMakeBorder(image, *(4 * [pixels_per_cell]), cv2.BORDER_CONSTANT, value=255)
+            with atomic_path(path, suffix=".png") as tmp:
+                cv2.imwrite(str(tmp), image)
+        out[marker_id] = (path, pts.mean(axis=0), layout.marker_side + 2 * cell)
+    return out
+
+
 def _as_gray(image) -> np.ndarray:
     arr = np.asarray(image) if image is not None else None
     if arr is None or not isinstance(arr, np.ndarray) or arr.dtype != np.uint8 or arr.ndim not in (2, 3) \
@@ -195,7 +219,12 @@ class BoardCalibration:
     ``homography``: 3 x 3, ``[u, v, 1] ~ H [x, y, 1]`` for points (x, y) of the board plane
     z = 0 of B (pixel centres at integer coordinates). ``image_size``: (width, height) of
     the photo it was measured in. ``marker_ids``: the markers used. ``rms_px``,
-    ``max_px``: reprojection error of their corners (pixels)."""
+    ``max_px``: reprojection error of their corners (pixels).
+
+    With the camera's intrinsics (``camera_matrix``), the calibration also holds the
+    board's pose in the camera's optical frame (``board_pose``, 4 x 4 X_CB, from the
+    markers by PnP): the pile image is then read on the plane of the carrots' top faces
+    (``carrot_height`` above the board) instead of the board's, without parallax."""
 
     homography: np.ndarray
     image_size: tuple[int, int]
@@ -205,6 +234,9 @@ class BoardCalibration:
     board_side: float = 0.5
     layout: MarkerLayout = field(default_factory=MarkerLayout)
     carrot_color: CarrotColor = CarrotColor()  # the segmentation's colour range for this camera
+    camera_matrix: np.ndarray | None = None
+    board_pose: np.ndarray | None = None
+    carrot_height: float = 0.015
 
     def __post_init__(self):
         H = np.asarray(self.homography, dtype=float)
@@ -221,6 +253,14 @@ class BoardCalibration:
     @property
     def board(self) -> Board:
         return Board(self.board_side)
+
+    @property
+    def carrot_plane_homography(self) -> np.ndarray:
+        """Board-to-pixel homography of the plane the camera sees the carrots on: their top
+        faces with intrinsics and pose, else (parallax uncorrected) the board's plane."""
+        if self.camera_matrix is None or self.board_pose is None:
+            return self.homography
+        return board_to_pixel_homography(self.camera_matrix, self.board_pose, self.carrot_height)
 
     def project(self, xy) -> np.ndarray:
         """Pixel coordinates (u, v) of board points (..., 2)."""
@@ -248,6 +288,9 @@ class BoardCalibration:
             "board_side": float(self.board_side),
             "layout": self.layout.to_dict(),
             "carrot_color": dataclasses.asdict(self.carrot_color),
+            "camera_matrix": None if self.camera_matrix is None else np.asarray(self.camera_matrix).tolist(),
+            "board_pose": None if self.board_pose is None else np.asarray(self.board_pose).tolist(),
+            "carrot_height": float(self.carrot_height),
         }
 
     @classmethod
@@ -257,7 +300,8 @@ class BoardCalibration:
             got = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise ValueError(f"not a board calibration (format {got!r}, expected {CALIBRATION_FORMAT!r})")
         names = {f.name for f in dataclasses.fields(cls)}
-        missing = sorted(n for n in names - {"board_side", "layout", "carrot_color"} if n not in data)
+        missing = sorted(n for n in names - {"board_side", "layout", "carrot_color", "camera_matrix", "board_pose",
+                                              "carrot_height"} if n not in data)
         if missing:
             raise ValueError(f"the board calibration lacks {', '.join(missing)}")
         kwargs = {k: v for k, v in data.items() if k in names}
@@ -272,7 +316,20 @@ class BoardCalibration:
             kwargs["layout"] = MarkerLayout.from_dict(data["layout"])
         if "carrot_color" in data:
             kwargs["carrot_color"] = carrot_color(**data["carrot_color"])
+        for key, shape in (("camera_matrix", (3, 3)), ("board_pose", (4, 4))):
+            if data.get(key) is not None:
+                kwargs[key] = _matrix(data[key], shape, f"the board calibration's {key}")
         return cls(**kwargs)
+
+
+def _matrix(value, shape, what: str) -> np.ndarray:
+    try:
+        m = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} is not a matrix of numbers") from None
+    if m.shape != shape or not np.all(np.isfinite(m)):
+        raise ValueError(f"{what} must be a finite {shape[0]} x {shape[1]} matrix, got shape {m.shape}")
+    return m
 
 
 def carrot_color(hue_min: float = 8.0, hue_max: float = 45.0, saturation_min: float = 0.75,
@@ -302,7 +359,7 @@ def segmentation_overlay(rgb: np.ndarray, calibration: BoardCalibration) -> np.n
 
 
 def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
-              color: CarrotColor = CarrotColor()) -> BoardCalibration:
+              color: CarrotColor = CarrotColor(), camera_matrix=None, carrot_height: float = 0.015) -> BoardCalibration:
     """Measure the board-to-pixel homography from one photo showing the four markers.
 
     All 16 corners are fitted at once by least squares (``cv2.findHomography``, no
@@ -321,7 +378,21 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
     ids = [int(i) for i in layout.ids]
     board_pts = np.concatenate([truth[i] for i in ids])
     pixel_pts = np.concatenate([found[i] for i in ids])
-    H, _ = cv2.findHomography(board_pts, pixel_pts, 0)
+    board_pose = None
+    if camera_matrix is not None:
+        # With intrinsics, the 6-dof pose (PnP) instead of the 8-dof homography: fewer
+        # unknowns from the same corners, and the carrots' plane follows from it.
+        K = _matrix(camera_matrix, (3, 3), "the camera matrix")
+        object_pts = np.column_stack([board_pts, np.zeros(len(board_pts))])
+        ok, rvec, tvec = cv2.solvePnP(object_pts, pixel_pts, K, None, flags=cv2.SOLVEPNP_IPPE)
+        if not ok:
+            raise ValueError("the marker corners do not determine the camera's pose (PnP failed)")
+        ok, rvec, tvec = cv2.solvePnP(object_pts, pixel_pts, K, None, rvec, tvec, True, cv2.SOLVEPNP_ITERATIVE)
+        board_pose = np.eye(4)
+        board_pose[:3, :3], board_pose[:3, 3] = cv2.Rodrigues(rvec)[0], np.ravel(tvec)
+        H = board_to_pixel_homography(K, board_pose, 0.0)
+    else:
+        H, _ = cv2.findHomography(board_pts, pixel_pts, 0)
     if H is None or not np.all(np.isfinite(H)):
         raise ValueError("the marker corners do not determine a board homography (are the markers in a line?)")
     projected = cv2.perspectiveTransform(board_pts.reshape(-1, 1, 2), H).reshape(-1, 2)
@@ -334,7 +405,7 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
                          "check that the markers are the layout's, at the board's corners")
     height, width = gray.shape[:2]
     return BoardCalibration(H, (width, height), tuple(ids), float(np.sqrt(np.mean(err ** 2))), float(err.max()),
-                            board.side, layout, color)
+                            board.side, layout, color, None if board_pose is None else K, board_pose, carrot_height)
 
 
 class _CalibratedPileImage:
@@ -365,5 +436,6 @@ def pile_image_converter(calibration: BoardCalibration, resolution: int = 32, bo
     color = calibration.carrot_color if color is None else color
     if not (isinstance(supersample, (int, np.integer)) and 1 <= supersample <= 64):
         raise ValueError(f"supersample must be an integer in [1, 64], got {supersample!r}")
-    converter = PileImageFromRgb.from_homography(calibration.homography, board, resolution, int(supersample), color)
+    converter = PileImageFromRgb.from_homography(calibration.carrot_plane_homography, board, resolution,
+                                                 int(supersample), color)
     return _CalibratedPileImage(calibration, converter)

@@ -25,6 +25,7 @@ CARROT_RGBA = Rgba(0.95, 0.45, 0.05, 1.0)
 PUSHER_RGBA = Rgba(0.25, 0.25, 0.3, 1.0)
 BOARD_RGBA = Rgba(0.93, 0.88, 0.78, 1.0)
 RIM_RGBA = Rgba(0.55, 0.4, 0.25, 1.0)
+MARKER_RGBA = Rgba(1.0, 1.0, 1.0, 1.0)  # the texture's own colours
 
 
 def pusher_pose_in_board(X_WB: RigidTransform, X_WP: RigidTransform) -> PusherPose:
@@ -60,7 +61,9 @@ class PilePlant(LeafSystem):
     ``register_board_geometry`` is False: the arm scene has its own board model), every
     carrot (a Drake ``Convex`` extruded from its polygon) and, unless
     ``register_pusher_geometry`` is False (an arm carries its own tool), the bar, each
-    with illustration and perception roles.
+    with illustration and perception roles; with ``marker_layout`` (a
+    :class:`~pile_drake.core.markers.MarkerLayout`), the four calibration markers beyond
+    the board's corners, textured for a rendered camera.
 
     .. pydrake_system::
 
@@ -82,6 +85,7 @@ class PilePlant(LeafSystem):
         carrot_height: float = 0.015,
         register_pusher_geometry: bool = True,
         register_board_geometry: bool = True,
+        marker_layout=None,
     ):
         LeafSystem.__init__(self)
         self.physics = physics
@@ -103,6 +107,8 @@ class PilePlant(LeafSystem):
         self.source_id = None
         if scene_graph is not None:
             self._register_geometry(scene_graph, register_pusher_geometry, register_board_geometry)
+            if marker_layout is not None:
+                self._register_markers(scene_graph, marker_layout)
             self.DeclareAbstractOutputPort(
                 "geometry_pose",
                 lambda: AbstractValue.Make(FramePoseVector()),
@@ -179,6 +185,25 @@ class PilePlant(LeafSystem):
             )
             self._assign_roles(scene_graph, sid, gid, PUSHER_RGBA, 3)
             self._pusher_frame = frame
+
+    def _register_markers(self, scene_graph, layout):
+        """The calibration markers (:mod:`pile_drake.core.markers`) on the board's plane
+        beyond its corners, textured for a rendered camera, so that the simulated camera
+        is calibrated from its own image as a real one is."""
+        import tempfile
+        from pathlib import Path
+
+        from ..core.markers import marker_texture_files
+
+        folder = Path(tempfile.gettempdir()) / "pile_drake_markers"
+        for marker_id, (png, (x, y), side) in marker_texture_files(layout, self.physics.params.board, folder).items():
+            X_WG = self.X_WB @ RigidTransform([x, y, -0.0005])  # top face on the board's plane
+            gid = scene_graph.RegisterAnchoredGeometry(
+                self.source_id, GeometryInstance(X_WG, Box(side, side, 0.001), f"marker_{marker_id}"))
+            scene_graph.AssignRole(self.source_id, gid, MakePhongIllustrationProperties(MARKER_RGBA.rgba))
+            props = _perception(MARKER_RGBA, 4)
+            props.AddProperty("phong", "diffuse_map", str(png))
+            scene_graph.AssignRole(self.source_id, gid, props)
 
     @staticmethod
     def _assign_roles(scene_graph, sid, gid, rgba, label):
