@@ -149,9 +149,8 @@ def marker_texture_files(layout: MarkerLayout, board: Board, folder, pixels_per_
     """PNG images of the layout's markers, each with a one-cell white quiet zone, written
     once into ``folder`` (for a renderer that textures geometry from files): id ->
     (path, centre (x, y) in B, side (m) of the textured square)."""
+    import os
     from pathlib import Path
-
-    from .files import atomic_path
 
     folder = Path(folder)
     bits = int(layout.dictionary.split("_")[1].split("X")[0])
@@ -163,8 +162,11 @@ def marker_texture_files(layout: MarkerLayout, board: Board, folder, pixels_per_
         if not path.is_file():
             image = cv2.aruco.generateImageMarker(layout.aruco_dictionary(), marker_id, cells * pixels_per_cell)
             image = cv2.copyMakeBorder(image, *(4 * [pixels_per_cell]), cv2.BORDER_CONSTANT, value=255)
-            with atomic_path(path, suffix=".png") as tmp:
-                cv2.imwrite(str(tmp), image)
+            # a temporary name of this process's own: two processes may build scenes at once
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / f".{path.stem}.{os.getpid()}.png"
+            cv2.imwrite(str(tmp), image)
+            os.replace(tmp, path)
         out[marker_id] = (path, pts.mean(axis=0), layout.marker_side + 2 * cell)
     return out
 
