@@ -75,7 +75,8 @@ def build_closed_loop(
     if rendered:
         from .arm.camera import add_renderer
 
-        add_renderer(scene_graph)  # before any perception geometry is registered
+        light = scenario.rendered_camera  # before any perception geometry is registered
+        add_renderer(scene_graph, light.light_intensity, light.light_color)
     arm = None
     X_WB = RigidTransform()
     if scenario.arm:

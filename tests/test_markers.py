@@ -234,16 +234,17 @@ def test_cli_calibrate_bad_input_is_one_line_exit_2(tmp_path, capsys, argv_tail,
     assert not (tmp_path / "cal.json").exists()
 
 
-@pytest.fixture(scope="module")
-def rendered():
+def render(intensity=1.0, color=(1.0, 1.0, 1.0)):
     """A rendered oblique 1280 x 960 frame of the simulated board (which carries the
-    markers), its camera's intrinsics and true board homography, and the raster image."""
+    markers) under a light of ``intensity`` and ``color``, its camera's intrinsics and
+    true board homography, and the raster image."""
     from pile_drake.arm.config import RenderedCameraSpec
     from pile_drake.core.rgb_image import board_to_pixel_homography
     from pile_drake.diagrams import build_closed_loop
     from pile_drake.scenario import ClosedLoopScenario
 
-    spec = RenderedCameraSpec(eye=[0.0, -0.7, 0.8], target=[0.0, 0.0, 0.0], width=1280, height=960, fov_y=0.9)
+    spec = RenderedCameraSpec(eye=[0.0, -0.7, 0.8], target=[0.0, 0.0, 0.0], width=1280, height=960, fov_y=0.9,
+                              light_intensity=intensity, light_color=list(color))
     sc = ClosedLoopScenario(model="identity", pushes=0, camera="rendered", rendered_camera=spec)
     sc.pile.count = 40
     loop = build_closed_loop(sc)
@@ -252,6 +253,21 @@ def rendered():
     K = loop.rendered_camera.info.intrinsic_matrix()
     H_true = board_to_pixel_homography(K, loop.rendered_camera.X_WC.inverse().GetAsMatrix4(), 0.0)
     return rgb, K, H_true, loop.diagram.GetOutputPort("raster_image").Eval(ctx)
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    return render()
+
+
+@pytest.mark.parametrize("intensity, color", [(0.5, (1.0, 1.0, 1.0)), (1.5, (1.0, 1.0, 1.0)),
+                                              (1.0, (1.0, 0.9, 0.75)), (1.0, (0.8, 0.9, 1.0))],
+                         ids=["half light", "1.5 x light", "warm white", "cold white"])
+def test_rendered_calibration_holds_under_other_lighting(intensity, color):
+    rgb, K, H_true, raster = render(intensity, color)
+    calibration = calibrate(rgb, camera_matrix=K)
+    assert board_error_mm(calibration.homography, H_true) < 1.0
+    assert np.abs(pile_image_converter(calibration, 32)(rgb) - raster).mean() < 0.02
 
 
 def test_a_rendered_frame_of_the_simulated_board_calibrates_like_a_photo(rendered):

@@ -13,6 +13,7 @@ from pydrake.geometry import (
     DepthRenderCamera,
     LightParameter,
     MakeRenderEngineVtk,
+    Rgba,
     RenderCameraCore,
     RenderEngineVtkParams,
 )
@@ -26,15 +27,17 @@ from .config import RenderedCameraSpec
 RENDERER = "pile_drake_vtk"
 
 
-def add_renderer(scene_graph) -> None:
+def add_renderer(scene_graph, intensity: float = 1.0, color=(1.0, 1.0, 1.0)) -> None:
     """Add the VTK renderer (headless), before any perception geometry is registered.
 
-    One white directional light straight down in the world (not VTK's default headlight):
-    the carrots' top faces then look the same from any camera pose and their vertical
-    sides are dark, so the colour threshold sees each piece's footprint, as the raster
-    camera does, and an oblique camera does not count the sides it sees."""
+    One directional light straight down in the world (not VTK's default headlight): the
+    carrots' top faces then look the same from any camera pose and their vertical sides
+    are dark, so the colour threshold sees each piece's footprint, as the raster camera
+    does, and an oblique camera does not count the sides it sees. ``intensity`` and
+    ``color`` (RGB in [0, 1]) change the light, as a real room's lighting varies."""
     if not scene_graph.HasRenderer(RENDERER):
-        light = LightParameter(type="directional", frame="world", direction=[0.0, 0.0, -1.0], intensity=1.0)
+        light = LightParameter(type="directional", frame="world", direction=[0.0, 0.0, -1.0], intensity=float(intensity),
+                               color=Rgba(*[float(c) for c in color], 1.0))
         scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams(lights=[light])))
 
 
@@ -54,7 +57,7 @@ def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: Ri
                         resolution: int, plane_height: float) -> RenderedCamera:
     """An ``RgbdSensor`` at ``spec``'s pose (given in B) and its ``RgbToPileImage``."""
     spec.validate()
-    add_renderer(scene_graph)
+    add_renderer(scene_graph, spec.light_intensity, spec.light_color)
     info = CameraInfo(spec.width, spec.height, spec.fov_y)
     core = RenderCameraCore(RENDERER, info, ClippingRange(0.01, 10.0), RigidTransform())
     X_WC = camera_pose(spec, X_WB)

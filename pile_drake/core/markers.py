@@ -183,9 +183,9 @@ def _as_gray(image) -> np.ndarray:
         return arr
     if arr.shape[2] == 1:
         return arr[..., 0]
-    # RGB and BGR give nearly the same grey for black-and-white markers; the mean is
-    # channel-order blind, so either order works.
-    return np.ascontiguousarray(arr[..., :3].mean(axis=2).round().astype(np.uint8))
+    # Luminance, as a camera's grey: in dim light the plain channel mean left the far
+    # markers of a rendered oblique frame undetected (the pale blue surround outweighed them).
+    return cv2.cvtColor(np.ascontiguousarray(arr[..., :3]), cv2.COLOR_RGB2GRAY)
 
 
 def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.ndarray]:
@@ -199,10 +199,10 @@ def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.n
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
     detector = cv2.aruco.ArucoDetector(layout.aruco_dictionary(), params)
     corners, ids, _ = detector.detectMarkers(gray)
+    wanted = set(int(i) for i in layout.ids)
     found: dict[int, np.ndarray] = {}
     if ids is None:
         return found
-    wanted = set(int(i) for i in layout.ids)
     for c, i in zip(corners, np.asarray(ids).ravel()):
         i = int(i)
         if i not in wanted:
