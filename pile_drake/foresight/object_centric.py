@@ -24,7 +24,6 @@ import zlib
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import qmc
 
 from ..core.actions import nearest_length_bin, points_in_push_rectangles
 from ..core.board import Board
@@ -52,6 +51,8 @@ class ObjectCentricModel(ForesightModel):
         self.metadata = dict(metadata or {})
         # Quasi-random (2-D Halton, from its second point: the first is the corner) points
         # in the unit square: a deterministic, even stand-in for the uniform distribution.
+        from scipy.stats import qmc  # scipy.stats takes ~1 s to import: only when a model is built
+
         halton = qmc.Halton(d=2, scramble=False)
         halton.fast_forward(1)
         self._unit = halton.random(samples)
