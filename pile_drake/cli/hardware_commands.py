@@ -68,9 +68,10 @@ def read_intrinsics(path):
 def cmd_calibrate(args) -> int:
     import cv2
 
-    from ..core.markers import calibrate, carrot_color, segmentation_overlay
+    from ..core.markers import calibrate, segmentation_overlay
+    from ..core.rgb_image import CarrotColor
 
-    color = carrot_color(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
+    color = CarrotColor(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
     check_outputs(args, files=("out", "overlay"))
     K = read_intrinsics(args.intrinsics) if args.intrinsics else None
     rgb = read_photo(args.image)

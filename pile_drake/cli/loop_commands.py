@@ -73,7 +73,7 @@ def cmd_run(args) -> int:
 
     scenario = scenario_from_args(args)
     check_outputs(args, files=("json", "images", "plot", "record"))
-    scenario.make_target()  # an unknown target or a bad mask image stops here, before Drake starts
+    target = scenario.make_target()  # an unknown target or a bad mask image stops here, before Drake starts
     meshcat = start_meshcat() if (args.meshcat or args.record or args.interactive) else None
     run = run_closed_loop(scenario, progress=not args.no_progress, record_images=bool(args.images),
                           meshcat=meshcat, record_html=args.record, interactive=args.interactive)
@@ -81,7 +81,7 @@ def cmd_run(args) -> int:
     if args.json:
         write_result_json(args.json, run.result)
     if args.images:
-        mask = scenario.make_target().mask(scenario.resolution)
+        mask = target.mask(scenario.resolution)
         every = max(1, len(run.images) // 16)
         save_image_sequence(run.images, args.images, mask, every=every, title=summary_line(run.result))
     if args.plot:
@@ -109,7 +109,7 @@ def cmd_demo(args) -> int:
     scenario.pile.count = args.carrots
     scenario.validate()
     check_outputs(args, folders=("out",))
-    scenario.make_target()
+    target = scenario.make_target()
     out = Path(args.out)
     print(f"pile-drake demo: {scenario.pile.count} carrots, target {scenario.target}, model {scenario.model}, "
           f"{scenario.pushes} pushes; writing {out}/")
@@ -117,7 +117,7 @@ def cmd_demo(args) -> int:
     run = run_closed_loop(scenario, progress=True, record_images=True, meshcat=meshcat,
                           record_html=out / "demo.html", interactive=args.interactive)
     write_result_json(out / "run.json", run.result)
-    mask = scenario.make_target().mask(scenario.resolution)
+    mask = target.mask(scenario.resolution)
     save_image_sequence(run.images, out / "sequence.png", mask, every=max(1, scenario.pushes // 15),
                         title=summary_line(run.result))
     save_descent_plot([run.result], out / "descent.png")
@@ -167,10 +167,11 @@ def cmd_sweep(args) -> int:
         raise ValueError(f"--{'models' if not models else 'targets'} names none")
     check_model_path(models, args.model_path)
     check_outputs(args, files=("json",))
+    seeds = parse_seeds(args.seeds)
     jobs = []
     for model in models:
         for target in targets:
-            for seed in parse_seeds(args.seeds):
+            for seed in seeds:
                 sc = ClosedLoopScenario(model=model, target=target, seed=seed, pushes=args.pushes,
                                         resolution=args.resolution, model_path=args.model_path or "")
                 sc.pile.count = args.carrots

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.resources import check_memory, least_squares_memory
+from ..core.resources import check_memory, collection_memory, least_squares_memory
 from .checks import Interrupted, check_outputs, reject
 from .loop_commands import executor_from_args, write_result_json
 
@@ -26,7 +26,7 @@ def cmd_collect(args) -> int:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out: {args.out!r} is a file, not a dataset (a zarr store is a folder)")
     check_outputs(args, folders=("out",))
-    check_memory(collection_memory(config, args.workers), f"collecting {config.resolution}x{config.resolution} "
+    check_memory(collection_memory(config.resolution, config.chunk, args.workers), f"collecting {config.resolution}x{config.resolution} "
                  f"pairs with {args.workers} workers", "choose a smaller --resolution or fewer --workers")
     try:
         path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
@@ -49,15 +49,6 @@ def _written_chunks(path) -> int:
         return PushDataset(path).chunks_written
     except (ValueError, FileNotFoundError):
         return 0
-
-
-def collection_memory(config, workers: int) -> dict:
-    from ..core.resources import BASELINE, raster_bytes
-
-    n = config.resolution
-    return {"interpreter and libraries": BASELINE * (1 + workers),
-            "workers' rasterisers": workers * raster_bytes(n),
-            "chunks in flight": 2 * workers * config.chunk * 2 * n * n * 4}
 
 
 def cmd_fit(args) -> int:

@@ -317,7 +317,7 @@ class BoardCalibration:
         if "layout" in data:
             kwargs["layout"] = MarkerLayout.from_dict(data["layout"])
         if "carrot_color" in data:
-            kwargs["carrot_color"] = carrot_color(**data["carrot_color"])
+            kwargs["carrot_color"] = CarrotColor.from_dict(data["carrot_color"])
         for key, shape in (("camera_matrix", (3, 3)), ("board_pose", (4, 4))):
             if data.get(key) is not None:
                 kwargs[key] = _matrix(data[key], shape, f"the board calibration's {key}")
@@ -332,18 +332,6 @@ def _matrix(value, shape, what: str) -> np.ndarray:
     if m.shape != shape or not np.all(np.isfinite(m)):
         raise ValueError(f"{what} must be a finite {shape[0]} x {shape[1]} matrix, got shape {m.shape}")
     return m
-
-
-def carrot_color(hue_min: float = 8.0, hue_max: float = 45.0, saturation_min: float = 0.75,
-                 value_min: float = 0.45) -> CarrotColor:
-    """A checked colour range of carrot pixels (hue in degrees, saturation and value in [0, 1])."""
-    for name, value, lo, hi in (("hue_min", hue_min, 0, 360), ("hue_max", hue_max, 0, 360),
-                                ("saturation_min", saturation_min, 0, 1), ("value_min", value_min, 0, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
-            raise ValueError(f"carrot colour {name} must be a number in [{lo}, {hi}], got {value!r}")
-    if hue_min > hue_max:
-        raise ValueError(f"carrot colour hue_min {hue_min} is above hue_max {hue_max}")
-    return CarrotColor(float(hue_min), float(hue_max), float(saturation_min), float(value_min))
 
 
 def segmentation_overlay(rgb: np.ndarray, calibration: BoardCalibration) -> np.ndarray:

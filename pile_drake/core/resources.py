@@ -44,6 +44,14 @@ def closed_loop_memory(resolution: int, actions: int, model: str, oracle_proposa
     return parts
 
 
+def collection_memory(resolution: int, chunk: int, workers: int) -> dict[str, int]:
+    """Bytes of a data collection: each worker's interpreter and rasteriser, and two
+    chunks of (before, after) float32 images in flight per worker."""
+    n = resolution
+    return {"interpreter and libraries": BASELINE * (1 + workers), "workers' rasterisers": workers * raster_bytes(n),
+            "chunks in flight": 2 * workers * chunk * 2 * n * n * 4}
+
+
 def least_squares_memory(pairs: int, resolution: int, method: str) -> dict[str, int]:
     """Bytes of one least-squares fit of ``pairs`` push-frame pairs at ``resolution``."""
     p = resolution * resolution

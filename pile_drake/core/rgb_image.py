@@ -28,16 +28,25 @@ import cv2
 import numpy as np
 
 from .board import Board, check_resolution
+from .config import Range, Validated
 
 
 @dataclass(frozen=True)
-class CarrotColor:
+class CarrotColor(Validated):
     """HSV bounds (hue in degrees, saturation and value in [0, 1]) of carrot pixels."""
 
     hue_min: float = 8.0
     hue_max: float = 45.0
     saturation_min: float = 0.75
     value_min: float = 0.45
+
+    RANGES = {"hue_min": Range(0.0, 360.0), "hue_max": Range(0.0, 360.0), "saturation_min": Range(0.0, 1.0),
+              "value_min": Range(0.0, 1.0)}
+
+    def validate(self) -> None:
+        super().validate()
+        if self.hue_min > self.hue_max:
+            raise ValueError(f"CarrotColor.hue_min {self.hue_min} is above hue_max {self.hue_max}")
 
 
 def carrot_mask(rgb: np.ndarray, color: CarrotColor = CarrotColor()) -> np.ndarray:

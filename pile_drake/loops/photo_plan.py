@@ -36,9 +36,14 @@ class PhotoPlan:
     value: float  # V of the pile image
     predicted_value: float  # V of the prediction for the chosen push
 
+    def push_ends(self) -> np.ndarray:
+        """(2, 2) board points (m) where the bar's centre starts and ends the push."""
+        x, y, theta, length = (float(v) for v in self.action)
+        return np.array([[x, y], [x + length * np.cos(theta), y + length * np.sin(theta)]])
+
     def to_dict(self, model: str, target: str, calibration: BoardCalibration) -> dict:
         x, y, theta, length = (float(v) for v in self.action)
-        start, end = calibration.project(np.array([[x, y], [x + length * np.cos(theta), y + length * np.sin(theta)]]))
+        start, end = calibration.project(self.push_ends())
         return {
             "model": model, "target": target, "resolution": int(self.image.shape[0]),
             "action": {"x": x, "y": y, "theta": theta, "l": length},
@@ -87,9 +92,7 @@ def overlay(rgb: np.ndarray, plan: PhotoPlan, calibration: BoardCalibration, tar
         pixels = np.round(calibration.project(board_pts)).astype(np.int32)
         cv2.polylines(out, [pixels], True, (30, 90, 230), 2, cv2.LINE_AA)
     cv2.polylines(out, [np.round(plan.rectangle_pixels).astype(np.int32)], True, (30, 200, 60), 2, cv2.LINE_AA)
-    x, y, theta, length = plan.action
-    ends = calibration.project(np.array([[x, y], [x + length * np.cos(theta), y + length * np.sin(theta)]]))
-    start, end = (tuple(int(round(v)) for v in p) for p in ends)
+    start, end = (tuple(int(round(v)) for v in p) for p in calibration.project(plan.push_ends()))
     cv2.arrowedLine(out, start, end, (30, 200, 60), 2, cv2.LINE_AA, tipLength=0.2)
     text = f"V {plan.value:.4f} m -> predicted {plan.predicted_value:.4f} m"
     cv2.putText(out, text, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (20, 20, 20), 2, cv2.LINE_AA)
