@@ -4,18 +4,14 @@
 
 from __future__ import annotations
 
-import signal
 import sys
 
+from ..core import interrupts
 from .checks import Interrupted
 from .loop_commands import parse_seeds
 from .parser import build_parser
 
 __all__ = ["main", "build_parser", "parse_seeds"]
-
-
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
 
 
 def main(argv=None) -> int:
@@ -24,21 +20,17 @@ def main(argv=None) -> int:
     interrupted (Ctrl-C, or SIGTERM, which is handled the same way)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        previous = signal.signal(signal.SIGTERM, _interrupt)
-    except ValueError:  # not the main thread: leave SIGTERM alone
-        previous = None
-    try:
-        return args.func(args)
-    except Interrupted as stop:
-        print(f"pile-drake: interrupted: {stop}", file=sys.stderr)
-        return 130
-    except KeyboardInterrupt:
-        print("pile-drake: interrupted before anything was finished; nothing was written", file=sys.stderr)
-        return 130
-    except (ValueError, FileNotFoundError) as err:
-        print(f"pile-drake: error: {err}", file=sys.stderr)
-        return 2
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    with interrupts.handling():
+        try:
+            return args.func(args)
+        except Interrupted as stop:
+            print(f"pile-drake: interrupted: {stop}", file=sys.stderr)
+            return 130
+        except BaseException as err:
+            if interrupts.is_interrupt(err):
+                print("pile-drake: interrupted before anything was finished; nothing was written", file=sys.stderr)
+                return 130
+            if isinstance(err, (ValueError, FileNotFoundError)):
+                print(f"pile-drake: error: {err}", file=sys.stderr)
+                return 2
+            raise

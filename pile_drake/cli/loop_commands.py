@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..core import interrupts
 from ..core.files import atomic_write_json
 from .checks import Interrupted, check_model_path, check_outputs, reject
 
@@ -185,8 +186,9 @@ def cmd_sweep(args) -> int:
     try:
         for _, r in map_with_progress(run_scenario_job, jobs, executor_from_args(args), "sweep", not args.no_progress):
             results.append(r)
-    except KeyboardInterrupt:
-        pass
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
     partial = len(results) < len(jobs)
     results.sort(key=lambda r: (r["model"], r["target"], r["seed"]))
     print(f"{'model':>9} {'target':>8} {'runs':>4} {'final/initial V_true':>22} {'<= 20%':>7} {'control (ms)':>13}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..core import interrupts
 from ..core.resources import check_memory, collection_memory, least_squares_memory
 from .checks import Interrupted, check_outputs, reject
 from .loop_commands import executor_from_args, write_result_json
@@ -31,7 +32,9 @@ def cmd_collect(args) -> int:
     try:
         path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
                        executor=executor_from_args(args))
-    except KeyboardInterrupt:
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
         written = _written_chunks(args.out)
         raise Interrupted(f"{written} of {config.chunks} chunks of {args.out} are written and kept; rerun the same "
                           "command to collect the rest") from None
@@ -83,7 +86,9 @@ def cmd_fit(args) -> int:
             from ..foresight.evaluation import prediction_errors, summarize
 
             model.metadata["test"] = {"set": Path(args.test).name, **summarize(prediction_errors(model, test_arrays))}
-    except KeyboardInterrupt:
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
         raise Interrupted(f"before the fit finished; nothing was written to {args.out} (a model with bins missing "
                           "would predict wrongly): rerun the same command") from None
     npz, sidecar = model.save(args.out)
@@ -192,7 +197,9 @@ def cmd_train(args) -> int:
         meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
                          epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step,
                          batch_size=args.batch_size, seed=args.seed, progress=not args.no_progress, half=args.half)
-    except KeyboardInterrupt:
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
         raise Interrupted(f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume") from None
     curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
     histories = meta.get("histories") or [meta["history"]]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 
+from ..core import interrupts
 from ..core.greedy import greedy_action
 from ..core.push_cycle import simulate_cycle
 from ..core.raster import PileRasterizer
@@ -49,7 +50,9 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
             after = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
             steps.append(step_record(k, choice.action, metrics(after), choice.predicted_value, seconds))
             state = after
-    except KeyboardInterrupt:
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
         interrupted = True
     result = run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
                         physics.off_board_count(state), time.perf_counter() - started)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
+from ..core import interrupts
 from ..core.files import atomic_write_text
 from ..diagrams import ClosedLoop, build_closed_loop
 from ..scenario import ClosedLoopScenario
@@ -95,7 +96,9 @@ def run_closed_loop(
                     on_push(k, loop, context)
                 bar.update(1)
                 bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
-        except KeyboardInterrupt:
+        except BaseException as err:
+            if not interrupts.is_interrupt(err):
+                raise
             interrupted = True
     wall = time.perf_counter() - started
     if record_html:

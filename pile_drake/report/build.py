@@ -8,6 +8,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from ..core import interrupts
 from ..core.files import atomic_write_json, atomic_write_text
 from . import sections, training
 from .config import ReportConfig
@@ -54,7 +55,9 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
 
     try:
         results = _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, timer, done)
-    except KeyboardInterrupt:
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
         path = fig_dir / "results.partial.json"
         atomic_write_json(path, {**head(), **done, "partial": True}, indent=1, default=str)
         return path
