@@ -24,7 +24,7 @@ def test_save_load_and_batched_scores(tmp_path):
     path = save_dvf(net, tmp_path / "dvf", {"trained_on": "test"})
     loaded, meta = load_dvf_net(path, **ARCH)
     assert meta["parameters"] > 0 and meta["trained_on"] == "test"
-    model = DVFOriginalModel(loaded, Board(), 0.2, meta, batch_size=7)
+    model = DVFOriginalModel(loaded, Board(), 0.2, meta, batch_size=7, precision="float32")
     lyap = LyapunovFunction(make_target("square"), 16)
     scores = model.lyapunov_values(x[0], acts, lyap)
     direct = lyap.values(model.predict(x[0], acts))
@@ -42,7 +42,7 @@ def test_dvf_affine_batched_scores_and_identity_start():
     x, y, _, acts = data(n=30)
     lyap = LyapunovFunction(make_target("square"), 16)
     nets = [DVFNet(16, 0, **ARCH) for _ in range(2)]
-    model = DVFAffineModel(nets, [0.1, 0.2], Board())
+    model = DVFAffineModel(nets, [0.1, 0.2], Board(), precision="float32")  # bfloat16: its own test below
     # untrained = identity map in the push frame, so the residual blend returns the image
     np.testing.assert_allclose(model.predict(x[0], acts[:3]), np.broadcast_to(x[0], (3, 16, 16)), atol=1e-6)
     for net in nets:
