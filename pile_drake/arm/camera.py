@@ -53,9 +53,10 @@ def camera_pose(spec: RenderedCameraSpec, X_WB: RigidTransform) -> RigidTransfor
     return X_WB @ RigidTransform(RotationMatrix(spec.rotation_BC()), spec.eye)
 
 
-def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform, board: Board,
-                        resolution: int, plane_height: float) -> RenderedCamera:
-    """An ``RgbdSensor`` at ``spec``'s pose (given in B) and its ``RgbToPileImage``."""
+def add_camera_sensor(builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform
+                      ) -> tuple[RgbdSensor, RigidTransform, CameraInfo]:
+    """An ``RgbdSensor`` (named ``rendered_camera``) at ``spec``'s pose (given in B): the
+    sensor, its pose X_WC and its intrinsics."""
     spec.validate()
     add_renderer(scene_graph, spec.light_intensity, spec.light_color)
     info = CameraInfo(spec.width, spec.height, spec.fov_y)
@@ -64,6 +65,13 @@ def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: Ri
     sensor = builder.AddNamedSystem("rendered_camera", RgbdSensor(
         scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False), DepthRenderCamera(core, DepthRange(0.01, 9.9))))
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor, X_WC, info
+
+
+def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform, board: Board,
+                        resolution: int, plane_height: float) -> RenderedCamera:
+    """An ``RgbdSensor`` at ``spec``'s pose (given in B) and its ``RgbToPileImage``."""
+    sensor, X_WC, info = add_camera_sensor(builder, scene_graph, spec, X_WB)
     to_image = builder.AddNamedSystem("rgb_to_pile_image",
                                       RgbToPileImage(info, X_WC, X_WB, board, resolution, plane_height))
     builder.Connect(sensor.color_image_output_port(), to_image.GetInputPort("color_image"))

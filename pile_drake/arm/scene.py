@@ -83,3 +83,9 @@ def make_arm_control_plant(time_step: float = 0.0) -> tuple[MultibodyPlant, obje
     plant.Finalize()
     return plant, arm
 
+
+
+def board_pose(directives: str | os.PathLike | None = None) -> RigidTransform:
+    """X_WB of the scene of ``directives``: where the board is for the arm (on a real robot,
+    the board's measured pose in the robot's base frame goes into the directives)."""
+    return load_arm_scene(MultibodyPlant(0.0), directives).X_WB

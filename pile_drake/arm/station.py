@@ -20,6 +20,7 @@ from .push_planner import ArmPushPlanner
 from .scene import (
     BOARD_MODEL_SIDE,
     PUSHER_FRAME,
+    ArmScene,
     load_arm_scene,
     make_arm_control_plant,
 )
@@ -37,11 +38,11 @@ class ArmStation:
     X_WB: RigidTransform
 
 
-def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
-                    pile_params: PileParams, actions, directives=None) -> ArmStation:
-    """Add the station to ``builder`` on ``scene_graph``. Wire ``executor`` input ``action``
-    (and its ``allowed_actions`` output to the controller: ``actions`` is its grid) and use
-    ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
+def add_arm_plant(builder: DiagramBuilder, scene_graph, arm_cycle: ArmPushCycle, pile_params: PileParams,
+                  directives=None) -> tuple[MultibodyPlant, ArmScene]:
+    """The arm scene's MultibodyPlant (named ``arm_plant``) on ``scene_graph``, finalised
+    and wired to it: the plant the station and the simulated robot (``pile-drake
+    robot-sim``) share."""
     arm_cycle.validate()
     if abs(pile_params.board_side - BOARD_MODEL_SIDE) > 1e-9:
         raise ValueError(f"the arm scenario's board model is {BOARD_MODEL_SIDE} m; pile.board_side is "
@@ -51,10 +52,33 @@ def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_
     scene = load_arm_scene(plant, directives)
     builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
     builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
+    return plant, scene
 
+
+def make_push_planner(X_WB: RigidTransform, cycle: PushCycle, arm_cycle: ArmPushCycle, pile_params: PileParams):
+    """The IK push planner on its own arm-and-tool plant, and that plant (the model an
+    inverse-dynamics controller or the iiwa driver's simulation uses)."""
     control_plant, _ = make_arm_control_plant()
-    planner = ArmPushPlanner(control_plant, control_plant.GetFrameByName(PUSHER_FRAME), scene.X_WB, cycle, arm_cycle,
+    planner = ArmPushPlanner(control_plant, control_plant.GetFrameByName(PUSHER_FRAME), X_WB, cycle, arm_cycle,
                              pile_params)
+    return planner, control_plant
+
+
+def add_pusher_pose(builder: DiagramBuilder, plant: MultibodyPlant) -> BodyPoseSelector:
+    """The pusher tool's actual pose off ``plant`` (output ``pose``: drives ``PilePlant.pusher_pose``)."""
+    selector = builder.AddNamedSystem("pusher_pose_from_arm",
+                                      BodyPoseSelector(plant, plant.GetBodyByName(PUSHER_FRAME)))
+    builder.Connect(plant.get_body_poses_output_port(), selector.GetInputPort("body_poses"))
+    return selector
+
+
+def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
+                    pile_params: PileParams, actions, directives=None) -> ArmStation:
+    """Add the station to ``builder`` on ``scene_graph``. Wire ``executor`` input ``action``
+    (and its ``allowed_actions`` output to the controller: ``actions`` is its grid) and use
+    ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
+    plant, scene = add_arm_plant(builder, scene_graph, arm_cycle, pile_params, directives)
+    planner, control_plant = make_push_planner(scene.X_WB, cycle, arm_cycle, pile_params)
     plant.SetDefaultPositions(scene.arm, planner.q_home)
 
     n = control_plant.num_positions()
@@ -66,10 +90,7 @@ def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_
     builder.Connect(plant.get_state_output_port(scene.arm), controller.get_input_port_estimated_state())
     builder.Connect(controller.get_output_port_control(), plant.get_actuation_input_port(scene.arm))
 
-    selector = builder.AddNamedSystem("pusher_pose_from_arm",
-                                      BodyPoseSelector(plant, plant.GetBodyByName(PUSHER_FRAME)))
-    builder.Connect(plant.get_body_poses_output_port(), selector.GetInputPort("body_poses"))
-
+    selector = add_pusher_pose(builder, plant)
     monitor = builder.AddNamedSystem("arm_tracking_monitor", ArmTrackingMonitor(
         scene.X_WB, pile_params.contact_height, planner.q_upper, planner.v_limit))
     builder.Connect(executor.GetOutputPort("commanded_pusher_pose"), monitor.GetInputPort("commanded_pusher_pose"))

@@ -22,6 +22,10 @@ class LyapunovGreedyController(LeafSystem):
 
     It decides every ``period`` seconds starting at ``offset``, reading the image taken
     after the previous push settled; the decision is held in the Context until the next.
+    With ``period=None`` it decides on request instead, as a loop against hardware needs
+    (the arm's cycle is not clockwork there): input ``decision_request`` (1) counts the
+    decisions asked for, and at the next step after it exceeds ``decision_count`` (an
+    output), a decision is made from the image then at the input.
     Any model with the batched interface of :class:`~pile_drake.foresight.ForesightModel`
     plugs in. With ``action_mask`` it has an input ``allowed_actions`` (one 0/1 per grid
     action; the arm's executor marks the pushes it cannot reach) and chooses among the
@@ -34,14 +38,16 @@ class LyapunovGreedyController(LeafSystem):
         - image
         - pile_state  # only when the model requires the pile state
         - allowed_actions  # only with action_mask
+        - decision_request  # only with period=None
         output_ports:
         - action
         - lyapunov_value
         - predicted_lyapunov_value
         - control_seconds
+        - decision_count
     """
 
-    def __init__(self, model, lyapunov, actions: np.ndarray, period: float, offset: float = 0.0, pile_state_size: int | None = None,
+    def __init__(self, model, lyapunov, actions: np.ndarray, period: float | None, offset: float = 0.0, pile_state_size: int | None = None,
                  action_mask: bool = False):
         LeafSystem.__init__(self)
         self.model = model
@@ -69,7 +75,12 @@ class LyapunovGreedyController(LeafSystem):
         self._mask_port = None
         if action_mask:
             self._mask_port = self.DeclareVectorInputPort("allowed_actions", len(self.actions))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._decide)
+        self._request_port = None
+        if period is None:
+            self._request_port = self.DeclareVectorInputPort("decision_request", 1)
+            self.DeclarePerStepDiscreteUpdateEvent(self._decide_if_requested)
+        else:
+            self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._decide)
         ticket = {self.xd_ticket()}
         self.DeclareVectorOutputPort("action", 4, self._output(_ACTION), prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("lyapunov_value", 1, self._output(slice(_V, _V + 1)), prerequisites_of_calc=ticket)
@@ -79,6 +90,8 @@ class LyapunovGreedyController(LeafSystem):
         self.DeclareVectorOutputPort(
             "control_seconds", 1, self._output(slice(_SECONDS, _SECONDS + 1)), prerequisites_of_calc=ticket
         )
+        self.DeclareVectorOutputPort("decision_count", 1, self._output(slice(_COUNT, _COUNT + 1)),
+                                     prerequisites_of_calc=ticket)
 
     def _output(self, index):
         def calc(context, output):
@@ -88,6 +101,10 @@ class LyapunovGreedyController(LeafSystem):
 
     def decisions(self, context) -> int:
         return int(context.get_discrete_state(self._xd).get_value()[_COUNT])
+
+    def _decide_if_requested(self, context, discrete_state):
+        if self._request_port.Eval(context)[0] > self.decisions(context):
+            self._decide(context, discrete_state)
 
     def _decide(self, context, discrete_state):
         image = self._image_port.Eval(context)

@@ -20,6 +20,8 @@ class RgbToPileImage(LeafSystem):
     frame C has x right, y down, z forward, as Drake's cameras do).
 
     A camera that does not see the whole board is refused at construction.
+    :meth:`from_calibration` builds one from a measured
+    :class:`~pile_drake.core.markers.BoardCalibration` instead of a known camera pose.
 
     .. pydrake_system::
 
@@ -31,10 +33,14 @@ class RgbToPileImage(LeafSystem):
     """
 
     def __init__(self, camera_info: CameraInfo, X_WC: RigidTransform, X_WB: RigidTransform, board: Board = Board(),
-                 resolution: int = 32, plane_height: float = 0.015, color: CarrotColor = CarrotColor()):
+                 resolution: int = 32, plane_height: float = 0.015, color: CarrotColor = CarrotColor(),
+                 converter=None):
         LeafSystem.__init__(self)
-        X_CB = (X_WC.inverse() @ X_WB).GetAsMatrix4()
-        self.converter = PileImageFromRgb(camera_info.intrinsic_matrix(), X_CB, board, resolution, plane_height, color=color)
+        if converter is None:
+            X_CB = (X_WC.inverse() @ X_WB).GetAsMatrix4()
+            converter = PileImageFromRgb(camera_info.intrinsic_matrix(), X_CB, board, resolution, plane_height,
+                                         color=color)
+        self.converter = converter
         self.width, self.height = camera_info.width(), camera_info.height()
         if not self.converter.sees_whole_board(self.width, self.height):
             raise ValueError(
@@ -45,6 +51,17 @@ class RgbToPileImage(LeafSystem):
         self._color_port = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U(self.width, self.height)))
         n = self.resolution
         self.DeclareAbstractOutputPort("image", lambda: AbstractValue.Make(np.zeros((n, n), np.float32)), self._calc_image)
+
+    @classmethod
+    def from_calibration(cls, calibration, resolution: int = 32) -> "RgbToPileImage":
+        """The conversion of a camera calibrated from its own image (ArUco markers,
+        :func:`~pile_drake.core.markers.calibrate`): its homography, colour range and
+        image size; photos of another size are refused."""
+        from ..core.markers import pile_image_converter
+
+        width, height = calibration.image_size
+        return cls(CameraInfo(width, height, 1.0), RigidTransform(), RigidTransform(),
+                   converter=pile_image_converter(calibration, resolution))
 
     def _calc_image(self, context, output):
         image = self._color_port.Eval(context)

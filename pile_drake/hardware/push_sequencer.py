@@ -1,0 +1,179 @@
+"""HardwarePushSequencer: the push cycle against a real arm, paced by what it measures."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from ..arm.push_planner import ArmPushPlanner, PushPlan, hold_plan
+from ..core.actions import validate_action
+
+log = logging.getLogger("pile_drake.hardware")
+
+# Phases of one push cycle.
+WAIT_STATUS, SETTLING, WAIT_IMAGE, WAIT_DECISION, PLANNED, EXECUTING, DONE, STUCK = range(8)
+PHASES = ("waiting for the robot", "settling", "waiting for an image", "deciding", "planned", "pushing", "done",
+          "no reachable push")
+# Discrete state
+(_PHASE, _T_READY, _REQUESTED, _STARTED, _DONE, _UNREACHABLE, _T0, _IMAGE_USED, _ERR, _SAMPLES,
+ _T_FIRST) = range(11)
+_SIZE = 11
+
+
+class HardwarePushSequencer(LeafSystem):
+    """The arm's push cycle when the arm is a real one: each step waits for what it needs
+    instead of a clock. Settle (``settle_time`` s after the arm is back home), wait for a
+    camera image that arrived after that, ask the controller for a decision, plan the
+    push from the *measured* joint positions (:class:`ArmPushPlanner`), execute it, and
+    again. The plan starts at the latest status's time, so the time spent deciding and
+    planning (the arm holding still) never shows up as a jump in the command. A push the
+    arm cannot reach is logged, marked in ``allowed_actions`` and decided again on the
+    same image. After ``max_pushes`` pushes it waits for one more settled image and is
+    done.
+
+    Inputs: ``position_measured`` (7), ``status_time`` (1: the latest status's time, s,
+    on this diagram's clock), ``status_gate`` and ``image_gate`` (3 each:
+    :class:`~pile_drake.hardware.message_gate.LcmMessageGate` ``gate_status``),
+    ``action`` (4) and ``decision_count`` (1) from the controller. Outputs:
+    ``position_desired`` (7), ``decision_request`` (1), ``allowed_actions`` (one 0/1 per
+    grid action), ``push_status`` (11: phase, time the push may start, decisions requested,
+    pushes started, pushes done, unreachable pushes, this push's start time, image-gate
+    count of the image decided on, largest contact tracking error (m: the pusher's
+    position by forward kinematics of the measured joints against the plan's), its
+    samples, time the first push started).
+
+    .. pydrake_system::
+
+        name: HardwarePushSequencer
+        input_ports:
+        - position_measured
+        - status_time
+        - status_gate
+        - image_gate
+        - action
+        - decision_count
+        output_ports:
+        - position_desired
+        - decision_request
+        - allowed_actions
+        - push_status
+    """
+
+    def __init__(self, planner: ArmPushPlanner, actions: np.ndarray, max_pushes: int, period: float,
+                 settle_time: float | None = None):
+        LeafSystem.__init__(self)
+        self.planner = planner
+        self.cycle = planner.cycle
+        self.actions = np.asarray(actions, dtype=float).reshape(-1, 4)
+        self.max_pushes = int(max_pushes)
+        self.settle_time = self.cycle.min_settle_time if settle_time is None else float(settle_time)
+        n = len(planner.q_home)
+        self._fk_context = planner.plant.CreateDefaultContext()
+        self._measured = self.DeclareVectorInputPort("position_measured", n)
+        self._status_time = self.DeclareVectorInputPort("status_time", 1)
+        self._status_gate = self.DeclareVectorInputPort("status_gate", 3)
+        self._image_gate = self.DeclareVectorInputPort("image_gate", 3)
+        self._action = self.DeclareVectorInputPort("action", 4)
+        self._decisions = self.DeclareVectorInputPort("decision_count", 1)
+        initial = np.zeros(_SIZE)
+        initial[_T_FIRST] = np.nan
+        self._xd = self.DeclareDiscreteState(initial)
+        self._allowed = self.DeclareDiscreteState(np.ones(len(self.actions)))
+        self._plan = self.DeclareAbstractState(AbstractValue.Make(hold_plan(planner.q_home, 0.0)))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort("position_desired", n, self._calc_desired,
+                                     prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
+        self.DeclareVectorOutputPort("decision_request", 1, lambda c, o: o.SetFromVector([self.status(c)[_REQUESTED]]),
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("allowed_actions", len(self.actions),
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._allowed).get_value()),
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("push_status", _SIZE, lambda c, o: o.SetFromVector(self.status(c)),
+                                     prerequisites_of_calc={self.xd_ticket()})
+
+    def status(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._xd).get_value()
+
+    def plan(self, context) -> PushPlan:
+        return context.get_abstract_state(self._plan).get_value()
+
+    def phase(self, context) -> int:
+        return int(self.status(context)[_PHASE])
+
+    def _calc_desired(self, context, output):
+        x = self.status(context)
+        plan = self.plan(context)
+        tau = context.get_time() - x[_T0] if x[_PHASE] == EXECUTING else 0.0
+        output.SetFromVector(plan.q(tau))
+
+    def _fk(self, q) -> np.ndarray:
+        self.planner.plant.SetPositions(self._fk_context, q)
+        return self.planner.P.CalcPoseInWorld(self._fk_context).translation()
+
+    def _update(self, context, state):
+        x = self.status(context).copy()
+        t = context.get_time()
+        phase = int(x[_PHASE])
+        new_plan = None
+        if phase == WAIT_STATUS:
+            if self._status_gate.Eval(context)[0] >= 1:
+                new_plan = hold_plan(self._measured.Eval(context), 0.0)  # hold where the arm is
+                x[_PHASE], x[_T_READY] = SETTLING, t + self.settle_time
+        elif phase == SETTLING:
+            if t >= x[_T_READY]:
+                x[_PHASE] = WAIT_IMAGE
+        elif phase == WAIT_IMAGE:
+            gate = self._image_gate.Eval(context)
+            if gate[0] >= 1 and gate[2] >= x[_T_READY]:
+                x[_IMAGE_USED] = gate[0]
+                if x[_DONE] >= self.max_pushes:
+                    x[_PHASE] = DONE
+                else:
+                    x[_REQUESTED] += 1
+                    x[_PHASE] = WAIT_DECISION
+        elif phase == WAIT_DECISION:
+            if self._decisions.Eval(context)[0] >= x[_REQUESTED]:
+                new_plan = self._plan_push(context, state, x)
+        elif phase == PLANNED:
+            # after deciding and planning, start at the newest status: the arm held meanwhile
+            x[_T0] = max(t, float(self._status_time.Eval(context)[0]))
+            x[_PHASE] = EXECUTING
+            x[_STARTED] += 1
+            if not np.isfinite(x[_T_FIRST]):
+                x[_T_FIRST] = x[_T0]
+        elif phase == EXECUTING:
+            plan = self.plan(context)
+            tau = t - x[_T0]
+            if plan.action is not None and self.cycle.approach_time <= tau <= self.planner.lift_end(plan.action):
+                err = float(np.linalg.norm(self._fk(plan.q(tau)) - self._fk(self._measured.Eval(context))))
+                x[_ERR] = max(x[_ERR], err)
+                x[_SAMPLES] += 1
+            if tau >= plan.trajectory.end_time():
+                new_plan = hold_plan(plan.q(tau), plan.heading)  # hold where the push ended
+                x[_DONE] += 1
+                x[_PHASE], x[_T_READY] = SETTLING, t + self.settle_time
+        if new_plan is not None:
+            state.get_mutable_abstract_state(self._plan).set_value(new_plan)
+        state.get_mutable_discrete_state(self._xd).set_value(x)
+
+    def _plan_push(self, context, state, x) -> PushPlan | None:
+        action = validate_action(self._action.Eval(context), self.planner.pile_params.board)
+        q_now = self._measured.Eval(context)
+        plan = self.planner.plan(action, q_now, self.plan(context).heading)
+        if plan.reachable:
+            x[_PHASE] = PLANNED
+            return plan
+        x[_UNREACHABLE] += 1
+        log.warning("action %s not executed: the arm cannot reach it (%s); deciding again",
+                    np.round(action, 4).tolist(), plan.reason)
+        allowed = context.get_discrete_state(self._allowed).get_value().copy()
+        allowed[np.all(np.isclose(self.actions, action, atol=1e-9), axis=1)] = 0.0
+        state.get_mutable_discrete_state(self._allowed).set_value(allowed)
+        if not allowed.any():
+            x[_PHASE] = STUCK
+        else:
+            x[_REQUESTED] += 1
+        return None

@@ -1,0 +1,298 @@
+"""Run the controller against hardware over LCM: the robot's clock, the watchdogs, the
+hold on a stop, and the per-push record.
+
+The loop handles LCM messages, advances the controller's diagram
+(:func:`~pile_drake.hardware.controller.build_hardware_controller`) to the time of the
+newest robot status and publishes the command that answers it, as the iiwa driver
+expects a command per status. It keeps its own view of what arrives (wall-clock arrival
+of every valid status and camera image) for the watchdogs: no status for
+``status_timeout`` or no image for ``image_timeout`` is a stop. A stop (watchdog, refused
+command, no reachable push) or Ctrl-C tells the arm to hold where it is measured to be,
+for ``hold_time``, and then the loop ends: :class:`HardwareFault` for a stop, the partial
+result for Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array, lcmt_scope
+from pydrake.systems.analysis import Simulator
+
+from ..core import interrupts
+from ..hardware.config import IIWA_JOINTS, HardwareSafety, LcmChannels
+from ..hardware.controller import HardwareController
+from ..hardware.messages import check_image_array, check_status, truth_poses
+from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK
+from .results import finite_or_none, result_header, step_record
+
+log = logging.getLogger("pile_drake.hardware")
+
+
+class HardwareFault(RuntimeError):
+    """The robot or the camera stopped answering, a command was refused, or no push is
+    left that the arm can reach: the arm was told to hold, and the run ends."""
+
+
+@dataclass
+class _Arrivals:
+    """What the loop saw arrive, in wall-clock seconds (``time.monotonic``)."""
+
+    status_wall: float = float("nan")
+    status_utime: int | None = None
+    status_position: np.ndarray | None = None
+    statuses: int = 0
+    rejected_statuses: int = 0
+    images_wall: list = field(default_factory=list)
+    rejected_images: int = 0
+    truth: np.ndarray | None = None
+
+
+class HardwareLoop:
+    """One run of ``controller`` over ``lcm`` (the ``DrakeLcm`` the controller was built
+    on). :meth:`start`, then :meth:`poll` until :attr:`done`, or :meth:`run` for both."""
+
+    def __init__(self, controller: HardwareController, lcm, channels: LcmChannels = LcmChannels(),
+                 safety: HardwareSafety = HardwareSafety(), clock=time.monotonic):
+        self.c = controller
+        self.lcm = lcm
+        self.channels = channels
+        self.safety = safety
+        self.clock = clock
+        self.seen = _Arrivals()
+        width, height = controller.calibration.image_size
+        self._image_check = lambda m: check_image_array(m, width, height)
+        lcm.Subscribe(channels.status, self._on_status)
+        lcm.Subscribe(channels.camera, self._on_image)
+        lcm.Subscribe(channels.truth, self._on_truth)
+        self.simulator = Simulator(controller.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self._sub = lambda system: system.GetMyContextFromRoot(self.context)
+        self.decisions: list[dict] = []
+        self.latencies: list[float] = []
+        self.started_wall = float("nan")
+        self._created = clock()
+        self._pushes_started = 0
+        self._decisions_seen = 0
+        self.final: dict | None = None
+
+    # -- what arrives ------------------------------------------------------------------
+    def _on_status(self, data: bytes) -> None:
+        try:
+            msg = lcmt_iiwa_status.decode(data)
+        except (ValueError, IndexError, RuntimeError):
+            self.seen.rejected_statuses += 1
+            return
+        if check_status(msg, IIWA_JOINTS) is not None:
+            self.seen.rejected_statuses += 1
+            return
+        self.seen.status_wall = self.clock()
+        self.seen.status_utime = int(msg.utime)
+        self.seen.status_position = np.asarray(msg.joint_position_measured, dtype=float)
+        self.seen.statuses += 1
+
+    def _on_image(self, data: bytes) -> None:
+        try:
+            ok = self._image_check(lcmt_image_array.decode(data)) is None
+        except (ValueError, IndexError, RuntimeError):
+            ok = False
+        if ok:
+            self.seen.images_wall.append(self.clock())
+        else:
+            self.seen.rejected_images += 1
+
+    def _on_truth(self, data: bytes) -> None:
+        try:
+            poses = truth_poses(lcmt_scope.decode(data))
+        except (ValueError, IndexError, RuntimeError):
+            poses = None
+        if poses is not None:
+            self.seen.truth = poses
+
+    # -- running -----------------------------------------------------------------------
+    def start(self) -> None:
+        """Wait (``startup_timeout``) for the first valid status; HardwareFault if none comes."""
+        while not self.started:
+            self.poll(10)
+
+    @property
+    def started(self) -> bool:
+        return np.isfinite(self.started_wall)
+
+    def _begin(self) -> None:
+        # the diagram's clock is the robot's from its first status on
+        self.context.SetTime(self.seen.status_utime * 1e-6)
+        self.simulator.Initialize()
+        self.started_wall = self.clock()
+        self._last_advanced = None
+
+    @property
+    def done(self) -> bool:
+        return self.started and self.c.sequencer.phase(self._sub(self.c.sequencer)) == DONE and self.final is not None
+
+    def poll(self, timeout_ms: int = 5) -> None:
+        """Handle what arrived (waiting up to ``timeout_ms``), advance to the newest status
+        and answer it; HardwareFault on a stop."""
+        self.lcm.HandleSubscriptions(timeout_ms)
+        utime = self.seen.status_utime
+        if not self.started:
+            if utime is None:
+                if self.clock() - self._created > self.safety.startup_timeout:
+                    raise HardwareFault(
+                        f"no valid iiwa status on {self.channels.status} within {self.safety.startup_timeout} s: is "
+                        f"the robot's driver running, on the same LCM URL?")
+                return
+            self._begin()
+        # the watchdogs judge what has arrived by now, before the work that may take a while
+        self._check()
+        if utime != self._last_advanced:
+            self._last_advanced = utime
+            self.simulator.AdvanceTo(max(utime * 1e-6, self.context.get_time()))
+            self._publish()
+            self._record()
+            self._check_stops()
+
+    def _publish(self) -> None:
+        publisher = self.c.command_publisher
+        publisher.ForcedPublish(self._sub(publisher))
+        seq = self.c.sequencer
+        status = seq.status(self._sub(seq))
+        if int(status[3]) > self._pushes_started and int(status[0]) == EXECUTING:
+            # the first command of a new push: latency from the arrival of the image it used
+            self._pushes_started = int(status[3])
+            used = int(status[7])
+            if 1 <= used <= len(self.seen.images_wall):
+                self.latencies.append(self.clock() - self.seen.images_wall[used - 1])
+
+    def _check(self) -> None:
+        now = self.clock()
+        quiet = now - self.seen.status_wall
+        if quiet > self.safety.status_timeout:
+            raise HardwareFault(f"no iiwa status on {self.channels.status} for {quiet:.3f} s "
+                                f"(limit {self.safety.status_timeout} s)")
+        last_image = self.seen.images_wall[-1] if self.seen.images_wall else self.started_wall
+        if now - last_image > self.safety.image_timeout:
+            raise HardwareFault(f"no camera image on {self.channels.camera} for {now - last_image:.2f} s "
+                                f"(limit {self.safety.image_timeout} s)")
+        self._check_stops()
+
+    def _check_stops(self) -> None:
+        guard = self.c.safety
+        if guard.GetOutputPort("stopped").Eval(self._sub(guard))[0] > 0:
+            raise HardwareFault(f"a joint command was refused: {guard.reason(self._sub(guard))}")
+        if self.c.sequencer.phase(self._sub(self.c.sequencer)) == STUCK:
+            raise HardwareFault("the arm can reach none of the pushes in the action grid")
+
+    def _metrics(self) -> dict:
+        image = self.c.diagram.GetOutputPort("image").Eval(self.context)
+        out = {"V": finite_or_none(self.c.lyapunov.value(image)), "V_true": None, "coverage": None}
+        if self.seen.truth is not None:
+            out["V_true"] = finite_or_none(self.c.lyapunov.true_value(self.seen.truth))
+            out["coverage"] = float(self.c.lyapunov.coverage(self.seen.truth))
+        return out
+
+    def _record(self) -> None:
+        ctrl = self.c.controller
+        cctx = self._sub(ctrl)
+        count = ctrl.decisions(cctx)
+        if count > self._decisions_seen:
+            self._decisions_seen = count
+            self.decisions.append({
+                "metrics": self._metrics(),
+                "action": ctrl.GetOutputPort("action").Eval(cctx).copy(),
+                "predicted": float(ctrl.GetOutputPort("predicted_lyapunov_value").Eval(cctx)[0]),
+                "seconds": float(ctrl.GetOutputPort("control_seconds").Eval(cctx)[0]),
+                "pushes_done": int(self.c.sequencer.status(self._sub(self.c.sequencer))[4]),
+            })
+        if self.final is None and self.c.sequencer.phase(self._sub(self.c.sequencer)) == DONE:
+            self.final = self._metrics()
+
+    def hold(self) -> None:
+        """Tell the arm to hold where it was last measured, for ``hold_time`` (at the
+        driver's rate); sent directly, so it goes out whatever state the diagram is in."""
+        q = self.seen.status_position
+        if q is None:
+            return
+        msg = lcmt_iiwa_command()
+        msg.num_joints, msg.joint_position, msg.num_torques, msg.joint_torque = IIWA_JOINTS, list(q), 0, []
+        end = self.clock() + self.safety.hold_time
+        while True:
+            msg.utime = int(self.seen.status_utime or 0)
+            self.lcm.Publish(self.channels.command, msg.encode())
+            if self.clock() >= end:
+                break
+            time.sleep(0.005)
+
+    # -- the result --------------------------------------------------------------------
+    def phase_name(self) -> str:
+        return PHASES[self.c.sequencer.phase(self._sub(self.c.sequencer))]
+
+    def result(self) -> dict:
+        """The run's JSON-ready figures, as :func:`~pile_drake.loops.results.run_result`
+        writes them, plus what only hardware has: rates, latencies, tracking."""
+        d = self.decisions
+        pushes = int(self.c.sequencer.status(self._sub(self.c.sequencer))[4])
+        steps = []
+        for k in range(pushes):
+            after = d[k + 1]["metrics"] if k + 1 < len(d) else self.final
+            if after is None:
+                break
+            steps.append(step_record(k, d[k]["action"], after, d[k]["predicted"], d[k]["seconds"]))
+        initial = d[0]["metrics"] if d else self._metrics()
+        final = dict(steps[-1] if steps else initial)
+        final = {key: final[key] for key in ("V", "V_true", "coverage")}
+        board = self.c.scenario.pile.board
+        final["carrots_off_board"] = (None if self.seen.truth is None
+                                      else int(np.sum(~board.contains(self.seen.truth[:, :2]))))
+        wall = self.clock() - self.started_wall
+        seq = self.c.sequencer.status(self._sub(self.c.sequencer))
+        robot_seconds = self.context.get_time() - float(seq[10]) if np.isfinite(seq[10]) else 0.0
+        lat = np.asarray(self.latencies)
+        return {
+            **result_header(self.c.scenario, getattr(self.c.model, "name", self.c.scenario.model), self.c.actions),
+            "hardware": "lcm",
+            "initial": initial, "final": final, "steps": steps, "wall_seconds": wall,
+            "wall_seconds_per_push": wall / max(len(steps), 1),
+            "robot_seconds_per_push": robot_seconds / max(len(steps), 1),
+            "arm_tracking": {"max_contact_tracking_error_m": float(seq[8]), "contact_samples": int(seq[9]),
+                             "unreachable_pushes": int(seq[5])},
+            "rates_hz": {"status": self.seen.statuses / wall if wall > 0 else None,
+                         "images": len(self.seen.images_wall) / wall if wall > 0 else None},
+            "rejected_messages": {"status": self.seen.rejected_statuses, "images": self.seen.rejected_images},
+            "latency_image_to_push_s": {"median": float(np.median(lat)) if len(lat) else None,
+                                        "max": float(np.max(lat)) if len(lat) else None,
+                                        "count": int(len(lat))},
+        }
+
+    def run(self, progress: bool = True) -> dict:
+        """:meth:`start`, then poll until done; holds and re-raises on a stop, holds and
+        returns the partial result (``partial: True``) on Ctrl-C."""
+        from tqdm import tqdm
+
+        try:
+            self.start()
+            with tqdm(total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress) as bar:
+                while not self.done:
+                    self.poll()
+                    n = len(self.result_steps_cheap())
+                    if n > bar.n:
+                        bar.update(n - bar.n)
+        except HardwareFault:
+            self.hold()
+            raise
+        except BaseException as err:
+            if not interrupts.is_interrupt(err):
+                self.hold()
+                raise
+            self.hold()
+            result = self.result()
+            result["partial"] = True
+            return result
+        self.hold()
+        return self.result()
+
+    def result_steps_cheap(self) -> list:
+        return self.decisions[1:] if self.final is None else self.decisions
