@@ -85,9 +85,8 @@ def build_closed_loop(
         arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions)
         X_WB = arm.X_WB
     # The simulated board carries the calibration markers a real one has (the rendered
-    # camera can then be calibrated from its own frames); the arm scene's board model
-    # has none yet.
-    markers = MarkerLayout() if rendered and arm is None else None
+    # camera can then be calibrated from its own frames).
+    markers = MarkerLayout() if rendered else None
     plant = builder.AddNamedSystem("pile_plant", PilePlant(
         physics, initial_state, scene_graph, X_WB=X_WB, register_pusher_geometry=arm is None,
         register_board_geometry=arm is None, marker_layout=markers))

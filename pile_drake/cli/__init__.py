@@ -7,6 +7,7 @@ from __future__ import annotations
 import sys
 
 from ..core import interrupts
+from ..core.faults import HardwareFault
 from .checks import Interrupted
 from .loop_commands import parse_seeds
 from .parser import build_parser
@@ -17,12 +18,16 @@ __all__ = ["main", "build_parser", "parse_seeds"]
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code:
     0; 2 with a one-line error for bad input; 130 with one line saying what was kept when
-    interrupted (Ctrl-C, or SIGTERM, which is handled the same way)."""
+    interrupted (Ctrl-C, or SIGTERM, which is handled the same way); 3 with the reason when
+    a run against hardware stopped (a watchdog, a refused command)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     with interrupts.handling():
         try:
             return args.func(args)
+        except HardwareFault as fault:
+            print(f"pile-drake: stopped: {fault}; the arm was told to hold", file=sys.stderr)
+            return 3
         except Interrupted as stop:
             print(f"pile-drake: interrupted: {stop}", file=sys.stderr)
             return 130

@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..core.files import atomic_path, atomic_write_json
-from .checks import check_outputs
+from .checks import check_outputs, reject
 
 
 def _layout_and_board(args):
@@ -74,7 +74,24 @@ def cmd_calibrate(args) -> int:
     color = CarrotColor(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
     check_outputs(args, files=("out", "overlay"))
     K = read_intrinsics(args.intrinsics) if args.intrinsics else None
-    rgb = read_photo(args.image)
+    if bool(args.image) == bool(args.from_lcm):
+        raise ValueError("calibrate needs exactly one of --image PHOTO and --from-lcm")
+    if not args.from_lcm:
+        reject(args, ("lcm_url", "save_frame"), "without --from-lcm")
+    check_outputs(args, files=("save_frame",))
+    if args.from_lcm:
+        from ..hardware.messages import grab_color_image
+        from .robot_commands import make_lcm
+
+        try:
+            rgb = grab_color_image(make_lcm(args.lcm_url), args.channel)
+        except TimeoutError as err:
+            raise ValueError(f"--from-lcm: {err}; is the camera driver (or pile-drake robot-sim) running?") from None
+        if args.save_frame:
+            with atomic_path(args.save_frame, suffix=".png") as tmp:
+                cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    else:
+        rgb = read_photo(args.image)
     layout, board = _layout_and_board(args)
     calibration = calibrate(rgb, layout, board, color, camera_matrix=K)
     if args.overlay:

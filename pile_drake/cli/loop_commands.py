@@ -72,6 +72,12 @@ def cmd_run(args) -> int:
     from ..loops.results import summary_line
     from ..visualization.figures import save_descent_plot, save_image_sequence
 
+    if args.hardware:
+        from .robot_commands import cmd_run_hardware
+
+        args.arm = True  # the arm's push cycle, unless the YAML set one up
+        return cmd_run_hardware(args, scenario_from_args(args))
+    reject(args, ("lcm_url", "calibration"), "without --hardware lcm")
     scenario = scenario_from_args(args)
     check_outputs(args, files=("json", "images", "plot", "record"))
     target = scenario.make_target()  # an unknown target or a bad mask image stops here, before Drake starts

@@ -11,6 +11,7 @@ from ..foresight.fit_linear import SUPPORTS
 from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
 from ..scenario import CAMERAS, ClosedLoopScenario
 from .hardware_commands import cmd_calibrate, cmd_markers, cmd_plan
+from .robot_commands import cmd_robot_sim
 from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
 from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
 
@@ -95,6 +96,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="pause before every push for the Meshcat controls (step, run, stop, action sliders)")
     run.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--hardware", choices=["lcm"],
+                     help="drive a robot and a camera over LCM (a real iiwa, or pile-drake robot-sim) instead of "
+                          "simulating the loop; needs --calibration (docs/hardware.md)")
+    run.add_argument("--lcm-url", help="LCM URL with --hardware lcm, e.g. udpm://239.255.76.67:7667?ttl=0 "
+                                       "(default $LCM_DEFAULT_URL or LCM's default)")
+    run.add_argument("--calibration", help="the camera's calibration with --hardware lcm (pile-drake calibrate --out)")
+    run.add_argument("--status-timeout", type=positive_float, default=0.1,
+                     help="with --hardware lcm: stop when no robot status came for this long (s; default 0.1)")
+    run.add_argument("--image-timeout", type=positive_float, default=2.0,
+                     help="with --hardware lcm: stop when no camera image came for this long (s; default 2)")
     run.set_defaults(func=cmd_run)
 
     col = sub.add_parser("collect", help="collect (image, action, image) pairs into a zarr store")
@@ -209,7 +220,12 @@ def build_parser() -> argparse.ArgumentParser:
     mk.set_defaults(func=cmd_markers)
 
     cal = sub.add_parser("calibrate", help="measure the camera-to-board homography from a photo of the four markers")
-    cal.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) showing all four board markers")
+    cal.add_argument("--image", help="photo (PNG, JPEG, ...) showing all four board markers")
+    cal.add_argument("--from-lcm", action="store_true",
+                     help="take the photo from the next camera image over LCM instead of --image")
+    cal.add_argument("--lcm-url", help="LCM URL with --from-lcm (default $LCM_DEFAULT_URL or LCM's default)")
+    cal.add_argument("--channel", default="PILE_CAMERA", help="camera channel with --from-lcm (default PILE_CAMERA)")
+    cal.add_argument("--save-frame", help="with --from-lcm: also write the photo used to this PNG")
     cal.add_argument("--out", required=True, help="calibration JSON path")
     cal.add_argument("--overlay", help="write the photo with the board outline and the pixels seen as carrot (PNG)")
     cal.add_argument("--intrinsics", help="YAML/JSON with the camera's camera_matrix (3 x 3): the camera's pose is then "
@@ -220,6 +236,18 @@ def build_parser() -> argparse.ArgumentParser:
         cal.add_argument(f"--{name}", type=float, default=default, help=f"{text}; default {default:g}")
     _add_marker_args(cal)
     cal.set_defaults(func=cmd_calibrate)
+
+    rs = sub.add_parser("robot-sim", help="the simulated robot over LCM, in its own process: the iiwa behind its "
+                                           "driver's messages, the pile, the camera (docs/hardware.md)")
+    rs.add_argument("--lcm-url", help="LCM URL (default $LCM_DEFAULT_URL or LCM's default)")
+    rs.add_argument("--seed", type=int, help="pile seed (default 0)")
+    rs.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
+    rs.add_argument("--realtime", type=float, default=1.0,
+                    help="target real-time rate (default 1); 0 runs as fast as it can")
+    rs.add_argument("--duration", type=float, help="simulated seconds to run (default: until Ctrl+C)")
+    rs.add_argument("--camera-period", type=positive_float, default=0.5, help="seconds between camera images (default 0.5)")
+    rs.add_argument("--scenario", help="arm scenario YAML (pile, arm cycle, rendered_camera)")
+    rs.set_defaults(func=cmd_robot_sim)
 
     plan = sub.add_parser("plan", help="the best push for the pile in one photo (JSON, and the photo with it drawn)")
     plan.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) of the board, taken by the calibrated camera")

@@ -42,7 +42,7 @@ class HardwareSafety(Validated):
     image_timeout: float = 2.0
     joint_margin: float = 0.02
     velocity_fraction: float = 0.95
-    max_deviation: float = 0.5
+    max_deviation: float = 1.0
     hold_time: float = 0.1
     startup_timeout: float = 5.0
 

@@ -33,6 +33,9 @@ _STATUS_PORTS = ("position_commanded", "position_measured", "velocity_estimated"
                  "torque_measured", "torque_external")
 
 
+SIM_KP = [4000.0, 3000.0, 3000.0, 3000.0, 3000.0, 1500.0, 1500.0]
+
+
 def robot_sim_camera() -> RenderedCameraSpec:
     """The simulated robot's camera: 640 x 480, oblique from above the board's far edge
     (about 60 degrees down, looking back at the robot), the board and all four markers in
@@ -82,8 +85,10 @@ def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = L
     planner, control_plant = make_push_planner(scene.X_WB, scenario.push_cycle, scenario.arm_cycle, scenario.pile)
     plant.SetDefaultPositions(scene.arm, planner.q_home)
 
-    driver = SimIiwaDriver.AddToBuilder(builder, plant, scene.arm, IiwaDriver(control_mode="position_only"),
-                                        control_plant)
+    # Stiffer than the driver's default gains: a real iiwa's joint position control tracks
+    # fast wrist motions closely; the defaults lag a 3 rad/s wrist turn by ~0.5 rad.
+    driver = SimIiwaDriver.AddToBuilder(builder, plant, scene.arm, IiwaDriver(
+        control_mode="position_only", desired_kp_gains=SIM_KP), control_plant)
     command_sub = builder.AddNamedSystem("command_subscriber",
                                          LcmSubscriberSystem.Make(channels.command, lcmt_iiwa_command, bus))
     command_gate = builder.AddNamedSystem("command_gate", LcmMessageGate(

@@ -23,6 +23,7 @@ from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array, lcmt_sc
 from pydrake.systems.analysis import Simulator
 
 from ..core import interrupts
+from ..core.faults import HardwareFault
 from ..hardware.config import IIWA_JOINTS, HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
 from ..hardware.messages import check_image_array, check_status, truth_poses
@@ -30,11 +31,6 @@ from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK
 from .results import finite_or_none, result_header, step_record
 
 log = logging.getLogger("pile_drake.hardware")
-
-
-class HardwareFault(RuntimeError):
-    """The robot or the camera stopped answering, a command was refused, or no push is
-    left that the arm can reach: the arm was told to hold, and the run ends."""
 
 
 @dataclass

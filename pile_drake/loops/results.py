@@ -59,14 +59,15 @@ def run_result(scenario, model_name: str, actions, initial: dict, steps: list[di
 
 
 def summary_line(result: dict) -> str:
-    """One line: model, seed, V_true initial -> final (ratio), coverage, wall time."""
-    v0, v1 = result["initial"]["V_true"], result["final"]["V_true"]
-    ratio = v1 / v0 if v0 else float("nan")
-    line = (
-        f"{result['model']} seed {result['seed']}: V_true {v0:.4f} -> {v1:.4f} m "
-        f"({100 * ratio:.1f}% of initial), coverage {result['initial']['coverage']:.2f} -> "
-        f"{result['final']['coverage']:.2f}, {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
-    )
+    """One line: model, seed, V_true initial -> final (ratio), coverage, wall time; the
+    image's V instead where the true pile is unknown (a real robot)."""
+    key = "V_true" if result["initial"]["V_true"] is not None else "V"
+    v0, v1 = result["initial"][key], result["final"][key]
+    ratio = v1 / v0 if v0 and v1 is not None else float("nan")
+    line = f"{result['model']} seed {result['seed']}: {key} {v0:.4f} -> {v1:.4f} m ({100 * ratio:.1f}% of initial)"
+    if result["initial"]["coverage"] is not None:
+        line += f", coverage {result['initial']['coverage']:.2f} -> {result['final']['coverage']:.2f}"
+    line += f", {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
     arm = result.get("arm_tracking")
     if arm:
         line += (f"; arm: tracking <= {1000 * arm['max_contact_tracking_error_m']:.1f} mm, "

@@ -63,7 +63,8 @@ def save_descent_plot(results: list[dict], path, title: str = "Lyapunov descent"
         label = f"{r['model']} seed {r['seed']}"
         ks = [0] + [s["k"] + 1 for s in r["steps"]]
         v = [r["initial"]["V"]] + [s["V"] for s in r["steps"]]
-        vt = [r["initial"]["V_true"]] + [s["V_true"] for s in r["steps"]]
+        # V_true is null where nobody knew the true pile (a real robot)
+        vt = [float("nan") if x is None else x for x in [r["initial"]["V_true"]] + [s["V_true"] for s in r["steps"]]]
         pred = [s["predicted_V"] for s in r["steps"]]
         line = axes[0].plot(ks, v, label=f"V, {label}")[0]
         axes[0].plot(ks[1:], pred, "--", color=line.get_color(), alpha=0.7, label=f"predicted V, {label}")

@@ -1,0 +1,154 @@
+"""``pile-drake robot-sim`` (the simulated robot, in its own process) and ``pile-drake run
+--hardware lcm`` (the closed loop against a robot and a camera over LCM)."""
+
+from __future__ import annotations
+
+import math
+
+from ..hardware.config import IIWA_STATUS_PERIOD
+from .checks import Interrupted, check_outputs, reject
+
+
+def make_lcm(url: str | None):
+    """A ``DrakeLcm`` on ``url`` (default: ``$LCM_DEFAULT_URL`` or LCM's own default),
+    or a one-line error naming ``--lcm-url``."""
+    from pydrake.lcm import DrakeLcm
+
+    if url is None:
+        return DrakeLcm()
+    if not (url.startswith("udpm://") or url.startswith("memq://")):
+        raise ValueError(f"--lcm-url must be udpm://ADDRESS:PORT?ttl=N or memq://, got {url!r}")
+    try:
+        return DrakeLcm(url)
+    except RuntimeError as err:
+        raise ValueError(f"--lcm-url {url!r}: {' '.join(str(err).split())}") from None
+
+
+class LockStep:
+    """``--realtime 0``: the simulated robot runs as fast as the controller answers. After
+    each status it waits (at most ``timeout`` s of wall time, the status period) for the
+    command that answers it, once a controller has been heard from: while the controller
+    answers, the robot never runs ahead of it; while it is busy deciding, the robot runs
+    at about real time, as a real one would. A real robot does not wait: this is what
+    makes fast tests exact."""
+
+    def __init__(self, lcm, channel: str = "IIWA_COMMAND", timeout: float = IIWA_STATUS_PERIOD):
+        from drake import lcmt_iiwa_command
+
+        self.lcm = lcm
+        self.timeout = timeout
+        self.answered = None  # robot time (s) of the newest command
+        self._decode = lcmt_iiwa_command.decode
+        lcm.Subscribe(channel, self._on_command)
+
+    def _on_command(self, data: bytes) -> None:
+        try:
+            self.answered = max(self.answered or 0.0, self._decode(data).utime * 1e-6)
+        except (ValueError, IndexError):
+            pass
+
+    def wait_for_answer(self, t: float) -> None:
+        import time
+
+        self.lcm.HandleSubscriptions(0)
+        if self.answered is None:
+            return
+        deadline = time.monotonic() + self.timeout
+        # the command answering the status at t - period carries that status's time
+        while self.answered < t - 2 * IIWA_STATUS_PERIOD + 1e-9 and time.monotonic() < deadline:
+            self.lcm.HandleSubscriptions(1)
+
+
+def cmd_robot_sim(args) -> int:
+    """The simulated robot: the iiwa behind its driver's messages, the pile, the camera."""
+    from pydrake.systems.analysis import Simulator
+
+    from ..core import interrupts
+    from ..hardware.config import RobotSimRates
+    from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
+    from ..scenario import load_scenario
+
+    if args.realtime < 0 or not math.isfinite(args.realtime):
+        raise ValueError(f"--realtime must be 0 (as fast as possible) or a positive rate, got {args.realtime}")
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration must be positive seconds, got {args.duration}")
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+        if not scenario.arm:
+            raise ValueError(f"--scenario {args.scenario!r}: the simulated robot needs an arm scenario (arm: true)")
+    else:
+        scenario = robot_sim_scenario(args.seed if args.seed is not None else 0,
+                                      args.carrots if args.carrots is not None else 100)
+    if args.scenario:
+        if args.seed is not None:
+            scenario.seed = args.seed
+        if args.carrots is not None:
+            scenario.pile.count = args.carrots
+        scenario.validate()
+    rates = RobotSimRates(camera_period=args.camera_period)
+    rates.validate()
+    lcm = make_lcm(args.lcm_url)
+    robot = build_robot_sim(scenario, lcm, rates=rates)
+    simulator = Simulator(robot.diagram)
+    if args.realtime > 0:
+        simulator.set_target_realtime_rate(args.realtime)
+    simulator.Initialize()
+    end = args.duration if args.duration is not None else math.inf
+    print(f"pile-drake robot-sim: {scenario.pile.count} carrots (seed {scenario.seed}), iiwa on "
+          f"{lcm.get_lcm_url()}; status at 200 Hz, camera every {rates.camera_period} s, "
+          + (f"real time x{args.realtime:g}" if args.realtime > 0 else "as fast as the controller answers"),
+          flush=True)
+    step = LockStep(lcm) if args.realtime == 0 else None
+    try:
+        # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
+        while simulator.get_context().get_time() < end:
+            if step is None:
+                simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.1))
+            else:
+                simulator.AdvanceTo(min(end, simulator.get_context().get_time() + IIWA_STATUS_PERIOD))
+                step.wait_for_answer(simulator.get_context().get_time())
+    except BaseException as err:
+        if not interrupts.is_interrupt(err):
+            raise
+        raise Interrupted(f"the simulated robot stopped at t = {simulator.get_context().get_time():.2f} s") from None
+    return 0
+
+
+def cmd_run_hardware(args, scenario) -> int:
+    """The closed loop against a robot and a camera over LCM."""
+    from ..core.files import read_json
+    from ..core.markers import BoardCalibration
+    from ..hardware.config import HardwareSafety
+    from ..hardware.controller import build_hardware_controller
+    from ..loops.hardware_loop import HardwareLoop
+    from ..loops.results import summary_line
+    from .loop_commands import write_result_json
+
+    reject(args, ("meshcat", "record", "interactive", "images", "camera", "keep_open"),
+           "with --hardware lcm (the camera is the real one; watch the robot)")
+    if not args.calibration:
+        raise ValueError("--hardware lcm needs --calibration (pile-drake calibrate --out)")
+    check_outputs(args, files=("json", "plot"))
+    calibration = BoardCalibration.from_dict(read_json(args.calibration, "--calibration"))
+    safety = HardwareSafety(status_timeout=args.status_timeout, image_timeout=args.image_timeout)
+    safety.validate()
+    scenario.make_target()
+    lcm = make_lcm(args.lcm_url)
+    controller = build_hardware_controller(scenario, calibration, lcm, safety=safety)
+    loop = HardwareLoop(controller, lcm, safety=safety)
+    result = loop.run(progress=not args.no_progress)
+    if args.json:
+        write_result_json(args.json, result)
+    if args.plot and result["steps"]:
+        from ..visualization.figures import save_descent_plot
+
+        save_descent_plot([result], args.plot)
+    print(summary_line(result))
+    lat = result["latency_image_to_push_s"]
+    if lat["count"]:
+        print(f"status {result['rates_hz']['status']:.0f} Hz, images {result['rates_hz']['images']:.2f} Hz; image to "
+              f"first push command {1000 * lat['median']:.0f} ms median, {1000 * lat['max']:.0f} ms max")
+    if result.get("partial"):
+        raise Interrupted(f"after {len(result['steps'])} of {scenario.pushes} pushes; the arm was told to hold"
+                          + (f"; wrote them, marked partial, to {args.json}" if args.json else ""))
+    return 0
