@@ -107,6 +107,20 @@ CASES = [
     ("demo without carrots", "demo --carrots 0 --out {new}", 2, "PileParams.count must be in"),
     ("render a missing run", "report --render {missing}.json", 2, "not a report's results.json"),
     ("--quick with --render", "report --render {missing}.json --quick", 2, "--quick does not apply with --render"),
+    # hardware over LCM
+    ("robot-sim at negative real time", "robot-sim --realtime -1", 2, "--realtime must be 0"),
+    ("robot-sim for no time", "robot-sim --duration 0", 2, "--duration must be positive"),
+    ("robot-sim on a URL that is not LCM's", "robot-sim --lcm-url http://x --duration 1", 2, "--lcm-url must be udpm"),
+    ("hardware run without a calibration", "run --hardware lcm --pushes 1", 2, "--hardware lcm needs --calibration"),
+    ("hardware run with Meshcat", "run --hardware lcm --meshcat --calibration {missing}.json", 2,
+     "--meshcat does not apply with --hardware lcm"),
+    ("a calibration without hardware", "run --calibration {missing}.json --pushes 1", 2,
+     "--calibration does not apply without --hardware lcm"),
+    ("hardware run with a missing calibration", "run --hardware lcm --calibration {missing}.json --lcm-url memq://", 2,
+     "does not exist"),
+    ("calibrate from a photo and from LCM", "calibrate --image {missing}.png --from-lcm --out {new}.json", 2,
+     "exactly one of --image PHOTO and --from-lcm"),
+    ("calibrate from nothing", "calibrate --out {new}.json", 2, "exactly one of --image PHOTO and --from-lcm"),
 ]
 
 

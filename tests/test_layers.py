@@ -27,6 +27,7 @@ LAYERS = {
     "pile_drake.visualization": 3,
     "pile_drake.scenario": 4,
     "pile_drake.diagrams": 4,
+    "pile_drake.hardware": 4,
     "pile_drake.loops": 5,
     "pile_drake.cli": 6,
     "pile_drake.report": 6,

@@ -39,6 +39,11 @@ ARM_LOOP_SYSTEMS = (
 )
 
 
+# Ports of another mode of the same class, which the arm loop's instance cannot have: the
+# controller decides on request only with period=None (the hardware loop's, tested below).
+OTHER_MODE = {"LyapunovGreedyController": ("decision_request",)}
+
+
 @pytest.fixture(scope="module")
 def arm_loop():
     sc = ClosedLoopScenario(model="oracle", pushes=1)
@@ -47,9 +52,27 @@ def arm_loop():
 
 
 @pytest.fixture(scope="module")
-def full_systems(arm_loop):
+def hardware():
+    """The controller's diagram against hardware (over memq://, nothing sent)."""
+    import numpy as np
+    from pydrake.lcm import DrakeLcm
+
+    from pile_drake.core.markers import BoardCalibration
+    from pile_drake.hardware.controller import build_hardware_controller
+
+    H = np.array([[800.0, 0.0, 320.0], [0.0, -800.0, 240.0], [0.0, 0.0, 1.0]])  # the board mid-image
+    calibration = BoardCalibration(H, (640, 480), (0, 1, 2, 3), 0.0, 0.0)
+    return build_hardware_controller(arm_scenario(ClosedLoopScenario(pushes=1)), calibration, DrakeLcm("memq://"))
+
+
+HARDWARE_SYSTEMS = ("status_gate", "push_sequencer", "command_safety")
+
+
+@pytest.fixture(scope="module")
+def full_systems(arm_loop, hardware):
     """One instance of every LeafSystem class, each with all of its ports."""
     systems = {name: arm_loop.diagram.GetSubsystemByName(name) for name in ARM_LOOP_SYSTEMS}
+    systems.update({name: hardware.diagram.GetSubsystemByName(name) for name in HARDWARE_SYSTEMS})
     # The arm loop has no scripted bar; it is cheap to build on its own.
     systems["scripted_pusher"] = ScriptedPusher(PushCycle(), arm_loop.physics.params, arm_loop.physics.home_pusher())
     return systems
@@ -93,14 +116,15 @@ def is_subsequence(actual, documented) -> bool:
     return all(name in it for name in actual)
 
 
-@pytest.mark.parametrize("name", ARM_LOOP_SYSTEMS + ("scripted_pusher",))
+@pytest.mark.parametrize("name", ARM_LOOP_SYSTEMS + HARDWARE_SYSTEMS + ("scripted_pusher",))
 def test_documented_ports_are_the_declared_ports(full_systems, name):
     system = full_systems[name]
     cls = type(system)
     block = doc_block(cls)
     assert block.get("name") == cls.__name__, f"{cls.__name__}: the block names {block.get('name')!r}"
     # In declaration order: the order of get_input_port(i) / get_output_port(i).
-    assert block.get("input_ports", []) == input_names(system), f"{cls.__name__} input ports"
+    documented = [p for p in block.get("input_ports", []) if p not in OTHER_MODE.get(cls.__name__, ())]
+    assert documented == input_names(system), f"{cls.__name__} input ports"
     assert block.get("output_ports", []) == output_names(system), f"{cls.__name__} output ports"
 
 
@@ -144,3 +168,10 @@ def test_every_package_leaf_system_has_a_port_block_and_a_port_check(full_system
     # A new system also needs an instance in full_systems, so its block is checked against its ports.
     unchecked = sorted(f"{c.__module__}.{c.__qualname__}" for c in found - {type(s) for s in full_systems.values()})
     assert not unchecked, f"LeafSystems not covered by test_documented_ports_are_the_declared_ports: {unchecked}"
+
+
+def test_the_controller_on_request_declares_its_documented_ports(hardware):
+    block = doc_block(LyapunovGreedyController)
+    # everything but the oracle's pile_state, which no model against hardware has
+    assert [p for p in block["input_ports"] if p != "pile_state"] == input_names(hardware.controller)
+    assert block["output_ports"] == output_names(hardware.controller)

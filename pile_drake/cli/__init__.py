@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from ..core import interrupts
@@ -27,6 +28,12 @@ def main(argv=None) -> int:
             return args.func(args)
         except HardwareFault as fault:
             print(f"pile-drake: stopped: {fault}; the arm was told to hold", file=sys.stderr)
+            if argv is None:
+                # As the command, exit now: the arm holds and the result is written, and
+                # tearing down the interpreter (Drake, torch) would take another ~0.3 s.
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(3)
             return 3
         except Interrupted as stop:
             print(f"pile-drake: interrupted: {stop}", file=sys.stderr)

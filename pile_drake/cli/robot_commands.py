@@ -25,21 +25,27 @@ def make_lcm(url: str | None):
 
 
 class LockStep:
-    """``--realtime 0``: the simulated robot runs as fast as the controller answers. After
-    each status it waits (at most ``timeout`` s of wall time, the status period) for the
-    command that answers it, once a controller has been heard from: while the controller
-    answers, the robot never runs ahead of it; while it is busy deciding, the robot runs
-    at about real time, as a real one would. A real robot does not wait: this is what
-    makes fast tests exact."""
+    """``--realtime 0``: the simulated robot runs as fast as the controller answers. Once a
+    controller answers a status of the last 0.1 s (it is in step), the robot waits after
+    each status until the status before it has been answered, so it never runs ahead of
+    its controller, not even while the controller decides and plans. UDP may drop a
+    message either way: after ``resend`` s without an answer the robot sends its last
+    status again (the controller answers every status it gets), and after ``timeout`` s it
+    goes on regardless. A real robot does not wait: this is what makes fast tests exact."""
 
-    def __init__(self, lcm, channel: str = "IIWA_COMMAND", timeout: float = IIWA_STATUS_PERIOD):
+    def __init__(self, lcm, channels, timeout: float = 1.0, resend: float = 0.02):
         from drake import lcmt_iiwa_command
 
         self.lcm = lcm
+        self.channels = channels
         self.timeout = timeout
+        self.resend = resend
         self.answered = None  # robot time (s) of the newest command
+        self.engaged = False
+        self.last_status = None  # our own last status, as it went out
         self._decode = lcmt_iiwa_command.decode
-        lcm.Subscribe(channel, self._on_command)
+        lcm.Subscribe(channels.command, self._on_command)
+        lcm.Subscribe(channels.status, self._on_status)
 
     def _on_command(self, data: bytes) -> None:
         try:
@@ -47,15 +53,30 @@ class LockStep:
         except (ValueError, IndexError):
             pass
 
+    def _on_status(self, data: bytes) -> None:
+        self.last_status = data
+
     def wait_for_answer(self, t: float) -> None:
         import time
 
         self.lcm.HandleSubscriptions(0)
-        if self.answered is None:
-            return
-        deadline = time.monotonic() + self.timeout
-        # the command answering the status at t - period carries that status's time
-        while self.answered < t - 2 * IIWA_STATUS_PERIOD + 1e-9 and time.monotonic() < deadline:
+        if not self.engaged:
+            # in step once it answers a status of the last 0.1 s; answers to older ones (it
+            # was still starting) leave the robot running freely
+            if self.answered is None or self.answered < t - 0.1:
+                return
+            self.engaged = True
+        start = time.monotonic()
+        sent = start
+        # The command answering the status before last carries that status's time, give or
+        # take the microsecond lost to utime's truncation: half a period of slack.
+        while self.answered < t - 2.5 * IIWA_STATUS_PERIOD:
+            now = time.monotonic()
+            if now - start > self.timeout:
+                return
+            if now - sent > self.resend and self.last_status is not None:
+                self.lcm.Publish(self.channels.status, self.last_status)
+                sent = now
             self.lcm.HandleSubscriptions(1)
 
 
@@ -64,7 +85,7 @@ def cmd_robot_sim(args) -> int:
     from pydrake.systems.analysis import Simulator
 
     from ..core import interrupts
-    from ..hardware.config import RobotSimRates
+    from ..hardware.config import LcmChannels, RobotSimRates
     from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
     from ..scenario import load_scenario
 
@@ -98,7 +119,7 @@ def cmd_robot_sim(args) -> int:
           f"{lcm.get_lcm_url()}; status at 200 Hz, camera every {rates.camera_period} s, "
           + (f"real time x{args.realtime:g}" if args.realtime > 0 else "as fast as the controller answers"),
           flush=True)
-    step = LockStep(lcm) if args.realtime == 0 else None
+    step = LockStep(lcm, LcmChannels()) if args.realtime == 0 else None
     try:
         # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
         while simulator.get_context().get_time() < end:
@@ -116,6 +137,7 @@ def cmd_robot_sim(args) -> int:
 
 def cmd_run_hardware(args, scenario) -> int:
     """The closed loop against a robot and a camera over LCM."""
+    from ..core.faults import HardwareFault
     from ..core.files import read_json
     from ..core.markers import BoardCalibration
     from ..hardware.config import HardwareSafety
@@ -136,7 +158,14 @@ def cmd_run_hardware(args, scenario) -> int:
     lcm = make_lcm(args.lcm_url)
     controller = build_hardware_controller(scenario, calibration, lcm, safety=safety)
     loop = HardwareLoop(controller, lcm, safety=safety)
-    result = loop.run(progress=not args.no_progress)
+    try:
+        result = loop.run(progress=not args.no_progress)
+    except HardwareFault as fault:
+        if args.json and getattr(fault, "result", None):
+            write_result_json(args.json, fault.result)
+            fault.args = (f"{fault}; wrote the {len(fault.result['steps'])} pushes finished, marked partial, "
+                          f"to {args.json}",)
+        raise
     if args.json:
         write_result_json(args.json, result)
     if args.plot and result["steps"]:

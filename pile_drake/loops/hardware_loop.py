@@ -15,6 +15,7 @@ result for Ctrl-C.
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -41,9 +42,11 @@ class _Arrivals:
     status_utime: int | None = None
     status_position: np.ndarray | None = None
     statuses: int = 0
+    max_status_gap: float = 0.0
     rejected_statuses: int = 0
     images_wall: list = field(default_factory=list)
     rejected_images: int = 0
+    image_rejection: str = ""
     truth: np.ndarray | None = None
 
 
@@ -71,9 +74,12 @@ class HardwareLoop:
         self.latencies: list[float] = []
         self.started_wall = float("nan")
         self._created = clock()
+        self._startup_utime = None
         self._pushes_started = 0
         self._decisions_seen = 0
         self.final: dict | None = None
+        self._image_seen_wall: dict[int, float] = {}
+        self.narrate = False  # one line on stderr per push started (run without a progress bar)
 
     # -- what arrives ------------------------------------------------------------------
     def _on_status(self, data: bytes) -> None:
@@ -85,20 +91,24 @@ class HardwareLoop:
         if check_status(msg, IIWA_JOINTS) is not None:
             self.seen.rejected_statuses += 1
             return
-        self.seen.status_wall = self.clock()
+        now = self.clock()
+        if self.seen.statuses and self.started:
+            self.seen.max_status_gap = max(self.seen.max_status_gap, now - self.seen.status_wall)
+        self.seen.status_wall = now
         self.seen.status_utime = int(msg.utime)
         self.seen.status_position = np.asarray(msg.joint_position_measured, dtype=float)
         self.seen.statuses += 1
 
     def _on_image(self, data: bytes) -> None:
         try:
-            ok = self._image_check(lcmt_image_array.decode(data)) is None
+            reason = self._image_check(lcmt_image_array.decode(data))
         except (ValueError, IndexError, RuntimeError):
-            ok = False
-        if ok:
+            reason = "a message that does not decode as lcmt_image_array"
+        if reason is None:
             self.seen.images_wall.append(self.clock())
         else:
             self.seen.rejected_images += 1
+            self.seen.image_rejection = reason
 
     def _on_truth(self, data: bytes) -> None:
         try:
@@ -123,7 +133,7 @@ class HardwareLoop:
         self.context.SetTime(self.seen.status_utime * 1e-6)
         self.simulator.Initialize()
         self.started_wall = self.clock()
-        self._last_advanced = None
+        self._last_answered = None
 
     @property
     def done(self) -> bool:
@@ -132,7 +142,10 @@ class HardwareLoop:
     def poll(self, timeout_ms: int = 5) -> None:
         """Handle what arrived (waiting up to ``timeout_ms``), advance to the newest status
         and answer it; HardwareFault on a stop."""
-        self.lcm.HandleSubscriptions(timeout_ms)
+        # everything queued, so the diagram goes to the newest status (never a stale one)
+        handled, drained = self.lcm.HandleSubscriptions(timeout_ms), 0
+        while handled and drained < 10_000:
+            handled, drained = self.lcm.HandleSubscriptions(0), drained + 1
         utime = self.seen.status_utime
         if not self.started:
             if utime is None:
@@ -141,11 +154,19 @@ class HardwareLoop:
                         f"no valid iiwa status on {self.channels.status} within {self.safety.startup_timeout} s: is "
                         f"the robot's driver running, on the same LCM URL?")
                 return
+            # Start on a status that is current: a socket holds what queued while the diagram
+            # was built, and a robot may be racing ahead. Hold it where it is measured until
+            # two looks at the newest status are less than 50 ms of robot time apart.
+            previous, self._startup_utime = self._startup_utime, utime
+            self._send_hold()
+            if previous is None or not 0 < utime - previous <= 50_000:
+                return
             self._begin()
         # the watchdogs judge what has arrived by now, before the work that may take a while
         self._check()
-        if utime != self._last_advanced:
-            self._last_advanced = utime
+        if self.seen.statuses != self._last_answered:
+            # every status gets its answer, a repeated one too (the driver expects one each)
+            self._last_answered = self.seen.statuses
             self.simulator.AdvanceTo(max(utime * 1e-6, self.context.get_time()))
             self._publish()
             self._record()
@@ -154,14 +175,21 @@ class HardwareLoop:
     def _publish(self) -> None:
         publisher = self.c.command_publisher
         publisher.ForcedPublish(self._sub(publisher))
+        gate = self.c.image_gate
+        passed = gate.passed(self._sub(gate))
+        if passed not in self._image_seen_wall:
+            self._image_seen_wall[passed] = self.clock()  # when the diagram first had this image
         seq = self.c.sequencer
         status = seq.status(self._sub(seq))
         if int(status[3]) > self._pushes_started and int(status[0]) == EXECUTING:
             # the first command of a new push: latency from the arrival of the image it used
             self._pushes_started = int(status[3])
+            if self.narrate:
+                print(f"push {self._pushes_started} started at robot time {self.context.get_time():.2f} s",
+                      file=sys.stderr, flush=True)
             used = int(status[7])
-            if 1 <= used <= len(self.seen.images_wall):
-                self.latencies.append(self.clock() - self.seen.images_wall[used - 1])
+            if used >= 1 and used in self._image_seen_wall:
+                self.latencies.append(self.clock() - self._image_seen_wall[used])
 
     def _check(self) -> None:
         now = self.clock()
@@ -171,8 +199,10 @@ class HardwareLoop:
                                 f"(limit {self.safety.status_timeout} s)")
         last_image = self.seen.images_wall[-1] if self.seen.images_wall else self.started_wall
         if now - last_image > self.safety.image_timeout:
-            raise HardwareFault(f"no camera image on {self.channels.camera} for {now - last_image:.2f} s "
-                                f"(limit {self.safety.image_timeout} s)")
+            rejected = (f"; {self.seen.rejected_images} rejected, the last being {self.seen.image_rejection}"
+                        if self.seen.rejected_images else "")
+            raise HardwareFault(f"no valid camera image on {self.channels.camera} for {now - last_image:.2f} s "
+                                f"(limit {self.safety.image_timeout} s){rejected}")
         self._check_stops()
 
     def _check_stops(self) -> None:
@@ -209,18 +239,20 @@ class HardwareLoop:
     def hold(self) -> None:
         """Tell the arm to hold where it was last measured, for ``hold_time`` (at the
         driver's rate); sent directly, so it goes out whatever state the diagram is in."""
+        end = self.clock() + self.safety.hold_time
+        while self._send_hold() and self.clock() < end:
+            time.sleep(0.005)
+
+    def _send_hold(self) -> bool:
+        """One command to hold at the last measured position, answering the newest status."""
         q = self.seen.status_position
         if q is None:
-            return
+            return False
         msg = lcmt_iiwa_command()
         msg.num_joints, msg.joint_position, msg.num_torques, msg.joint_torque = IIWA_JOINTS, list(q), 0, []
-        end = self.clock() + self.safety.hold_time
-        while True:
-            msg.utime = int(self.seen.status_utime or 0)
-            self.lcm.Publish(self.channels.command, msg.encode())
-            if self.clock() >= end:
-                break
-            time.sleep(0.005)
+        msg.utime = int(self.seen.status_utime or 0)
+        self.lcm.Publish(self.channels.command, msg.encode())
+        return True
 
     # -- the result --------------------------------------------------------------------
     def phase_name(self) -> str:
@@ -257,6 +289,7 @@ class HardwareLoop:
                              "unreachable_pushes": int(seq[5])},
             "rates_hz": {"status": self.seen.statuses / wall if wall > 0 else None,
                          "images": len(self.seen.images_wall) / wall if wall > 0 else None},
+            "max_status_gap_s": self.seen.max_status_gap,
             "rejected_messages": {"status": self.seen.rejected_statuses, "images": self.seen.rejected_images},
             "latency_image_to_push_s": {"median": float(np.median(lat)) if len(lat) else None,
                                         "max": float(np.max(lat)) if len(lat) else None,
@@ -264,10 +297,13 @@ class HardwareLoop:
         }
 
     def run(self, progress: bool = True) -> dict:
-        """:meth:`start`, then poll until done; holds and re-raises on a stop, holds and
-        returns the partial result (``partial: True``) on Ctrl-C."""
+        """:meth:`start`, then poll until done; holds and re-raises on a stop (the
+        HardwareFault's ``result`` then holds the pushes finished, ``partial: True`` and
+        ``stopped``: the reason), holds and returns the partial result (``partial: True``)
+        on Ctrl-C."""
         from tqdm import tqdm
 
+        self.narrate = not progress
         try:
             self.start()
             with tqdm(total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress) as bar:
@@ -276,8 +312,10 @@ class HardwareLoop:
                     n = len(self.result_steps_cheap())
                     if n > bar.n:
                         bar.update(n - bar.n)
-        except HardwareFault:
+        except HardwareFault as fault:
             self.hold()
+            if self.started:  # what was finished before the stop, for the caller to keep
+                fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
             raise
         except BaseException as err:
             if not interrupts.is_interrupt(err):
