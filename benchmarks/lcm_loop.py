@@ -12,7 +12,9 @@ same seed. Prints per seed final/initial ``V_true`` of both, the LCM loop's cont
 tracking error, achieved status and image rates, and the latency from an image's arrival
 to the first command of the push decided on it (median, max). Then one more LCM run at
 ``--realtime 1`` for ``--realtime-pushes`` pushes: the wall time per push against the
-robot's time per push (does the loop keep up with real time?). Writes everything to
+robot's time per push (does the loop keep up with real time?). Last, three times: the
+real-time robot is SIGKILLed mid-push and the time until the controller (default 0.1 s
+watchdog) has exited is measured. Writes everything to
 ``benchmarks/results/lcm_loop.json``. Run it on a quiet machine: on 2 cores, anything
 else running can starve the simulated robot past the 100 ms status watchdog (the run then
 stops, as it should); ``--status-timeout 0.5`` keeps it going there, and the table's
@@ -52,6 +54,23 @@ def lcm_run(seed: int, pushes: int, carrots: int, realtime: float, folder: Path,
     result = json.loads((folder / "run.json").read_text())
     result["calibration_rms_px"] = json.loads((folder / "cal.json").read_text())["rms_px"]
     return result
+
+
+def kill_latency(seed: int, carrots: int, folder: Path) -> dict:
+    """SIGKILL the real-time robot 1 s into the controller's second push: seconds until the
+    controller (default 0.1 s status watchdog) has exited, and its message."""
+    cli = f"{PY} -m pile_drake.cli"
+    script = (
+        f"cd {folder}; {cli} robot-sim --lcm-url '{TEST_URL}' --seed {seed} --carrots {carrots} > robot.log 2>&1 & R=$!; "
+        f"{cli} calibrate --from-lcm --lcm-url '{TEST_URL}' --out cal.json > calibrate.log 2>&1 || exit 9; "
+        f"{cli} run --hardware lcm --lcm-url '{TEST_URL}' --calibration cal.json --seed {seed} --carrots {carrots} "
+        f"--pushes 5 --no-progress > run.log 2>&1 & C=$!; "
+        "for i in $(seq 900); do grep -q 'push 2 started' run.log && break; sleep 0.05; done; "
+        "sleep 1; kill -9 $R; T0=$(date +%s.%N); wait $C; RC=$?; T1=$(date +%s.%N); echo \"$RC $T0 $T1\" > exit.txt")
+    subprocess.run(namespace_command(script), capture_output=True, text=True)
+    rc, t0, t1 = (folder / "exit.txt").read_text().split()
+    message = [line for line in (folder / "run.log").read_text().splitlines() if "stopped" in line]
+    return {"exit_code": int(rc), "seconds": float(t1) - float(t0), "message": message[-1] if message else ""}
 
 
 def in_process_run(seed: int, pushes: int, carrots: int) -> dict:
@@ -118,6 +137,14 @@ def main() -> int:
               f"status {r['status_hz']:.0f} Hz, images {r['image_hz']:.2f} Hz, tracking {r['tracking_mm']:.1f} mm, "
               f"latency {r['latency_median_ms']:.0f} ms median, {r['latency_max_ms']:.0f} ms max, "
               f"longest status gap {r['max_status_gap_ms']:.0f} ms")
+    kills = []
+    for seed in seeds[:3]:
+        with tempfile.TemporaryDirectory() as tmp:
+            kills.append(kill_latency(seed, args.carrots, Path(tmp)))
+        k = kills[-1]
+        print(f"robot killed mid-push (seed {seed}): controller exit {k['exit_code']} after {k['seconds']:.3f} s: "
+              f"{k['message']}", flush=True)
+    out["kills"] = kills
     import numpy as np
 
     for key in ("lcm_ratio", "in_process_ratio"):
