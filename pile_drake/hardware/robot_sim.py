@@ -19,7 +19,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem, LcmSubscriberSystem
 from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
 
-from ..arm.camera import add_camera_sensor
+from ..arm.camera import add_camera_sensor, add_renderer
 from ..arm.config import RenderedCameraSpec
 from ..arm.station import add_arm_plant, add_pusher_pose, make_push_planner
 from ..core.markers import MarkerLayout
@@ -77,10 +77,7 @@ def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = L
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     spec = scenario.rendered_camera
-    sensor_args = (spec.light_intensity, spec.light_color)
-    from ..arm.camera import add_renderer
-
-    add_renderer(scene_graph, *sensor_args)  # before any perception geometry
+    add_renderer(scene_graph, spec.light_intensity, spec.light_color)  # before any perception geometry
     plant, scene = add_arm_plant(builder, scene_graph, scenario.arm_cycle, scenario.pile, directives)
     planner, control_plant = make_push_planner(scene.X_WB, scenario.push_cycle, scenario.arm_cycle, scenario.pile)
     plant.SetDefaultPositions(scene.arm, planner.q_home)
@@ -102,9 +99,9 @@ def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = L
     status = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(IIWA_JOINTS))
     for port in _STATUS_PORTS:
         builder.Connect(driver.GetOutputPort(port), status.GetInputPort(port))
-    builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
+    status_pub = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
         channels.status, lcmt_iiwa_status, bus, publish_period=IIWA_STATUS_PERIOD, use_cpp_serializer=True))
-    builder.Connect(status.get_output_port(), builder.GetSubsystemByName("status_publisher").get_input_port())
+    builder.Connect(status.get_output_port(), status_pub.get_input_port())
 
     physics, initial_state = scenario.make_pile()
     pile = builder.AddNamedSystem("pile_plant", PilePlant(
