@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--seed", type=int, help="pile seed (default 0)")
     rs.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
     rs.add_argument("--realtime", type=float, default=1.0,
-                    help="target real-time rate (default 1); 0 runs as fast as it can")
+                    help="target real-time rate (default 1); 0 runs in lock-step with the controller, as fast as it answers")
     rs.add_argument("--duration", type=float, help="simulated seconds to run (default: until Ctrl+C)")
     rs.add_argument("--camera-period", type=positive_float, default=0.5, help="seconds between camera images (default 0.5)")
     rs.add_argument("--scenario", help="arm scenario YAML (pile, arm cycle, rendered_camera)")

@@ -90,7 +90,7 @@ def cmd_robot_sim(args) -> int:
     from ..scenario import load_scenario
 
     if args.realtime < 0 or not math.isfinite(args.realtime):
-        raise ValueError(f"--realtime must be 0 (as fast as possible) or a positive rate, got {args.realtime}")
+        raise ValueError(f"--realtime must be 0 (lock-step with the controller) or a positive rate, got {args.realtime}")
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration must be positive seconds, got {args.duration}")
     if args.scenario:
