@@ -15,6 +15,7 @@ from pile_drake.hardware.controller import build_hardware_controller
 from pile_drake.hardware.messages import decode_color_image
 from pile_drake.hardware.robot_sim import build_robot_sim, robot_sim_scenario
 from pile_drake.loops.hardware_loop import HardwareLoop
+from test_hardware_messages import status
 
 
 class FakeClock:
@@ -55,11 +56,7 @@ def closed_loop():
     lcm, robot, sim, loop = setup(pushes=2)
     poses0 = robot.pile.GetOutputPort("carrot_poses").Eval(robot.pile.GetMyContextFromRoot(sim.get_context())).copy()
     # a malformed status (3 joints) mid-run: rejected with a message, never a crash
-    bad = lcmt_iiwa_status()
-    bad.num_joints = 3
-    for name in ("joint_position_measured", "joint_position_commanded", "joint_velocity_estimated",
-                 "joint_torque_measured", "joint_torque_commanded", "joint_torque_external", "joint_position_ipo"):
-        setattr(bad, name, [0.0] * 3)
+    bad = status(3, 0.0)
     injected = False
     while not loop.done and sim.get_context().get_time() < 40:
         step(sim, loop)
@@ -106,20 +103,12 @@ def test_the_gate_passes_good_messages_to_drakes_receiver_and_holds_the_last_ove
     sim = Simulator(diagram)
     context = sim.get_mutable_context()
 
-    def status(n, q):
-        msg = lcmt_iiwa_status()
-        msg.utime, msg.num_joints = int(q * 1e6), n
-        for name in ("joint_position_measured", "joint_position_commanded", "joint_velocity_estimated",
-                     "joint_torque_measured", "joint_torque_commanded", "joint_torque_external", "joint_position_ipo"):
-            setattr(msg, name, [q] * n)
-        return msg
-
     port = diagram.get_input_port(0)
     measured = lambda: receiver.get_position_measured_output_port().Eval(receiver.GetMyContextFromRoot(context))
-    port.FixValue(context, Value[object](status(7, 0.3)))
+    port.FixValue(context, Value[object](status(7, 0.3, utime=300_000)))
     sim.AdvanceTo(0.01)
     np.testing.assert_allclose(measured(), 0.3)
-    port.FixValue(context, Value[object](status(3, 0.9)))  # would abort IiwaStatusReceiver
+    port.FixValue(context, Value[object](status(3, 0.9, utime=900_000)))  # would abort IiwaStatusReceiver
     sim.AdvanceTo(0.02)
     np.testing.assert_allclose(measured(), 0.3)
     gate_context = gate.GetMyContextFromRoot(context)
