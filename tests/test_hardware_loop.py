@@ -10,7 +10,7 @@ from pydrake.systems.analysis import Simulator
 
 from pile_drake.core.faults import HardwareFault
 from pile_drake.core.markers import calibrate
-from pile_drake.hardware.config import HardwareSafety
+from pile_drake.hardware.config import HardwareSafety, RobotSimRates
 from pile_drake.hardware.controller import build_hardware_controller
 from pile_drake.hardware.messages import decode_color_image
 from pile_drake.hardware.robot_sim import build_robot_sim, robot_sim_scenario
@@ -28,10 +28,10 @@ class FakeClock:
         return self.t
 
 
-def setup(pushes=2, safety=HardwareSafety(), clock=None, camera=True):
+def setup(pushes=2, safety=HardwareSafety(), clock=None, camera_period=0.5):
     lcm = DrakeLcm("memq://")
     scenario = robot_sim_scenario(seed=1, carrots=60).replace(pushes=pushes)
-    robot = build_robot_sim(scenario, lcm)
+    robot = build_robot_sim(scenario, lcm, rates=RobotSimRates(camera_period=camera_period))
     frames = []
     lcm.Subscribe("PILE_CAMERA", frames.append)
     sim = Simulator(robot.diagram)
@@ -133,17 +133,12 @@ def test_no_status_for_longer_than_the_timeout_stops_and_holds():
 
 def test_no_image_for_longer_than_the_timeout_stops():
     clock = FakeClock()
-    lcm, robot, sim, loop = setup(clock=clock, safety=HardwareSafety(image_timeout=2.0))
-    step(sim, loop, clock)
-    # statuses keep coming, but the images are dropped (a camera that died)
-    lcm_images = loop.seen.images_wall
+    # a camera that dies: after the frame the calibration used, the next comes at t = 60 s
+    lcm, robot, sim, loop = setup(clock=clock, safety=HardwareSafety(image_timeout=2.0), camera_period=60.0)
     with pytest.raises(HardwareFault, match="no valid camera image on PILE_CAMERA"):
-        for _ in range(1000):
-            sim.AdvanceTo(sim.get_context().get_time() + 0.005)
-            clock.t += 0.005
-            del lcm_images[:]  # as if none had arrived since the start
-            loop.seen.images_wall = lcm_images
-            loop.poll(0)
+        for _ in range(1000):  # statuses keep coming
+            step(sim, loop, clock)
+    assert clock.t - 100.0 > 2.0
 
 
 def test_a_command_beyond_the_allowed_deviation_is_refused_and_the_loop_stops():

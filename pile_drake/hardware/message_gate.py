@@ -29,7 +29,7 @@ class LcmMessageGate(LeafSystem):
     diagram's clock) the last one passed.
 
     ``check(msg)`` returns None for a good message or the reason it is not; a rejected
-    message is logged with the reason (the first and then every 100th of a run, so a
+    message is logged with the reason (:meth:`last_rejection` holds the latest) (the first and then every 100th of a run, so a
     flood cannot drown the log) and otherwise ignored. A message counts as new when its
     ``fingerprint`` differs from the last one seen (default: its encoding).
 
@@ -54,6 +54,7 @@ class LcmMessageGate(LeafSystem):
         # the last passed message's encoding, and the fingerprint of the last one seen
         self._passed = self.DeclareAbstractState(AbstractValue.Make(b""))
         self._seen = self.DeclareAbstractState(AbstractValue.Make(fingerprint(lcm_type())))
+        self._reason = self.DeclareAbstractState(AbstractValue.Make(""))
         self._xd = self.DeclareDiscreteState(np.array([0.0, 0.0, -np.inf]))
         self.DeclarePerStepUnrestrictedUpdateEvent(self._update)
         self.DeclareAbstractOutputPort("message", self._serializer.CreateDefaultValue, self._calc_message,
@@ -67,6 +68,10 @@ class LcmMessageGate(LeafSystem):
 
     def rejected(self, context) -> int:
         return int(context.get_discrete_state(self._xd).get_value()[_REJECTED])
+
+    def last_rejection(self, context) -> str:
+        """Why the latest rejected message was rejected ('' while none was)."""
+        return context.get_abstract_state(self._reason).get_value()
 
     def _update(self, context, state):
         msg = self._input.Eval(context)
@@ -82,6 +87,7 @@ class LcmMessageGate(LeafSystem):
             xd[_T_PASSED] = context.get_time()
         else:
             xd[_REJECTED] += 1
+            state.get_mutable_abstract_state(self._reason).set_value(reason)
             if xd[_REJECTED] % 100 == 1:
                 log.warning("rejected %s (%d so far): %s", self._what, int(xd[_REJECTED]), reason)
         state.get_mutable_discrete_state(self._xd).set_value(xd)

@@ -4,9 +4,10 @@ hold on a stop, and the per-push record.
 The loop handles LCM messages, advances the controller's diagram
 (:func:`~pile_drake.hardware.controller.build_hardware_controller`) to the time of the
 newest robot status and publishes the command that answers it, as the iiwa driver
-expects a command per status. It keeps its own view of what arrives (wall-clock arrival
-of every valid status and camera image) for the watchdogs: no status for
-``status_timeout`` or no image for ``image_timeout`` is a stop. A stop (watchdog, refused
+expects a command per status. The watchdogs judge wall-clock arrivals: of every valid
+status (the loop decodes those itself, for the clock and the hold), and of every image
+the diagram's camera gate passes. No status for ``status_timeout`` or no image for
+``image_timeout`` is a stop. A stop (watchdog, refused
 command, no reachable push) or Ctrl-C tells the arm to hold where it is measured to be,
 for ``hold_time``, and then the loop ends: :class:`HardwareFault` for a stop, the partial
 result for Ctrl-C.
@@ -14,24 +15,22 @@ result for Ctrl-C.
 
 from __future__ import annotations
 
-import logging
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array, lcmt_scope
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
+from pydrake.manipulation import kIiwaArmNumJoints
 from pydrake.systems.analysis import Simulator
 
 from ..core import interrupts
 from ..core.faults import HardwareFault
-from ..hardware.config import IIWA_JOINTS, HardwareSafety, LcmChannels
+from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
-from ..hardware.messages import check_image_array, check_status, truth_poses
+from ..hardware.messages import check_status, truth_poses
 from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK
-from .results import finite_or_none, result_header, step_record
-
-log = logging.getLogger("pile_drake.hardware")
+from .results import finite_or_none, run_result, step_record
 
 
 @dataclass
@@ -44,9 +43,6 @@ class _Arrivals:
     statuses: int = 0
     max_status_gap: float = 0.0
     rejected_statuses: int = 0
-    images_wall: list = field(default_factory=list)
-    rejected_images: int = 0
-    image_rejection: str = ""
     truth: np.ndarray | None = None
 
 
@@ -62,10 +58,7 @@ class HardwareLoop:
         self.safety = safety
         self.clock = clock
         self.seen = _Arrivals()
-        width, height = controller.calibration.image_size
-        self._image_check = lambda m: check_image_array(m, width, height)
         lcm.Subscribe(channels.status, self._on_status)
-        lcm.Subscribe(channels.camera, self._on_image)
         lcm.Subscribe(channels.truth, self._on_truth)
         self.simulator = Simulator(controller.diagram)
         self.context = self.simulator.get_mutable_context()
@@ -78,7 +71,7 @@ class HardwareLoop:
         self._pushes_started = 0
         self._decisions_seen = 0
         self.final: dict | None = None
-        self._image_seen_wall: dict[int, float] = {}
+        self._image_seen_wall: dict[int, float] = {}  # camera-gate count -> when the diagram first had it
         self.narrate = False  # one line on stderr per push started (run without a progress bar)
 
     # -- what arrives ------------------------------------------------------------------
@@ -88,7 +81,7 @@ class HardwareLoop:
         except (ValueError, IndexError, RuntimeError):
             self.seen.rejected_statuses += 1
             return
-        if check_status(msg, IIWA_JOINTS) is not None:
+        if check_status(msg, kIiwaArmNumJoints) is not None:
             self.seen.rejected_statuses += 1
             return
         now = self.clock()
@@ -98,17 +91,6 @@ class HardwareLoop:
         self.seen.status_utime = int(msg.utime)
         self.seen.status_position = np.asarray(msg.joint_position_measured, dtype=float)
         self.seen.statuses += 1
-
-    def _on_image(self, data: bytes) -> None:
-        try:
-            reason = self._image_check(lcmt_image_array.decode(data))
-        except (ValueError, IndexError, RuntimeError):
-            reason = "a message that does not decode as lcmt_image_array"
-        if reason is None:
-            self.seen.images_wall.append(self.clock())
-        else:
-            self.seen.rejected_images += 1
-            self.seen.image_rejection = reason
 
     def _on_truth(self, data: bytes) -> None:
         try:
@@ -177,8 +159,8 @@ class HardwareLoop:
         publisher.ForcedPublish(self._sub(publisher))
         gate = self.c.image_gate
         passed = gate.passed(self._sub(gate))
-        if passed not in self._image_seen_wall:
-            self._image_seen_wall[passed] = self.clock()  # when the diagram first had this image
+        if passed >= 1 and passed not in self._image_seen_wall:
+            self._image_seen_wall[passed] = self.clock()
         seq = self.c.sequencer
         status = seq.status(self._sub(seq))
         if int(status[3]) > self._pushes_started and int(status[0]) == EXECUTING:
@@ -188,7 +170,7 @@ class HardwareLoop:
                 print(f"push {self._pushes_started} started at robot time {self.context.get_time():.2f} s",
                       file=sys.stderr, flush=True)
             used = int(status[7])
-            if used >= 1 and used in self._image_seen_wall:
+            if used in self._image_seen_wall:
                 self.latencies.append(self.clock() - self._image_seen_wall[used])
 
     def _check(self) -> None:
@@ -197,13 +179,13 @@ class HardwareLoop:
         if quiet > self.safety.status_timeout:
             raise HardwareFault(f"no iiwa status on {self.channels.status} for {quiet:.3f} s "
                                 f"(limit {self.safety.status_timeout} s)")
-        last_image = self.seen.images_wall[-1] if self.seen.images_wall else self.started_wall
+        last_image = max(self._image_seen_wall.values(), default=self.started_wall)
         if now - last_image > self.safety.image_timeout:
-            rejected = (f"; {self.seen.rejected_images} rejected, the last being {self.seen.image_rejection}"
-                        if self.seen.rejected_images else "")
+            gate, context = self.c.image_gate, self._sub(self.c.image_gate)
+            rejected = gate.rejected(context)
+            why = f"; {rejected} rejected, the last being {gate.last_rejection(context)}" if rejected else ""
             raise HardwareFault(f"no valid camera image on {self.channels.camera} for {now - last_image:.2f} s "
-                                f"(limit {self.safety.image_timeout} s){rejected}")
-        self._check_stops()
+                                f"(limit {self.safety.image_timeout} s){why}")
 
     def _check_stops(self) -> None:
         guard = self.c.safety
@@ -231,7 +213,6 @@ class HardwareLoop:
                 "action": ctrl.GetOutputPort("action").Eval(cctx).copy(),
                 "predicted": float(ctrl.GetOutputPort("predicted_lyapunov_value").Eval(cctx)[0]),
                 "seconds": float(ctrl.GetOutputPort("control_seconds").Eval(cctx)[0]),
-                "pushes_done": int(self.c.sequencer.status(self._sub(self.c.sequencer))[4]),
             })
         if self.final is None and self.c.sequencer.phase(self._sub(self.c.sequencer)) == DONE:
             self.final = self._metrics()
@@ -249,7 +230,7 @@ class HardwareLoop:
         if q is None:
             return False
         msg = lcmt_iiwa_command()
-        msg.num_joints, msg.joint_position, msg.num_torques, msg.joint_torque = IIWA_JOINTS, list(q), 0, []
+        msg.num_joints, msg.joint_position, msg.num_torques, msg.joint_torque = kIiwaArmNumJoints, list(q), 0, []
         msg.utime = int(self.seen.status_utime or 0)
         self.lcm.Publish(self.channels.command, msg.encode())
         return True
@@ -270,27 +251,25 @@ class HardwareLoop:
                 break
             steps.append(step_record(k, d[k]["action"], after, d[k]["predicted"], d[k]["seconds"]))
         initial = d[0]["metrics"] if d else self._metrics()
-        final = dict(steps[-1] if steps else initial)
-        final = {key: final[key] for key in ("V", "V_true", "coverage")}
-        board = self.c.scenario.pile.board
-        final["carrots_off_board"] = (None if self.seen.truth is None
-                                      else int(np.sum(~board.contains(self.seen.truth[:, :2]))))
+        truth = self.seen.truth
+        off_board = None if truth is None else int(np.sum(~self.c.scenario.pile.board.contains(truth[:, :2])))
         wall = self.clock() - self.started_wall
         seq = self.c.sequencer.status(self._sub(self.c.sequencer))
         robot_seconds = self.context.get_time() - float(seq[10]) if np.isfinite(seq[10]) else 0.0
         lat = np.asarray(self.latencies)
+        gate, gate_context = self.c.image_gate, self._sub(self.c.image_gate)
         return {
-            **result_header(self.c.scenario, getattr(self.c.model, "name", self.c.scenario.model), self.c.actions),
+            **run_result(self.c.scenario, getattr(self.c.model, "name", self.c.scenario.model), self.c.actions,
+                         initial, steps, off_board, wall),
             "hardware": "lcm",
-            "initial": initial, "final": final, "steps": steps, "wall_seconds": wall,
             "wall_seconds_per_push": wall / max(len(steps), 1),
             "robot_seconds_per_push": robot_seconds / max(len(steps), 1),
             "arm_tracking": {"max_contact_tracking_error_m": float(seq[8]), "contact_samples": int(seq[9]),
                              "unreachable_pushes": int(seq[5])},
             "rates_hz": {"status": self.seen.statuses / wall if wall > 0 else None,
-                         "images": len(self.seen.images_wall) / wall if wall > 0 else None},
+                         "images": gate.passed(gate_context) / wall if wall > 0 else None},
             "max_status_gap_s": self.seen.max_status_gap,
-            "rejected_messages": {"status": self.seen.rejected_statuses, "images": self.seen.rejected_images},
+            "rejected_messages": {"status": self.seen.rejected_statuses, "images": gate.rejected(gate_context)},
             "latency_image_to_push_s": {"median": float(np.median(lat)) if len(lat) else None,
                                         "max": float(np.max(lat)) if len(lat) else None,
                                         "count": int(len(lat))},
@@ -309,24 +288,19 @@ class HardwareLoop:
             with tqdm(total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress) as bar:
                 while not self.done:
                     self.poll()
-                    n = len(self.result_steps_cheap())
-                    if n > bar.n:
-                        bar.update(n - bar.n)
+                    # a push is measured once the next decision (or the final image) has its image
+                    measured = len(self.decisions) - (self.final is None)
+                    if measured > bar.n:
+                        bar.update(measured - bar.n)
         except HardwareFault as fault:
             self.hold()
             if self.started:  # what was finished before the stop, for the caller to keep
                 fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
             raise
         except BaseException as err:
-            if not interrupts.is_interrupt(err):
-                self.hold()
-                raise
             self.hold()
-            result = self.result()
-            result["partial"] = True
-            return result
+            if not interrupts.is_interrupt(err):
+                raise
+            return {**self.result(), "partial": True}
         self.hold()
         return self.result()
-
-    def result_steps_cheap(self) -> list:
-        return self.decisions[1:] if self.final is None else self.decisions

@@ -49,11 +49,12 @@ def step_record(k: int, action, metrics: dict, predicted_value: float, control_s
             "predicted_V": finite_or_none(predicted_value), "control_seconds": float(control_seconds)}
 
 
-def run_result(scenario, model_name: str, actions, initial: dict, steps: list[dict], carrots_off_board: int,
+def run_result(scenario, model_name: str, actions, initial: dict, steps: list[dict], carrots_off_board: int | None,
                wall_seconds: float) -> dict:
-    """The whole result of a run (see the module docstring)."""
+    """The whole result of a run (see the module docstring); ``carrots_off_board`` is None
+    where nobody knows the true pile (a real robot)."""
     final = {key: (steps[-1] if steps else initial)[key] for key in ("V", "V_true", "coverage")}
-    final["carrots_off_board"] = int(carrots_off_board)
+    final["carrots_off_board"] = None if carrots_off_board is None else int(carrots_off_board)
     return {**result_header(scenario, model_name, actions), "initial": initial, "final": final, "steps": steps,
             "wall_seconds": wall_seconds}
 
