@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 
-from ..hardware.config import IIWA_STATUS_PERIOD
 from .checks import Interrupted, check_outputs, reject
 
 
@@ -24,68 +23,15 @@ def make_lcm(url: str | None):
         raise ValueError(f"--lcm-url {url!r}: {' '.join(str(err).split())}") from None
 
 
-class LockStep:
-    """``--realtime 0``: the simulated robot runs as fast as the controller answers. Once a
-    controller answers a status of the last 0.1 s (it is in step), the robot waits after
-    each status until the status before it has been answered, so it never runs ahead of
-    its controller, not even while the controller decides and plans. UDP may drop a
-    message either way: after ``resend`` s without an answer the robot sends its last
-    status again (the controller answers every status it gets), and after ``timeout`` s it
-    goes on regardless. A real robot does not wait: this is what makes fast tests exact."""
-
-    def __init__(self, lcm, channels, timeout: float = 1.0, resend: float = 0.02):
-        from drake import lcmt_iiwa_command
-
-        self.lcm = lcm
-        self.channels = channels
-        self.timeout = timeout
-        self.resend = resend
-        self.answered = None  # robot time (s) of the newest command
-        self.engaged = False
-        self.last_status = None  # our own last status, as it went out
-        self._decode = lcmt_iiwa_command.decode
-        lcm.Subscribe(channels.command, self._on_command)
-        lcm.Subscribe(channels.status, self._on_status)
-
-    def _on_command(self, data: bytes) -> None:
-        try:
-            self.answered = max(self.answered or 0.0, self._decode(data).utime * 1e-6)
-        except (ValueError, IndexError):
-            pass
-
-    def _on_status(self, data: bytes) -> None:
-        self.last_status = data
-
-    def wait_for_answer(self, t: float) -> None:
-        import time
-
-        self.lcm.HandleSubscriptions(0)
-        if not self.engaged:
-            # in step once it answers a status of the last 0.1 s; answers to older ones (it
-            # was still starting) leave the robot running freely
-            if self.answered is None or self.answered < t - 0.1:
-                return
-            self.engaged = True
-        start = time.monotonic()
-        sent = start
-        # The command answering the status before last carries that status's time, give or
-        # take the microsecond lost to utime's truncation: half a period of slack.
-        while self.answered < t - 2.5 * IIWA_STATUS_PERIOD:
-            now = time.monotonic()
-            if now - start > self.timeout:
-                return
-            if now - sent > self.resend and self.last_status is not None:
-                self.lcm.Publish(self.channels.status, self.last_status)
-                sent = now
-            self.lcm.HandleSubscriptions(1)
-
-
 def cmd_robot_sim(args) -> int:
     """The simulated robot: the iiwa behind its driver's messages, the pile, the camera."""
     from pydrake.systems.analysis import Simulator
 
+    from pydrake.manipulation import kIiwaLcmStatusPeriod
+
     from ..core import interrupts
     from ..hardware.config import LcmChannels, RobotSimRates
+    from ..hardware.lock_step import LockStep
     from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
     from ..scenario import load_scenario
 
@@ -97,15 +43,14 @@ def cmd_robot_sim(args) -> int:
         scenario = load_scenario(args.scenario)
         if not scenario.arm:
             raise ValueError(f"--scenario {args.scenario!r}: the simulated robot needs an arm scenario (arm: true)")
-    else:
-        scenario = robot_sim_scenario(args.seed if args.seed is not None else 0,
-                                      args.carrots if args.carrots is not None else 100)
-    if args.scenario:
         if args.seed is not None:
             scenario.seed = args.seed
         if args.carrots is not None:
             scenario.pile.count = args.carrots
         scenario.validate()
+    else:
+        scenario = robot_sim_scenario(args.seed if args.seed is not None else 0,
+                                      args.carrots if args.carrots is not None else 100)
     rates = RobotSimRates(camera_period=args.camera_period)
     rates.validate()
     lcm = make_lcm(args.lcm_url)
@@ -126,7 +71,7 @@ def cmd_robot_sim(args) -> int:
             if step is None:
                 simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.1))
             else:
-                simulator.AdvanceTo(min(end, simulator.get_context().get_time() + IIWA_STATUS_PERIOD))
+                simulator.AdvanceTo(min(end, simulator.get_context().get_time() + kIiwaLcmStatusPeriod))
                 step.wait_for_answer(simulator.get_context().get_time())
     except BaseException as err:
         if not interrupts.is_interrupt(err):

@@ -5,11 +5,6 @@ from dataclasses import dataclass
 
 from ..core.config import POSITIVE, Range, Validated
 
-# The iiwa driver's status period (Drake's kIiwaLcmStatusPeriod): 200 Hz.
-IIWA_STATUS_PERIOD = 0.005
-IIWA_JOINTS = 7
-
-
 @dataclass
 class LcmChannels(Validated):
     """LCM channel names. ``status`` and ``command`` are the iiwa driver's

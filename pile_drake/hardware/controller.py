@@ -17,7 +17,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
-from pydrake.manipulation import IiwaCommandSender, IiwaControlMode, IiwaStatusReceiver
+from pydrake.manipulation import (
+    IiwaCommandSender,
+    IiwaControlMode,
+    IiwaStatusReceiver,
+    kIiwaArmNumJoints,
+    kIiwaLcmStatusPeriod,
+)
 from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.sensors import LcmImageArrayToImages
@@ -30,7 +36,7 @@ from ..core.markers import BoardCalibration
 from ..scenario import ClosedLoopScenario
 from ..systems import LyapunovGreedyController, RgbToPileImage
 from .command_safety import JointCommandSafety
-from .config import IIWA_JOINTS, IIWA_STATUS_PERIOD, HardwareSafety, LcmChannels
+from .config import HardwareSafety, LcmChannels
 from .message_gate import LcmMessageGate
 from .messages import check_image_array, check_status, image_fingerprint
 from .push_sequencer import HardwarePushSequencer
@@ -92,8 +98,8 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     status_sub = builder.AddNamedSystem("status_subscriber",
                                         LcmSubscriberSystem.Make(channels.status, lcmt_iiwa_status, lcm))
     status_gate = builder.AddNamedSystem("status_gate", LcmMessageGate(
-        lcmt_iiwa_status, lambda m: check_status(m, IIWA_JOINTS), f"a message on {channels.status}"))
-    status_rx = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(IIWA_JOINTS))
+        lcmt_iiwa_status, lambda m: check_status(m, kIiwaArmNumJoints), f"a message on {channels.status}"))
+    status_rx = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(kIiwaArmNumJoints))
     builder.Connect(status_sub.get_output_port(), status_gate.GetInputPort("message"))
     builder.Connect(status_gate.GetOutputPort("message"), status_rx.get_input_port())
 
@@ -113,10 +119,10 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     controller = builder.AddNamedSystem("controller", LyapunovGreedyController(
         model, lyapunov, actions, None, action_mask=True))
     sequencer = builder.AddNamedSystem("push_sequencer", HardwarePushSequencer(
-        planner, actions, scenario.pushes, IIWA_STATUS_PERIOD))
+        planner, actions, scenario.pushes, kIiwaLcmStatusPeriod))
     guard = builder.AddNamedSystem("command_safety", JointCommandSafety(joint_limits(planner, safety),
-                                                                        IIWA_STATUS_PERIOD))
-    sender = builder.AddNamedSystem("iiwa_command_sender", IiwaCommandSender(IIWA_JOINTS, IiwaControlMode.kPositionOnly))
+                                                                        kIiwaLcmStatusPeriod))
+    sender = builder.AddNamedSystem("iiwa_command_sender", IiwaCommandSender(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly))
     publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
         channels.command, lcmt_iiwa_command, lcm, use_cpp_serializer=True, publish_triggers={TriggerType.kForced}))
 

@@ -14,7 +14,15 @@ from dataclasses import dataclass
 
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
 from pydrake.geometry import SceneGraph
-from pydrake.manipulation import IiwaCommandReceiver, IiwaControlMode, IiwaDriver, IiwaStatusSender, SimIiwaDriver
+from pydrake.manipulation import (
+    IiwaCommandReceiver,
+    IiwaControlMode,
+    IiwaDriver,
+    IiwaStatusSender,
+    SimIiwaDriver,
+    kIiwaArmNumJoints,
+    kIiwaLcmStatusPeriod,
+)
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem, LcmSubscriberSystem
 from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
@@ -25,7 +33,7 @@ from ..arm.station import add_arm_plant, add_pusher_pose, make_push_planner
 from ..core.markers import MarkerLayout
 from ..scenario import ClosedLoopScenario, arm_scenario
 from ..systems import PilePlant
-from .config import IIWA_JOINTS, IIWA_STATUS_PERIOD, LcmChannels, RobotSimRates
+from .config import LcmChannels, RobotSimRates
 from .message_gate import LcmMessageGate
 from .messages import check_command
 
@@ -89,18 +97,18 @@ def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = L
     command_sub = builder.AddNamedSystem("command_subscriber",
                                          LcmSubscriberSystem.Make(channels.command, lcmt_iiwa_command, bus))
     command_gate = builder.AddNamedSystem("command_gate", LcmMessageGate(
-        lcmt_iiwa_command, lambda m: check_command(m, IIWA_JOINTS), f"a message on {channels.command}"))
+        lcmt_iiwa_command, lambda m: check_command(m, kIiwaArmNumJoints), f"a message on {channels.command}"))
     receiver = builder.AddNamedSystem("iiwa_command_receiver",
-                                      IiwaCommandReceiver(IIWA_JOINTS, IiwaControlMode.kPositionOnly))
+                                      IiwaCommandReceiver(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly))
     builder.Connect(command_sub.get_output_port(), command_gate.GetInputPort("message"))
     builder.Connect(command_gate.GetOutputPort("message"), receiver.get_message_input_port())
     builder.Connect(driver.GetOutputPort("position_measured"), receiver.get_position_measured_input_port())
     builder.Connect(receiver.get_commanded_position_output_port(), driver.GetInputPort("position"))
-    status = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(IIWA_JOINTS))
+    status = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(kIiwaArmNumJoints))
     for port in _STATUS_PORTS:
         builder.Connect(driver.GetOutputPort(port), status.GetInputPort(port))
     status_pub = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
-        channels.status, lcmt_iiwa_status, bus, publish_period=IIWA_STATUS_PERIOD, use_cpp_serializer=True))
+        channels.status, lcmt_iiwa_status, bus, publish_period=kIiwaLcmStatusPeriod, use_cpp_serializer=True))
     builder.Connect(status.get_output_port(), status_pub.get_input_port())
 
     physics, initial_state = scenario.make_pile()

@@ -1,0 +1,64 @@
+"""LockStep: ``pile-drake robot-sim --realtime 0`` runs as fast as its controller answers."""
+
+from __future__ import annotations
+
+import time
+
+from drake import lcmt_iiwa_command
+from pydrake.manipulation import kIiwaLcmStatusPeriod
+
+from .config import LcmChannels
+
+
+class LockStep:
+    """``--realtime 0``: the simulated robot runs as fast as the controller answers. Once a
+    controller answers a status of the last 0.1 s (it is in step), the robot waits after
+    each status until the status before it has been answered, so it never runs ahead of
+    its controller, not even while the controller decides and plans. UDP may drop a
+    message either way: after ``resend`` s without an answer the robot sends its last
+    status again (the controller answers every status it gets), and after ``timeout`` s it
+    goes on regardless. A real robot does not wait: this is what makes fast tests exact."""
+
+    def __init__(self, lcm, channels: LcmChannels, timeout: float = 1.0, resend: float = 0.02):
+        self.lcm = lcm
+        self.channels = channels
+        self.timeout = timeout
+        self.resend = resend
+        self.answered = None  # robot time (s) of the newest command
+        self.engaged = False
+        self.last_status = None  # our own last status, as it went out
+        self._decode = lcmt_iiwa_command.decode
+        lcm.Subscribe(channels.command, self._on_command)
+        lcm.Subscribe(channels.status, self._on_status)
+
+    def _on_command(self, data: bytes) -> None:
+        try:
+            self.answered = max(self.answered or 0.0, self._decode(data).utime * 1e-6)
+        except (ValueError, IndexError):
+            pass
+
+    def _on_status(self, data: bytes) -> None:
+        self.last_status = data
+
+    def wait_for_answer(self, t: float) -> None:
+        """Return once the status before the one of time ``t`` has been answered (or at once
+        while no controller is in step)."""
+        self.lcm.HandleSubscriptions(0)
+        if not self.engaged:
+            # in step once it answers a status of the last 0.1 s; answers to older ones (it
+            # was still starting) leave the robot running freely
+            if self.answered is None or self.answered < t - 0.1:
+                return
+            self.engaged = True
+        start = time.monotonic()
+        sent = start
+        # The command answering the status before last carries that status's time, give or
+        # take the microsecond lost to utime's truncation: half a period of slack.
+        while self.answered < t - 2.5 * kIiwaLcmStatusPeriod:
+            now = time.monotonic()
+            if now - start > self.timeout:
+                return
+            if now - sent > self.resend and self.last_status is not None:
+                self.lcm.Publish(self.channels.status, self.last_status)
+                sent = now
+            self.lcm.HandleSubscriptions(1)
