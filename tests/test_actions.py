@@ -8,6 +8,7 @@ from pile_drake.core.actions import (
     push_rectangle,
     validate_action,
     validate_actions,
+    without_action,
 )
 from pile_drake.core.board import Board
 
@@ -76,3 +77,12 @@ def test_effective_length_stops_before_the_rim():
     assert effective_length([0.0, 0.0, 0.0, 0.1], BOARD, 0.08, 0.015) == 0.1
     # along the wall, the bar's end limits the push, not its centre
     assert np.isclose(effective_length([0.0, 0.0, np.pi / 2, 0.3], BOARD, 0.08, 0.015), 0.235)
+
+
+def test_without_action_takes_only_that_push_out_of_the_mask():
+    grid = np.array([[0.0, 0.0, 0.0, 0.1], [0.1, 0.0, 0.0, 0.1], [0.0, 0.0, 0.0, 0.1]])
+    allowed = np.array([1.0, 1.0, 0.0])
+    out = without_action(allowed, grid, [0.1, 0.0, 0.0, 0.1])
+    np.testing.assert_array_equal(out, [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(allowed, [1.0, 1.0, 0.0])  # a copy: the input is left as it was
+    np.testing.assert_array_equal(without_action(out, grid, [0.0, 0.0, 0.0, 0.1]), [0.0, 0.0, 0.0])  # every copy

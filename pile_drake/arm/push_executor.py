@@ -10,7 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from ..core.actions import validate_action
+from ..core.actions import validate_action, without_action
 from .push_planner import ArmPushPlanner, PushPlan, hold_plan
 
 log = logging.getLogger("pile_drake.arm")
@@ -92,11 +92,8 @@ class ArmPushExecutor(LeafSystem):
             xd[_UNREACHABLE] += 1
             log.warning("push %d, action %s, not executed: the arm cannot reach it (%s)",
                         int(xd[_PUSHES]), np.round(action, 4).tolist(), plan.reason)
-            match = np.flatnonzero(np.all(np.isclose(self.actions, action, atol=1e-9), axis=1))
-            if len(match):
-                allowed = context.get_discrete_state(self._allowed).get_value().copy()
-                allowed[match] = 0.0
-                state.get_mutable_discrete_state(self._allowed).set_value(allowed)
+            allowed = context.get_discrete_state(self._allowed).get_value()
+            state.get_mutable_discrete_state(self._allowed).set_value(without_action(allowed, self.actions, action))
         state.get_mutable_abstract_state(self._plan).set_value(plan)
         state.get_mutable_discrete_state(self._xd).set_value(xd)
 

@@ -53,6 +53,14 @@ def validate_actions(actions, board: Board) -> np.ndarray:
     return arr
 
 
+def without_action(allowed: np.ndarray, actions: np.ndarray, action) -> np.ndarray:
+    """A copy of the 0/1 mask ``allowed`` over the grid ``actions`` (A, 4) with ``action``
+    (wherever it occurs in the grid) taken out: a push the arm found it cannot reach."""
+    out = np.array(allowed, dtype=float)
+    out[np.all(np.isclose(actions, np.asarray(action, dtype=float), atol=1e-9), axis=1)] = 0.0
+    return out
+
+
 def effective_length(action, board: Board, bar_width: float, margin: float) -> float:
     """The push length the bar can travel before either end of it comes within
     ``margin`` of the rim; the push is cut short there so no piece is crushed against

@@ -9,7 +9,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from ..arm.push_planner import ArmPushPlanner, PushPlan, hold_plan
-from ..core.actions import validate_action
+from ..core.actions import validate_action, without_action
 
 log = logging.getLogger("pile_drake.hardware")
 
@@ -169,8 +169,7 @@ class HardwarePushSequencer(LeafSystem):
         x[_UNREACHABLE] += 1
         log.warning("action %s not executed: the arm cannot reach it (%s); deciding again",
                     np.round(action, 4).tolist(), plan.reason)
-        allowed = context.get_discrete_state(self._allowed).get_value().copy()
-        allowed[np.all(np.isclose(self.actions, action, atol=1e-9), axis=1)] = 0.0
+        allowed = without_action(context.get_discrete_state(self._allowed).get_value(), self.actions, action)
         state.get_mutable_discrete_state(self._allowed).set_value(allowed)
         if not allowed.any():
             x[_PHASE] = STUCK
