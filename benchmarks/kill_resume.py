@@ -49,6 +49,13 @@ COLLECT_CHUNKS = 12
 TRAIN_EPOCHS = 12
 
 
+def collect_command(out: Path, kind: str, samples: int, seed: int, resolution: int, chunk: int) -> list[str]:
+    """``pile-drake collect`` of ``samples`` ``kind`` samples (30-60 carrots, 2 workers)."""
+    return [*CLI, "collect", "--kind", kind, "--samples", str(samples), "--seed", str(seed),
+            "--resolution", str(resolution), "--chunk", str(chunk), "--carrots", "30-60", "--workers", "2",
+            "--out", str(out), "--no-progress"]
+
+
 def children(pid: int) -> list[int]:
     """The live processes whose parent is ``pid`` (from /proc; empty elsewhere)."""
     found = []
@@ -77,9 +84,7 @@ class Collect:
         pass
 
     def command(self, folder: Path) -> list[str]:
-        return [*CLI, "collect", "--kind", "push-frame", "--samples", str(5 * COLLECT_CHUNKS), "--seed", "3",
-                "--resolution", "8", "--chunk", "5", "--carrots", "30-60", "--workers", "2",
-                "--out", str(folder / "c.zarr"), "--no-progress"]
+        return collect_command(folder / "c.zarr", "push-frame", 5 * COLLECT_CHUNKS, seed=3, resolution=8, chunk=5)
 
     def result(self, folder: Path):
         from pile_drake.core.dataset import PushDataset
@@ -117,8 +122,7 @@ class Fit:
 
     def __init__(self, data: Path):
         self.data = data / "fit.zarr"
-        run([*CLI, "collect", "--kind", "push-frame", "--samples", "300", "--seed", "4", "--resolution", "8",
-             "--chunk", "25", "--carrots", "30-60", "--workers", "2", "--out", str(self.data), "--no-progress"])
+        run(collect_command(self.data, "push-frame", 300, seed=4, resolution=8, chunk=25))
 
     def command(self, folder: Path) -> list[str]:
         return [*CLI, "fit", "--data", str(self.data), "--method", "nnls", "--workers", "2",
@@ -154,8 +158,7 @@ class Train:
 
     def __init__(self, data: Path):
         self.data = data / "train.zarr"
-        run([*CLI, "collect", "--kind", "random", "--samples", "200", "--seed", "5", "--resolution", "16",
-             "--chunk", "25", "--carrots", "30-60", "--workers", "2", "--out", str(self.data), "--no-progress"])
+        run(collect_command(self.data, "random", 200, seed=5, resolution=16, chunk=25))
 
     def command(self, folder: Path) -> list[str]:
         return [*CLI, "train", "dvf-original", "--data", str(self.data), "--out", str(folder / "o"),
