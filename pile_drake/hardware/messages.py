@@ -5,8 +5,10 @@ joint count) and never turned into a command."""
 from __future__ import annotations
 
 import math
+import time
 import zlib
 
+import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image, lcmt_image_array, lcmt_scope
 
 _STATUS_ARRAYS = ("joint_position_measured", "joint_position_commanded", "joint_velocity_estimated",
@@ -55,34 +57,39 @@ def color_image(msg: lcmt_image_array) -> lcmt_image | None:
 def check_image_array(msg: lcmt_image_array, width: int, height: int) -> str | None:
     """None for an image array holding an 8-bit colour image of ``width`` x ``height``
     pixels (raw or zlib-compressed), else why not."""
+    pixels = _color_pixels(msg, (width, height))
+    return pixels if isinstance(pixels, str) else None
+
+
+def _color_pixels(msg: lcmt_image_array, size=None) -> "bytes | str":
+    """The colour image's pixel bytes (inflated), or why there are none; ``size`` (width,
+    height) is the size it must have."""
     if msg.num_images != len(msg.images) or msg.num_images < 1:
         return f"an image array with {msg.num_images} images declared and {len(msg.images)} present"
     image = color_image(msg)
     if image is None:
         kinds = [(i.pixel_format, i.channel_type) for i in msg.images]
         return f"an image array with no 8-bit RGB or RGBA image (pixel format, channel type: {kinds})"
-    if (image.width, image.height) != (width, height):
-        return f"a {image.width}x{image.height} camera image; the calibration is for {width}x{height}"
+    if size is not None and (image.width, image.height) != tuple(size):
+        return f"a {image.width}x{image.height} camera image; the calibration is for {size[0]}x{size[1]}"
     if image.compression_method not in _COMPRESSIONS:
         return f"a camera image compressed with method {image.compression_method} (raw or zlib expected)"
     if image.size != len(image.data):
         return f"a camera image declaring {image.size} bytes and holding {len(image.data)}"
     need = image.width * _COLOR_FORMATS[image.pixel_format]
-    pixels = image.data
+    pixels = bytes(image.data)
     if image.compression_method == lcmt_image.COMPRESSION_METHOD_ZLIB:
         try:  # the decoder would abort on a stream that does not inflate to the image
-            pixels = zlib.decompress(bytes(image.data))
+            pixels = zlib.decompress(pixels)
         except zlib.error as err:
             return f"a zlib camera image that does not decompress ({err})"
     if image.row_stride < need or len(pixels) < image.row_stride * image.height:
         return f"a camera image of {len(pixels)} pixel bytes, too few for {image.width}x{image.height} pixels"
-    return None
+    return pixels
 
 
 def truth_poses(msg: lcmt_scope):
     """The (n, 3) true carrot poses of a truth message, or None if malformed."""
-    import numpy as np
-
     values = np.asarray(msg.value, dtype=float)
     if msg.size != len(values) or len(values) % 3 or not np.all(np.isfinite(values)):
         return None
@@ -97,29 +104,20 @@ def image_fingerprint(msg: lcmt_image_array):
 
 
 def decode_color_image(msg: lcmt_image_array):
-    """The colour image of an image array as an (H, W, 3) uint8 RGB array; ValueError if
-    it has none (:func:`check_image_array` says why)."""
-    import numpy as np
-
+    """The colour image of an image array as an (H, W, 3) uint8 RGB array; ValueError
+    saying why if it has none that decodes (the reasons of :func:`check_image_array`)."""
+    pixels = _color_pixels(msg)
+    if isinstance(pixels, str):
+        raise ValueError(f"cannot decode {pixels}")
     image = color_image(msg)
-    if image is None:
-        raise ValueError("the image array holds no 8-bit RGB or RGBA image")
-    reason = check_image_array(msg, image.width, image.height)
-    if reason:
-        raise ValueError(f"cannot decode {reason}")
-    data = bytes(image.data)
-    if image.compression_method == lcmt_image.COMPRESSION_METHOD_ZLIB:
-        data = zlib.decompress(data)
     channels = _COLOR_FORMATS[image.pixel_format]
-    rows = np.frombuffer(data, np.uint8)[: image.row_stride * image.height].reshape(image.height, image.row_stride)
+    rows = np.frombuffer(pixels, np.uint8)[: image.row_stride * image.height].reshape(image.height, image.row_stride)
     return rows[:, : image.width * channels].reshape(image.height, image.width, channels)[..., :3].copy()
 
 
 def grab_color_image(lcm, channel: str, timeout: float = 5.0):
     """The next valid colour image on ``channel`` of ``lcm`` (a ``DrakeLcm``), as
     :func:`decode_color_image` returns it; TimeoutError if none comes in ``timeout`` s."""
-    import time
-
     got = []
 
     def on_image(data):
