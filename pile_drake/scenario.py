@@ -13,14 +13,16 @@ from .arm.config import ArmPushCycle, RenderedCameraSpec
 from .core.actions import ActionGridSpec
 from .core.config import SEED, Range, Validated, check_mapping
 from .core.lyapunov import LyapunovFunction
-from .core.pile import PileParams, PilePhysics
+from .core.pile import PLANTS, PileParams, PilePhysics
 from .core.resources import check_memory, closed_loop_memory
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS, TargetSet, make_target
 from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
+from .multibody.config import MultibodyPileConfig
 
 
 CAMERAS = ("raster", "rendered")
+
 # Pushes a run may ask for: a run of 20,000 was measured with flat memory; a day of pushes
 # at the 4 s period is 21,600.
 MAX_PUSHES = 100_000
@@ -44,7 +46,9 @@ class ClosedLoopScenario(Validated):
     ``arm``: the iiwa executes the pushes (``arm_cycle``; use :func:`arm_scenario` for the
     push cycle the arm needs). ``camera``: ``"raster"`` (area-exact rasterisation of the
     carrot polygons) or ``"rendered"`` (a VTK-rendered colour camera at
-    ``rendered_camera`` and ``RgbToPileImage``)."""
+    ``rendered_camera`` and ``RgbToPileImage``). ``plant``: the pile's physics,
+    ``"pymunk"`` (the paper's 2D simulator) or ``"multibody"`` (the pieces as free bodies
+    in Drake's contact physics, ``multibody``; the same pile for the same seed)."""
 
     seed: int = 0
     model: str = "linear"
@@ -63,6 +67,8 @@ class ClosedLoopScenario(Validated):
     camera: str = "raster"
     arm_cycle: ArmPushCycle = field(default_factory=ArmPushCycle)
     rendered_camera: RenderedCameraSpec = field(default_factory=RenderedCameraSpec)
+    plant: str = "pymunk"
+    multibody: MultibodyPileConfig = field(default_factory=MultibodyPileConfig)
 
     RANGES = {
         "seed": SEED,
@@ -87,6 +93,10 @@ class ClosedLoopScenario(Validated):
         self.push_cycle.validate()
         self.action_grid.validate()
         self.push_cycle.check_fits(max(self.action_grid.lengths))
+        if self.plant not in PLANTS:
+            raise ValueError(f"scenario.plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
+        if self.plant == "multibody":
+            self.multibody.validate()
         if self.camera not in CAMERAS:
             raise ValueError(f"scenario.camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
         if self.arm:
@@ -115,7 +125,12 @@ class ClosedLoopScenario(Validated):
 
     # -- what a run is made of: one place, for the diagram and the Drake-free loop ------
     def make_pile(self) -> tuple[PilePhysics, np.ndarray]:
-        """The pile's physics (its piece shapes) and settled initial state, from ``seed``."""
+        """The pile's physics (its piece shapes) and settled initial state, from ``seed``:
+        pymunk's, or with ``plant: multibody`` Drake's, from the same shapes and spawn."""
+        if self.plant == "multibody":
+            from .multibody.physics import MultibodyPilePhysics
+
+            return MultibodyPilePhysics.random(self.pile, self.seed, self.multibody)
         return PilePhysics.random(self.pile, self.seed)
 
     def make_target(self) -> TargetSet:
@@ -135,6 +150,18 @@ class ClosedLoopScenario(Validated):
         return make_model(self.model, physics=physics, cycle=self.push_cycle, resolution=self.resolution,
                           oracle_max_simulated=self.oracle_max_simulated, oracle_proposal=self.oracle_proposal,
                           seed=self.seed, model_path=self.model_path or None)
+
+
+def pile_physics_class(plant: str):
+    """The physics class of ``plant`` (one of :data:`PLANTS`), called with the pile's
+    parameters and shapes: what a collection of that plant's pairs steps."""
+    if plant not in PLANTS:
+        raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
+    if plant == "multibody":
+        from .multibody.physics import MultibodyPilePhysics
+
+        return MultibodyPilePhysics
+    return PilePhysics
 
 
 def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "rendered") -> ClosedLoopScenario:

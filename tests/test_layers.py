@@ -23,6 +23,7 @@ LAYERS = {
     "pile_drake.models": 0,  # package data (the top-level models/ folder)
     "pile_drake.foresight": 1,
     "pile_drake.systems": 2,
+    "pile_drake.multibody": 2,  # Drake physics for the pile; beside systems, neither imports the other
     "pile_drake.arm": 3,
     "pile_drake.visualization": 3,
     "pile_drake.scenario": 4,

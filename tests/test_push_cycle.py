@@ -24,10 +24,18 @@ def test_phases_of_one_cycle():
     p1, p2 = pose(t0 + 0.2), pose(t0 + 0.4)
     assert p1.z == 0.0 and p2.z == 0.0
     assert np.isclose(p2.x - p1.x, 0.2 * cycle.speed) and np.isclose(p1.y, 0.05)
-    # lift and hold at the end of the push
-    end = pose(t0 + 0.12 / cycle.speed + cycle.lift_time + 0.1)
-    assert np.isclose(end.x, 0.02) and end.z == cycle.raised_height
-    assert end == cycle.end_pose(action, PARAMS)
+    # lift at the end of the push, then park raised beyond the near rim
+    lifted = t0 + 0.12 / cycle.speed + cycle.lift_time
+    end = pose(lifted - 1e-9)
+    assert np.isclose(end.x, 0.02) and np.isclose(end.z, cycle.raised_height)
+    assert (end.x, end.y) == (cycle.end_pose(action, PARAMS).x, cycle.end_pose(action, PARAMS).y)
+    halfway = pose(lifted + cycle.park_time / 2)
+    assert halfway.z == cycle.raised_height and np.isclose(halfway.y, (0.05 - 0.45) / 2)
+    parked = pose(lifted + cycle.park_time + 0.1)
+    assert (parked.x, parked.y, parked.z) == (0.0, -0.45, cycle.raised_height)
+    # parking off, the bar holds over the end of the push
+    held = PushCycle(park_time=0.0).pose(action, HOME, lifted + 0.5, PARAMS)
+    assert held == cycle.end_pose(action, PARAMS)
 
 
 def test_push_toward_the_rim_is_cut_short():
@@ -47,6 +55,8 @@ def test_update_times_and_fit_checks():
         PushCycle(period=4.01).update_taus(0.05)
     with pytest.raises(ValueError, match="speed"):
         PushCycle(speed=0.0)
+    with pytest.raises(ValueError, match="park_time"):
+        PushCycle(park_time=0.6, min_settle_time=0.5)
 
 
 def test_cycle_times_on_the_update_grid_are_those_of_the_drake_free_loop():

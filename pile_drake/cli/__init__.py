@@ -8,7 +8,7 @@ import os
 import sys
 
 from ..core import interrupts
-from ..core.faults import HardwareFault
+from ..core.faults import HardwareFault, PileFault
 from .checks import Interrupted
 from .loop_commands import parse_seeds
 from .parser import build_parser
@@ -20,7 +20,8 @@ def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code:
     0; 2 with a one-line error for bad input; 130 with one line saying what was kept when
     interrupted (Ctrl-C, or SIGTERM, which is handled the same way); 3 with the reason when
-    a run against hardware stopped (a watchdog, a refused command)."""
+    a run against hardware stopped (a watchdog, a refused command); 4 with the push when the
+    pile simulation failed (a piece through the board or flown off, a non-finite value)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     with interrupts.handling():
@@ -35,6 +36,9 @@ def main(argv=None) -> int:
                 sys.stderr.flush()
                 os._exit(3)
             return 3
+        except PileFault as fault:
+            print(f"pile-drake: stopped: {fault}", file=sys.stderr)
+            return 4
         except Interrupted as stop:
             print(f"pile-drake: interrupted: {stop}", file=sys.stderr)
             return 130

@@ -16,7 +16,7 @@ def write_result_json(path, data) -> None:
 
 # run's flags that override a scenario field: flag -> field (dotted for nested ones)
 SCENARIO_FLAGS = {
-    "camera": "camera", "model": "model", "target": "target", "carrots": "pile.count", "pushes": "pushes",
+    "camera": "camera", "plant": "plant", "model": "model", "target": "target", "carrots": "pile.count", "pushes": "pushes",
     "seed": "seed", "resolution": "resolution", "norm": "norm", "oracle_subset": "oracle_max_simulated",
     "oracle_proposal": "oracle_proposal", "model_path": "model_path",
 }
@@ -96,12 +96,27 @@ def cmd_run(args) -> int:
     print(summary_line(run.result))
     if args.record:
         print(f"wrote {args.record}")
+    raise_fault(run.result, scenario.pushes, written)
     if run.result.get("partial"):
         raise Interrupted(f"after {len(run.result['steps'])} of {scenario.pushes} pushes"
                           + (f"; wrote them, marked partial, to {', '.join(map(str, written))}" if written else ""))
     if meshcat is not None and args.keep_open:
         keep_open(meshcat)
     return 0
+
+
+def raise_fault(result: dict, pushes: int, written) -> None:
+    """Raise :class:`PileFault` if the pile simulation stopped the run (``pile-drake``
+    exits 4), saying during which push and what was kept."""
+    from ..core.faults import PileFault
+
+    fault = result.get("fault")
+    if fault:
+        a = ", ".join(f"{v:.3f}" for v in fault["action"])
+        raise PileFault(f"the pile simulation failed during push {fault['push']} (action {a}): {fault['message']}; "
+                        f"the {len(result['steps'])} of {pushes} pushes before it"
+                        + (f" were written, marked partial, to {', '.join(map(str, written))}" if written
+                           else " are in the summary above"))
 
 
 def cmd_demo(args) -> int:
@@ -180,7 +195,8 @@ def cmd_sweep(args) -> int:
         for target in targets:
             for seed in seeds:
                 sc = ClosedLoopScenario(model=model, target=target, seed=seed, pushes=args.pushes,
-                                        resolution=args.resolution, model_path=args.model_path or "")
+                                        resolution=args.resolution, model_path=args.model_path or "",
+                                        plant=args.plant, camera=args.camera)
                 sc.pile.count = args.carrots
                 sc.validate()
                 jobs.append(sc.to_dict())
@@ -218,7 +234,7 @@ def cmd_report(args) -> int:
     from ..report.training import parse_train
 
     if args.render:
-        reject(args, ("quick", "train", "work", "workers"), "with --render (it reruns nothing)")
+        reject(args, ("quick", "train", "work", "workers", "section"), "with --render (it reruns nothing)")
         check_outputs(args, folders=("out",))
         print(f"wrote {render_report(args.render, args.out)}")
         return 0
@@ -229,6 +245,14 @@ def cmd_report(args) -> int:
     check_outputs(args, folders=("out", "work"))
     command = ("pile-drake report" + (" --quick" if args.quick else "") + f" --workers {workers}"
                + (f" --train {','.join(train)}" if train else ""))
+    if args.section:
+        from ..report.build import build_section
+
+        reject(args, ("train",), "with --section (it uses the models the report used)")
+        path = build_section(cfg, args.section, args.out, args.work, workers=workers, progress=not args.no_progress,
+                             command=f"{command} --section {args.section}")
+        print(f"wrote {path}")
+        return 0
     path = build_report(cfg, args.out, args.work, workers=workers, progress=not args.no_progress,
                         command=command, train=train)
     if path.suffix == ".json":  # interrupted: the sections that finished, marked partial

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from ..core.collect import KINDS
+from ..core.pile import PLANTS
 from ..core.lstsq import METHODS
 from ..foresight.fit_linear import SUPPORTS
 from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
@@ -87,6 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the iiwa arm executes the pushes (push period 6 s; see docs/arm.md)")
     run.add_argument("--camera", choices=CAMERAS,
                      help="pile image from the raster camera (default) or a rendered RGB camera + colour threshold")
+    run.add_argument("--plant", choices=PLANTS,
+                     help="the pile's physics: pymunk (default, the paper's 2D pile) or multibody (the pieces as free "
+                          "bodies in Drake's contact physics; docs/multibody.md)")
     run.add_argument("--json", help="write the run's figures to this JSON file")
     run.add_argument("--images", help="write the image sequence to this PNG")
     run.add_argument("--plot", help="write the descent curve to this PNG")
@@ -118,6 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--resolution", type=int, default=32)
     col.add_argument("--chunk", type=int, default=50, help="samples per chunk (the unit of writing and resuming)")
     col.add_argument("--carrots", help="piece count range, e.g. 30-200 (the default)")
+    col.add_argument("--plant", choices=PLANTS, default="pymunk", help="the pile's physics (default pymunk)")
     col.add_argument("--no-progress", action="store_true")
     col.set_defaults(func=cmd_collect)
 
@@ -182,6 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--carrots", type=int, default=100)
     sw.add_argument("--resolution", type=int, default=32)
     sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
+    sw.add_argument("--plant", choices=PLANTS, default="pymunk", help="the pile's physics (default pymunk)")
+    sw.add_argument("--camera", choices=CAMERAS, default="raster", help="the pile image's camera (default raster)")
     _add_executor_args(sw, "run")
     sw.add_argument("--json")
     sw.add_argument("--no-progress", action="store_true")
@@ -204,6 +211,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
     rep.add_argument("--work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default 2)")
+    rep.add_argument("--section", help="run only this section (transfer) and add it to the last complete report's "
+                                       "results/results.json and results.md")
     rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
                                      "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
                                      "(DVF: hours on 2 cores in the full run)")

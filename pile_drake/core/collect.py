@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .actions import ActionGridSpec
-from .pile import CarrotShapes, PileParams, PilePhysics
+from .pile import PLANTS, CarrotShapes, PileParams, PilePhysics
 from .push_cycle import PushCycle, simulate_cycle
 from .config import SEED, Range, Validated
 from .raster import PileRasterizer
@@ -44,6 +44,7 @@ class CollectConfig(Validated):
     carrots_min: int = 30
     carrots_max: int = 200
     contact_fraction: float = 0.8
+    plant: str = "pymunk"
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)
@@ -62,6 +63,8 @@ class CollectConfig(Validated):
         super().validate()
         if self.kind not in KINDS:
             raise ValueError(f"collection kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.plant not in PLANTS:
+            raise ValueError(f"collection plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
         if self.carrots_min > self.carrots_max:
             raise ValueError(f"need carrots_min <= carrots_max, got {self.carrots_min}, {self.carrots_max}")
         self.pile.validate()
@@ -78,12 +81,15 @@ def sample_pile_seed(seed: int, i: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(i)]).generate_state(1, np.uint32)[0])
 
 
-def random_pile(config: CollectConfig, pile_seed: int):
-    """(physics, settled state, rng) of one sample's pile."""
+def random_pile(config: CollectConfig, pile_seed: int, physics_class=None):
+    """(physics, settled state, rng) of one sample's pile. ``physics_class`` (called
+    with the pile's parameters and shapes) is the engine ``config.plant`` names:
+    :class:`PilePhysics` by default, or the multibody pile's class, which the caller
+    above this layer passes in."""
     rng = np.random.default_rng(pile_seed)
     count = int(rng.integers(config.carrots_min, config.carrots_max + 1))
     params = dataclasses.replace(config.pile, count=count)
-    physics = PilePhysics(params, CarrotShapes.random(params, rng))
+    physics = (physics_class or PilePhysics)(params, CarrotShapes.random(params, rng))
     lim = params.board.half - params.spawn_margin
     # Region just large enough to hold the pieces at ~60% packing, up to the whole board.
     needed = 0.5 * np.sqrt(physics.shapes.areas.sum() / 0.6)
@@ -117,10 +123,10 @@ def sample_action(config: CollectConfig, i: int, physics: PilePhysics, state, rn
     return np.array([start[0], start[1], theta, lengths[b]]), b
 
 
-def make_sample(config: CollectConfig, i: int) -> dict:
+def make_sample(config: CollectConfig, i: int, physics_class=None) -> dict:
     """One (before, action, after) pair, deterministic in (config, i)."""
     pile_seed = sample_pile_seed(config.seed, i)
-    physics, state, rng = random_pile(config, pile_seed)
+    physics, state, rng = random_pile(config, pile_seed, physics_class)
     action, b = sample_action(config, i, physics, state, rng)
     after = simulate_cycle(physics, state, action, config.push_cycle)
     raster = PileRasterizer(physics.shapes, physics.params.board, config.resolution)
@@ -136,7 +142,7 @@ def make_sample(config: CollectConfig, i: int) -> dict:
 
 def make_chunk(job) -> dict:
     """Samples ``[lo, hi)`` of a collection, stacked: the unit of work and of writing."""
-    config_dict, lo, hi = job
+    config_dict, lo, hi, physics_class = job
     config = CollectConfig.from_dict(config_dict)
-    samples = [make_sample(config, i) for i in range(lo, hi)]
+    samples = [make_sample(config, i, physics_class) for i in range(lo, hi)]
     return {key: np.stack([s[key] for s in samples]) for key in samples[0]}

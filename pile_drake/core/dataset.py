@@ -154,6 +154,7 @@ def collect(
     progress: bool = True,
     on_chunk: Callable[[int], None] | None = None,
     executor=None,
+    physics_class=None,
 ) -> Path:
     """Collect ``config.samples`` pairs into the zarr store at ``path``.
 
@@ -162,8 +163,13 @@ def collect(
     chunks that fail verification (a missing, truncated or garbled file) have their flag
     cleared and are collected again. ``on_chunk(k)`` is called after chunk ``k`` is
     safely written (tests use it to interrupt a collection). ``executor``
-    (:mod:`pile_drake.core.executor`, e.g. Ray) overrides the local pool of ``workers``."""
+    (:mod:`pile_drake.core.executor`, e.g. Ray) overrides the local pool of ``workers``.
+    ``physics_class`` is the engine of a ``plant: multibody`` collection
+    (:func:`pile_drake.scenario.pile_physics_class` gives it)."""
     config.validate()
+    if config.plant != "pymunk" and physics_class is None:
+        raise ValueError(f"a {config.plant} collection needs its physics class "
+                         "(pile_drake.scenario.pile_physics_class)")
     group = open_for_writing(path, config)
     existing = PushDataset(path)  # checks the layout (ValueError on damaged metadata)
     bad = existing.verify()
@@ -177,12 +183,12 @@ def collect(
             done[k] = False
     todo = [k for k in range(config.chunks) if not done[k]]
     cfg = config.to_dict()
-    jobs = [(cfg, k * config.chunk, min((k + 1) * config.chunk, config.samples)) for k in todo]
-    already = config.samples - sum(hi - lo for _, lo, hi in jobs)
+    jobs = [(cfg, k * config.chunk, min((k + 1) * config.chunk, config.samples), physics_class) for k in todo]
+    already = config.samples - sum(hi - lo for _, lo, hi, _ in jobs)
     sha = group["chunk_sha256"]
     with tqdm(total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair",
               disable=not progress) as bar:
-        for (_, lo, hi), data in map_unordered(make_chunk, jobs, workers, executor):
+        for (_, lo, hi, _), data in map_unordered(make_chunk, jobs, workers, executor):
             k = lo // config.chunk
             data = {name: np.asarray(data[name], dtype=dtype) for name, dtype in FIELDS.items()}
             for name in FIELDS:

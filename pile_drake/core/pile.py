@@ -28,6 +28,9 @@ from .config import NON_NEGATIVE, POSITIVE, Range, Validated
 MM = 1000.0  # pymunk length unit per metre; the only SI <-> pymunk conversion factor
 PUSHER_DOF = 4  # pusher pose in the state vector: x, y, theta (B) and height z
 PIECE_DOF = 6  # per piece: x, y, theta, vx, vy, omega (B)
+#: the pile's physics engines: this module's pymunk pile, and Drake's free bodies
+#: (:mod:`pile_drake.multibody`, above this layer: here only its name)
+PLANTS = ("pymunk", "multibody")
 
 
 @dataclass

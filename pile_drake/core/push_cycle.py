@@ -3,7 +3,8 @@
 A cycle lasts ``period`` seconds and starts ``latch_delay`` after the controller chose
 the action (so the pusher latches the new action, not the previous one): approach raised
 from the end of the previous push to above the start, lower, push at constant speed,
-lift, then wait for the pile to settle before the next image is taken.
+lift, park the raised bar beyond the near rim (out of the camera's view), then wait for
+the pile to settle before the next image is taken.
 
 :func:`simulate_cycle` runs the same pile updates, at the same times, as the Drake
 diagram does, so the oracle and data collection see exactly the dynamics of the loop.
@@ -31,6 +32,8 @@ class PushCycle(Validated):
     raised_height: float = 0.1
     rim_margin: float = 0.015
     min_settle_time: float = 0.5
+    park_time: float = 0.5
+    park_distance: float = 0.2
 
     RANGES = {
         "period": Range(0.0, 3600.0, lo_open=True),
@@ -42,6 +45,8 @@ class PushCycle(Validated):
         "raised_height": POSITIVE,
         "rim_margin": NON_NEGATIVE,
         "min_settle_time": NON_NEGATIVE,
+        "park_time": NON_NEGATIVE,
+        "park_distance": NON_NEGATIVE,
     }
 
     def validate(self) -> None:
@@ -50,6 +55,9 @@ class PushCycle(Validated):
         if self.latch_delay >= self.period:
             raise ValueError(f"PushCycle.latch_delay ({self.latch_delay} s) must be shorter than the period "
                              f"({self.period} s)")
+        if self.park_time > self.min_settle_time:
+            raise ValueError(f"PushCycle.park_time ({self.park_time} s) must not exceed min_settle_time "
+                             f"({self.min_settle_time} s): the bar parks while the pile settles")
 
     def check_fits(self, max_length: float) -> None:
         """Raise if the longest push does not leave ``min_settle_time`` in the period."""
@@ -95,8 +103,17 @@ class PushCycle(Validated):
             return PusherPose(x + s * d[0], y + s * d[1], theta, 0.0)
         t -= push_time
         ex, ey = x + length * d[0], y + length * d[1]
-        z = up * min(t / self.lift_time, 1.0)
-        return PusherPose(ex, ey, theta, z)
+        if t < self.lift_time or self.park_time == 0:
+            return PusherPose(ex, ey, theta, up * min(t / self.lift_time, 1.0))
+        # Parked beyond the near rim, the raised bar is out of a camera over the board
+        # when the image is taken (over the pile it would hide the pieces it just pushed).
+        a = min((t - self.lift_time) / self.park_time, 1.0)
+        px, py = self.park_xy(physics_params)
+        return PusherPose(ex + a * (px - ex), ey + a * (py - ey), theta, up)
+
+    def park_xy(self, physics_params) -> tuple[float, float]:
+        """Where the bar waits (raised) from the end of a push to the next approach."""
+        return 0.0, -(physics_params.board.half + self.park_distance)
 
     def end_pose(self, action, physics_params) -> PusherPose:
         x, y, theta, _ = (float(v) for v in action)

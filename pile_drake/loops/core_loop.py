@@ -11,11 +11,12 @@ from __future__ import annotations
 import time
 
 from ..core import interrupts
+from ..core.faults import PileFault
 from ..core.greedy import greedy_action
 from ..core.push_cycle import simulate_cycle
 from ..core.raster import PileRasterizer
 from ..scenario import ClosedLoopScenario
-from .results import metrics_record, run_result, step_record
+from .results import fault_record, metrics_record, run_result, step_record
 
 
 def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
@@ -41,13 +42,18 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     initial = metrics(state)
     steps = []
     interrupted = False
+    fault = None
     try:
         for k in range(scenario.pushes):
             image = raster.render(physics.layout.carrot_poses(state))
             t = time.perf_counter()
             choice = greedy_action(model, image, actions, lyapunov, state)
             seconds = time.perf_counter() - t
-            after = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
+            try:
+                after = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
+            except PileFault as err:
+                fault = fault_record(k, choice.action, err)
+                break
             steps.append(step_record(k, choice.action, metrics(after), choice.predicted_value, seconds))
             state = after
     except BaseException as err:
@@ -56,12 +62,20 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
         interrupted = True
     result = run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
                         physics.off_board_count(state), time.perf_counter() - started)
-    if interrupted:
+    if interrupted or fault:
         result["partial"] = True
+    if fault:
+        result["fault"] = fault
     return result
 
 
 def run_scenario_job(job: dict) -> dict:
-    """Sweep work item: a scenario as :meth:`ClosedLoopScenario.to_dict` (picklable,
-    Drake-free)."""
-    return run_core_loop(ClosedLoopScenario.from_dict(job))
+    """Sweep work item: a scenario as :meth:`ClosedLoopScenario.to_dict` (picklable).
+    Raster-camera, arm-free scenarios run here, Drake-free; the others (a rendered camera,
+    the arm) need the diagram and run in :func:`~pile_drake.loops.diagram_loop.run_closed_loop`."""
+    scenario = ClosedLoopScenario.from_dict(job)
+    if scenario.camera == "raster" and not scenario.arm:
+        return run_core_loop(scenario)
+    from .diagram_loop import run_closed_loop
+
+    return run_closed_loop(scenario, progress=False).result

@@ -9,10 +9,11 @@ from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
 from ..core import interrupts
+from ..core.faults import PileFault
 from ..core.files import atomic_write_text
 from ..diagrams import ClosedLoop, build_closed_loop
 from ..scenario import ClosedLoopScenario
-from .results import metrics_record, run_result, step_record
+from .results import fault_record, metrics_record, run_result, step_record
 
 
 @dataclass
@@ -73,6 +74,7 @@ def run_closed_loop(
     steps = []
     started = time.perf_counter()
     interrupted = False
+    fault = None
     with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar:
         try:
             for k in range(scenario.pushes):
@@ -84,7 +86,11 @@ def run_closed_loop(
                 predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
                 seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
                     loop.controller.GetMyContextFromRoot(context))[0])
-                simulator.AdvanceTo((k + 1) * period)
+                try:
+                    simulator.AdvanceTo((k + 1) * period)
+                except PileFault as err:
+                    fault = fault_record(k, action, err)
+                    break
                 metrics, image = _metrics(loop, context)
                 step = {**step_record(k, action, metrics, predicted, seconds),
                         **_arm_and_camera_figures(loop, context, image)}
@@ -109,8 +115,10 @@ def run_closed_loop(
     state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
     result = run_result(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions, initial, steps,
                         loop.physics.off_board_count(state), wall)
-    if interrupted:
+    if interrupted or fault:
         result["partial"] = True
+    if fault:
+        result["fault"] = fault
     if scenario.arm or scenario.camera != "raster":
         result["arm"] = scenario.arm
         result["camera"] = scenario.camera
@@ -133,11 +141,17 @@ def run_closed_loop(
 
 
 def _arm_and_camera_figures(loop: ClosedLoop, context, image) -> dict:
-    """Per-push extras of the arm / rendered-camera runs: whether the push was
-    executed, and how far the camera's pile image is from the raster one."""
+    """Per-push extras of the arm / rendered-camera / multibody runs: whether the push
+    was executed, how far the camera's pile image is from the raster one, and the 3D
+    pile's fastest piece (m/s) and layer count at image time."""
     out = {}
     if loop.arm is not None:
         out["push_reachable"] = bool(loop.diagram.GetOutputPort("push_status").Eval(context)[2])
+    physics = loop.physics
+    if hasattr(physics, "layers"):  # a 3D pile: is it at rest, and how high, when the image is taken
+        state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
+        out["max_piece_speed"] = float(physics.layout.speeds(state)[0].max())
+        out["layers"] = int(physics.layers(state))
     if loop.rendered_camera is not None:
         raster = loop.diagram.GetOutputPort("raster_image").Eval(context)
         out["camera_vs_raster_mean_abs"] = float(abs(image - raster).mean())

@@ -49,6 +49,12 @@ def step_record(k: int, action, metrics: dict, predicted_value: float, control_s
             "predicted_V": finite_or_none(predicted_value), "control_seconds": float(control_seconds)}
 
 
+def fault_record(k: int, action, fault: Exception) -> dict:
+    """What stopped a run: the push (0-based) during which the pile simulation failed,
+    its action and the fault's message. The pushes before it are the run's result."""
+    return {"push": int(k), "action": [float(v) for v in action], "message": str(fault)}
+
+
 def run_result(scenario, model_name: str, actions, initial: dict, steps: list[dict], carrots_off_board: int | None,
                wall_seconds: float) -> dict:
     """The whole result of a run (see the module docstring); ``carrots_off_board`` is None

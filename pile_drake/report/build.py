@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..core import interrupts
 from ..core.files import atomic_write_json, atomic_write_text
-from . import sections, training
+from . import sections, training, transfer
 from .config import ReportConfig
 from .markdown import markdown
 
@@ -93,7 +93,42 @@ def _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, ti
         keep("arm", timer.run("arm", sections.arm_section, cfg, progress))
         keep("generalisation", timer.run("generalisation", sections.generalisation_section, cfg, executor, progress))
         keep("ranking", timer.run("ranking", sections.ranking_section, cfg, fig_dir))
+        keep("transfer", timer.run("transfer", transfer.transfer_section, cfg, work_dir, fig_dir, workers, executor,
+                                   progress))
     return dict(done)
+
+
+#: sections ``pile-drake report --section NAME`` reruns alone
+SECTIONS = ("transfer",)
+
+
+def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int = 2, progress: bool = True,
+                  command: str = "pile-drake report") -> Path:
+    """Run one section (of :data:`SECTIONS`) and put its numbers into the last complete
+    run's ``results/results.json`` (the other sections stay as they were), then write
+    ``results.md`` again. An interrupted section changes neither file (its finished runs
+    stay in ``work_dir`` and are not run again)."""
+    from ..core.executor import make_executor
+
+    if name not in SECTIONS:
+        raise ValueError(f"--section: unknown section {name!r}; sections that run alone: {', '.join(SECTIONS)}")
+    out_dir, work_dir = Path(out_dir), Path(work_dir)
+    path = out_dir / "results" / "results.json"
+    try:
+        results = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ValueError(f"--section needs a complete report's {str(path)!r} to add to ({err}); run "
+                         "'pile-drake report' first") from None
+    work_dir.mkdir(parents=True, exist_ok=True)
+    timer = _Timer()
+    if name == "transfer":
+        results["transfer"] = timer.run("transfer", transfer.transfer_section, cfg, work_dir, path.parent, workers,
+                                        make_executor(workers), progress)
+    results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
+    results.setdefault("sections_run_later", {})[name] = {"command": command, "workers": workers,
+                                                          "generated": _now(), "config": cfg.name}
+    atomic_write_json(path, results, indent=1, default=str)
+    return _write_markdown(out_dir, markdown(cfg, results))
 
 
 def render_report(results_json, out_dir=None) -> Path:

@@ -35,6 +35,14 @@ class ReportConfig:
     oracle_max_simulated: int = 48
     oracle_proposal: str = "auto"  # which candidates the oracle simulates (ClosedLoopScenario.oracle_proposal)
     timing_repeats: int = 3
+    # the transfer study across engines (report/transfer.py)
+    transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
+    transfer_seeds: int = 10
+    transfer_dvf_seeds: int = 3  # a DVF decision takes ~6 s on one core, a multibody pair ~10 s: the study is ~1.3 h on 2 cores
+    transfer_pushes: int = 30
+    transfer_carrots: int = 100
+    transfer_pairs: int = 250  # push-frame pairs per engine (50 per length bin) for the linear fits
+    transfer_test_pairs: int = 100
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
     # random-action triples DVF-Original trains on (the shipped one's 23,000)
     train_epochs: int = 12
@@ -53,5 +61,7 @@ class ReportConfig:
             loop_models=("oracle", "linear", "object-centric", "identity"), target_seeds=2, target_pushes=25,
             generalisation_seeds=2, ranking_states=2, ranking_actions=120, arm_models=("linear",), arm_seeds=1,
             arm_pushes=8, oracle_max_simulated=24, timing_repeats=1, train_epochs=2, train_step=1,
+            transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_pushes=10, transfer_pairs=100,
+            transfer_test_pairs=50,
             train_random_pairs=1000,
         )

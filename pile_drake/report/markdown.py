@@ -189,4 +189,46 @@ def markdown(cfg, r) -> str:
     for m, k in r["ranking"].items():
         L.append(f"| {m} | {_f(k['spearman_mean'])} | {1000 * k['regret_mean']:.2f} |")
     L += ["", "![ranking](results/ranking.png)", ""]
+    if "transfer" in r:
+        L += transfer_markdown(r["transfer"])
     return "\n".join(L) + "\n"
+
+
+def transfer_markdown(t: dict) -> list[str]:
+    """The transfer study's section (:mod:`.transfer`)."""
+    engines = list(next(iter(t["prediction"].values())))
+    L = ["## Across physics engines: the paper's sim-to-real test with Drake's multibody pile", "",
+         "The paper trains in simulation and tests on the real pile. Here the second pile is Drake's: the same piece "
+         "shapes and initial piles as pymunk's, as free bodies in a `MultibodyPlant` pushed by a PD-driven bar "
+         f"(docs/multibody.md), seen by the rendered camera. {t['carrots']} carrots, square target, "
+         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1} (0-{t.get('dvf_seeds', t['seeds']) - 1} for the DVF models, "
+         "whose decisions take seconds on a CPU); *converged*: final `V_true` <= 20% of initial; "
+         "*pushes to 20%*: median over the runs that got there. Every model but the last row was trained on "
+         "pymunk data only.", "",
+         "| model | " + " | ".join(f"{e}: final / initial V_true | {e}: converged | {e}: pushes to 20%" for e in engines)
+         + " |", "|---|" + "---|---|---|" * len(engines)]
+    for label, per in t["loops"].items():
+        cells = []
+        for e in engines:
+            c = per[e]
+            p20 = "-" if c["pushes_to_20"] is None else f"{c['pushes_to_20']:.0f}"
+            cells.append(f"{_f(c['mean'])} +- {_f(c['std'])} | {c['converged']}/{c['runs']} | {p20}")
+        L.append(f"| {label} | " + " | ".join(cells) + " |")
+    L += ["", *[f"![{e} descent](results/transfer_descent_{e}.png)" for e in engines], ""]
+    mb = [c["multibody"] for c in t["loops"].values() if "multibody" in c]
+    if mb:
+        L += [f"Multibody physics over these runs: {sum(c['faults'] for c in mb)} runs stopped by a pile fault, "
+              f"{sum(c['off_board'] for c in mb)} pieces off the board at the end, fastest piece at image time "
+              f"{1000 * max(c['max_piece_speed'] for c in mb):.2f} mm/s, at most {max(c['max_layers'] for c in mb)} "
+              f"layers; {sum(c['seconds_per_push'] for c in mb) / len(mb):.1f} s of wall time per push "
+              "(camera and model included).", ""]
+    d = t["datasets"]
+    L += ["Prediction error `||f(I, u) - I'||_F` (mean) of the linear model fitted on each engine's push-frame pairs "
+          "(local-support NNLS, as shipped), tested on each engine's random-action pairs: "
+          + "; ".join(f"{e}: {d[e]['push-frame']['pairs']} training pairs (seed {d[e]['push-frame']['seed']}), "
+                      f"{d[e]['random']['pairs']} test pairs (seed {d[e]['random']['seed']})" for e in engines) + ".",
+          "", "| trained on \\ tested on | " + " | ".join(engines) + " |", "|---|" + "---|" * len(engines)]
+    for name, per in t["prediction"].items():
+        L.append(f"| {name} | " + " | ".join(_f(per[e]) for e in engines) + " |")
+    L += [""]
+    return L

@@ -49,7 +49,9 @@ def _perception(rgba: Rgba, label: int) -> PerceptionProperties:
 
 
 class PilePlant(LeafSystem):
-    """Carrot pile pushed by a bar, simulated by pymunk (:class:`PilePhysics`).
+    """Carrot pile pushed by a bar, simulated by pymunk (:class:`PilePhysics`) or by
+    Drake's contact physics (:class:`~pile_drake.multibody.physics.MultibodyPilePhysics`:
+    any object with that interface).
 
     Input ``pusher_pose`` (``RigidTransform``, P in W). Outputs ``carrot_poses`` (3n:
     x, y, theta in B), ``pile_state`` (the whole discrete state, for the oracle) and, when
@@ -82,7 +84,7 @@ class PilePlant(LeafSystem):
         initial_state: np.ndarray,
         scene_graph=None,
         X_WB: RigidTransform = RigidTransform(),
-        carrot_height: float = 0.015,
+        carrot_height: float | None = None,
         register_pusher_geometry: bool = True,
         register_board_geometry: bool = True,
         marker_layout=None,
@@ -91,6 +93,8 @@ class PilePlant(LeafSystem):
         self.physics = physics
         self.layout = physics.layout
         self.X_WB = RigidTransform(X_WB)
+        if carrot_height is None:  # the physics' own pieces (the multibody pile's), else 15 mm
+            carrot_height = getattr(physics, "carrot_height", 0.015)
         self.carrot_height = float(carrot_height)
         n = physics.params.count
         initial_state = np.asarray(initial_state, dtype=float)
@@ -215,7 +219,12 @@ class PilePlant(LeafSystem):
         state = context.get_discrete_state(self._xd).get_value()
         poses = output.get_mutable_value()
         poses.clear()
-        for frame, (x, y, th) in zip(self._carrot_frames, self.layout.carrot_poses(state)):
-            poses.set_value(frame, self.X_WB @ RigidTransform(RotationMatrix.MakeZRotation(th), [x, y, 0.0]))
+        if hasattr(self.physics, "carrot_transforms"):  # a 3D pile: tilted and stacked pieces as they are
+            for frame, X_BC in zip(self._carrot_frames, self.physics.carrot_transforms(state)):
+                poses.set_value(frame, self.X_WB @ X_BC)
+        else:
+            for frame, (x, y, th) in zip(self._carrot_frames, self.layout.carrot_poses(state)):
+                poses.set_value(frame, self.X_WB @ RigidTransform(RotationMatrix.MakeZRotation(th), [x, y, 0.0]))
         if self._pusher_frame is not None:
-            poses.set_value(self._pusher_frame, board_pose_of_pusher(self.X_WB, self.layout.pusher(state)))
+            bar = getattr(self.physics, "bar_pose", self.layout.pusher)  # where the bar is, if it lags the command
+            poses.set_value(self._pusher_frame, board_pose_of_pusher(self.X_WB, bar(state)))

@@ -1,0 +1,166 @@
+"""The report's transfer study across physics engines: the paper's sim-to-real test with
+Drake's multibody pile standing in for the real one.
+
+Models trained on pymunk data run unchanged in closed loop on both piles, seen by the
+rendered camera; then the linear model is fitted again on push-frame pairs collected on
+each engine, and every fit is tested on every engine's random-action pairs (trained on A,
+tested on B). Every closed-loop run is kept in the work folder as soon as it finishes, so
+an interrupted report resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core.files import atomic_write_json
+from ..loops.results import summarize_runs
+from ..scenario import ClosedLoopScenario
+from . import figures
+
+ENGINES = ("pymunk", "multibody")
+CONVERGED_AT = 0.2  # "pushes to 20%": the first push after which V_true <= 20% of the initial one
+#: collection seeds per engine: (push-frame, random)
+SEEDS = {"pymunk": (200, 201), "multibody": (300, 301)}
+
+
+def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
+    """The number of pushes after which ``V_true`` first fell to ``fraction`` of its
+    initial value (None if it never did)."""
+    v0 = run["initial"]["V_true"]
+    for s in run["steps"]:
+        if s["V_true"] <= fraction * v0:
+            return s["k"] + 1
+    return None
+
+
+def transfer_run_job(job) -> dict:
+    """One closed loop of the study (worker item ``(scenario dict, cache path)``): the
+    cached result if that run finished before, else run it and keep it."""
+    from ..loops.core_loop import run_scenario_job
+
+    scenario, cache = job
+    cache = Path(cache)
+    if cache.is_file():
+        try:
+            result = json.loads(cache.read_text())
+            if result.get("scenario") == scenario:
+                return result
+        except (OSError, json.JSONDecodeError):
+            pass  # a damaged file is run again
+    result = run_scenario_job(scenario)
+    result["scenario"] = scenario
+    if not result.get("partial"):
+        atomic_write_json(cache, result)
+    return result
+
+
+def _collect(engine: str, kind: str, n: int, seed: int, work: Path, executor, progress: bool) -> dict:
+    from ..core.collect import CollectConfig
+    from ..core.dataset import PushDataset, collect
+    from ..scenario import pile_physics_class
+
+    t = time.perf_counter()
+    path = collect(CollectConfig(kind=kind, samples=n, seed=seed, plant=engine), work / f"{engine}_{kind}_{n}_s{seed}.zarr",
+                   executor=executor, progress=progress, physics_class=pile_physics_class(engine))
+    return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
+
+
+def _fit(engine: str, data: dict, work: Path, workers: int, progress: bool, executor) -> str:
+    from ..foresight.fit_linear import fit_switched_linear
+    from .sections import BOARD
+
+    path = work / f"linear_{engine}.npz"
+    if path.is_file():
+        return str(path)
+    d = data["data"]
+    model = fit_switched_linear(d.arrays(), d.config.action_grid.lengths, "nnls", BOARD, workers=workers,
+                                progress=progress, training_set=Path(data["path"]).name, support="local",
+                                executor=executor)
+    saved, _ = model.save(work / f"linear_{engine}")
+    return str(saved)
+
+
+def _scenario(engine: str, model: str, seed: int, cfg, model_path: str = "") -> dict:
+    sc = ClosedLoopScenario(model=model, seed=seed, pushes=cfg.transfer_pushes, plant=engine, camera="rendered",
+                            model_path=model_path)
+    sc.pile.count = cfg.transfer_carrots
+    sc.validate()
+    return sc.to_dict()
+
+
+def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress: bool) -> dict:
+    """The study: datasets and linear fits per engine, the cross-engine prediction table,
+    and the closed loops (models x engines x seeds) with their descent curves."""
+    from ..core.executor import map_with_progress
+    from ..foresight import make_model
+    from ..foresight.evaluation import prediction_errors, summarize
+    from .sections import BOARD
+
+    work = Path(work) / "transfer"
+    (work / "runs").mkdir(parents=True, exist_ok=True)
+
+    def loops(labels: dict) -> dict:
+        jobs, keys = [], []
+        for label, (model, path) in labels.items():
+            seeds = cfg.transfer_dvf_seeds if model.startswith("dvf") else cfg.transfer_seeds
+            for engine in ENGINES:
+                for seed in range(seeds):
+                    slug = label.replace(" ", "_").replace("(", "").replace(")", "")
+                    jobs.append((_scenario(engine, model, seed, cfg, path),
+                                 str(work / "runs" / f"{engine}_{slug}_{seed}.json")))
+                    keys.append((engine, label))
+        index = {job[1]: key for job, key in zip(jobs, keys)}
+        out = {}
+        for job, result in map_with_progress(transfer_run_job, jobs, executor, "transfer loops", progress):
+            out.setdefault(index[job[1]], []).append(result)
+        return out
+
+    # Cheapest first, the DVF models last (a decision costs seconds): an interrupted
+    # study keeps the most. The shipped models were trained on pymunk data only.
+    labels = {m: (m, "") for m in cfg.transfer_models}
+    runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
+    data = {engine: {kind: _collect(engine, kind, n, seed, work, executor, progress)
+                     for kind, n, seed in (("push-frame", cfg.transfer_pairs, SEEDS[engine][0]),
+                                           ("random", cfg.transfer_test_pairs, SEEDS[engine][1]))}
+            for engine in ENGINES}
+    fits = {engine: _fit(engine, data[engine]["push-frame"], work, workers, progress, executor) for engine in ENGINES}
+    refit = {"linear (fit on multibody)": ("linear", fits["multibody"])}
+    runs.update(loops(refit))
+    runs.update(loops({k: v for k, v in labels.items() if v[0].startswith("dvf")}))
+    labels.update(refit)
+
+    predictors = {"identity": make_model("identity", board=BOARD), "linear (shipped)": make_model("linear", board=BOARD)}
+    predictors.update({f"linear (fit on {e})": make_model("linear", board=BOARD, model_path=fits[e]) for e in ENGINES})
+    prediction = {name: {e: summarize(prediction_errors(model, data[e]["random"]["data"].arrays()))["mean_frobenius"]
+                         for e in ENGINES} for name, model in predictors.items()}
+
+    table = {}
+    for engine in ENGINES:
+        by_label = {label: sorted(runs[(engine, label)], key=lambda r: r["seed"]) for label in labels}
+        figures.descent_curves(by_label, fig_dir / f"transfer_descent_{engine}.png",
+                               f"{engine} pile, rendered camera, {cfg.transfer_carrots} carrots, "
+                               f"{cfg.transfer_seeds} initial conditions ({cfg.transfer_dvf_seeds} for DVF)")
+        for label, rs in by_label.items():
+            s = summarize_runs(rs, converge_at=CONVERGED_AT)
+            reached = [pushes_to(r) for r in rs]
+            done = [p for p in reached if p is not None]
+            table.setdefault(label, {})[engine] = {
+                "mean": s["mean"], "std": s["std"], "converged": s["converged"], "runs": s["runs"],
+                "ratios": s["ratios"], "pushes_to_20": float(np.median(done)) if done else None,
+                "faults": sum(1 for r in rs if r.get("fault")),
+                "seconds_per_push": float(np.mean([r["wall_seconds_per_push"] for r in rs])),
+                "max_piece_speed": max((st.get("max_piece_speed", 0.0) for r in rs for st in r["steps"]), default=0.0),
+                "max_layers": max((st.get("layers", 1) for r in rs for st in r["steps"]), default=1),
+                "off_board": sum(r["final"]["carrots_off_board"] or 0 for r in rs),
+            }
+    return {
+        "carrots": cfg.transfer_carrots, "seeds": cfg.transfer_seeds, "dvf_seeds": cfg.transfer_dvf_seeds,
+        "pushes": cfg.transfer_pushes,
+        "datasets": {e: {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in d.items()}
+                     for e, d in data.items()},
+        "fits": fits, "prediction": prediction, "loops": table,
+    }
