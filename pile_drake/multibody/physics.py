@@ -47,7 +47,6 @@ from pydrake.multibody.tree import (
     RevoluteJoint,
     SpatialInertia,
 )
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from ..core.faults import PileFault
@@ -250,8 +249,7 @@ class MultibodyPilePhysics:
         self._diagram = builder.Build()
         self._plant = plant
         self._scene_graph = scene_graph
-        self._simulator = Simulator(self._diagram)
-        self._context = self._simulator.get_mutable_context()
+        self._context = self._diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
         self._desired = plant.get_desired_state_input_port(bar_instance)
         nq = plant.num_positions()
@@ -366,12 +364,12 @@ class MultibodyPilePhysics:
         delta = target - start
         delta_q = np.array([delta[0], delta[1], delta[3], float(wrap_angle(delta[2]))])  # joint order x, y, z, yaw
         start_q = np.array([start[0], start[1], start[3], start[2]])
-        t = self._context.get_time()
         for k in range(c.substeps):
             self._desired.FixValue(self._plant_context,
                                    np.concatenate([start_q + (k + 1) / c.substeps * delta_q, delta_q / h]))
-            t += h / c.substeps
-            self._simulator.AdvanceTo(t)
+            # Exactly one plant step each (a Simulator's clock would sometimes fit one
+            # more or one less step into an update as round-off accumulates).
+            self._plant.ExecuteForcedEvents(self._plant_context, publish=False)
         x = self._plant.GetPositionsAndVelocities(self._plant_context)
         new_pieces = x[self._piece_idx].reshape(p.count, PIECE_SIZE)
         new_pieces[:, :4] /= np.linalg.norm(new_pieces[:, :4], axis=1, keepdims=True)

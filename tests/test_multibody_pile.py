@@ -1,0 +1,153 @@
+"""The multibody pile (pile_drake.multibody.physics): Drake's free bodies behind the
+PilePhysics interface."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pile_drake.core.faults import PileFault
+from pile_drake.core.pile import PileParams, PilePhysics, PusherPose
+from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.multibody.config import MultibodyPileConfig
+from pile_drake.multibody.physics import (
+    PIECE_Q,
+    MultibodyPileLayout,
+    MultibodyPilePhysics,
+    extruded_prism,
+    foot_points,
+)
+
+PARAMS = PileParams(count=30)
+
+
+@pytest.fixture(scope="module")
+def pile():
+    return MultibodyPilePhysics.random(PARAMS, 4)
+
+
+def test_layout_reads_planar_poses_off_quaternions():
+    layout = MultibodyPileLayout(2)
+    state = np.zeros(layout.size)
+    pieces = layout.pieces(state)
+    for i, yaw in enumerate((0.3, -2.5)):
+        pieces[i, :4] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+        pieces[i, 4:7] = [0.1 * i, -0.05, 0.005]
+    poses = layout.carrot_poses(state)
+    assert np.allclose(poses, [[0.0, -0.05, 0.3], [0.1, -0.05, -2.5]])
+    with pytest.raises(ValueError, match="must have"):
+        layout.pieces(np.zeros(5))
+
+
+def test_same_seed_same_pile_as_pymunk(pile):
+    physics, state = pile
+    pymunk_physics, pymunk_state = PilePhysics.random(PARAMS, 4)
+    assert all(np.array_equal(a, b) for a, b in zip(physics.shapes.vertices, pymunk_physics.shapes.vertices))
+    moved = np.linalg.norm(physics.carrot_poses(state)[:, :2] - pymunk_physics.layout.carrot_poses(pymunk_state)[:, :2],
+                           axis=1)
+    assert moved.max() < 2e-3  # settling again in Drake barely moves the pymunk pile
+    assert physics.at_rest(state) and physics.layers(state) == 1
+    z = physics.layout.heights(state)
+    assert np.all(np.abs(z - (0.5 * physics.config.height + physics.config.foot_drop)) < 1e-3)
+
+
+def test_feet_stand_under_the_prism():
+    verts = PilePhysics.random(PileParams(count=1), 0)[0].shapes.vertices[0]
+    feet = foot_points(verts, 8, 0.001)
+    assert feet.shape == (8, 2)
+    assert np.all(np.linalg.norm(feet, axis=1) < np.linalg.norm(verts, axis=1).max())
+    prism = extruded_prism(verts, 0.01)
+    assert prism.shape == (3, 2 * len(verts)) and np.allclose(sorted(set(prism[2])), [-0.005, 0.005])
+
+
+def test_step_is_a_pure_function(pile):
+    physics, state = pile
+    pusher = PusherPose(-0.2, 0.0, 0.0, 0.0)
+    moving = state.copy()
+    physics.layout.pieces(moving)[:, 10] = 0.01
+    a = physics.step(moving, pusher)
+    physics.step(state, PusherPose(0.1, 0.1, 1.0, 0.0))  # something else in between
+    b = physics.step(moving, pusher)
+    assert np.array_equal(a, b)
+
+
+def test_a_push_moves_the_pieces_it_touches_and_not_the_others(pile):
+    physics, state = pile
+    poses = physics.carrot_poses(state)
+    target = poses[np.argmin(np.abs(poses[:, 1]) + np.abs(poses[:, 0]))]
+    action = np.array([target[0] - 0.06, target[1], 0.0, 0.12])
+    after = simulate_cycle(physics, state, action, PushCycle())
+    moved = np.linalg.norm(physics.carrot_poses(after)[:, :2] - poses[:, :2], axis=1) > 1e-3
+    assert moved.any()
+    # nothing moves that was far from the bar's swept rectangle (bar 80 mm wide, 120 mm push)
+    dx, dy = poses[:, 0] - action[0], poses[:, 1] - action[1]
+    far = (dx < -0.05) | (dx > 0.12 + 0.08) | (np.abs(dy) > 0.04 + 0.06)
+    assert not np.any(moved & far)
+    # the bar pushed the touched pieces along +x
+    assert np.all(physics.carrot_poses(after)[moved, 0] > poses[moved, 0] - 2e-3)
+    # it came to rest: velocities zeroed once the fastest piece was under rest_speed
+    assert physics.at_rest(after)
+
+
+def test_a_bar_driven_hard_into_a_wall_of_pieces_keeps_every_piece_on_the_board():
+    params = PileParams(count=30)
+    physics = MultibodyPilePhysics(params, PilePhysics.random(params, 3)[0].shapes)
+    rng = np.random.default_rng(0)
+    pymunk_physics = PilePhysics(params, physics.shapes)
+    state = physics.settle(physics.from_planar_state(
+        pymunk_physics.settle(pymunk_physics.spawn(rng, center=(0.2, 0.0), half_size=0.04))))
+    state = simulate_cycle(physics, state, np.array([0.05, 0.0, 0.0, 0.2]), PushCycle(speed=1.0))
+    poses = physics.carrot_poses(state)
+    assert physics.off_board_count(state) == 0
+    assert np.abs(poses[:, :2]).max() < params.board.half
+    assert physics.layers(state) <= 2
+    physics.check(state)  # no fault
+
+
+def test_resting_pile_does_not_creep():
+    config = MultibodyPileConfig(rest_speed=0.0, rest_angular_speed=0.0)  # never frozen: the physics alone
+    physics, state = MultibodyPilePhysics.random(PileParams(count=20), 1, config)
+    start = physics.layout.pieces(state)[:, 4:7].copy()
+    for _ in range(40):  # 2 s
+        state = physics.step(state, physics.layout.pusher(state))
+    creep = np.linalg.norm(physics.layout.pieces(state)[:, 4:7] - start, axis=1).max()
+    assert creep < 0.5e-3
+
+
+def test_escaped_or_non_finite_pieces_raise_a_pile_fault(pile):
+    physics, state = pile
+    for row, value, what in ((6, -0.05, "under the board"), (4, 0.4, "beyond the rim"), (5, np.nan, "non-finite")):
+        bad = state.copy()
+        physics.layout.pieces(bad)[3, row] = value
+        with pytest.raises(PileFault, match=f"carrot 3 .*{what}"):
+            physics.check(bad)
+
+
+def test_sleeping_pieces_keep_their_state(pile):
+    physics, state = pile
+    xy = physics.carrot_poses(state)[:, :2]
+    spots = np.stack(np.meshgrid(np.linspace(-0.22, 0.22, 12), np.linspace(-0.22, 0.22, 12)), -1).reshape(-1, 2)
+    spot = spots[np.argmax([np.linalg.norm(xy - p, axis=1).min() for p in spots])]
+    pusher = PusherPose(spot[0], spot[1], 0.0, 0.0)  # lowered where it is farthest from every piece
+    assert np.linalg.norm(xy - spot, axis=1).min() > 0.08
+    state = state.copy()
+    state[:4] = pusher.as_array()  # and it was there already: its path is that point
+    awake = physics.awake(state, pusher)
+    assert not awake.any()
+    moving = state.copy()
+    physics.layout.pieces(moving)[0, PIECE_Q + 3] = 0.01  # one piece spinning: it and its neighbours wake
+    awake = physics.awake(moving, pusher)
+    assert awake[0] and awake.sum() < physics.params.count
+    after = physics.step(moving, pusher)
+    asleep = ~awake
+    assert np.array_equal(physics.layout.pieces(after)[asleep], physics.layout.pieces(moving)[asleep])
+
+
+def test_config_is_validated():
+    with pytest.raises(ValueError, match="contact_approximation"):
+        MultibodyPileConfig(contact_approximation="tamsi")
+    with pytest.raises(ValueError, match="ceiling_height"):
+        MultibodyPileConfig(ceiling_height=0.015)
+    with pytest.raises(ValueError, match="foot_drop"):
+        MultibodyPileConfig(foot_drop=0.002)
+    assert dataclasses.replace(MultibodyPileConfig(), ceiling_height=0.0).ceiling_height == 0.0
