@@ -77,19 +77,36 @@ def build_closed_loop(
 
         light = scenario.rendered_camera  # before any perception geometry is registered
         add_renderer(scene_graph, light.light_intensity, light.light_color)
-    arm = None
+    arm = arm_pile = None
     X_WB = RigidTransform()
     if scenario.arm:
         from .arm.station import add_arm_station
 
-        arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions)
+        if scenario.plant == "multibody":  # the pieces in the arm's own plant, pushed by the tool
+            from .arm.multibody_pile import ArmPile
+
+            arm_pile = ArmPile(physics, initial_state)
+        arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions,
+                              before_finalize=arm_pile.add if arm_pile else None)
         X_WB = arm.X_WB
     # The simulated board carries the calibration markers a real one has (the rendered
     # camera can then be calibrated from its own frames).
     markers = MarkerLayout() if rendered else None
-    plant = builder.AddNamedSystem("pile_plant", PilePlant(
-        physics, initial_state, scene_graph, X_WB=X_WB, register_pusher_geometry=arm is None,
-        register_board_geometry=arm is None, marker_layout=markers))
+    if arm_pile is not None:
+        from .multibody.reader import MultibodyPileReader
+        from .systems.pile_plant import register_markers
+
+        arm_pile.finish(arm.plant, scene_graph)
+        tool = arm.plant.GetBodyByName("pusher")
+        plant = builder.AddNamedSystem("pile_reader", MultibodyPileReader(physics, arm_pile.bodies.bodies, X_WB, tool))
+        builder.Connect(arm.plant.get_body_poses_output_port(), plant.GetInputPort("body_poses"))
+        builder.Connect(arm.plant.get_body_spatial_velocities_output_port(), plant.GetInputPort("body_spatial_velocities"))
+        if markers is not None:
+            register_markers(scene_graph, markers, physics.params.board, X_WB)
+    else:
+        plant = builder.AddNamedSystem("pile_plant", PilePlant(
+            physics, initial_state, scene_graph, X_WB=X_WB, register_pusher_geometry=arm is None,
+            register_board_geometry=arm is None, marker_layout=markers))
     if arm is None:
         pusher = builder.AddNamedSystem("scripted_pusher",
                                         ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
@@ -109,13 +126,14 @@ def build_closed_loop(
         model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size,
         action_mask=arm is not None))
 
-    builder.Connect(pusher_pose, plant.GetInputPort("pusher_pose"))
+    if arm_pile is None:  # (the multibody pile in the arm's plant is pushed by the tool itself)
+        builder.Connect(pusher_pose, plant.GetInputPort("pusher_pose"))
+        builder.Connect(plant.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(plant.source_id))
     builder.Connect(plant.GetOutputPort("carrot_poses"), camera.GetInputPort("carrot_poses"))
     builder.Connect(image, controller.GetInputPort("image"))
     builder.Connect(controller.GetOutputPort("action"), pusher_action)
     if arm is not None:
         builder.Connect(arm.executor.GetOutputPort("allowed_actions"), controller.GetInputPort("allowed_actions"))
-    builder.Connect(plant.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(plant.source_id))
     if model.requires_pile_state:
         builder.Connect(plant.GetOutputPort("pile_state"), controller.GetInputPort("pile_state"))
     builder.ExportOutput(image, "image")

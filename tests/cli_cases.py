@@ -55,6 +55,12 @@ CASES = [
     ("fractional pushes", "run --scenario {yaml_float}", 2, "'pushes' must be an integer, got 2.5"),
     ("a word for the seed", "run --scenario {yaml_word}", 2, "'seed' must be an integer, got 'three'"),
     ("malformed YAML", "run --scenario {yaml_broken}", 2, r"not valid YAML: .* at line \d+, column \d+"),
+    ("unknown plant", "run --scenario {yaml_plant}", 2, "scenario.plant must be one of pymunk, multibody, got 'bullet'"),
+    ("multibody without substeps", "run --plant multibody --scenario {yaml_substeps}", 2,
+     r"'multibody.substeps' must be in \[1, 1000\]"),
+    ("unknown --plant", "run --plant bullet", 2, "invalid choice: 'bullet'"),
+    ("collect on an unknown plant", "collect --kind random --samples 2 --out {missing}.zarr --plant ode", 2,
+     "invalid choice: 'ode'"),
     ("empty scenario", "run --scenario {yaml_empty}", 2, "the file is empty"),
     ("a list at the root", "run --scenario {yaml_list}", 2, "the document must be a mapping"),
     ("missing scenario", "run --scenario {missing}.yaml", 2, "scenario file .* does not exist"),
@@ -154,7 +160,8 @@ def make_files(folder: Path) -> dict[str, str]:
              "iterations": "pile: {solver_iterations: 0}\n", "settle": "pile: {max_settle_time: -1}\n",
              "key": "pushs: 3\n", "nested": "pile: {frction: 0.5}\n", "float": "pushes: 2.5\n",
              "word": "seed: three\n", "broken": "pile: [1, 2\n", "empty": "", "list": "- 1\n- 2\n",
-             "period": "push_cycle: {period: 1.0}\n"}
+             "period": "push_cycle: {period: 1.0}\n", "plant": "plant: bullet\n",
+             "substeps": "multibody: {substeps: 0}\n"}
     for name, text in yamls.items():
         files[f"yaml_{name}"] = folder / f"{name}.yaml"
         files[f"yaml_{name}"].write_text(text)

@@ -171,3 +171,31 @@ def test_the_example_arm_scenario_yaml_loads():
     assert sc.rendered_camera.eye == [0.75, 0.1, 0.65]
     with pytest.raises(ValueError, match="camera must be one of"):
         sc.replace(camera="lidar").validate()
+
+
+def test_with_the_multibody_pile_the_tools_own_geometry_pushes_the_pieces():
+    sc = arm_scenario(ClosedLoopScenario(seed=3, pushes=1, plant="multibody"), camera="raster")
+    sc.pile.count = 20
+    loop = build_closed_loop(sc)
+    # the tool's bar has collision geometry in the arm's plant; no PilePlant is fed its pose
+    tool = loop.arm.plant.GetBodyByName("pusher")
+    assert loop.arm.plant.GetCollisionGeometriesForBody(tool)
+    assert not loop.diagram.HasSubsystemNamed("pile_plant")
+    simulator = Simulator(loop.diagram)
+    context = simulator.get_mutable_context()
+    start = loop.diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3).copy()
+    assert np.allclose(start, loop.physics.carrot_poses(loop.initial_state), atol=1e-6)  # the settled pile, in B
+    half = 0.5 * sc.push_cycle.period
+    simulator.AdvanceTo(half)
+    action = loop.diagram.GetOutputPort("action").Eval(context).copy()
+    simulator.AdvanceTo(sc.push_cycle.period)
+    end = loop.diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3)
+    moved = np.linalg.norm(end[:, :2] - start[:, :2], axis=1) > 1e-3
+    assert moved.any()  # the tool touched the pile: physical contact, nothing handed over
+    x, y, theta, length = action
+    d, n = np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)])
+    rel = start[:, :2] - [x, y]
+    far = (np.abs(rel @ n) > 0.5 * sc.pile.bar_width + 0.05) | (rel @ d < -0.05) | (rel @ d > length + 0.1)
+    assert not np.any(moved & far)  # only pieces near the push rectangle moved
+    state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
+    assert loop.physics.off_board_count(state) == 0 and loop.physics.layers(state) <= 2

@@ -80,3 +80,36 @@ def test_run_with_the_arm_and_the_rendered_camera(tmp_path, capsys):
     assert r["arm_tracking"]["pushes"] == 1 and r["arm_tracking"]["max_contact_tracking_error_m"] < 0.005
     assert 0 <= r["camera_vs_raster_mean_abs"] < 0.05
     assert "arm: tracking" in capsys.readouterr().out
+
+
+def test_run_on_the_multibody_pile(tmp_path, capsys):
+    out = tmp_path / "mb.json"
+    assert main(["run", "--plant", "multibody", "--model", "linear", "--carrots", "30", "--pushes", "2",
+                 "--json", str(out), "--no-progress"]) == 0
+    r = json.loads(out.read_text())
+    assert r["plant"] == "multibody" and len(r["steps"]) == 2
+    assert all(s["max_piece_speed"] < 1e-3 for s in r["steps"])
+
+
+def test_a_pile_fault_exits_4_naming_the_push_and_keeps_what_finished(tmp_path, capsys, monkeypatch):
+    from pile_drake.core.faults import PileFault
+    from pile_drake.multibody.physics import MultibodyPilePhysics
+
+    calls = {"n": 0}
+    real = MultibodyPilePhysics.check
+
+    def failing(self, state):
+        calls["n"] += 1
+        if calls["n"] == 30:
+            raise PileFault("carrot 2 has a non-finite pose or velocity")
+        return real(self, state)
+
+    monkeypatch.setattr(MultibodyPilePhysics, "check", failing)
+    out = tmp_path / "fault.json"
+    assert main(["run", "--plant", "multibody", "--model", "identity", "--carrots", "20", "--pushes", "3",
+                 "--json", str(out), "--no-progress"]) == 4
+    err = capsys.readouterr().err.strip().splitlines()
+    r = json.loads(out.read_text())
+    k = r["fault"]["push"]
+    assert r["partial"] and len(r["steps"]) == k >= 1
+    assert len(err) == 1 and f"failed during push {k + 1} of 3" in err[0] and "carrot 2 has a non-finite" in err[0]

@@ -294,3 +294,22 @@ def test_a_chunk_in_flight_when_killed_is_not_damage(store, damaged):
     redone = []
     collect(config(), damaged, progress=False, on_chunk=redone.append)
     assert redone == [3] and PushDataset(damaged).digest() == PushDataset(store).digest()
+
+
+def test_a_multibody_collection_steps_drakes_pile(tmp_path):
+    from pile_drake.multibody.physics import MultibodyPilePhysics
+
+    cfg = config(samples=2, chunk=2, carrots_min=15, carrots_max=15, plant="multibody")
+    with pytest.raises(ValueError, match="needs its physics class"):
+        collect(cfg, tmp_path / "none.zarr", progress=False)
+    path = collect(cfg, tmp_path / "mb.zarr", progress=False, physics_class=MultibodyPilePhysics)
+    data = PushDataset(path)
+    assert data.complete and data.config.plant == "multibody"
+    arrays = data.arrays()
+    pymunk = [make_sample(config(samples=2, carrots_min=15, carrots_max=15), i) for i in range(2)]
+    for i in range(2):
+        assert np.allclose(arrays["action"][i], pymunk[i]["action"], atol=1e-3)  # the same pile and push ...
+        assert np.abs(arrays["before"][i] - pymunk[i]["before"]).max() < 0.2  # ... nearly the same start
+    assert not np.array_equal(arrays["after"], np.stack([p["after"] for p in pymunk]))  # ... another engine
+    with pytest.raises(ValueError, match="plant must be one of"):
+        config(plant="bullet")

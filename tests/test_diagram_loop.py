@@ -79,3 +79,63 @@ def test_builder_exports_ports():
     for port in ("image", "carrot_poses", "action", "lyapunov_value", "predicted_lyapunov_value"):
         assert loop.diagram.GetOutputPort(port)
     assert loop.actions.shape == (3240, 4)
+
+
+def test_the_multibody_pile_runs_in_the_loop_seen_by_the_rendered_camera():
+    sc = small(seed=1, model="linear", plant="multibody", camera="rendered")
+    sc.pushes = 2
+    loop = build_closed_loop(sc)
+    from pydrake.systems.analysis import Simulator
+
+    from pile_drake.core.pile import PusherPose
+
+    simulator = Simulator(loop.diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    start = loop.physics.carrot_poses(loop.initial_state)
+    for k in range(sc.pushes):
+        simulator.AdvanceTo((k + 1) * sc.push_cycle.period)
+        # at image time the bar is parked beyond the near rim: no pixel of the camera sees it
+        sensor = loop.rendered_camera.sensor
+        labels = sensor.label_image_output_port().Eval(sensor.GetMyContextFromRoot(context)).data
+        assert not np.any(labels == 3)  # the bar's render label
+        state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
+        assert loop.physics.layout.pusher(state).y < -sc.pile.board.half
+        assert loop.physics.at_rest(state)
+    poses = loop.diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3)
+    assert np.array_equal(poses, loop.physics.carrot_poses(state))
+    assert np.linalg.norm(poses[:, :2] - start[:, :2], axis=1).max() > 5e-3  # the pushes moved pieces
+    bar = PusherPose(*loop.physics.layout.bar(state)[:4])
+    assert abs(bar.y - loop.physics.layout.pusher(state).y) < 0.01  # the PD bar followed its command
+
+
+def test_multibody_run_reports_its_pile_at_image_time():
+    run = run_closed_loop(small(seed=1, model="identity", plant="multibody"), progress=False)
+    for step in run.result["steps"]:
+        assert step["max_piece_speed"] < 1e-3 and 1 <= step["layers"] <= 2
+    assert "fault" not in run.result
+
+
+def test_a_pile_fault_stops_the_run_with_the_push_and_keeps_the_pushes_before(monkeypatch):
+    from pile_drake.core.faults import PileFault
+    from pile_drake.loops.core_loop import run_core_loop
+    from pile_drake.multibody.physics import MultibodyPilePhysics
+
+    calls = {"n": 0}
+    real = MultibodyPilePhysics.check
+
+    def failing(self, state):
+        calls["n"] += 1
+        if calls["n"] == 30:  # during the second push
+            raise PileFault("carrot 5 is more than 10 mm under the board")
+        return real(self, state)
+
+    sc = small(seed=1, model="identity", plant="multibody")
+    for run in (lambda: run_closed_loop(sc, progress=False).result, lambda: run_core_loop(sc)):
+        calls["n"] = 0
+        monkeypatch.setattr(MultibodyPilePhysics, "check", failing)
+        result = run()
+        monkeypatch.setattr(MultibodyPilePhysics, "check", real)
+        assert result["partial"] and result["fault"]["message"].startswith("carrot 5")
+        assert result["fault"]["push"] == len(result["steps"]) >= 1
+        assert len(result["fault"]["action"]) == 4

@@ -10,13 +10,8 @@ from pile_drake.core.faults import PileFault
 from pile_drake.core.pile import PileParams, PilePhysics, PusherPose
 from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 from pile_drake.multibody.config import MultibodyPileConfig
-from pile_drake.multibody.physics import (
-    PIECE_Q,
-    MultibodyPileLayout,
-    MultibodyPilePhysics,
-    extruded_prism,
-    foot_points,
-)
+from pile_drake.multibody.bodies import extruded_prism, foot_points
+from pile_drake.multibody.physics import PIECE_Q, MultibodyPileLayout, MultibodyPilePhysics
 
 PARAMS = PileParams(count=30)
 

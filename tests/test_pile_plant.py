@@ -119,3 +119,29 @@ def test_unconnected_pusher_leaves_a_resting_pile_alone(small_pile):
     assert np.array_equal(pile_of(plant, sim.get_context()), state)
     with pytest.raises(ValueError, match="entries for 40 carrots"):
         plant.set_pile_state(plant.GetMyContextFromRoot(sim.get_mutable_context()), state[:10])
+
+
+def test_a_multibody_pile_clones_with_its_context_and_draws_its_tilt():
+    from pile_drake.core.pile import PileParams
+    from pile_drake.multibody.physics import MultibodyPilePhysics
+
+    physics, state = MultibodyPilePhysics.random(PileParams(count=20), 2)
+    poses = physics.carrot_poses(state)
+    diagram, plant, sg = build(physics, state, action=[poses[0, 0] - 0.06, poses[0, 1], 0.0, 0.12])
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(1.5)  # mid-push
+    clone = simulator.get_context().Clone()
+    simulator.AdvanceTo(4.0)
+    other = Simulator(diagram, clone)
+    other.AdvanceTo(4.0)
+    a, b = pile_of(plant, simulator.get_context()), pile_of(plant, other.get_context())
+    assert np.array_equal(a, b) and not np.array_equal(a, state)
+    # the drawn prisms hang from each piece's bottom face, as the physics has it
+    tilted = a.copy()
+    piece = physics.layout.pieces(tilted)[0]
+    piece[:4] = [np.cos(0.2), np.sin(0.2), 0.0, 0.0]  # tipped 0.4 rad about x
+    ctx = simulator.get_mutable_context()
+    plant.set_pile_state(plant.GetMyMutableContextFromRoot(ctx), tilted)
+    X = plant.GetOutputPort("geometry_pose").Eval(plant.GetMyContextFromRoot(ctx)).value(plant._carrot_frames[0])
+    assert np.allclose(X.rotation().matrix(), physics.carrot_transforms(tilted)[0].rotation().matrix())
+    assert plant.carrot_height == physics.config.height

@@ -63,3 +63,19 @@ def test_a_scenario_builds_its_pile_target_grid_and_model():
     assert sc.make_lyapunov().target.name == "ring" and sc.make_actions().shape == (3240, 4)
     assert sc.make_model(physics).name == "linear"
     assert sc.replace(model="oracle").make_model(physics).physics is physics
+
+
+def test_the_plant_is_chosen_by_name_and_validated(tmp_path):
+    from pile_drake.multibody.physics import MultibodyPilePhysics
+
+    path = tmp_path / "mb.yaml"
+    path.write_text("plant: multibody\npile: {count: 10}\nmultibody: {substeps: 2}\n")
+    sc = load_scenario(path)
+    physics, state = sc.make_pile()
+    assert isinstance(physics, MultibodyPilePhysics) and physics.config.substeps == 2
+    assert state.shape == (physics.layout.size,)
+    with pytest.raises(ValueError, match="scenario.plant must be one of pymunk, multibody"):
+        ClosedLoopScenario(plant="bullet")
+    path.write_text("plant: multibody\nmultibody: {substeps: 0}\n")
+    with pytest.raises(ValueError, match="substeps"):
+        load_scenario(path)

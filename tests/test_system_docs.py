@@ -66,13 +66,23 @@ def hardware():
 
 
 HARDWARE_SYSTEMS = ("status_gate", "push_sequencer", "command_safety")
+# The multibody pile in the arm's plant is read off it, not simulated by a PilePlant.
+MULTIBODY_ARM_SYSTEMS = ("pile_reader",)
 
 
 @pytest.fixture(scope="module")
-def full_systems(arm_loop, hardware):
+def multibody_arm_loop():
+    sc = ClosedLoopScenario(pushes=1, plant="multibody")
+    sc.pile.count = 5
+    return build_closed_loop(arm_scenario(sc, camera="raster"))
+
+
+@pytest.fixture(scope="module")
+def full_systems(arm_loop, hardware, multibody_arm_loop):
     """One instance of every LeafSystem class, each with all of its ports."""
     systems = {name: arm_loop.diagram.GetSubsystemByName(name) for name in ARM_LOOP_SYSTEMS}
     systems.update({name: hardware.diagram.GetSubsystemByName(name) for name in HARDWARE_SYSTEMS})
+    systems.update({name: multibody_arm_loop.diagram.GetSubsystemByName(name) for name in MULTIBODY_ARM_SYSTEMS})
     # The arm loop has no scripted bar; it is cheap to build on its own.
     systems["scripted_pusher"] = ScriptedPusher(PushCycle(), arm_loop.physics.params, arm_loop.physics.home_pusher())
     return systems
@@ -116,7 +126,7 @@ def is_subsequence(actual, documented) -> bool:
     return all(name in it for name in actual)
 
 
-@pytest.mark.parametrize("name", ARM_LOOP_SYSTEMS + HARDWARE_SYSTEMS + ("scripted_pusher",))
+@pytest.mark.parametrize("name", ARM_LOOP_SYSTEMS + HARDWARE_SYSTEMS + MULTIBODY_ARM_SYSTEMS + ("scripted_pusher",))
 def test_documented_ports_are_the_declared_ports(full_systems, name):
     system = full_systems[name]
     cls = type(system)

@@ -56,18 +56,23 @@ class ArmScene:
         return self.plant.GetFrameByName(PUSHER_FRAME)
 
 
-def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None = None) -> ArmScene:
+def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None = None,
+                   before_finalize=None) -> ArmScene:
     """Add the scene of ``directives`` (default ``models/arm_station.dmd.yaml``) to an
     unfinalised ``plant``, finalise it and return handles. ``X_WB`` is the pose of the
-    ``board`` frame (the board frame B, docs/architecture.md)."""
+    ``board`` frame (the board frame B, docs/architecture.md). ``before_finalize(plant,
+    X_WB)`` may add more to the plant first (the multibody pile's bodies)."""
     path = Path(directives) if directives else scene_models_dir() / "arm_station.dmd.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"arm scenario directives {str(path)!r} not found")
     ProcessModelDirectives(LoadModelDirectives(str(path)), plant, make_parser(plant))
+    if before_finalize is not None:
+        before_finalize(plant, board_pose(path))  # the board's pose, from a finalised copy of the scene
     plant.Finalize()
     context = plant.CreateDefaultContext()
     X_WB = plant.GetFrameByName(BOARD_FRAME).CalcPoseInWorld(context)
     return ArmScene(plant, plant.GetModelInstanceByName(ARM), X_WB)
+
 
 
 def make_arm_control_plant(time_step: float = 0.0) -> tuple[MultibodyPlant, object]:

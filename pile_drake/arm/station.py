@@ -39,17 +39,18 @@ class ArmStation:
 
 
 def add_arm_plant(builder: DiagramBuilder, scene_graph, arm_cycle: ArmPushCycle, pile_params: PileParams,
-                  directives=None) -> tuple[MultibodyPlant, ArmScene]:
+                  directives=None, before_finalize=None) -> tuple[MultibodyPlant, ArmScene]:
     """The arm scene's MultibodyPlant (named ``arm_plant``) on ``scene_graph``, finalised
     and wired to it: the plant the station and the simulated robot (``pile-drake
-    robot-sim``) share."""
+    robot-sim``) share. ``before_finalize(plant, X_WB)`` adds to it first (the multibody
+    pile: :func:`pile_drake.multibody.arm.add_pile_to_arm_plant`)."""
     arm_cycle.validate()
     if abs(pile_params.board_side - BOARD_MODEL_SIDE) > 1e-9:
         raise ValueError(f"the arm scenario's board model is {BOARD_MODEL_SIDE} m; pile.board_side is "
                          f"{pile_params.board_side} m")
     plant = builder.AddNamedSystem("arm_plant", MultibodyPlant(arm_cycle.time_step))
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    scene = load_arm_scene(plant, directives)
+    scene = load_arm_scene(plant, directives, before_finalize)
     builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
     builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
     return plant, scene
@@ -73,11 +74,11 @@ def add_pusher_pose(builder: DiagramBuilder, plant: MultibodyPlant) -> BodyPoseS
 
 
 def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
-                    pile_params: PileParams, actions, directives=None) -> ArmStation:
+                    pile_params: PileParams, actions, directives=None, before_finalize=None) -> ArmStation:
     """Add the station to ``builder`` on ``scene_graph``. Wire ``executor`` input ``action``
     (and its ``allowed_actions`` output to the controller: ``actions`` is its grid) and use
     ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
-    plant, scene = add_arm_plant(builder, scene_graph, arm_cycle, pile_params, directives)
+    plant, scene = add_arm_plant(builder, scene_graph, arm_cycle, pile_params, directives, before_finalize)
     planner, control_plant = make_push_planner(scene.X_WB, cycle, arm_cycle, pile_params)
     plant.SetDefaultPositions(scene.arm, planner.q_home)
 

@@ -113,7 +113,8 @@ def raise_fault(result: dict, pushes: int, written) -> None:
     fault = result.get("fault")
     if fault:
         a = ", ".join(f"{v:.3f}" for v in fault["action"])
-        raise PileFault(f"the pile simulation failed during push {fault['push']} (action {a}): {fault['message']}; "
+        raise PileFault(f"the pile simulation failed during push {fault['push'] + 1} of {pushes} (action {a}): "
+                        f"{fault['message']}; "
                         f"the {len(result['steps'])} of {pushes} pushes before it"
                         + (f" were written, marked partial, to {', '.join(map(str, written))}" if written
                            else " are in the summary above"))

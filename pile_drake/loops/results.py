@@ -39,6 +39,7 @@ def result_header(scenario, model_name: str, actions) -> dict:
         "norm": finite_or_none(float(scenario.norm)) or "inf",
         "actions_in_grid": int(len(actions)),
         "push_period_s": float(scenario.push_cycle.period),
+        "plant": getattr(scenario, "plant", "pymunk"),
     }
 
 

@@ -24,39 +24,19 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import (
-    AddContactMaterial,
-    Box,
-    CollisionFilterDeclaration,
-    Convex,
-    GeometrySet,
-    HalfSpace,
-    ProximityProperties,
-    Sphere,
-)
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    CoulombFriction,
-    MultibodyPlantConfig,
-)
-from pydrake.multibody.tree import (
-    CalcSpatialInertia,
-    PdControllerGains,
-    PrismaticJoint,
-    RevoluteJoint,
-    SpatialInertia,
-)
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import PdControllerGains, PrismaticJoint, RevoluteJoint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from ..core.faults import PileFault
 from ..core.pile import PUSHER_DOF, CarrotShapes, PileParams, PilePhysics, PusherPose, wrap_angle
+from .bodies import add_pile_bodies, add_pusher_geometry, filter_pile_collisions
 from .config import MultibodyPileConfig
 
 SKY, SKY_SPACING = 1.0, 0.05  # where sleeping pieces are parked (m above the board), one above the other
 UNSETTLED_SPEED = 1e-3  # m/s: what a piece stood on the board starts with (zero would read as at rest)
 MOVED = 1e-4  # m: a piece that moved more than this in an update may have touched a sleeping one
-RIM_THICKNESS = 0.1  # m: far thicker than a piece, so that none is ever pushed through it
 BAR_DOF = 4  # x, y, z, yaw joints of the bar
 PIECE_Q, PIECE_V = 7, 6  # a free body: quaternion (w, x, y, z), position; angular, linear velocity
 PIECE_SIZE = PIECE_Q + PIECE_V
@@ -113,39 +93,6 @@ class MultibodyPileLayout:
         return np.linalg.norm(p[:, 10:13], axis=1), np.linalg.norm(p[:, 7:10], axis=1)
 
 
-def extruded_prism(vertices: np.ndarray, height: float) -> np.ndarray:
-    """(3, 2k) corners of a polygon's prism, centred on its middle plane."""
-    k = len(vertices)
-    pts = np.zeros((3, 2 * k))
-    pts[:2, :k] = vertices.T
-    pts[:2, k:] = vertices.T
-    pts[2, :k] = -0.5 * height
-    pts[2, k:] = 0.5 * height
-    return pts
-
-
-def foot_points(vertices: np.ndarray, count: int, radius: float) -> np.ndarray:
-    """(count, 2) foot centres: ``count`` hull corners spread around the polygon, pulled in
-    by the foot's radius so that the sphere stays under the prism."""
-    idx = np.linspace(0, len(vertices), count, endpoint=False).astype(int)
-    corners = vertices[idx]
-    r = np.linalg.norm(corners, axis=1, keepdims=True)
-    return corners * np.maximum(r - radius, 0.0) / np.maximum(r, 1e-12)
-
-
-def _inset(vertices: np.ndarray, inset: float) -> np.ndarray:
-    """The polygon shrunk towards its centroid by ``inset`` (m) at its farthest corner."""
-    r = np.linalg.norm(vertices, axis=1).max()
-    return vertices * max(r - inset, 0.5 * r) / r
-
-
-def _proximity(friction: float, config: MultibodyPileConfig) -> ProximityProperties:
-    props = ProximityProperties()
-    AddContactMaterial(dissipation=config.dissipation, point_stiffness=config.point_stiffness,
-                       friction=CoulombFriction(friction, friction), properties=props)
-    return props
-
-
 class MultibodyPilePhysics:
     """Pushing a carrot pile with a PD-driven bar in Drake's SAP contact physics, as a
     pure step function of the state vector (:class:`MultibodyPileLayout`)."""
@@ -180,38 +127,9 @@ class MultibodyPilePhysics:
         plant, scene_graph = AddMultibodyPlant(
             MultibodyPlantConfig(time_step=p.time_step / c.substeps, discrete_contact_approximation=c.contact_approximation,
                                  sap_near_rigid_threshold=c.near_rigid_threshold, contact_model="point"), builder)
+        pile = add_pile_bodies(plant, self.shapes, p, c)
+        self._bodies = pile.bodies
         world = plant.world_body()
-        board_props = _proximity(c.board_friction, c)
-        board = [plant.RegisterCollisionGeometry(world, RigidTransform(), HalfSpace(), "board", board_props)]
-        rim = []
-        if p.rim_walls:
-            half, t, h = p.board.half, RIM_THICKNESS, c.rim_height
-            for name, size, xyz in (
-                ("rim_+y", (p.board_side + 2 * t, t, h), (0, half + t / 2, h / 2)),
-                ("rim_-y", (p.board_side + 2 * t, t, h), (0, -half - t / 2, h / 2)),
-                ("rim_+x", (t, p.board_side, h), (half + t / 2, 0, h / 2)),
-                ("rim_-x", (t, p.board_side, h), (-half - t / 2, 0, h / 2)),
-            ):
-                rim.append(plant.RegisterCollisionGeometry(world, RigidTransform(xyz), Box(*size), name,
-                                                           _proximity(p.friction, c)))
-        if c.ceiling_height > 0:  # over the board and the rim, below the rim's top
-            lid = 2 * (p.board.half + RIM_THICKNESS)
-            rim.append(plant.RegisterCollisionGeometry(
-                world, RigidTransform([0, 0, c.ceiling_height + 0.5 * RIM_THICKNESS]), Box(lid, lid, RIM_THICKNESS),
-                "ceiling", _proximity(p.friction, c)))
-        self._bodies, prisms, feet = [], [], []
-        for i, verts in enumerate(self.shapes.vertices):
-            shape = Convex(extruded_prism(_inset(verts, c.inset), c.height), f"carrot_{i}")
-            body = plant.AddRigidBody(f"carrot_{i}", CalcSpatialInertia(shape, c.density))
-            prisms.append(plant.RegisterCollisionGeometry(body, RigidTransform(), shape, f"carrot_{i}",
-                                                          _proximity(p.friction, c)))
-            z = 0.5 * c.height - c.foot_radius + c.foot_drop
-            for j, (x, y) in enumerate(foot_points(verts, c.foot_count, c.foot_radius)):
-                for side, sign in (("bottom", -1), ("top", 1)):
-                    feet.append(plant.RegisterCollisionGeometry(
-                        body, RigidTransform([x, y, sign * z]), Sphere(c.foot_radius), f"carrot_{i}_{side}_foot_{j}",
-                        board_props))
-            self._bodies.append(body)
         bar_instance = plant.AddModelInstance("bar")
         link = SpatialInertia.SolidBoxWithMass(0.1 * c.bar_mass, 0.01, 0.01, 0.01)
         links = [plant.AddRigidBody(f"bar_{a}", bar_instance, link) for a in "xyz"]
@@ -234,18 +152,9 @@ class MultibodyPilePhysics:
             yaw = joint.name() == "bar_yaw"
             actuator.set_controller_gains(PdControllerGains(p=c.bar_yaw_kp if yaw else c.bar_kp,
                                                             d=c.bar_yaw_kd if yaw else c.bar_kd))
-        bar_geometry = plant.RegisterCollisionGeometry(
-            bar, RigidTransform([0, 0, bar_height / 2]), Box(p.bar_thickness, p.bar_width, bar_height), "bar",
-            _proximity(p.friction, c))
+        bar_geometry = add_pusher_geometry(plant, bar, RigidTransform(), p, c)
         plant.Finalize()
-        # Feet touch the board and other pieces, not each other nor the rim and the bar; the
-        # bar passes over the board and the rim.
-        feet_set = GeometrySet(feet)
-        scene_graph.collision_filter_manager().Apply(
-            CollisionFilterDeclaration()
-            .ExcludeWithin(feet_set)
-            .ExcludeBetween(feet_set, GeometrySet(rim + [bar_geometry]))
-            .ExcludeBetween(GeometrySet([bar_geometry]), GeometrySet(board + rim)))
+        filter_pile_collisions(scene_graph, pile, [bar_geometry])
         self._diagram = builder.Build()
         self._plant = plant
         self._scene_graph = scene_graph

@@ -41,6 +41,28 @@ def board_pose_of_pusher(X_WB: RigidTransform, pose: PusherPose) -> RigidTransfo
     return X_WB @ RigidTransform(RotationMatrix.MakeZRotation(pose.theta), [pose.x, pose.y, pose.z])
 
 
+def register_markers(scene_graph, layout, board, X_WB: RigidTransform, source_id=None) -> None:
+    """The calibration markers (:mod:`pile_drake.core.markers`) on the board's plane beyond
+    its corners, textured for a rendered camera, so that the simulated camera is calibrated
+    from its own image as a real one is (under ``source_id``, else a new source)."""
+    import tempfile
+    from pathlib import Path
+
+    from ..core.markers import marker_texture_files
+
+    if source_id is None:
+        source_id = scene_graph.RegisterSource("pile_markers")
+    folder = Path(tempfile.gettempdir()) / "pile_drake_markers"
+    for marker_id, (png, (x, y), side) in marker_texture_files(layout, board, folder).items():
+        X_WG = X_WB @ RigidTransform([x, y, -0.0005])  # top face on the board's plane
+        gid = scene_graph.RegisterAnchoredGeometry(
+            source_id, GeometryInstance(X_WG, Box(side, side, 0.001), f"marker_{marker_id}"))
+        scene_graph.AssignRole(source_id, gid, MakePhongIllustrationProperties(MARKER_RGBA.rgba))
+        props = _perception(MARKER_RGBA, 4)
+        props.AddProperty("phong", "diffuse_map", str(png))
+        scene_graph.AssignRole(source_id, gid, props)
+
+
 def _perception(rgba: Rgba, label: int) -> PerceptionProperties:
     props = PerceptionProperties()
     props.AddProperty("phong", "diffuse", rgba)
@@ -191,23 +213,7 @@ class PilePlant(LeafSystem):
             self._pusher_frame = frame
 
     def _register_markers(self, scene_graph, layout):
-        """The calibration markers (:mod:`pile_drake.core.markers`) on the board's plane
-        beyond its corners, textured for a rendered camera, so that the simulated camera
-        is calibrated from its own image as a real one is."""
-        import tempfile
-        from pathlib import Path
-
-        from ..core.markers import marker_texture_files
-
-        folder = Path(tempfile.gettempdir()) / "pile_drake_markers"
-        for marker_id, (png, (x, y), side) in marker_texture_files(layout, self.physics.params.board, folder).items():
-            X_WG = self.X_WB @ RigidTransform([x, y, -0.0005])  # top face on the board's plane
-            gid = scene_graph.RegisterAnchoredGeometry(
-                self.source_id, GeometryInstance(X_WG, Box(side, side, 0.001), f"marker_{marker_id}"))
-            scene_graph.AssignRole(self.source_id, gid, MakePhongIllustrationProperties(MARKER_RGBA.rgba))
-            props = _perception(MARKER_RGBA, 4)
-            props.AddProperty("phong", "diffuse_map", str(png))
-            scene_graph.AssignRole(self.source_id, gid, props)
+        register_markers(scene_graph, layout, self.physics.params.board, self.X_WB, self.source_id)
 
     @staticmethod
     def _assign_roles(scene_graph, sid, gid, rgba, label):

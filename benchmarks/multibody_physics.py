@@ -1,0 +1,108 @@
+"""The multibody pile's physics checks, as numbers.
+
+    python benchmarks/multibody_physics.py [--seeds 10] [--runs DIR] [--json F]
+
+- creep: each seed's settled 100-piece pile left alone for 5 s with the rest freeze off
+  (the physics alone): the largest displacement of any piece;
+- the wall test: 100 pieces packed against the +x rim, pushed into it at 0.1, 0.5 and
+  1 m/s: pieces off the board, layers, how deep a piece got into the rim, the fastest piece
+  at the end of the period, faults;
+- with ``--runs`` (the transfer study's run files, ``<work>/transfer/runs``): over every
+  multibody push of the study, the faults, pieces off the board, the fastest piece at
+  image time and the layer count.
+"""
+
+import argparse
+import glob
+import json
+
+import numpy as np
+
+from pile_drake.core.faults import PileFault
+from pile_drake.core.pile import PileParams, PilePhysics
+from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.multibody.config import MultibodyPileConfig
+from pile_drake.multibody.bodies import extruded_prism
+from pile_drake.multibody.physics import MultibodyPilePhysics
+
+
+def creep(seeds: int) -> list[float]:
+    out = []
+    config = MultibodyPileConfig(rest_speed=0.0, rest_angular_speed=0.0)
+    for seed in range(seeds):
+        physics, state = MultibodyPilePhysics.random(PileParams(count=100), seed, config)
+        start = physics.layout.pieces(state)[:, 4:7].copy()
+        for _ in range(100):
+            state = physics.step(state, physics.layout.pusher(state))
+        out.append(float(np.linalg.norm(physics.layout.pieces(state)[:, 4:7] - start, axis=1).max()))
+    return out
+
+
+def rim_depth(physics, state) -> float:
+    """How far the deepest prism corner is beyond the board's edge (m; negative: inside)."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    deepest = -np.inf
+    for verts, row in zip(physics.shapes.vertices, physics.layout.pieces(state)):
+        R = RotationMatrix(Quaternion(row[:4] / np.linalg.norm(row[:4]))).matrix()
+        pts = R @ extruded_prism(verts, physics.config.height) + row[4:7, None]
+        deepest = max(deepest, float(np.abs(pts[:2]).max()) - physics.params.board.half)
+    return deepest
+
+
+def wall_test() -> list[dict]:
+    params = PileParams(count=100)
+    physics = MultibodyPilePhysics(params, PilePhysics.random(params, 3)[0].shapes)
+    pymunk = PilePhysics(params, physics.shapes)
+    rows = []
+    for speed in (0.1, 0.5, 1.0):
+        rng = np.random.default_rng(0)
+        state = physics.settle(physics.from_planar_state(
+            pymunk.settle(pymunk.spawn(rng, center=(0.19, 0.0), half_size=0.05))))
+        row = {"speed": speed}
+        try:
+            state = simulate_cycle(physics, state, np.array([0.0, 0.0, 0.0, 0.25]), PushCycle(speed=speed))
+            row.update(fault=None, off_board=physics.off_board_count(state), layers=physics.layers(state),
+                       rim_depth_mm=1000 * rim_depth(physics, state),
+                       max_speed_mm_s=1000 * float(physics.layout.speeds(state)[0].max()))
+        except PileFault as fault:
+            row["fault"] = str(fault)
+        rows.append(row)
+    return rows
+
+
+def study(folder: str) -> dict:
+    runs = [json.load(open(f)) for f in sorted(glob.glob(f"{folder}/multibody_*.json"))]
+    steps = [s for r in runs for s in r["steps"]]
+    return {"runs": len(runs), "pushes": len(steps), "faults": sum(1 for r in runs if r.get("fault")),
+            "off_board": sum(r["final"]["carrots_off_board"] or 0 for r in runs),
+            "max_piece_speed_mm_s": 1000 * max(s["max_piece_speed"] for s in steps),
+            "pushes_not_at_rest": sum(s["max_piece_speed"] > 0 for s in steps),
+            "max_layers": max(s["layers"] for s in steps),
+            "pushes_with_two_layers": sum(s["layers"] >= 2 for s in steps)}
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--runs", help="the transfer study's run folder (<work>/transfer/runs)")
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    out = {}
+    if args.runs:
+        out["study"] = study(args.runs)
+        print("over the study's multibody runs:", out["study"])
+    out["creep_m"] = creep(args.seeds)
+    print(f"creep of a resting 100-piece pile in 5 s, seeds 0-{args.seeds - 1}: max "
+          f"{1000 * max(out['creep_m']):.4f} mm, median {1000 * float(np.median(out['creep_m'])):.4f} mm")
+    out["wall"] = wall_test()
+    for row in out["wall"]:
+        print("wall test:", row)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,65 @@
+"""Wall time per push of the multibody pile, beside the pymunk pile on the same pushes.
+
+    python benchmarks/multibody_speed.py [--pushes 10] [--sizes 50,100,200] [--json F]
+
+For each pile size, the shipped linear model drives the pymunk pile (seed 0) in closed
+loop for ``--pushes`` pushes; the same actions are then played, in this process and one
+after the other, on the pymunk pile and on the multibody pile of the same seed
+(``simulate_cycle``: the plant's updates alone, no camera, no controller). It prints the
+wall seconds per push, the real-time factor (the 4 s push period over the wall time; above
+1 is faster than real time) and the ratio. Run it on a quiet machine.
+"""
+
+import argparse
+import json
+import time
+
+
+from pile_drake.core.pile import PileParams, PilePhysics
+from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.loops.core_loop import run_core_loop
+from pile_drake.multibody.physics import MultibodyPilePhysics
+from pile_drake.scenario import ClosedLoopScenario
+
+
+def played(physics, state, actions, cycle):
+    t = time.perf_counter()
+    for a in actions:
+        state = simulate_cycle(physics, state, a, cycle)
+    return (time.perf_counter() - t) / len(actions), state
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--pushes", type=int, default=10)
+    parser.add_argument("--sizes", default="50,100,200")
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    cycle = PushCycle()
+    rows = []
+    print(f"{'carrots':>8} {'pymunk s/push':>14} {'multibody s/push':>17} {'multibody RTF':>14} "
+          f"{'ratio':>6} {'updates run':>12}")
+    for count in (int(c) for c in args.sizes.split(",")):
+        scenario = ClosedLoopScenario(pushes=args.pushes)
+        scenario.pile.count = count
+        actions = [s["action"] for s in run_core_loop(scenario)["steps"]]
+        params = PileParams(count=count)
+        pymunk_s, _ = played(*PilePhysics.random(params, 0), actions, cycle)
+        multibody, state = MultibodyPilePhysics.random(params, 0)
+        before = multibody.steps_simulated
+        multibody_s, _ = played(multibody, state, actions, cycle)
+        updates = (multibody.steps_simulated - before) / (len(actions) * len(cycle.update_taus(params.time_step)))
+        row = {"carrots": count, "pushes": len(actions), "pymunk_seconds_per_push": pymunk_s,
+               "multibody_seconds_per_push": multibody_s, "multibody_real_time_factor": cycle.period / multibody_s,
+               "pymunk_real_time_factor": cycle.period / pymunk_s, "ratio": multibody_s / pymunk_s,
+               "multibody_updates_simulated": updates}
+        rows.append(row)
+        print(f"{count:>8} {pymunk_s:>14.3f} {multibody_s:>17.2f} {row['multibody_real_time_factor']:>14.2f} "
+              f"{row['ratio']:>6.0f} {100 * updates:>11.0f}%")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
