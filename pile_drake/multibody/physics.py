@@ -30,7 +30,7 @@ from pydrake.multibody.tree import PdControllerGains, PrismaticJoint, RevoluteJo
 from pydrake.systems.framework import DiagramBuilder
 
 from ..core.faults import PileFault
-from ..core.pile import PUSHER_DOF, CarrotShapes, PileParams, PilePhysics, PusherPose, wrap_angle
+from ..core.pile import PUSHER_DOF, CarrotShapes, PileEngine, PileParams, PilePhysics, PusherPose, wrap_angle
 from .bodies import add_pile_bodies, add_pusher_geometry, filter_pile_collisions
 from .config import MultibodyPileConfig
 
@@ -93,7 +93,7 @@ class MultibodyPileLayout:
         return np.linalg.norm(p[:, 10:13], axis=1), np.linalg.norm(p[:, 7:10], axis=1)
 
 
-class MultibodyPilePhysics:
+class MultibodyPilePhysics(PileEngine):
     """Pushing a carrot pile with a PD-driven bar in Drake's SAP contact physics, as a
     pure step function of the state vector (:class:`MultibodyPileLayout`)."""
 
@@ -197,21 +197,8 @@ class MultibodyPilePhysics:
         """Pymunk's spawn, pre-settled in pymunk (cheap: it separates overlaps), stood on the board."""
         return self.from_planar_state(self._pymunk.settle(self._pymunk.spawn(rng, center, half_size)))
 
-    def settle(self, state: np.ndarray, max_time: float | None = None) -> np.ndarray:
-        """Step with the bar held where it is until the pile is at rest."""
-        max_time = self.params.max_settle_time if max_time is None else max_time
-        pusher = self.layout.pusher(state)
-        for _ in range(int(np.ceil(max_time / self.params.time_step))):
-            if self.at_rest(state):
-                break
-            state = self.step(state, pusher)
-        return state
-
     def at_rest(self, state: np.ndarray) -> bool:
         return not np.any(self.layout.pieces(state)[:, PIECE_Q:])
-
-    def contact_active(self, pusher: PusherPose) -> bool:
-        return pusher.z < self.params.contact_height
 
     # -- physics ------------------------------------------------------------------------
     def step(self, state: np.ndarray, pusher: PusherPose) -> np.ndarray:
@@ -341,9 +328,6 @@ class MultibodyPilePhysics:
                             f"{int(bad.sum())} of {self.params.count} pieces are so")
 
     # -- derived quantities -------------------------------------------------------------
-    def carrot_poses(self, state: np.ndarray) -> np.ndarray:
-        return self.layout.carrot_poses(state)
-
     def carrot_transforms(self, state: np.ndarray) -> list[RigidTransform]:
         """Every piece's full pose in B, at its bottom face (the frame the pile plant's
         drawn prisms hang from), tilt included."""
@@ -365,9 +349,6 @@ class MultibodyPilePhysics:
         rise = self.layout.heights(state).max() - (0.5 * c.height + c.foot_drop)
         return 1 + int(np.floor(max(rise, 0.0) / c.height + 0.25))
 
-    def off_board_count(self, state: np.ndarray) -> int:
-        """Pieces whose centre is off the board."""
-        return int(np.sum(~self.params.board.contains(self.layout.carrot_poses(state)[:, :2])))
 
 
 class _NoDeformableHalfSpaceWarning(logging.Filter):
@@ -385,9 +366,3 @@ def _quaternion(q):
     from pydrake.common.eigen_geometry import Quaternion
 
     return Quaternion(q)
-
-
-def make_pile(params: PileParams, seed, config: MultibodyPileConfig | None = None):
-    """(physics, settled state) of the multibody pile of ``seed``."""
-    return MultibodyPilePhysics.random(params, seed, config)
-
