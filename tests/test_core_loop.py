@@ -24,6 +24,17 @@ def test_a_sweep_reproduces_the_drake_diagram_bit_for_bit(seed):
     assert without_timings(core) == without_timings(drake)
 
 
+def test_on_the_multibody_pile_too():
+    """Its step is a pure function of the state, so the two loops agree on it as well (the
+    diagram loop adds the pile's rest and layer figures)."""
+    sc = ClosedLoopScenario(model="linear", seed=5, pushes=3, plant="multibody")
+    sc.pile.count = 30
+    core = without_timings(run_core_loop(sc))
+    drake = without_timings(run_closed_loop(sc, progress=False).result)
+    drake["steps"] = [{k: v for k, v in s.items() if k not in ("max_piece_speed", "layers")} for s in drake["steps"]]
+    assert core == drake and core["plant"] == "multibody"
+
+
 def test_the_oracle_too_with_its_state_seeded_random_subset():
     # The random subset is seeded by the pile state's bytes: equal only if the states are.
     sc = ClosedLoopScenario(model="oracle", pushes=4, oracle_max_simulated=6, oracle_proposal="random")
