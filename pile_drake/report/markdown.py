@@ -73,6 +73,15 @@ def _claims(r) -> list[tuple[str, str, str]]:
         out.append(("models trained on simulated 2D images work on the arm + camera setup without retraining",
                     f"linear with the arm: {a['converged']}/{a['runs']} seeds at <= 30% of the initial V_true",
                     _yes(a["converged"] >= 0.8 * a["runs"])))
+    loops = r.get("transfer", {}).get("loops", {})
+    if all("multibody" in loops.get(m, {}) for m in ("linear", "dvf-affine")):
+        lin, aff = loops["linear"]["multibody"], loops["dvf-affine"]["multibody"]
+        out.append(("sim-to-real: the linear model, trained in simulation, still works on another pile where "
+                    "DVF-Affine does not (here: pymunk-trained, on Drake's multibody pile)",
+                    f"final / initial V_true on the multibody pile: linear {lin['mean']:.3f} "
+                    f"({lin['converged']}/{lin['runs']} converged), DVF-Affine {aff['mean']:.3f} "
+                    f"({aff['converged']}/{aff['runs']})",
+                    _yes(lin["converged"] >= 0.8 * lin["runs"] and aff["mean"] > lin["mean"])))
     return out
 
 
