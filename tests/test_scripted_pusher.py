@@ -42,11 +42,13 @@ def test_cycle_latches_then_pushes():
     t_push = cycle.latch_delay + cycle.push_start
     p = pose_at(sim, pusher, t_push + 0.5)
     assert p.z == 0.0 and np.isclose(p.x, -0.1 + 0.5 * cycle.speed) and np.isclose(p.y, 0.05)
-    p = pose_at(sim, pusher, cycle.period - 0.01)
-    assert np.isclose(p.x, 0.02) and p.z == cycle.raised_height
-    # the next cycle starts from where this one ended
+    p = pose_at(sim, pusher, t_push + 0.12 / cycle.speed + 0.01)  # lifting at the end of the push
+    assert np.isclose(p.x, 0.02) and 0 < p.z < cycle.raised_height
+    p = pose_at(sim, pusher, cycle.period - 0.01)  # parked raised beyond the near rim
+    assert (p.x, p.y, p.z) == (0.0, -0.45, cycle.raised_height)
+    # the next cycle starts from where this one ended: the park, towards the push's start
     p = pose_at(sim, pusher, cycle.period + cycle.latch_delay + 0.25)
-    assert p.z == cycle.raised_height and -0.1 < p.x < 0.02
+    assert p.z == cycle.raised_height and -0.1 < p.x < 0.0 and -0.45 < p.y < 0.05
 
 
 def test_a_nan_action_is_rejected_at_the_latch():
