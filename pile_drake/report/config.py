@@ -38,11 +38,11 @@ class ReportConfig:
     # the transfer study across engines (report/transfer.py)
     transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
     transfer_seeds: int = 10
-    transfer_dvf_seeds: int = 3  # a DVF decision takes ~6 s on one core, the study takes ~1 h on 2 cores
+    transfer_dvf_seeds: int = 2  # a DVF decision takes ~6 s on one core: the study takes ~1 h on 2 cores
     transfer_pushes: int = 30
     transfer_carrots: int = 100
-    transfer_pairs: int = 150  # push-frame pairs per engine (30 per length bin; a multibody pair takes ~10 s)
-    transfer_test_pairs: int = 60
+    transfer_pairs: int = 100  # push-frame pairs per engine (20 per length bin; a multibody pair takes ~10 s)
+    transfer_test_pairs: int = 40
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
     # random-action triples DVF-Original trains on (the shipped one's 23,000)
     train_epochs: int = 12
