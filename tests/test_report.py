@@ -2,6 +2,7 @@
 (slow; `python -m pytest -m slow tests/test_report.py`)."""
 
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -75,9 +76,44 @@ def test_markdown_states_how_every_table_was_made():
 
 def test_quick_is_smaller_than_full_everywhere():
     q, f = ReportConfig.quick(), ReportConfig.full()
-    for name in ("push_pairs", "test_pairs", "seeds", "pushes", "ranking_actions", "arm_seeds"):
+    for name in ("push_pairs", "test_pairs", "seeds", "pushes", "ranking_actions", "arm_seeds", "transfer_seeds",
+                 "transfer_pairs", "transfer_test_pairs", "transfer_pushes"):
         assert getattr(q, name) < getattr(f, name)
     assert f.seeds == 10 and set(f.pile_sizes) == {50, 200} and "oracle" in f.loop_models
+
+
+TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_dvf_seeds=1, transfer_pushes=1,
+                     transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5, transfer_collect_carrots=(10, 15))
+
+
+def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
+    import shutil
+
+    from pile_drake.report.build import build_section
+
+    docs = tmp_path / "docs"
+    (docs / "results").mkdir(parents=True)
+    shutil.copy(Path(__file__).resolve().parents[1] / "docs" / "results" / "results.json", docs / "results")
+    before = json.loads((docs / "results" / "results.json").read_text())
+    cfg = ReportConfig(name="tiny", **TINY_TRANSFER)
+    md = build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False).read_text()
+    after = json.loads((docs / "results" / "results.json").read_text())
+    assert {k: v for k, v in after.items() if k not in ("transfer", "seconds", "sections_run_later")} == \
+        {k: v for k, v in before.items() if k not in ("transfer", "seconds", "sections_run_later")}
+    t = after["transfer"]
+    assert set(t["loops"]) == {"identity", "linear (fit on multibody)"}
+    assert set(t["loops"]["identity"]) == {"pymunk", "multibody"} and t["loops"]["identity"]["multibody"]["runs"] == 1
+    assert set(t["prediction"]) == {"identity", "linear (shipped)", "linear (fit on pymunk)", "linear (fit on multibody)"}
+    assert "Across physics engines" in md and (docs / "results" / "transfer_descent_multibody.png").exists()
+    # finished runs are kept: a second run does not run them again
+    runs = sorted((tmp_path / "work" / "transfer" / "runs").glob("*.json"))
+    stamps = [p.stat().st_mtime_ns for p in runs]
+    build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False)
+    assert [p.stat().st_mtime_ns for p in runs] == stamps
+    with pytest.raises(ValueError, match="unknown section"):
+        build_section(cfg, "arm", docs, tmp_path / "work")
+    with pytest.raises(ValueError, match="run 'pile-drake report' first"):
+        build_section(cfg, "transfer", tmp_path / "nowhere", tmp_path / "work")
 
 
 @pytest.mark.slow
@@ -86,7 +122,8 @@ def test_tiny_report_end_to_end(tmp_path):
                        seeds=1, pushes=2,
                        pile_sizes=(20,), loop_models=("linear", "identity", "oracle"), target_models=("linear",),
                        target_seeds=1, target_pushes=2, generalisation_seeds=1, ranking_states=1, ranking_actions=12,
-                       arm_models=("linear",), arm_seeds=1, arm_pushes=1, oracle_max_simulated=4, timing_repeats=1)
+                       arm_models=("linear",), arm_seeds=1, arm_pushes=1, oracle_max_simulated=4, timing_repeats=1,
+                       **TINY_TRANSFER)
     path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False,
                         train=("object-centric",))
     md = path.read_text()

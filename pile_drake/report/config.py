@@ -43,6 +43,7 @@ class ReportConfig:
     transfer_carrots: int = 100
     transfer_pairs: int = 100  # push-frame pairs per engine (20 per length bin; a multibody pair takes ~10 s)
     transfer_test_pairs: int = 40
+    transfer_collect_carrots: tuple = (30, 200)  # the piles of the collected pairs, as the shipped models' data
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
     # random-action triples DVF-Original trains on (the shipped one's 23,000)
     train_epochs: int = 12
@@ -61,7 +62,7 @@ class ReportConfig:
             loop_models=("oracle", "linear", "object-centric", "identity"), target_seeds=2, target_pushes=25,
             generalisation_seeds=2, ranking_states=2, ranking_actions=120, arm_models=("linear",), arm_seeds=1,
             arm_pushes=8, oracle_max_simulated=24, timing_repeats=1, train_epochs=2, train_step=1,
-            transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_pushes=10, transfer_pairs=100,
-            transfer_test_pairs=50,
+            transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_pushes=10,
+            transfer_pairs=10, transfer_test_pairs=5,
             train_random_pairs=1000,
         )

@@ -58,13 +58,15 @@ def transfer_run_job(job) -> dict:
     return result
 
 
-def _collect(engine: str, kind: str, n: int, seed: int, work: Path, executor, progress: bool) -> dict:
+def _collect(engine: str, kind: str, n: int, seed: int, carrots, work: Path, executor, progress: bool) -> dict:
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
     from ..scenario import pile_physics_class
 
     t = time.perf_counter()
-    path = collect(CollectConfig(kind=kind, samples=n, seed=seed, plant=engine), work / f"{engine}_{kind}_{n}_s{seed}.zarr",
+    lo, hi = (int(c) for c in carrots)
+    config = CollectConfig(kind=kind, samples=n, seed=seed, plant=engine, carrots_min=lo, carrots_max=hi)
+    path = collect(config, work / f"{engine}_{kind}_{n}_s{seed}_c{lo}-{hi}.zarr",
                    executor=executor, progress=progress, physics_class=pile_physics_class(engine))
     return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
 
@@ -123,7 +125,7 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     # study keeps the most. The shipped models were trained on pymunk data only.
     labels = {m: (m, "") for m in cfg.transfer_models}
     runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
-    data = {engine: {kind: _collect(engine, kind, n, seed, work, executor, progress)
+    data = {engine: {kind: _collect(engine, kind, n, seed, cfg.transfer_collect_carrots, work, executor, progress)
                      for kind, n, seed in (("push-frame", cfg.transfer_pairs, SEEDS[engine][0]),
                                            ("random", cfg.transfer_test_pairs, SEEDS[engine][1]))}
             for engine in ENGINES}
