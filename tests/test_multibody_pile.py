@@ -146,3 +146,9 @@ def test_config_is_validated():
     with pytest.raises(ValueError, match="foot_drop"):
         MultibodyPileConfig(foot_drop=0.002)
     assert dataclasses.replace(MultibodyPileConfig(), ceiling_height=0.0).ceiling_height == 0.0
+
+
+def test_the_board_can_be_left_to_the_feet_alone():
+    physics, state = MultibodyPilePhysics.random(PileParams(count=10), 2, MultibodyPileConfig(prism_on_board=False))
+    z = physics.layout.heights(state)
+    assert physics.at_rest(state) and np.all(np.abs(z - 0.5 * physics.config.height - physics.config.foot_drop) < 1e-3)

@@ -128,7 +128,7 @@ def add_pusher_geometry(plant, body, X_BodyP: RigidTransform, params: PileParams
         "pusher_bar", _proximity(params.friction, config))
 
 
-def filter_pile_collisions(scene_graph, pile: PileBodies, pushers: list, others=()) -> None:
+def filter_pile_collisions(scene_graph, pile: PileBodies, pushers: list, others=(), prism_on_board: bool = True) -> None:
     """Feet touch the board and other pieces, not each other nor the walls and the bar; the
     bar passes over the board and the walls (pymunk's does too); the pieces touch nothing
     of ``others`` (the rest of a scene: the arm, the table, another board model)."""
@@ -137,6 +137,8 @@ def filter_pile_collisions(scene_graph, pile: PileBodies, pushers: list, others=
                    .ExcludeWithin(feet)
                    .ExcludeBetween(feet, GeometrySet(pile.walls + list(pushers)))
                    .ExcludeBetween(bar, GeometrySet(pile.board + pile.walls)))
+    if not prism_on_board:
+        declaration.ExcludeBetween(GeometrySet(pile.prisms), GeometrySet(pile.board))
     if others:
         declaration.ExcludeBetween(GeometrySet(pile.prisms + pile.feet + pile.board + pile.walls), GeometrySet(list(others)))
     scene_graph.collision_filter_manager().Apply(declaration)

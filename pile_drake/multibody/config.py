@@ -23,7 +23,9 @@ class MultibodyPileConfig(Validated):
     pieces flip. The feet touch the board and the other pieces; the prism touches the
     other pieces, the bar, the rim and, when the piece is on its side, the board. Prisms are shrunk by ``inset`` so that the pymunk
     pile a multibody pile starts from (pymunk lets pieces overlap by its collision slop)
-    does not start in deep contact.
+    does not start in deep contact. ``prism_on_board`` False leaves the board to the feet
+    alone (a prism's flat face on the board is one jumping contact point; see
+    docs/multibody.md for what that does when a piece is pressed down).
 
     ``substeps`` discrete steps of the plant (SAP) make one pile update
     (``PileParams.time_step``). A pile whose fastest piece is slower than ``rest_speed``
@@ -38,6 +40,7 @@ class MultibodyPileConfig(Validated):
 
     height: float = 0.010
     inset: float = 0.0002
+    prism_on_board: bool = True
     substeps: int = 4
     contact_approximation: str = "sap"
     near_rigid_threshold: float = 0.3

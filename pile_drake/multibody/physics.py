@@ -154,7 +154,7 @@ class MultibodyPilePhysics(PileEngine):
                                                             d=c.bar_yaw_kd if yaw else c.bar_kd))
         bar_geometry = add_pusher_geometry(plant, bar, RigidTransform(), p, c)
         plant.Finalize()
-        filter_pile_collisions(scene_graph, pile, [bar_geometry])
+        filter_pile_collisions(scene_graph, pile, [bar_geometry], prism_on_board=c.prism_on_board)
         self._diagram = builder.Build()
         self._plant = plant
         self._scene_graph = scene_graph
