@@ -93,14 +93,9 @@ def build_closed_loop(
     # camera can then be calibrated from its own frames).
     markers = MarkerLayout() if rendered else None
     if arm_pile is not None:
-        from .multibody.reader import MultibodyPileReader
         from .systems.pile_plant import register_markers
 
-        arm_pile.finish(arm.plant, scene_graph)
-        tool = arm.plant.GetBodyByName("pusher")
-        plant = builder.AddNamedSystem("pile_reader", MultibodyPileReader(physics, arm_pile.bodies.bodies, X_WB, tool))
-        builder.Connect(arm.plant.get_body_poses_output_port(), plant.GetInputPort("body_poses"))
-        builder.Connect(arm.plant.get_body_spatial_velocities_output_port(), plant.GetInputPort("body_spatial_velocities"))
+        plant = arm_pile.finish(builder, arm.plant, scene_graph)
         if markers is not None:
             register_markers(scene_graph, markers, physics.params.board, X_WB)
     else:

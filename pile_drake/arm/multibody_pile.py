@@ -10,6 +10,7 @@ from pydrake.multibody.plant import DiscreteContactApproximation
 from pydrake.multibody.tree import BodyIndex
 
 from ..multibody.bodies import PileBodies, add_pile_bodies, add_pusher_geometry, filter_pile_collisions
+from ..multibody.reader import MultibodyPileReader
 from .scene import PUSHER_FRAME
 
 APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap, "similar": DiscreteContactApproximation.kSimilar,
@@ -40,11 +41,15 @@ class ArmPile:
         self.tool_geometry = add_pusher_geometry(plant, plant.GetBodyByName(PUSHER_FRAME), RigidTransform(),
                                                  self.physics.params, c)
 
-    def finish(self, plant, scene_graph) -> None:
-        """After the plant is finalised: the collision filters, and the settled pile as the
-        plant's default state."""
+    def finish(self, builder, plant, scene_graph):
+        """After the plant is finalised: the collision filters, the settled pile as the
+        plant's default state, and the :class:`MultibodyPileReader` (named ``pile_reader``)
+        that reads it off the plant, which it returns."""
         filter_pile_collisions(scene_graph, self.bodies, [self.tool_geometry], self.scene_geometry)
-        for body, X_BC in zip(self.bodies.bodies, self.physics.carrot_transforms(self.initial_state)):
-            # carrot_transforms gives the bottom face's frame; the body frame is mid-height
-            plant.SetDefaultFloatingBaseBodyPose(body, self.X_WB @ X_BC @ RigidTransform([0, 0, 0.5 * self.physics.config.height]))
-
+        for body, X_BC in zip(self.bodies.bodies, self.physics.body_transforms(self.initial_state)):
+            plant.SetDefaultFloatingBaseBodyPose(body, self.X_WB @ X_BC)
+        reader = builder.AddNamedSystem("pile_reader", MultibodyPileReader(
+            self.physics, self.bodies.bodies, self.X_WB, plant.GetBodyByName(PUSHER_FRAME)))
+        builder.Connect(plant.get_body_poses_output_port(), reader.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(), reader.GetInputPort("body_spatial_velocities"))
+        return reader

@@ -14,7 +14,6 @@ from .loop_commands import executor_from_args, write_result_json
 def cmd_collect(args) -> int:
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
-
     from ..scenario import pile_physics_class
 
     config = CollectConfig(kind=args.kind, samples=args.samples, seed=args.seed, resolution=args.resolution,

@@ -24,6 +24,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PdControllerGains, PrismaticJoint, RevoluteJoint, SpatialInertia
@@ -144,7 +145,7 @@ class MultibodyPilePhysics(PileEngine):
         # Effort limits: a jammed bar pushes with at most bar_force_limit (and, down, at most
         # that beyond its weight), as a compliant robot does, not with whatever force its
         # gains make of a centimetre of tracking error.
-        weight = 9.81 * (c.bar_mass + 2 * 0.1 * c.bar_mass)  # the bar and the links the z joint carries
+        weight = 9.81 * 1.2 * c.bar_mass  # the bar and its z link (1.1 bar masses), rounded up
         limits = {"bar_x": c.bar_force_limit, "bar_y": c.bar_force_limit, "bar_z": weight + c.bar_force_limit,
                   "bar_yaw": c.bar_torque_limit}
         for joint in self._joints:
@@ -328,15 +329,16 @@ class MultibodyPilePhysics(PileEngine):
                             f"{int(bad.sum())} of {self.params.count} pieces are so")
 
     # -- derived quantities -------------------------------------------------------------
+    def body_transforms(self, state: np.ndarray) -> list[RigidTransform]:
+        """Every piece's body frame (at its centre) in B, tilt included."""
+        return [RigidTransform(RotationMatrix(Quaternion(row[:4] / np.linalg.norm(row[:4]))), row[4:7])
+                for row in self.layout.pieces(state)]
+
     def carrot_transforms(self, state: np.ndarray) -> list[RigidTransform]:
         """Every piece's full pose in B, at its bottom face (the frame the pile plant's
         drawn prisms hang from), tilt included."""
-        out = []
-        for row in self.layout.pieces(state):
-            q = row[:4] / np.linalg.norm(row[:4])
-            R = RotationMatrix(_quaternion(q))
-            out.append(RigidTransform(R, row[4:7]) @ RigidTransform([0, 0, -0.5 * self.config.height]))
-        return out
+        to_bottom = RigidTransform([0, 0, -0.5 * self.config.height])
+        return [X_BC @ to_bottom for X_BC in self.body_transforms(state)]
 
     def bar_pose(self, state: np.ndarray) -> PusherPose:
         """Where the bar is (it lags the command by its PD tracking error)."""
@@ -350,7 +352,6 @@ class MultibodyPilePhysics(PileEngine):
         return 1 + int(np.floor(max(rise, 0.0) / c.height + 0.25))
 
 
-
 class _NoDeformableHalfSpaceWarning(logging.Filter):
     """Drops Drake's warning that a rigid half space takes no part in deformable contact:
     the pile's board is one, and the pile has no deformable bodies."""
@@ -360,9 +361,3 @@ class _NoDeformableHalfSpaceWarning(logging.Filter):
 
 
 logging.getLogger("drake").addFilter(_NoDeformableHalfSpaceWarning())
-
-
-def _quaternion(q):
-    from pydrake.common.eigen_geometry import Quaternion
-
-    return Quaternion(q)

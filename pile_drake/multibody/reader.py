@@ -10,6 +10,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
 from ..core.pile import PUSHER_DOF
+from ..systems.pile_plant import pusher_pose_in_board
 from .physics import BAR_DOF, PIECE_Q
 
 
@@ -64,10 +65,7 @@ class MultibodyPileReader(LeafSystem):
             row[PIECE_Q:PIECE_Q + 3] = R_BW @ velocities[i].rotational()
             row[PIECE_Q + 3:] = R_BW @ velocities[i].translational()
         if self._pusher is not None:
-            X_BP = X_BW @ poses[self._pusher]
-            R = X_BP.rotation().matrix()
-            p = X_BP.translation()
-            pusher = [p[0], p[1], float(np.arctan2(R[1, 0], R[0, 0])), p[2]]
+            pusher = pusher_pose_in_board(self.X_WB, poses[self._pusher]).as_array()
             state[:PUSHER_DOF] = pusher
             state[PUSHER_DOF:PUSHER_DOF + BAR_DOF] = pusher
         output.SetFromVector(state)

@@ -31,15 +31,24 @@ def collect_data(cfg, work: Path, executor, progress: bool) -> dict:
             for kind, n, seed in (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101))}
 
 
-def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: bool) -> dict:
-    """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there): the dataset
+def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: bool, plant: str = "pymunk",
+                  carrots: tuple | None = None) -> dict:
+    """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there), on ``plant``'s
+    pile, of ``carrots`` (min, max) pieces (default the collection's own range): the dataset
     (``data``), its path, size, seed and the seconds the collection took."""
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
+    from ..scenario import pile_physics_class
 
+    config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
+    name = f"{kind}_{n}_s{seed}"
+    if carrots is not None:
+        config.carrots_min, config.carrots_max = (int(c) for c in carrots)
+        config.validate()
+        name = f"{plant}_{name}_c{config.carrots_min}-{config.carrots_max}"
     t = time.perf_counter()
-    path = collect(CollectConfig(kind=kind, samples=n, seed=seed), Path(work) / f"{kind}_{n}_s{seed}.zarr",
-                   executor=executor, progress=progress)
+    path = collect(config, Path(work) / f"{name}.zarr", executor=executor, progress=progress,
+                   physics_class=pile_physics_class(plant))
     return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
 
 
@@ -64,8 +73,9 @@ def lstsq_section(cfg, push_data, fig_dir: Path, workers: int, progress: bool) -
     return {"length": length, "resolution": cfg.lstsq_resolution, **{k: v for k, v in result.items() if k != "matrices"}}
 
 
-def refit_models(push_data, work: Path, workers: int, progress: bool, executor) -> dict:
-    """The linear model refitted on this run's pairs (local-support NNLS, the shipped recipe)."""
+def refit_models(push_data, work: Path, workers: int, progress: bool, executor, name: str = "linear_refit") -> dict:
+    """The linear model refitted on this run's pairs (local-support NNLS, the shipped
+    recipe), saved as ``work/<name>``."""
     from ..foresight.fit_linear import fit_switched_linear
 
     data = push_data["data"]
@@ -73,7 +83,7 @@ def refit_models(push_data, work: Path, workers: int, progress: bool, executor) 
     model = fit_switched_linear(data.arrays(), data.config.action_grid.lengths, "nnls", BOARD, workers=workers,
                                 progress=progress, training_set=Path(push_data["path"]).name, support="local",
                                 executor=executor)
-    path, _ = model.save(work / "linear_refit")
+    path, _ = model.save(Path(work) / name)
     return {"linear_refit": str(path), "seconds": time.perf_counter() - t}
 
 

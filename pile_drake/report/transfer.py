@@ -11,7 +11,6 @@ an interrupted report resumes where it stopped.
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -58,32 +57,14 @@ def transfer_run_job(job) -> dict:
     return result
 
 
-def _collect(engine: str, kind: str, n: int, seed: int, carrots, work: Path, executor, progress: bool) -> dict:
-    from ..core.collect import CollectConfig
-    from ..core.dataset import PushDataset, collect
-    from ..scenario import pile_physics_class
-
-    t = time.perf_counter()
-    lo, hi = (int(c) for c in carrots)
-    config = CollectConfig(kind=kind, samples=n, seed=seed, plant=engine, carrots_min=lo, carrots_max=hi)
-    path = collect(config, work / f"{engine}_{kind}_{n}_s{seed}_c{lo}-{hi}.zarr",
-                   executor=executor, progress=progress, physics_class=pile_physics_class(engine))
-    return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
-
-
 def _fit(engine: str, data: dict, work: Path, workers: int, progress: bool, executor) -> str:
-    from ..foresight.fit_linear import fit_switched_linear
-    from .sections import BOARD
+    """The linear model fitted on ``engine``'s pairs (kept in ``work``: fitted once)."""
+    from .sections import refit_models
 
     path = work / f"linear_{engine}.npz"
     if path.is_file():
         return str(path)
-    d = data["data"]
-    model = fit_switched_linear(d.arrays(), d.config.action_grid.lengths, "nnls", BOARD, workers=workers,
-                                progress=progress, training_set=Path(data["path"]).name, support="local",
-                                executor=executor)
-    saved, _ = model.save(work / f"linear_{engine}")
-    return str(saved)
+    return refit_models(data, work, workers, progress, executor, name=f"linear_{engine}")["linear_refit"]
 
 
 def _scenario(engine: str, model: str, seed: int, cfg, model_path: str = "") -> dict:
@@ -100,7 +81,7 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     from ..core.executor import map_with_progress
     from ..foresight import make_model
     from ..foresight.evaluation import prediction_errors, summarize
-    from .sections import BOARD
+    from .sections import BOARD, collect_pairs
 
     work = Path(work) / "transfer"
     (work / "runs").mkdir(parents=True, exist_ok=True)
@@ -125,7 +106,7 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     # study keeps the most. The shipped models were trained on pymunk data only.
     labels = {m: (m, "") for m in cfg.transfer_models}
     runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
-    data = {engine: {kind: _collect(engine, kind, n, seed, cfg.transfer_collect_carrots, work, executor, progress)
+    data = {engine: {kind: collect_pairs(kind, n, seed, work, executor, progress, engine, cfg.transfer_collect_carrots)
                      for kind, n, seed in (("push-frame", cfg.transfer_pairs, SEEDS[engine][0]),
                                            ("random", cfg.transfer_test_pairs, SEEDS[engine][1]))}
             for engine in ENGINES}
