@@ -5,9 +5,12 @@
 For each pile size, the shipped linear model drives the pymunk pile (seed 0) in closed
 loop for ``--pushes`` pushes; the same actions are then played, in this process and one
 after the other, on the pymunk pile and on the multibody pile of the same seed
-(``simulate_cycle``: the plant's updates alone, no camera, no controller). It prints the
-wall seconds per push, the real-time factor (the 4 s push period over the wall time; above
-1 is faster than real time) and the ratio. Run it on a quiet machine.
+(``simulate_cycle``: the plant's updates alone, no camera, no controller), and on the
+multibody pile with ``rest_each_piece`` off (the whole pile stops only when all of it is at
+rest: every piece a push moved stays awake until then). It prints the wall seconds per
+push, the real-time factor (the 4 s push period over the wall time; above 1 is faster than
+real time), the ratio to pymunk and the speed-up of resting each piece. Run it on a quiet
+machine.
 """
 
 import argparse
@@ -18,6 +21,7 @@ import time
 from pile_drake.core.pile import PileParams, PilePhysics
 from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 from pile_drake.loops.core_loop import run_core_loop
+from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.physics import MultibodyPilePhysics
 from pile_drake.scenario import ClosedLoopScenario
 
@@ -38,7 +42,7 @@ def main():
     cycle = PushCycle()
     rows = []
     print(f"{'carrots':>8} {'pymunk s/push':>14} {'multibody s/push':>17} {'multibody RTF':>14} "
-          f"{'ratio':>6} {'updates run':>12}")
+          f"{'ratio':>6} {'updates run':>12} {'whole-pile rest s/push':>23} {'speed-up':>9}")
     for count in (int(c) for c in args.sizes.split(",")):
         scenario = ClosedLoopScenario(pushes=args.pushes)
         scenario.pile.count = count
@@ -49,13 +53,16 @@ def main():
         before = multibody.steps_simulated
         multibody_s, _ = played(multibody, state, actions, cycle)
         updates = (multibody.steps_simulated - before) / (len(actions) * len(cycle.update_taus(params.time_step)))
+        whole_pile_s, _ = played(*MultibodyPilePhysics.random(params, 0, MultibodyPileConfig(rest_each_piece=False)),
+                                 actions, cycle)
         row = {"carrots": count, "pushes": len(actions), "pymunk_seconds_per_push": pymunk_s,
                "multibody_seconds_per_push": multibody_s, "multibody_real_time_factor": cycle.period / multibody_s,
                "pymunk_real_time_factor": cycle.period / pymunk_s, "ratio": multibody_s / pymunk_s,
-               "multibody_updates_simulated": updates}
+               "multibody_updates_simulated": updates, "whole_pile_rest_seconds_per_push": whole_pile_s,
+               "rest_each_piece_speedup": whole_pile_s / multibody_s}
         rows.append(row)
         print(f"{count:>8} {pymunk_s:>14.3f} {multibody_s:>17.2f} {row['multibody_real_time_factor']:>14.2f} "
-              f"{row['ratio']:>6.0f} {100 * updates:>11.0f}%")
+              f"{row['ratio']:>6.0f} {100 * updates:>11.0f}% {whole_pile_s:>23.2f} {row['rest_each_piece_speedup']:>9.2f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)

@@ -152,3 +152,18 @@ def test_the_board_can_be_left_to_the_feet_alone():
     physics, state = MultibodyPilePhysics.random(PileParams(count=10), 2, MultibodyPileConfig(prism_on_board=False))
     z = physics.layout.heights(state)
     assert physics.at_rest(state) and np.all(np.abs(z - 0.5 * physics.config.height - physics.config.foot_drop) < 1e-3)
+
+
+@pytest.mark.parametrize("each", [True, False])
+def test_a_slow_piece_rests_while_another_still_moves_only_when_each_piece_rests(each):
+    physics, state = MultibodyPilePhysics.random(PARAMS, 4, MultibodyPileConfig(rest_each_piece=each))
+    xy = physics.carrot_poses(state)[:, :2]
+    fast = 0
+    slow = int(np.argmax(np.linalg.norm(xy - xy[fast], axis=1)))  # the piece farthest from it
+    state = state.copy()
+    physics.layout.pieces(state)[fast, PIECE_Q + 3] = 0.4  # sliding at 0.4 m/s: friction stops it in ~0.1 s
+    physics.layout.pieces(state)[slow, PIECE_Q + 3] = 0.2 * physics.config.rest_speed
+    after = physics.step(state, physics.layout.pusher(state))  # the bar raised: nothing else acts
+    speed, _ = physics.layout.speeds(after)
+    assert speed[fast] > physics.config.rest_speed
+    assert (speed[slow] == 0.0) == each

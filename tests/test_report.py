@@ -110,6 +110,14 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     stamps = [p.stat().st_mtime_ns for p in runs]
     build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False)
     assert [p.stat().st_mtime_ns for p in runs] == stamps
+    # a multibody setting changed: the multibody runs are run again, the pymunk ones kept
+    from pile_drake.report.transfer import transfer_run_job
+    for path in runs:
+        job = json.loads(path.read_text())["scenario"]
+        job["multibody"]["substeps"] += 1
+        result = transfer_run_job((job, str(path)))
+        assert (path.stat().st_mtime_ns == stamps[runs.index(path)]) == (job["plant"] == "pymunk")
+        assert result["scenario"]["multibody"]["substeps"] == job["multibody"]["substeps"] or job["plant"] == "pymunk"
     with pytest.raises(ValueError, match="unknown section"):
         build_section(cfg, "arm", docs, tmp_path / "work")
     with pytest.raises(ValueError, match="run 'pile-drake report' first"):

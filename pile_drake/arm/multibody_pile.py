@@ -45,7 +45,7 @@ class ArmPile:
         """After the plant is finalised: the collision filters, the settled pile as the
         plant's default state, and the :class:`MultibodyPileReader` (named ``pile_reader``)
         that reads it off the plant, which it returns."""
-        filter_pile_collisions(scene_graph, self.bodies, [self.tool_geometry], self.scene_geometry)
+        filter_pile_collisions(scene_graph, self.bodies, [self.tool_geometry], self.physics.config, self.scene_geometry)
         for body, X_BC in zip(self.bodies.bodies, self.physics.body_transforms(self.initial_state)):
             plant.SetDefaultFloatingBaseBodyPose(body, self.X_WB @ X_BC)
         reader = builder.AddNamedSystem("pile_reader", MultibodyPileReader(

@@ -128,16 +128,20 @@ def add_pusher_geometry(plant, body, X_BodyP: RigidTransform, params: PileParams
         "pusher_bar", _proximity(params.friction, config))
 
 
-def filter_pile_collisions(scene_graph, pile: PileBodies, pushers: list, others=(), prism_on_board: bool = True) -> None:
-    """Feet touch the board and other pieces, not each other nor the walls and the bar; the
-    bar passes over the board and the walls (pymunk's does too); the pieces touch nothing
-    of ``others`` (the rest of a scene: the arm, the table, another board model)."""
+def filter_pile_collisions(scene_graph, pile: PileBodies, pushers: list, config: MultibodyPileConfig,
+                           others=()) -> None:
+    """Feet touch the board and (``config.feet_on_pieces``) other pieces, not each other
+    nor the walls and the bar; prisms touch the board if ``config.prism_on_board``; the bar
+    passes over the board and the walls (pymunk's does too); the pieces touch nothing of
+    ``others`` (the rest of a scene: the arm, the table, another board model)."""
     feet, bar = GeometrySet(pile.feet), GeometrySet(list(pushers))
     declaration = (CollisionFilterDeclaration()
                    .ExcludeWithin(feet)
                    .ExcludeBetween(feet, GeometrySet(pile.walls + list(pushers)))
                    .ExcludeBetween(bar, GeometrySet(pile.board + pile.walls)))
-    if not prism_on_board:
+    if not config.feet_on_pieces:
+        declaration.ExcludeBetween(feet, GeometrySet(pile.prisms))
+    if not config.prism_on_board:
         declaration.ExcludeBetween(GeometrySet(pile.prisms), GeometrySet(pile.board))
     if others:
         declaration.ExcludeBetween(GeometrySet(pile.prisms + pile.feet + pile.board + pile.walls), GeometrySet(list(others)))

@@ -28,12 +28,14 @@ class MultibodyPileConfig(Validated):
     has what was measured either way).
 
     ``substeps`` discrete steps of the plant (SAP) make one pile update
-    (``PileParams.time_step``). A pile whose fastest piece is slower than ``rest_speed``
-    (and ``rest_angular_speed``), no contact deeper than ``rest_penetration``, with the
-    bar raised is at rest: its velocities are zeroed
-    and it is not simulated again until the bar comes down (pymunk's pile does the same).
-    Each update simulates only the pieces the bar or a moving piece can reach (within
-    ``wake_margin`` of touching); the rest are locked in place for that update.
+    (``PileParams.time_step``). A piece slower than ``rest_speed`` (and
+    ``rest_angular_speed``) in no contact deeper than ``rest_penetration`` is at rest: its
+    velocity is zeroed after the update, as pymunk's pile does. Each update simulates only
+    the pieces that move or that the bar or a moving piece can reach (within
+    ``wake_margin`` of touching); the rest sleep, out of every contact, for that update. A
+    pile at rest with the bar raised is not simulated at all. ``rest_each_piece`` False
+    zeroes velocities only when the whole pile is at rest with the bar raised (slower: a
+    settling pile keeps every piece it ever moved awake).
     A piece below ``escape_depth`` under the board, or further than ``escape_margin``
     beyond the rim, has escaped: the step raises :class:`~pile_drake.core.faults.PileFault`.
     """
@@ -41,6 +43,7 @@ class MultibodyPileConfig(Validated):
     height: float = 0.010
     inset: float = 0.0002
     prism_on_board: bool = True
+    feet_on_pieces: bool = True
     substeps: int = 4
     contact_approximation: str = "sap"
     near_rigid_threshold: float = 0.3
@@ -63,6 +66,7 @@ class MultibodyPileConfig(Validated):
     rest_speed: float = 0.001
     rest_angular_speed: float = 0.05
     rest_penetration: float = 0.0005
+    rest_each_piece: bool = True
     wake_margin: float = 0.005
     escape_depth: float = 0.01
     escape_margin: float = 0.05

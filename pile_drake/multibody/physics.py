@@ -130,6 +130,8 @@ class MultibodyPilePhysics(PileEngine):
                                  sap_near_rigid_threshold=c.near_rigid_threshold, contact_model="point"), builder)
         pile = add_pile_bodies(plant, self.shapes, p, c)
         self._bodies = pile.bodies
+        self._piece_of_geometry = {gid: i for i, body in enumerate(pile.bodies)
+                                   for gid in plant.GetCollisionGeometriesForBody(body)}
         world = plant.world_body()
         bar_instance = plant.AddModelInstance("bar")
         link = SpatialInertia.SolidBoxWithMass(0.1 * c.bar_mass, 0.01, 0.01, 0.01)
@@ -155,7 +157,7 @@ class MultibodyPilePhysics(PileEngine):
                                                             d=c.bar_yaw_kd if yaw else c.bar_kd))
         bar_geometry = add_pusher_geometry(plant, bar, RigidTransform(), p, c)
         plant.Finalize()
-        filter_pile_collisions(scene_graph, pile, [bar_geometry], prism_on_board=c.prism_on_board)
+        filter_pile_collisions(scene_graph, pile, [bar_geometry], c)
         self._diagram = builder.Build()
         self._plant = plant
         self._scene_graph = scene_graph
@@ -231,19 +233,33 @@ class MultibodyPilePhysics(PileEngine):
         out[PUSHER_DOF + 2 * BAR_DOF:] = new_pieces.ravel()
         out[PUSHER_DOF:PUSHER_DOF + 2 * BAR_DOF] = bar
         self.check(out)
-        if not self.contact_active(pusher):
-            speed, spin = self.layout.speeds(out)
-            # A piece still pressed into another or into the rim creeps out slowly; frozen,
-            # it would stay there.
-            if (speed.max() < c.rest_speed and spin.max() < c.rest_angular_speed
-                    and self.max_penetration() <= c.rest_penetration):
-                self.layout.pieces(out)[:, PIECE_Q:] = 0.0
+        speed, spin = self.layout.speeds(out)
+        # A piece still pressed into another or into the rim creeps out slowly; frozen,
+        # it would stay there.
+        still = (speed < c.rest_speed) & (spin < c.rest_angular_speed) & (self.penetrations() <= c.rest_penetration)
+        if c.rest_each_piece:
+            # As pymunk's pile does: a piece at rest stops, and sleeps from the next update
+            # unless the bar or a moving piece can reach it.
+            self.layout.pieces(out)[still, PIECE_Q:] = 0.0
+        elif not self.contact_active(pusher) and still.all():
+            self.layout.pieces(out)[:, PIECE_Q:] = 0.0
         return out
 
-    def max_penetration(self) -> float:
-        """The deepest contact penetration (m) in the plant as the last update left it."""
+    def penetrations(self) -> np.ndarray:
+        """(n,) every piece's deepest contact penetration (m) as the last update left the
+        plant (0 for a piece touching nothing, or asleep)."""
         query = self._scene_graph.get_query_output_port().Eval(self._scene_graph.GetMyContextFromRoot(self._context))
-        return max((p.depth for p in query.ComputePointPairPenetration()), default=0.0)
+        depth = np.zeros(self.params.count)
+        for pair in query.ComputePointPairPenetration():
+            for gid in (pair.id_A, pair.id_B):
+                i = self._piece_of_geometry.get(gid)
+                if i is not None and pair.depth > depth[i]:
+                    depth[i] = pair.depth
+        return depth
+
+    def max_penetration(self) -> float:
+        """The deepest contact penetration (m) of any piece as the last update left the plant."""
+        return float(self.penetrations().max(initial=0.0))
 
     def _simulate(self, state: np.ndarray, target: np.ndarray, awake: np.ndarray):
         """Run the plant over one update with the ``awake`` pieces; (new pieces (n, 13), bar (8,))."""

@@ -36,6 +36,15 @@ def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
     return None
 
 
+def run_key(scenario: dict) -> dict:
+    """What a closed loop's result depends on: the scenario, less the multibody pile's
+    settings when it runs on pymunk (so a new multibody option does not run the pymunk
+    loops again)."""
+    if scenario.get("plant") == "pymunk":
+        return {k: v for k, v in scenario.items() if k != "multibody"}
+    return scenario
+
+
 def transfer_run_job(job) -> dict:
     """One closed loop of the study (worker item ``(scenario dict, cache path)``): the
     cached result if that run finished before, else run it and keep it."""
@@ -46,7 +55,7 @@ def transfer_run_job(job) -> dict:
     if cache.is_file():
         try:
             result = json.loads(cache.read_text())
-            if result.get("scenario") == scenario:
+            if run_key(result.get("scenario") or {}) == run_key(scenario):
                 return result
         except (OSError, json.JSONDecodeError):
             pass  # a damaged file is run again
