@@ -4,6 +4,7 @@ reads the field types at run time.) Importing this module does not import Drake,
 sweep workers can build scenarios; only the YAML loaders do."""
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -152,16 +153,28 @@ class ClosedLoopScenario(Validated):
                           seed=self.seed, model_path=self.model_path or None)
 
 
-def pile_physics_class(plant: str):
+def pile_physics_class(plant: str, multibody: MultibodyPileConfig | None = None):
     """The physics class of ``plant`` (one of :data:`PLANTS`), called with the pile's
-    parameters and shapes: what a collection of that plant's pairs steps."""
+    parameters and shapes: what a collection of that plant's pairs steps (the multibody
+    pile with ``multibody``'s settings, default the defaults)."""
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
     if plant == "multibody":
         from .multibody.physics import MultibodyPilePhysics
 
-        return MultibodyPilePhysics
+        return functools.partial(MultibodyPilePhysics, config=multibody or MultibodyPileConfig())
     return PilePhysics
+
+
+def collection_engine(config, multibody: MultibodyPileConfig | None = None):
+    """Record ``config.plant``'s engine settings in the :class:`CollectConfig` ``config``
+    (``multibody``, default the defaults, for the multibody pile) and return the physics
+    class that steps it, for :func:`~pile_drake.core.dataset.collect`."""
+    if config.plant == "multibody":
+        multibody = multibody or MultibodyPileConfig()
+        multibody.validate()
+        config.engine = multibody.to_dict()
+    return pile_physics_class(config.plant, multibody)
 
 
 def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "rendered") -> ClosedLoopScenario:

@@ -297,12 +297,19 @@ def test_a_chunk_in_flight_when_killed_is_not_damage(store, damaged):
 
 
 def test_a_multibody_collection_steps_drakes_pile(tmp_path):
-    from pile_drake.multibody.physics import MultibodyPilePhysics
+    from pile_drake.multibody.config import MultibodyPileConfig
+    from pile_drake.scenario import collection_engine
 
     cfg = config(samples=2, chunk=2, carrots_min=15, carrots_max=15, plant="multibody")
-    with pytest.raises(ValueError, match="needs its physics class"):
+    with pytest.raises(ValueError, match="needs its physics class and its engine's settings"):
         collect(cfg, tmp_path / "none.zarr", progress=False)
-    path = collect(cfg, tmp_path / "mb.zarr", progress=False, physics_class=MultibodyPilePhysics)
+    physics_class = collection_engine(cfg)
+    path = collect(cfg, tmp_path / "mb.zarr", progress=False, physics_class=physics_class)
+    # other engine settings: the store is not resumed with them
+    other = CollectConfig.from_dict(cfg.to_dict())
+    stiffer = collection_engine(other, MultibodyPileConfig(point_stiffness=2e4))
+    with pytest.raises(ValueError, match="engine differs"):
+        collect(other, path, progress=False, physics_class=stiffer)
     data = PushDataset(path)
     assert data.complete and data.config.plant == "multibody"
     arrays = data.arrays()

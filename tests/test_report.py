@@ -118,6 +118,18 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
         result = transfer_run_job((job, str(path)))
         assert (path.stat().st_mtime_ns == stamps[runs.index(path)]) == (job["plant"] == "pymunk")
         assert result["scenario"]["multibody"]["substeps"] == job["multibody"]["substeps"] or job["plant"] == "pymunk"
+    # the multibody fit made again at the same path: the runs of the old fit are run again
+    fitted = [p for p in runs if "fit_on_multibody" in p.name]
+    assert fitted
+    model = Path(json.loads(fitted[0].read_text())["scenario"]["model_path"])
+    for suffix in (".npz", ".json"):  # the pymunk fit put in its place
+        other = model.with_name("linear_pymunk").with_suffix(suffix)
+        if other.exists():
+            model.with_suffix(suffix).write_bytes(other.read_bytes())
+    stamps = [p.stat().st_mtime_ns for p in fitted]
+    for path in fitted:
+        transfer_run_job((json.loads(path.read_text())["scenario"], str(path)))
+    assert all(p.stat().st_mtime_ns != s for p, s in zip(fitted, stamps))
     with pytest.raises(ValueError, match="unknown section"):
         build_section(cfg, "arm", docs, tmp_path / "work")
     with pytest.raises(ValueError, match="run 'pile-drake report' first"):

@@ -14,10 +14,11 @@ from .loop_commands import executor_from_args, write_result_json
 def cmd_collect(args) -> int:
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
-    from ..scenario import pile_physics_class
+    from ..scenario import collection_engine
 
     config = CollectConfig(kind=args.kind, samples=args.samples, seed=args.seed, resolution=args.resolution,
                            chunk=args.chunk, plant=args.plant)
+    physics_class = collection_engine(config)
     if args.carrots:
         lo, _, hi = args.carrots.partition("-")
         try:
@@ -32,7 +33,7 @@ def cmd_collect(args) -> int:
                  f"pairs with {args.workers} workers", "choose a smaller --resolution or fewer --workers")
     try:
         path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
-                       executor=executor_from_args(args), physics_class=pile_physics_class(config.plant))
+                       executor=executor_from_args(args), physics_class=physics_class)
     except BaseException as err:
         if not interrupts.is_interrupt(err):
             raise

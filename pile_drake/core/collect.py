@@ -45,6 +45,10 @@ class CollectConfig(Validated):
     carrots_max: int = 200
     contact_fraction: float = 0.8
     plant: str = "pymunk"
+    #: the engine's own settings, recorded with the data so that a store collected with
+    #: other ones is not resumed (the multibody pile's MultibodyPileConfig as a mapping;
+    #: empty for pymunk, whose settings are ``pile``)
+    engine: dict = field(default_factory=dict)
     pile: PileParams = field(default_factory=PileParams)
     push_cycle: PushCycle = field(default_factory=PushCycle)
     action_grid: ActionGridSpec = field(default_factory=ActionGridSpec)

@@ -164,12 +164,13 @@ def collect(
     cleared and are collected again. ``on_chunk(k)`` is called after chunk ``k`` is
     safely written (tests use it to interrupt a collection). ``executor``
     (:mod:`pile_drake.core.executor`, e.g. Ray) overrides the local pool of ``workers``.
-    ``physics_class`` is the engine of a ``plant: multibody`` collection
-    (:func:`pile_drake.scenario.pile_physics_class` gives it)."""
+    ``physics_class`` is the engine of a ``plant: multibody`` collection, stepping with the
+    settings ``config.engine`` records (:func:`pile_drake.scenario.collection_engine`
+    gives both)."""
     config.validate()
-    if config.plant != "pymunk" and physics_class is None:
-        raise ValueError(f"a {config.plant} collection needs its physics class "
-                         "(pile_drake.scenario.pile_physics_class)")
+    if config.plant != "pymunk" and (physics_class is None or not config.engine):
+        raise ValueError(f"a {config.plant} collection needs its physics class and its engine's settings in "
+                         "CollectConfig.engine (pile_drake.scenario.collection_engine gives both)")
     group = open_for_writing(path, config)
     existing = PushDataset(path)  # checks the layout (ValueError on damaged metadata)
     bad = existing.verify()

@@ -38,9 +38,10 @@ def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: 
     (``data``), its path, size, seed and the seconds the collection took."""
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
-    from ..scenario import pile_physics_class
+    from ..scenario import collection_engine
 
     config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
+    physics_class = collection_engine(config)
     name = f"{kind}_{n}_s{seed}"
     if carrots is not None:
         config.carrots_min, config.carrots_max = (int(c) for c in carrots)
@@ -48,7 +49,7 @@ def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: 
         name = f"{plant}_{name}_c{config.carrots_min}-{config.carrots_max}"
     t = time.perf_counter()
     path = collect(config, Path(work) / f"{name}.zarr", executor=executor, progress=progress,
-                   physics_class=pile_physics_class(plant))
+                   physics_class=physics_class)
     return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
 
 

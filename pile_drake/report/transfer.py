@@ -10,6 +10,7 @@ an interrupted report resumes where it stopped.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -39,10 +40,12 @@ def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
 def run_key(scenario: dict) -> dict:
     """What a closed loop's result depends on: the scenario, less the multibody pile's
     settings when it runs on pymunk (so a new multibody option does not run the pymunk
-    loops again)."""
-    if scenario.get("plant") == "pymunk":
-        return {k: v for k, v in scenario.items() if k != "multibody"}
-    return scenario
+    loops again), and the contents of its model file (a model fitted again at the same
+    path is another model)."""
+    key = {k: v for k, v in scenario.items() if not (k == "multibody" and scenario.get("plant") == "pymunk")}
+    if scenario.get("model_path"):
+        key["model_sha256"] = hashlib.sha256(Path(scenario["model_path"]).read_bytes()).hexdigest()
+    return key
 
 
 def transfer_run_job(job) -> dict:
@@ -55,12 +58,13 @@ def transfer_run_job(job) -> dict:
     if cache.is_file():
         try:
             result = json.loads(cache.read_text())
-            if run_key(result.get("scenario") or {}) == run_key(scenario):
+            if result.get("run_key") == run_key(scenario):
                 return result
         except (OSError, json.JSONDecodeError):
             pass  # a damaged file is run again
+    key = run_key(scenario)
     result = run_scenario_job(scenario)
-    result["scenario"] = scenario
+    result["scenario"], result["run_key"] = scenario, key
     if not result.get("partial"):
         atomic_write_json(cache, result)
     return result
