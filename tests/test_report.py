@@ -122,10 +122,10 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     fitted = [p for p in runs if "fit_on_multibody" in p.name]
     assert fitted
     model = Path(json.loads(fitted[0].read_text())["scenario"]["model_path"])
+    (pymunk_fit,) = model.parent.glob("linear_pymunk_*.npz")
     for suffix in (".npz", ".json"):  # the pymunk fit put in its place
-        other = model.with_name("linear_pymunk").with_suffix(suffix)
-        if other.exists():
-            model.with_suffix(suffix).write_bytes(other.read_bytes())
+        if pymunk_fit.with_suffix(suffix).exists():
+            model.with_suffix(suffix).write_bytes(pymunk_fit.with_suffix(suffix).read_bytes())
     stamps = [p.stat().st_mtime_ns for p in fitted]
     for path in fitted:
         transfer_run_job((json.loads(path.read_text())["scenario"], str(path)))

@@ -75,6 +75,14 @@ class CollectConfig(Validated):
         self.push_cycle.validate()
         self.action_grid.validate()
 
+    def to_dict(self) -> dict:
+        """The fields as plain data; no ``engine`` key when it is empty (pymunk), so stores
+        collected before it existed still resume."""
+        data = super().to_dict()
+        if not data["engine"]:
+            del data["engine"]
+        return data
+
     @property
     def chunks(self) -> int:
         return -(-self.samples // self.chunk)

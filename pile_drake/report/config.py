@@ -38,7 +38,7 @@ class ReportConfig:
     # the transfer study across engines (report/transfer.py)
     transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
     transfer_seeds: int = 10
-    transfer_dvf_seeds: int = 2  # a DVF decision takes ~6 s on one core: the study takes ~1 h on 2 cores
+    transfer_dvf_seeds: int = 4  # a DVF run (30 decisions of ~7-14 s) takes ~7 min: DVF is most of the study
     transfer_pushes: int = 30
     transfer_carrots: int = 100
     transfer_pairs: int = 100  # push-frame pairs per engine (20 per length bin; a multibody pair takes ~10 s)

@@ -74,10 +74,11 @@ def _fit(engine: str, data: dict, work: Path, workers: int, progress: bool, exec
     """The linear model fitted on ``engine``'s pairs (kept in ``work``: fitted once)."""
     from .sections import refit_models
 
-    path = work / f"linear_{engine}.npz"
+    name = f"linear_{Path(data['path']).stem}"  # named after its data: other data, another fit
+    path = work / f"{name}.npz"
     if path.is_file():
         return str(path)
-    return refit_models(data, work, workers, progress, executor, name=f"linear_{engine}")["linear_refit"]
+    return refit_models(data, work, workers, progress, executor, name=name)["linear_refit"]
 
 
 def _scenario(engine: str, model: str, seed: int, cfg, model_path: str = "") -> dict:
