@@ -24,8 +24,9 @@ class MultibodyPileConfig(Validated):
     other pieces, the bar, the rim and, when the piece is on its side, the board. Prisms are shrunk by ``inset`` so that the pymunk
     pile a multibody pile starts from (pymunk lets pieces overlap by its collision slop)
     does not start in deep contact. ``prism_on_board`` False leaves the board to the feet
-    alone (a prism's flat face on the board is one jumping contact point; docs/multibody.md
-    has what was measured either way).
+    alone (a prism's flat face on the board is one jumping contact point);
+    ``feet_on_pieces`` False lets feet touch the board only. docs/multibody.md has what was
+    measured either way: neither is better than the default.
 
     ``substeps`` discrete steps of the plant (SAP) make one pile update
     (``PileParams.time_step``). A piece slower than ``rest_speed`` (and

@@ -102,14 +102,17 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
 
     def loops(labels: dict) -> dict:
         jobs, keys = [], []
-        for label, (model, path) in labels.items():
-            seeds = cfg.transfer_dvf_seeds if model.startswith("dvf") else cfg.transfer_seeds
-            for engine in ENGINES:
-                for seed in range(seeds):
-                    slug = label.replace(" ", "_").replace("(", "").replace(")", "")
-                    jobs.append((_scenario(engine, model, seed, cfg, path),
-                                 str(work / "runs" / f"{engine}_{slug}_{seed}.json")))
-                    keys.append((engine, label))
+        seeds = {label: cfg.transfer_dvf_seeds if model.startswith("dvf") else cfg.transfer_seeds
+                 for label, (model, _) in labels.items()}
+        # seed by seed: a study stopped part way has whole seeds of every model and engine
+        for seed in range(max(seeds.values(), default=0)):
+            for label, (model, path) in labels.items():
+                for engine in ENGINES:
+                    if seed < seeds[label]:
+                        slug = label.replace(" ", "_").replace("(", "").replace(")", "")
+                        jobs.append((_scenario(engine, model, seed, cfg, path),
+                                     str(work / "runs" / f"{engine}_{slug}_{seed}.json")))
+                        keys.append((engine, label))
         index = {job[1]: key for job, key in zip(jobs, keys)}
         out = {}
         for job, result in map_with_progress(transfer_run_job, jobs, executor, "transfer loops", progress):
