@@ -13,6 +13,7 @@ from pile_drake.report import figures, sections, training
 from pile_drake.report.build import build_report, render_report
 from pile_drake.report.markdown import markdown
 from pile_drake.report.config import ReportConfig
+from pile_drake.scenario import ClosedLoopScenario
 
 from test_results import fake_run
 
@@ -204,3 +205,16 @@ def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):
     with pytest.raises(ValueError, match="is not a report's results.json"):
         render_report(results)
     assert main(["report", "--render", str(tmp_path / "missing.json")]) == 2
+
+
+def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_is_not(tmp_path, monkeypatch):
+    from pile_drake.loops import core_loop
+    from pile_drake.report.transfer import transfer_run_job
+
+    scenario = ClosedLoopScenario(pushes=1).to_dict()
+    for result, kept in (({"partial": True}, False), ({"partial": True, "fault": {"push": 0}}, True),
+                         ({"steps": []}, True)):
+        monkeypatch.setattr(core_loop, "run_scenario_job", lambda job, r=result: dict(r))
+        path = tmp_path / f"run_{len(result)}_{kept}.json"
+        transfer_run_job((scenario, str(path)))
+        assert path.exists() == kept

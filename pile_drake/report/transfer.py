@@ -65,7 +65,7 @@ def transfer_run_job(job) -> dict:
     key = run_key(scenario)
     result = run_scenario_job(scenario)
     result["scenario"], result["run_key"] = scenario, key
-    if not result.get("partial"):
+    if result.get("fault") or not result.get("partial"):  # a run stopped by a pile fault is a result too
         atomic_write_json(cache, result)
     return result
 
