@@ -1,6 +1,7 @@
 """The multibody pile's physics checks, as numbers.
 
     python benchmarks/multibody_physics.py [--seeds 10] [--runs DIR] [--json F]
+    python benchmarks/multibody_physics.py --replay 'DIR/multibody_linear_*.json' [--set rest_each_piece=false ...]
 
 - creep: each seed's settled 100-piece pile left alone for 5 s with the rest freeze off
   (the physics alone): the largest displacement of any piece;
@@ -10,11 +11,17 @@
 - with ``--runs`` (the transfer study's run files, ``<work>/transfer/runs``): over every
   multibody push of the study, the faults, pieces off the board, the fastest piece at
   image time and the layer count.
+- with ``--replay`` (run files): each run's actions played again on the multibody pile of
+  its scenario (``simulate_cycle``, no camera), with ``--set`` overriding
+  ``MultibodyPileConfig`` fields: the pushes with a piece faster than 1 and 10 mm/s at the
+  period's end, the fastest, the layers, faults, and the wall time per push (nothing
+  else: the creep and wall tests are skipped).
 """
 
 import argparse
 import glob
 import json
+import time
 
 import numpy as np
 
@@ -24,6 +31,7 @@ from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism
 from pile_drake.multibody.physics import MultibodyPilePhysics
+from pile_drake.scenario import ClosedLoopScenario
 
 
 def creep(seeds: int) -> list[float]:
@@ -83,12 +91,48 @@ def study(folder: str) -> dict:
             "pushes_with_two_layers": sum(s["layers"] >= 2 for s in steps)}
 
 
+def replay(pattern: str, overrides: dict) -> dict:
+    speeds, layers, faults, pushes, started = [], 1, 0, 0, time.perf_counter()
+    for path in sorted(glob.glob(pattern)):
+        run = json.load(open(path))
+        scenario = ClosedLoopScenario.from_dict(run["scenario"])
+        config = MultibodyPileConfig.from_dict({**scenario.multibody.to_dict(), **overrides})
+        physics, state = MultibodyPilePhysics.random(scenario.pile, scenario.seed, config)
+        try:
+            for step in run["steps"]:
+                state = simulate_cycle(physics, state, np.array(step["action"]), scenario.push_cycle)
+                pushes += 1
+                speeds.append(float(physics.layout.speeds(state)[0].max()))
+                layers = max(layers, physics.layers(state))
+        except PileFault:
+            faults += 1
+    v = 1000 * np.array(speeds)
+    return {"overrides": overrides, "pushes": pushes, "faults": faults,
+            "share_faster_than_1_mm_s": float(np.mean(v > 1)), "faster_than_10_mm_s": int(np.sum(v > 10)),
+            "fastest_mm_s": float(v.max()), "max_layers": layers,
+            "seconds_per_push": (time.perf_counter() - started) / max(pushes, 1)}
+
+
+def override(text: str) -> tuple:
+    key, _, value = text.partition("=")
+    return key, json.loads(value)  # true/false, numbers
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--runs", help="the transfer study's run folder (<work>/transfer/runs)")
+    parser.add_argument("--replay", help="run files to play again (a glob)")
+    parser.add_argument("--set", action="append", default=[], type=override, help="with --replay: FIELD=VALUE")
     parser.add_argument("--json")
     args = parser.parse_args()
+    if args.replay:
+        out = replay(args.replay, dict(args.set))
+        print(out)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(out, f, indent=1)
+        return
     out = {}
     if args.runs:
         out["study"] = study(args.runs)
