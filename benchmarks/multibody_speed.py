@@ -45,7 +45,7 @@ def played(physics, state, actions, cycle):
 def arm_seconds_per_push(plant: str, count: int, pushes: int) -> float:
     scenario = arm_scenario(ClosedLoopScenario(pushes=pushes, plant=plant), camera="raster")
     scenario.pile.count = count
-    return run_closed_loop(scenario, progress=False)["wall_seconds_per_push"]  # its clock starts after the build
+    return run_closed_loop(scenario, progress=False).result["wall_seconds_per_push"]  # its clock starts after the build
 
 
 def arm_rows(sizes, pushes: int) -> list[dict]:
