@@ -45,7 +45,7 @@ class MultibodyPileConfig(Validated):
     inset: float = 0.0002
     prism_on_board: bool = True
     feet_on_pieces: bool = True
-    substeps: int = 4
+    substeps: int = 6
     contact_approximation: str = "sap"
     near_rigid_threshold: float = 0.3
     point_stiffness: float = 1e4
