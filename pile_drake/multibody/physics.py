@@ -257,10 +257,6 @@ class MultibodyPilePhysics(PileEngine):
                     depth[i] = pair.depth
         return depth
 
-    def max_penetration(self) -> float:
-        """The deepest contact penetration (m) of any piece as the last update left the plant."""
-        return float(self.penetrations().max(initial=0.0))
-
     def _simulate(self, state: np.ndarray, target: np.ndarray, awake: np.ndarray):
         """Run the plant over one update with the ``awake`` pieces; (new pieces (n, 13), bar (8,))."""
         p, c = self.params, self.config

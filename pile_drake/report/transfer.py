@@ -55,14 +55,14 @@ def transfer_run_job(job) -> dict:
 
     scenario, cache = job
     cache = Path(cache)
+    key = run_key(scenario)
     if cache.is_file():
         try:
             result = json.loads(cache.read_text())
-            if result.get("run_key") == run_key(scenario):
+            if result.get("run_key") == key:
                 return result
         except (OSError, json.JSONDecodeError):
             pass  # a damaged file is run again
-    key = run_key(scenario)
     result = run_scenario_job(scenario)
     result["scenario"], result["run_key"] = scenario, key
     if result.get("fault") or not result.get("partial"):  # a run stopped by a pile fault is a result too
