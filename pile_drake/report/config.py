@@ -38,10 +38,10 @@ class ReportConfig:
     # the transfer study across engines (report/transfer.py)
     transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
     transfer_seeds: int = 10
-    transfer_dvf_seeds: int = 2  # a DVF run (30 decisions of 7-14 s) takes ~7 min: DVF is most of the study
+    transfer_dvf_seeds: int = 10  # a DVF run (30 decisions of 3-10 s) takes ~5 min: DVF is most of the study
     transfer_pushes: int = 30
     transfer_carrots: int = 100
-    transfer_pairs: int = 100  # push-frame pairs per engine: a pymunk fit of 100 is worse than identity, of 300 better
+    transfer_pairs: int = 300  # push-frame pairs per engine: a pymunk fit of 100 is worse than identity, of 300 better
     transfer_test_pairs: int = 40
     transfer_collect_carrots: tuple = (30, 200)  # the piles of the collected pairs, as the shipped models' data
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
