@@ -2,6 +2,7 @@
 
     python benchmarks/multibody_physics.py [--seeds 10] [--runs DIR] [--json F]
     python benchmarks/multibody_physics.py --replay 'DIR/multibody_linear_*.json' [--set rest_each_piece=false ...]
+    python benchmarks/multibody_physics.py --landing [--set FIELD=VALUE ...]
 
 - creep: each seed's settled 100-piece pile left alone for 5 s with the rest freeze off
   (the physics alone): the largest displacement of any piece;
@@ -16,6 +17,13 @@
   ``MultibodyPileConfig`` fields: the pushes with a piece faster than 1 and 10 mm/s at the
   period's end, the fastest, the layers, faults, and the wall time per push (nothing
   else: the creep and wall tests are skipped).
+- with ``--landing``: the bar set down onto pieces, 90 times (30 random pieces of each
+  of three settled 60-piece piles, under the bar's middle or ends, any heading), each a
+  whole push cycle: the fastest piece while the bar lowers (until the push starts) and
+  after, the highest rise of a piece, faults, and the bar's height on a free
+  landing as the push starts. Rows: the default; the bar as heavy and as strong as
+  before (``bar_mass`` 0.2 kg, ``bar_press_limit`` 2 N, still weightless); then
+  ``--set``'s row.
 """
 
 import argparse
@@ -113,6 +121,38 @@ def replay(pattern: str, overrides: dict) -> dict:
             "seconds_per_push": (time.perf_counter() - started) / max(pushes, 1)}
 
 
+def landing(overrides: dict) -> dict:
+    config = MultibodyPileConfig.from_dict({**MultibodyPileConfig().to_dict(), **overrides})
+    cycle = PushCycle()
+    lowering, pushing, rise, faults, started = [], [], [], 0, time.perf_counter()
+    for seed in range(3):
+        physics, state = MultibodyPilePhysics.random(PileParams(count=60), seed, config)
+        rest, poses = physics.layout.heights(state).max(), physics.carrot_poses(state)
+        rng = np.random.default_rng(seed)
+        lowered = int(np.searchsorted(cycle.update_taus(physics.params.time_step), cycle.push_start)) + 1
+        for _ in range(30):
+            i, heading, along = rng.integers(len(poses)), rng.uniform(-np.pi, np.pi), rng.uniform(-0.035, 0.035)
+            x, y = poses[i, :2] + along * np.array([-np.sin(heading), np.cos(heading)])
+            try:
+                _, states = simulate_cycle(physics, state, np.array([x, y, heading, 0.05]), cycle, record=True)
+            except PileFault:
+                faults += 1
+                continue
+            fastest = [physics.layout.speeds(s)[0].max() for s in states]
+            lowering.append(max(fastest[:lowered]))
+            pushing.append(max(fastest[lowered:]))
+            rise.append(max(physics.layout.heights(s).max() for s in states) - rest)
+    physics, state = MultibodyPilePhysics.random(PileParams(count=3), 0, config)  # the board nearly empty
+    _, states = simulate_cycle(physics, state, np.array([0.2, 0.2, 0.0, 0.05]), cycle, record=True)
+    lowering, pushing = np.array(lowering), np.array(pushing)
+    return {"overrides": overrides, "landings": len(lowering) + faults, "faults": faults,
+            "lowering_fastest_m_s": float(lowering.max()), "lowering_above_0.3_m_s": int(np.sum(lowering > 0.3)),
+            "pushing_fastest_m_s": float(pushing.max()), "pushing_above_0.3_m_s": int(np.sum(pushing > 0.3)),
+            "highest_rise_mm": 1000 * float(max(rise)), "rises_above_10_mm": int(np.sum(np.array(rise) > 0.01)),
+            "free_landing_bar_height_mm": 1000 * physics.bar_pose(states[lowered - 1]).z,
+            "seconds": time.perf_counter() - started}
+
+
 def override(text: str) -> tuple:
     key, _, value = text.partition("=")
     return key, json.loads(value)  # true/false, numbers
@@ -124,8 +164,18 @@ def main():
     parser.add_argument("--runs", help="the transfer study's run folder (<work>/transfer/runs)")
     parser.add_argument("--replay", help="run files to play again (a glob)")
     parser.add_argument("--set", action="append", default=[], type=override, help="with --replay: FIELD=VALUE")
+    parser.add_argument("--landing", action="store_true", help="the bar set down onto pieces")
     parser.add_argument("--json")
     args = parser.parse_args()
+    if args.landing:
+        rows = [{}, {"bar_mass": 0.2, "bar_press_limit": 2.0}]
+        out = [landing(o) for o in rows + ([dict(args.set)] if args.set else [])]
+        for row in out:
+            print(row, flush=True)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(out, f, indent=1)
+        return
     if args.replay:
         out = replay(args.replay, dict(args.set))
         print(out)

@@ -11,7 +11,7 @@ from pile_drake.core.pile import PileParams, PilePhysics, PusherPose
 from pile_drake.core.push_cycle import PushCycle, simulate_cycle
 from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism, foot_points
-from pile_drake.multibody.physics import CATCH_UP, PIECE_Q, MultibodyPileLayout, MultibodyPilePhysics
+from pile_drake.multibody.physics import PIECE_Q, MultibodyPileLayout, MultibodyPilePhysics
 
 PARAMS = PileParams(count=30)
 
@@ -169,28 +169,16 @@ def test_a_slow_piece_rests_while_another_still_moves_only_when_each_piece_rests
     assert (speed[slow] == 0.0) == each
 
 
-def test_the_bar_lands_softly_and_reaches_the_board_as_the_push_starts():
-    physics = MultibodyPilePhysics(PileParams(count=1), PilePhysics.random(PileParams(count=1), 0)[0].shapes)
-    c = physics.config
-    commands = np.linspace(0.0, 0.15, 301)
-    heights = np.array([physics.bar_height(z) for z in commands])
-    assert heights[0] == 0.0 and np.all(np.diff(heights) > 0)
-    assert np.isclose(physics.bar_height(c.landing_band), c.landing_height)
-    above = commands >= CATCH_UP * c.landing_band
-    assert above.any() and np.array_equal(heights[above], commands[above])
-    slopes = np.diff(heights) / np.diff(commands)
-    assert np.abs(np.diff(slopes)).max() < 0.1  # no jump in the bar's speed
-    # lowered onto an empty spot of the board: slow through a piece's height, down for the push
+def test_the_bar_reaches_the_board_as_the_push_starts():
+    # lowered onto an empty spot of the board, the bar follows the commanded descent,
+    # though it enters the simulated updates only when low (before, the pile is at rest)
     physics, state = MultibodyPilePhysics.random(PileParams(count=3), 0)
     cycle = PushCycle()
     _, states = simulate_cycle(physics, state, np.array([0.2, 0.2, 0.0, 0.05]), cycle, record=True)
-    taus = cycle.update_taus(physics.params.time_step)
-    bar = np.array([physics.layout.bar(s)[:4 + 4] for s in states])
-    after = taus + physics.params.time_step  # each state is an update after its tau
-    low = (bar[:, 3] < 1.2 * c.height) & (after <= cycle.push_start + 1e-9)  # lowering, under a piece's top
-    assert low.any() and np.abs(bar[low, 7]).max() < 0.2  # m/s; the commanded descent is 0.4
-    start = np.flatnonzero(taus > cycle.push_start + 0.04)[0]  # an update into the push
-    assert abs(bar[start, 3]) < 1e-3
+    taus = cycle.update_taus(physics.params.time_step)  # each state reaches the command of its tau
+    heights = np.array([physics.bar_pose(s).z for s in states])
+    start = np.flatnonzero(np.isclose(taus, cycle.push_start))[0]
+    assert abs(heights[start]) < 1e-3 and np.abs(heights[start:start + 4]).max() < 5e-3
 
 
 def test_a_bar_set_down_onto_pieces_does_not_throw_them():

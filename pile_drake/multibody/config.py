@@ -37,15 +37,9 @@ class MultibodyPileConfig(Validated):
     pile at rest with the bar raised is not simulated at all. ``rest_each_piece`` False
     zeroes velocities only when the whole pile is at rest with the bar raised (slower: a
     settling pile keeps every piece it ever moved awake).
-    The bar lands softly, as a robot lowering a tool onto a pile would: below a commanded
-    height of ``landing_band`` it lowers from ``landing_height`` (just over a piece's
-    top) to the board in proportion, 0.12 m/s with the default cycle, so it meets a piece
-    under it at 1 mm a plant step, not 3 mm (met between two steps' contact checks, a
-    piece pressed that deep is thrown out). From ``landing_band`` to three times that a
-    cubic catches up with the command; above, the bar follows it. The robot holds the bar's
-    weight (``bar_mass``, light so it brakes in time) and presses down with at most
-    ``bar_press_limit``: a piece pinched under the bar by more shoots out sideways.
-    ``landing_height`` equal to ``landing_band`` lowers the bar as commanded.
+    The robot holds the bar's weight (``bar_mass``, light, so that it stops on what it
+    meets) and presses down with at most ``bar_press_limit``: a piece pinched under the
+    bar by more shoots out sideways.
     A piece below ``escape_depth`` under the board, or further than ``escape_margin``
     beyond the rim, has escaped: the step raises :class:`~pile_drake.core.faults.PileFault`.
     """
@@ -74,8 +68,6 @@ class MultibodyPileConfig(Validated):
     bar_kd: float = 100.0
     bar_yaw_kp: float = 50.0
     bar_yaw_kd: float = 5.0
-    landing_band: float = 0.04
-    landing_height: float = 0.012
     rest_speed: float = 0.001
     rest_angular_speed: float = 0.05
     rest_penetration: float = 0.0005
@@ -106,8 +98,6 @@ class MultibodyPileConfig(Validated):
         "bar_kd": NON_NEGATIVE,
         "bar_yaw_kp": POSITIVE,
         "bar_yaw_kd": NON_NEGATIVE,
-        "landing_band": Range(0.0, 1.0, lo_open=True),
-        "landing_height": Range(0.0, 1.0, lo_open=True),
         "rest_speed": NON_NEGATIVE,
         "rest_angular_speed": NON_NEGATIVE,
         "rest_penetration": NON_NEGATIVE,
@@ -125,9 +115,6 @@ class MultibodyPileConfig(Validated):
         if self.contact_approximation not in CONTACT_APPROXIMATIONS:
             raise ValueError(f"MultibodyPileConfig.contact_approximation must be one of "
                              f"{', '.join(CONTACT_APPROXIMATIONS)}, got {self.contact_approximation!r}")
-        if self.landing_height > self.landing_band:
-            raise ValueError(f"MultibodyPileConfig.landing_height ({self.landing_height} m) must not exceed "
-                             f"landing_band ({self.landing_band} m)")
         if self.foot_drop >= self.foot_radius:
             raise ValueError(f"MultibodyPileConfig.foot_drop ({self.foot_drop} m) must be smaller than "
                              f"foot_radius ({self.foot_radius} m)")

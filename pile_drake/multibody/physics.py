@@ -39,7 +39,6 @@ SKY, SKY_SPACING = 1.0, 0.05  # where sleeping pieces are parked (m above the bo
 UNSETTLED_SPEED = 1e-3  # m/s: what a piece stood on the board starts with (zero would read as at rest)
 MOVED = 1e-4  # m: a piece that moved more than this in an update may have touched a sleeping one
 BAR_DOF = 4  # x, y, z, yaw joints of the bar
-CATCH_UP = 3.0  # the soft landing rejoins the command at this many landing bands (see bar_height)
 PIECE_Q, PIECE_V = 7, 6  # a free body: quaternion (w, x, y, z), position; angular, linear velocity
 PIECE_SIZE = PIECE_Q + PIECE_V
 
@@ -189,7 +188,7 @@ class MultibodyPilePhysics(PileEngine):
         pusher = planar.pusher(planar_state)
         state = np.zeros(self.layout.size)
         state[:PUSHER_DOF] = pusher.as_array()
-        self.layout.bar(state)[:BAR_DOF] = self._bar_target(pusher.as_array())
+        self.layout.bar(state)[:BAR_DOF] = pusher.as_array()
         pieces = self.layout.pieces(state)
         pieces[:, 0] = np.cos(0.5 * poses[:, 2])
         pieces[:, 3] = np.sin(0.5 * poses[:, 2])
@@ -207,36 +206,6 @@ class MultibodyPilePhysics(PileEngine):
         return not np.any(self.layout.pieces(state)[:, PIECE_Q:])
 
     # -- physics ------------------------------------------------------------------------
-    def bar_height(self, commanded: float) -> float:
-        """Where the bar's bottom goes for a commanded height (m): the soft landing of
-        :class:`MultibodyPileConfig`. Below ``landing_band`` it is the command scaled down
-        to ``landing_height``; from there to three bands a cubic with the slopes of both
-        sides catches up with the command: the bar's speed never jumps, and it slows down
-        gently enough for its actuators' effort limits to brake it in time."""
-        band, low = self.config.landing_band, self.config.landing_height
-        top = CATCH_UP * band
-        z = float(commanded)
-        if z >= top:
-            return z
-        if z <= band:
-            return max(z, 0.0) * low / band
-        span = top - band
-        t = (z - band) / span  # cubic Hermite from (band, low) to (top, top), in t
-        m0, m1 = low / band * span, span  # end slopes times the interval's length
-        return float((2 * t**3 - 3 * t**2 + 1) * low + (t**3 - 2 * t**2 + t) * m0
-                     + (-2 * t**3 + 3 * t**2) * top + (t**3 - t**2) * m1)
-
-    def contact_active(self, pusher: PusherPose) -> bool:
-        """Whether the bar, at its landing height for ``pusher``, may touch a piece."""
-        return self.bar_height(pusher.z) < min(self.config.landing_height, self.params.contact_height) \
-            or pusher.z < self.params.contact_height
-
-    def _bar_target(self, pose: np.ndarray) -> np.ndarray:
-        """A pusher pose (x, y, heading, height) with the bar's landing height."""
-        out = np.array(pose, dtype=float)
-        out[3] = self.bar_height(out[3])
-        return out
-
     def step(self, state: np.ndarray, pusher: PusherPose) -> np.ndarray:
         """Advance the pile by one ``time_step`` while the bar is driven from the pose last
         commanded (in ``state``) to ``pusher``. Pure: the result depends on the arguments
@@ -250,12 +219,12 @@ class MultibodyPilePhysics(PileEngine):
         out[:PUSHER_DOF] = target
         touching = self.contact_active(pusher) or self.contact_active(self.layout.pusher(state))
         if not touching and not np.any(pieces[:, PIECE_Q:]):
+            # raised over a resting pile: nothing to simulate. The bar moves as commanded, at
+            # the command's speed (from rest, it would lag the descent that follows).
             bar = self.layout.bar(out)
-            # raised over a resting pile: nothing to simulate, the bar moves as commanded
-            to = self._bar_target(target)
-            bar[BAR_DOF:] = (to - self._bar_target(self.layout.pusher(state).as_array())) / self.params.time_step
-            bar[BAR_DOF + 2] = wrap_angle(bar[BAR_DOF + 2] * self.params.time_step) / self.params.time_step
-            bar[:BAR_DOF] = to
+            bar[:BAR_DOF] = target
+            bar[BAR_DOF:] = (target - state[:PUSHER_DOF]) / self.params.time_step
+            bar[BAR_DOF + 2] = wrap_angle(target[2] - state[2]) / self.params.time_step
             return out
         c = self.config
         awake = self.awake(state, pusher)
@@ -310,13 +279,9 @@ class MultibodyPilePhysics(PileEngine):
         delta = target - start
         delta_q = np.array([delta[0], delta[1], delta[3], float(wrap_angle(delta[2]))])  # joint order x, y, z, yaw
         start_q = np.array([start[0], start[1], start[3], start[2]])
-        # the command interpolated over the update, its height mapped to the bar's landing
-        frac = np.arange(c.substeps + 1)[:, None] / c.substeps
-        q = start_q + frac * delta_q
-        q[:, 2] = [self.bar_height(z) for z in q[:, 2]]
-        v = np.diff(q, axis=0) * (c.substeps / h)
         for k in range(c.substeps):
-            self._desired.FixValue(self._plant_context, np.concatenate([q[k + 1], v[k]]))
+            self._desired.FixValue(self._plant_context,
+                                   np.concatenate([start_q + (k + 1) / c.substeps * delta_q, delta_q / h]))
             # Exactly one plant step each (a Simulator's clock would sometimes fit one
             # more or one less step into an update as round-off accumulates).
             self._plant.ExecuteForcedEvents(self._plant_context, publish=False)
