@@ -218,3 +218,17 @@ def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_i
         path = tmp_path / f"run_{len(result)}_{kept}.json"
         transfer_run_job((scenario, str(path)))
         assert path.exists() == kept
+
+
+def test_the_transfer_section_answers_the_papers_question_from_its_table():
+    from pile_drake.report.markdown import _paper_question
+
+    def loops(affine_converged):
+        cell = lambda n: {"pymunk": {"converged": 10, "runs": 10, "mean": 0.01},  # noqa: E731
+                          "multibody": {"converged": n, "runs": 10, "mean": 0.5 if n < 5 else 0.01}}
+        return {"linear": cell(10), "dvf-affine": cell(affine_converged)}
+
+    assert "DVF-Affine fails where the linear model succeeds" in _paper_question(loops(2), ["pymunk", "multibody"])[0]
+    assert "does not fail" in _paper_question(loops(10), ["pymunk", "multibody"])[0]
+    assert "does worse" in _paper_question(loops(7), ["pymunk", "multibody"])[0]
+    assert _paper_question({"linear": loops(2)["linear"]}, ["pymunk", "multibody"]) == []

@@ -203,6 +203,26 @@ def markdown(cfg, r) -> str:
     return "\n".join(L) + "\n"
 
 
+def _paper_question(loops: dict, engines: list) -> list[str]:
+    """The paper's question, answered from the table: on the second engine, does DVF-Affine
+    fail where the linear model succeeds?"""
+    if "linear" not in loops or "dvf-affine" not in loops or len(engines) < 2:
+        return []
+    other = engines[-1]
+
+    def said(label):
+        c = loops[label][other]
+        return f"{label} converged in {c['converged']} of {c['runs']} runs (final / initial `V_true` {_f(c['mean'])})"
+
+    lin, aff = loops["linear"][other], loops["dvf-affine"][other]
+    verdict = ("DVF-Affine fails where the linear model succeeds, as on the paper's real pile"
+               if lin["converged"] / lin["runs"] >= 0.8 and aff["converged"] / aff["runs"] <= 0.5 else
+               "unlike the paper's real pile, DVF-Affine does not fail where the linear model succeeds"
+               if aff["converged"] / aff["runs"] >= lin["converged"] / lin["runs"] - 0.2 else
+               "DVF-Affine does worse than the linear model, though it does not fail outright")
+    return [f"**The paper's question, on the {other} pile:** {said('linear')}; {said('dvf-affine')}: {verdict}.", ""]
+
+
 def transfer_markdown(t: dict) -> list[str]:
     """The transfer study's section (:mod:`.transfer`)."""
     engines = list(next(iter(t["prediction"].values())))
@@ -210,8 +230,10 @@ def transfer_markdown(t: dict) -> list[str]:
          "The paper trains in simulation and tests on the real pile. Here the second pile is Drake's: the same piece "
          "shapes and initial piles as pymunk's, as free bodies in a `MultibodyPlant` pushed by a PD-driven bar "
          f"(docs/multibody.md), seen by the rendered camera. {t['carrots']} carrots, square target, "
-         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1} (0-{t.get('dvf_seeds', t['seeds']) - 1} for the DVF models, "
-         "whose decisions take seconds on a CPU); *converged*: final `V_true` <= 20% of initial; "
+         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1}"
+         + (f" (0-{t['dvf_seeds'] - 1} for the DVF models, whose decisions take seconds on a CPU)"
+            if t.get("dvf_seeds", t["seeds"]) != t["seeds"] else "")
+         + "; *converged*: final `V_true` <= 20% of initial; "
          "*pushes to 20%*: median over the runs that got there. Every model but the last row was trained on "
          "pymunk data only.", "",
          "| model | " + " | ".join(f"{e}: final / initial V_true | {e}: converged | {e}: pushes to 20%" for e in engines)
@@ -223,7 +245,7 @@ def transfer_markdown(t: dict) -> list[str]:
             p20 = "-" if c["pushes_to_20"] is None else f"{c['pushes_to_20']:.0f}"
             cells.append(f"{_f(c['mean'])} +- {_f(c['std'])} | {c['converged']}/{c['runs']} | {p20}")
         L.append(f"| {label} | " + " | ".join(cells) + " |")
-    L += ["", *[f"![{e} descent](results/transfer_descent_{e}.png)" for e in engines], ""]
+    L += ["", *_paper_question(t["loops"], engines), *[f"![{e} descent](results/transfer_descent_{e}.png)" for e in engines], ""]
     mb = [c["multibody"] for c in t["loops"].values() if "multibody" in c]
     if mb:
         L += [f"Multibody physics over these runs: {sum(c['faults'] for c in mb)} runs stopped by a pile fault, "
