@@ -320,3 +320,25 @@ def test_a_multibody_collection_steps_drakes_pile(tmp_path):
     assert not np.array_equal(arrays["after"], np.stack([p["after"] for p in pymunk]))  # ... another engine
     with pytest.raises(ValueError, match="plant must be one of"):
         config(plant="bullet")
+
+
+def test_a_multibody_chunk_leaves_no_drake_pile_behind():
+    import gc
+
+    from pile_drake.core.collect import make_chunk
+    from pile_drake.scenario import collection_engine
+
+    cfg = config(samples=2, chunk=2, carrots_min=10, carrots_max=10, plant="multibody")
+    physics_class = collection_engine(cfg)
+
+    def plants():
+        return sum(type(o).__name__ == "MultibodyPlant" for o in gc.get_objects())
+
+    gc.collect()
+    before = plants()
+    gc.disable()  # as in a worker whose Python allocations never trigger the collector
+    try:
+        make_chunk((cfg.to_dict(), 0, 2, physics_class))
+        assert plants() == before
+    finally:
+        gc.enable()

@@ -19,6 +19,7 @@ scatters and dense heaps like those the closed loop produces. Sample ``i`` depen
 """
 
 import dataclasses
+import gc
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -156,5 +157,12 @@ def make_chunk(job) -> dict:
     """Samples ``[lo, hi)`` of a collection, stacked: the unit of work and of writing."""
     config_dict, lo, hi, physics_class = job
     config = CollectConfig.from_dict(config_dict)
-    samples = [make_sample(config, i, physics_class) for i in range(lo, hi)]
+    samples = []
+    for i in range(lo, hi):
+        samples.append(make_sample(config, i, physics_class))
+        if physics_class is not None:
+            # A Drake pile's plant, SceneGraph and diagram hold each other in a reference
+            # cycle that only the garbage collector frees, and their C++ memory (130 MB at
+            # 60 pieces) never prompts it to run: 300 samples grew a worker past 13 GB.
+            gc.collect()
     return {key: np.stack([s[key] for s in samples]) for key in samples[0]}

@@ -8,6 +8,8 @@ rasteriser and the controller the same greedy search.
 
 from __future__ import annotations
 
+import gc
+
 import time
 
 from ..core import interrupts
@@ -74,8 +76,11 @@ def run_scenario_job(job: dict) -> dict:
     Raster-camera, arm-free scenarios run here, Drake-free; the others (a rendered camera,
     the arm) need the diagram and run in :func:`~pile_drake.loops.diagram_loop.run_closed_loop`."""
     scenario = ClosedLoopScenario.from_dict(job)
-    if scenario.camera == "raster" and not scenario.arm:
-        return run_core_loop(scenario)
-    from .diagram_loop import run_closed_loop
+    try:
+        if scenario.camera == "raster" and not scenario.arm:
+            return run_core_loop(scenario)
+        from .diagram_loop import run_closed_loop
 
-    return run_closed_loop(scenario, progress=False).result
+        return run_closed_loop(scenario, progress=False).result
+    finally:
+        gc.collect()  # a Drake diagram is a reference cycle: a worker's runs would pile up
