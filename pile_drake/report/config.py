@@ -39,6 +39,7 @@ class ReportConfig:
     transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
     transfer_seeds: int = 10
     transfer_dvf_seeds: int = 10  # a DVF run (30 decisions of 3-10 s) takes ~5 min: DVF is most of the study
+    transfer_refit_seeds: int = 10  # closed loops of the linear model fitted on multibody pairs (0: none)
     transfer_pushes: int = 30
     transfer_carrots: int = 100
     transfer_pairs: int = 300  # push-frame pairs per engine: a pymunk fit of 100 is worse than identity, of 300 better
@@ -62,7 +63,7 @@ class ReportConfig:
             loop_models=("oracle", "linear", "object-centric", "identity"), target_seeds=2, target_pushes=25,
             generalisation_seeds=2, ranking_states=2, ranking_actions=120, arm_models=("linear",), arm_seeds=1,
             arm_pushes=8, oracle_max_simulated=24, timing_repeats=1, train_epochs=2, train_step=1,
-            transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_pushes=10,
-            transfer_pairs=10, transfer_test_pairs=5,
+            transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_refit_seeds=1,
+            transfer_pushes=10, transfer_pairs=10, transfer_test_pairs=5,
             train_random_pairs=1000,
         )

@@ -203,6 +203,15 @@ def markdown(cfg, r) -> str:
     return "\n".join(L) + "\n"
 
 
+def _fewer_seeds(t: dict) -> str:
+    """The rows run on fewer seeds than the study's, as a parenthesis ('' if none)."""
+    fewer = [f"0-{n - 1} for {what}" for n, what in ((t.get("dvf_seeds", t["seeds"]), "the DVF models, whose "
+                                                      "decisions take seconds on a CPU"),
+                                                     (t.get("refit_seeds", t["seeds"]), "the multibody fit"))
+             if n != t["seeds"]]
+    return f" ({'; '.join(fewer)})" if fewer else ""
+
+
 def _paper_question(loops: dict, engines: list) -> list[str]:
     """The paper's question, answered from the table: on the second engine, does DVF-Affine
     fail where the linear model succeeds?"""
@@ -230,10 +239,8 @@ def transfer_markdown(t: dict) -> list[str]:
          "The paper trains in simulation and tests on the real pile. Here the second pile is Drake's: the same piece "
          "shapes and initial piles as pymunk's, as free bodies in a `MultibodyPlant` pushed by a PD-driven bar "
          f"(docs/multibody.md), seen by the rendered camera. {t['carrots']} carrots, square target, "
-         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1}"
-         + (f" (0-{t['dvf_seeds'] - 1} for the DVF models, whose decisions take seconds on a CPU)"
-            if t.get("dvf_seeds", t["seeds"]) != t["seeds"] else "")
-         + "; *converged*: final `V_true` <= 20% of initial; "
+         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1}{_fewer_seeds(t)}; "
+         "*converged*: final `V_true` <= 20% of initial; "
          "*pushes to 20%*: median over the runs that got there. Every model but the last row was trained on "
          "pymunk data only.", "",
          "| model | " + " | ".join(f"{e}: final / initial V_true | {e}: converged | {e}: pushes to 20%" for e in engines)

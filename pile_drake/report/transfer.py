@@ -102,8 +102,9 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
 
     def loops(labels: dict) -> dict:
         jobs, keys = [], []
-        seeds = {label: cfg.transfer_dvf_seeds if model.startswith("dvf") else cfg.transfer_seeds
-                 for label, (model, _) in labels.items()}
+        seeds = {label: cfg.transfer_dvf_seeds if model.startswith("dvf") else
+                 cfg.transfer_refit_seeds if path else cfg.transfer_seeds
+                 for label, (model, path) in labels.items()}
         # seed by seed: a study stopped part way has whole seeds of every model and engine
         for seed in range(max(seeds.values(), default=0)):
             for label, (model, path) in labels.items():
@@ -119,7 +120,8 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
             out.setdefault(index[job[1]], []).append(result)
         return out
 
-    # Cheapest first, the DVF models last (a decision costs seconds): an interrupted
+    # Cheapest first, the DVF models (a decision costs seconds) after the datasets, and
+    # the multibody fit's loops, which the issue does not ask for, last: an interrupted
     # study keeps the most. The shipped models were trained on pymunk data only.
     labels = {m: (m, "") for m in cfg.transfer_models}
     runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
@@ -128,9 +130,9 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
                                            ("random", cfg.transfer_test_pairs, SEEDS[engine][1]))}
             for engine in ENGINES}
     fits = {engine: _fit(engine, data[engine]["push-frame"], work, workers, progress, executor) for engine in ENGINES}
-    refit = {"linear (fit on multibody)": ("linear", fits["multibody"])}
-    runs.update(loops(refit))
     runs.update(loops({k: v for k, v in labels.items() if v[0].startswith("dvf")}))
+    refit = {"linear (fit on multibody)": ("linear", fits["multibody"])} if cfg.transfer_refit_seeds else {}
+    runs.update(loops(refit))
     labels.update(refit)
 
     predictors = {"identity": make_model("identity", board=BOARD), "linear (shipped)": make_model("linear", board=BOARD)}
@@ -143,7 +145,8 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
         by_label = {label: sorted(runs[(engine, label)], key=lambda r: r["seed"]) for label in labels}
         figures.descent_curves(by_label, fig_dir / f"transfer_descent_{engine}.png",
                                f"{engine} pile, rendered camera, {cfg.transfer_carrots} carrots, "
-                               f"{cfg.transfer_seeds} initial conditions ({cfg.transfer_dvf_seeds} for DVF)")
+                               f"{cfg.transfer_seeds} initial conditions ({cfg.transfer_dvf_seeds} for DVF, "
+                               f"{cfg.transfer_refit_seeds} for the multibody fit)")
         for label, rs in by_label.items():
             s = summarize_runs(rs, converge_at=CONVERGED_AT)
             reached = [pushes_to(r) for r in rs]
@@ -159,6 +162,7 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
             }
     return {
         "carrots": cfg.transfer_carrots, "seeds": cfg.transfer_seeds, "dvf_seeds": cfg.transfer_dvf_seeds,
+        "refit_seeds": cfg.transfer_refit_seeds,
         "pushes": cfg.transfer_pushes,
         "datasets": {e: {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in d.items()}
                      for e, d in data.items()},
