@@ -83,8 +83,9 @@ def test_quick_is_smaller_than_full_everywhere():
     assert f.seeds == 10 and set(f.pile_sizes) == {50, 200} and "oracle" in f.loop_models
 
 
-TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_dvf_seeds=1, transfer_pushes=1,
-                     transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5, transfer_collect_carrots=(10, 15))
+TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_dvf_seeds=1, transfer_refit_seeds=1,
+                     transfer_pushes=1, transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5,
+                     transfer_collect_carrots=(10, 15))
 
 
 def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):

@@ -208,7 +208,7 @@ def _fewer_seeds(t: dict) -> str:
     fewer = [f"0-{n - 1} for {what}" for n, what in ((t.get("dvf_seeds", t["seeds"]), "the DVF models, whose "
                                                       "decisions take seconds on a CPU"),
                                                      (t.get("refit_seeds", t["seeds"]), "the multibody fit"))
-             if n != t["seeds"]]
+             if 0 < n != t["seeds"]]
     return f" ({'; '.join(fewer)})" if fewer else ""
 
 
@@ -241,8 +241,9 @@ def transfer_markdown(t: dict) -> list[str]:
          f"(docs/multibody.md), seen by the rendered camera. {t['carrots']} carrots, square target, "
          f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1}{_fewer_seeds(t)}; "
          "*converged*: final `V_true` <= 20% of initial; "
-         "*pushes to 20%*: median over the runs that got there. Every model but the last row was trained on "
-         "pymunk data only.", "",
+         "*pushes to 20%*: median over the runs that got there. "
+         + ("Every model but the last row was trained on pymunk data only." if t.get("refit_seeds", 1)
+            else "Every model was trained on pymunk data only."), "",
          "| model | " + " | ".join(f"{e}: final / initial V_true | {e}: converged | {e}: pushes to 20%" for e in engines)
          + " |", "|---|" + "---|---|---|" * len(engines)]
     for label, per in t["loops"].items():
@@ -258,7 +259,7 @@ def transfer_markdown(t: dict) -> list[str]:
         L += [f"Multibody physics over these runs: {sum(c['faults'] for c in mb)} runs stopped by a pile fault, "
               f"{sum(c['off_board'] for c in mb)} pieces off the board at the end, fastest piece at image time "
               f"{1000 * max(c['max_piece_speed'] for c in mb):.2f} mm/s, at most {max(c['max_layers'] for c in mb)} "
-              f"layers; {sum(c['seconds_per_push'] for c in mb) / len(mb):.1f} s of wall time per push "
+              f"layer(s); {sum(c['seconds_per_push'] for c in mb) / len(mb):.1f} s of wall time per push "
               "(camera and model included).", ""]
     d = t["datasets"]
     L += ["Prediction error `||f(I, u) - I'||_F` (mean) of the linear model fitted on each engine's push-frame pairs "
