@@ -125,11 +125,12 @@ def landing(overrides: dict) -> dict:
     config = MultibodyPileConfig.from_dict({**MultibodyPileConfig().to_dict(), **overrides})
     cycle = PushCycle()
     lowering, pushing, rise, faults, started = [], [], [], 0, time.perf_counter()
+    # the updates up to the one that puts the bar down for the push
+    lowered = int(np.searchsorted(cycle.update_taus(PileParams().time_step), cycle.push_start)) + 1
     for seed in range(3):
         physics, state = MultibodyPilePhysics.random(PileParams(count=60), seed, config)
         rest, poses = physics.layout.heights(state).max(), physics.carrot_poses(state)
         rng = np.random.default_rng(seed)
-        lowered = int(np.searchsorted(cycle.update_taus(physics.params.time_step), cycle.push_start)) + 1
         for _ in range(30):
             i, heading, along = rng.integers(len(poses)), rng.uniform(-np.pi, np.pi), rng.uniform(-0.035, 0.035)
             x, y = poses[i, :2] + along * np.array([-np.sin(heading), np.cos(heading)])
@@ -158,30 +159,34 @@ def override(text: str) -> tuple:
     return key, json.loads(value)  # true/false, numbers
 
 
+def write_json(out, path: str | None) -> None:
+    if path:
+        with open(path, "w") as f:
+            json.dump(out, f, indent=1)
+
+
+def emit(out, path: str | None) -> None:
+    """Print a result (a row per line), and write it as JSON to ``path`` if given."""
+    for row in out if isinstance(out, list) else [out]:
+        print(row, flush=True)
+    write_json(out, path)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--runs", help="the transfer study's run folder (<work>/transfer/runs)")
     parser.add_argument("--replay", help="run files to play again (a glob)")
-    parser.add_argument("--set", action="append", default=[], type=override, help="with --replay: FIELD=VALUE")
+    parser.add_argument("--set", action="append", default=[], type=override, help="with --replay or --landing: FIELD=VALUE")
     parser.add_argument("--landing", action="store_true", help="the bar set down onto pieces")
     parser.add_argument("--json")
     args = parser.parse_args()
     if args.landing:
         rows = [{}, {"bar_mass": 0.2, "bar_press_limit": 2.0}]
-        out = [landing(o) for o in rows + ([dict(args.set)] if args.set else [])]
-        for row in out:
-            print(row, flush=True)
-        if args.json:
-            with open(args.json, "w") as f:
-                json.dump(out, f, indent=1)
+        emit([landing(o) for o in rows + ([dict(args.set)] if args.set else [])], args.json)
         return
     if args.replay:
-        out = replay(args.replay, dict(args.set))
-        print(out)
-        if args.json:
-            with open(args.json, "w") as f:
-                json.dump(out, f, indent=1)
+        emit(replay(args.replay, dict(args.set)), args.json)
         return
     out = {}
     if args.runs:
@@ -193,9 +198,7 @@ def main():
     out["wall"] = wall_test()
     for row in out["wall"]:
         print("wall test:", row)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=1)
+    write_json(out, args.json)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ rasteriser and the controller the same greedy search.
 from __future__ import annotations
 
 import gc
-
 import time
 
 from ..core import interrupts

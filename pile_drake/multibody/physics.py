@@ -222,9 +222,9 @@ class MultibodyPilePhysics(PileEngine):
             # raised over a resting pile: nothing to simulate. The bar moves as commanded, at
             # the command's speed (from rest, it would lag the descent that follows).
             bar = self.layout.bar(out)
-            bar[:BAR_DOF] = target
-            bar[BAR_DOF:] = (target - state[:PUSHER_DOF]) / self.params.time_step
-            bar[BAR_DOF + 2] = wrap_angle(target[2] - state[2]) / self.params.time_step
+            delta = target - state[:PUSHER_DOF]
+            delta[2] = wrap_angle(delta[2])
+            bar[:BAR_DOF], bar[BAR_DOF:] = target, delta / self.params.time_step
             return out
         c = self.config
         awake = self.awake(state, pusher)

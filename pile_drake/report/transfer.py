@@ -145,8 +145,8 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
         by_label = {label: sorted(runs[(engine, label)], key=lambda r: r["seed"]) for label in labels}
         figures.descent_curves(by_label, fig_dir / f"transfer_descent_{engine}.png",
                                f"{engine} pile, rendered camera, {cfg.transfer_carrots} carrots, "
-                               f"{cfg.transfer_seeds} initial conditions ({cfg.transfer_dvf_seeds} for DVF, "
-                               f"{cfg.transfer_refit_seeds} for the multibody fit)")
+                               f"{cfg.transfer_seeds} initial conditions ({cfg.transfer_dvf_seeds} for DVF"
+                               + (f", {cfg.transfer_refit_seeds} for the multibody fit)" if refit else ")"))
         for label, rs in by_label.items():
             s = summarize_runs(rs, converge_at=CONVERGED_AT)
             reached = [pushes_to(r) for r in rs]
