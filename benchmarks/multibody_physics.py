@@ -20,10 +20,12 @@
 - with ``--landing``: the bar set down onto pieces, 90 times (30 random pieces of each
   of three settled 60-piece piles, under the bar's middle or ends, any heading), each a
   whole push cycle: the fastest piece while the bar lowers (until the push starts) and
-  after, the highest rise of a piece, faults, and the bar's height on a free
-  landing as the push starts. Rows: the default; the bar as heavy and as strong as
-  before (``bar_mass`` 0.2 kg, ``bar_press_limit`` 2 N, still weightless); then
-  ``--set``'s row.
+  after, the highest rise of a piece, faults, the landings where the bar rides (over
+  5 mm above the board) for more than half of the push, how far the pieces moved in
+  all against the same push on the pymunk pile the multibody one starts from, and the
+  bar's height on a free landing as the push starts. Rows: the default; the bar as heavy
+  and as strong as before (``bar_mass`` 0.2 kg, ``bar_press_limit`` 2 N, still
+  weightless); the default bar pressing with 0.6 and 1 N; then ``--set``'s row.
 """
 
 import argparse
@@ -121,21 +123,29 @@ def replay(pattern: str, overrides: dict) -> dict:
             "seconds_per_push": (time.perf_counter() - started) / max(pushes, 1)}
 
 
+LANDING_PUSH = 0.05  # m
+
+
 def landing(overrides: dict) -> dict:
     config = MultibodyPileConfig.from_dict({**MultibodyPileConfig().to_dict(), **overrides})
     cycle = PushCycle()
-    lowering, pushing, rise, faults, started = [], [], [], 0, time.perf_counter()
-    # the updates up to the one that puts the bar down for the push
-    lowered = int(np.searchsorted(cycle.update_taus(PileParams().time_step), cycle.push_start)) + 1
+    lowering, pushing, rise, riding, moved, faults, started = [], [], [], [], [], 0, time.perf_counter()
+    # the updates up to the one that puts the bar down for the push, and to the push's end
+    taus = cycle.update_taus(PileParams().time_step)
+    lowered = int(np.searchsorted(taus, cycle.push_start)) + 1
+    pushed = int(np.searchsorted(taus, cycle.push_start + LANDING_PUSH / cycle.speed))
     for seed in range(3):
-        physics, state = MultibodyPilePhysics.random(PileParams(count=60), seed, config)
+        params = PileParams(count=60)
+        physics, state = MultibodyPilePhysics.random(params, seed, config)
+        planar, planar_state = PilePhysics.random(params, seed)  # the pymunk pile it starts from
         rest, poses = physics.layout.heights(state).max(), physics.carrot_poses(state)
         rng = np.random.default_rng(seed)
         for _ in range(30):
             i, heading, along = rng.integers(len(poses)), rng.uniform(-np.pi, np.pi), rng.uniform(-0.035, 0.035)
             x, y = poses[i, :2] + along * np.array([-np.sin(heading), np.cos(heading)])
+            action = np.array([x, y, heading, LANDING_PUSH])
             try:
-                _, states = simulate_cycle(physics, state, np.array([x, y, heading, 0.05]), cycle, record=True)
+                after, states = simulate_cycle(physics, state, action, cycle, record=True)
             except PileFault:
                 faults += 1
                 continue
@@ -143,15 +153,27 @@ def landing(overrides: dict) -> dict:
             lowering.append(max(fastest[:lowered]))
             pushing.append(max(fastest[lowered:]))
             rise.append(max(physics.layout.heights(s).max() for s in states) - rest)
+            riding.append(np.mean([physics.bar_pose(s).z > 0.005 for s in states[lowered:pushed]]))
+            planar_after = simulate_cycle(planar, planar_state, action, cycle)
+            moved.append((displacement(physics.carrot_poses(state), physics.carrot_poses(after)),
+                          displacement(planar.layout.carrot_poses(planar_state), planar.layout.carrot_poses(planar_after))))
     physics, state = MultibodyPilePhysics.random(PileParams(count=3), 0, config)  # the board nearly empty
     _, states = simulate_cycle(physics, state, np.array([0.2, 0.2, 0.0, 0.05]), cycle, record=True)
-    lowering, pushing = np.array(lowering), np.array(pushing)
+    lowering, pushing, riding, moved = np.array(lowering), np.array(pushing), np.array(riding), np.array(moved)
     return {"overrides": overrides, "landings": len(lowering) + faults, "faults": faults,
             "lowering_fastest_m_s": float(lowering.max()), "lowering_above_0.3_m_s": int(np.sum(lowering > 0.3)),
             "pushing_fastest_m_s": float(pushing.max()), "pushing_above_0.3_m_s": int(np.sum(pushing > 0.3)),
             "highest_rise_mm": 1000 * float(max(rise)), "rises_above_10_mm": int(np.sum(np.array(rise) > 0.01)),
+            "bar_rides_half_the_push": int(np.sum(riding > 0.5)),
+            "moved_over_pymunk": float(moved[:, 0].sum() / moved[:, 1].sum()),
+            "moved_under_half_pymunk": int(np.sum(moved[:, 0] < 0.5 * moved[:, 1])),
             "free_landing_bar_height_mm": 1000 * physics.bar_pose(states[lowered - 1]).z,
             "seconds": time.perf_counter() - started}
+
+
+def displacement(before: np.ndarray, after: np.ndarray) -> float:
+    """How far the pieces moved in all (m, the sum of their centres' displacements)."""
+    return float(np.linalg.norm(after[:, :2] - before[:, :2], axis=1).sum())
 
 
 def override(text: str) -> tuple:
@@ -182,7 +204,9 @@ def main():
     parser.add_argument("--json")
     args = parser.parse_args()
     if args.landing:
-        rows = [{}, {"bar_mass": 0.2, "bar_press_limit": 2.0}]
+        # the default, the bar as heavy and as strong as before, and the trade-off between
+        # them: pressed harder, the bar rides less and moves more, but throws pieces
+        rows = [{}, {"bar_mass": 0.2, "bar_press_limit": 2.0}, {"bar_press_limit": 0.6}, {"bar_press_limit": 1.0}]
         emit([landing(o) for o in rows + ([dict(args.set)] if args.set else [])], args.json)
         return
     if args.replay:

@@ -38,10 +38,10 @@ class ReportConfig:
     # the transfer study across engines (report/transfer.py)
     transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
     transfer_seeds: int = 10
-    # A multibody DVF run (30 decisions of seconds) takes ~7 min beside another: the issue's
-    # 10 seeds of both DVF models are ~2.5 h on 2 cores, 2 fit in the last session's time
-    transfer_dvf_seeds: int = 2
-    transfer_refit_seeds: int = 0  # closed loops of the linear model fitted on multibody pairs (0: none)
+    # A multibody DVF run (30 decisions of seconds) takes ~7 min beside another: the 10
+    # seeds of both DVF models are ~2.5 h on 2 cores (the loops are kept as they finish)
+    transfer_dvf_seeds: int = 10
+    transfer_refit_seeds: int = 10  # closed loops of the linear model fitted on multibody pairs (0: none)
     transfer_pushes: int = 30
     transfer_carrots: int = 100
     transfer_pairs: int = 300  # push-frame pairs per engine: a pymunk fit of 100 is worse than identity, of 300 better
