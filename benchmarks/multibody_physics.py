@@ -1,6 +1,6 @@
 """The multibody pile's physics checks, as numbers.
 
-    python benchmarks/multibody_physics.py [--seeds 10] [--runs DIR] [--json F]
+    python benchmarks/multibody_physics.py [--seeds 10] [--runs DIR [--only-runs]] [--json F]
     python benchmarks/multibody_physics.py --replay 'DIR/multibody_linear_*.json' [--set rest_each_piece=false ...]
     python benchmarks/multibody_physics.py --landing [--set FIELD=VALUE ...]
 
@@ -201,6 +201,8 @@ def main():
     parser.add_argument("--replay", help="run files to play again (a glob)")
     parser.add_argument("--set", action="append", default=[], type=override, help="with --replay or --landing: FIELD=VALUE")
     parser.add_argument("--landing", action="store_true", help="the bar set down onto pieces")
+    parser.add_argument("--only-runs", action="store_true",
+                        help="with --runs: the study's figures only, added to --json's file (no creep or wall test)")
     parser.add_argument("--json")
     args = parser.parse_args()
     if args.landing:
@@ -216,6 +218,15 @@ def main():
     if args.runs:
         out["study"] = study(args.runs)
         print("over the study's multibody runs:", out["study"])
+        if args.only_runs:
+            if args.json:
+                try:
+                    with open(args.json) as f:
+                        out = {**json.load(f), "study": out["study"]}
+                except FileNotFoundError:
+                    pass
+            write_json(out, args.json)
+            return
     out["creep_m"] = creep(args.seeds)
     print(f"creep of a resting 100-piece pile in 5 s, seeds 0-{args.seeds - 1}: max "
           f"{1000 * max(out['creep_m']):.4f} mm, median {1000 * float(np.median(out['creep_m'])):.4f} mm")
