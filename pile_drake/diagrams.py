@@ -68,6 +68,9 @@ def build_closed_loop(
     actions = scenario.make_actions()
     if model is None:
         model = scenario.make_model(physics)
+    adaptation = scenario.make_adaptation(model)
+    if adaptation is not None:
+        model = adaptation.model
 
     builder = builder or DiagramBuilder()
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
@@ -119,7 +122,7 @@ def build_closed_loop(
     image = (rendered_camera.to_image if rendered else camera).GetOutputPort("image")
     controller = builder.AddNamedSystem("controller", LyapunovGreedyController(
         model, lyapunov, actions, scenario.push_cycle.period, pile_state_size=physics.layout.size,
-        action_mask=arm is not None))
+        action_mask=arm is not None, horizon=scenario.horizon, beam=scenario.beam, adaptation=adaptation))
 
     if arm_pile is None:  # (the multibody pile in the arm's plant is pushed by the tool itself)
         builder.Connect(pusher_pose, plant.GetInputPort("pusher_pose"))

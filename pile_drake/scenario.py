@@ -12,12 +12,13 @@ import numpy as np
 
 from .arm.config import ArmPushCycle, RenderedCameraSpec
 from .core.actions import ActionGridSpec
-from .core.config import SEED, Range, Validated, check_mapping
+from .core.config import POSITIVE, SEED, Range, Validated, check_mapping
 from .core.lyapunov import LyapunovFunction
-from .core.pile import PLANTS, PileParams, PilePhysics
+from .core.planning import check_plan
+from .core.pile import PLANTS, CarrotShapes, PileParams, PilePhysics
 from .core.resources import check_memory, closed_loop_memory
 from .core.push_cycle import PushCycle
-from .core.targets import NORMS, TargetSet, make_target
+from .core.targets import NORMS, TargetSet, fill_scale, make_target
 from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
 from .multibody.config import MultibodyPileConfig
 
@@ -34,7 +35,9 @@ class ClosedLoopScenario(Validated):
     """Everything that defines one closed-loop run.
 
     ``target`` is a built-in shape name (square, circle, pentagon, L, ring) or the path of
-    a square mask image; ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
+    a square mask image, scaled by ``target_scale``, or with ``target_fill`` (0 < f <= 1)
+    sized so that the pile's carrots cover that fraction of its area (a fair target for
+    large piles: 200 pieces do not fit in the default square); ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
     from :data:`pile_drake.foresight.MODEL_NAMES` (default ``linear``, the shipped
     switched-linear model). The pile's piece count is
     ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
@@ -49,12 +52,23 @@ class ClosedLoopScenario(Validated):
     carrot polygons) or ``"rendered"`` (a VTK-rendered colour camera at
     ``rendered_camera`` and ``RgbToPileImage``). ``plant``: the pile's physics,
     ``"pymunk"`` (the paper's 2D simulator) or ``"multibody"`` (the pieces as free bodies
-    in Drake's contact physics, ``multibody``; the same pile for the same seed)."""
+    in Drake's contact physics, ``multibody``; the same pile for the same seed).
+    ``horizon``: pushes the controller looks ahead (1, the default, is the paper's greedy
+    step; more plans by a beam search of width ``beam``, :mod:`pile_drake.core.planning`).
+    ``adapt``: the switched-linear model learns from every push it executes
+    (:mod:`pile_drake.foresight.adaptation`, forgetting factor ``adapt_forgetting``,
+    prior covariance ``adapt_prior``)."""
 
     seed: int = 0
     model: str = "linear"
     target: str = "square"
     target_scale: float = 1.0
+    target_fill: float = 0.0
+    horizon: int = 1
+    beam: int = 4
+    adapt: bool = False
+    adapt_forgetting: float = 0.99
+    adapt_prior: float = 0.1
     norm: float = 2.0
     resolution: int = 32
     pushes: int = 30
@@ -74,6 +88,11 @@ class ClosedLoopScenario(Validated):
     RANGES = {
         "seed": SEED,
         "target_scale": Range(0.0, 10.0, lo_open=True),
+        "target_fill": Range(0.0, 1.0),
+        "horizon": Range(1, 10),
+        "beam": Range(1, 1000),
+        "adapt_forgetting": Range(0.0, 1.0, lo_open=True),
+        "adapt_prior": POSITIVE,
         "resolution": Range(4, 65536),  # in practice the memory check (check_memory) bounds it
         "pushes": Range(0, MAX_PUSHES),
         "oracle_max_simulated": Range(1, 1_000_000),
@@ -90,7 +109,17 @@ class ClosedLoopScenario(Validated):
         if self.oracle_proposal not in ORACLE_PROPOSALS:
             raise ValueError(f"scenario.oracle_proposal must be one of {', '.join(ORACLE_PROPOSALS)}, "
                              f"got {self.oracle_proposal!r}")
+        check_plan(self.horizon, self.beam)
+        if self.horizon > 1 and self.model == "oracle":
+            raise ValueError("scenario.horizon: the oracle plans one push ahead only (its foresight needs the true "
+                             "pile state, which a predicted image does not carry); use horizon 1")
+        if self.adapt and self.model != "linear":
+            raise ValueError(f"scenario.adapt: only the switched-linear model adapts online, not {self.model!r}")
         self.pile.validate()
+        if self.target_fill:
+            if self.target_scale != 1.0:
+                raise ValueError("scenario.target_fill sizes the target to the pile: leave target_scale at 1")
+            self.fitting_scale()  # a built-in shape, and one that fits on the board
         self.push_cycle.validate()
         self.action_grid.validate()
         self.push_cycle.check_fits(max(self.action_grid.lengths))
@@ -120,7 +149,7 @@ class ClosedLoopScenario(Validated):
         memory the system has (:mod:`pile_drake.core.resources`)."""
         g = self.action_grid
         actions = g.positions * g.positions * g.headings * len(g.lengths)
-        parts = closed_loop_memory(self.resolution, actions, self.model, self.oracle_proposal)
+        parts = closed_loop_memory(self.resolution, actions, self.model, self.oracle_proposal, self.adapt)
         check_memory(parts, f"a {self.resolution}x{self.resolution} {self.model} run over {actions} actions",
                      "choose a smaller resolution or action grid", available)
 
@@ -135,7 +164,17 @@ class ClosedLoopScenario(Validated):
         return PilePhysics.random(self.pile, self.seed)
 
     def make_target(self) -> TargetSet:
+        """The target: ``target`` at ``target_scale``, or with ``target_fill`` > 0 the
+        shape sized so that this seed's carrots cover that fraction of its area."""
+        if self.target_fill:
+            return make_target(self.target, self.pile.board, self.fitting_scale())
         return make_target(self.target, self.pile.board, self.target_scale)
+
+    def fitting_scale(self) -> float:
+        """The scale of ``target`` at which this seed's pile fills ``target_fill`` of it
+        (the pieces' own areas: the shapes are drawn from the seed as the pile draws them)."""
+        shapes = CarrotShapes.random(self.pile, np.random.default_rng(self.seed))
+        return fill_scale(self.target, float(shapes.areas.sum()), self.target_fill, self.pile.board)
 
     def make_lyapunov(self) -> LyapunovFunction:
         """``V`` of this scenario's target, resolution and norm."""
@@ -144,6 +183,15 @@ class ClosedLoopScenario(Validated):
     def make_actions(self) -> np.ndarray:
         """The controller's action grid, (A, 4)."""
         return self.action_grid.build(self.pile.board)
+
+    def make_adaptation(self, model):
+        """With ``adapt``, the online adaptation of ``model`` (its ``model`` is the copy
+        to control with); else None."""
+        if not self.adapt:
+            return None
+        from .foresight.adaptation import OnlineAdaptation
+
+        return OnlineAdaptation(model, self.adapt_forgetting, self.adapt_prior)
 
     def make_model(self, physics: PilePhysics):
         """The foresight model ``model`` names (the shipped file, or ``model_path``); the

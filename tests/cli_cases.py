@@ -36,6 +36,12 @@ CASES = [
     ("--oracle-proposal without the oracle", "run --oracle-proposal random --pushes 1", 2,
      "--oracle-proposal does not apply to model 'linear'"),
     ("--keep-open without Meshcat", "run --keep-open --pushes 1", 2, "--keep-open does not apply without --meshcat"),
+    ("horizon 0", "run --horizon 0 --pushes 1", 2, r"horizon must be in \[1, 10\], got 0"),
+    ("an oracle plan of two pushes", "run --model oracle --horizon 2 --pushes 1", 2, "the oracle plans one push ahead only"),
+    ("a target too big for the board", "run --carrots 900 --target-fill 0.6 --pushes 1", 2,
+     r"does not fit on the 0.5 m board"),
+    ("a sized mask target", "run --target {wide_mask} --target-fill 0.6 --pushes 1", 2, "must be a built-in shape"),
+    ("sweep with beam 0", "sweep --horizon 2 --beam 0 --seeds 0 --pushes 1", 2, r"beam must be in \[1, 1000\]"),
     ("non-square target mask", "run --target {wide_mask} --pushes 1", 2, "it must be square"),
     ("missing target mask", "run --target {missing}.png --pushes 1", 2, "does not exist"),
     # closed loop: output paths

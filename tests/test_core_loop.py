@@ -64,3 +64,55 @@ def test_sweep_cli(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert len(data["runs"]) == 4 and {s["model"] for s in data["summary"]} == {"linear", "identity"}
     assert "linear" in capsys.readouterr().out
+
+
+def test_a_planned_loop_on_a_sized_target_agrees_with_the_diagram_and_says_how_it_planned():
+    """Horizon 2 on 150 carrots in a square sized to 60% fill: both loops plan the same
+    pushes, and the result records the plan and the target's scale."""
+    sc = ClosedLoopScenario(model="linear", seed=4, pushes=4, horizon=2, beam=3, target_fill=0.6)
+    sc.pile.count = 150
+    core = run_core_loop(sc)
+    assert without_timings(core) == without_timings(run_closed_loop(sc, progress=False).result)
+    assert core["horizon"] == 2 and core["beam"] == 3 and core["target_scale"] == pytest.approx(sc.fitting_scale())
+    greedy = run_core_loop(sc.replace(horizon=1))
+    assert greedy["horizon"] == 1 and greedy["beam"] == 1
+    assert [s["action"] for s in greedy["steps"]] != [s["action"] for s in core["steps"]]
+
+
+def test_sweep_plans_and_sizes_its_targets(tmp_path):
+    import json
+
+    from pile_drake.cli import main
+
+    out = tmp_path / "sweep.json"
+    assert main(["sweep", "--models", "linear", "--seeds", "0", "--pushes", "2", "--carrots", "200",
+                 "--target-fill", "0.6", "--horizon", "2", "--beam", "2", "--json", str(out), "--no-progress"]) == 0
+    run = json.loads(out.read_text())["runs"][0]
+    assert run["horizon"] == 2 and run["beam"] == 2 and run["target_scale"] > 1.3
+
+
+def test_an_adapting_loop_agrees_with_the_diagram_and_learns():
+    """The model learns from each push in both loops alike (the diagram's controller keeps
+    the last image in its Context); its pushes part from the fixed model's."""
+    sc = ClosedLoopScenario(model="linear", seed=2, pushes=6, adapt=True)
+    sc.pile.count = 80
+    sc.pile.friction = 0.2
+    core = run_core_loop(sc)
+    assert without_timings(core) == without_timings(run_closed_loop(sc, progress=False).result)
+    fixed = run_core_loop(sc.replace(adapt=False))
+    assert core["adapt"] and not fixed["adapt"]
+    assert [s["predicted_V"] for s in core["steps"][1:]] != [s["predicted_V"] for s in fixed["steps"][1:]]
+
+
+def test_an_interrupted_job_stops_the_jobs_after_it(monkeypatch):
+    """With one worker the runs of a sweep or a report section run in this process: an
+    interrupt mid-run must stop them, not become a partial result and the next run."""
+    from pile_drake.loops import core_loop
+
+    job = ClosedLoopScenario(pushes=1).to_dict()
+    monkeypatch.setattr(core_loop, "run_core_loop", lambda sc: {"partial": True, "steps": []})
+    with pytest.raises(KeyboardInterrupt, match="interrupted after 0 pushes of seed 0"):
+        core_loop.run_scenario_job(job)
+    faulted = {"partial": True, "fault": {"push": 0}, "steps": []}
+    monkeypatch.setattr(core_loop, "run_core_loop", lambda sc: dict(faulted))
+    assert core_loop.run_scenario_job(job) == faulted  # a pile fault is a result

@@ -12,6 +12,7 @@ from pile_drake.loops.results import summarize_runs
 from pile_drake.report import figures, sections, training
 from pile_drake.report.build import build_report, render_report
 from pile_drake.report.markdown import markdown
+from pile_drake.core.pile import PileParams
 from pile_drake.report.config import ReportConfig
 from pile_drake.scenario import ClosedLoopScenario
 
@@ -86,6 +87,10 @@ def test_quick_is_smaller_than_full_everywhere():
 TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_dvf_seeds=1, transfer_refit_seeds=1,
                      transfer_pushes=1, transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5,
                      transfer_collect_carrots=(10, 15))
+TINY_BEYOND = dict(planning_horizons=(1, 2), planning_beam=2, planning_seeds=1, planning_oracle_seeds=1,
+                   planning_pushes=2, planning_sizes=(60,), planning_compare=("identity",), planning_targets=("L",),
+                   adaptation_seeds=1,
+                   adaptation_multibody_seeds=1, adaptation_pushes=3)
 
 
 def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
@@ -113,11 +118,11 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False)
     assert [p.stat().st_mtime_ns for p in runs] == stamps
     # a multibody setting changed: the multibody runs are run again, the pymunk ones kept
-    from pile_drake.report.transfer import transfer_run_job
+    from pile_drake.report.cached_runs import cached_run_job
     for path in runs:
         job = json.loads(path.read_text())["scenario"]
         job["multibody"]["substeps"] += 1
-        result = transfer_run_job((job, str(path)))
+        result = cached_run_job((job, str(path)))
         assert (path.stat().st_mtime_ns == stamps[runs.index(path)]) == (job["plant"] == "pymunk")
         assert result["scenario"]["multibody"]["substeps"] == job["multibody"]["substeps"] or job["plant"] == "pymunk"
     # the multibody fit made again at the same path: the runs of the old fit are run again
@@ -130,7 +135,7 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
             model.with_suffix(suffix).write_bytes(pymunk_fit.with_suffix(suffix).read_bytes())
     stamps = [p.stat().st_mtime_ns for p in fitted]
     for path in fitted:
-        transfer_run_job((json.loads(path.read_text())["scenario"], str(path)))
+        cached_run_job((json.loads(path.read_text())["scenario"], str(path)))
     assert all(p.stat().st_mtime_ns != s for p, s in zip(fitted, stamps))
     with pytest.raises(ValueError, match="unknown section"):
         build_section(cfg, "arm", docs, tmp_path / "work")
@@ -145,7 +150,7 @@ def test_tiny_report_end_to_end(tmp_path):
                        pile_sizes=(20,), loop_models=("linear", "identity", "oracle"), target_models=("linear",),
                        target_seeds=1, target_pushes=2, generalisation_seeds=1, ranking_states=1, ranking_actions=12,
                        arm_models=("linear",), arm_seeds=1, arm_pushes=1, oracle_max_simulated=4, timing_repeats=1,
-                       **TINY_TRANSFER)
+                       **TINY_TRANSFER, **TINY_BEYOND)
     path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False,
                         train=("object-centric",))
     md = path.read_text()
@@ -210,14 +215,14 @@ def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):
 
 def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_is_not(tmp_path, monkeypatch):
     from pile_drake.loops import core_loop
-    from pile_drake.report.transfer import transfer_run_job
+    from pile_drake.report.cached_runs import cached_run_job
 
     scenario = ClosedLoopScenario(pushes=1).to_dict()
     for result, kept in (({"partial": True}, False), ({"partial": True, "fault": {"push": 0}}, True),
                          ({"steps": []}, True)):
         monkeypatch.setattr(core_loop, "run_scenario_job", lambda job, r=result: dict(r))
         path = tmp_path / f"run_{len(result)}_{kept}.json"
-        transfer_run_job((scenario, str(path)))
+        cached_run_job((scenario, str(path)))
         assert path.exists() == kept
 
 
@@ -233,3 +238,46 @@ def test_the_transfer_section_answers_the_papers_question_from_its_table():
     assert "does not fail" in _paper_question(loops(10), ["pymunk", "multibody"])[0]
     assert "does worse" in _paper_question(loops(7), ["pymunk", "multibody"])[0]
     assert _paper_question({"linear": loops(2)["linear"]}, ["pymunk", "multibody"]) == []
+
+
+def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp_path, monkeypatch):
+    import shutil
+
+    from pile_drake.report import adaptation_study
+    from pile_drake.report.build import build_section
+
+    # the multibody pile and 300 carrots cost minutes: two small pymunk piles stand in
+    monkeypatch.setattr(adaptation_study, "PILES", {"friction 0.2": (PileParams(count=40, friction=0.2), "pymunk", 0.0),
+                                                    "sized": (PileParams(count=60), "pymunk", 0.6)})
+    docs = tmp_path / "docs"
+    (docs / "results").mkdir(parents=True)
+    shutil.copy(Path(__file__).resolve().parents[1] / "docs" / "results" / "results.json", docs / "results")
+    cfg = ReportConfig(name="tiny", **TINY_BEYOND)
+    build_section(cfg, "planning", docs, tmp_path / "work", workers=1, progress=False)
+    md = build_section(cfg, "adaptation", docs, tmp_path / "work", workers=1, progress=False).read_text()
+    after = json.loads((docs / "results" / "results.json").read_text())
+    table = after["planning"]["table"]
+    assert set(table) == {"60 carrots, sized square", "target L, 100 carrots"}
+    assert set(table["60 carrots, sized square"]) == {"linear, H=1", "linear, H=2", "identity (H=1)", "oracle (H=1)"}
+    assert all(c["runs"] == 1 for rows in table.values() for c in rows.values())
+    runs = [json.loads(p.read_text()) for p in (tmp_path / "work" / "planning" / "runs").glob("*.json")]
+    assert {(r["model"], r["horizon"]) for r in runs} == {("linear", 1), ("linear", 2), ("identity", 1), ("oracle", 1)}
+    assert all(r["target_scale"] > 0.5 for r in runs if r["target"] == "square")
+    a = after["adaptation"]["table"]["friction 0.2"]
+    assert a["closed_loop"]["adapted"]["runs"] == a["closed_loop"]["fixed"]["runs"] == 1
+    assert a["fixed_1_3"] > 0 and a["adapted_1_3"] > 0
+    assert "Planning several pushes ahead" in md and "Online adaptation" in md
+    assert (docs / "results" / "adaptation.png").exists() and (docs / "results" / "planning_0.png").exists()
+
+
+def test_a_cached_run_keeps_its_key_while_new_features_are_off():
+    from pile_drake.report.cached_runs import run_key
+
+    greedy = ClosedLoopScenario().to_dict()
+    old = {k: v for k, v in greedy.items() if k not in ("horizon", "beam", "adapt", "adapt_forgetting",
+                                                          "adapt_prior", "target_fill")}
+    old.pop("multibody")
+    assert run_key(greedy) == old  # as keyed before planning and adaptation existed
+    planned = ClosedLoopScenario(horizon=2).to_dict()
+    assert run_key(planned) != run_key(greedy) and run_key(planned)["beam"] == 4
+    assert run_key(ClosedLoopScenario(adapt=True).to_dict())["adapt_prior"] == 0.1

@@ -79,3 +79,32 @@ def test_the_plant_is_chosen_by_name_and_validated(tmp_path):
     path.write_text("plant: multibody\nmultibody: {substeps: 0}\n")
     with pytest.raises(ValueError, match="substeps"):
         load_scenario(path)
+
+
+def test_a_target_fill_sizes_the_target_to_this_seeds_pile():
+    from pile_drake.core.pile import PilePhysics
+
+    sc = ClosedLoopScenario(seed=3, target_fill=0.6)
+    sc.pile.count = 200
+    sc.validate()
+    carrot_area = PilePhysics.random(sc.pile, 3)[0].shapes.areas.sum()
+    target = sc.make_target()
+    assert target.fine_mask.mean() * sc.pile.board.side ** 2 == pytest.approx(carrot_area / 0.6, rel=0.01)
+    assert sc.fitting_scale() > 1.3  # 200 pieces need a bigger square than the default
+    with pytest.raises(ValueError, match="leave target_scale at 1"):
+        sc.replace(target_scale=1.2).validate()
+
+
+def test_planning_fields_are_validated():
+    with pytest.raises(ValueError, match="horizon must be in"):
+        ClosedLoopScenario(horizon=0).validate()
+    with pytest.raises(ValueError, match="the oracle plans one push ahead only"):
+        ClosedLoopScenario(model="oracle", horizon=2).validate()
+    ClosedLoopScenario(horizon=3, beam=2).validate()
+
+
+def test_the_slippery_example_loads_outside_the_training_range():
+    from pathlib import Path
+
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "examples" / "slippery.yaml")
+    assert sc.pile.friction == 0.2 and sc.model == "linear" and not sc.adapt

@@ -119,3 +119,27 @@ def test_shipped_model_loads_and_beats_identity_on_a_push():
         errs["linear"].append(np.linalg.norm(after - model.predict(before, np.array([action]))[0]))
         errs["identity"].append(np.linalg.norm(after - before))
     assert np.mean(errs["linear"]) < np.mean(errs["identity"])
+
+
+def test_the_float32_scorer_of_the_shipped_model_chooses_the_float64_push():
+    """The compiled scorer keeps its weights in float32 and reads only the carrot pixels;
+    on piles of 50 and 200 carrots its scores agree with the direct float64 path to 1e-5
+    relative and pick the same push, and an image with no carrots scores inf."""
+    from pile_drake.core.pile import PileParams, PilePhysics
+    from pile_drake.core.raster import PileRasterizer
+    from pile_drake.foresight.registry import shipped_model_path
+
+    model = SwitchedLinearModel.load(shipped_model_path("linear"), resolution=32, board=BOARD)
+    lyap = LyapunovFunction(make_target("square", BOARD), 32)
+    actions = ActionGridSpec().build(BOARD)[::11]  # 295 actions of the default grid, every bin
+    scorer = model.compile(actions, lyap)
+    assert scorer.weights.dtype == np.float32 and scorer.weights.shape == (32 * 32, 2 * len(actions))
+    for count in (50, 200):
+        physics, state = PilePhysics.random(PileParams(count=count), 3)
+        image = PileRasterizer(physics.shapes, BOARD, 32).render(physics.carrot_poses(state))
+        assert 0 < np.count_nonzero(image) < image.size
+        compiled = scorer.scores(image)
+        direct = np.array([lyap.values(model.predict(image.astype(float), a[None]))[0] for a in actions])
+        np.testing.assert_allclose(compiled, direct, rtol=1e-5)
+        assert np.argmin(compiled) == np.argmin(direct)
+    assert np.all(np.isinf(scorer.scores(np.zeros((32, 32)))))

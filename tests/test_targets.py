@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from pile_drake.core.board import Board
-from pile_drake.core.targets import SHAPES, TargetSet, make_target
+from pile_drake.core.targets import SHAPES, TargetSet, fill_scale, make_target
 
 BOARD = Board(0.5)
 
@@ -73,3 +73,20 @@ def test_mask_errors(tmp_path):
         make_target(str(junk), BOARD)
     with pytest.raises(ValueError, match="must be square"):
         TargetSet.from_mask(np.ones((10, 12)), BOARD)
+
+
+@pytest.mark.parametrize("name", ["square", "circle", "L", "ring"])
+def test_a_target_sized_to_a_pile_holds_it_at_the_stated_fill(name):
+    board = Board()
+    scale = fill_scale(name, 0.043, 0.6, board)  # 200 pieces' worth of carrot
+    area = TargetSet.shape(name, board, scale).fine_mask.mean() * board.side ** 2
+    assert area == pytest.approx(0.043 / 0.6, rel=0.01)
+
+
+def test_a_sized_target_must_be_a_shape_and_fit_on_the_board():
+    with pytest.raises(ValueError, match="does not fit on the 0.5 m board"):
+        fill_scale("square", 0.2, 0.6)
+    with pytest.raises(ValueError, match="must be a built-in shape"):
+        fill_scale("target.png", 0.02, 0.6)
+    with pytest.raises(ValueError, match="target fill must be in"):
+        fill_scale("square", 0.02, 0.0)

@@ -18,7 +18,8 @@ def write_result_json(path, data) -> None:
 SCENARIO_FLAGS = {
     "camera": "camera", "plant": "plant", "model": "model", "target": "target", "carrots": "pile.count", "pushes": "pushes",
     "seed": "seed", "resolution": "resolution", "norm": "norm", "oracle_subset": "oracle_max_simulated",
-    "oracle_proposal": "oracle_proposal", "model_path": "model_path",
+    "oracle_proposal": "oracle_proposal", "model_path": "model_path", "target_fill": "target_fill",
+    "horizon": "horizon", "beam": "beam", "adapt": "adapt",
 }
 
 
@@ -197,7 +198,8 @@ def cmd_sweep(args) -> int:
             for seed in seeds:
                 sc = ClosedLoopScenario(model=model, target=target, seed=seed, pushes=args.pushes,
                                         resolution=args.resolution, model_path=args.model_path or "",
-                                        plant=args.plant, camera=args.camera)
+                                        plant=args.plant, camera=args.camera, target_fill=args.target_fill,
+                                        horizon=args.horizon, beam=args.beam, adapt=args.adapt)
                 sc.pile.count = args.carrots
                 sc.validate()
                 jobs.append(sc.to_dict())

@@ -64,6 +64,13 @@ def _add_marker_args(parser) -> None:
                              "2 cm rim)")
 
 
+TARGET_FILL_HELP = ("size the target (a built-in shape) so that the pile's carrots cover this fraction of its area, "
+                    "e.g. 0.6: 200 carrots do not fit in the default square")
+HORIZON_HELP = "pushes the controller plans ahead (default 1: the paper's greedy step)"
+BEAM_HELP = "with --horizon above 1, the plans kept at each depth (default 4)"
+ADAPT_HELP = "the switched-linear model learns from every push it executes (online adaptation)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pile-drake", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -76,6 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--model-path", help="file of a learned model (default: the shipped one)")
     run.add_argument("--target", help="square, circle, pentagon, L, ring, or a mask image path")
     run.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
+    run.add_argument("--target-fill", type=float, help=TARGET_FILL_HELP)
+    run.add_argument("--horizon", type=int, help=HORIZON_HELP)
+    run.add_argument("--beam", type=int, help=BEAM_HELP)
+    run.add_argument("--adapt", action="store_const", const=True, help=ADAPT_HELP)
     run.add_argument("--pushes", type=int, help="number of pushes (default 30)")
     run.add_argument("--seed", type=int, help="pile seed (default 0)")
     run.add_argument("--resolution", type=int, help="image resolution N (default 32)")
@@ -185,6 +196,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,5")
     sw.add_argument("--pushes", type=int, default=30)
     sw.add_argument("--carrots", type=int, default=100)
+    sw.add_argument("--target-fill", type=float, default=0.0, help=TARGET_FILL_HELP)
+    sw.add_argument("--horizon", type=int, default=1, help=HORIZON_HELP)
+    sw.add_argument("--beam", type=int, default=4, help=BEAM_HELP)
+    sw.add_argument("--adapt", action="store_true", help=ADAPT_HELP)
     sw.add_argument("--resolution", type=int, default=32)
     sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
     sw.add_argument("--plant", choices=PLANTS, default="pymunk", help="the pile's physics (default pymunk)")
@@ -211,8 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
     rep.add_argument("--work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default 2)")
-    rep.add_argument("--section", help="run only this section (transfer) and add it to the last complete report's "
-                                       "results/results.json and results.md")
+    rep.add_argument("--section", help="run only this section (transfer, planning, adaptation) and add it to the "
+                                       "last complete report's results/results.json and results.md")
     rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
                                      "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
                                      "(DVF: hours on 2 cores in the full run)")

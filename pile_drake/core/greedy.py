@@ -9,10 +9,17 @@ import numpy as np
 
 @dataclass(frozen=True)
 class GreedyChoice:
+    """The push chosen (``index`` into the grid, ``action``), the model's ``V`` after it,
+    and every action's one-step score. A plan of several pushes
+    (:func:`~pile_drake.core.planning.plan_action`) also gives its ``sequence`` of grid
+    indices and the predicted ``V`` at its end (``sequence_value``)."""
+
     index: int
     action: np.ndarray
     predicted_value: float
     scores: np.ndarray
+    sequence: tuple = ()
+    sequence_value: float = float("nan")
 
 
 def greedy_action(model, image, actions, lyapunov, pile_state=None, allowed=None) -> GreedyChoice:

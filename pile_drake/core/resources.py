@@ -18,8 +18,10 @@ BASELINE = int(0.3 * GB)  # the interpreter, numpy, Drake and torch loaded, befo
 # Bytes per action per pixel of the push-frame operators (T, T^-1 and the splat as
 # sparse matrices, about four float64 + int32 entries per row each, and the blend mask).
 PUSH_FRAME_BYTES = 3 * 4 * 12 + 8
-# The compiled switched-linear scorer: the stacked G and H, float64.
-SCORER_BYTES = 2 * 8
+# The compiled switched-linear scorer: G and H side by side, float32.
+SCORER_BYTES = 2 * 4
+# An adapting scorer also keeps every action's u_d and u_1, float64.
+ADAPT_BYTES = 2 * 8
 
 
 def raster_bytes(resolution: int, supersample: int = 16) -> int:
@@ -27,7 +29,8 @@ def raster_bytes(resolution: int, supersample: int = 16) -> int:
     return 3 * resolution * supersample * (resolution + 1) * 8
 
 
-def closed_loop_memory(resolution: int, actions: int, model: str, oracle_proposal: str = "auto") -> dict[str, int]:
+def closed_loop_memory(resolution: int, actions: int, model: str, oracle_proposal: str = "auto",
+                       adapt: bool = False) -> dict[str, int]:
     """Bytes of the dominant arrays of a closed loop, by what holds them."""
     pixels = resolution * resolution
     parts = {"interpreter and libraries": BASELINE, "rasteriser": raster_bytes(resolution),
@@ -37,6 +40,8 @@ def closed_loop_memory(resolution: int, actions: int, model: str, oracle_proposa
         parts["push-frame operators"] = actions * pixels * PUSH_FRAME_BYTES
     if model == "linear" or (model == "oracle" and oracle_proposal in ("auto", "linear")):
         parts["compiled scorer"] = actions * pixels * SCORER_BYTES
+    if adapt:
+        parts["back-projections for online adaptation"] = actions * pixels * ADAPT_BYTES
     if model == "object-centric":
         parts["push-rectangle membership"] = actions * pixels * (4 * 8 + 1)
     if model in ("dvf-original", "dvf-affine"):

@@ -13,6 +13,10 @@ Built-in shapes (sizes for the 0.5 m board, scaled by ``scale``), all centred on
 - ``L``: a 0.24 m L with 0.1 m wide arms, corner at the -x, -y side
 - ``ring``: outer radius 0.14 m, inner radius 0.07 m
 
+:func:`fill_scale` sizes a shape to a pile: the scale at which the pile's carrots cover a
+stated fraction of the target's area (a 200-piece pile, 0.043 m^2 of carrot, cannot fit
+in the 0.04 m^2 default square).
+
 Anything else is read as the path of a mask image (PNG, ...): a square greyscale image
 stretched over the whole board, pixels >= 128 being the target. It may have any square
 size; a non-square image, an unreadable file or an image with no target pixel raises
@@ -167,6 +171,24 @@ def make_target(spec: str, board: Board = Board(), scale: float = 1.0) -> Target
     raise ValueError(
         f"unknown target {spec!r}: use one of {', '.join(SHAPES)} or the path of a square mask image"
     )
+
+
+def fill_scale(name: str, carrot_area: float, fill: float, board: Board = Board()) -> float:
+    """The scale of shape ``name`` at which ``carrot_area`` (m^2) is ``fill`` of the
+    target's area. Raises ValueError if that target does not fit on the board."""
+    if name not in SHAPES:
+        raise ValueError(f"a target sized to the pile must be a built-in shape ({', '.join(SHAPES)}), got {name!r}")
+    if not 0.0 < fill <= 1.0:
+        raise ValueError(f"target fill must be in (0, 1], got {fill!r}")
+    board_area = board.side ** 2
+    unit = _shape_cached(name, board, 1.0).fine_mask.mean() * board_area
+    scale = float(np.sqrt(carrot_area / (fill * unit)))
+    # A shape that reaches past the board is clipped: its area falls short of s^2 times
+    # the unit shape's.
+    if not np.isfinite(scale) or _shape_cached(name, board, scale).fine_mask.mean() * board_area < 0.99 * scale ** 2 * unit:
+        raise ValueError(f"a {name} target holding {carrot_area:.4f} m^2 of carrot at fill {fill:g} (scale {scale:.2f}) "
+                         f"does not fit on the {board.side:g} m board")
+    return scale
 
 
 @lru_cache(maxsize=16)

@@ -8,7 +8,9 @@ Both take ``pile_state``, the simulator's true pile state vector, which only a m
 declares ``requires_pile_state`` (the oracle) reads and every other model ignores, so a
 caller never asks which kind of model it holds. Models are immutable after construction:
 nothing about one control step is remembered for the next, which keeps Drake Contexts
-independent.
+independent. The one exception is asked for by name: a run with online adaptation
+(:mod:`pile_drake.foresight.adaptation`) controls with its own copy of the
+switched-linear model, which learns from every push.
 """
 
 from __future__ import annotations

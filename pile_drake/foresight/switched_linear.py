@@ -47,16 +47,27 @@ BLENDS = ("residual", "paper")
 
 
 class CompiledScorer:
-    """``V(f(y, u))`` for every action of one grid and one Lyapunov function at once."""
+    """``V(f(y, u))`` for every action of one grid and one Lyapunov function at once.
 
-    def __init__(self, model: "SwitchedLinearModel", actions: np.ndarray, lyapunov):
+    ``weights`` holds ``G`` and ``H`` side by side, transposed (P x 2A: a pixel's row has
+    its weight in every action's numerator, then in every denominator) and in float32: a
+    control step reads only the rows of the image's carrot pixels (about a third of a
+    pile's image), at half the bytes of float64. Scores agree with float64 to about 1e-6
+    relative (``benchmarks/control_step.py`` measures it).
+
+    ``updatable`` keeps each action's back-projected weights (``u_d``, ``u_1``), so that
+    :meth:`update_rows` follows a change of some rows of one bin's matrix (online
+    adaptation) at the cost of one product per action of that bin, not a recompile."""
+
+    def __init__(self, model: "SwitchedLinearModel", actions: np.ndarray, lyapunov, updatable: bool = False):
         actions = np.asarray(actions, dtype=float)
         frames = model.push_frames(actions)
         d = lyapunov.d
         P = d.size
-        G = np.empty((len(actions), P))
-        H = np.empty((len(actions), P))
+        A = len(actions)
+        self.weights = np.empty((P, 2 * A), np.float32)
         bins = model.length_bin(actions[:, 3])
+        self._frames, self._bins, self._projections = frames, bins, {}
         for b in np.unique(bins):
             idx = np.flatnonzero(bins == b)
             # Back-projected weights u_d and u_1 of every action in this bin, as columns;
@@ -69,20 +80,47 @@ class CompiledScorer:
                 Um = np.column_stack([np.asarray(frames[i].splat.sum(axis=0)).ravel() for i in idx])
             At = model.matrices[b].T.astype(float).tocsr()
             Vd, Vm = At @ Ud, At @ Um
+            G, H = np.empty((P, len(idx))), np.empty((P, len(idx)))
             for k, i in enumerate(idx):
                 f = frames[i]
                 if model.blend == "paper":
-                    G[i] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
-                    H[i] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
+                    G[:, k] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
+                    H[:, k] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
                 else:
-                    G[i] = d + f.forward.T @ (Vd[:, k] - Ud[:, k])
-                    H[i] = 1.0 + f.forward.T @ (Vm[:, k] - Um[:, k])
-        # One stacked matrix: a single GEMV gives numerators and denominators.
-        self.GH = np.vstack([G, H])
-        self.count = len(actions)
+                    G[:, k] = d + f.forward.T @ (Vd[:, k] - Ud[:, k])
+                    H[:, k] = 1.0 + f.forward.T @ (Vm[:, k] - Um[:, k])
+            self.weights[:, idx], self.weights[:, A + idx] = G, H
+            if updatable:
+                self._projections[int(b)] = (idx, Ud, Um)
+        self.count = A
+        self.updatable = updatable
+
+    def update_rows(self, length_bin: int, rows: np.ndarray, delta) -> None:
+        """Follow ``A_b[rows] += delta`` (``delta``: len(rows) x P) for bin ``b``: every
+        action of the bin gains ``F^T delta^T u[rows]`` in its numerator and denominator
+        weights (for both blends, the matrix enters only as ``F^T A^T u``)."""
+        if not self.updatable:
+            raise ValueError("this scorer was compiled without updatable=True")
+        if int(length_bin) not in self._projections:
+            return  # no action of this grid uses the bin
+        idx, Ud, Um = self._projections[int(length_bin)]
+        delta = sp.csr_matrix(delta)
+        Dd, Dm = delta.T @ Ud[rows], delta.T @ Um[rows]
+        A = self.count
+        for k, i in enumerate(idx):
+            Ft = self._frames[i].forward.T
+            self.weights[:, i] += Ft @ Dd[:, k]
+            self.weights[:, A + i] += Ft @ Dm[:, k]
 
     def scores(self, image) -> np.ndarray:
-        out = self.GH @ np.asarray(image, dtype=float).ravel()
+        """The Lyapunov value of every action's predicted image (A,)."""
+        y = np.asarray(image, dtype=np.float32).ravel()
+        carrots = np.flatnonzero(y)
+        # The image as a one-row sparse matrix: scipy's product reads only the weights of
+        # the carrot pixels, copies nothing, and runs on one thread (OpenBLAS's two
+        # threads wait on each other when the other core is busy: 2.8 ms became 8 ms).
+        row = sp.csr_array((y[carrots], carrots, np.array([0, carrots.size])), shape=(1, y.size))
+        out = np.asarray(row @ self.weights, dtype=float).ravel()
         return ratio_values(out[: self.count], out[self.count :])
 
 
@@ -124,6 +162,9 @@ class SwitchedLinearModel(ForesightModel):
         self.board = board
         self.metadata = dict(metadata or {})
         self._scorers: OrderedDict = OrderedDict()
+        #: True once :class:`~pile_drake.foresight.adaptation.OnlineAdaptation` owns the
+        #: model: its scorers then keep what :meth:`CompiledScorer.update_rows` needs
+        self.adapting = False
 
     # -- structure -------------------------------------------------------------------
     def length_bin(self, lengths) -> np.ndarray:
@@ -156,11 +197,12 @@ class SwitchedLinearModel(ForesightModel):
         return out
 
     def compile(self, actions, lyapunov) -> CompiledScorer:
-        """The compiled scorer for this grid and Lyapunov function (cached)."""
+        """The compiled scorer for this grid and Lyapunov function (cached; updatable
+        when the model adapts online, :mod:`pile_drake.foresight.adaptation`)."""
         actions = np.ascontiguousarray(actions, dtype=float)
         key = (hashlib.sha1(actions.tobytes()).hexdigest(), hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest())
         if key not in self._scorers:
-            self._scorers[key] = CompiledScorer(self, actions, lyapunov)
+            self._scorers[key] = CompiledScorer(self, actions, lyapunov, updatable=self.adapting)
             while len(self._scorers) > 4:
                 self._scorers.popitem(last=False)
         return self._scorers[key]

@@ -92,6 +92,9 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
         model = scenario.make_model(None)
     if model.requires_pile_state:
         raise ValueError(f"model {model.name!r} needs the true pile state; against hardware only image models run")
+    adaptation = scenario.make_adaptation(model)
+    if adaptation is not None:
+        model = adaptation.model
     planner, _ = make_push_planner(board_pose(directives), scenario.push_cycle, scenario.arm_cycle, scenario.pile)
 
     builder = DiagramBuilder()
@@ -117,7 +120,8 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     builder.Connect(to_images.color_image_output_port(), pile_image.GetInputPort("color_image"))
 
     controller = builder.AddNamedSystem("controller", LyapunovGreedyController(
-        model, lyapunov, actions, None, action_mask=True))
+        model, lyapunov, actions, None, action_mask=True, horizon=scenario.horizon, beam=scenario.beam,
+        adaptation=adaptation))
     sequencer = builder.AddNamedSystem("push_sequencer", HardwarePushSequencer(
         planner, actions, scenario.pushes, kIiwaLcmStatusPeriod))
     guard = builder.AddNamedSystem("command_safety", JointCommandSafety(joint_limits(planner, safety),

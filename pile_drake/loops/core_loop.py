@@ -13,7 +13,7 @@ import time
 
 from ..core import interrupts
 from ..core.faults import PileFault
-from ..core.greedy import greedy_action
+from ..core.planning import plan_action
 from ..core.push_cycle import simulate_cycle
 from ..core.raster import PileRasterizer
 from ..scenario import ClosedLoopScenario
@@ -31,6 +31,9 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     actions = scenario.make_actions()
     if model is None:
         model = scenario.make_model(physics)
+    adaptation = scenario.make_adaptation(model)
+    if adaptation is not None:
+        model = adaptation.model
     if hasattr(model, "prepare"):  # any object with the batched interface plugs in
         model.prepare(actions, lyapunov)
     raster = PileRasterizer(physics.shapes, scenario.pile.board, scenario.resolution)
@@ -44,11 +47,15 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     steps = []
     interrupted = False
     fault = None
+    last_image = None
     try:
         for k in range(scenario.pushes):
             image = raster.render(physics.layout.carrot_poses(state))
+            if adaptation is not None and steps:  # as the controller does, at its next decision
+                adaptation.observe(last_image, steps[-1]["action"], image)
+            last_image = image
             t = time.perf_counter()
-            choice = greedy_action(model, image, actions, lyapunov, state)
+            choice = plan_action(model, image, actions, lyapunov, scenario.horizon, scenario.beam, state)
             seconds = time.perf_counter() - t
             try:
                 after = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
@@ -63,6 +70,8 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
         interrupted = True
     result = run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
                         physics.off_board_count(state), time.perf_counter() - started)
+    if adaptation is not None:
+        result["adaptation"] = adaptation.history()
     if interrupted or fault:
         result["partial"] = True
     if fault:
@@ -77,9 +86,16 @@ def run_scenario_job(job: dict) -> dict:
     scenario = ClosedLoopScenario.from_dict(job)
     try:
         if scenario.camera == "raster" and not scenario.arm:
-            return run_core_loop(scenario)
-        from .diagram_loop import run_closed_loop
+            result = run_core_loop(scenario)
+        else:
+            from .diagram_loop import run_closed_loop
 
-        return run_closed_loop(scenario, progress=False).result
+            result = run_closed_loop(scenario, progress=False).result
     finally:
         gc.collect()  # a Drake diagram is a reference cycle: a worker's runs would pile up
+    if result.get("partial") and not result.get("fault"):
+        # Interrupted: a loop keeps its pushes for one run, but a job of many runs (a sweep,
+        # a report section, in this process when there is one worker) must stop, not go
+        # on to the next run.
+        raise KeyboardInterrupt(f"interrupted after {len(result['steps'])} pushes of seed {scenario.seed}")
+    return result

@@ -115,6 +115,8 @@ def run_closed_loop(
     state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
     result = run_result(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions, initial, steps,
                         loop.physics.off_board_count(state), wall)
+    if loop.controller.adaptation is not None:
+        result["adaptation"] = loop.controller.adaptation.history()
     if interrupted or fault:
         result["partial"] = True
     if fault:

@@ -40,6 +40,10 @@ def result_header(scenario, model_name: str, actions) -> dict:
         "actions_in_grid": int(len(actions)),
         "push_period_s": float(scenario.push_cycle.period),
         "plant": getattr(scenario, "plant", "pymunk"),
+        "horizon": int(scenario.horizon),
+        "beam": int(scenario.beam) if scenario.horizon > 1 else 1,
+        "adapt": bool(scenario.adapt),
+        "target_scale": float(scenario.fitting_scale() if scenario.target_fill else scenario.target_scale),
     }
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..core import interrupts
 from ..core.files import atomic_write_json, atomic_write_text
-from . import sections, training, transfer
+from . import adaptation_study, planning_study, sections, training, transfer
 from .config import ReportConfig
 from .markdown import markdown
 
@@ -95,11 +95,15 @@ def _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, ti
         keep("ranking", timer.run("ranking", sections.ranking_section, cfg, fig_dir))
         keep("transfer", timer.run("transfer", transfer.transfer_section, cfg, work_dir, fig_dir, workers, executor,
                                    progress))
+        keep("planning", timer.run("planning", planning_study.planning_section, cfg, work_dir, fig_dir, executor,
+                                   progress))
+        keep("adaptation", timer.run("adaptation", adaptation_study.adaptation_section, cfg, work_dir, fig_dir,
+                                     executor, progress))
     return dict(done)
 
 
 #: sections ``pile-drake report --section NAME`` reruns alone
-SECTIONS = ("transfer",)
+SECTIONS = ("transfer", "planning", "adaptation")
 
 
 def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int = 2, progress: bool = True,
@@ -121,9 +125,16 @@ def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int 
                          "'pile-drake report' first") from None
     work_dir.mkdir(parents=True, exist_ok=True)
     timer = _Timer()
+    executor = make_executor(workers)
     if name == "transfer":
         results["transfer"] = timer.run("transfer", transfer.transfer_section, cfg, work_dir, path.parent, workers,
-                                        make_executor(workers), progress)
+                                        executor, progress)
+    elif name == "planning":
+        results["planning"] = timer.run("planning", planning_study.planning_section, cfg, work_dir, path.parent,
+                                        executor, progress)
+    else:
+        results["adaptation"] = timer.run("adaptation", adaptation_study.adaptation_section, cfg, work_dir,
+                                          path.parent, executor, progress)
     results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
     results.setdefault("sections_run_later", {})[name] = {"command": command, "workers": workers,
                                                           "generated": _now(), "config": cfg.name}

@@ -41,12 +41,26 @@ class ReportConfig:
     # A multibody DVF run (30 decisions of seconds) takes ~7 min beside another: the 10
     # seeds of both DVF models are ~2.5 h on 2 cores (the loops are kept as they finish)
     transfer_dvf_seeds: int = 10
-    transfer_refit_seeds: int = 10  # closed loops of the linear model fitted on multibody pairs (0: none)
+    transfer_refit_seeds: int = 5  # closed loops of the linear model fitted on multibody pairs (0: none)
     transfer_pushes: int = 30
     transfer_carrots: int = 100
     transfer_pairs: int = 300  # push-frame pairs per engine: a pymunk fit of 100 is worse than identity, of 300 better
     transfer_test_pairs: int = 40
     transfer_collect_carrots: tuple = (30, 200)  # the piles of the collected pairs, as the shipped models' data
+    # planning several pushes ahead (report/planning_study.py)
+    planning_horizons: tuple = (1, 2, 3)
+    planning_beam: int = 4
+    planning_seeds: int = 2
+    planning_oracle_seeds: int = 2  # an oracle run simulates 48 pushes a step: minutes at 300 carrots
+    planning_pushes: int = 30
+    planning_sizes: tuple = (100, 200, 300)
+    planning_compare: tuple = ("object-centric",)  # other models' greedy step on the same piles
+    planning_fill: float = 0.6  # the sized square: the carrots cover this fraction of it
+    planning_targets: tuple = ("L", "ring", "letter")
+    # online adaptation (report/adaptation_study.py)
+    adaptation_seeds: int = 5
+    adaptation_multibody_seeds: int = 2
+    adaptation_pushes: int = 30
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
     # random-action triples DVF-Original trains on (the shipped one's 23,000)
     train_epochs: int = 12
@@ -67,5 +81,8 @@ class ReportConfig:
             arm_pushes=8, oracle_max_simulated=24, timing_repeats=1, train_epochs=2, train_step=1,
             transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_refit_seeds=1,
             transfer_pushes=10, transfer_pairs=10, transfer_test_pairs=5,
+            planning_horizons=(1, 2), planning_beam=2, planning_seeds=2, planning_oracle_seeds=1, planning_pushes=8,
+            planning_sizes=(200,), planning_compare=(), planning_targets=("L",), adaptation_seeds=1, adaptation_multibody_seeds=1,
+            adaptation_pushes=8,
             train_random_pairs=1000,
         )

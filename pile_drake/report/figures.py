@@ -18,11 +18,29 @@ def descent_curves(runs_by_model: dict[str, list[dict]], path, title: str):
     for model, runs in runs_by_model.items():
         curves = np.array([[1.0] + [s["V_true"] / r["initial"]["V_true"] for s in r["steps"]] for r in runs])
         k = np.arange(curves.shape[1])
-        color = COLORS.get(model)
+        color = COLORS.get(model, COLORS["oracle"] if model.startswith("oracle") else None)
         ax.plot(k, curves.mean(0), color=color, label=f"{model} (mean of {len(runs)})")
         ax.fill_between(k, curves.min(0), curves.max(0), color=color, alpha=0.15)
     ax.set(xlabel="push k", ylabel="V_true(k) / V_true(0)", title=title)
     ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def adaptation_curves(adapting_runs: dict[str, list[dict]], path):
+    """Per pile kind, the adapted model's next-push prediction error over the fixed model's
+    on the same pushes (summed over the runs), per push: below 1, adapting helps."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    for name, runs in adapting_runs.items():
+        n = min(len(r["adaptation"]["errors"]) for r in runs)
+        adapted = np.sum([r["adaptation"]["errors"][:n] for r in runs], axis=0)
+        fixed = np.sum([r["adaptation"]["fixed_errors"][:n] for r in runs], axis=0)
+        ax.plot(np.arange(1, n + 1), adapted / np.maximum(fixed, 1e-12), label=f"{name} ({len(runs)} runs)")
+    ax.axhline(1.0, color="gray", lw=0.8)
+    ax.set(xlabel="observed push", ylabel="adapted / fixed prediction error",
+           title="online adaptation: the next push's prediction error")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     _save(fig, path)

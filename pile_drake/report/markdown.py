@@ -9,6 +9,19 @@ import platform
 import numpy as np
 
 from . import training
+from .beyond_greedy_markdown import adaptation_markdown, planning_markdown
+
+
+# a piece of the default pile covers about this much board (m^2: 0.043 for 200 pieces by
+# their own areas); the default square target is 0.2 m x 0.2 m
+CARROT_AREA = 0.043 / 200
+SQUARE_AREA = 0.04
+
+
+def _too_small(count: int, consequence: str) -> str:
+    return (f"The default square ({SQUARE_AREA:.3f} m^2) cannot hold {count} carrots (about "
+            f"{count * CARROT_AREA:.3f} m^2 of carrot): {consequence}. The planning section below gives such piles a "
+            "square sized to them (the carrots cover 60% of it), the models beside the oracle on the same piles.")
 
 
 def _f(x, digits=3):
@@ -95,6 +108,12 @@ def markdown(cfg, r) -> str:
           f"**{r['total_seconds'] / 60:.1f} min** ({', '.join(f'{k} {v:.0f} s' for k, v in r['seconds'].items())}).",
           "Every number below was measured in this run; figures are in `results/`, raw numbers in "
           "`results/results.json`.", ""]
+    later = [name for name in r.get("sections_run_later", {}) if "loop_seconds" in r.get(name, {})]
+    if later:
+        L += ["Sections added later (`pile-drake report --section NAME`) from closed loops kept as they finished, "
+              "in parts: " + "; ".join(f"{name}, {r[name]['loop_seconds'] / 3600:.1f} h of closed loops on the "
+                                      "workers" for name in later)
+              + ". Their times above are those of the last run, which found most loops kept.", ""]
     L += ["## The paper's claims, checked by this run", "", "| claim (paper) | here | reproduced? |", "|---|---|---|"]
     L += [f"| {c} | {h} | {ok} |" for c, h, ok in _claims(r)]
     L += [""]
@@ -155,6 +174,8 @@ def markdown(cfg, r) -> str:
             L.append(f"| {m} | {_f(s['mean'])} +- {_f(s['std'])} | {s['converged']}/{s['runs']} | {s['max_repeats']} "
                      f"| {1000 * s['median_control_seconds']:.0f} ms |")
         L += ["", f"![descent {count}](results/descent_{count}.png)", ""]
+        if int(count) * CARROT_AREA > SQUARE_AREA:
+            L += [_too_small(int(count), "these rows measure the target as much as the controller"), ""]
     L += ["Predicted against realised change of `V` per push (largest pile):", "", "![dV](results/delta_v.png)", ""]
 
     L += ["## Non-convex targets", "", f"{cfg.target_pushes} pushes, seeds 0-{cfg.target_seeds - 1}, 100 carrots; "
@@ -189,6 +210,8 @@ def markdown(cfg, r) -> str:
     for name, s in r["generalisation"].items():
         L.append(f"| {name} | {_f(s['mean'])} +- {_f(s['std'])} | {s['converged']}/{s['runs']} |")
     L += [""]
+    if any(name.endswith("pieces") and int(name.split()[0]) * CARROT_AREA > SQUARE_AREA for name in r["generalisation"]):
+        L += [_too_small(300, "its row measures the target, not the model"), ""]
 
     L += ["## Beyond the paper: how well each model ranks the pushes", "",
           f"At {cfg.ranking_states} settled 100-carrot piles (seeds 1000+), {cfg.ranking_actions} random actions of "
@@ -200,6 +223,10 @@ def markdown(cfg, r) -> str:
     L += ["", "![ranking](results/ranking.png)", ""]
     if "transfer" in r:
         L += transfer_markdown(r["transfer"])
+    if "planning" in r:
+        L += planning_markdown(r["planning"])
+    if "adaptation" in r:
+        L += adaptation_markdown(r["adaptation"])
     return "\n".join(L) + "\n"
 
 

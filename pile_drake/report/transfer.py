@@ -10,16 +10,14 @@ an interrupted report resumes where it stopped.
 
 from __future__ import annotations
 
-import hashlib
-import json
 from pathlib import Path
 
 import numpy as np
 
-from ..core.files import atomic_write_json
 from ..loops.results import summarize_runs
 from ..scenario import ClosedLoopScenario
 from . import figures
+from .cached_runs import loop_seconds, run_cached_loops
 
 ENGINES = ("pymunk", "multibody")
 CONVERGED_AT = 0.2  # "pushes to 20%": the first push after which V_true <= 20% of the initial one
@@ -35,39 +33,6 @@ def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
         if s["V_true"] <= fraction * v0:
             return s["k"] + 1
     return None
-
-
-def run_key(scenario: dict) -> dict:
-    """What a closed loop's result depends on: the scenario, less the multibody pile's
-    settings when it runs on pymunk (so a new multibody option does not run the pymunk
-    loops again), and the contents of its model file (a model fitted again at the same
-    path is another model)."""
-    key = {k: v for k, v in scenario.items() if not (k == "multibody" and scenario.get("plant") == "pymunk")}
-    if scenario.get("model_path"):
-        key["model_sha256"] = hashlib.sha256(Path(scenario["model_path"]).read_bytes()).hexdigest()
-    return key
-
-
-def transfer_run_job(job) -> dict:
-    """One closed loop of the study (worker item ``(scenario dict, cache path)``): the
-    cached result if that run finished before, else run it and keep it."""
-    from ..loops.core_loop import run_scenario_job
-
-    scenario, cache = job
-    cache = Path(cache)
-    key = run_key(scenario)
-    if cache.is_file():
-        try:
-            result = json.loads(cache.read_text())
-            if result.get("run_key") == key:
-                return result
-        except (OSError, json.JSONDecodeError):
-            pass  # a damaged file is run again
-    result = run_scenario_job(scenario)
-    result["scenario"], result["run_key"] = scenario, key
-    if result.get("fault") or not result.get("partial"):  # a run stopped by a pile fault is a result too
-        atomic_write_json(cache, result)
-    return result
 
 
 def _fit(engine: str, data: dict, work: Path, workers: int, progress: bool, executor) -> str:
@@ -92,7 +57,6 @@ def _scenario(engine: str, model: str, seed: int, cfg, model_path: str = "") -> 
 def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress: bool) -> dict:
     """The study: datasets and linear fits per engine, the cross-engine prediction table,
     and the closed loops (models x engines x seeds) with their descent curves."""
-    from ..core.executor import map_with_progress
     from ..foresight import make_model
     from ..foresight.evaluation import prediction_errors, summarize
     from .sections import BOARD, collect_pairs
@@ -101,7 +65,7 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     (work / "runs").mkdir(parents=True, exist_ok=True)
 
     def loops(labels: dict) -> dict:
-        jobs, keys = [], []
+        jobs = []
         seeds = {label: cfg.transfer_dvf_seeds if model.startswith("dvf") else
                  cfg.transfer_refit_seeds if path else cfg.transfer_seeds
                  for label, (model, path) in labels.items()}
@@ -110,15 +74,9 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
             for label, (model, path) in labels.items():
                 for engine in ENGINES:
                     if seed < seeds[label]:
-                        slug = label.replace(" ", "_").replace("(", "").replace(")", "")
-                        jobs.append((_scenario(engine, model, seed, cfg, path),
-                                     str(work / "runs" / f"{engine}_{slug}_{seed}.json")))
-                        keys.append((engine, label))
-        index = {job[1]: key for job, key in zip(jobs, keys)}
-        out = {}
-        for job, result in map_with_progress(transfer_run_job, jobs, executor, "transfer loops", progress):
-            out.setdefault(index[job[1]], []).append(result)
-        return out
+                        jobs.append(((engine, label), f"{engine}_{label}_{seed}",
+                                     _scenario(engine, model, seed, cfg, path)))
+        return run_cached_loops(jobs, work / "runs", executor, "transfer loops", progress)
 
     # Cheapest first, the DVF models (a decision costs seconds) after the datasets, and
     # the multibody fit's loops, which the issue does not ask for, last: an interrupted
@@ -166,5 +124,5 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
         "pushes": cfg.transfer_pushes,
         "datasets": {e: {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in d.items()}
                      for e, d in data.items()},
-        "fits": fits, "prediction": prediction, "loops": table,
+        "fits": fits, "prediction": prediction, "loops": table, "loop_seconds": loop_seconds(runs),
     }

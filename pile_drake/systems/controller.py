@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..core.greedy import greedy_action
+from ..core.planning import check_plan, plan_action
 
 # Discrete state: [action (4), V(I_k), predicted V, control seconds, decisions made]
 _ACTION, _V, _PRED, _SECONDS, _COUNT = slice(0, 4), 4, 5, 6, 7
@@ -29,7 +29,11 @@ class LyapunovGreedyController(LeafSystem):
     Any model with the batched interface of :class:`~pile_drake.foresight.ForesightModel`
     plugs in. With ``action_mask`` it has an input ``allowed_actions`` (one 0/1 per grid
     action; the arm's executor marks the pushes it cannot reach) and chooses among the
-    allowed ones only.
+    allowed ones only. With ``horizon`` > 1 it plans that many pushes ahead with a beam of
+    width ``beam`` (:func:`~pile_drake.core.planning.plan_action`) and executes the first.
+    With ``adaptation`` (:class:`~pile_drake.foresight.adaptation.OnlineAdaptation`, whose
+    ``model`` is ``model``), each decision first lets the model learn from the last push:
+    the image it decided on (kept in the Context), its action, and the image now.
 
     .. pydrake_system::
 
@@ -48,8 +52,13 @@ class LyapunovGreedyController(LeafSystem):
     """
 
     def __init__(self, model, lyapunov, actions: np.ndarray, period: float | None, offset: float = 0.0, pile_state_size: int | None = None,
-                 action_mask: bool = False):
+                 action_mask: bool = False, horizon: int = 1, beam: int = 1, adaptation=None):
         LeafSystem.__init__(self)
+        if adaptation is not None and adaptation.model is not model:
+            raise ValueError("the controller's model must be the adaptation's model")
+        self.adaptation = adaptation
+        check_plan(horizon, beam)
+        self.horizon, self.beam = int(horizon), int(beam)
         self.model = model
         self.lyapunov = lyapunov
         self.actions = np.asarray(actions, dtype=float)
@@ -66,6 +75,8 @@ class LyapunovGreedyController(LeafSystem):
         initial[_ACTION] = self.actions[0]
         initial[_V] = initial[_PRED] = np.nan
         self._xd = self.DeclareDiscreteState(initial)
+        # the image the last decision read, for the adaptation's next pair
+        self._last_image = self.DeclareDiscreteState(n * n) if adaptation is not None else None
         self._image_port = self.DeclareAbstractInputPort("image", AbstractValue.Make(np.zeros((n, n), np.float32)))
         self._state_port = None
         if model.requires_pile_state:
@@ -108,12 +119,17 @@ class LyapunovGreedyController(LeafSystem):
 
     def _decide(self, context, discrete_state):
         image = self._image_port.Eval(context)
+        old = context.get_discrete_state(self._xd).get_value()
+        if self.adaptation is not None and old[_COUNT] > 0:
+            n = self.lyapunov.resolution
+            last = context.get_discrete_state(self._last_image).get_value().reshape(n, n)
+            self.adaptation.observe(last, old[_ACTION], image)
         pile_state = self._state_port.Eval(context) if self._state_port is not None else None
         start = time.perf_counter()
         allowed = self._mask_port.Eval(context) > 0.5 if self._mask_port is not None else None
-        choice = greedy_action(self.model, image, self.actions, self.lyapunov, pile_state, allowed)
+        choice = plan_action(self.model, image, self.actions, self.lyapunov, self.horizon, self.beam, pile_state,
+                             allowed)
         seconds = time.perf_counter() - start
-        old = context.get_discrete_state(self._xd).get_value()
         new = np.empty(8)
         new[_ACTION] = choice.action
         new[_V] = self.lyapunov.value(image)
@@ -121,3 +137,5 @@ class LyapunovGreedyController(LeafSystem):
         new[_SECONDS] = seconds
         new[_COUNT] = old[_COUNT] + 1
         discrete_state.get_mutable_vector(self._xd).set_value(new)
+        if self._last_image is not None:
+            discrete_state.get_mutable_vector(self._last_image).set_value(np.asarray(image, dtype=float).ravel())

@@ -1,0 +1,80 @@
+"""The report's sections on planning and online adaptation, as markdown
+(:mod:`.planning_study`, :mod:`.adaptation_study`)."""
+
+from __future__ import annotations
+
+
+def _f(x, digits=3):
+    return "n/a" if x is None else f"{x:.{digits}f}"
+
+
+def _row(label: str, c: dict) -> str:
+    p20 = "-" if c["pushes_to_20"] is None else f"{c['pushes_to_20']:.0f} ({c['reached']}/{c['runs']})"
+    return (f"| {label} | {_f(c['mean'])} +- {_f(c['std'])} | {c['converged']}/{c['runs']} | {p20} | "
+            f"{c['ms_per_step']:.1f} |")
+
+
+FLOOR = 0.01  # final / initial V_true below which a pile is in the target: ratios of such values mean nothing
+
+
+def _within(table: dict, name: str, label: str) -> str:
+    """The aim's check for one condition: the planner's final V_true and pushes to 20%
+    within 1.3x of the oracle's (a final V_true under ``FLOOR`` of the initial counts as
+    the oracle's when the oracle's is too)."""
+    rows = table[name]
+    if "oracle (H=1)" not in rows or label not in rows:
+        return ""
+    p, o = rows[label], rows["oracle (H=1)"]
+    v_ok = p["mean"] <= max(1.3 * o["mean"], FLOOR)
+    k_ok = p["pushes_to_20"] is not None and o["pushes_to_20"] is not None and p["pushes_to_20"] <= 1.3 * o["pushes_to_20"]
+    pk = "never" if p["pushes_to_20"] is None else f"{p['pushes_to_20']:.0f}"
+    ok = "never" if o["pushes_to_20"] is None else f"{o['pushes_to_20']:.0f}"
+    return (f"{name}: the best linear row ({label}) ends at {p['mean']:.3f} of the initial `V_true` against the "
+            f"oracle's {o['mean']:.3f}, and reaches 20% in {pk} pushes against {ok}: "
+            f"{'within' if v_ok and k_ok else 'not within'} the aim of 1.3x the oracle's (below {FLOOR} of the "
+            "initial `V_true` a pile is in the target, and ratios mean nothing).")
+
+
+def planning_markdown(t: dict) -> list[str]:
+    L = ["## Planning several pushes ahead", "",
+         "The switched-linear model predicts images, so it can plan: a beam search keeps the "
+         f"{t['beam']} best push sequences at each depth, scores every next push on each predicted image with the "
+         "compiled scorer, and executes the first push of the best sequence after H pushes (`--horizon H --beam K`; "
+         "H=1 is the paper's greedy step). The oracle simulates the true pile, one push ahead. Sized square: the "
+         f"default square scaled so that the pile's carrots cover {t['fill']:.0%} of it (`--target-fill`): the "
+         "default square cannot hold 200 carrots. "
+         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1} (the oracle: 0-{t['oracle_seeds'] - 1}); *converged*: final "
+         "`V_true` <= 20% of initial; *pushes to 20%*: median over the runs that got there (how many); *ms per "
+         "step*: median wall time of one decision.", ""]
+    for i, (name, rows) in enumerate(t["table"].items()):
+        L += [f"**{name}**", "", "| controller | final / initial V_true | converged | pushes to 20% | ms per step |",
+              "|---|---|---|---|---|"]
+        L += [_row(label, c) for label, c in rows.items()]
+        best = min((lab for lab in rows if lab.startswith("linear")), key=lambda lab: rows[lab]["mean"], default=None)
+        verdict = _within(t["table"], name, best) if best else ""
+        L += ["", *([verdict, ""] if verdict else []), f"![{name}](results/{t['figures'][i]})", ""]
+    return L
+
+
+def adaptation_markdown(t: dict) -> list[str]:
+    L = ["## Online adaptation", "",
+         "Every executed push is one more push-frame pair: with `--adapt`, the rows of the push's bin that the push "
+         "touched are updated by recursive least squares from the fitted row (prior covariance "
+         f"{t['prior']:g} I, forgetting factor {t['forgetting']:g}), projected onto non-negative weights, and the "
+         "compiled scorer follows without a recompile. On piles outside the training range (30-200 pieces of radius "
+         "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
+         "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
+         f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
+         f"(the multibody pile: 0-{t['multibody_seeds'] - 1}).", "",
+         "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
+         "fixed loop: final / initial V_true, converged | adapted loop |", "|---|---|---|---|---|"]
+    for name, c in t["table"].items():
+        a, b = c["early"]
+        x, y = c["late"]
+        fe, ae, fl, al = (c[f"fixed_{a}_{b}"], c[f"adapted_{a}_{b}"], c[f"fixed_{x}_{y}"], c[f"adapted_{x}_{y}"])
+        change = f"{100 * (al / fl - 1):+.0f}%" if fl else "n/a"
+        f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
+        L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({change}) | "
+                 f"{_f(f['mean'])}, {f['converged']}/{f['runs']} | {_f(d['mean'])}, {d['converged']}/{d['runs']} |")
+    L += ["", "![adaptation](results/adaptation.png)", ""]
+    return L
