@@ -68,9 +68,7 @@ def build_closed_loop(
     actions = scenario.make_actions()
     if model is None:
         model = scenario.make_model(physics)
-    adaptation = scenario.make_adaptation(model)
-    if adaptation is not None:
-        model = adaptation.model
+    model, adaptation = scenario.make_adaptation(model)
 
     builder = builder or DiagramBuilder()
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())

@@ -37,8 +37,8 @@ class ClosedLoopScenario(Validated):
     ``target`` is a built-in shape name (square, circle, pentagon, L, ring) or the path of
     a square mask image, scaled by ``target_scale``, or with ``target_fill`` (0 < f <= 1)
     sized so that the pile's carrots cover that fraction of its area (a fair target for
-    large piles: 200 pieces do not fit in the default square); ``norm`` is the distance p-norm (1, 2 or inf); ``model`` a name
-    from :data:`pile_drake.foresight.MODEL_NAMES` (default ``linear``, the shipped
+    large piles: 200 pieces do not fit in the default square); ``norm`` is the distance
+    p-norm (1, 2 or inf); ``model`` a name from :data:`pile_drake.foresight.MODEL_NAMES` (default ``linear``, the shipped
     switched-linear model). The pile's piece count is
     ``pile.count``. ``oracle_max_simulated`` caps how many candidate pushes the oracle
     simulates per step (the rest of the touching ones are not scored), and
@@ -184,14 +184,15 @@ class ClosedLoopScenario(Validated):
         """The controller's action grid, (A, 4)."""
         return self.action_grid.build(self.pile.board)
 
-    def make_adaptation(self, model):
-        """With ``adapt``, the online adaptation of ``model`` (its ``model`` is the copy
-        to control with); else None."""
+    def make_adaptation(self, model) -> tuple:
+        """``(model to control with, its OnlineAdaptation)``: with ``adapt``, the
+        adaptation's own copy of ``model``; else ``model`` itself and None."""
         if not self.adapt:
-            return None
+            return model, None
         from .foresight.adaptation import OnlineAdaptation
 
-        return OnlineAdaptation(model, self.adapt_forgetting, self.adapt_prior)
+        adaptation = OnlineAdaptation(model, self.adapt_forgetting, self.adapt_prior)
+        return adaptation.model, adaptation
 
     def make_model(self, physics: PilePhysics):
         """The foresight model ``model`` names (the shipped file, or ``model_path``); the

@@ -42,17 +42,18 @@ def plan_action(model, image, actions, lyapunov, horizon: int = 1, beam: int = 1
         raise ValueError(f"model {name!r} needs the true pile state, which a predicted image does not carry: "
                          "it plans one push ahead only (horizon 1)")
     actions = np.asarray(actions, dtype=float)
-    masked = np.where(np.asarray(allowed, dtype=bool), first.scores, np.inf) if allowed is not None else first.scores
-    # Ties go to the earlier grid index, as in the greedy search (a stable sort).
-    keep = np.argsort(masked, kind="stable")[:beam]
-    keep = keep[np.isfinite(masked[keep])]
+    barred = None if allowed is None else ~np.asarray(allowed, dtype=bool)
+    # The greedy search's scores already leave out the barred pushes. Ties go to the
+    # earlier grid index, as there (a stable sort).
+    keep = np.argsort(first.scores, kind="stable")[:beam]
+    keep = keep[np.isfinite(first.scores[keep])]
     sequences = [(int(i),) for i in keep]
-    values = masked[keep]
+    values = first.scores[keep]
     images = model.predict(image, actions[keep])
     for _depth in range(1, horizon):
         scores = np.stack([np.asarray(model.lyapunov_values(img, actions, lyapunov), dtype=float) for img in images])
-        if allowed is not None:
-            scores[:, ~np.asarray(allowed, dtype=bool)] = np.inf
+        if barred is not None:
+            scores[:, barred] = np.inf
         flat = np.argsort(scores, axis=None, kind="stable")[:beam]
         flat = flat[np.isfinite(scores.ravel()[flat])]
         if not len(flat):  # every continuation predicts an empty image: keep the plan so far

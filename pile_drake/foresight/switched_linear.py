@@ -67,7 +67,8 @@ class CompiledScorer:
         A = len(actions)
         self.weights = np.empty((P, 2 * A), np.float32)
         bins = model.length_bin(actions[:, 3])
-        self._frames, self._bins, self._projections = frames, bins, {}
+        # what update_rows needs: each action's operators and, per bin, its back-projections
+        self._frames, self._projections = (frames if updatable else None), {}
         for b in np.unique(bins):
             idx = np.flatnonzero(bins == b)
             # Back-projected weights u_d and u_1 of every action in this bin, as columns;

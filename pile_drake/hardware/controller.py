@@ -92,9 +92,7 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
         model = scenario.make_model(None)
     if model.requires_pile_state:
         raise ValueError(f"model {model.name!r} needs the true pile state; against hardware only image models run")
-    adaptation = scenario.make_adaptation(model)
-    if adaptation is not None:
-        model = adaptation.model
+    model, adaptation = scenario.make_adaptation(model)
     planner, _ = make_push_planner(board_pose(directives), scenario.push_cycle, scenario.arm_cycle, scenario.pile)
 
     builder = DiagramBuilder()

@@ -31,9 +31,7 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     actions = scenario.make_actions()
     if model is None:
         model = scenario.make_model(physics)
-    adaptation = scenario.make_adaptation(model)
-    if adaptation is not None:
-        model = adaptation.model
+    model, adaptation = scenario.make_adaptation(model)
     if hasattr(model, "prepare"):  # any object with the batched interface plugs in
         model.prepare(actions, lyapunov)
     raster = PileRasterizer(physics.shapes, scenario.pile.board, scenario.resolution)
