@@ -70,6 +70,7 @@ def _proximity(friction: float, config: MultibodyPileConfig) -> ProximityPropert
     props = ProximityProperties()
     AddContactMaterial(dissipation=config.dissipation, point_stiffness=config.point_stiffness,
                        friction=CoulombFriction(friction, friction), properties=props)
+    props.AddProperty("material", "relaxation_time", config.relaxation_time)
     return props
 
 

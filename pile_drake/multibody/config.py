@@ -40,6 +40,10 @@ class MultibodyPileConfig(Validated):
     The robot holds the bar's weight (``bar_mass``, light, so that it stops on what it
     meets) and presses down with at most ``bar_press_limit``: a piece pinched under the
     bar by more shoots out sideways.
+    Contact damping: SAP models it as a linear Kelvin-Voigt term with ``relaxation_time``
+    (s); ``dissipation`` (Hunt-Crossley, s/m) is what the ``similar`` and ``lagged``
+    approximations use, and SAP ignores it. A piece pressed ``x`` into a neighbour is pushed
+    out at no more than about ``x / relaxation_time``.
     A piece below ``escape_depth`` under the board, or further than ``escape_margin``
     beyond the rim, has escaped: the step raises :class:`~pile_drake.core.faults.PileFault`.
     """
@@ -53,6 +57,7 @@ class MultibodyPileConfig(Validated):
     near_rigid_threshold: float = 0.3
     point_stiffness: float = 1e4
     dissipation: float = 10.0
+    relaxation_time: float = 0.01
     board_friction: float = 0.5
     density: float = 1000.0
     foot_count: int = 8
@@ -83,6 +88,7 @@ class MultibodyPileConfig(Validated):
         "near_rigid_threshold": Range(0.0, 1.0),
         "point_stiffness": POSITIVE,
         "dissipation": NON_NEGATIVE,
+        "relaxation_time": NON_NEGATIVE,
         "board_friction": Range(0.0, 10.0),
         "density": POSITIVE,
         "foot_count": Range(3, 64),
