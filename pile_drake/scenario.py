@@ -19,6 +19,7 @@ from .core.pile import PLANTS, CarrotShapes, PileParams, PilePhysics
 from .core.resources import check_memory, closed_loop_memory
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS, TargetSet, fill_scale, make_target
+from .foresight.adaptation import FORGETTING, PRIOR
 from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
 from .multibody.config import MultibodyPileConfig
 
@@ -67,8 +68,8 @@ class ClosedLoopScenario(Validated):
     horizon: int = 1
     beam: int = 4
     adapt: bool = False
-    adapt_forgetting: float = 0.99
-    adapt_prior: float = 0.1
+    adapt_forgetting: float = FORGETTING
+    adapt_prior: float = PRIOR
     norm: float = 2.0
     resolution: int = 32
     pushes: int = 30

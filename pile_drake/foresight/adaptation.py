@@ -30,6 +30,10 @@ from ..core.push_frame import PushFrame
 
 #: a push-frame pixel counts as changed above this (a raster pixel holds 0..1 of carrot)
 CHANGED = 1e-4
+#: the forgetting factor and prior covariance of ``--adapt`` (the scenario's
+#: ``adapt_forgetting``, ``adapt_prior``) and of ``OnlineAdaptation``; the report's
+#: adaptation study runs with them
+FORGETTING, PRIOR = 0.99, 0.1
 
 
 class OnlineAdaptation:
@@ -40,7 +44,7 @@ class OnlineAdaptation:
     and the loaded model's (``errors``, ``fixed_errors``: ``||f(I, u) - I'||_F``, the
     next push's prediction error before the model learns from it)."""
 
-    def __init__(self, model, forgetting: float = 0.98, prior: float = 1.0):
+    def __init__(self, model, forgetting: float = FORGETTING, prior: float = PRIOR):
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"forgetting factor must be in (0, 1], got {forgetting!r}")
         if not prior > 0.0:
