@@ -229,7 +229,7 @@ def main():
             return
     out["creep_m"] = creep(args.seeds)
     print(f"creep of a resting 100-piece pile in 5 s, seeds 0-{args.seeds - 1}: max "
-          f"{1000 * max(out['creep_m']):.4f} mm, median {1000 * float(np.median(out['creep_m'])):.4f} mm")
+          f"{1000 * max(out['creep_m']):.3g} mm, median {1000 * float(np.median(out['creep_m'])):.3g} mm")
     out["wall"] = wall_test()
     for row in out["wall"]:
         print("wall test:", row)

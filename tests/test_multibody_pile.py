@@ -109,14 +109,14 @@ def test_resting_pile_does_not_creep():
     assert creep < 0.5e-3
 
 
-def test_a_piece_pressed_into_its_neighbour_is_pushed_out_within_an_update():
+def test_a_piece_pressed_into_its_neighbour_is_pushed_out_within_a_fifth_of_a_second():
     # two 10 mm squares side by side, pressed 0.9 mm into each other (a push leaves such
     # pairs): SAP's contact damping (relaxation_time) sets how fast they part, and a
     # pressed piece may not be frozen, so it must part before the image is taken
     square = 0.005 * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
     shapes = CarrotShapes((square, square), np.full(2, 1e-4))
 
-    def deepest_after_one_update(relaxation_time):
+    def deepest_after(relaxation_time, updates=4):
         config = MultibodyPileConfig(relaxation_time=relaxation_time, rest_speed=0.0, rest_angular_speed=0.0)
         physics = MultibodyPilePhysics(PileParams(count=2), shapes, config)
         half = 0.005 * (1.0 - config.inset / np.linalg.norm(square[0]))  # the collision prism's
@@ -127,11 +127,12 @@ def test_a_piece_pressed_into_its_neighbour_is_pushed_out_within_an_update():
         pieces[:, 4] = [-(half - 0.00045), half - 0.00045]
         pieces[:, 6] = 0.5 * config.height + config.foot_drop
         pieces[:, PIECE_Q + 3] = 1e-3  # moving, so that the update is simulated
-        physics.step(state, physics.home_pusher())
+        for _ in range(updates):
+            state = physics.step(state, physics.home_pusher())
         return physics.penetrations().max()
 
-    assert deepest_after_one_update(MultibodyPileConfig().relaxation_time) < 0.1e-3
-    assert deepest_after_one_update(1.0) > 0.3e-3  # damped a hundred times more: still deep
+    assert deepest_after(MultibodyPileConfig().relaxation_time) < 0.03e-3
+    assert deepest_after(0.1) > 0.1e-3  # Drake's default relaxation time: still pressed in
 
 
 def test_escaped_or_non_finite_pieces_raise_a_pile_fault(pile):

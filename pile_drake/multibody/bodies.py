@@ -66,11 +66,13 @@ def _inset(vertices: np.ndarray, inset: float) -> np.ndarray:
     return vertices * max(r - inset, 0.5 * r) / r
 
 
-def _proximity(friction: float, config: MultibodyPileConfig) -> ProximityProperties:
+def _proximity(friction: float, config: MultibodyPileConfig, relaxation_time: float | None = None) -> ProximityProperties:
     props = ProximityProperties()
     AddContactMaterial(dissipation=config.dissipation, point_stiffness=config.point_stiffness,
                        friction=CoulombFriction(friction, friction), properties=props)
-    props.AddProperty("material", "relaxation_time", config.relaxation_time)
+    # SAP's damping (it ignores the Hunt-Crossley dissipation); unset, Drake takes 0.1 s
+    props.AddProperty("material", "relaxation_time",
+                      config.relaxation_time if relaxation_time is None else relaxation_time)
     return props
 
 
@@ -126,7 +128,7 @@ def add_pusher_geometry(plant, body, X_BodyP: RigidTransform, params: PileParams
     pusher frame P: x the push direction, y along the bar, z up)."""
     return plant.RegisterCollisionGeometry(
         body, X_BodyP @ RigidTransform([0, 0, BAR_HEIGHT / 2]), Box(params.bar_thickness, params.bar_width, BAR_HEIGHT),
-        "pusher_bar", _proximity(params.friction, config))
+        "pusher_bar", _proximity(params.friction, config, config.bar_relaxation_time))
 
 
 def filter_pile_collisions(scene_graph, pile: PileBodies, pushers: list, config: MultibodyPileConfig,
