@@ -117,7 +117,10 @@ def test_a_piece_pressed_into_its_neighbour_is_pushed_out_within_a_fifth_of_a_se
     shapes = CarrotShapes((square, square), np.full(2, 1e-4))
 
     def deepest_after(relaxation_time, updates=4):
-        config = MultibodyPileConfig(relaxation_time=relaxation_time, rest_speed=0.0, rest_angular_speed=0.0)
+        # the board as quick as the pieces: its own, longer relaxation time lets feet the
+        # parting pieces rock onto sink in, and this measures the pieces' pair alone
+        config = MultibodyPileConfig(relaxation_time=relaxation_time, board_relaxation_time=relaxation_time,
+                                     rest_speed=0.0, rest_angular_speed=0.0)
         physics = MultibodyPilePhysics(PileParams(count=2), shapes, config)
         half = 0.005 * (1.0 - config.inset / np.linalg.norm(square[0]))  # the collision prism's
         state = np.zeros(physics.layout.size)

@@ -84,8 +84,9 @@ def add_pile_bodies(plant, shapes: CarrotShapes, params: PileParams, config: Mul
     bodies are the model instance ``carrots``."""
     p, c = params, config
     world = plant.world_body()
-    board_props = _proximity(c.board_friction, c)
-    board = [plant.RegisterCollisionGeometry(world, X_WB, HalfSpace(), "pile_board", board_props)]
+    board = [plant.RegisterCollisionGeometry(world, X_WB, HalfSpace(), "pile_board",
+                                             _proximity(c.board_friction, c, c.board_relaxation_time))]
+    foot_props = _proximity(c.board_friction, c)  # the feet stand on the board: its friction
     walls = []
     if p.rim_walls:
         half, t, h = p.board.half, RIM_THICKNESS, c.rim_height
@@ -117,7 +118,7 @@ def add_pile_bodies(plant, shapes: CarrotShapes, params: PileParams, config: Mul
             for side, sign in (("bottom", -1), ("top", 1)):
                 feet.append(plant.RegisterCollisionGeometry(
                     body, RigidTransform([x, y, sign * z]), Sphere(c.foot_radius), f"carrot_{i}_{side}_foot_{j}",
-                    board_props))
+                    foot_props))
         bodies.append(body)
     return PileBodies(bodies, prisms, feet, board, walls)
 

@@ -41,12 +41,14 @@ class MultibodyPileConfig(Validated):
     meets) and presses down with at most ``bar_press_limit``: a piece pinched under the
     bar by more shoots out sideways.
     Contact damping: SAP models it as a linear Kelvin-Voigt term with a relaxation time,
-    each geometry's ``relaxation_time`` (the bar's ``bar_relaxation_time``), a pair's the
-    sum of its two (Drake's rule); ``dissipation`` (Hunt-Crossley, s/m) is what the
-    ``similar`` and ``lagged`` approximations use, and SAP ignores it. A piece pressed
-    ``x`` into a neighbour parts at about ``x`` over the pair's relaxation time: short
-    between pieces, so that a pile a push has squeezed comes to rest before the image;
-    long against the bar, so that a piece the bar lands on or pinches is not thrown.
+    each geometry's own (the pieces' prisms and feet and the rim ``relaxation_time``, the
+    board ``board_relaxation_time``, the bar ``bar_relaxation_time``), a pair's the sum of
+    its two (Drake's rule); ``dissipation`` (Hunt-Crossley, s/m) is what the ``similar``
+    and ``lagged`` approximations use, and SAP ignores it. A piece pressed ``x`` into a
+    neighbour parts at about ``x`` over the pair's relaxation time: short between pieces,
+    so that a pile a push has squeezed comes to rest before the image; long against the
+    board and the bar, so that a piece does not bounce on its feet nor fly off a bar that
+    lands on or pinches it.
     A piece below ``escape_depth`` under the board, or further than ``escape_margin``
     beyond the rim, has escaped: the step raises :class:`~pile_drake.core.faults.PileFault`.
     """
@@ -61,7 +63,8 @@ class MultibodyPileConfig(Validated):
     point_stiffness: float = 1e4
     dissipation: float = 10.0
     relaxation_time: float = 0.02
-    bar_relaxation_time: float = 0.1
+    board_relaxation_time: float = 0.18
+    bar_relaxation_time: float = 0.18
     board_friction: float = 0.5
     density: float = 1000.0
     foot_count: int = 8
@@ -93,6 +96,7 @@ class MultibodyPileConfig(Validated):
         "point_stiffness": POSITIVE,
         "dissipation": NON_NEGATIVE,
         "relaxation_time": NON_NEGATIVE,
+        "board_relaxation_time": NON_NEGATIVE,
         "bar_relaxation_time": NON_NEGATIVE,
         "board_friction": Range(0.0, 10.0),
         "density": POSITIVE,
