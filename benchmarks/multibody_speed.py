@@ -35,6 +35,9 @@ from pile_drake.multibody.physics import MultibodyPilePhysics
 from pile_drake.scenario import ClosedLoopScenario, arm_scenario
 
 
+DRAKE_RELAXATION_TIME = 0.1  # s: what Drake gives a geometry whose relaxation time is not set
+
+
 def played(physics, state, actions, cycle):
     t = time.perf_counter()
     for a in actions:
@@ -68,7 +71,7 @@ def pile_rows(sizes, pushes: int) -> list[dict]:
     cycle = PushCycle()
     rows = []
     print(f"{'carrots':>8} {'pymunk s/push':>14} {'multibody s/push':>17} {'multibody RTF':>14} "
-          f"{'ratio':>6} {'updates run':>12} {'whole-pile rest s/push':>23} {'speed-up':>9}")
+          f"{'ratio':>6} {'updates run':>12} {'whole-pile rest s/push':>23} {'speed-up':>9} {'0.1 s damping s/push':>21}")
     for count in sizes:
         scenario = ClosedLoopScenario(pushes=pushes)
         scenario.pile.count = count
@@ -81,14 +84,20 @@ def pile_rows(sizes, pushes: int) -> list[dict]:
         updates = (multibody.steps_simulated - before) / (len(actions) * len(cycle.update_taus(params.time_step)))
         whole_pile_s, _ = played(*MultibodyPilePhysics.random(params, 0, MultibodyPileConfig(rest_each_piece=False)),
                                  actions, cycle)
+        drake_damping = MultibodyPileConfig(relaxation_time=DRAKE_RELAXATION_TIME,
+                                            board_relaxation_time=DRAKE_RELAXATION_TIME,
+                                            bar_relaxation_time=DRAKE_RELAXATION_TIME)
+        drake_damping_s, _ = played(*MultibodyPilePhysics.random(params, 0, drake_damping), actions, cycle)
         row = {"carrots": count, "pushes": len(actions), "pymunk_seconds_per_push": pymunk_s,
                "multibody_seconds_per_push": multibody_s, "multibody_real_time_factor": cycle.period / multibody_s,
                "pymunk_real_time_factor": cycle.period / pymunk_s, "ratio": multibody_s / pymunk_s,
                "multibody_updates_simulated": updates, "whole_pile_rest_seconds_per_push": whole_pile_s,
-               "rest_each_piece_speedup": whole_pile_s / multibody_s}
+               "rest_each_piece_speedup": whole_pile_s / multibody_s,
+               "drake_damping_seconds_per_push": drake_damping_s}
         rows.append(row)
         print(f"{count:>8} {pymunk_s:>14.3f} {multibody_s:>17.2f} {row['multibody_real_time_factor']:>14.2f} "
-              f"{row['ratio']:>6.0f} {100 * updates:>11.0f}% {whole_pile_s:>23.2f} {row['rest_each_piece_speedup']:>9.2f}")
+              f"{row['ratio']:>6.0f} {100 * updates:>11.0f}% {whole_pile_s:>23.2f} {row['rest_each_piece_speedup']:>9.2f} "
+              f"{drake_damping_s:>21.2f}")
     return rows
 
 
