@@ -81,7 +81,7 @@ class MultibodyPileConfig(Validated):
     bar_yaw_kp: float = 50.0
     bar_yaw_kd: float = 5.0
     rest_speed: float = 0.001
-    rest_angular_speed: float = 0.05
+    rest_angular_speed: float = 0.1
     rest_penetration: float = 0.0005
     rest_each_piece: bool = True
     wake_margin: float = 0.005
