@@ -19,7 +19,7 @@ from .core.pile import PLANTS, CarrotShapes, PileParams, PilePhysics
 from .core.resources import check_memory, closed_loop_memory
 from .core.push_cycle import PushCycle
 from .core.targets import NORMS, TargetSet, fill_scale, make_target
-from .foresight.adaptation import FORGETTING, PRIOR
+from .foresight.adaptation import FORGETTING, PRIOR, OnlineAdaptation
 from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
 from .multibody.config import MultibodyPileConfig
 
@@ -167,9 +167,12 @@ class ClosedLoopScenario(Validated):
     def make_target(self) -> TargetSet:
         """The target: ``target`` at ``target_scale``, or with ``target_fill`` > 0 the
         shape sized so that this seed's carrots cover that fraction of its area."""
-        if self.target_fill:
-            return make_target(self.target, self.pile.board, self.fitting_scale())
-        return make_target(self.target, self.pile.board, self.target_scale)
+        return make_target(self.target, self.pile.board, self.effective_target_scale())
+
+    def effective_target_scale(self) -> float:
+        """The scale the target is drawn at: :meth:`fitting_scale` with ``target_fill``,
+        else ``target_scale``."""
+        return self.fitting_scale() if self.target_fill else self.target_scale
 
     def fitting_scale(self) -> float:
         """The scale of ``target`` at which this seed's pile fills ``target_fill`` of it
@@ -190,8 +193,6 @@ class ClosedLoopScenario(Validated):
         adaptation's own copy of ``model``; else ``model`` itself and None."""
         if not self.adapt:
             return model, None
-        from .foresight.adaptation import OnlineAdaptation
-
         adaptation = OnlineAdaptation(model, self.adapt_forgetting, self.adapt_prior)
         return adaptation.model, adaptation
 

@@ -43,7 +43,7 @@ def result_header(scenario, model_name: str, actions) -> dict:
         "horizon": int(scenario.horizon),
         "beam": int(scenario.beam) if scenario.horizon > 1 else 1,
         "adapt": bool(scenario.adapt),
-        "target_scale": float(scenario.fitting_scale() if scenario.target_fill else scenario.target_scale),
+        "target_scale": float(scenario.effective_target_scale()),
     }
 
 

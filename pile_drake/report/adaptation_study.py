@@ -14,7 +14,7 @@ from ..core.pile import PileParams
 from ..scenario import ClosedLoopScenario
 from . import figures
 from .cached_runs import loop_seconds, run_cached_loops
-from .planning_study import row
+from .transfer import summary_row
 
 #: the piles, by name: (pile parameters, plant, target fill)
 PILES = {
@@ -60,7 +60,7 @@ def adaptation_section(cfg, work, fig_dir: Path, executor, progress: bool) -> di
         errors = {f"{which}_{a}_{b}": window(adapted, key, a, b)
                   for which, key in (("adapted", "errors"), ("fixed", "fixed_errors")) for a, b in (early, late)}
         table[name] = {**errors, "early": list(early), "late": list(late),
-                       "closed_loop": {"fixed": row(fixed), "adapted": row(adapted)}}
+                       "closed_loop": {"fixed": summary_row(fixed), "adapted": summary_row(adapted)}}
     figures.adaptation_curves({name: runs[(name, True)] for name in table}, fig_dir / "adaptation.png")
     return {"seeds": cfg.adaptation_seeds, "multibody_seeds": cfg.adaptation_multibody_seeds, "pushes": n,
             "forgetting": ClosedLoopScenario().adapt_forgetting, "prior": ClosedLoopScenario().adapt_prior,

@@ -9,13 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
-from ..loops.results import summarize_runs
 from ..scenario import ClosedLoopScenario
 from . import figures
 from .cached_runs import loop_seconds, run_cached_loops
-from .transfer import CONVERGED_AT, pushes_to
+from .transfer import summary_row
 
 
 def settings(cfg, work: Path) -> dict[str, dict]:
@@ -39,16 +37,6 @@ def _scenario(setting: dict, model: str, seed: int, horizon: int, cfg) -> dict:
     return sc.to_dict()
 
 
-def row(runs: list[dict]) -> dict:
-    """A table row: final / initial ``V_true`` (mean, spread), converged count, median
-    pushes to 20% (over the runs that got there) and the median decision time."""
-    s = summarize_runs(runs, converge_at=CONVERGED_AT)
-    reached = [p for p in (pushes_to(r) for r in runs) if p is not None]
-    return {"runs": s["runs"], "mean": s["mean"], "std": s["std"], "converged": s["converged"], "ratios": s["ratios"],
-            "pushes_to_20": float(np.median(reached)) if reached else None, "reached": len(reached),
-            "ms_per_step": 1e3 * s["median_control_seconds"]}
-
-
 def planning_section(cfg, work, fig_dir: Path, executor, progress: bool) -> dict:
     """The planning table (condition x horizon, and the oracle) and a descent figure per
     condition."""
@@ -68,7 +56,7 @@ def planning_section(cfg, work, fig_dir: Path, executor, progress: bool) -> dict
     for i, name in enumerate(conditions):
         by_label = {label: sorted(rs, key=lambda r: r["seed"]) for (n, label), rs in sorted(runs.items()) if n == name}
         figures.descent_curves(by_label, fig_dir / f"planning_{i}.png", name)
-        table[name] = {label: row(rs) for label, rs in by_label.items()}
+        table[name] = {label: summary_row(rs) for label, rs in by_label.items()}
     return {"seeds": cfg.planning_seeds, "oracle_seeds": cfg.planning_oracle_seeds, "pushes": cfg.planning_pushes,
             "beam": cfg.planning_beam, "fill": cfg.planning_fill, "table": table, "loop_seconds": loop_seconds(runs),
             "figures": [f"planning_{i}.png" for i in range(len(conditions))]}

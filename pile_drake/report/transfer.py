@@ -35,6 +35,16 @@ def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
     return None
 
 
+def summary_row(runs: list[dict]) -> dict:
+    """A table row: final / initial ``V_true`` (mean, spread), converged count, median
+    pushes to 20% (over the runs that got there) and the median decision time."""
+    s = summarize_runs(runs, converge_at=CONVERGED_AT)
+    reached = [p for p in (pushes_to(r) for r in runs) if p is not None]
+    return {"runs": s["runs"], "mean": s["mean"], "std": s["std"], "converged": s["converged"], "ratios": s["ratios"],
+            "pushes_to_20": float(np.median(reached)) if reached else None, "reached": len(reached),
+            "ms_per_step": 1e3 * s["median_control_seconds"]}
+
+
 def _fit(engine: str, data: dict, work: Path, workers: int, progress: bool, executor) -> str:
     """The linear model fitted on ``engine``'s pairs (kept in ``work``: fitted once)."""
     from .sections import refit_models
@@ -62,7 +72,6 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     from .sections import BOARD, collect_pairs
 
     work = Path(work) / "transfer"
-    (work / "runs").mkdir(parents=True, exist_ok=True)
 
     def loops(labels: dict) -> dict:
         jobs = []
@@ -106,12 +115,8 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
                                f"{cfg.transfer_seeds} initial conditions ({cfg.transfer_dvf_seeds} for DVF"
                                + (f", {cfg.transfer_refit_seeds} for the multibody fit)" if refit else ")"))
         for label, rs in by_label.items():
-            s = summarize_runs(rs, converge_at=CONVERGED_AT)
-            reached = [pushes_to(r) for r in rs]
-            done = [p for p in reached if p is not None]
             table.setdefault(label, {})[engine] = {
-                "mean": s["mean"], "std": s["std"], "converged": s["converged"], "runs": s["runs"],
-                "ratios": s["ratios"], "pushes_to_20": float(np.median(done)) if done else None,
+                **summary_row(rs),
                 "faults": sum(1 for r in rs if r.get("fault")),
                 "seconds_per_push": float(np.mean([r["wall_seconds_per_push"] for r in rs])),
                 "max_piece_speed": max((st.get("max_piece_speed", 0.0) for r in rs for st in r["steps"]), default=0.0),
