@@ -58,7 +58,9 @@ class ClosedLoopScenario(Validated):
     step; more plans by a beam search of width ``beam``, :mod:`pile_drake.core.planning`).
     ``adapt``: the switched-linear model learns from every push it executes
     (:mod:`pile_drake.foresight.adaptation`, forgetting factor ``adapt_forgetting``,
-    prior covariance ``adapt_prior``)."""
+    prior covariance ``adapt_prior``); ``adapt_reference``, a switched-linear model file
+    scored on the same pushes beside it and never used to control (the report's bound:
+    the same fit made on the pile's own pairs)."""
 
     seed: int = 0
     model: str = "linear"
@@ -70,6 +72,7 @@ class ClosedLoopScenario(Validated):
     adapt: bool = False
     adapt_forgetting: float = FORGETTING
     adapt_prior: float = PRIOR
+    adapt_reference: str = ""
     norm: float = 2.0
     resolution: int = 32
     pushes: int = 30
@@ -116,6 +119,10 @@ class ClosedLoopScenario(Validated):
                              "pile state, which a predicted image does not carry); use horizon 1")
         if self.adapt and self.model != "linear":
             raise ValueError(f"scenario.adapt: only the switched-linear model adapts online, not {self.model!r}")
+        if self.adapt_reference and not self.adapt:
+            raise ValueError("scenario.adapt_reference is scored beside an adapting model: set adapt too")
+        if self.adapt_reference and not Path(self.adapt_reference).is_file():
+            raise ValueError(f"scenario.adapt_reference: no model file at {self.adapt_reference}")
         self.pile.validate()
         if self.target_fill:
             if self.target_scale != 1.0:
@@ -193,7 +200,11 @@ class ClosedLoopScenario(Validated):
         adaptation's own copy of ``model``; else ``model`` itself and None."""
         if not self.adapt:
             return model, None
-        adaptation = OnlineAdaptation(model, self.adapt_forgetting, self.adapt_prior)
+        reference = None
+        if self.adapt_reference:
+            reference = make_model("linear", board=self.pile.board, resolution=self.resolution,
+                                   model_path=self.adapt_reference)
+        adaptation = OnlineAdaptation(model, self.adapt_forgetting, self.adapt_prior, reference)
         return adaptation.model, adaptation
 
     def make_model(self, physics: PilePhysics):

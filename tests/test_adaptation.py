@@ -86,3 +86,22 @@ def test_bad_pushes_and_settings_are_refused(shipped):
     with pytest.raises(ValueError, match="compiled without updatable"):
         shipped.compile(ActionGridSpec().build(BOARD)[:5], LyapunovFunction(make_target("square", BOARD), 32)).update_rows(
             0, np.array([0]), np.zeros((1, 1024)))
+
+
+def test_a_reference_model_is_scored_on_the_same_pushes_and_learns_nothing(shipped):
+    """The report's bound: a reference scored beside the adapting model records its own
+    error per push, and is never changed by what the adaptation learns."""
+    from pile_drake.foresight.base import IdentityModel
+
+    seen = pushes(PileParams(count=80, friction=1.2), 5, 4)
+    reference = SwitchedLinearModel([m * 0.5 for m in shipped.matrices], shipped.lengths, BOARD)
+    before = [m.copy() for m in reference.matrices]
+    online = OnlineAdaptation(shipped, reference=reference)
+    for pair in seen:
+        online.observe(*pair)
+    np.testing.assert_allclose(online.reference_errors, [error(reference, p) for p in seen], rtol=1e-6)
+    assert all((a != b).nnz == 0 for a, b in zip(before, reference.matrices))
+    assert online.history()["reference_errors"] == online.reference_errors
+    # any model with predict plugs in; without one the history has no reference
+    assert len(OnlineAdaptation(shipped, reference=IdentityModel(32)).history()["reference_errors"]) == 0
+    assert "reference_errors" not in OnlineAdaptation(shipped).history()

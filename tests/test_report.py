@@ -90,7 +90,7 @@ TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_d
 TINY_BEYOND = dict(planning_horizons=(1, 2), planning_beam=2, planning_seeds=1, planning_oracle_seeds=1,
                    planning_pushes=2, planning_sizes=(60,), planning_compare=("identity",), planning_targets=("L",),
                    adaptation_seeds=1,
-                   adaptation_multibody_seeds=1, adaptation_pushes=3)
+                   adaptation_multibody_seeds=1, adaptation_pushes=3, adaptation_reference_pairs=10)
 
 
 def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
@@ -266,6 +266,9 @@ def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp
     a = after["adaptation"]["table"]["friction 0.2"]
     assert a["closed_loop"]["adapted"]["runs"] == a["closed_loop"]["fixed"]["runs"] == 1
     assert a["fixed_1_3"] > 0 and a["adapted_1_3"] > 0
+    # the reference, fitted on the pile's own pairs, is scored on the same pushes
+    assert a["reference_pairs"] == 10 and a["reference_1_3"] > 0 and a["reference_1_3"] != a["fixed_1_3"]
+    assert (tmp_path / "work" / "adaptation" / "friction_0.2_push-frame_10_s500.zarr").is_dir()
     assert "Planning several pushes ahead" in md and "Online adaptation" in md
     assert (docs / "results" / "adaptation.png").exists() and (docs / "results" / "planning_0.png").exists()
 
@@ -275,9 +278,11 @@ def test_a_cached_run_keeps_its_key_while_new_features_are_off():
 
     greedy = ClosedLoopScenario().to_dict()
     old = {k: v for k, v in greedy.items() if k not in ("horizon", "beam", "adapt", "adapt_forgetting",
-                                                          "adapt_prior", "target_fill")}
+                                                          "adapt_prior", "adapt_reference", "target_fill")}
     old.pop("multibody")
     assert run_key(greedy) == old  # as keyed before planning and adaptation existed
     planned = ClosedLoopScenario(horizon=2).to_dict()
     assert run_key(planned) != run_key(greedy) and run_key(planned)["beam"] == 4
-    assert run_key(ClosedLoopScenario(adapt=True).to_dict())["adapt_prior"] == 0.1
+    adapting = ClosedLoopScenario(adapt=True).to_dict()
+    assert run_key(adapting)["adapt_prior"] == 0.1
+    assert "adapt_reference" not in run_key(adapting)  # the runs adapting before it existed keep their keys

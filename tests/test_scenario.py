@@ -108,3 +108,19 @@ def test_the_slippery_example_loads_outside_the_training_range():
 
     sc = load_scenario(Path(__file__).resolve().parents[1] / "examples" / "slippery.yaml")
     assert sc.pile.friction == 0.2 and sc.model == "linear" and not sc.adapt
+
+
+def test_an_adaptation_reference_is_loaded_beside_the_adapting_model():
+    from pile_drake.foresight.registry import shipped_model_path
+
+    with pytest.raises(ValueError, match="adapt_reference is scored beside an adapting model"):
+        ClosedLoopScenario(adapt_reference="model.npz").validate()
+    path = str(shipped_model_path("linear"))
+    sc = ClosedLoopScenario(adapt=True, adapt_reference=path)
+    sc.validate()
+    physics, _ = sc.make_pile()
+    model, adaptation = sc.make_adaptation(sc.make_model(physics))
+    assert adaptation.reference is not None and adaptation.reference is not adaptation.fixed
+    assert model is adaptation.model
+    with pytest.raises(ValueError, match="no model file at /no/such/model.npz"):
+        ClosedLoopScenario(adapt=True, adapt_reference="/no/such/model.npz").validate()

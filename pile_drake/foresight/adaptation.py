@@ -42,9 +42,12 @@ class OnlineAdaptation:
     ``model`` is the adapted model to score and predict with. Each observed push first
     records how far the adapted model's prediction of it was from the image after it,
     and the loaded model's (``errors``, ``fixed_errors``: ``||f(I, u) - I'||_F``, the
-    next push's prediction error before the model learns from it)."""
+    next push's prediction error before the model learns from it). ``reference``, any
+    model with ``predict``, is scored on the same pushes and learns nothing
+    (``reference_errors``): the report passes the same fit made on thousands of pairs of
+    the pile itself, what adaptation could at best reach."""
 
-    def __init__(self, model, forgetting: float = FORGETTING, prior: float = PRIOR):
+    def __init__(self, model, forgetting: float = FORGETTING, prior: float = PRIOR, reference=None):
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"forgetting factor must be in (0, 1], got {forgetting!r}")
         if not prior > 0.0:
@@ -63,6 +66,8 @@ class OnlineAdaptation:
         self.rows_updated = 0
         self.errors: list[float] = []
         self.fixed_errors: list[float] = []
+        self.reference = reference
+        self.reference_errors: list[float] = []
 
     def observe(self, before, action, after) -> int:
         """Learn from one executed push (images before and after it, (N, N)). Returns
@@ -75,7 +80,10 @@ class OnlineAdaptation:
         action = np.asarray(action, dtype=float)
         if action.shape != (4,) or not np.all(np.isfinite(action)):
             raise ValueError(f"the push must be a finite (x, y, theta, length), got {action!r}")
-        for model, errors in ((m, self.errors), (self.fixed, self.fixed_errors)):
+        scored = [(m, self.errors), (self.fixed, self.fixed_errors)]
+        if self.reference is not None:
+            scored.append((self.reference, self.reference_errors))
+        for model, errors in scored:
             errors.append(float(np.linalg.norm(model.predict(before, action[None])[0] - np.asarray(after, float))))
         b = int(m.length_bin(action[3:4])[0])
         frame = PushFrame(action, m.board, n)
@@ -121,7 +129,11 @@ class OnlineAdaptation:
 
     def history(self) -> dict:
         """What the run learned, JSON-ready: per observed push, the adapted and the loaded
-        model's prediction error, and the rows updated in all."""
-        return {"errors": list(self.errors), "fixed_errors": list(self.fixed_errors),
-                "pushes_seen": self.pushes_seen, "rows_updated": self.rows_updated,
-                "forgetting": self.forgetting, "prior": self.prior}
+        model's prediction error (and the reference's, when there is one), and the rows
+        updated in all."""
+        history = {"errors": list(self.errors), "fixed_errors": list(self.fixed_errors),
+                   "pushes_seen": self.pushes_seen, "rows_updated": self.rows_updated,
+                   "forgetting": self.forgetting, "prior": self.prior}
+        if self.reference is not None:
+            history["reference_errors"] = list(self.reference_errors)
+        return history

@@ -56,6 +56,11 @@ def planning_markdown(t: dict) -> list[str]:
     return L
 
 
+def _change(value, base) -> str:
+    """``value`` against ``base`` as a signed percentage."""
+    return f"{100 * (value / base - 1):+.0f}%" if base else "n/a"
+
+
 def adaptation_markdown(t: dict) -> list[str]:
     L = ["## Online adaptation", "",
          "Every executed push is one more push-frame pair: with `--adapt`, the rows of the push's bin that the push "
@@ -65,16 +70,21 @@ def adaptation_markdown(t: dict) -> list[str]:
          "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
          "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
          f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
-         f"(the multibody pile: 0-{t['multibody_seeds'] - 1}).", "",
+         f"(the multibody pile: 0-{t['multibody_seeds'] - 1}). *Reference*: the same fit made on the pile's own "
+         "push-frame pairs (how many: in brackets; the multibody pile's is the transfer study's fit), scored on the "
+         "same pushes and learning nothing: what a switched-linear model can reach on that pile, and so a bound on "
+         "what adaptation can gain.", "",
          "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
-         "fixed loop: final / initial V_true, converged | adapted loop |", "|---|---|---|---|---|"]
+         "reference, last 10 pushes (change) | fixed loop: final / initial V_true, converged | adapted loop |",
+         "|---|---|---|---|---|---|"]
     for name, c in t["table"].items():
         a, b = c["early"]
         x, y = c["late"]
         fe, ae, fl, al = (c[f"fixed_{a}_{b}"], c[f"adapted_{a}_{b}"], c[f"fixed_{x}_{y}"], c[f"adapted_{x}_{y}"])
-        change = f"{100 * (al / fl - 1):+.0f}%" if fl else "n/a"
+        rl = c.get(f"reference_{x}_{y}")
         f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
-        L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({change}) | "
+        reference = f"{_f(rl)} ({_change(rl, fl)}; {c.get('reference_pairs', '?')} pairs)" if rl is not None else "n/a"
+        L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({_change(al, fl)}) | {reference} | "
                  f"{_f(f['mean'])}, {f['converged']}/{f['runs']} | {_f(d['mean'])}, {d['converged']}/{d['runs']} |")
     L += ["", "![adaptation](results/adaptation.png)", ""]
     return L

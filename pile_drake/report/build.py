@@ -98,7 +98,7 @@ def _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, ti
         keep("planning", timer.run("planning", planning_study.planning_section, cfg, work_dir, fig_dir, executor,
                                    progress))
         keep("adaptation", timer.run("adaptation", adaptation_study.adaptation_section, cfg, work_dir, fig_dir,
-                                     executor, progress))
+                                     executor, progress, workers))
     return dict(done)
 
 
@@ -134,7 +134,7 @@ def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int 
                                         executor, progress)
     else:
         results["adaptation"] = timer.run("adaptation", adaptation_study.adaptation_section, cfg, work_dir,
-                                          path.parent, executor, progress)
+                                          path.parent, executor, progress, workers)
     results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
     results.setdefault("sections_run_later", {})[name] = {"command": command, "workers": workers,
                                                           "generated": _now(), "config": cfg.name}

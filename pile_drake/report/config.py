@@ -50,17 +50,18 @@ class ReportConfig:
     # planning several pushes ahead (report/planning_study.py)
     planning_horizons: tuple = (1, 2, 3)
     planning_beam: int = 4
-    planning_seeds: int = 2
-    planning_oracle_seeds: int = 2  # an oracle run simulates 48 pushes a step: minutes at 300 carrots
+    planning_seeds: int = 10
+    planning_oracle_seeds: int = 10  # an oracle run simulates 48 pushes a step: minutes at 300 carrots
     planning_pushes: int = 30
     planning_sizes: tuple = (100, 200, 300)
     planning_compare: tuple = ("object-centric",)  # other models' greedy step on the same piles
     planning_fill: float = 0.6  # the sized square: the carrots cover this fraction of it
     planning_targets: tuple = ("L", "ring", "letter")
     # online adaptation (report/adaptation_study.py)
-    adaptation_seeds: int = 5
-    adaptation_multibody_seeds: int = 2
+    adaptation_seeds: int = 10
+    adaptation_multibody_seeds: int = 5  # a multibody push costs seconds
     adaptation_pushes: int = 30
+    adaptation_reference_pairs: int = 2000  # each pymunk pile's own pairs for its reference fit
     # --train only (see report/training.py): DVF epochs and rate-step period, and the
     # random-action triples DVF-Original trains on (the shipped one's 23,000)
     train_epochs: int = 12
@@ -83,6 +84,6 @@ class ReportConfig:
             transfer_pushes=10, transfer_pairs=10, transfer_test_pairs=5,
             planning_horizons=(1, 2), planning_beam=2, planning_seeds=2, planning_oracle_seeds=1, planning_pushes=8,
             planning_sizes=(200,), planning_compare=(), planning_targets=("L",), adaptation_seeds=1, adaptation_multibody_seeds=1,
-            adaptation_pushes=8,
+            adaptation_pushes=8, adaptation_reference_pairs=100,
             train_random_pairs=1000,
         )

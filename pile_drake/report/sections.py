@@ -32,17 +32,23 @@ def collect_data(cfg, work: Path, executor, progress: bool) -> dict:
 
 
 def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: bool, plant: str = "pymunk",
-                  carrots: tuple | None = None) -> dict:
+                  carrots: tuple | None = None, pile=None, pile_name: str = "") -> dict:
     """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there), on ``plant``'s
-    pile, of ``carrots`` (min, max) pieces (default the collection's own range): the dataset
-    (``data``), its path, size, seed and the seconds the collection took."""
+    pile, of ``carrots`` (min, max) pieces (default the collection's own range), of
+    ``pile`` (:class:`~pile_drake.core.pile.PileParams`, default the default pile; then
+    ``pile_name`` names it in the store's name): the dataset (``data``), its path, size,
+    seed and the seconds the collection took."""
     from ..core.collect import CollectConfig
     from ..core.dataset import PushDataset, collect
     from ..scenario import collection_engine
 
     config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
+    if pile is not None:
+        if not pile_name:
+            raise ValueError("a collection of another pile needs its name")
+        config.pile = pile
     physics_class = collection_engine(config)
-    name = f"{kind}_{n}_s{seed}"
+    name = f"{pile_name}_{kind}_{n}_s{seed}" if pile_name else f"{kind}_{n}_s{seed}"
     if carrots is not None:
         config.carrots_min, config.carrots_max = (int(c) for c in carrots)
         config.validate()

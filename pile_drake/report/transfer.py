@@ -45,15 +45,26 @@ def summary_row(runs: list[dict]) -> dict:
             "ms_per_step": 1e3 * s["median_control_seconds"]}
 
 
-def _fit(engine: str, data: dict, work: Path, workers: int, progress: bool, executor) -> str:
-    """The linear model fitted on ``engine``'s pairs (kept in ``work``: fitted once)."""
+def fitted_model(data: dict, work: Path, workers: int, progress: bool, executor) -> str:
+    """The path of the linear model fitted on the push-frame pairs ``data`` (a
+    :func:`~pile_drake.report.sections.collect_pairs` result), kept in ``work``: fitted
+    once, and named after its data (other data, another fit)."""
     from .sections import refit_models
 
-    name = f"linear_{Path(data['path']).stem}"  # named after its data: other data, another fit
-    path = work / f"{name}.npz"
+    name = f"linear_{Path(data['path']).stem}"
+    path = Path(work) / f"{name}.npz"
     if path.is_file():
         return str(path)
     return refit_models(data, work, workers, progress, executor, name=name)["linear_refit"]
+
+
+def engine_pairs(engine: str, kind: str, cfg, work, executor, progress: bool) -> dict:
+    """The study's pairs of ``kind`` (push-frame or random) on ``engine``'s pile, in the
+    transfer study's folder of ``work`` (collected once, resumed if interrupted)."""
+    from .sections import collect_pairs
+
+    n, seed = {"push-frame": (cfg.transfer_pairs, SEEDS[engine][0]), "random": (cfg.transfer_test_pairs, SEEDS[engine][1])}[kind]
+    return collect_pairs(kind, n, seed, Path(work) / "transfer", executor, progress, engine, cfg.transfer_collect_carrots)
 
 
 def _scenario(engine: str, model: str, seed: int, cfg, model_path: str = "") -> dict:
@@ -69,9 +80,9 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     and the closed loops (models x engines x seeds) with their descent curves."""
     from ..foresight import make_model
     from ..foresight.evaluation import prediction_errors, summarize
-    from .sections import BOARD, collect_pairs
+    from .sections import BOARD
 
-    work = Path(work) / "transfer"
+    root, work = Path(work), Path(work) / "transfer"
 
     def loops(labels: dict) -> dict:
         jobs = []
@@ -92,11 +103,9 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     # study keeps the most. The shipped models were trained on pymunk data only.
     labels = {m: (m, "") for m in cfg.transfer_models}
     runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
-    data = {engine: {kind: collect_pairs(kind, n, seed, work, executor, progress, engine, cfg.transfer_collect_carrots)
-                     for kind, n, seed in (("push-frame", cfg.transfer_pairs, SEEDS[engine][0]),
-                                           ("random", cfg.transfer_test_pairs, SEEDS[engine][1]))}
+    data = {engine: {kind: engine_pairs(engine, kind, cfg, root, executor, progress) for kind in ("push-frame", "random")}
             for engine in ENGINES}
-    fits = {engine: _fit(engine, data[engine]["push-frame"], work, workers, progress, executor) for engine in ENGINES}
+    fits = {engine: fitted_model(data[engine]["push-frame"], work, workers, progress, executor) for engine in ENGINES}
     runs.update(loops({k: v for k, v in labels.items() if v[0].startswith("dvf")}))
     refit = {"linear (fit on multibody)": ("linear", fits["multibody"])} if cfg.transfer_refit_seeds else {}
     runs.update(loops(refit))
