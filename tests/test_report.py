@@ -88,7 +88,7 @@ TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_d
                      transfer_pushes=1, transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5,
                      transfer_collect_carrots=(10, 15))
 TINY_BEYOND = dict(planning_horizons=(1, 2), planning_beam=2, planning_seeds=1, planning_oracle_seeds=1,
-                   planning_pushes=2, planning_sizes=(60,), planning_compare=("identity",), planning_targets=("L",),
+                   planning_pushes=2, planning_sizes=(60,), planning_compare=("identity",), planning_compare_horizons=(1, 2), planning_targets=("L",),
                    adaptation_seeds=1,
                    adaptation_multibody_seeds=1, adaptation_pushes=3, adaptation_reference_pairs=10)
 
@@ -258,10 +258,12 @@ def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp
     after = json.loads((docs / "results" / "results.json").read_text())
     table = after["planning"]["table"]
     assert set(table) == {"60 carrots, sized square", "target L, 100 carrots"}
-    assert set(table["60 carrots, sized square"]) == {"linear, H=1", "linear, H=2", "identity (H=1)", "oracle (H=1)"}
+    assert set(table["60 carrots, sized square"]) == {"linear, H=1", "linear, H=2", "identity (H=1)", "identity (H=2)",
+                                                     "oracle (H=1)"}
     assert all(c["runs"] == 1 for rows in table.values() for c in rows.values())
     runs = [json.loads(p.read_text()) for p in (tmp_path / "work" / "planning" / "runs").glob("*.json")]
-    assert {(r["model"], r["horizon"]) for r in runs} == {("linear", 1), ("linear", 2), ("identity", 1), ("oracle", 1)}
+    assert {(r["model"], r["horizon"]) for r in runs} == {("linear", 1), ("linear", 2), ("identity", 1), ("identity", 2),
+                                                          ("oracle", 1)}
     assert all(r["target_scale"] > 0.5 for r in runs if r["target"] == "square")
     a = after["adaptation"]["table"]["friction 0.2"]
     assert a["closed_loop"]["adapted"]["runs"] == a["closed_loop"]["fixed"]["runs"] == 1

@@ -47,7 +47,8 @@ def planning_section(cfg, work, fig_dir: Path, executor, progress: bool) -> dict
     for seed in range(max(cfg.planning_seeds, cfg.planning_oracle_seeds)):
         for name, setting in conditions.items():
             rows = [(f"linear, H={h}", "linear", h) for h in cfg.planning_horizons if seed < cfg.planning_seeds]
-            rows += [(f"{m} (H=1)", m, 1) for m in cfg.planning_compare if seed < cfg.planning_seeds]
+            rows += [(f"{m} (H={h})", m, h) for m in cfg.planning_compare for h in cfg.planning_compare_horizons
+                     if seed < cfg.planning_seeds]
             rows += [("oracle (H=1)", "oracle", 1)] if seed < cfg.planning_oracle_seeds else []
             for label, model, h in rows:
                 jobs.append(((name, label), f"{name}_{label}_{seed}", _scenario(setting, model, seed, h, cfg)))
