@@ -6,8 +6,8 @@ One control step = score the whole action grid (default 3,240 actions at 32 x 32
 take the argmin. Measured side by side in this process, on the same image, first quiet,
 then with a busy process spinning on another core:
 
-- the project's step (``CompiledScorer.scores`` + argmin: float32 weights, a product that
-  reads only the carrot pixels' rows, one thread);
+- the project's step (``CompiledScorer.scores`` + argmin: float32 weights, scipy's CSR
+  kernel called directly on the carrot pixels, so it reads only their rows, one thread);
 - the limit: the bare float32 product of those pixels' rows, gathered beforehand, on one
   BLAS thread;
 - the step as it was (float64 ``G`` and ``H`` stacked, one dense BLAS product on every

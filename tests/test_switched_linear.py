@@ -58,6 +58,25 @@ def test_compiled_scores_equal_the_naive_path(image, blend):
     np.testing.assert_allclose(compiled, naive, rtol=1e-6)  # predict() returns float32 images
 
 
+def test_the_scorers_two_products_agree_and_a_wrong_size_image_is_refused(image, monkeypatch):
+    """scipy's kernel called directly and the public sparse product give the same scores;
+    an image of another size is refused before the kernel reads past the weights."""
+    from pile_drake.foresight import switched_linear
+
+    rng = np.random.default_rng(3)
+    mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.01)
+    model = SwitchedLinearModel(mats + np.eye(N * N), LENGTHS, BOARD)
+    lyap = LyapunovFunction(make_target("circle", BOARD), N)
+    scorer = model.compile(ActionGridSpec(positions=3, headings=4, lengths=LENGTHS).build(BOARD), lyap)
+    direct = scorer.scores(image)
+    monkeypatch.setattr(switched_linear, "csr_matvecs", None)
+    np.testing.assert_allclose(scorer.scores(image), direct, rtol=1e-6)
+    monkeypatch.undo()
+    assert switched_linear.csr_matvecs is not None  # this scipy has the kernel: the fast path ran
+    with pytest.raises(ValueError, match=f"the image has {4 * N * N} pixels, the scorer {N * N}"):
+        scorer.scores(np.ones((2 * N, 2 * N)))
+
+
 def test_save_and_load(tmp_path, image):
     rng = np.random.default_rng(2)
     mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.02)

@@ -42,6 +42,11 @@ from ..core.lyapunov import ratio_values
 from ..core.push_frame import PushFrame, push_frames
 from .base import ForesightModel
 
+try:  # scipy's own kernel of a CSR matrix times dense vectors, without building the matrix
+    from scipy.sparse._sparsetools import csr_matvecs
+except ImportError:  # a scipy that moved it: the public product, ~40 us a step slower
+    csr_matvecs = None
+
 FORMAT = "pile_drake.switched_linear/1"
 BLENDS = ("residual", "paper")
 
@@ -116,12 +121,22 @@ class CompiledScorer:
     def scores(self, image) -> np.ndarray:
         """The Lyapunov value of every action's predicted image (A,)."""
         y = np.asarray(image, dtype=np.float32).ravel()
+        if y.size != self.weights.shape[0]:
+            raise ValueError(f"the image has {y.size} pixels, the scorer {self.weights.shape[0]}")
         carrots = np.flatnonzero(y)
         # The image as a one-row sparse matrix: scipy's product reads only the weights of
         # the carrot pixels, copies nothing, and runs on one thread (OpenBLAS's two
         # threads wait on each other when the other core is busy: 2.8 ms became 8 ms).
-        row = sp.csr_array((y[carrots], carrots, np.array([0, carrots.size])), shape=(1, y.size))
-        out = np.asarray(row @ self.weights, dtype=float).ravel()
+        # Called directly, the kernel skips building a sparse matrix per step (a sixth
+        # of a step, benchmarks/control_step.py).
+        if csr_matvecs is not None:
+            out32 = np.zeros(self.weights.shape[1], np.float32)
+            csr_matvecs(1, y.size, self.weights.shape[1], np.array([0, carrots.size], np.intp), carrots,
+                        y[carrots], self.weights.ravel(), out32)
+            out = out32.astype(float)
+        else:
+            row = sp.csr_array((y[carrots], carrots, np.array([0, carrots.size])), shape=(1, y.size))
+            out = np.asarray(row @ self.weights, dtype=float).ravel()
         return ratio_values(out[: self.count], out[self.count :])
 
 
