@@ -88,7 +88,7 @@ TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_d
                      transfer_pushes=1, transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5,
                      transfer_collect_carrots=(10, 15))
 TINY_BEYOND = dict(planning_horizons=(1, 2), planning_beam=2, planning_seeds=1, planning_oracle_seeds=1,
-                   planning_pushes=2, planning_sizes=(60,), planning_compare=("identity",), planning_compare_horizons=(1, 2), planning_targets=("L",),
+                   planning_pushes=2, planning_sizes=(60,), planning_compare=(("identity", (1, 2), 1),), planning_targets=("L",),
                    adaptation_seeds=1,
                    adaptation_multibody_seeds=1, adaptation_pushes=3, adaptation_reference_pairs=10)
 

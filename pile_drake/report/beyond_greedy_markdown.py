@@ -46,7 +46,10 @@ def planning_markdown(t: dict) -> list[str]:
          "for this study. Sized square: the "
          f"default square scaled so that the pile's carrots cover {t['fill']:.0%} of it (`--target-fill`): the "
          "default square cannot hold 200 carrots. "
-         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1} (the oracle: 0-{t['oracle_seeds'] - 1}); *converged*: final "
+         f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1} ("
+         + "; ".join([f"the oracle: 0-{t['oracle_seeds'] - 1}"]
+                     + [f"{c['model']}: 0-{c['seeds'] - 1}" for c in t.get("compare", []) if c["seeds"] != t["seeds"]])
+         + "); *converged*: final "
          "`V_true` <= 20% of initial; *pushes to 20%*: median over the runs that got there (how many); *ms per "
          "step*: median wall time of one decision.", ""]
     for i, (name, rows) in enumerate(t["table"].items()):

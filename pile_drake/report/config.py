@@ -54,8 +54,10 @@ class ReportConfig:
     planning_oracle_seeds: int = 10  # an oracle run simulates 48 pushes a step: minutes at 300 carrots
     planning_pushes: int = 30
     planning_sizes: tuple = (100, 200, 300)
-    planning_compare: tuple = ("object-centric",)  # other models on the same piles, at these horizons:
-    planning_compare_horizons: tuple = (1, 2)  # H=2 costs the object-centric model ~5 decisions a step
+    # other models on the same piles: (model, horizons, seeds); planning with H=2 costs
+    # ~K+1 decisions a step, affordable for the object-centric model (tens of ms), not
+    # for DVF (seconds a decision: 3 seeds of its greedy step)
+    planning_compare: tuple = (("object-centric", (1, 2), 10), ("dvf-affine", (1,), 3), ("dvf-original", (1,), 3))
     planning_fill: float = 0.6  # the sized square: the carrots cover this fraction of it
     planning_targets: tuple = ("L", "ring", "letter")
     # online adaptation (report/adaptation_study.py)
