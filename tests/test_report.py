@@ -88,7 +88,8 @@ TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_d
                      transfer_pushes=1, transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5,
                      transfer_collect_carrots=(10, 15))
 TINY_BEYOND = dict(planning_horizons=(1, 2), planning_beam=2, planning_seeds=1, planning_oracle_seeds=1,
-                   planning_pushes=2, planning_sizes=(60,), planning_compare=(("identity", (1, 2), 1),), planning_targets=("L",),
+                   planning_pushes=2, planning_sizes=(60,), planning_compare=(("identity", (1, 2), 1, False), ("object-centric", (1,), 1, True)),
+                   planning_targets=("L",),
                    adaptation_seeds=1,
                    adaptation_multibody_seeds=1, adaptation_pushes=3, adaptation_reference_pairs=10)
 
@@ -259,11 +260,12 @@ def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp
     table = after["planning"]["table"]
     assert set(table) == {"60 carrots, sized square", "target L, 100 carrots"}
     assert set(table["60 carrots, sized square"]) == {"linear, H=1", "linear, H=2", "identity (H=1)", "identity (H=2)",
-                                                     "oracle (H=1)"}
+                                                     "object-centric (H=1)", "oracle (H=1)"}
+    assert "object-centric (H=1)" not in table["target L, 100 carrots"]  # on the sized squares only
     assert all(c["runs"] == 1 for rows in table.values() for c in rows.values())
     runs = [json.loads(p.read_text()) for p in (tmp_path / "work" / "planning" / "runs").glob("*.json")]
     assert {(r["model"], r["horizon"]) for r in runs} == {("linear", 1), ("linear", 2), ("identity", 1), ("identity", 2),
-                                                          ("oracle", 1)}
+                                                          ("object-centric", 1), ("oracle", 1)}
     assert all(r["target_scale"] > 0.5 for r in runs if r["target"] == "square")
     a = after["adaptation"]["table"]["friction 0.2"]
     assert a["closed_loop"]["adapted"]["runs"] == a["closed_loop"]["fixed"]["runs"] == 1

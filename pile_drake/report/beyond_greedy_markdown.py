@@ -48,7 +48,8 @@ def planning_markdown(t: dict) -> list[str]:
          "default square cannot hold 200 carrots. "
          f"{t['pushes']} pushes, seeds 0-{t['seeds'] - 1} ("
          + "; ".join([f"the oracle: 0-{t['oracle_seeds'] - 1}"]
-                     + [f"{c['model']}: 0-{c['seeds'] - 1}" for c in t.get("compare", []) if c["seeds"] != t["seeds"]])
+                     + [f"{c['model']}: 0-{c['seeds'] - 1}" + (", sized squares only" if c.get("sized_only") else "")
+                        for c in t.get("compare", []) if c["seeds"] != t["seeds"] or c.get("sized_only")])
          + "); *converged*: final "
          "`V_true` <= 20% of initial; *pushes to 20%*: median over the runs that got there (how many); *ms per "
          "step*: median wall time of one decision.", ""]

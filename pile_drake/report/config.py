@@ -54,10 +54,12 @@ class ReportConfig:
     planning_oracle_seeds: int = 10  # an oracle run simulates 48 pushes a step: minutes at 300 carrots
     planning_pushes: int = 30
     planning_sizes: tuple = (100, 200, 300)
-    # other models on the same piles: (model, horizons, seeds); planning with H=2 costs
-    # ~K+1 decisions a step, affordable for the object-centric model (tens of ms), not
-    # for DVF (seconds a decision: 3 seeds of its greedy step)
-    planning_compare: tuple = (("object-centric", (1, 2), 10), ("dvf-affine", (1,), 3), ("dvf-original", (1,), 3))
+    # other models on the same piles: (model, horizons, seeds, on the sized squares only).
+    # Planning with H=2 costs ~K+1 decisions a step: affordable for the object-centric
+    # model (tens of ms), not for DVF (~10 s a decision on a worker: its greedy step, 3
+    # seeds, on the large-pile benchmark only)
+    planning_compare: tuple = (("object-centric", (1, 2), 10, False), ("dvf-affine", (1,), 3, True),
+                               ("dvf-original", (1,), 3, True))
     planning_fill: float = 0.6  # the sized square: the carrots cover this fraction of it
     planning_targets: tuple = ("L", "ring", "letter")
     # online adaptation (report/adaptation_study.py)

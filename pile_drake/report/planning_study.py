@@ -44,11 +44,12 @@ def planning_section(cfg, work, fig_dir: Path, executor, progress: bool) -> dict
     conditions = settings(cfg, work)
     jobs = []
     # seed by seed: a study stopped part way has whole seeds of every row
-    compare = [(m, tuple(hs), int(n)) for m, hs, n in cfg.planning_compare]
-    for seed in range(max([cfg.planning_seeds, cfg.planning_oracle_seeds] + [n for _, _, n in compare])):
+    compare = [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
+    for seed in range(max([cfg.planning_seeds, cfg.planning_oracle_seeds] + [n for _, _, n, _ in compare])):
         for name, setting in conditions.items():
             rows = [(f"linear, H={h}", "linear", h) for h in cfg.planning_horizons if seed < cfg.planning_seeds]
-            rows += [(f"{m} (H={h})", m, h) for m, hs, n in compare for h in hs if seed < n]
+            rows += [(f"{m} (H={h})", m, h) for m, hs, n, sized in compare for h in hs
+                     if seed < n and (setting["fill"] or not sized)]
             rows += [("oracle (H=1)", "oracle", 1)] if seed < cfg.planning_oracle_seeds else []
             for label, model, h in rows:
                 jobs.append(((name, label), f"{name}_{label}_{seed}", _scenario(setting, model, seed, h, cfg)))
@@ -59,6 +60,6 @@ def planning_section(cfg, work, fig_dir: Path, executor, progress: bool) -> dict
         figures.descent_curves(by_label, fig_dir / f"planning_{i}.png", name)
         table[name] = {label: summary_row(rs) for label, rs in by_label.items()}
     return {"seeds": cfg.planning_seeds, "oracle_seeds": cfg.planning_oracle_seeds, "pushes": cfg.planning_pushes,
-            "compare": [{"model": m, "horizons": list(hs), "seeds": n} for m, hs, n in compare],
+            "compare": [{"model": m, "horizons": list(hs), "seeds": n, "sized_only": sized} for m, hs, n, sized in compare],
             "beam": cfg.planning_beam, "fill": cfg.planning_fill, "table": table, "loop_seconds": loop_seconds(runs),
             "figures": [f"planning_{i}.png" for i in range(len(conditions))]}
