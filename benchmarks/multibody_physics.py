@@ -10,8 +10,9 @@
   1 m/s: pieces off the board, layers, how deep a piece got into the rim, the fastest piece
   at the end of the period, faults;
 - with ``--runs`` (the transfer study's run files, ``<work>/transfer/runs``): over every
-  multibody push of the study, the faults, pieces off the board, the fastest piece at
-  image time and the layer count.
+  multibody push of the study made with today's multibody settings (runs kept from other
+  settings are counted, not mixed in), the faults, pieces off the board, the fastest piece
+  at image time and the layer count.
 - with ``--replay`` (run files): each run's actions played again on the multibody pile of
   its scenario (``simulate_cycle``, no camera), with ``--set`` overriding
   ``MultibodyPileConfig`` fields: the pushes with a piece faster than 1 and 10 mm/s at the
@@ -91,9 +92,21 @@ def wall_test() -> list[dict]:
 
 
 def study(folder: str) -> dict:
-    runs = [json.load(open(f)) for f in sorted(glob.glob(f"{folder}/multibody_*.json"))]
+    """The physics figures over the study's multibody runs made with today's multibody
+    settings; runs kept from other settings are counted apart, never mixed in."""
+    today = MultibodyPileConfig().to_dict()
+    runs, other = [], 0
+    for f in sorted(glob.glob(f"{folder}/multibody_*.json")):
+        run = json.load(open(f))
+        if MultibodyPileConfig.from_dict(run["scenario"]["multibody"]).to_dict() == today:
+            runs.append(run)
+        else:
+            other += 1
+    if not runs:
+        raise SystemExit(f"no multibody run in {folder} was made with today's multibody settings ({other} with others)")
     steps = [s for r in runs for s in r["steps"]]
-    return {"runs": len(runs), "pushes": len(steps), "faults": sum(1 for r in runs if r.get("fault")),
+    return {"runs": len(runs), "runs_with_other_settings": other, "pushes": len(steps),
+            "faults": sum(1 for r in runs if r.get("fault")),
             "off_board": sum(r["final"]["carrots_off_board"] or 0 for r in runs),
             "max_piece_speed_mm_s": 1000 * max(s["max_piece_speed"] for s in steps),
             "pushes_not_at_rest": sum(s["max_piece_speed"] > 0 for s in steps),
