@@ -274,6 +274,7 @@ def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp
     assert a["reference_pairs"] == 10 and a["reference_1_3"] > 0 and a["reference_1_3"] != a["fixed_1_3"]
     assert (tmp_path / "work" / "adaptation" / "friction_0.2_push-frame_10_s500.zarr").is_dir()
     assert "Planning several pushes ahead" in md and "Online adaptation" in md
+    assert "plans the same way (here: identity)" in md and "reference, last 10 pushes" in md
     assert (docs / "results" / "adaptation.png").exists() and (docs / "results" / "planning_0.png").exists()
 
 

@@ -36,12 +36,16 @@ def _within(table: dict, name: str, label: str) -> str:
 
 
 def planning_markdown(t: dict) -> list[str]:
+    # the other models that planned beyond one push ("object-centric (H=2)")
+    planners = sorted({lab.split(" (H=")[0] for rows in t["table"].values() for lab in rows
+                       if " (H=" in lab and "(H=1)" not in lab})
     L = ["## Planning several pushes ahead", "",
          "The switched-linear model predicts images, so it can plan: a beam search keeps the "
          f"{t['beam']} best push sequences at each depth, scores every next push on each predicted image with the "
          "compiled scorer, and executes the first push of the best sequence after H pushes (`--horizon H --beam K`; "
-         "H=1 is the paper's greedy step); any model that predicts images plans the same way (the object-centric "
-         "one here). The oracle simulates the true pile, one push ahead: planning with it would simulate its "
+         "H=1 is the paper's greedy step); any model that predicts images plans the same way"
+         + (f" (here: {', '.join(planners)})" if planners else "")
+         + ". The oracle simulates the true pile, one push ahead: planning with it would simulate its "
          "candidates again on each of the K kept piles at every depth, about K+1 times its seconds a step, hours "
          "for this study. Sized square: the "
          f"default square scaled so that the pile's carrots cover {t['fill']:.0%} of it (`--target-fill`): the "
@@ -69,6 +73,7 @@ def _change(value, base) -> str:
 
 
 def adaptation_markdown(t: dict) -> list[str]:
+    referenced = any(c.get(f"reference_{c['late'][0]}_{c['late'][1]}") is not None for c in t["table"].values())
     L = ["## Online adaptation", "",
          "Every executed push is one more push-frame pair: with `--adapt`, the rows of the push's bin that the push "
          "touched are updated by recursive least squares from the fitted row (prior covariance "
@@ -77,13 +82,15 @@ def adaptation_markdown(t: dict) -> list[str]:
          "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
          "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
          f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
-         f"(the multibody pile: 0-{t['multibody_seeds'] - 1}). *Reference*: the same fit made on the pile's own "
-         "push-frame pairs (how many: in brackets; the multibody pile's is the transfer study's fit), scored on the "
-         "same pushes and learning nothing: what a switched-linear model can reach on that pile, and so a bound on "
-         "what adaptation can gain.", "",
+         f"(the multibody pile: 0-{t['multibody_seeds'] - 1})."
+         + (" *Reference*: the same fit made on the pile's own push-frame pairs (how many: in brackets; the multibody "
+            "pile's is the transfer study's fit), scored on the same pushes and learning nothing: what a "
+            "switched-linear model can reach on that pile, and so a bound on what adaptation can gain."
+            if referenced else ""), "",
          "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
-         "reference, last 10 pushes (change) | fixed loop: final / initial V_true, converged | adapted loop |",
-         "|---|---|---|---|---|---|"]
+         + ("reference, last 10 pushes (change) | " if referenced else "")
+         + "fixed loop: final / initial V_true, converged | adapted loop |",
+         "|---|---|---|---|---|" + ("---|" if referenced else "")]
     for name, c in t["table"].items():
         a, b = c["early"]
         x, y = c["late"]
@@ -91,7 +98,8 @@ def adaptation_markdown(t: dict) -> list[str]:
         rl = c.get(f"reference_{x}_{y}")
         f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
         reference = f"{_f(rl)} ({_change(rl, fl)}; {c.get('reference_pairs', '?')} pairs)" if rl is not None else "n/a"
-        L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({_change(al, fl)}) | {reference} | "
+        L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({_change(al, fl)}) | "
+                 + (f"{reference} | " if referenced else "") +
                  f"{_f(f['mean'])}, {f['converged']}/{f['runs']} | {_f(d['mean'])}, {d['converged']}/{d['runs']} |")
     L += ["", "![adaptation](results/adaptation.png)", ""]
     return L
