@@ -60,12 +60,11 @@ def reference_fits(cfg, work, workers: int, executor, progress: bool) -> dict:
     for i, (name, (pile, plant, _)) in enumerate(PILES.items()):
         if plant == "multibody":
             data = engine_pairs("multibody", "push-frame", cfg, work, executor, progress)
-            fits[name] = (fitted_model(data, Path(work) / "transfer", workers, progress, executor), data["pairs"])
-            continue
-        count = (pile.count, pile.count) if pile.count > 200 else None  # the collection's own range holds the rest
-        data = collect_pairs("push-frame", cfg.adaptation_reference_pairs, REFERENCE_SEED + i, folder, executor, progress,
-                             carrots=count, pile=pile, pile_name=slug(name))
-        fits[name] = (fitted_model(data, folder, workers, progress, executor), data["pairs"])
+        else:
+            count = (pile.count, pile.count) if pile.count > 200 else None  # the collection's own range holds the rest
+            data = collect_pairs("push-frame", cfg.adaptation_reference_pairs, REFERENCE_SEED + i, folder, executor,
+                                 progress, carrots=count, pile=pile, pile_name=slug(name))
+        fits[name] = (fitted_model(data, workers, progress, executor), data["pairs"])
     return fits
 
 

@@ -12,7 +12,7 @@ from ..core.files import atomic_write_json
 
 #: scenario fields that change nothing while they are off (field: its value when off),
 #: and the fields that then mean nothing: a run keeps its key when a feature is added
-OFF = {"horizon": 1, "adapt": False, "target_fill": 0.0}
+OFF = {"horizon": 1, "adapt": False, "target_fill": 0.0, "adapt_reference": ""}
 MEANINGLESS_WHEN_OFF = {"horizon": ("beam",), "adapt": ("adapt_forgetting", "adapt_prior", "adapt_reference")}
 
 
@@ -20,15 +20,13 @@ def run_key(scenario: dict) -> dict:
     """What a closed loop's result depends on: the scenario, less the multibody pile's
     settings when it runs on pymunk (so a new multibody option does not run the pymunk
     loops again), less the settings of features that are off (planning, adaptation, a
-    sized target), and the contents of its model files (a model fitted again at the same
-    path is another model); a field added later keeps old runs' keys while it is empty."""
+    sized target, an adaptation reference), and the contents of its model files (a model
+    fitted again at the same path is another model)."""
     drop = {"multibody"} if scenario.get("plant") == "pymunk" else set()
     for name, off in OFF.items():
         if scenario.get(name, off) == off:
             drop |= {name, *MEANINGLESS_WHEN_OFF.get(name, ())}
     key = {k: v for k, v in scenario.items() if k not in drop}
-    if not scenario.get("adapt_reference"):
-        key.pop("adapt_reference", None)
     for field, digest in (("model_path", "model_sha256"), ("adapt_reference", "reference_sha256")):
         if key.get(field):
             key[digest] = hashlib.sha256(Path(key[field]).read_bytes()).hexdigest()

@@ -45,17 +45,18 @@ def summary_row(runs: list[dict]) -> dict:
             "ms_per_step": 1e3 * s["median_control_seconds"]}
 
 
-def fitted_model(data: dict, work: Path, workers: int, progress: bool, executor) -> str:
+def fitted_model(data: dict, workers: int, progress: bool, executor) -> str:
     """The path of the linear model fitted on the push-frame pairs ``data`` (a
-    :func:`~pile_drake.report.sections.collect_pairs` result), kept in ``work``: fitted
+    :func:`~pile_drake.report.sections.collect_pairs` result), kept beside them: fitted
     once, and named after its data (other data, another fit)."""
     from .sections import refit_models
 
-    name = f"linear_{Path(data['path']).stem}"
-    path = Path(work) / f"{name}.npz"
+    store = Path(data["path"])
+    name = f"linear_{store.stem}"
+    path = store.parent / f"{name}.npz"
     if path.is_file():
         return str(path)
-    return refit_models(data, work, workers, progress, executor, name=name)["linear_refit"]
+    return refit_models(data, store.parent, workers, progress, executor, name=name)["linear_refit"]
 
 
 def engine_pairs(engine: str, kind: str, cfg, work, executor, progress: bool) -> dict:
@@ -105,7 +106,7 @@ def transfer_section(cfg, work, fig_dir: Path, workers: int, executor, progress:
     runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
     data = {engine: {kind: engine_pairs(engine, kind, cfg, root, executor, progress) for kind in ("push-frame", "random")}
             for engine in ENGINES}
-    fits = {engine: fitted_model(data[engine]["push-frame"], work, workers, progress, executor) for engine in ENGINES}
+    fits = {engine: fitted_model(data[engine]["push-frame"], workers, progress, executor) for engine in ENGINES}
     runs.update(loops({k: v for k, v in labels.items() if v[0].startswith("dvf")}))
     refit = {"linear (fit on multibody)": ("linear", fits["multibody"])} if cfg.transfer_refit_seeds else {}
     runs.update(loops(refit))
