@@ -241,6 +241,22 @@ def test_the_transfer_section_answers_the_papers_question_from_its_table():
     assert _paper_question({"linear": loops(2)["linear"]}, ["pymunk", "multibody"]) == []
 
 
+def test_the_adaptation_section_reads_its_own_table():
+    from pile_drake.report.beyond_greedy_markdown import _adaptation_reading
+
+    def pile(adapted, reference, fixed_loop, adapted_loop, converged=(10, 10)):
+        loop = lambda mean, n: {"mean": mean, "converged": n, "runs": 10}  # noqa: E731
+        return {"late": [21, 30], "fixed_21_30": 1.0, "adapted_21_30": adapted, "reference_21_30": reference,
+                "closed_loop": {"fixed": loop(fixed_loop, converged[0]), "adapted": loop(adapted_loop, converged[1])}}
+
+    text = _adaptation_reading({"a": pile(0.9, 0.95, 0.001, 0.002), "b": pile(0.8, 0.7, 0.2, 0.1)})[0]
+    assert "by -20% to -10%" in text and "by -30% to -5%" in text and "on 1 of 2 piles" in text
+    assert "worse than the fixed one on no pile" in text  # 0.001 against 0.002: both in the target
+    text = _adaptation_reading({"a": pile(0.9, 0.95, 0.05, 0.2), "b": pile(0.9, 0.95, 0.1, 0.1, converged=(10, 9))})[0]
+    assert "worse than the fixed one on a, b" in text
+    assert _adaptation_reading({}) == []
+
+
 def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp_path, monkeypatch):
     import shutil
 

@@ -101,5 +101,38 @@ def adaptation_markdown(t: dict) -> list[str]:
         L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({_change(al, fl)}) | "
                  + (f"{reference} | " if referenced else "") +
                  f"{_f(f['mean'])}, {f['converged']}/{f['runs']} | {_f(d['mean'])}, {d['converged']}/{d['runs']} |")
-    L += ["", "![adaptation](results/adaptation.png)", ""]
+    L += ["", *_adaptation_reading(t["table"]), "![adaptation](results/adaptation.png)", ""]
     return L
+
+
+def _adaptation_reading(table: dict) -> list[str]:
+    """What the adaptation table says, read from it: the range of the last-10-push error
+    change of the adapted model and of the reference, and the piles whose adapted loop
+    ended worse than the fixed one (above ``FLOOR``, where a difference means something;
+    or with fewer runs converged)."""
+    change, ref, worse, as_good = [], [], [], 0
+    for name, c in table.items():
+        a, b = c["late"]
+        fixed, adapted, reference = c[f"fixed_{a}_{b}"], c[f"adapted_{a}_{b}"], c.get(f"reference_{a}_{b}")
+        if fixed and adapted is not None:
+            change.append(adapted / fixed - 1)
+        if fixed and reference is not None:
+            ref.append(reference / fixed - 1)
+            as_good += adapted is not None and adapted <= reference
+        f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
+        if max(d["mean"], FLOOR) > max(f["mean"], FLOOR) or d["converged"] < f["converged"]:
+            worse.append(name)
+    if not change:
+        return []
+
+    def span(xs):
+        return f"{100 * min(xs):+.0f}% to {100 * max(xs):+.0f}%"
+
+    out = f"Over the last 10 pushes, adapting changes the next push's prediction error by {span(change)}"
+    if ref:
+        out += (f"; the fit made on the pile's own pairs changes it by {span(ref)}, and the adapted model predicts "
+                f"as well as or better than that fit on {as_good} of {len(ref)} piles: the rest of the error is out of "
+                "reach of a switched-linear model of the pile (it is where each piece lands)")
+    out += (". The adapted loop ends worse than the fixed one on " + (", ".join(worse) if worse else "no pile")
+            + f" (final / initial `V_true` below {FLOOR} counts as in the target, or fewer runs converged).")
+    return [out, ""]
