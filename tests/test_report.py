@@ -241,6 +241,19 @@ def test_the_transfer_section_answers_the_papers_question_from_its_table():
     assert _paper_question({"linear": loops(2)["linear"]}, ["pymunk", "multibody"]) == []
 
 
+def test_the_planning_section_reads_its_own_table():
+    from pile_drake.report.beyond_greedy_markdown import _planning_reading
+
+    row = lambda mean, std, ms: {"mean": mean, "std": std, "ms_per_step": ms}  # noqa: E731
+    table = {"helped": {"linear, H=1": row(0.10, 0.02, 1.0), "linear, H=2": row(0.05, 0.01, 20.0)},
+             "within the spread": {"linear, H=1": row(0.10, 0.05, 0.5), "linear, H=3": row(0.07, 0.01, 30.0)},
+             "in the target": {"linear, H=1": row(0.008, 0.001, 0.8), "linear, H=2": row(0.001, 0.0, 18.0)},
+             "greedy only": {"linear, H=1": row(0.2, 0.0, 1.0)}}
+    text = _planning_reading(table)[0]
+    assert "on 1 of 3 conditions (helped)" in text and "took 18-30 ms against the greedy step's 0.5-1.0 ms" in text
+    assert _planning_reading({"greedy only": table["greedy only"]}) == []
+
+
 def test_the_adaptation_section_reads_its_own_table():
     from pile_drake.report.beyond_greedy_markdown import _adaptation_reading
 

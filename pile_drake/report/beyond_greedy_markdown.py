@@ -64,7 +64,31 @@ def planning_markdown(t: dict) -> list[str]:
         best = min((lab for lab in rows if lab.startswith("linear")), key=lambda lab: rows[lab]["mean"], default=None)
         verdict = _within(t["table"], name, best) if best else ""
         L += ["", *([verdict, ""] if verdict else []), f"![{name}](results/{t['figures'][i]})", ""]
-    return L
+    return L + _planning_reading(t["table"])
+
+
+def _planning_reading(table: dict) -> list[str]:
+    """What planning ahead bought the linear model, read from the table: the conditions
+    where its best H > 1 row ended lower than H=1 by more than the spread of H=1's runs
+    (and above ``FLOOR``, where a difference means something), and what a decision cost."""
+    better, compared, ms_greedy, ms_planned = [], 0, [], []
+    for name, rows in table.items():
+        greedy = rows.get("linear, H=1")
+        planned = [c for lab, c in rows.items() if lab.startswith("linear, H=") and lab != "linear, H=1"]
+        if not greedy or not planned:
+            continue
+        compared += 1
+        best = min(planned, key=lambda c: c["mean"])
+        if best["mean"] < greedy["mean"] - greedy["std"] and greedy["mean"] > FLOOR:
+            better.append(name)
+        ms_greedy.append(greedy["ms_per_step"])
+        ms_planned += [c["ms_per_step"] for c in planned]
+    if not compared:
+        return []
+    return [f"Planning ahead with the linear model ended lower than its greedy step, by more than the greedy runs' "
+            f"spread, on {len(better)} of {compared} conditions" + (f" ({', '.join(better)})" if better else "")
+            + f"; a planned decision took {min(ms_planned):.0f}-{max(ms_planned):.0f} ms against the greedy step's "
+            f"{min(ms_greedy):.1f}-{max(ms_greedy):.1f} ms.", ""]
 
 
 def _change(value, base) -> str:
