@@ -3,7 +3,7 @@
     python benchmarks/adaptation_update.py [--pushes 10]
 
 On a 100-carrot pile of friction 0.2 (outside the shipped model's range), each push is
-observed by :class:`~pile_drake.foresight.adaptation.OnlineAdaptation` (the row updates
+observed by :class:`~pile_drake.foresight.switched_linear.adaptation.OnlineAdaptation` (the row updates
 and ``CompiledScorer.update_rows`` for the 3,240-action grid); the baseline compiles the
 adapted model's scorer afresh, as a loop without incremental updates would have to.
 Prints both medians and their ratio, and checks that the updated scorer's scores equal the
@@ -16,15 +16,16 @@ import time
 
 import numpy as np
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
-from pile_drake.core.raster import PileRasterizer
-from pile_drake.core.targets import make_target
-from pile_drake.foresight.adaptation import OnlineAdaptation
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+from pile_drake.vision.raster import PileRasterizer
+from pile_drake.task.targets import make_target
+from pile_drake.foresight.switched_linear.adaptation import OnlineAdaptation
 from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.foresight.switched_linear import CompiledScorer, SwitchedLinearModel
+from pile_drake.foresight.switched_linear.model import CompiledScorer, SwitchedLinearModel
 
 
 def main():

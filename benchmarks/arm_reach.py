@@ -18,8 +18,8 @@ from tqdm import tqdm
 from pile_drake.arm.config import ArmPushCycle, arm_push_cycle
 from pile_drake.arm.push_planner import ArmPushPlanner
 from pile_drake.arm.scene import load_arm_scene, make_arm_control_plant
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.pile import PileParams
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.params import PileParams
 
 
 def main():

@@ -14,13 +14,14 @@ import time
 
 import numpy as np
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.board import Board
-from pile_drake.core.dataset import PushDataset
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.raster import PileRasterizer
-from pile_drake.core.targets import make_target
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.board import Board
+from pile_drake.data.dataset import PushDataset
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.vision.raster import PileRasterizer
+from pile_drake.task.targets import make_target
 from pile_drake.foresight import make_model
 from pile_drake.foresight.evaluation import prediction_errors, summarize
 

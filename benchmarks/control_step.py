@@ -26,13 +26,14 @@ import sys
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.lyapunov import LyapunovFunction, ratio_values
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.raster import PileRasterizer
-from pile_drake.core.targets import make_target
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.task.lyapunov import LyapunovFunction, ratio_values
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.vision.raster import PileRasterizer
+from pile_drake.task.targets import make_target
 from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.foresight.switched_linear import SwitchedLinearModel
+from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
 from timing import median_seconds
 
 BLAS = ThreadpoolController().select(user_api="blas")

@@ -14,11 +14,12 @@ import time
 import numpy as np
 import torch
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.raster import PileRasterizer
-from pile_drake.core.targets import make_target
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.vision.raster import PileRasterizer
+from pile_drake.task.targets import make_target
 from pile_drake.foresight.dvf import load_dvf_model
 from pile_drake.foresight.registry import shipped_model_path
 

@@ -87,13 +87,13 @@ class Collect:
         return collect_command(folder / "c.zarr", "push-frame", 5 * COLLECT_CHUNKS, seed=3, resolution=8, chunk=5)
 
     def result(self, folder: Path):
-        from pile_drake.core.dataset import PushDataset
+        from pile_drake.data.dataset import PushDataset
 
         return PushDataset(folder / "c.zarr").digest()
 
     def finished_result(self, folder: Path):
         """The result if the output says it is finished, else None."""
-        from pile_drake.core.dataset import PushDataset
+        from pile_drake.data.dataset import PushDataset
 
         try:  # a store the kill cut short while creating it is not a dataset yet
             data = PushDataset(folder / "c.zarr")
@@ -129,7 +129,7 @@ class Fit:
                 "--out", str(folder / "m.npz"), "--no-progress"]
 
     def result(self, folder: Path):
-        from pile_drake.foresight.switched_linear import SwitchedLinearModel
+        from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
 
         model = SwitchedLinearModel.load(folder / "m.npz")
         return [m.toarray() if hasattr(m, "toarray") else np.asarray(m) for m in model.matrices]

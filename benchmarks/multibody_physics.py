@@ -36,9 +36,10 @@ import time
 
 import numpy as np
 
-from pile_drake.core.faults import PileFault
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.util.faults import PileFault
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism
 from pile_drake.multibody.physics import MultibodyPilePhysics

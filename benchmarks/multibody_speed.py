@@ -26,8 +26,9 @@ import json
 import time
 
 
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.loops.core_loop import run_core_loop
 from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.multibody.config import MultibodyPileConfig

@@ -15,9 +15,11 @@ import argparse
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from pile_drake.core import chipmunk_space
-from pile_drake.core.pile import PileParams, PilePhysics, PusherPose
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile import chipmunk_space
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.state import PusherPose
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.systems import PilePlant
 from timing import median_seconds
 

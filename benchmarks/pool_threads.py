@@ -15,7 +15,7 @@ import os
 import statistics
 import time
 
-from pile_drake.core.executor import LocalExecutor
+from pile_drake.util.executor import LocalExecutor
 from pile_drake.loops.core_loop import run_scenario_job
 from pile_drake.scenario import ClosedLoopScenario
 

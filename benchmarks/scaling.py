@@ -22,17 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
-from pile_drake.core import lstsq
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.board import Board
-from pile_drake.core.collect import CollectConfig
-from pile_drake.core.dataset import PushDataset, collect
-from pile_drake.core.executor import RayExecutor
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.targets import make_target
-from pile_drake.foresight.fit_linear import push_frame_pairs
+from pile_drake.foresight.switched_linear.model import lstsq
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.board import Board
+from pile_drake.data.collect import CollectConfig
+from pile_drake.data.dataset import PushDataset, collect
+from pile_drake.util.executor import RayExecutor
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
+from pile_drake.foresight.switched_linear.fit import push_frame_pairs
 from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.foresight.switched_linear import SwitchedLinearModel
+from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
 
 
 def fit_costs(path, rows, counts, rng):

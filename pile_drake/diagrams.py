@@ -9,9 +9,9 @@ from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from .core.lyapunov import LyapunovFunction
-from .core.markers import MarkerLayout
-from .core.pile import PilePhysics
+from .task.lyapunov import LyapunovFunction
+from .vision.marker_layout import MarkerLayout
+from .pile.pymunk_engine import PilePhysics
 from .scenario import ClosedLoopScenario
 from .systems import ForesightPredictor, LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
 

@@ -11,15 +11,17 @@ from pathlib import Path
 import numpy as np
 
 from .arm.config import ArmPushCycle, RenderedCameraSpec
-from .core.actions import ActionGridSpec
-from .core.config import POSITIVE, SEED, Range, Validated, check_mapping
-from .core.lyapunov import LyapunovFunction
-from .core.planning import check_plan
-from .core.pile import PLANTS, CarrotShapes, PileParams, PilePhysics
-from .core.resources import check_memory, closed_loop_memory
-from .core.push_cycle import PushCycle
-from .core.targets import NORMS, TargetSet, fill_scale, make_target
-from .foresight.adaptation import FORGETTING, PRIOR, OnlineAdaptation
+from .pile.actions import ActionGridSpec
+from .util.config import POSITIVE, SEED, Range, Validated, check_mapping
+from .task.lyapunov import LyapunovFunction
+from .control.planning import check_plan
+from .pile.params import PLANTS, PileParams
+from .pile.shapes import CarrotShapes
+from .pile.pymunk_engine import PilePhysics
+from .util.resources import check_memory, closed_loop_memory
+from .pile.push_cycle import PushCycle
+from .task.targets import NORMS, TargetSet, fill_scale, make_target
+from .foresight.switched_linear.adaptation import FORGETTING, PRIOR, OnlineAdaptation
 from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
 from .multibody.config import MultibodyPileConfig
 
@@ -55,9 +57,9 @@ class ClosedLoopScenario(Validated):
     ``"pymunk"`` (the paper's 2D simulator) or ``"multibody"`` (the pieces as free bodies
     in Drake's contact physics, ``multibody``; the same pile for the same seed).
     ``horizon``: pushes the controller looks ahead (1, the default, is the paper's greedy
-    step; more plans by a beam search of width ``beam``, :mod:`pile_drake.core.planning`).
+    step; more plans by a beam search of width ``beam``, :mod:`pile_drake.control.planning`).
     ``adapt``: the switched-linear model learns from every push it executes
-    (:mod:`pile_drake.foresight.adaptation`, forgetting factor ``adapt_forgetting``,
+    (:mod:`pile_drake.foresight.switched_linear.adaptation`, forgetting factor ``adapt_forgetting``,
     prior covariance ``adapt_prior``); ``adapt_reference``, a switched-linear model file
     scored on the same pushes beside it and never used to control (the report's bound:
     the same fit made on the pile's own pairs)."""
@@ -154,7 +156,7 @@ class ClosedLoopScenario(Validated):
 
     def check_memory(self, available: int | None = None) -> None:
         """Raise ValueError, with the estimate, if a run of this scenario cannot fit in the
-        memory the system has (:mod:`pile_drake.core.resources`)."""
+        memory the system has (:mod:`pile_drake.util.resources`)."""
         g = self.action_grid
         actions = g.positions * g.positions * g.headings * len(g.lengths)
         parts = closed_loop_memory(self.resolution, actions, self.model, self.oracle_proposal, self.adapt)
@@ -231,7 +233,7 @@ def pile_physics_class(plant: str, multibody: MultibodyPileConfig | None = None)
 def collection_engine(config, multibody: MultibodyPileConfig | None = None):
     """Record ``config.plant``'s engine settings in the :class:`CollectConfig` ``config``
     (``multibody``, default the defaults, for the multibody pile) and return the physics
-    class that steps it, for :func:`~pile_drake.core.dataset.collect`."""
+    class that steps it, for :func:`~pile_drake.data.dataset.collect`."""
     if config.plant == "multibody":
         multibody = multibody or MultibodyPileConfig()
         multibody.validate()

@@ -1,6 +1,7 @@
 import pytest
 
-from pile_drake.core.pile import PileParams, PilePhysics
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
 
 
 @pytest.fixture(scope="session")

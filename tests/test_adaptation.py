@@ -1,18 +1,19 @@
-"""Online adaptation of the switched-linear model (foresight/adaptation.py)."""
+"""Online adaptation of the switched-linear model (foresight/switched_linear/adaptation.py)."""
 
 import numpy as np
 import pytest
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.board import Board
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
-from pile_drake.core.raster import PileRasterizer
-from pile_drake.core.targets import make_target
-from pile_drake.foresight.adaptation import OnlineAdaptation
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.board import Board
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+from pile_drake.vision.raster import PileRasterizer
+from pile_drake.task.targets import make_target
+from pile_drake.foresight.switched_linear.adaptation import OnlineAdaptation
 from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.foresight.switched_linear import CompiledScorer, SwitchedLinearModel
+from pile_drake.foresight.switched_linear.model import CompiledScorer, SwitchedLinearModel
 
 BOARD = Board()
 

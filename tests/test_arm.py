@@ -12,8 +12,8 @@ from pile_drake.arm.config import ArmPushCycle, arm_push_cycle
 from pile_drake.arm.push_planner import ArmPushPlanner
 from pile_drake.arm.scene import load_arm_scene, make_arm_control_plant
 from pile_drake.loops.diagram_loop import run_closed_loop
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.pile import PileParams
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.params import PileParams
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.scenario import ClosedLoopScenario, arm_scenario
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board, check_image, check_resolution
+from pile_drake.pile.board import Board, check_image, check_resolution
 
 
 def test_pixel_orientation_reads_like_a_photo():

@@ -8,7 +8,7 @@ import types
 
 import pytest
 
-from pile_drake.core import chipmunk_space
+from pile_drake.pile import chipmunk_space
 
 
 def _version_in(version: str, spec: str) -> bool:

@@ -92,7 +92,7 @@ def test_run_on_the_multibody_pile(tmp_path, capsys):
 
 
 def test_a_pile_fault_exits_4_naming_the_push_and_keeps_what_finished(tmp_path, capsys, monkeypatch):
-    from pile_drake.core.faults import PileFault
+    from pile_drake.util.faults import PileFault
     from pile_drake.multibody.physics import MultibodyPilePhysics
 
     calls = {"n": 0}

@@ -2,11 +2,11 @@ import dataclasses
 
 import pytest
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.collect import CollectConfig
-from pile_drake.core.config import Range, check_mapping, check_value
-from pile_drake.core.pile import PileParams
-from pile_drake.core.push_cycle import PushCycle
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.data.collect import CollectConfig
+from pile_drake.util.config import Range, check_mapping, check_value
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.scenario import ClosedLoopScenario
 
 

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 import zarr
 
-from pile_drake.core import dataset as dataset_module
-from pile_drake.core.collect import CollectConfig, make_sample, sample_pile_seed
-from pile_drake.core.dataset import PushDataset, collect
+from pile_drake.data import dataset as dataset_module
+from pile_drake.data.collect import CollectConfig, make_sample, sample_pile_seed
+from pile_drake.data.dataset import PushDataset, collect
 
 
 def config(**kw):
@@ -228,7 +228,7 @@ def test_collect_recollects_exactly_the_damaged_chunks(store, damaged, caplog):
     garble(chunk_file(damaged, "after", 2))
     truncate(chunk_file(damaged, "chunk_sha256", 3))
     redone = []
-    with caplog.at_level(logging.WARNING, logger="pile_drake.core.dataset"):
+    with caplog.at_level(logging.WARNING, logger="pile_drake.data.dataset"):
         collect(config(), damaged, progress=False, on_chunk=redone.append)
     assert sorted(redone) == [0, 2, 3]
     assert [r.getMessage().count("chunk ") for r in caplog.records] == [3]  # one line naming them
@@ -325,7 +325,7 @@ def test_a_multibody_collection_steps_drakes_pile(tmp_path):
 def test_a_multibody_chunk_leaves_no_drake_pile_behind():
     import gc
 
-    from pile_drake.core.collect import make_chunk
+    from pile_drake.data.collect import make_chunk
     from pile_drake.scenario import collection_engine
 
     cfg = config(samples=2, chunk=2, carrots_min=10, carrots_max=10, plant="multibody")

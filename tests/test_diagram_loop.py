@@ -87,7 +87,7 @@ def test_the_multibody_pile_runs_in_the_loop_seen_by_the_rendered_camera():
     loop = build_closed_loop(sc)
     from pydrake.systems.analysis import Simulator
 
-    from pile_drake.core.pile import PusherPose
+    from pile_drake.pile.state import PusherPose
 
     simulator = Simulator(loop.diagram)
     context = simulator.get_mutable_context()
@@ -117,7 +117,7 @@ def test_multibody_run_reports_its_pile_at_image_time():
 
 
 def test_a_pile_fault_stops_the_run_with_the_push_and_keeps_the_pushes_before(monkeypatch):
-    from pile_drake.core.faults import PileFault
+    from pile_drake.util.faults import PileFault
     from pile_drake.loops.core_loop import run_core_loop
     from pile_drake.multibody.physics import MultibodyPilePhysics
 

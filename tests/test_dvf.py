@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.targets import make_target
+from pile_drake.pile.board import Board
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
 from pile_drake.foresight.dvf import DVFOriginalModel, encode_actions, load_dvf_net, save_dvf
 from pile_drake.foresight.dvf_nets import DVFNet
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from pile_drake.core.board import Board
+from pile_drake.pile.board import Board
 from pile_drake.foresight.dvf import DVFAffineModel, load_dvf_net
 from pile_drake.foresight.dvf_nets import DVFNet
 from pile_drake.foresight import dvf_training

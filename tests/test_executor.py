@@ -7,9 +7,9 @@ import time
 import numpy as np
 import pytest
 
-from pile_drake.core.collect import CollectConfig
-from pile_drake.core.dataset import PushDataset, collect
-from pile_drake.core.executor import LocalExecutor, RayExecutor, make_executor, map_unordered
+from pile_drake.data.collect import CollectConfig
+from pile_drake.data.dataset import PushDataset, collect
+from pile_drake.util.executor import LocalExecutor, RayExecutor, make_executor, map_unordered
 
 
 def square(x):
@@ -63,7 +63,7 @@ def test_ray_collection_equals_the_local_one(tmp_path, ray_executor):
 
 
 def test_ray_nnls_rows_equal_the_local_fit(ray_executor):
-    from pile_drake.core import lstsq
+    from pile_drake.foresight.switched_linear.model import lstsq
 
     rng = np.random.default_rng(0)
     X = rng.uniform(size=(40, 16)) * (rng.uniform(size=(40, 16)) < 0.5)
@@ -75,7 +75,7 @@ WORKER_SCRIPT = '''
 import os, sys, time
 from pathlib import Path
 
-from pile_drake.core.executor import LocalExecutor
+from pile_drake.util.executor import LocalExecutor
 
 
 def sleeper(item):

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.greedy import greedy_action
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.targets import make_target
+from pile_drake.pile.board import Board
+from pile_drake.control.greedy import greedy_action
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
 from pile_drake.foresight import ForesightModel
 
 

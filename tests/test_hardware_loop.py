@@ -8,8 +8,8 @@ from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
-from pile_drake.core.faults import HardwareFault
-from pile_drake.core.markers import calibrate
+from pile_drake.util.faults import HardwareFault
+from pile_drake.vision.calibration import calibrate
 from pile_drake.hardware.config import HardwareSafety, RobotSimRates
 from pile_drake.hardware.controller import build_hardware_controller
 from pile_drake.hardware.messages import decode_color_image

@@ -146,7 +146,7 @@ def test_wheel_install_finds_shipped_models_and_scene(tmp_path):
 
     # The package imported is the installed one, not the checkout.
     where = _check(_run([py, "-c", "import pile_drake, pile_drake.models\n"
-                                   "from pile_drake.core.files import shipped_models_dir\n"
+                                   "from pile_drake.util.files import shipped_models_dir\n"
                                    "print(pile_drake.__file__); print(shipped_models_dir())"], work, env))
     package_file, models_dir = (Path(line) for line in where.stdout.split())
     assert package_file.is_relative_to(venv) and not package_file.is_relative_to(REPO), package_file

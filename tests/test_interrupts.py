@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from pile_drake.core import interrupts
+from pile_drake.util import interrupts
 
 
 def swallowed_interrupt(sig):

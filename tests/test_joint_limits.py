@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.joint_limits import JointLimits
+from pile_drake.hardware.joint_limits import JointLimits
 
 LIMITS = JointLimits(lower=[-1.0, -2.0], upper=[1.0, 2.0], velocity=[1.0, 2.0], margin=0.1,
                      velocity_fraction=0.5, max_deviation=0.3)

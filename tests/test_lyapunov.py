@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.targets import make_target
+from pile_drake.pile.board import Board
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
 
 BOARD = Board(0.5)
 
@@ -64,7 +64,7 @@ def test_p_norms_order(lyap):
 
 
 def test_predicted_values_never_dip_below_zero():
-    from pile_drake.core.lyapunov import ratio_values
+    from pile_drake.task.lyapunov import ratio_values
 
     v = ratio_values(np.array([-6.8e-6, 0.5, 1.0]), np.array([1.0, 1.0, 0.0]))
     assert v[0] == 0.0 and v[1] == 0.5 and np.isinf(v[2])

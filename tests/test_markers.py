@@ -1,4 +1,4 @@
-"""Camera-to-board calibration from four ArUco markers (pile_drake.core.markers), on a
+"""Camera-to-board calibration from four ArUco markers (pile_drake.vision.calibration), on a
 synthetic oblique photo of the printed sheet with carrots on it, whose true homography is
 known."""
 
@@ -9,19 +9,14 @@ import numpy as np
 import pytest
 
 from pile_drake.cli import main
-from pile_drake.core.board import Board
-from pile_drake.core.markers import (
-    BoardCalibration,
-    MarkerLayout,
-    calibrate,
-    find_markers,
-    marker_corners,
-    marker_sheet,
-    pile_image_converter,
-    sheet_homography,
-)
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.raster import PileRasterizer
+from pile_drake.pile.board import Board
+from pile_drake.vision.calibration import BoardCalibration, calibrate, pile_image_converter
+from pile_drake.vision.marker_layout import MarkerLayout, marker_corners
+from pile_drake.vision.marker_detection import find_markers
+from pile_drake.vision.marker_sheet import marker_sheet, sheet_homography
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.vision.raster import PileRasterizer
 
 BOARD, LAYOUT = Board(), MarkerLayout()
 CARROT = (242, 115, 13)
@@ -239,7 +234,7 @@ def render(intensity=1.0, color=(1.0, 1.0, 1.0)):
     markers) under a light of ``intensity`` and ``color``, its camera's intrinsics and
     true board homography, and the raster image."""
     from pile_drake.arm.config import RenderedCameraSpec
-    from pile_drake.core.rgb_image import board_to_pixel_homography
+    from pile_drake.vision.photo import board_to_pixel_homography
     from pile_drake.diagrams import build_closed_loop
     from pile_drake.scenario import ClosedLoopScenario
 

@@ -6,9 +6,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pile_drake.core.faults import PileFault
-from pile_drake.core.pile import CarrotShapes, PileParams, PilePhysics, PusherPose
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.util.faults import PileFault
+from pile_drake.pile.shapes import CarrotShapes
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.state import PusherPose
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism, foot_points
 from pile_drake.multibody.physics import PIECE_Q, MultibodyPileLayout, MultibodyPilePhysics

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.targets import make_target
+from pile_drake.pile.board import Board
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
 from pile_drake.foresight.object_centric import ObjectCentricModel
 from pile_drake.foresight.registry import shipped_model_path
 
@@ -44,8 +44,8 @@ def test_predict_is_seeded(model):
 
 
 def test_fit_save_load(tmp_path):
-    from pile_drake.core.collect import CollectConfig
-    from pile_drake.core.dataset import PushDataset, collect
+    from pile_drake.data.collect import CollectConfig
+    from pile_drake.data.dataset import PushDataset, collect
 
     path = tmp_path / "push.zarr"
     collect(CollectConfig(samples=20, chunk=10, resolution=16, carrots_min=60, carrots_max=80), path, progress=False)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pile_drake.cli import main
-from pile_drake.core.markers import calibrate
+from pile_drake.vision.calibration import calibrate
 from pile_drake.loops.photo_plan import overlay, plan_from_photo
 
 from test_markers import BOARD, LAYOUT, make_scene
@@ -93,7 +93,7 @@ def test_the_colour_range_is_part_of_the_calibration_and_its_overlay_shows_it(fi
     photo = str(files / "photo.png")
     check = files / "check.png"
     assert main(["calibrate", "--image", photo, "--out", str(files / "cal_check.json"), "--overlay", str(check)]) == 0
-    from pile_drake.core.rgb_image import carrot_mask
+    from pile_drake.vision.photo import carrot_mask
 
     original = cv2.cvtColor(cv2.imread(photo), cv2.COLOR_BGR2RGB)
     drawn = cv2.cvtColor(cv2.imread(str(check)), cv2.COLOR_BGR2RGB).astype(int)

@@ -1,9 +1,12 @@
 import numpy as np
 import pytest
 
-from pile_drake.core import chipmunk_space
-from pile_drake.core.pile import CarrotShapes, PileParams, PilePhysics, PusherPose, polygon_area, polygon_centroid
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile import chipmunk_space
+from pile_drake.pile.shapes import CarrotShapes, polygon_area, polygon_centroid
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.state import PusherPose
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 
 
 

@@ -6,7 +6,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from pile_drake.core.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.systems import PilePlant, ScriptedPusher
 
 ACTION = [-0.2, 0.0, 0.0, 0.2]
@@ -122,7 +122,7 @@ def test_unconnected_pusher_leaves_a_resting_pile_alone(small_pile):
 
 
 def test_a_multibody_pile_clones_with_its_context_and_draws_its_tilt():
-    from pile_drake.core.pile import PileParams
+    from pile_drake.pile.params import PileParams
     from pile_drake.multibody.physics import MultibodyPilePhysics
 
     physics, state = MultibodyPilePhysics.random(PileParams(count=20), 2)

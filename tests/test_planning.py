@@ -1,11 +1,11 @@
-"""The receding-horizon planner (core/planning.py): a beam search that looks past the
+"""The receding-horizon planner (control/planning.py): a beam search that looks past the
 greedy step."""
 
 import numpy as np
 import pytest
 
-from pile_drake.core.greedy import greedy_action
-from pile_drake.core.planning import check_plan, plan_action
+from pile_drake.control.greedy import greedy_action
+from pile_drake.control.planning import check_plan, plan_action
 from pile_drake.foresight import ForesightModel
 
 N = 4
@@ -90,7 +90,7 @@ def test_the_switched_linear_plan_looks_further_than_its_first_push():
     """On a real pile the linear model's two-push plan ends at a V no greedy pair beats
     on the plan's own terms: the best sequence's end value is at most the greedy push
     followed by the greedy push from its prediction."""
-    from pile_drake.core.raster import PileRasterizer
+    from pile_drake.vision.raster import PileRasterizer
     from pile_drake.scenario import ClosedLoopScenario
 
     sc = ClosedLoopScenario(target_fill=0.6)

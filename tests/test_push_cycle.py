@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.pile import PileParams, PusherPose
-from pile_drake.core.push_cycle import PushCycle
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.state import PusherPose
+from pile_drake.pile.push_cycle import PushCycle
 
 PARAMS = PileParams(count=5)
 HOME = PusherPose(0.0, -0.25, np.pi / 2, 0.1)

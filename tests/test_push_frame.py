@@ -2,8 +2,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.push_frame import PushFrame, push_frame_origin
+from pile_drake.pile.board import Board
+from pile_drake.foresight.push_frame import PushFrame, push_frame_origin
 
 BOARD = Board(0.5)
 N = 32

@@ -1,9 +1,10 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.pile import PileParams, PilePhysics
-from pile_drake.core.raster import PileRasterizer, rasterize_polygons
+from pile_drake.pile.board import Board
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.vision.raster import PileRasterizer, rasterize_polygons
 
 BOARD = Board(0.5)
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pile_drake.core.raster import PileRasterizer
+from pile_drake.vision.raster import PileRasterizer
 from pile_drake.systems import PileRasterCamera
 
 

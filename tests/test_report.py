@@ -12,7 +12,7 @@ from pile_drake.loops.results import summarize_runs
 from pile_drake.report import figures, sections, training
 from pile_drake.report.build import build_report, render_report
 from pile_drake.report.markdown import markdown
-from pile_drake.core.pile import PileParams
+from pile_drake.pile.params import PileParams
 from pile_drake.report.config import ReportConfig
 from pile_drake.scenario import ClosedLoopScenario
 
@@ -20,7 +20,7 @@ from test_results import fake_run
 
 
 def test_letter_mask_is_a_usable_target(tmp_path):
-    from pile_drake.core.targets import make_target
+    from pile_drake.task.targets import make_target
 
     path = sections.letter_mask(tmp_path / "S.png")
     mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
@@ -171,7 +171,7 @@ def test_train_spec_is_parsed_and_checked():
 
 
 def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkeypatch):
-    from pile_drake.core.executor import LocalExecutor
+    from pile_drake.util.executor import LocalExecutor
     from pile_drake.foresight import make_model
 
     monkeypatch.delenv("PILE_DRAKE_MODELS", raising=False)

@@ -4,14 +4,9 @@ import cv2
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.raster import PileRasterizer
-from pile_drake.core.rgb_image import (
-    PileImageFromRgb,
-    board_to_pixel_homography,
-    carrot_mask,
-    intrinsic_matrix,
-)
+from pile_drake.pile.board import Board
+from pile_drake.vision.raster import PileRasterizer
+from pile_drake.vision.photo import PileImageFromRgb, board_to_pixel_homography, carrot_mask, intrinsic_matrix
 
 CARROT, BOARD, RIM, GREY = (242, 115, 13), (237, 224, 199), (140, 102, 64), (150, 150, 155)
 

@@ -82,7 +82,7 @@ def test_the_plant_is_chosen_by_name_and_validated(tmp_path):
 
 
 def test_a_target_fill_sizes_the_target_to_this_seeds_pile():
-    from pile_drake.core.pile import PilePhysics
+    from pile_drake.pile.pymunk_engine import PilePhysics
 
     sc = ClosedLoopScenario(seed=3, target_fill=0.6)
     sc.pile.count = 200

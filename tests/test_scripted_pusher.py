@@ -4,8 +4,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from pile_drake.core.pile import PileParams
-from pile_drake.core.push_cycle import PushCycle
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.systems import ScriptedPusher
 from pile_drake.systems.pile_plant import pusher_pose_in_board
 
@@ -14,7 +14,7 @@ HOME = None
 
 
 def build(action):
-    from pile_drake.core.pile import PusherPose
+    from pile_drake.pile.state import PusherPose
 
     home = PusherPose(0.0, -0.25, np.pi / 2, 0.1)
     builder = DiagramBuilder()

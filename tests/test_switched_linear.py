@@ -3,11 +3,11 @@ import json
 import numpy as np
 import pytest
 
-from pile_drake.core.actions import ActionGridSpec
-from pile_drake.core.board import Board
-from pile_drake.core.lyapunov import LyapunovFunction
-from pile_drake.core.targets import make_target
-from pile_drake.foresight.switched_linear import SwitchedLinearModel
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.board import Board
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
+from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
 
 BOARD = Board()
 N = 16
@@ -61,7 +61,7 @@ def test_compiled_scores_equal_the_naive_path(image, blend):
 def test_the_scorers_two_products_agree_and_a_wrong_size_image_is_refused(image, monkeypatch):
     """scipy's kernel called directly and the public sparse product give the same scores;
     an image of another size is refused before the kernel reads past the weights."""
-    from pile_drake.foresight import switched_linear
+    from pile_drake.foresight.switched_linear import model as switched_linear
 
     rng = np.random.default_rng(3)
     mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.01)
@@ -122,9 +122,10 @@ def test_bad_construction():
 
 
 def test_shipped_model_loads_and_beats_identity_on_a_push():
-    from pile_drake.core.pile import PileParams, PilePhysics
-    from pile_drake.core.push_cycle import PushCycle, simulate_cycle
-    from pile_drake.core.raster import PileRasterizer
+    from pile_drake.pile.params import PileParams
+    from pile_drake.pile.pymunk_engine import PilePhysics
+    from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+    from pile_drake.vision.raster import PileRasterizer
     from pile_drake.foresight.registry import shipped_model_path
 
     model = SwitchedLinearModel.load(shipped_model_path("linear"), resolution=32, board=BOARD)
@@ -144,8 +145,9 @@ def test_the_float32_scorer_of_the_shipped_model_chooses_the_float64_push():
     """The compiled scorer keeps its weights in float32 and reads only the carrot pixels;
     on piles of 50 and 200 carrots its scores agree with the direct float64 path to 1e-5
     relative and pick the same push, and an image with no carrots scores inf."""
-    from pile_drake.core.pile import PileParams, PilePhysics
-    from pile_drake.core.raster import PileRasterizer
+    from pile_drake.pile.params import PileParams
+    from pile_drake.pile.pymunk_engine import PilePhysics
+    from pile_drake.vision.raster import PileRasterizer
     from pile_drake.foresight.registry import shipped_model_path
 
     model = SwitchedLinearModel.load(shipped_model_path("linear"), resolution=32, board=BOARD)

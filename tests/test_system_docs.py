@@ -12,7 +12,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.framework import LeafSystem
 
 import pile_drake
-from pile_drake.core.push_cycle import PushCycle
+from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.foresight import IdentityModel
 from pile_drake.scenario import ClosedLoopScenario, arm_scenario
@@ -57,7 +57,7 @@ def hardware():
     import numpy as np
     from pydrake.lcm import DrakeLcm
 
-    from pile_drake.core.markers import BoardCalibration
+    from pile_drake.vision.calibration import BoardCalibration
     from pile_drake.hardware.controller import build_hardware_controller
 
     H = np.array([[800.0, 0.0, 320.0], [0.0, -800.0, 240.0], [0.0, 0.0, 1.0]])  # the board mid-image

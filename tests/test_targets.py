@@ -2,8 +2,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pile_drake.core.board import Board
-from pile_drake.core.targets import SHAPES, TargetSet, fill_scale, make_target
+from pile_drake.pile.board import Board
+from pile_drake.task.targets import SHAPES, TargetSet, fill_scale, make_target
 
 BOARD = Board(0.5)
 

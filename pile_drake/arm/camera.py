@@ -20,7 +20,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-from ..core.board import Board
+from ..pile.board import Board
 from ..systems.rgb_to_pile_image import RgbToPileImage
 from .config import RenderedCameraSpec
 

@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.config import NON_NEGATIVE, POSITIVE, Range, Validated
-from ..core.push_cycle import PushCycle
+from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
+from ..pile.push_cycle import PushCycle
 
 
 @dataclass

@@ -10,7 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from ..core.actions import validate_action, without_action
+from ..pile.actions import validate_action, without_action
 from .push_planner import ArmPushPlanner, PushPlan, hold_plan
 
 log = logging.getLogger("pile_drake.arm")

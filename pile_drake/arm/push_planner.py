@@ -28,9 +28,10 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 from pydrake.trajectories import PiecewisePolynomial
 
-from ..core.actions import effective_length
-from ..core.pile import PileParams, PusherPose, wrap_angle
-from ..core.push_cycle import PushCycle
+from ..pile.actions import effective_length
+from ..pile.params import PileParams
+from ..pile.state import PusherPose, wrap_angle
+from ..pile.push_cycle import PushCycle
 from .config import ArmPushCycle
 
 

@@ -15,7 +15,7 @@ from pydrake.multibody.parsing import (
 )
 from pydrake.multibody.plant import MultibodyPlant
 
-from ..core.files import shipped_models_dir
+from ..util.files import shipped_models_dir
 
 ARM = "iiwa"
 PUSHER_FRAME = "pusher"
@@ -28,7 +28,7 @@ BOARD_MODEL_SIDE = 0.5
 
 def scene_models_dir() -> Path:
     """The folder ``package://pile_drake/`` resolves to: ``$PILE_DRAKE_SCENE_MODELS`` if
-    set, else the shipped scene (:func:`~pile_drake.core.files.shipped_models_dir`)."""
+    set, else the shipped scene (:func:`~pile_drake.util.files.shipped_models_dir`)."""
     if os.environ.get("PILE_DRAKE_SCENE_MODELS"):
         return Path(os.environ["PILE_DRAKE_SCENE_MODELS"])
     return shipped_models_dir()

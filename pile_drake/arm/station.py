@@ -12,8 +12,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 
-from ..core.pile import PileParams
-from ..core.push_cycle import PushCycle
+from ..pile.params import PileParams
+from ..pile.push_cycle import PushCycle
 from .config import ArmPushCycle
 from .push_executor import ArmPushExecutor, ArmTrackingMonitor, BodyPoseSelector
 from .push_planner import ArmPushPlanner

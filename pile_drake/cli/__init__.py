@@ -7,8 +7,8 @@ from __future__ import annotations
 import os
 import sys
 
-from ..core import interrupts
-from ..core.faults import HardwareFault, PileFault
+from ..util import interrupts
+from ..util.faults import HardwareFault, PileFault
 from .checks import Interrupted
 from .loop_commands import parse_seeds
 from .parser import build_parser

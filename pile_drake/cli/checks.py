@@ -1,4 +1,5 @@
-"""What every command checks before it starts, and how it stops when interrupted.
+"""What every command checks before it starts, how it writes its result, and how it stops
+when interrupted.
 
 The rule: bad input stops before any work with one line that names the flag and what was
 wrong (exit 2); Ctrl-C or SIGTERM stops cleanly with one line saying what was kept
@@ -6,7 +7,7 @@ wrong (exit 2); Ctrl-C or SIGTERM stops cleanly with one line saying what was ke
 
 from __future__ import annotations
 
-from ..core.files import check_output
+from ..util.files import atomic_write_json, check_output
 from ..foresight.registry import SHIPPED
 
 LEARNED = tuple(SHIPPED)  # the models that load a file: what --model-path can point at
@@ -48,3 +49,8 @@ def check_model_path(model_names, model_path) -> None:
     if len(names) != 1 or names[0] not in LEARNED:
         raise ValueError(f"--model-path is the file of one learned model ({', '.join(LEARNED)}); "
                          f"it does not apply to {', '.join(names)}")
+
+
+def write_result_json(path, data) -> None:
+    """A result file, written whole or not at all; NaN is an error, not invalid JSON."""
+    atomic_write_json(path, data, allow_nan=False)

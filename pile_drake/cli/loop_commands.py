@@ -4,14 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core import interrupts
-from ..core.files import atomic_write_json
-from .checks import Interrupted, check_model_path, check_outputs, reject
-
-
-def write_result_json(path, data) -> None:
-    """A result file, written whole or not at all; NaN is an error, not invalid JSON."""
-    atomic_write_json(path, data, allow_nan=False)
+from ..util import interrupts
+from .checks import Interrupted, check_model_path, check_outputs, reject, write_result_json
 
 
 # run's flags that override a scenario field: flag -> field (dotted for nested ones)
@@ -109,7 +103,7 @@ def cmd_run(args) -> int:
 def raise_fault(result: dict, pushes: int, written) -> None:
     """Raise :class:`PileFault` if the pile simulation stopped the run (``pile-drake``
     exits 4), saying during which push and what was kept."""
-    from ..core.faults import PileFault
+    from ..util.faults import PileFault
 
     fault = result.get("fault")
     if fault:
@@ -173,14 +167,14 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def executor_from_args(args):
-    from ..core.executor import make_executor
+    from ..util.executor import make_executor
 
     return make_executor(args.workers, getattr(args, "ray_address", None))
 
 
 def cmd_sweep(args) -> int:
     """Many closed loops (models x targets x seeds) on the executor; a summary table."""
-    from ..core.executor import map_with_progress
+    from ..util.executor import map_with_progress
     from ..loops.core_loop import run_scenario_job
     from ..loops.results import group_runs, summarize_runs
     from ..scenario import ClosedLoopScenario

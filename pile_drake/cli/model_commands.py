@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core import interrupts
-from ..core.resources import check_memory, collection_memory, least_squares_memory
+from ..util import interrupts
+from ..util.resources import check_memory, collection_memory, least_squares_memory
 from .checks import Interrupted, check_outputs, reject
-from .loop_commands import executor_from_args, write_result_json
+from .checks import write_result_json
+from .loop_commands import executor_from_args
 
 
 def cmd_collect(args) -> int:
-    from ..core.collect import CollectConfig
-    from ..core.dataset import PushDataset, collect
+    from ..data.collect import CollectConfig
+    from ..data.dataset import PushDataset, collect
     from ..scenario import collection_engine
 
     config = CollectConfig(kind=args.kind, samples=args.samples, seed=args.seed, resolution=args.resolution,
@@ -48,7 +49,7 @@ def cmd_collect(args) -> int:
 
 def _written_chunks(path) -> int:
     """How many chunks of the store at ``path`` are flagged written (0 if none can be read)."""
-    from ..core.dataset import PushDataset
+    from ..data.dataset import PushDataset
 
     try:
         return PushDataset(path).chunks_written
@@ -57,8 +58,8 @@ def _written_chunks(path) -> int:
 
 
 def cmd_fit(args) -> int:
-    from ..core.dataset import PushDataset
-    from ..foresight.fit_linear import fit_switched_linear
+    from ..data.dataset import PushDataset
+    from ..foresight.switched_linear.fit import fit_switched_linear
 
     if args.support == "local" and args.method != "nnls":
         raise ValueError(f"--support local is implemented for --method nnls only, not {args.method}")
@@ -107,7 +108,7 @@ def _load_models(names, resolution, board):
 
 
 def cmd_evaluate(args) -> int:
-    from ..core.dataset import PushDataset
+    from ..data.dataset import PushDataset
     from ..foresight.evaluation import lstsq_comparison, prediction_errors, summarize
 
     if args.what == "prediction":
@@ -128,7 +129,7 @@ def cmd_evaluate(args) -> int:
         for name, r in result["models"].items():
             print(f"{name:>10} {r['mean_frobenius']:>13.4f} {r['std_frobenius']:>8.4f}")
     else:
-        from ..core.lstsq import METHODS
+        from ..foresight.switched_linear.lstsq import METHODS
         from ..visualization.figures import save_lstsq_chart
 
         reject(args, ("models", "test"), "to evaluate lstsq (prediction only)")
@@ -159,9 +160,9 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_inspect(args) -> int:
-    from ..core.pile import PileParams
+    from ..pile.params import PileParams
     from ..foresight.registry import shipped_model_path
-    from ..foresight.switched_linear import SwitchedLinearModel
+    from ..foresight.switched_linear.model import SwitchedLinearModel
     from ..visualization.figures import save_kernel_figure
 
     check_outputs(args, folders=("out",))
@@ -179,7 +180,7 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from ..core.dataset import PushDataset
+    from ..data.dataset import PushDataset
     from ..foresight.dvf_training import train_dvf
     from ..visualization.figures import save_training_curves
 

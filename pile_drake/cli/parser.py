@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import argparse
 
-from ..core.collect import KINDS
-from ..core.pile import PLANTS
-from ..core.lstsq import METHODS
-from ..foresight.fit_linear import SUPPORTS
+from ..data.collect import KINDS
+from ..pile.params import PLANTS
+from ..foresight.switched_linear.lstsq import METHODS
+from ..foresight.switched_linear.fit import SUPPORTS
 from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
 from ..scenario import CAMERAS, ClosedLoopScenario
-from .hardware_commands import cmd_calibrate, cmd_markers, cmd_plan
+from .camera_commands import cmd_calibrate, cmd_markers, cmd_plan
 from .robot_commands import cmd_robot_sim
 from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
 from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
@@ -53,7 +53,7 @@ def _add_executor_args(parser, what: str) -> None:
 
 
 def _add_marker_args(parser) -> None:
-    from ..core.markers import MarkerLayout
+    from ..vision.marker_layout import MarkerLayout
 
     layout = MarkerLayout()
     parser.add_argument("--board-side", type=positive_float, default=0.5, help="board side (m; default 0.5)")

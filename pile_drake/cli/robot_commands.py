@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from .checks import Interrupted, check_outputs, reject
+from .checks import Interrupted, check_outputs, reject, write_result_json
 
 
 def make_lcm(url: str | None):
@@ -29,7 +29,7 @@ def cmd_robot_sim(args) -> int:
 
     from pydrake.manipulation import kIiwaLcmStatusPeriod
 
-    from ..core import interrupts
+    from ..util import interrupts
     from ..hardware.config import LcmChannels, RobotSimRates
     from ..hardware.lock_step import LockStep
     from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
@@ -82,14 +82,13 @@ def cmd_robot_sim(args) -> int:
 
 def cmd_run_hardware(args, scenario) -> int:
     """The closed loop against a robot and a camera over LCM."""
-    from ..core.faults import HardwareFault
-    from ..core.files import read_json
-    from ..core.markers import BoardCalibration
+    from ..util.faults import HardwareFault
+    from ..util.files import read_json
+    from ..vision.calibration import BoardCalibration
     from ..hardware.config import HardwareSafety
     from ..hardware.controller import build_hardware_controller
     from ..loops.hardware_loop import HardwareLoop
     from ..loops.results import summary_line
-    from .loop_commands import write_result_json
 
     reject(args, ("meshcat", "record", "interactive", "images", "camera", "keep_open"),
            "with --hardware lcm (the camera is the real one; watch the robot)")

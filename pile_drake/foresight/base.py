@@ -9,7 +9,7 @@ declares ``requires_pile_state`` (the oracle) reads and every other model ignore
 caller never asks which kind of model it holds. Models are immutable after construction:
 nothing about one control step is remembered for the next, which keeps Drake Contexts
 independent. The one exception is asked for by name: a run with online adaptation
-(:mod:`pile_drake.foresight.adaptation`) controls with its own copy of the
+(:mod:`pile_drake.foresight.switched_linear.adaptation`) controls with its own copy of the
 switched-linear model, which learns from every push.
 """
 
@@ -19,7 +19,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..core.board import check_resolution
+from ..pile.board import check_resolution
 
 
 class ForesightModel(ABC):

@@ -5,7 +5,7 @@
   in batches (skips broadcast), under ``torch.inference_mode``.
 - ``DVFAffineModel``: one image-to-image network per push-length bin, applied in the push
   frame with the switched-linear model's operators: ``f(y, u) = y + S (net_i(T y) - T y)``
-  (the same rim-aware residual blend, :mod:`~pile_drake.foresight.switched_linear`).
+  (the same rim-aware residual blend, :mod:`~pile_drake.foresight.switched_linear.model`).
 
 Weights are safetensors files with a JSON sidecar (:func:`save_dvf`, :func:`load_dvf_net`);
 training them is :mod:`pile_drake.foresight.dvf_training`.
@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..core.actions import nearest_length_bin
-from ..core.board import Board
-from ..core.files import atomic_path, atomic_write_json, read_json
-from ..core.lyapunov import ratio_values
-from ..core.push_frame import push_frames
+from ..pile.actions import nearest_length_bin
+from ..pile.board import Board
+from ..util.files import atomic_path, atomic_write_json, read_json
+from ..task.lyapunov import ratio_values
+from .push_frame import push_frames
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
 

@@ -22,12 +22,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..core.actions import nearest_length_bin
-from ..core.board import Board
-from ..core.files import atomic_path, atomic_write_json, read_json
+from ..pile.actions import nearest_length_bin
+from ..pile.board import Board
+from ..util.files import atomic_path, atomic_write_json, read_json
 from .dvf import FORMAT, device, encode_actions, save_dvf
 from .dvf_nets import DVFNet
-from .fit_linear import push_frame_pairs
+from .switched_linear.fit import push_frame_pairs
 from .registry import DVF_MODELS as KINDS
 
 

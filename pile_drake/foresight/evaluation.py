@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import lstsq
-from ..core.board import Board
-from .fit_linear import push_frame_pairs
-from .switched_linear import SwitchedLinearModel
+from .switched_linear import lstsq
+from ..pile.board import Board
+from .switched_linear.fit import push_frame_pairs
+from .switched_linear.model import SwitchedLinearModel
 
 
 def prediction_errors(model, arrays: dict, batch: int = 256) -> np.ndarray:

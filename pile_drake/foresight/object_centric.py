@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.actions import nearest_length_bin, points_in_push_rectangles
-from ..core.board import Board
-from ..core.push_frame import bilinear_splat, push_frame_batch
+from ..pile.actions import nearest_length_bin, points_in_push_rectangles
+from ..pile.board import Board
+from .push_frame import bilinear_splat, push_frame_batch
 from .base import ForesightModel
-from ..core.files import atomic_write_json, read_json
+from ..util.files import atomic_write_json, read_json
 
 FORMAT = "pile_drake.object_centric/1"
 

@@ -1,7 +1,7 @@
 """The oracle: simulate each candidate push on a copy of the true pile.
 
 It is the upper bound every learned model is compared with: it uses the very dynamics of
-the closed loop (:func:`pile_drake.core.push_cycle.simulate_cycle`), the same camera and
+the closed loop (:func:`pile_drake.pile.push_cycle.simulate_cycle`), the same camera and
 the same ``V``. Its price is one pile simulation per candidate, so it scores:
 
 - every action whose push rectangle (grown by a piece radius and the bar thickness)
@@ -28,10 +28,10 @@ import zlib
 
 import numpy as np
 
-from ..core.actions import points_in_push_rectangles
-from ..core.pile import PilePhysics
-from ..core.push_cycle import PushCycle, simulate_cycle
-from ..core.raster import PileRasterizer
+from ..pile.actions import points_in_push_rectangles
+from ..pile.pymunk_engine import PilePhysics
+from ..pile.push_cycle import PushCycle, simulate_cycle
+from ..vision.raster import PileRasterizer
 from .base import ForesightModel
 
 

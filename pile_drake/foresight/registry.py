@@ -6,7 +6,7 @@ import logging
 import os
 from pathlib import Path
 
-from ..core.files import shipped_models_dir
+from ..util.files import shipped_models_dir
 from .base import IdentityModel
 from .oracle import OracleModel
 
@@ -26,7 +26,7 @@ SHIPPED = {  # linear at 32 and 64
 def models_dir() -> Path:
     """Where the foresight models are looked up by name: ``$PILE_DRAKE_MODELS`` if set
     (a folder of files under the shipped names), else the shipped ones
-    (``foresight/`` of the package data :func:`~pile_drake.core.files.shipped_models_dir`)."""
+    (``foresight/`` of the package data :func:`~pile_drake.util.files.shipped_models_dir`)."""
     if os.environ.get("PILE_DRAKE_MODELS"):
         return Path(os.environ["PILE_DRAKE_MODELS"])
     return shipped_models_dir() / "foresight"
@@ -70,7 +70,7 @@ def make_model(
     if name == "identity":
         return IdentityModel(resolution)
     if name == "linear":
-        from .switched_linear import SwitchedLinearModel
+        from .switched_linear.model import SwitchedLinearModel
 
         path = Path(model_path) if model_path else shipped_model_path("linear", resolution)
         return SwitchedLinearModel.load(path, resolution=resolution, board=board)
@@ -91,7 +91,7 @@ def _auto_proposal(board, resolution: int):
     """The shipped linear model if there is one for ``resolution`` trained on ``board``;
     else None (a random subset), said once in the log: the oracle must work on any board
     and at any resolution, the shipped models exist for one board and two resolutions."""
-    from .switched_linear import SwitchedLinearModel
+    from .switched_linear.model import SwitchedLinearModel
 
     path = shipped_model_path("linear", resolution)
     if path.exists():

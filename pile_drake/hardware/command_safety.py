@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..core.joint_limits import JointLimits
+from .joint_limits import JointLimits
 
 log = logging.getLogger("pile_drake.hardware")
 

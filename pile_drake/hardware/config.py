@@ -3,7 +3,7 @@ watchdogs, and the simulated robot's publishing rates (no Drake imports)."""
 
 from dataclasses import dataclass
 
-from ..core.config import POSITIVE, Range, Validated
+from ..util.config import POSITIVE, Range, Validated
 
 @dataclass
 class LcmChannels(Validated):

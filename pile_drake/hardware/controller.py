@@ -31,8 +31,8 @@ from pydrake.systems.sensors import LcmImageArrayToImages
 from ..arm.push_planner import ArmPushPlanner
 from ..arm.scene import board_pose
 from ..arm.station import make_push_planner
-from ..core.joint_limits import JointLimits
-from ..core.markers import BoardCalibration
+from .joint_limits import JointLimits
+from ..vision.calibration import BoardCalibration
 from ..scenario import ClosedLoopScenario
 from ..systems import LyapunovGreedyController, RgbToPileImage
 from .command_safety import JointCommandSafety

@@ -9,7 +9,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from ..arm.push_planner import ArmPushPlanner, PushPlan, hold_plan
-from ..core.actions import validate_action, without_action
+from ..pile.actions import validate_action, without_action
 
 log = logging.getLogger("pile_drake.hardware")
 

@@ -30,7 +30,7 @@ from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
 from ..arm.camera import add_camera_sensor, add_renderer
 from ..arm.config import RenderedCameraSpec
 from ..arm.station import add_arm_plant, add_pusher_pose, make_push_planner
-from ..core.markers import MarkerLayout
+from ..vision.marker_layout import MarkerLayout
 from ..scenario import ClosedLoopScenario, arm_scenario
 from ..systems import PilePlant
 from .config import LcmChannels, RobotSimRates

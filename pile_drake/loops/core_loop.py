@@ -2,7 +2,7 @@
 as the diagram of :mod:`pile_drake.diagrams`, for sweep workers that import cores only.
 
 The diagram and this loop agree to round-off (``tests/test_core_loop.py``): the plant's
-updates are :func:`~pile_drake.core.push_cycle.simulate_cycle`'s, the camera is the same
+updates are :func:`~pile_drake.pile.push_cycle.simulate_cycle`'s, the camera is the same
 rasteriser and the controller the same greedy search.
 """
 
@@ -11,11 +11,11 @@ from __future__ import annotations
 import gc
 import time
 
-from ..core import interrupts
-from ..core.faults import PileFault
-from ..core.planning import plan_action
-from ..core.push_cycle import simulate_cycle
-from ..core.raster import PileRasterizer
+from ..util import interrupts
+from ..util.faults import PileFault
+from ..control.planning import plan_action
+from ..pile.push_cycle import simulate_cycle
+from ..vision.raster import PileRasterizer
 from ..scenario import ClosedLoopScenario
 from .results import fault_record, metrics_record, run_result, step_record
 

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
-from ..core import interrupts
-from ..core.faults import PileFault
-from ..core.files import atomic_write_text
+from ..util import interrupts
+from ..util.faults import PileFault
+from ..util.files import atomic_write_text
 from ..diagrams import ClosedLoop, build_closed_loop
 from ..scenario import ClosedLoopScenario
 from .results import fault_record, metrics_record, run_result, step_record

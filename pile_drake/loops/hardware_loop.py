@@ -24,8 +24,8 @@ from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
 from pydrake.manipulation import kIiwaArmNumJoints
 from pydrake.systems.analysis import Simulator
 
-from ..core import interrupts
-from ..core.faults import HardwareFault
+from ..util import interrupts
+from ..util.faults import HardwareFault
 from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
 from ..hardware.messages import check_status, truth_poses

@@ -2,7 +2,7 @@
 sees, for users who move their robot some other way (``pile-drake plan``).
 
 The photo becomes the N x N pile image through the measured board homography
-(:mod:`pile_drake.core.markers`), the foresight model scores the action grid, and the
+(:mod:`pile_drake.vision.calibration`), the foresight model scores the action grid, and the
 chosen push is returned in board coordinates and in the photo's pixels, with the
 predicted image and ``V``; :func:`overlay` draws it and the target on the photo.
 """
@@ -14,12 +14,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..core.actions import ActionGridSpec, push_rectangle
-from ..core.greedy import greedy_action
-from ..core.lyapunov import LyapunovFunction
-from ..core.markers import BoardCalibration, pile_image_converter
-from ..core.pile import PileParams
-from ..core.targets import make_target
+from ..pile.actions import ActionGridSpec, push_rectangle
+from ..control.greedy import greedy_action
+from ..task.lyapunov import LyapunovFunction
+from ..vision.calibration import BoardCalibration, pile_image_converter
+from ..pile.params import PileParams
+from ..task.targets import make_target
 from ..foresight.registry import make_model
 from .results import finite_or_none
 

@@ -21,7 +21,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction
 from pydrake.multibody.tree import CalcSpatialInertia
 
-from ..core.pile import CarrotShapes, PileParams
+from ..pile.shapes import CarrotShapes
+from ..pile.params import PileParams
 from .config import MultibodyPileConfig
 
 RIM_THICKNESS = 0.1  # m: far thicker than a piece, so that none is ever pushed through it

@@ -5,7 +5,7 @@ the measurements behind every default."""
 
 from dataclasses import dataclass
 
-from ..core.config import NON_NEGATIVE, POSITIVE, Range, Validated
+from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 
 CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")
 
@@ -50,7 +50,7 @@ class MultibodyPileConfig(Validated):
     board and the bar, so that a piece does not bounce on its feet nor fly off a bar that
     lands on or pinches it.
     A piece below ``escape_depth`` under the board, or further than ``escape_margin``
-    beyond the rim, has escaped: the step raises :class:`~pile_drake.core.faults.PileFault`.
+    beyond the rim, has escaped: the step raises :class:`~pile_drake.util.faults.PileFault`.
     """
 
     height: float = 0.010

@@ -1,8 +1,8 @@
 """MultibodyPilePhysics: the carrot pile in Drake's contact physics, as a pure step function.
 
-It has the interface of :class:`~pile_drake.core.pile.PilePhysics` (``params``, ``shapes``,
+It has the interface of :class:`~pile_drake.pile.pymunk_engine.PilePhysics` (``params``, ``shapes``,
 ``layout``, ``step(state, pusher)``, ``home_pusher``, ``settle``, ``off_board_count``), so
-:class:`~pile_drake.systems.PilePlant`, :func:`~pile_drake.core.push_cycle.simulate_cycle`,
+:class:`~pile_drake.systems.PilePlant`, :func:`~pile_drake.pile.push_cycle.simulate_cycle`,
 data collection, the oracle and both loops run on it unchanged.
 
 Each piece is a free body in a ``MultibodyPlant`` (board frame B is the plant's world):
@@ -30,8 +30,12 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PdControllerGains, PrismaticJoint, RevoluteJoint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from ..core.faults import PileFault
-from ..core.pile import PUSHER_DOF, CarrotShapes, PileEngine, PileParams, PilePhysics, PusherPose, wrap_angle
+from ..util.faults import PileFault
+from ..pile.state import PUSHER_DOF, PusherPose, wrap_angle
+from ..pile.shapes import CarrotShapes
+from ..pile.engine import PileEngine
+from ..pile.params import PileParams
+from ..pile.pymunk_engine import PilePhysics
 from .bodies import add_pile_bodies, add_pusher_geometry, filter_pile_collisions
 from .config import MultibodyPileConfig
 

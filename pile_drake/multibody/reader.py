@@ -9,7 +9,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
-from ..core.pile import PUSHER_DOF
+from ..pile.state import PUSHER_DOF
 from ..systems.pile_plant import pusher_pose_in_board
 from .physics import BAR_DOF, PIECE_Q
 

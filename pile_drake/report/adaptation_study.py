@@ -1,5 +1,5 @@
 """The report's adaptation study: the shipped switched-linear model learning online from
-the pushes it executes (:mod:`pile_drake.foresight.adaptation`), on piles outside its
+the pushes it executes (:mod:`pile_drake.foresight.switched_linear.adaptation`), on piles outside its
 training range, against the same model fixed. Per pile kind: the next push's prediction
 error of the adapted and the fixed model over the same pushes of the adapting loops (pushes
 1-10 and 21-30), and both loops' final / initial ``V_true``.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.pile import PileParams
+from ..pile.params import PileParams
 from ..scenario import ClosedLoopScenario
 from . import figures
 from .cached_runs import loop_seconds, run_cached_loops, slug

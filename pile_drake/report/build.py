@@ -8,8 +8,8 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..core import interrupts
-from ..core.files import atomic_write_json, atomic_write_text
+from ..util import interrupts
+from ..util.files import atomic_write_json, atomic_write_text
 from . import adaptation_study, planning_study, sections, training, transfer
 from .config import ReportConfig
 from .markdown import markdown
@@ -37,7 +37,7 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     Interrupted (Ctrl-C, SIGTERM), it writes the sections that finished, marked
     ``"partial": true``, to ``results/results.partial.json`` and returns that path; the
     last complete ``results.md`` and ``results.json`` stay as they were."""
-    from ..core.executor import make_executor
+    from ..util.executor import make_executor
 
     out_dir, work_dir = Path(out_dir), Path(work_dir)
     fig_dir = out_dir / "results"
@@ -112,7 +112,7 @@ def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int 
     run's ``results/results.json`` (the other sections stay as they were), then write
     ``results.md`` again. An interrupted section changes neither file (its finished runs
     stay in ``work_dir`` and are not run again)."""
-    from ..core.executor import make_executor
+    from ..util.executor import make_executor
 
     if name not in SECTIONS:
         raise ValueError(f"--section: unknown section {name!r}; sections that run alone: {', '.join(SECTIONS)}")

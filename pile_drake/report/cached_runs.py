@@ -8,7 +8,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from ..core.files import atomic_write_json
+from ..util.files import atomic_write_json
 
 #: scenario fields that change nothing while they are off (field: its value when off),
 #: and the fields that then mean nothing: a run keeps its key when a feature is added
@@ -59,7 +59,7 @@ def run_cached_loops(jobs: list[tuple], folder: Path, executor, what: str, progr
     """Run ``jobs`` (``(key, name, scenario dict)``; ``name`` names the run's file in
     ``folder``) on ``executor``, each kept as it finishes; the results grouped by key, in
     the jobs' order."""
-    from ..core.executor import map_with_progress
+    from ..util.executor import map_with_progress
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -1,5 +1,5 @@
 """The report's planning study: the switched-linear model planning ``H`` pushes ahead
-(:mod:`pile_drake.core.planning`) against the greedy step, other models' greedy step and
+(:mod:`pile_drake.control.planning`) against the greedy step, other models' greedy step and
 the oracle, on targets that fit the pile (a square sized so that the carrots cover
 ``planning_fill`` of it, at 100, 200 and 300 carrots: the fair large-pile benchmark) and
 on the non-convex targets at 100 carrots. Every run is kept in the work

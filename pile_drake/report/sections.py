@@ -9,12 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.actions import ActionGridSpec
-from ..core.lyapunov import LyapunovFunction
-from ..core.pile import PileParams, PilePhysics
-from ..core.push_cycle import PushCycle, simulate_cycle
-from ..core.raster import PileRasterizer
-from ..core.targets import make_target
+from ..pile.actions import ActionGridSpec
+from ..task.lyapunov import LyapunovFunction
+from ..pile.params import PileParams
+from ..pile.pymunk_engine import PilePhysics
+from ..pile.push_cycle import PushCycle, simulate_cycle
+from ..vision.raster import PileRasterizer
+from ..task.targets import make_target
 from ..loops.results import summarize_runs
 from ..scenario import ClosedLoopScenario
 from . import figures
@@ -35,11 +36,11 @@ def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: 
                   carrots: tuple | None = None, pile=None, pile_name: str = "") -> dict:
     """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there), on ``plant``'s
     pile, of ``carrots`` (min, max) pieces (default the collection's own range), of
-    ``pile`` (:class:`~pile_drake.core.pile.PileParams`, default the default pile; then
+    ``pile`` (:class:`~pile_drake.pile.params.PileParams`, default the default pile; then
     ``pile_name`` names it in the store's name): the dataset (``data``), its path, size,
     seed and the seconds the collection took."""
-    from ..core.collect import CollectConfig
-    from ..core.dataset import PushDataset, collect
+    from ..data.collect import CollectConfig
+    from ..data.dataset import PushDataset, collect
     from ..scenario import collection_engine
 
     config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
@@ -83,7 +84,7 @@ def lstsq_section(cfg, push_data, fig_dir: Path, workers: int, progress: bool) -
 def refit_models(push_data, work: Path, workers: int, progress: bool, executor, name: str = "linear_refit") -> dict:
     """The linear model refitted on this run's pairs (local-support NNLS, the shipped
     recipe), saved as ``work/<name>``."""
-    from ..foresight.fit_linear import fit_switched_linear
+    from ..foresight.switched_linear.fit import fit_switched_linear
 
     data = push_data["data"]
     t = time.perf_counter()
@@ -159,7 +160,7 @@ def _scenario_job(model, seed, pushes, count=100, target="square", pile=None, or
 
 
 def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:
-    from ..core.executor import map_with_progress
+    from ..util.executor import map_with_progress
     from ..loops.core_loop import run_scenario_job
 
     results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor, desc, progress)]
@@ -220,7 +221,7 @@ def generalisation_section(cfg, executor, progress: bool) -> dict:
     }
     items = [(name, _scenario_job("linear", s, cfg.pushes, pile.count, pile=pile))
              for name, pile in conditions.items() for s in range(cfg.generalisation_seeds)]
-    from ..core.executor import map_with_progress
+    from ..util.executor import map_with_progress
 
     by_name = {name: [] for name in conditions}
     for (name, _), r in map_with_progress(_named_job, items, executor, "generalisation", progress):
@@ -271,7 +272,7 @@ def ranking_section(cfg, fig_dir: Path) -> dict:
 
 def compute_section(cfg) -> dict:
     """Wall time of one control step (the whole 3,240-action grid) per model, one state."""
-    from ..core.greedy import greedy_action
+    from ..control.greedy import greedy_action
     from ..foresight import make_model
 
     physics, state = PilePhysics.random(PileParams(), 0)

@@ -1,5 +1,6 @@
 """The closed loop's Drake LeafSystems: thin wrappers that own ports, state and events and
-delegate every computation to a core object (``pile_drake.core``, ``pile_drake.foresight``).
+delegate every computation to a Drake-free object (``pile_drake.pile``, ``pile_drake.vision``,
+``pile_drake.foresight``, ``pile_drake.control``, ...).
 The arm's systems live in :mod:`pile_drake.arm`, the Meshcat ones in
 :mod:`pile_drake.visualization`."""
 

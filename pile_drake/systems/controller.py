@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..core.planning import check_plan, plan_action
+from ..control.planning import check_plan, plan_action
 
 # Discrete state: [action (4), V(I_k), predicted V, control seconds, decisions made]
 _ACTION, _V, _PRED, _SECONDS, _COUNT = slice(0, 4), 4, 5, 6, 7
@@ -30,8 +30,8 @@ class LyapunovGreedyController(LeafSystem):
     plugs in. With ``action_mask`` it has an input ``allowed_actions`` (one 0/1 per grid
     action; the arm's executor marks the pushes it cannot reach) and chooses among the
     allowed ones only. With ``horizon`` > 1 it plans that many pushes ahead with a beam of
-    width ``beam`` (:func:`~pile_drake.core.planning.plan_action`) and executes the first.
-    With ``adaptation`` (:class:`~pile_drake.foresight.adaptation.OnlineAdaptation`, whose
+    width ``beam`` (:func:`~pile_drake.control.planning.plan_action`) and executes the first.
+    With ``adaptation`` (:class:`~pile_drake.foresight.switched_linear.adaptation.OnlineAdaptation`, whose
     ``model`` is ``model``), each decision first lets the model learn from the last push:
     the image it decided on (kept in the Context), its action, and the image now.
 

@@ -19,7 +19,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from ..core.pile import PilePhysics, PusherPose, heading_of
+from ..pile.pymunk_engine import PilePhysics
+from ..pile.state import PusherPose, heading_of
 
 CARROT_RGBA = Rgba(0.95, 0.45, 0.05, 1.0)
 PUSHER_RGBA = Rgba(0.25, 0.25, 0.3, 1.0)
@@ -42,13 +43,13 @@ def board_pose_of_pusher(X_WB: RigidTransform, pose: PusherPose) -> RigidTransfo
 
 
 def register_markers(scene_graph, layout, board, X_WB: RigidTransform, source_id=None) -> None:
-    """The calibration markers (:mod:`pile_drake.core.markers`) on the board's plane beyond
+    """The calibration markers (:mod:`pile_drake.vision.calibration`) on the board's plane beyond
     its corners, textured for a rendered camera, so that the simulated camera is calibrated
     from its own image as a real one is (under ``source_id``, else a new source)."""
     import tempfile
     from pathlib import Path
 
-    from ..core.markers import marker_texture_files
+    from ..vision.marker_sheet import marker_texture_files
 
     if source_id is None:
         source_id = scene_graph.RegisterSource("pile_markers")
@@ -78,7 +79,7 @@ class PilePlant(LeafSystem):
     Input ``pusher_pose`` (``RigidTransform``, P in W). Outputs ``carrot_poses`` (3n:
     x, y, theta in B), ``pile_state`` (the whole discrete state, for the oracle) and, when
     given a SceneGraph, ``geometry_pose``. The discrete state is the pile state vector
-    of :class:`~pile_drake.core.pile.PileLayout`, updated every ``time_step``: cloning a
+    of :class:`~pile_drake.pile.state.PileLayout`, updated every ``time_step``: cloning a
     Context clones the pile, and Contexts never share anything.
 
     With ``scene_graph`` the plant registers the board and its rim (anchored; unless
@@ -86,7 +87,7 @@ class PilePlant(LeafSystem):
     carrot (a Drake ``Convex`` extruded from its polygon) and, unless
     ``register_pusher_geometry`` is False (an arm carries its own tool), the bar, each
     with illustration and perception roles; with ``marker_layout`` (a
-    :class:`~pile_drake.core.markers.MarkerLayout`), the four calibration markers beyond
+    :class:`~pile_drake.vision.calibration.MarkerLayout`), the four calibration markers beyond
     the board's corners, textured for a rendered camera.
 
     .. pydrake_system::

@@ -6,13 +6,13 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..core.raster import PileRasterizer
+from ..vision.raster import PileRasterizer
 
 
 class PileRasterCamera(LeafSystem):
     """Input ``carrot_poses`` (3n). Output ``image``: an (N, N) float32 array, the
     fraction of each pixel covered by carrots (area-exact,
-    :func:`~pile_drake.core.raster.rasterize_polygons`). Any N >= 4.
+    :func:`~pile_drake.vision.raster.rasterize_polygons`). Any N >= 4.
 
     .. pydrake_system::
 

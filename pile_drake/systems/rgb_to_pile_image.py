@@ -8,20 +8,20 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
-from ..core.board import Board
-from ..core.rgb_image import CarrotColor, PileImageFromRgb
+from ..pile.board import Board
+from ..vision.photo import CarrotColor, PileImageFromRgb
 
 
 class RgbToPileImage(LeafSystem):
     """Input ``color_image`` (``ImageRgba8U``, e.g. an ``RgbdSensor``'s). Output ``image``:
     the (N, N) float32 fraction of each board pixel seen as carrot
-    (:class:`~pile_drake.core.rgb_image.PileImageFromRgb`: colour threshold, then the
+    (:class:`~pile_drake.vision.photo.PileImageFromRgb`: colour threshold, then the
     board-plane homography from ``camera_info`` and the camera pose ``X_WC``; the optical
     frame C has x right, y down, z forward, as Drake's cameras do).
 
     A camera that does not see the whole board is refused at construction.
     :meth:`from_calibration` builds one from a measured
-    :class:`~pile_drake.core.markers.BoardCalibration` instead of a known camera pose.
+    :class:`~pile_drake.vision.calibration.BoardCalibration` instead of a known camera pose.
 
     .. pydrake_system::
 
@@ -55,9 +55,9 @@ class RgbToPileImage(LeafSystem):
     @classmethod
     def from_calibration(cls, calibration, resolution: int = 32) -> "RgbToPileImage":
         """The conversion of a camera calibrated from its own image (ArUco markers,
-        :func:`~pile_drake.core.markers.calibrate`): its homography, colour range and
+        :func:`~pile_drake.vision.calibration.calibrate`): its homography, colour range and
         image size; photos of another size are refused."""
-        from ..core.markers import pile_image_converter
+        from ..vision.calibration import pile_image_converter
 
         width, height = calibration.image_size
         return cls(CameraInfo(width, height, 1.0), RigidTransform(), RigidTransform(),

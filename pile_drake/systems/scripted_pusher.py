@@ -7,9 +7,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from ..core.actions import validate_action
-from ..core.pile import PileParams, PusherPose
-from ..core.push_cycle import PushCycle
+from ..pile.actions import validate_action
+from ..pile.params import PileParams
+from ..pile.state import PusherPose
+from ..pile.push_cycle import PushCycle
 from .pile_plant import board_pose_of_pusher
 
 # Discrete state layout: [latched flag, action (4), start pose (x, y, theta, z), latch time]
@@ -21,7 +22,7 @@ class ScriptedPusher(LeafSystem):
 
     Every ``cycle.period`` seconds, ``cycle.latch_delay`` after the period starts, it
     latches the action on its input and plays one push cycle (approach raised, lower,
-    push at constant speed, lift, settle; :class:`~pile_drake.core.push_cycle.PushCycle`).
+    push at constant speed, lift, settle; :class:`~pile_drake.pile.push_cycle.PushCycle`).
     An invalid action (NaN, non-positive length, start off the board) raises at the latch
     with the bad field named. Before the first latch the bar waits at ``home``.
 

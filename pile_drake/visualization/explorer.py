@@ -13,7 +13,7 @@ import time
 import numpy as np
 from pydrake.geometry import Rgba
 
-from ..core.actions import push_rectangle, validate_action
+from ..pile.actions import push_rectangle, validate_action
 from . import colormaps, panels
 from .inspector import PANEL, ROOT, draw_text, draw_texture, panel_centers
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.files import atomic_path
+from ..util.files import atomic_path
 from . import colormaps
 
 

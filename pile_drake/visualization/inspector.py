@@ -23,8 +23,8 @@ from pydrake.geometry import InMemoryMesh, Mesh, Rgba
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from ..core.actions import push_rectangle
-from ..core.board import Board
+from ..pile.actions import push_rectangle
+from ..pile.board import Board
 from . import colormaps, panels
 
 ROOT = "/pile_inspector"

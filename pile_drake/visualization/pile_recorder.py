@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from ..core.pile import PUSHER_DOF, PileLayout
+from ..pile.state import PUSHER_DOF, PileLayout
 
 
 class PileRecorder(LeafSystem):

@@ -15,7 +15,7 @@ Layout of a store (one zarr group):
   chunks in flight, and a restart redoes exactly the chunks whose flag is unset. Every
   flag is written out (as False) when the store is created, so a missing flag file is
   damage, not "not done".
-- attributes: ``config`` (the :class:`~pile_drake.core.collect.CollectConfig`),
+- attributes: ``config`` (the :class:`~pile_drake.data.collect.CollectConfig`),
   ``format`` (this layout's version)
 
 Reading (:class:`PushDataset`) checks the layout up front and every chunk it returns
@@ -38,7 +38,7 @@ import zarr
 from tqdm import tqdm
 
 from .collect import CollectConfig, make_chunk
-from .executor import map_unordered
+from ..util.executor import map_unordered
 
 FORMAT = "pile_drake.push_dataset/2"
 OLD_FORMATS = ("pile_drake.push_dataset/1",)  # no checksums: refused
@@ -163,7 +163,7 @@ def collect(
     chunks that fail verification (a missing, truncated or garbled file) have their flag
     cleared and are collected again. ``on_chunk(k)`` is called after chunk ``k`` is
     safely written (tests use it to interrupt a collection). ``executor``
-    (:mod:`pile_drake.core.executor`, e.g. Ray) overrides the local pool of ``workers``.
+    (:mod:`pile_drake.util.executor`, e.g. Ray) overrides the local pool of ``workers``.
     ``physics_class`` is the engine of a ``plant: multibody`` collection, stepping with the
     settings ``config.engine`` records (:func:`pile_drake.scenario.collection_engine`
     gives both)."""

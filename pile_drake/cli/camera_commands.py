@@ -1,5 +1,5 @@
 """``pile-drake markers``, ``calibrate`` and ``plan``: the printed ArUco marker sheet, the
-camera-to-board calibration measured from a photo of it (``pile_drake.core.markers``),
+camera-to-board calibration measured from a photo of it (``pile_drake.vision.calibration``),
 and one push decided from one photo (``pile_drake.loops.photo_plan``). OpenCV is imported
 inside the commands, so ``pile-drake --help`` stays instant."""
 
@@ -7,13 +7,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.files import atomic_path, atomic_write_json
+from ..util.files import atomic_path, atomic_write_json
 from .checks import check_outputs, reject
 
 
 def _layout_and_board(args):
-    from ..core.board import Board
-    from ..core.markers import MarkerLayout
+    from ..pile.board import Board
+    from ..vision.marker_layout import MarkerLayout
 
     return MarkerLayout(marker_side=args.marker_side, gap=args.gap), Board(args.board_side)
 
@@ -21,7 +21,7 @@ def _layout_and_board(args):
 def cmd_markers(args) -> int:
     import cv2
 
-    from ..core.markers import marker_sheet
+    from ..vision.marker_sheet import marker_sheet
 
     if Path(args.out).suffix.lower() != ".png":
         raise ValueError(f"--out: {args.out!r} must be a .png file")
@@ -68,8 +68,8 @@ def read_intrinsics(path):
 def cmd_calibrate(args) -> int:
     import cv2
 
-    from ..core.markers import calibrate, segmentation_overlay
-    from ..core.rgb_image import CarrotColor
+    from ..vision.calibration import calibrate, segmentation_overlay
+    from ..vision.photo import CarrotColor
 
     color = CarrotColor(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
     check_outputs(args, files=("out", "overlay"))
@@ -108,8 +108,8 @@ def cmd_plan(args) -> int:
     """The best push for the pile in one photo, as JSON and as an overlay on the photo."""
     import cv2
 
-    from ..core.files import read_json
-    from ..core.markers import BoardCalibration
+    from ..util.files import read_json
+    from ..vision.calibration import BoardCalibration
     from ..loops.photo_plan import overlay, plan_from_photo
 
     check_outputs(args, files=("json", "overlay"))

@@ -1,7 +1,7 @@
 """Camera-to-board calibration from the image itself, with four ArUco markers (no Drake).
 
 A real camera's pose is not known to the millimetre, and a board that is nudged moves
-under a fixed camera. So instead of ``K`` and ``X_CB`` (:mod:`pile_drake.core.rgb_image`),
+under a fixed camera. So instead of ``K`` and ``X_CB`` (:mod:`pile_drake.vision.photo`),
 the board-plane homography is measured from every photo that shows four printed markers:
 
 - **Layout** (:class:`MarkerLayout`): one marker diagonally beyond each corner of the
@@ -14,10 +14,10 @@ the board-plane homography is measured from every photo that shows four printed 
 - **Calibration** (:func:`calibrate`): the 16 detected marker corners and their board
   coordinates give the 3 x 3 board-to-pixel homography by least squares
   (``cv2.findHomography``), with its reprojection error, in the convention of
-  :func:`pile_drake.core.rgb_image.board_to_pixel_homography` (pixel centres at integer
+  :func:`pile_drake.vision.photo.board_to_pixel_homography` (pixel centres at integer
   coordinates, ``[u, v, 1] ~ H [x, y, 1]`` for points of the plane z = 0 of B).
 - **Pile image** (:func:`pile_image_converter`): the colour-threshold-and-warp of
-  :class:`~pile_drake.core.rgb_image.PileImageFromRgb`, built from that homography.
+  :class:`~pile_drake.vision.photo.PileImageFromRgb`, built from that homography.
 
 The markers lie on the board plane, so the homography is exact for z = 0; the carrots'
 top faces (~15 mm up) are seen slightly displaced in an oblique view (parallax), which a
@@ -25,193 +25,17 @@ homography of the board plane alone cannot correct.
 """
 
 from __future__ import annotations
-
 import dataclasses
 from dataclasses import dataclass, field
-
 import cv2
 import numpy as np
+from ..pile.board import Board
+from .photo import CarrotColor, PileImageFromRgb, board_to_pixel_homography
+from .marker_layout import CORNER_SIGNS, MarkerLayout, marker_corners
+from .marker_detection import as_gray, find_markers
 
-from .board import Board
-from .config import Range, Validated
-from .rgb_image import CarrotColor, PileImageFromRgb, board_to_pixel_homography
-
-#: ArUco dictionaries a layout may name: the 4 x 4 to 7 x 7 families OpenCV predefines.
-DICTIONARIES = tuple(f"DICT_{b}X{b}_{n}" for b in (4, 5, 6, 7) for n in (50, 100, 250, 1000))
 
 CALIBRATION_FORMAT = "pile_drake.board_calibration"
-
-# Board corners in the order of MarkerLayout.ids: (-x,+y), (+x,+y), (+x,-y), (-x,-y).
-_CORNER_SIGNS = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
-
-
-@dataclass
-class MarkerLayout(Validated):
-    """Four ArUco markers, one diagonally beyond each corner of the board.
-
-    ``ids`` are the markers at the board corners (-x,+y), (+x,+y), (+x,-y), (-x,-y), in
-    that order (far-left, far-right, near-right, near-left as seen from the robot).
-    ``marker_side`` is the edge (m) of the marker's black square (its border included);
-    ``gap`` (m) separates the marker from both edges of the board at its corner. Every
-    marker is drawn upright: its top edge faces +y of B."""
-
-    dictionary: str = "DICT_4X4_50"
-    ids: list[int] = field(default_factory=lambda: [0, 1, 2, 3])
-    marker_side: float = 0.06
-    gap: float = 0.03  # clear of a 2 cm rim around the board, as the simulated board has
-
-    RANGES = {
-        "ids": Range(0, 999),
-        "marker_side": Range(0.0, 1.0, lo_open=True),
-        "gap": Range(0.0, 1.0),
-    }
-
-    def validate(self) -> None:
-        super().validate()
-        if self.dictionary not in DICTIONARIES:
-            raise ValueError(f"MarkerLayout.dictionary must be one of {', '.join(DICTIONARIES)}, got {self.dictionary!r}")
-        if len(self.ids) != 4 or len(set(self.ids)) != 4:
-            raise ValueError(f"MarkerLayout.ids must be 4 different marker ids, got {list(self.ids)!r}")
-        size = int(self.dictionary.rsplit("_", 1)[1])
-        if max(self.ids) >= size:
-            raise ValueError(f"MarkerLayout.ids must be < {size} for {self.dictionary}, got {list(self.ids)!r}")
-
-    def aruco_dictionary(self):
-        """The OpenCV ``aruco.Dictionary`` named by :attr:`dictionary`."""
-        return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
-
-    def extent(self, board: Board) -> float:
-        """Half-width (m) of the square that holds the board and the four markers."""
-        return board.half + self.gap + self.marker_side
-
-
-def marker_corners(layout: MarkerLayout, board: Board = Board()) -> dict[int, np.ndarray]:
-    """Board coordinates (m) of every marker's four corners: id -> (4, 2), in ArUco's
-    corner order (top-left, top-right, bottom-right, bottom-left of the marker as drawn,
-    top = +y)."""
-    near, far = board.half + layout.gap, board.half + layout.gap + layout.marker_side
-    out = {}
-    for marker_id, (sx, sy) in zip(layout.ids, _CORNER_SIGNS):
-        xs = sorted((sx * near, sx * far))  # left, right edge of this marker
-        ys = sorted((sy * near, sy * far))  # bottom, top edge
-        out[int(marker_id)] = np.array([[xs[0], ys[1]], [xs[1], ys[1]], [xs[1], ys[0]], [xs[0], ys[0]]])
-    return out
-
-
-def sheet_homography(layout: MarkerLayout, board: Board, pixels_per_metre: float) -> np.ndarray:
-    """3 x 3 board-to-pixel homography of :func:`marker_sheet`'s image (pixel centres at
-    integer coordinates, as everywhere in OpenCV): what a camera looking straight down at
-    the printed sheet, one pixel per ``1 / pixels_per_metre`` metres, would measure."""
-    p, e = float(pixels_per_metre), _sheet_half(layout, board)
-    return np.array([[p, 0.0, e * p - 0.5], [0.0, -p, e * p - 0.5], [0.0, 0.0, 1.0]])
-
-
-def _sheet_half(layout: MarkerLayout, board: Board) -> float:
-    # A white quiet zone outside the markers as wide as one marker cell (at least the
-    # gap): ArUco needs white around the black border to find it.
-    bits = int(layout.dictionary.split("_")[1].split("X")[0])
-    return layout.extent(board) + max(layout.gap, layout.marker_side / (bits + 2))
-
-
-def marker_sheet(layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
-                 pixels_per_metre: float = 2000.0) -> np.ndarray:
-    """The printable sheet, an (S, S) uint8 grey image: white, the board's square outlined
-    thin grey, the four markers at true scale beyond its corners (scale
-    ``pixels_per_metre``; the sheet's board-to-pixel map is :func:`sheet_homography`).
-
-    Marker edges are rounded to whole pixels, an error of at most half a pixel; choose a
-    scale at which the marker side, the gap and the board's half side are whole pixels
-    (the default layout at 1000 or 2000 px/m) to make it exact."""
-    if not (np.isfinite(pixels_per_metre) and 50 <= pixels_per_metre <= 20000):
-        raise ValueError(f"pixels_per_metre must be in [50, 20000], got {pixels_per_metre!r}")
-    p = float(pixels_per_metre)
-    size = int(round(2 * _sheet_half(layout, board) * p))
-    sheet = np.full((size, size), 255, np.uint8)
-    H = sheet_homography(layout, board, p)
-
-    def to_px(xy):  # board point -> continuous pixel-edge coordinates (pixel k covers [k, k+1))
-        uv = np.column_stack([xy, np.ones(len(xy))]) @ H.T
-        return uv[:, :2] / uv[:, 2:3] + 0.5
-
-    # Board outline: about 1 mm wide (at least one pixel), grey so it is not mistaken for
-    # a marker's black border.
-    corners = np.round(to_px(_CORNER_SIGNS * board.half)).astype(np.int32)
-    cv2.polylines(sheet, [corners], True, 160, max(1, int(round(0.001 * p))), lineType=cv2.LINE_8)
-    dictionary = layout.aruco_dictionary()
-    for marker_id, pts in marker_corners(layout, board).items():
-        (c0, r0), (c1, r1) = np.round(to_px(pts[[0, 2]])).astype(int)  # top-left, bottom-right edges
-        side = c1 - c0
-        sheet[r0:r0 + side, c0:c0 + side] = cv2.aruco.generateImageMarker(dictionary, marker_id, side)
-    return sheet
-
-
-def marker_texture_files(layout: MarkerLayout, board: Board, folder, pixels_per_cell: int = 24) -> dict[int, tuple]:
-    """PNG images of the layout's markers, each with a one-cell white quiet zone, written
-    once into ``folder`` (for a renderer that textures geometry from files): id ->
-    (path, centre (x, y) in B, side (m) of the textured square)."""
-    import os
-    from pathlib import Path
-
-    folder = Path(folder)
-    bits = int(layout.dictionary.split("_")[1].split("X")[0])
-    cells = bits + 2  # the marker's black border is one cell on each side
-    cell = layout.marker_side / cells
-    out = {}
-    for marker_id, pts in marker_corners(layout, board).items():
-        path = folder / f"{layout.dictionary}_{marker_id}_{pixels_per_cell}.png"
-        if not path.is_file():
-            image = cv2.aruco.generateImageMarker(layout.aruco_dictionary(), marker_id, cells * pixels_per_cell)
-            image = cv2.copyMakeBorder(image, *(4 * [pixels_per_cell]), cv2.BORDER_CONSTANT, value=255)
-            # a temporary name of this process's own: two processes may build scenes at once
-            folder.mkdir(parents=True, exist_ok=True)
-            tmp = folder / f".{path.stem}.{os.getpid()}.png"
-            cv2.imwrite(str(tmp), image)
-            os.replace(tmp, path)
-        out[marker_id] = (path, pts.mean(axis=0), layout.marker_side + 2 * cell)
-    return out
-
-
-def _as_gray(image) -> np.ndarray:
-    arr = np.asarray(image) if image is not None else None
-    if arr is None or not isinstance(arr, np.ndarray) or arr.dtype != np.uint8 or arr.ndim not in (2, 3) \
-            or (arr.ndim == 3 and arr.shape[2] not in (1, 3, 4)):
-        what = "None" if arr is None else f"shape {arr.shape} dtype {arr.dtype}"
-        raise ValueError(f"expected a uint8 grey (H, W) or colour (H, W, 3|4) image, got {what}")
-    if min(arr.shape[:2]) < 16:
-        raise ValueError(f"the image is {arr.shape[1]}x{arr.shape[0]} pixels: too small to show markers")
-    if arr.ndim == 2:
-        return arr
-    if arr.shape[2] == 1:
-        return arr[..., 0]
-    # Luminance, as a camera's grey: in dim light the plain channel mean left the far
-    # markers of a rendered oblique frame undetected (the pale blue surround outweighed them).
-    return cv2.cvtColor(np.ascontiguousarray(arr[..., :3]), cv2.COLOR_RGB2GRAY)
-
-
-def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.ndarray]:
-    """Detect the layout's markers in a uint8 grey, RGB or BGR image: id -> (4, 2) pixel
-    corners (u, v; pixel centres at integers) in ArUco's order. Markers of the dictionary
-    that are not the layout's are ignored; one of the layout's seen twice is an error."""
-    gray = _as_gray(image)
-    params = cv2.aruco.DetectorParameters()
-    # Sub-pixel corners: the default (no refinement) leaves ~0.5 px of corner noise, which
-    # is ~1 mm on the board in a 800 x 600 view.
-    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    detector = cv2.aruco.ArucoDetector(layout.aruco_dictionary(), params)
-    corners, ids, _ = detector.detectMarkers(gray)
-    wanted = set(int(i) for i in layout.ids)
-    found: dict[int, np.ndarray] = {}
-    if ids is None:
-        return found
-    for c, i in zip(corners, np.asarray(ids).ravel()):
-        i = int(i)
-        if i not in wanted:
-            continue
-        if i in found:
-            raise ValueError(f"marker {i} is seen twice in the image; only one of each of the ids "
-                             f"{list(layout.ids)} may be in view")
-        found[i] = np.asarray(c, dtype=float).reshape(4, 2)
-    return found
 
 
 @dataclass(frozen=True)
@@ -338,12 +162,12 @@ def segmentation_overlay(rgb: np.ndarray, calibration: BoardCalibration) -> np.n
     """The photo with what the calibration sees drawn on it, to check both by eye: the
     board's outline (green) where the homography puts it, and every pixel the colour range
     counts as carrot tinted magenta. RGB uint8, the photo's size."""
-    from .rgb_image import carrot_mask
+    from .photo import carrot_mask
 
     out = np.ascontiguousarray(np.asarray(rgb)[..., :3]).copy()
     mask = carrot_mask(out, calibration.carrot_color) > 0
     out[mask] = (0.4 * out[mask] + 0.6 * np.array([230, 20, 230])).astype(np.uint8)
-    corners = calibration.project(_CORNER_SIGNS * calibration.board.half)
+    corners = calibration.project(CORNER_SIGNS * calibration.board.half)
     cv2.polylines(out, [np.round(corners).astype(np.int32)], True, (40, 220, 40), 2, cv2.LINE_AA)
     return out
 
@@ -357,7 +181,7 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
     through the reported error, not be silently dropped). Raises ValueError with one line
     if the image is not a uint8 image, if a marker is not found (naming the missing ids),
     or if the fit is degenerate."""
-    gray = _as_gray(image)
+    gray = as_gray(image)
     found = find_markers(gray, layout)
     missing = [i for i in layout.ids if i not in found]
     if missing:
@@ -389,7 +213,7 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
     err = np.linalg.norm(projected - pixel_pts, axis=1)
     # The board's corners must be in front of the camera (positive depth w), else the
     # markers were matched to the wrong corners (e.g. the sheet is upside down in a mirror).
-    w = (np.column_stack([_CORNER_SIGNS * board.half, np.ones(4)]) @ H.T)[:, 2]
+    w = (np.column_stack([CORNER_SIGNS * board.half, np.ones(4)]) @ H.T)[:, 2]
     if not (np.all(w > 0) or np.all(w < 0)):
         raise ValueError("the fitted board homography puts part of the board behind the camera; "
                          "check that the markers are the layout's, at the board's corners")
@@ -417,7 +241,7 @@ class _CalibratedPileImage:
 
 def pile_image_converter(calibration: BoardCalibration, resolution: int = 32, board: Board | None = None,
                          color: CarrotColor | None = None, supersample: int = 8):
-    """A :class:`~pile_drake.core.rgb_image.PileImageFromRgb`-like converter, built from a
+    """A :class:`~pile_drake.vision.photo.PileImageFromRgb`-like converter, built from a
     measured calibration: called on an (H, W, 3|4) uint8 RGB photo of the calibration's
     size, it returns the (N, N) float32 pile image (fraction of each pixel's area seen as
     carrot). A photo of another size is a ValueError naming both sizes. ``board``

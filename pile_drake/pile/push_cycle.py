@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actions import effective_length, validate_action
-from .pile import PilePhysics, PusherPose, wrap_angle
-from .config import NON_NEGATIVE, POSITIVE, Range, Validated
+from .pymunk_engine import PilePhysics
+from .state import PusherPose, wrap_angle
+from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 
 
 @dataclass
@@ -154,7 +155,7 @@ def simulate_cycle(
     list of intermediate states.
 
     The pile is updated with the poses as the plant receives them in the diagram
-    (:meth:`~pile_drake.core.pile.PusherPose.as_received`), so this loop and the diagram
+    (:meth:`~pile_drake.pile.state.PusherPose.as_received`), so this loop and the diagram
     compute the same numbers, bit for bit."""
     validate_action(action, physics.params.board)
     start_from = physics.layout.pusher(state)

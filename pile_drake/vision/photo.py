@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .board import Board, check_resolution
-from .config import Range, Validated
+from ..pile.board import Board, check_resolution
+from ..util.config import Range, Validated
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ class PileImageFromRgb:
     def from_homography(cls, H, board: Board = Board(), resolution: int = 32, supersample: int = 8,
                         color: CarrotColor = CarrotColor()) -> "PileImageFromRgb":
         """The converter of a measured board-to-pixel homography ``H`` (e.g. from markers,
-        :mod:`pile_drake.core.markers`) instead of a camera model. ``H`` may have either
+        :mod:`pile_drake.vision.calibration`) instead of a camera model. ``H`` may have either
         sign (a fitted one is defined up to scale): it is oriented so that the board lies
         in front of the camera."""
         H = np.asarray(H, dtype=float)

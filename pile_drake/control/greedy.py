@@ -11,7 +11,7 @@ import numpy as np
 class GreedyChoice:
     """The push chosen (``index`` into the grid, ``action``), the model's ``V`` after it,
     and every action's one-step score. A plan of several pushes
-    (:func:`~pile_drake.core.planning.plan_action`) also gives its ``sequence`` of grid
+    (:func:`~pile_drake.control.planning.plan_action`) also gives its ``sequence`` of grid
     indices and the predicted ``V`` at its end (``sequence_value``)."""
 
     index: int

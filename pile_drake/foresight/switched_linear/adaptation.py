@@ -26,7 +26,7 @@ import copy
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.push_frame import PushFrame
+from ..push_frame import PushFrame
 
 #: a push-frame pixel counts as changed above this (a raster pixel holds 0..1 of carrot)
 CHANGED = 1e-4
@@ -37,7 +37,7 @@ FORGETTING, PRIOR = 0.99, 0.1
 
 
 class OnlineAdaptation:
-    """A copy of ``model`` (a :class:`~pile_drake.foresight.switched_linear.SwitchedLinearModel`)
+    """A copy of ``model`` (a :class:`~pile_drake.foresight.switched_linear.model.SwitchedLinearModel`)
     that learns from the pushes it sees: call :meth:`observe` with each executed push.
     ``model`` is the adapted model to score and predict with. Each observed push first
     records how far the adapted model's prediction of it was from the image after it,

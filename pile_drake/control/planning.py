@@ -1,6 +1,6 @@
 """Receding-horizon planning over the action grid: a beam search of ``horizon`` pushes.
 
-The greedy controller (:func:`~pile_drake.core.greedy.greedy_action`, horizon 1) takes
+The greedy controller (:func:`~pile_drake.control.greedy.greedy_action`, horizon 1) takes
 the push of least predicted ``V`` one step ahead. With horizon ``H`` > 1 and beam width
 ``K``: score the grid on the image, keep the ``K`` best pushes and predict their images;
 on each of those, score the whole grid again (the compiled scorer makes that one product

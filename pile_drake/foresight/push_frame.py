@@ -26,7 +26,7 @@ from collections import OrderedDict
 import numpy as np
 import scipy.sparse as sp
 
-from .board import Board, check_resolution
+from ..pile.board import Board, check_resolution
 
 
 def push_frame_origin(action) -> tuple[np.ndarray, float]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .board import Board, check_resolution
+from ..pile.board import Board, check_resolution
 
 
 def rasterize_polygons(
@@ -83,7 +83,7 @@ def _fill_spans(coverage, polygons, board, n, supersample):
 
 
 class PileRasterizer:
-    """Renders a pile (shapes + poses) to the image convention of :mod:`pile_drake.core.board`."""
+    """Renders a pile (shapes + poses) to the image convention of :mod:`pile_drake.pile.board`."""
 
     def __init__(self, shapes, board: Board, resolution: int = 32, supersample: int = 16):
         self.shapes = shapes

@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from .board import Board, check_resolution
+from ..pile.board import Board, check_resolution
 
 FINE = 1000
 SHAPES = ("square", "circle", "pentagon", "L", "ring")

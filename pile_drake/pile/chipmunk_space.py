@@ -1,6 +1,6 @@
 """Build, step and read back a throw-away Chipmunk space through pymunk's C bindings.
 
-:meth:`pile_drake.core.pile.PilePhysics.step` builds a fresh space on every update (see
+:meth:`pile_drake.pile.pymunk_engine.PilePhysics.step` builds a fresh space on every update (see
 that module for why). Through pymunk's Python classes, building costs ~40 us per piece of
 attribute guards and weak references, far more than stepping. The same Chipmunk calls
 made directly through pymunk's cffi library (``pymunk._chipmunk``, the library pymunk
@@ -85,7 +85,7 @@ def installed_pymunk_version() -> str:
 def _private_api_error(missing: list[str]) -> ImportError:
     version = installed_pymunk_version()
     return ImportError(
-        f"pile_drake.core.chipmunk_space drives Chipmunk through pymunk's private cffi "
+        f"pile_drake.pile.chipmunk_space drives Chipmunk through pymunk's private cffi "
         f"library (pymunk._chipmunk), but the installed pymunk {version} lacks: "
         f"{', '.join(missing)}. It was tested with pymunk{TESTED_PYMUNK}; "
         f'install one of those: pip install "pymunk{TESTED_PYMUNK}"'

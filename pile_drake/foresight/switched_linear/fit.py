@@ -6,11 +6,11 @@ import time
 
 import numpy as np
 
-from ..core import lstsq
-from ..core.actions import nearest_length_bin
-from ..core.board import Board
-from ..core.push_frame import push_frame_batch
-from .switched_linear import SwitchedLinearModel
+from . import lstsq
+from ...pile.actions import nearest_length_bin
+from ...pile.board import Board
+from ..push_frame import push_frame_batch
+from .model import SwitchedLinearModel
 
 # Which entries of a matrix row are fitted: only the push-frame neighbourhood its mass can
 # come from ("local"), or every one, as the paper does ("full").
@@ -36,10 +36,10 @@ def fit_switched_linear(
     bar_width: float = 0.08,
 ) -> SwitchedLinearModel:
     """One least-squares fit per push-length bin of the pairs in ``arrays`` (the fields of
-    a :class:`~pile_drake.core.dataset.PushDataset`).
+    a :class:`~pile_drake.data.dataset.PushDataset`).
 
     ``support="local"`` (NNLS only) restricts each row to the push-frame neighbourhood its
-    mass can come from (:func:`~pile_drake.core.lstsq.push_frame_support`): the push length
+    mass can come from (:func:`~pile_drake.foresight.switched_linear.lstsq.push_frame_support`): the push length
     behind it and the bar's half width beside it, plus two pixels. That is what makes
     N = 64 practical; ``"full"`` fits every entry, as the paper does."""
     if support not in SUPPORTS:

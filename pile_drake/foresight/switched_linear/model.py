@@ -1,7 +1,7 @@
 """The switched-linear foresight model: one matrix per push-length bin, in the push frame.
 
 For an action u in length bin i, with push-frame operators ``W`` (= T), ``W'`` (= T^-1)
-and blend mask ``M = W' W 1`` (:mod:`pile_drake.core.push_frame`), two blends are offered:
+and blend mask ``M = W' W 1`` (:mod:`pile_drake.foresight.push_frame`), two blends are offered:
 
 - ``paper``: ``f(y, u) = M * (W' A_i W y) + (1 - M) * y``, the paper's formula;
 - ``residual`` (the default): ``f(y, u) = y + S (A_i - I) W y``: the push-frame *change*
@@ -35,12 +35,12 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from ..core.actions import nearest_length_bin
-from ..core.board import Board, check_resolution
-from ..core.files import atomic_path, atomic_write_json, read_json
-from ..core.lyapunov import ratio_values
-from ..core.push_frame import PushFrame, push_frames
-from .base import ForesightModel
+from ...pile.actions import nearest_length_bin
+from ...pile.board import Board, check_resolution
+from ...util.files import atomic_path, atomic_write_json, read_json
+from ...task.lyapunov import ratio_values
+from ..push_frame import PushFrame, push_frames
+from ..base import ForesightModel
 
 try:  # scipy's own kernel of a CSR matrix times dense vectors, without building the matrix
     from scipy.sparse._sparsetools import csr_matvecs
@@ -178,7 +178,7 @@ class SwitchedLinearModel(ForesightModel):
         self.board = board
         self.metadata = dict(metadata or {})
         self._scorers: OrderedDict = OrderedDict()
-        #: True once :class:`~pile_drake.foresight.adaptation.OnlineAdaptation` owns the
+        #: True once :class:`~pile_drake.foresight.switched_linear.adaptation.OnlineAdaptation` owns the
         #: model: its scorers then keep what :meth:`CompiledScorer.update_rows` needs
         self.adapting = False
 
@@ -214,7 +214,7 @@ class SwitchedLinearModel(ForesightModel):
 
     def compile(self, actions, lyapunov) -> CompiledScorer:
         """The compiled scorer for this grid and Lyapunov function (cached; updatable
-        when the model adapts online, :mod:`pile_drake.foresight.adaptation`)."""
+        when the model adapts online, :mod:`pile_drake.foresight.switched_linear.adaptation`)."""
         actions = np.ascontiguousarray(actions, dtype=float)
         key = (hashlib.sha1(actions.tobytes()).hexdigest(), hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest())
         if key not in self._scorers:

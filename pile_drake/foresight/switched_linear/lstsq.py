@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import nnls as scipy_nnls
 from tqdm import tqdm
 
-from .executor import map_unordered
+from ...util.executor import map_unordered
 
 METHODS = ("ols", "nnls", "rowsum", "colsum")
 log = logging.getLogger(__name__)

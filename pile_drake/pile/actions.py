@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .board import Board
-from .config import Range, Validated
+from ..util.config import Range, Validated
 
 ACTION_FIELDS = ("x", "y", "theta", "l")
 

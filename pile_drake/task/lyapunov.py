@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .board import check_image, check_resolution
+from ..pile.board import check_image, check_resolution
 from .targets import TargetSet, _check_norm
 
 EMPTY_MASS = 1e-6  # total pixel mass below which an image counts as having no carrots

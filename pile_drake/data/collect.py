@@ -24,11 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .actions import ActionGridSpec
-from .pile import PLANTS, CarrotShapes, PileParams, PilePhysics
-from .push_cycle import PushCycle, simulate_cycle
-from .config import SEED, Range, Validated
-from .raster import PileRasterizer
+from ..pile.actions import ActionGridSpec
+from ..pile.params import PLANTS, PileParams
+from ..pile.shapes import CarrotShapes
+from ..pile.pymunk_engine import PilePhysics
+from ..pile.push_cycle import PushCycle, simulate_cycle
+from ..util.config import SEED, Range, Validated
+from ..vision.raster import PileRasterizer
 
 KINDS = ("push-frame", "random")
 

@@ -1,1 +1,0 @@
-"""Drake-free cores: pile physics, rasterising, targets, Lyapunov function, actions."""
