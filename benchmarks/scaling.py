@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pile_drake.foresight.switched_linear.model import lstsq
+from pile_drake.foresight.switched_linear import lstsq
 from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.pile.board import Board
 from pile_drake.data.collect import CollectConfig

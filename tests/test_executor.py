@@ -63,7 +63,7 @@ def test_ray_collection_equals_the_local_one(tmp_path, ray_executor):
 
 
 def test_ray_nnls_rows_equal_the_local_fit(ray_executor):
-    from pile_drake.foresight.switched_linear.model import lstsq
+    from pile_drake.foresight.switched_linear import lstsq
 
     rng = np.random.default_rng(0)
     X = rng.uniform(size=(40, 16)) * (rng.uniform(size=(40, 16)) < 0.5)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
-from pile_drake.foresight.switched_linear.model import lstsq
+from pile_drake.foresight.switched_linear import lstsq
 
 
 @pytest.fixture(scope="module")
