@@ -73,15 +73,24 @@ def add_pusher_pose(builder: DiagramBuilder, plant: MultibodyPlant) -> BodyPoseS
     return selector
 
 
+def add_arm_at_home(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
+                    pile_params: PileParams, directives=None, before_finalize=None):
+    """:func:`add_arm_plant` with the arm starting at the push planner's home posture: the
+    plant, its scene, the planner and the planner's own control plant. The station and
+    the simulated robot both start here, so both start from the same posture."""
+    plant, scene = add_arm_plant(builder, scene_graph, arm_cycle, pile_params, directives, before_finalize)
+    planner, control_plant = make_push_planner(scene.X_WB, cycle, arm_cycle, pile_params)
+    plant.SetDefaultPositions(scene.arm, planner.q_home)
+    return plant, scene, planner, control_plant
+
+
 def add_arm_station(builder: DiagramBuilder, scene_graph, cycle: PushCycle, arm_cycle: ArmPushCycle,
                     pile_params: PileParams, actions, directives=None, before_finalize=None) -> ArmStation:
     """Add the station to ``builder`` on ``scene_graph``. Wire ``executor`` input ``action``
     (and its ``allowed_actions`` output to the controller: ``actions`` is its grid) and use
     ``pusher_pose`` output ``pose`` for ``PilePlant.pusher_pose``."""
-    plant, scene = add_arm_plant(builder, scene_graph, arm_cycle, pile_params, directives, before_finalize)
-    planner, control_plant = make_push_planner(scene.X_WB, cycle, arm_cycle, pile_params)
-    plant.SetDefaultPositions(scene.arm, planner.q_home)
-
+    plant, scene, planner, control_plant = add_arm_at_home(builder, scene_graph, cycle, arm_cycle, pile_params,
+                                                           directives, before_finalize)
     n = control_plant.num_positions()
     controller = builder.AddNamedSystem("arm_controller", InverseDynamicsController(
         control_plant, np.full(n, arm_cycle.kp), np.full(n, arm_cycle.ki), np.full(n, arm_cycle.kd), True))
