@@ -31,13 +31,14 @@ from pydrake.systems.sensors import LcmImageArrayToImages
 from ..arm.push_planner import ArmPushPlanner
 from ..arm.scene import board_pose
 from ..arm.station import make_push_planner
+from ..diagram_steps import ControlTask, add_controller
 from .joint_limits import JointLimits
 from ..vision.calibration import BoardCalibration
 from ..scenario import ClosedLoopScenario
 from ..systems import LyapunovGreedyController, RgbToPileImage
 from .command_safety import JointCommandSafety
 from .config import HardwareSafety, LcmChannels
-from .message_gate import LcmMessageGate
+from .message_gate import LcmMessageGate, add_gated_subscriber
 from .messages import check_image_array, check_status, image_fingerprint
 from .push_sequencer import HardwarePushSequencer
 
@@ -77,7 +78,39 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     """The controller of ``scenario`` (its model, target, action grid, push cycle and arm
     cycle) for a robot and a camera reached through ``lcm`` (a ``DrakeLcm``), the camera
     calibrated by ``calibration``. The board's pose for the arm is the scene's
-    (``directives``, default the shipped arm station)."""
+    (``directives``, default the shipped arm station).
+
+    A chain of steps: the status input, the camera input, the controller (deciding on
+    request), the push sequencer and the command output through the safety layer."""
+    task = _prepare(scenario, calibration, channels, safety, model)
+    planner, _ = make_push_planner(board_pose(directives), scenario.push_cycle, scenario.arm_cycle, scenario.pile)
+    builder = DiagramBuilder()
+    status = _add_status_input(builder, channels, lcm)
+    image_gate, pile_image = _add_camera_input(builder, channels, lcm, calibration, scenario.resolution)
+    controller = add_controller(builder, scenario, task, None, action_mask=True)
+    builder.Connect(pile_image.GetOutputPort("image"), controller.GetInputPort("image"))
+    sequencer = _add_sequencer(builder, scenario, planner, task.actions, controller, status, image_gate)
+    guard, publisher = _add_command_output(builder, channels, lcm, joint_limits(planner, safety), sequencer, status)
+    builder.ExportOutput(pile_image.GetOutputPort("image"), "image")
+    diagram = builder.Build()
+    diagram.set_name("hardware_controller")
+    return HardwareController(diagram, status.subscriber, status.gate, status.receiver, image_gate, pile_image,
+                              controller, sequencer, guard, publisher, planner, scenario, calibration, task.model,
+                              task.lyapunov, task.actions)
+
+
+@dataclass
+class _StatusInput:
+    """The robot's status, gated and received."""
+
+    subscriber: LcmSubscriberSystem
+    gate: LcmMessageGate
+    receiver: IiwaStatusReceiver
+
+
+def _prepare(scenario, calibration, channels, safety, model) -> ControlTask:
+    """The checked settings and what the controller decides with. Only a model that works
+    from images runs against hardware: no true pile state comes over the wire."""
     scenario.validate()
     channels.validate()
     safety.validate()
@@ -93,57 +126,62 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     if model.requires_pile_state:
         raise ValueError(f"model {model.name!r} needs the true pile state; against hardware only image models run")
     model, adaptation = scenario.make_adaptation(model)
-    planner, _ = make_push_planner(board_pose(directives), scenario.push_cycle, scenario.arm_cycle, scenario.pile)
+    return ControlTask(lyapunov, actions, model, adaptation)
 
-    builder = DiagramBuilder()
-    status_sub = builder.AddNamedSystem("status_subscriber",
-                                        LcmSubscriberSystem.Make(channels.status, lcmt_iiwa_status, lcm))
-    status_gate = builder.AddNamedSystem("status_gate", LcmMessageGate(
-        lcmt_iiwa_status, lambda m: check_status(m, kIiwaArmNumJoints), f"a message on {channels.status}"))
-    status_rx = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(kIiwaArmNumJoints))
-    builder.Connect(status_sub.get_output_port(), status_gate.GetInputPort("message"))
-    builder.Connect(status_gate.GetOutputPort("message"), status_rx.get_input_port())
 
+def _add_status_input(builder, channels: LcmChannels, lcm) -> _StatusInput:
+    """``IIWA_STATUS`` through its gate into Drake's ``IiwaStatusReceiver``."""
+    subscriber, gate = add_gated_subscriber(builder, "status", channels.status, lcmt_iiwa_status, lcm,
+                                            lambda m: check_status(m, kIiwaArmNumJoints))
+    receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(kIiwaArmNumJoints))
+    builder.Connect(gate.GetOutputPort("message"), receiver.get_input_port())
+    return _StatusInput(subscriber, gate, receiver)
+
+
+def _add_camera_input(builder, channels: LcmChannels, lcm, calibration: BoardCalibration, resolution: int):
+    """The camera's images through their gate (only images of the calibrated size pass; a
+    new image is one whose fingerprint changed) to the calibrated ``RgbToPileImage``.
+    Returns the gate and the pile image."""
     width, height = calibration.image_size
-    image_sub = builder.AddNamedSystem("camera_subscriber",
-                                       LcmSubscriberSystem.Make(channels.camera, lcmt_image_array, lcm))
-    image_gate = builder.AddNamedSystem("camera_gate", LcmMessageGate(
-        lcmt_image_array, lambda m: check_image_array(m, width, height), f"a message on {channels.camera}",
-        fingerprint=image_fingerprint))
+    _, gate = add_gated_subscriber(builder, "camera", channels.camera, lcmt_image_array, lcm,
+                                   lambda m: check_image_array(m, width, height), fingerprint=image_fingerprint)
     to_images = builder.AddNamedSystem("camera_images", LcmImageArrayToImages())
-    pile_image = builder.AddNamedSystem("rgb_to_pile_image", RgbToPileImage.from_calibration(calibration,
-                                                                                              scenario.resolution))
-    builder.Connect(image_sub.get_output_port(), image_gate.GetInputPort("message"))
-    builder.Connect(image_gate.GetOutputPort("message"), to_images.image_array_t_input_port())
+    pile_image = builder.AddNamedSystem("rgb_to_pile_image", RgbToPileImage.from_calibration(calibration, resolution))
+    builder.Connect(gate.GetOutputPort("message"), to_images.image_array_t_input_port())
     builder.Connect(to_images.color_image_output_port(), pile_image.GetInputPort("color_image"))
+    return gate, pile_image
 
-    controller = builder.AddNamedSystem("controller", LyapunovGreedyController(
-        model, lyapunov, actions, None, action_mask=True, horizon=scenario.horizon, beam=scenario.beam,
-        adaptation=adaptation))
+
+def _add_sequencer(builder, scenario, planner, actions, controller, status: _StatusInput, image_gate
+                   ) -> HardwarePushSequencer:
+    """The push sequencer, paced by what it measures: it asks the controller for a decision
+    (only among the pushes the arm can reach) and plays the chosen push."""
     sequencer = builder.AddNamedSystem("push_sequencer", HardwarePushSequencer(
         planner, actions, scenario.pushes, kIiwaLcmStatusPeriod))
-    guard = builder.AddNamedSystem("command_safety", JointCommandSafety(joint_limits(planner, safety),
-                                                                        kIiwaLcmStatusPeriod))
-    sender = builder.AddNamedSystem("iiwa_command_sender", IiwaCommandSender(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly))
-    publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
-        channels.command, lcmt_iiwa_command, lcm, use_cpp_serializer=True, publish_triggers={TriggerType.kForced}))
-
-    builder.Connect(pile_image.GetOutputPort("image"), controller.GetInputPort("image"))
     builder.Connect(sequencer.GetOutputPort("decision_request"), controller.GetInputPort("decision_request"))
     builder.Connect(sequencer.GetOutputPort("allowed_actions"), controller.GetInputPort("allowed_actions"))
     builder.Connect(controller.GetOutputPort("action"), sequencer.GetInputPort("action"))
     builder.Connect(controller.GetOutputPort("decision_count"), sequencer.GetInputPort("decision_count"))
-    builder.Connect(status_rx.get_position_measured_output_port(), sequencer.GetInputPort("position_measured"))
-    builder.Connect(status_rx.get_time_measured_output_port(), sequencer.GetInputPort("status_time"))
-    builder.Connect(status_gate.GetOutputPort("gate_status"), sequencer.GetInputPort("status_gate"))
+    builder.Connect(status.receiver.get_position_measured_output_port(), sequencer.GetInputPort("position_measured"))
+    builder.Connect(status.receiver.get_time_measured_output_port(), sequencer.GetInputPort("status_time"))
+    builder.Connect(status.gate.GetOutputPort("gate_status"), sequencer.GetInputPort("status_gate"))
     builder.Connect(image_gate.GetOutputPort("gate_status"), sequencer.GetInputPort("image_gate"))
+    return sequencer
+
+
+def _add_command_output(builder, channels: LcmChannels, lcm, limits: JointLimits, sequencer,
+                        status: _StatusInput) -> tuple[JointCommandSafety, LcmPublisherSystem]:
+    """The sequencer's positions through the safety layer (checked against ``limits`` and
+    the measured position) to ``IIWA_COMMAND``, published only when the loop forces it (once
+    per status it answers). Returns the safety layer and the publisher."""
+    guard = builder.AddNamedSystem("command_safety", JointCommandSafety(limits, kIiwaLcmStatusPeriod))
+    sender = builder.AddNamedSystem("iiwa_command_sender", IiwaCommandSender(kIiwaArmNumJoints,
+                                                                             IiwaControlMode.kPositionOnly))
+    publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
+        channels.command, lcmt_iiwa_command, lcm, use_cpp_serializer=True, publish_triggers={TriggerType.kForced}))
     builder.Connect(sequencer.GetOutputPort("position_desired"), guard.GetInputPort("position_desired"))
-    builder.Connect(status_rx.get_position_measured_output_port(), guard.GetInputPort("position_measured"))
-    builder.Connect(status_gate.GetOutputPort("gate_status"), guard.GetInputPort("status_gate"))
+    builder.Connect(status.receiver.get_position_measured_output_port(), guard.GetInputPort("position_measured"))
+    builder.Connect(status.gate.GetOutputPort("gate_status"), guard.GetInputPort("status_gate"))
     builder.Connect(guard.GetOutputPort("position_command"), sender.get_position_input_port())
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
-    builder.ExportOutput(pile_image.GetOutputPort("image"), "image")
-    diagram = builder.Build()
-    diagram.set_name("hardware_controller")
-    return HardwareController(diagram, status_sub, status_gate, status_rx, image_gate, pile_image, controller,
-                              sequencer, guard, publisher, planner, scenario, calibration, model, lyapunov, actions)
+    return guard, publisher

@@ -7,7 +7,7 @@ import logging
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.lcm import _Serializer_
+from pydrake.systems.lcm import LcmSubscriberSystem, _Serializer_
 
 log = logging.getLogger("pile_drake.hardware")
 
@@ -96,3 +96,15 @@ class LcmMessageGate(LeafSystem):
         data = context.get_abstract_state(self._passed).get_value()
         if data:
             self._serializer.Deserialize(data, output)
+
+
+def add_gated_subscriber(builder, name: str, channel: str, lcm_type, lcm, check, fingerprint=encoded):
+    """``{name}_subscriber`` (an ``LcmSubscriberSystem`` of ``lcm_type`` on ``channel``) and the
+    ``{name}_gate`` (:class:`LcmMessageGate`, ``check`` and ``fingerprint`` as there) it feeds:
+    every message the controller or the simulated robot takes in passes such a gate first.
+    Returns both; the gate's ``message`` output goes to a receiver."""
+    subscriber = builder.AddNamedSystem(f"{name}_subscriber", LcmSubscriberSystem.Make(channel, lcm_type, lcm))
+    gate = builder.AddNamedSystem(f"{name}_gate", LcmMessageGate(lcm_type, check, f"a message on {channel}",
+                                                                 fingerprint=fingerprint))
+    builder.Connect(subscriber.get_output_port(), gate.GetInputPort("message"))
+    return subscriber, gate
