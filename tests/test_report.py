@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pile_drake.loops.results import summarize_runs
-from pile_drake.report import figures, sections, training
+from pile_drake.report import common, figures, training
 from pile_drake.report.build import build_report, render_report
 from pile_drake.report.markdown import markdown
 from pile_drake.pile.params import PileParams
@@ -22,7 +22,7 @@ from test_results import fake_run
 def test_letter_mask_is_a_usable_target(tmp_path):
     from pile_drake.task.targets import make_target
 
-    path = sections.letter_mask(tmp_path / "S.png")
+    path = common.letter_mask(tmp_path / "S.png")
     mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     assert mask.shape == (256, 256) and 0.05 < (mask > 127).mean() < 0.5
     target = make_target(str(path))
@@ -173,12 +173,13 @@ def test_train_spec_is_parsed_and_checked():
 def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkeypatch):
     from pile_drake.util.executor import LocalExecutor
     from pile_drake.foresight import make_model
+    from pile_drake.report.studies.data import collect_data
 
     monkeypatch.delenv("PILE_DRAKE_MODELS", raising=False)
     cfg = ReportConfig(name="tiny", push_pairs=30, test_pairs=4, train_random_pairs=12, train_epochs=1, train_step=1)
     executor = LocalExecutor(1)
-    data = sections.collect_data(cfg, tmp_path, executor, False)
-    refit = sections.refit_models(data["push-frame"], tmp_path, 1, False, executor)
+    data = collect_data(cfg, tmp_path, executor, False)
+    refit = common.refit_models(data["push-frame"], tmp_path, 1, False, executor)
     out = training.train_models(("linear", "object-centric", "dvf-affine", "dvf-original"), cfg, data, refit,
                                 tmp_path, executor, False)
     assert {k: v["pairs"] for k, v in out["trained"].items()} == {
@@ -228,7 +229,7 @@ def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_i
 
 
 def test_the_transfer_section_answers_the_papers_question_from_its_table():
-    from pile_drake.report.markdown import _paper_question
+    from pile_drake.report.studies.transfer import _paper_question
 
     def loops(affine_converged):
         cell = lambda n: {"pymunk": {"converged": 10, "runs": 10, "mean": 0.01},  # noqa: E731
@@ -242,7 +243,7 @@ def test_the_transfer_section_answers_the_papers_question_from_its_table():
 
 
 def test_the_planning_section_reads_its_own_table():
-    from pile_drake.report.beyond_greedy_markdown import _planning_reading
+    from pile_drake.report.studies.planning import _planning_reading
 
     row = lambda mean, std, ms: {"mean": mean, "std": std, "ms_per_step": ms}  # noqa: E731
     table = {"helped": {"linear, H=1": row(0.10, 0.02, 1.0), "linear, H=2": row(0.05, 0.01, 20.0)},
@@ -255,7 +256,7 @@ def test_the_planning_section_reads_its_own_table():
 
 
 def test_the_adaptation_section_reads_its_own_table():
-    from pile_drake.report.beyond_greedy_markdown import _adaptation_reading
+    from pile_drake.report.studies.adaptation import _adaptation_reading
 
     def pile(adapted, reference, fixed_loop, adapted_loop, converged=(10, 10)):
         loop = lambda mean, n: {"mean": mean, "converged": n, "runs": 10}  # noqa: E731
@@ -273,12 +274,12 @@ def test_the_adaptation_section_reads_its_own_table():
 def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp_path, monkeypatch):
     import shutil
 
-    from pile_drake.report import adaptation_study
+    from pile_drake.report.studies import adaptation
     from pile_drake.report.build import build_section
 
     # the multibody pile and 300 carrots cost minutes: two small pymunk piles stand in
-    monkeypatch.setattr(adaptation_study, "PILES", {"friction 0.2": (PileParams(count=40, friction=0.2), "pymunk", 0.0),
-                                                    "sized": (PileParams(count=60), "pymunk", 0.6)})
+    monkeypatch.setattr(adaptation, "PILES", {"friction 0.2": (PileParams(count=40, friction=0.2), "pymunk", 0.0),
+                                            "sized": (PileParams(count=60), "pymunk", 0.6)})
     docs = tmp_path / "docs"
     (docs / "results").mkdir(parents=True)
     shutil.copy(Path(__file__).resolve().parents[1] / "docs" / "results" / "results.json", docs / "results")

@@ -1,4 +1,5 @@
-"""Runs every section of the report and writes ``results.md`` with its figures."""
+"""Runs every study of the report (:data:`.studies.STUDIES`, in order) and writes
+``results.md`` with its figures."""
 
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ from pathlib import Path
 
 from ..util import interrupts
 from ..util.files import atomic_write_json, atomic_write_text
-from . import adaptation_study, planning_study, sections, training, transfer
 from .config import ReportConfig
 from .markdown import markdown
+from .studies import BY_KEY, STUDIES
+from .study import Context
 
 
 class _Timer:
@@ -31,7 +33,7 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
                  command: str = "pile-drake report", train: tuple[str, ...] = ()) -> Path:
     """Run the report's experiments with ``cfg`` (datasets in ``work_dir``) and write
     ``out_dir/results.md`` and ``out_dir/results/*.png``; returns the markdown's path.
-    ``train`` names models (of :data:`training.TRAINABLE`) to fit on this run's data and
+    ``train`` names models (of :data:`.training.TRAINABLE`) to fit on this run's data and
     evaluate instead of the shipped ones.
 
     Interrupted (Ctrl-C, SIGTERM), it writes the sections that finished, marked
@@ -43,7 +45,7 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     fig_dir = out_dir / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
     work_dir.mkdir(parents=True, exist_ok=True)
-    executor = make_executor(workers)
+    ctx = Context(cfg, work_dir, fig_dir, make_executor(workers), workers, progress, tuple(train))
     timer = _Timer()
     started = time.perf_counter()
     done = {}
@@ -54,7 +56,7 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
                 "run": {"command": command, "workers": workers, "generated": _now()}}
 
     try:
-        results = _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, timer, done)
+        results = _run_studies(ctx, timer, done)
     except BaseException as err:
         if not interrupts.is_interrupt(err):
             raise
@@ -66,44 +68,24 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     return _write_markdown(out_dir, markdown(cfg, results))
 
 
-def _run_sections(cfg, fig_dir, work_dir, workers, progress, train, executor, timer, done: dict) -> dict:
-    """Every section in order; each one's JSON-ready numbers go into ``done`` as soon as it
-    finishes (what an interrupted run keeps)."""
-    def keep(key, value, shown=None):
-        done[key] = value if shown is None else shown
-        return value
-
-    data = timer.run("datasets", sections.collect_data, cfg, work_dir, executor, progress)
-    keep("datasets", None, {k: {kk: vv for kk, vv in v.items() if kk != "data"} for k, v in data.items()})
-    keep("lstsq", timer.run("least squares", sections.lstsq_section, cfg, data["push-frame"], fig_dir, workers,
-                            progress))
-    refit = timer.run("refit", sections.refit_models, data["push-frame"], work_dir, workers, progress, executor)
-    trained = keep("training", {"dir": None, "trained": {}})
-    if train:
-        trained = keep("training", timer.run("training", training.train_models, train, cfg, data, refit, work_dir,
-                                             executor, progress))
-    with training.using_models(trained["dir"]):
-        keep("prediction", timer.run("prediction table", sections.prediction_section, data["random"], refit,
-                                     fig_dir, "linear" not in train))
-        keep("kernels", timer.run("kernels", sections.kernel_section, fig_dir))
-        loops = timer.run("closed loops", sections.loop_section, cfg, fig_dir, executor, progress)
-        keep("loops", None, {str(k): v["summary"] for k, v in loops.items()})
-        keep("targets", timer.run("targets", sections.target_section, cfg, work_dir, fig_dir, executor, progress))
-        keep("compute", timer.run("compute", sections.compute_section, cfg))
-        keep("arm", timer.run("arm", sections.arm_section, cfg, progress))
-        keep("generalisation", timer.run("generalisation", sections.generalisation_section, cfg, executor, progress))
-        keep("ranking", timer.run("ranking", sections.ranking_section, cfg, fig_dir))
-        keep("transfer", timer.run("transfer", transfer.transfer_section, cfg, work_dir, fig_dir, workers, executor,
-                                   progress))
-        keep("planning", timer.run("planning", planning_study.planning_section, cfg, work_dir, fig_dir, executor,
-                                   progress))
-        keep("adaptation", timer.run("adaptation", adaptation_study.adaptation_section, cfg, work_dir, fig_dir,
-                                     executor, progress, workers))
+def _run_studies(ctx: Context, timer: _Timer, done: dict) -> dict:
+    """Every study in order; each one's JSON-ready numbers go into ``done`` as soon as it
+    finishes (what an interrupted run keeps). What a study leaves in effect for the rest
+    of the run (the trained models) ends with the run."""
+    with ctx.models:
+        for study in STUDIES:
+            if study.idle is not None:
+                done[study.key] = study.idle
+            if not study.wanted(ctx):
+                continue
+            numbers = timer.run(study.title, study.run, ctx)
+            if study.key:
+                done[study.key] = numbers
     return dict(done)
 
 
 #: sections ``pile-drake report --section NAME`` reruns alone
-SECTIONS = ("transfer", "planning", "adaptation")
+SECTIONS = tuple(s.key for s in STUDIES if s.alone)
 
 
 def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int = 2, progress: bool = True,
@@ -116,6 +98,7 @@ def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int 
 
     if name not in SECTIONS:
         raise ValueError(f"--section: unknown section {name!r}; sections that run alone: {', '.join(SECTIONS)}")
+    study = BY_KEY[name]
     out_dir, work_dir = Path(out_dir), Path(work_dir)
     path = out_dir / "results" / "results.json"
     try:
@@ -125,16 +108,8 @@ def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int 
                          "'pile-drake report' first") from None
     work_dir.mkdir(parents=True, exist_ok=True)
     timer = _Timer()
-    executor = make_executor(workers)
-    if name == "transfer":
-        results["transfer"] = timer.run("transfer", transfer.transfer_section, cfg, work_dir, path.parent, workers,
-                                        executor, progress)
-    elif name == "planning":
-        results["planning"] = timer.run("planning", planning_study.planning_section, cfg, work_dir, path.parent,
-                                        executor, progress)
-    else:
-        results["adaptation"] = timer.run("adaptation", adaptation_study.adaptation_section, cfg, work_dir,
-                                          path.parent, executor, progress, workers)
+    ctx = Context(cfg, work_dir, path.parent, make_executor(workers), workers, progress)
+    results[name] = timer.run(study.title, study.run, ctx)
     results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
     results.setdefault("sections_run_later", {})[name] = {"command": command, "workers": workers,
                                                           "generated": _now(), "config": cfg.name}

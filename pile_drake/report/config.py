@@ -35,7 +35,7 @@ class ReportConfig:
     oracle_max_simulated: int = 48
     oracle_proposal: str = "auto"  # which candidates the oracle simulates (ClosedLoopScenario.oracle_proposal)
     timing_repeats: int = 3
-    # the transfer study across engines (report/transfer.py)
+    # the transfer study across engines (report/studies/transfer.py)
     transfer_models: tuple = ("linear", "object-centric", "dvf-affine", "dvf-original", "identity")
     transfer_seeds: int = 10
     # A multibody DVF run (30 decisions of seconds) takes ~7 min beside another: the 10
@@ -47,7 +47,7 @@ class ReportConfig:
     transfer_pairs: int = 300  # push-frame pairs per engine: a pymunk fit of 100 is worse than identity, of 300 better
     transfer_test_pairs: int = 40
     transfer_collect_carrots: tuple = (30, 200)  # the piles of the collected pairs, as the shipped models' data
-    # planning several pushes ahead (report/planning_study.py)
+    # planning several pushes ahead (report/studies/planning.py)
     planning_horizons: tuple = (1, 2, 3)
     planning_beam: int = 4
     planning_seeds: int = 10
@@ -62,7 +62,7 @@ class ReportConfig:
                                ("dvf-original", (1,), 3, True))
     planning_fill: float = 0.6  # the sized square: the carrots cover this fraction of it
     planning_targets: tuple = ("L", "ring", "letter")
-    # online adaptation (report/adaptation_study.py)
+    # online adaptation (report/studies/adaptation.py)
     adaptation_seeds: int = 10
     adaptation_multibody_seeds: int = 5  # a multibody push costs seconds
     adaptation_pushes: int = 30

@@ -30,7 +30,7 @@ import shutil
 import time
 from pathlib import Path
 
-from .sections import BOARD, collect_pairs
+from .common import BOARD, collect_pairs
 
 TRAINABLE = ("linear", "object-centric", "dvf-affine", "dvf-original")
 

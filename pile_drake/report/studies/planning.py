@@ -1,20 +1,66 @@
-"""The report's sections on planning and online adaptation, as markdown
-(:mod:`.planning_study`, :mod:`.adaptation_study`)."""
+"""The report's planning study: the switched-linear model planning ``H`` pushes ahead
+(:mod:`pile_drake.control.planning`) against the greedy step, other models' greedy step and
+the oracle, on targets that fit the pile (a square sized so that the carrots cover
+``planning_fill`` of it, at 100, 200 and 300 carrots: the fair large-pile benchmark) and
+on the non-convex targets at 100 carrots. Every run is kept in the work
+folder as it finishes (:mod:`pile_drake.report.cached_runs`)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 
-def _f(x, digits=3):
-    return "n/a" if x is None else f"{x:.{digits}f}"
+from .. import figures
+from ..cached_runs import loop_seconds, run_cached_loops
+from ..common import FLOOR, fmt, letter_mask, scenario, summary_row
+from ..study import Context, Study
+
+
+def settings(cfg, work: Path) -> dict[str, dict]:
+    """Each condition of the study by name: its piece count, target and fill."""
+    out = {f"{n} carrots, sized square": {"carrots": n, "target": "square", "fill": cfg.planning_fill}
+           for n in cfg.planning_sizes}
+    for t in cfg.planning_targets:
+        spec = str(letter_mask(work / "letter_S.png")) if t == "letter" else t
+        out[f"target {t}, 100 carrots"] = {"carrots": 100, "target": spec, "fill": 0.0}
+    return out
+
+
+def run(ctx: Context) -> dict:
+    """The planning table (condition x horizon, and the oracle) and a descent figure per
+    condition."""
+    cfg = ctx.cfg
+    work = Path(ctx.work) / "planning"
+    conditions = settings(cfg, work)
+    jobs = []
+    # seed by seed: a study stopped part way has whole seeds of every row
+    compare = [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
+    for seed in range(max([cfg.planning_seeds, cfg.planning_oracle_seeds] + [n for _, _, n, _ in compare])):
+        for name, setting in conditions.items():
+            rows = [(f"linear, H={h}", "linear", h) for h in cfg.planning_horizons if seed < cfg.planning_seeds]
+            rows += [(f"{m} (H={h})", m, h) for m, hs, n, sized in compare for h in hs
+                     if seed < n and (setting["fill"] or not sized)]
+            rows += [("oracle (H=1)", "oracle", 1)] if seed < cfg.planning_oracle_seeds else []
+            for label, model, h in rows:
+                jobs.append(((name, label), f"{name}_{label}_{seed}", scenario(
+                    carrots=setting["carrots"], model=model, seed=seed, pushes=cfg.planning_pushes,
+                    target=setting["target"], target_fill=setting["fill"], horizon=h, beam=cfg.planning_beam,
+                    oracle_max_simulated=cfg.oracle_max_simulated, oracle_proposal=cfg.oracle_proposal)))
+    runs = run_cached_loops(jobs, work / "runs", ctx.executor, "planning loops", ctx.progress)
+    table = {}
+    for i, name in enumerate(conditions):
+        by_label = {label: sorted(rs, key=lambda r: r["seed"]) for (n, label), rs in sorted(runs.items()) if n == name}
+        figures.descent_curves(by_label, ctx.fig_dir / f"planning_{i}.png", name)
+        table[name] = {label: summary_row(rs) for label, rs in by_label.items()}
+    return {"seeds": cfg.planning_seeds, "oracle_seeds": cfg.planning_oracle_seeds, "pushes": cfg.planning_pushes,
+            "compare": [{"model": m, "horizons": list(hs), "seeds": n, "sized_only": sized} for m, hs, n, sized in compare],
+            "beam": cfg.planning_beam, "fill": cfg.planning_fill, "table": table, "loop_seconds": loop_seconds(runs),
+            "figures": [f"planning_{i}.png" for i in range(len(conditions))]}
 
 
 def _row(label: str, c: dict) -> str:
     p20 = "-" if c["pushes_to_20"] is None else f"{c['pushes_to_20']:.0f} ({c['reached']}/{c['runs']})"
-    return (f"| {label} | {_f(c['mean'])} +- {_f(c['std'])} | {c['converged']}/{c['runs']} | {p20} | "
+    return (f"| {label} | {fmt(c['mean'])} +- {fmt(c['std'])} | {c['converged']}/{c['runs']} | {p20} | "
             f"{c['ms_per_step']:.1f} |")
-
-
-FLOOR = 0.01  # final / initial V_true below which a pile is in the target: ratios of such values mean nothing
 
 
 def _within(table: dict, name: str, label: str) -> str:
@@ -35,7 +81,10 @@ def _within(table: dict, name: str, label: str) -> str:
             "initial `V_true` a pile is in the target, and ratios mean nothing).")
 
 
-def planning_markdown(t: dict) -> list[str]:
+def render(t: dict | None, cfg) -> str:
+    """The study's section (none in runs older than the study)."""
+    if t is None:
+        return ""
     # the other models that planned beyond one push ("object-centric (H=2)")
     planners = sorted({lab.split(" (H=")[0] for rows in t["table"].values() for lab in rows
                        if " (H=" in lab and "(H=1)" not in lab})
@@ -64,7 +113,7 @@ def planning_markdown(t: dict) -> list[str]:
         best = min((lab for lab in rows if lab.startswith("linear")), key=lambda lab: rows[lab]["mean"], default=None)
         verdict = _within(t["table"], name, best) if best else ""
         L += ["", *([verdict, ""] if verdict else []), f"![{name}](results/{t['figures'][i]})", ""]
-    return L + _planning_reading(t["table"])
+    return "\n".join(L + _planning_reading(t["table"]))
 
 
 def _planning_reading(table: dict) -> list[str]:
@@ -91,72 +140,4 @@ def _planning_reading(table: dict) -> list[str]:
             f"{min(ms_greedy):.1f}-{max(ms_greedy):.1f} ms.", ""]
 
 
-def _change(value, base) -> str:
-    """``value`` against ``base`` as a signed percentage."""
-    return f"{100 * (value / base - 1):+.0f}%" if base else "n/a"
-
-
-def adaptation_markdown(t: dict) -> list[str]:
-    referenced = any(c.get(f"reference_{c['late'][0]}_{c['late'][1]}") is not None for c in t["table"].values())
-    L = ["## Online adaptation", "",
-         "Every executed push is one more push-frame pair: with `--adapt`, the rows of the push's bin that the push "
-         "touched are updated by recursive least squares from the fitted row (prior covariance "
-         f"{t['prior']:g} I, forgetting factor {t['forgetting']:g}), projected onto non-negative weights, and the "
-         "compiled scorer follows without a recompile. On piles outside the training range (30-200 pieces of radius "
-         "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
-         "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
-         f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
-         f"(the multibody pile: 0-{t['multibody_seeds'] - 1})."
-         + (" *Reference*: the same fit made on the pile's own push-frame pairs (how many: in brackets; the multibody "
-            "pile's is the transfer study's fit), scored on the same pushes and learning nothing: what a "
-            "switched-linear model can reach on that pile, and so a bound on what adaptation can gain."
-            if referenced else ""), "",
-         "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
-         + ("reference, last 10 pushes (change) | " if referenced else "")
-         + "fixed loop: final / initial V_true, converged | adapted loop |",
-         "|---|---|---|---|---|" + ("---|" if referenced else "")]
-    for name, c in t["table"].items():
-        a, b = c["early"]
-        x, y = c["late"]
-        fe, ae, fl, al = (c[f"fixed_{a}_{b}"], c[f"adapted_{a}_{b}"], c[f"fixed_{x}_{y}"], c[f"adapted_{x}_{y}"])
-        rl = c.get(f"reference_{x}_{y}")
-        f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
-        reference = f"{_f(rl)} ({_change(rl, fl)}; {c.get('reference_pairs', '?')} pairs)" if rl is not None else "n/a"
-        L.append(f"| {name} | {_f(fe)} / {_f(ae)} | {_f(fl)} / {_f(al)} ({_change(al, fl)}) | "
-                 + (f"{reference} | " if referenced else "") +
-                 f"{_f(f['mean'])}, {f['converged']}/{f['runs']} | {_f(d['mean'])}, {d['converged']}/{d['runs']} |")
-    L += ["", *_adaptation_reading(t["table"]), "![adaptation](results/adaptation.png)", ""]
-    return L
-
-
-def _adaptation_reading(table: dict) -> list[str]:
-    """What the adaptation table says, read from it: the range of the last-10-push error
-    change of the adapted model and of the reference, and the piles whose adapted loop
-    ended worse than the fixed one (above ``FLOOR``, where a difference means something;
-    or with fewer runs converged)."""
-    change, ref, worse, as_good = [], [], [], 0
-    for name, c in table.items():
-        a, b = c["late"]
-        fixed, adapted, reference = c[f"fixed_{a}_{b}"], c[f"adapted_{a}_{b}"], c.get(f"reference_{a}_{b}")
-        if fixed and adapted is not None:
-            change.append(adapted / fixed - 1)
-        if fixed and reference is not None:
-            ref.append(reference / fixed - 1)
-            as_good += adapted is not None and adapted <= reference
-        f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
-        if max(d["mean"], FLOOR) > max(f["mean"], FLOOR) or d["converged"] < f["converged"]:
-            worse.append(name)
-    if not change:
-        return []
-
-    def span(xs):
-        return f"{100 * min(xs):+.0f}% to {100 * max(xs):+.0f}%"
-
-    out = f"Over the last 10 pushes, adapting changes the next push's prediction error by {span(change)}"
-    if ref:
-        out += (f"; the fit made on the pile's own pairs changes it by {span(ref)}, and the adapted model predicts "
-                f"as well as or better than that fit on {as_good} of {len(ref)} piles: the rest of the error is out of "
-                "reach of a switched-linear model of the pile (it is where each piece lands)")
-    out += (". The adapted loop ends worse than the fixed one on " + (", ".join(worse) if worse else "no pile")
-            + f" (final / initial `V_true` below {FLOOR} counts as in the target, or fewer runs converged).")
-    return [out, ""]
+STUDY = Study("planning", "planning", run, render, optional=True, alone=True)

@@ -1,0 +1,149 @@
+"""What the report's studies share: the board, the scenario builder, the datasets and
+linear fits (each kept in the work folder), the closed-loop runner and table row, the
+target mask image, and the number formatter and notes of the page."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..loops.results import summarize_runs
+from ..pile.params import PileParams
+from ..scenario import ClosedLoopScenario
+
+BOARD = PileParams().board
+
+# a piece of the default pile covers about this much board (m^2: 0.043 for 200 pieces by
+# their own areas); the default square target is 0.2 m x 0.2 m
+CARROT_AREA = 0.043 / 200
+SQUARE_AREA = 0.04
+
+FLOOR = 0.01  # final / initial V_true below which a pile is in the target: ratios of such values mean nothing
+CONVERGED_AT = 0.2  # "pushes to 20%": the first push after which V_true <= 20% of the initial one
+
+
+def fmt(x, digits=3):
+    """A number of the page: ``digits`` decimals, ``n/a`` for none or a non-finite one."""
+    return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else f"{x:.{digits}f}"
+
+
+def yes(flag) -> str:
+    """A claim's verdict: ``yes``, ``no``, or ``n/a`` when this run could not tell."""
+    return "n/a" if flag is None else ("yes" if flag else "no")
+
+
+def too_small(count: int, consequence: str) -> str:
+    """The page's note under a pile too large for the default square target."""
+    return (f"The default square ({SQUARE_AREA:.3f} m^2) cannot hold {count} carrots (about "
+            f"{count * CARROT_AREA:.3f} m^2 of carrot): {consequence}. The planning section below gives such piles a "
+            "square sized to them (the carrots cover 60% of it), the models beside the oracle on the same piles.")
+
+
+def scenario(pile: PileParams | None = None, carrots: int | None = None, **fields) -> dict:
+    """A closed loop of a study, as a worker's job (a scenario dict): a
+    :class:`~pile_drake.scenario.ClosedLoopScenario` of ``fields``, on ``pile`` (default
+    the default pile) set to ``carrots`` pieces (default its own count), validated."""
+    sc = ClosedLoopScenario(**fields)
+    if pile is not None:
+        sc.pile = pile
+    if carrots is not None:
+        sc.pile.count = carrots
+    sc.validate()
+    return sc.to_dict()
+
+
+def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:
+    """Closed loops of scenario dicts ``jobs`` on ``executor`` (not kept), sorted."""
+    from ..util.executor import map_with_progress
+    from ..loops.core_loop import run_scenario_job
+
+    results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor, desc, progress)]
+    return sorted(results, key=lambda r: (r["model"], r["target"], r["carrots"], r["seed"]))
+
+
+def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
+    """The number of pushes after which ``V_true`` first fell to ``fraction`` of its
+    initial value (None if it never did)."""
+    v0 = run["initial"]["V_true"]
+    for s in run["steps"]:
+        if s["V_true"] <= fraction * v0:
+            return s["k"] + 1
+    return None
+
+
+def summary_row(runs: list[dict]) -> dict:
+    """A table row: final / initial ``V_true`` (mean, spread), converged count, median
+    pushes to 20% (over the runs that got there) and the median decision time."""
+    s = summarize_runs(runs, converge_at=CONVERGED_AT)
+    reached = [p for p in (pushes_to(r) for r in runs) if p is not None]
+    return {"runs": s["runs"], "mean": s["mean"], "std": s["std"], "converged": s["converged"], "ratios": s["ratios"],
+            "pushes_to_20": float(np.median(reached)) if reached else None, "reached": len(reached),
+            "ms_per_step": 1e3 * s["median_control_seconds"]}
+
+
+def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: bool, plant: str = "pymunk",
+                  carrots: tuple | None = None, pile=None, pile_name: str = "") -> dict:
+    """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there), on ``plant``'s
+    pile, of ``carrots`` (min, max) pieces (default the collection's own range), of
+    ``pile`` (:class:`~pile_drake.pile.params.PileParams`, default the default pile; then
+    ``pile_name`` names it in the store's name): the dataset (``data``), its path, size,
+    seed and the seconds the collection took."""
+    from ..data.collect import CollectConfig
+    from ..data.dataset import PushDataset, collect
+    from ..scenario import collection_engine
+
+    config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
+    if pile is not None:
+        if not pile_name:
+            raise ValueError("a collection of another pile needs its name")
+        config.pile = pile
+    physics_class = collection_engine(config)
+    name = f"{pile_name}_{kind}_{n}_s{seed}" if pile_name else f"{kind}_{n}_s{seed}"
+    if carrots is not None:
+        config.carrots_min, config.carrots_max = (int(c) for c in carrots)
+        config.validate()
+        name = f"{plant}_{name}_c{config.carrots_min}-{config.carrots_max}"
+    t = time.perf_counter()
+    path = collect(config, Path(work) / f"{name}.zarr", executor=executor, progress=progress,
+                   physics_class=physics_class)
+    return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
+
+
+def refit_models(push_data, work: Path, workers: int, progress: bool, executor, name: str = "linear_refit") -> dict:
+    """The linear model refitted on this run's pairs (local-support NNLS, the shipped
+    recipe), saved as ``work/<name>``."""
+    from ..foresight.switched_linear.fit import fit_switched_linear
+
+    data = push_data["data"]
+    t = time.perf_counter()
+    model = fit_switched_linear(data.arrays(), data.config.action_grid.lengths, "nnls", BOARD, workers=workers,
+                                progress=progress, training_set=Path(push_data["path"]).name, support="local",
+                                executor=executor)
+    path, _ = model.save(Path(work) / name)
+    return {"linear_refit": str(path), "seconds": time.perf_counter() - t}
+
+
+def fitted_model(data: dict, workers: int, progress: bool, executor) -> str:
+    """The path of the linear model fitted on the push-frame pairs ``data`` (a
+    :func:`collect_pairs` result), kept beside them: fitted once, and named after its data
+    (other data, another fit)."""
+    store = Path(data["path"])
+    name = f"linear_{store.stem}"
+    path = store.parent / f"{name}.npz"
+    if path.is_file():
+        return str(path)
+    return refit_models(data, store.parent, workers, progress, executor, name=name)["linear_refit"]
+
+
+def letter_mask(path: Path, letter: str = "S", size: int = 256) -> Path:
+    """A square mask image of ``letter`` written to ``path``: the ``letter`` target."""
+    import cv2
+
+    img = np.zeros((size, size), np.uint8)
+    (w, h), _ = cv2.getTextSize(letter, cv2.FONT_HERSHEY_SIMPLEX, 6.0, 40)
+    cv2.putText(img, letter, ((size - w) // 2, (size + h) // 2), cv2.FONT_HERSHEY_SIMPLEX, 6.0, 255, 40)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), img)
+    return path

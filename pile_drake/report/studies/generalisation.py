@@ -1,0 +1,53 @@
+"""Generalisation: the shipped linear model (trained on 30-200 pieces of radius 10 mm,
+friction 0.6) on piles outside that range."""
+
+from __future__ import annotations
+
+from ...loops.results import summarize_runs
+from ...pile.params import PileParams
+from ..common import CARROT_AREA, SQUARE_AREA, fmt, scenario, too_small
+from ..study import Context, Study
+
+
+def run(ctx: Context) -> dict:
+    from ...util.executor import map_with_progress
+
+    cfg = ctx.cfg
+    conditions = {
+        "training range (100 pieces)": PileParams(),
+        "300 pieces": PileParams(count=300),
+        "15 pieces": PileParams(count=15),
+        "radius 14 mm": PileParams(carrot_radius=0.014),
+        "radius 7 mm": PileParams(carrot_radius=0.007),
+        "friction 0.2": PileParams(friction=0.2),
+        "friction 1.2": PileParams(friction=1.2),
+    }
+    items = [(name, scenario(pile=pile, model="linear", seed=s, pushes=cfg.pushes, target="square",
+                             oracle_max_simulated=48, oracle_proposal="auto"))
+             for name, pile in conditions.items() for s in range(cfg.generalisation_seeds)]
+    by_name = {name: [] for name in conditions}
+    for (name, _), r in map_with_progress(_named_job, items, ctx.executor, "generalisation", ctx.progress):
+        by_name[name].append(r)
+    return {name: summarize_runs(runs) for name, runs in by_name.items()}
+
+
+def _named_job(item):
+    """A worker item ``(condition, scenario dict)``: its closed loop (module level: pickled)."""
+    from ...loops.core_loop import run_scenario_job
+
+    return run_scenario_job(item[1])
+
+
+def render(g: dict, cfg) -> str:
+    L = ["## Generalisation", "", f"The shipped linear model (trained on 30-200 pieces of radius 10 mm, friction "
+         f"0.6) on piles outside that range; square target, {cfg.pushes} pushes, seeds 0-{cfg.generalisation_seeds - 1}.",
+         "", "| pile | final / initial V_true | converged (<= 20%) |", "|---|---|---|"]
+    for name, s in g.items():
+        L.append(f"| {name} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} |")
+    L += [""]
+    if any(name.endswith("pieces") and int(name.split()[0]) * CARROT_AREA > SQUARE_AREA for name in g):
+        L += [too_small(300, "its row measures the target, not the model"), ""]
+    return "\n".join(L)
+
+
+STUDY = Study("generalisation", "generalisation", run, render)

@@ -1,0 +1,38 @@
+"""Non-convex targets: the L, the ring and an ``S`` mask image written by the report, at
+100 carrots."""
+
+from __future__ import annotations
+
+from ...loops.results import summarize_runs
+from .. import figures
+from ..common import fmt, letter_mask, run_loops, scenario
+from ..study import Context, Study
+
+
+def run(ctx: Context) -> dict:
+    cfg = ctx.cfg
+    specs = {t: (str(letter_mask(ctx.work / "letter_S.png")) if t == "letter" else t) for t in cfg.targets}
+    jobs = [scenario(carrots=100, model=m, seed=s, pushes=cfg.target_pushes, target=spec, oracle_max_simulated=48,
+                     oracle_proposal="auto")
+            for spec in specs.values() for m in cfg.target_models for s in range(cfg.target_seeds)]
+    runs = run_loops(jobs, ctx.executor, ctx.progress, "non-convex targets")
+    out = {}
+    for name, spec in specs.items():
+        by_model = {m: [r for r in runs if r["model"] == m and r["target"] == spec] for m in cfg.target_models}
+        figures.descent_curves(by_model, ctx.fig_dir / f"target_{name}.png", f"target {name}, 100 carrots")
+        out[name] = {m: summarize_runs(rs) for m, rs in by_model.items()}
+    return out
+
+
+def render(targets: dict, cfg) -> str:
+    L = ["## Non-convex targets", "", f"{cfg.target_pushes} pushes, seeds 0-{cfg.target_seeds - 1}, 100 carrots; "
+         "`letter` is an `S` mask image written by the report (any square mask image works as a target).", "",
+         "| target | model | final / initial V_true | converged (<= 20%) |", "|---|---|---|---|"]
+    for t, by_model in targets.items():
+        for m, s in by_model.items():
+            L.append(f"| {t} | {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} |")
+    L += [""] + [f"![{t}](results/target_{t}.png)" for t in targets] + [""]
+    return "\n".join(L)
+
+
+STUDY = Study("targets", "targets", run, render)
