@@ -76,6 +76,13 @@ def test_markdown_states_how_every_table_was_made():
     assert "oracle 0.400, best model linear 0.200 | no |" in bound  # it ended higher here: reported, not hidden
 
 
+def test_every_study_with_text_is_on_the_page_once():
+    from pile_drake.report.studies import PAGE, STUDIES
+
+    assert sorted(s.key for s in PAGE) == sorted(s.key for s in STUDIES if s.render)
+    assert all(s.key for s in STUDIES if s.render or s.claims or s.alone)
+
+
 def test_quick_is_smaller_than_full_everywhere():
     q, f = ReportConfig.quick(), ReportConfig.full()
     for name in ("push_pairs", "test_pairs", "seeds", "pushes", "ranking_actions", "arm_seeds", "transfer_seeds",
