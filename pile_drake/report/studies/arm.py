@@ -12,6 +12,7 @@ from ..study import Context, Study
 
 
 def run(ctx: Context) -> dict:
+    """Per model: the closed loops through the arm and the rendered camera, their tracking and speed."""
     from ...loops.diagram_loop import run_closed_loop
     from ...scenario import arm_scenario
 
@@ -32,6 +33,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(arm: dict, cfg) -> str:
+    """The section's table."""
     L = ["## The experiment: arm and rendered camera", "",
          f"The iiwa executes the pushes, a rendered RGB camera and `RgbToPileImage` give the image; the models "
          f"were trained on raster images only (docs/arm.md). {cfg.arm_pushes} pushes, seeds 0-{cfg.arm_seeds - 1}; "
@@ -46,6 +48,7 @@ def render(arm: dict, cfg) -> str:
 
 
 def claims(arm: dict) -> list[tuple[str, str, str]]:
+    """Whether the linear model works with the arm and camera without retraining."""
     if "linear" not in arm:
         return []
     a = arm["linear"]

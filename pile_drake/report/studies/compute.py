@@ -48,6 +48,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(compute: dict, cfg) -> str:
+    """The section's table, beside the paper's figures."""
     L = ["## Compute per control step", "", "One decision over the whole 3,240-action grid, 100 carrots, this "
          f"machine's CPU (median of {cfg.timing_repeats} after a warm-up), beside the paper's figures.", "",
          "| model | this run | paper |", "|---|---|---|"]
@@ -58,6 +59,7 @@ def render(compute: dict, cfg) -> str:
 
 
 def claims(compute: dict) -> list[tuple[str, str, str]]:
+    """Whether the linear model's control step is the cheapest of the learned models."""
     learned = {k: v["seconds"] for k, v in compute.items() if k != "oracle"}
     if "linear" not in learned:
         return []

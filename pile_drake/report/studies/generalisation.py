@@ -10,6 +10,7 @@ from ..study import Context, Study
 
 
 def run(ctx: Context) -> dict:
+    """The shipped linear model's closed loops on each pile outside its training range."""
     from ...util.executor import map_with_progress
 
     cfg = ctx.cfg
@@ -39,6 +40,7 @@ def _named_job(item):
 
 
 def render(g: dict, cfg) -> str:
+    """The section's table, with a note when a pile cannot fit the square target."""
     L = ["## Generalisation", "", f"The shipped linear model (trained on 30-200 pieces of radius 10 mm, friction "
          f"0.6) on piles outside that range; square target, {cfg.pushes} pushes, seeds 0-{cfg.generalisation_seeds - 1}.",
          "", "| pile | final / initial V_true | converged (<= 20%) |", "|---|---|---|"]

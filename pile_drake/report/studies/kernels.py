@@ -12,6 +12,7 @@ from ..study import Context, Study
 
 
 def run(ctx: Context) -> dict:
+    """The kernel figure, and each model's prediction of one push into a uniform layer."""
     from ...foresight import make_model
     from ...visualization.figures import save_kernel_figure
 
@@ -27,6 +28,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(k: dict, cfg) -> str:
+    """The section's text and figures."""
     return "\n".join([
         "## Kernels and step response", "",
         "Rows of the shipped linear model's 0.12 m matrix, in the push frame (where each output pixel's mass "

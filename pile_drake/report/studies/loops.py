@@ -38,6 +38,7 @@ def _oracle_subset(cfg) -> str:
 
 
 def render(loops: dict, cfg) -> str:
+    """The section's table per pile size, its figures and notes."""
     L = ["## Closed loop: descent curves", "",
          f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
          f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates "
@@ -57,6 +58,7 @@ def render(loops: dict, cfg) -> str:
 
 
 def claims(loops: dict) -> list[tuple[str, str, str]]:
+    """Convergence on the largest pile, the oracle as the upper bound, DVF-Original's streaks."""
     out = []
     largest = max(loops, key=int)
     big = loops[largest]

@@ -32,6 +32,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(ls: dict, cfg) -> str:
+    """The section's table and figure."""
     L = ["## Least squares: OLS, NNLS, row-sum, column-sum", "",
          f"One matrix per method on the push length {ls['length']} m pairs, {cfg.lstsq_train}/{cfg.lstsq_test} "
          f"train/test split (seed 0), images at {ls['resolution']} x {ls['resolution']}, full rows as in the paper "
@@ -44,6 +45,7 @@ def render(ls: dict, cfg) -> str:
 
 
 def claims(ls: dict) -> list[tuple[str, str, str]]:
+    """Whether NNLS fits better than OLS and the row-sum constraint over-regularises."""
     res = ls["results"]
     if not all(k in res for k in ("ols", "nnls", "rowsum")):
         return []

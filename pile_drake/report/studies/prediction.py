@@ -54,6 +54,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(p: dict, cfg) -> str:
+    """Table 1 as the page shows it."""
     L = ["## Prediction error (the paper's Table 1)", "",
          f"Mean and standard deviation of `||f(I, u) - I'||_F` over the {p['pairs']} random-action test pairs "
          "(`pile-drake evaluate prediction`). Models as listed under Data; *refit*: the linear model fitted in "
@@ -67,6 +68,7 @@ def render(p: dict, cfg) -> str:
 
 
 def claims(p: dict) -> list[tuple[str, str, str]]:
+    """Whether the linear model predicts better than both DVF models."""
     t = p["table"]
     if not all(k in t for k in ("linear", "dvf-original", "dvf-affine")):
         return []

@@ -54,6 +54,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(ranking: dict, cfg) -> str:
+    """The section's table and figure."""
     L = ["## Beyond the paper: how well each model ranks the pushes", "",
          f"At {cfg.ranking_states} settled 100-carrot piles (seeds 1000+), {cfg.ranking_actions} random actions of "
          "the grid, each simulated to get its true `V`: the Spearman correlation between the model's predicted `V` "

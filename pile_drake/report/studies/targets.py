@@ -10,6 +10,7 @@ from ..study import Context, Study
 
 
 def run(ctx: Context) -> dict:
+    """Each target model's closed loops on each non-convex target, and their figures."""
     cfg = ctx.cfg
     specs = {t: (str(letter_mask(ctx.work / "letter_S.png")) if t == "letter" else t) for t in cfg.targets}
     jobs = [scenario(carrots=100, model=m, seed=s, pushes=cfg.target_pushes, target=spec, oracle_max_simulated=48,
@@ -25,6 +26,7 @@ def run(ctx: Context) -> dict:
 
 
 def render(targets: dict, cfg) -> str:
+    """The section's table and figures."""
     L = ["## Non-convex targets", "", f"{cfg.target_pushes} pushes, seeds 0-{cfg.target_seeds - 1}, 100 carrots; "
          "`letter` is an `S` mask image written by the report (any square mask image works as a target).", "",
          "| target | model | final / initial V_true | converged (<= 20%) |", "|---|---|---|---|"]

@@ -173,6 +173,7 @@ def render(t: dict | None, cfg) -> str:
 
 
 def claims(t: dict | None) -> list[tuple[str, str, str]]:
+    """Whether the linear model works on the multibody pile where DVF-Affine does not."""
     loops = (t or {}).get("loops", {})
     if not all("multibody" in loops.get(m, {}) for m in ("linear", "dvf-affine")):
         return []
