@@ -13,7 +13,7 @@ import time
 
 from ..util import interrupts
 from ..util.faults import PileFault
-from ..control.planning import plan_action
+from ..control.decision import DecisionPolicy
 from ..pile.push_cycle import simulate_cycle
 from ..vision.raster import PileRasterizer
 from ..scenario import ClosedLoopScenario
@@ -32,8 +32,7 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     if model is None:
         model = scenario.make_model(physics)
     model, adaptation = scenario.make_adaptation(model)
-    if hasattr(model, "prepare"):  # any object with the batched interface plugs in
-        model.prepare(actions, lyapunov)
+    policy = DecisionPolicy(model, lyapunov, actions, scenario.horizon, scenario.beam, adaptation)
     raster = PileRasterizer(physics.shapes, scenario.pile.board, scenario.resolution)
 
     def metrics(s):
@@ -45,22 +44,18 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     steps = []
     interrupted = False
     fault = None
-    last_image = None
+    previous = None  # (image, action) of the last push executed, for the adaptation
     try:
         for k in range(scenario.pushes):
             image = raster.render(physics.layout.carrot_poses(state))
-            if adaptation is not None and steps:  # as the controller does, at its next decision
-                adaptation.observe(last_image, steps[-1]["action"], image)
-            last_image = image
-            t = time.perf_counter()
-            choice = plan_action(model, image, actions, lyapunov, scenario.horizon, scenario.beam, state)
-            seconds = time.perf_counter() - t
+            decision = policy.decide(image, previous, state)
             try:
-                after = simulate_cycle(physics, state, choice.action, scenario.push_cycle)
+                after = simulate_cycle(physics, state, decision.action, scenario.push_cycle)
             except PileFault as err:
-                fault = fault_record(k, choice.action, err)
+                fault = fault_record(k, decision.action, err)
                 break
-            steps.append(step_record(k, choice.action, metrics(after), choice.predicted_value, seconds))
+            steps.append(step_record(k, decision.action, metrics(after), decision.predicted_value, decision.seconds))
+            previous = (image, decision.action)
             state = after
     except BaseException as err:
         if not interrupts.is_interrupt(err):

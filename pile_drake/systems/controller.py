@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from ..control.planning import check_plan, plan_action
+from ..control.decision import DecisionPolicy
 
 # Discrete state: [action (4), V(I_k), predicted V, control seconds, decisions made]
 _ACTION, _V, _PRED, _SECONDS, _COUNT = slice(0, 4), 4, 5, 6, 7
@@ -54,22 +52,14 @@ class LyapunovGreedyController(LeafSystem):
     def __init__(self, model, lyapunov, actions: np.ndarray, period: float | None, offset: float = 0.0, pile_state_size: int | None = None,
                  action_mask: bool = False, horizon: int = 1, beam: int = 1, adaptation=None):
         LeafSystem.__init__(self)
-        if adaptation is not None and adaptation.model is not model:
-            raise ValueError("the controller's model must be the adaptation's model")
+        # the decision itself (checks, prepare, adaptation pairing, timing, search) is
+        # the Drake-free loop's too; this system owns the ports and the Context's state
+        self.policy = DecisionPolicy(model, lyapunov, actions, horizon, beam, adaptation)
         self.adaptation = adaptation
-        check_plan(horizon, beam)
-        self.horizon, self.beam = int(horizon), int(beam)
+        self.horizon, self.beam = self.policy.horizon, self.policy.beam
         self.model = model
         self.lyapunov = lyapunov
-        self.actions = np.asarray(actions, dtype=float)
-        if self.actions.ndim != 2 or self.actions.shape[1] != 4 or len(self.actions) == 0:
-            raise ValueError(f"the action grid must be a non-empty (A, 4) array, got {self.actions.shape}")
-        if model.resolution != lyapunov.resolution:
-            raise ValueError(
-                f"model resolution {model.resolution} differs from the Lyapunov function's {lyapunov.resolution}"
-            )
-        if hasattr(model, "prepare"):
-            model.prepare(self.actions, lyapunov)
+        self.actions = self.policy.actions
         n = lyapunov.resolution
         initial = np.zeros(8)
         initial[_ACTION] = self.actions[0]
@@ -120,21 +110,18 @@ class LyapunovGreedyController(LeafSystem):
     def _decide(self, context, discrete_state):
         image = self._image_port.Eval(context)
         old = context.get_discrete_state(self._xd).get_value()
-        if self.adaptation is not None and old[_COUNT] > 0:
+        previous = None
+        if self._last_image is not None and old[_COUNT] > 0:
             n = self.lyapunov.resolution
-            last = context.get_discrete_state(self._last_image).get_value().reshape(n, n)
-            self.adaptation.observe(last, old[_ACTION], image)
+            previous = (context.get_discrete_state(self._last_image).get_value().reshape(n, n), old[_ACTION])
         pile_state = self._state_port.Eval(context) if self._state_port is not None else None
-        start = time.perf_counter()
         allowed = self._mask_port.Eval(context) > 0.5 if self._mask_port is not None else None
-        choice = plan_action(self.model, image, self.actions, self.lyapunov, self.horizon, self.beam, pile_state,
-                             allowed)
-        seconds = time.perf_counter() - start
+        decision = self.policy.decide(image, previous, pile_state, allowed)
         new = np.empty(8)
-        new[_ACTION] = choice.action
-        new[_V] = self.lyapunov.value(image)
-        new[_PRED] = choice.predicted_value
-        new[_SECONDS] = seconds
+        new[_ACTION] = decision.action
+        new[_V] = decision.value
+        new[_PRED] = decision.predicted_value
+        new[_SECONDS] = decision.seconds
         new[_COUNT] = old[_COUNT] + 1
         discrete_state.get_mutable_vector(self._xd).set_value(new)
         if self._last_image is not None:
