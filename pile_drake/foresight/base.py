@@ -38,7 +38,9 @@ class ForesightModel(ABC):
 
     def prepare(self, actions, lyapunov) -> None:
         """Precompute whatever depends only on the action grid and the target set, so
-        control steps pay only for scoring (called once when a controller is built)."""
+        control steps pay only for scoring (called once when a controller is built, on
+        every model: callers do not ask whether a model has it). The default does
+        nothing."""
 
     @abstractmethod
     def predict(self, images: np.ndarray, actions: np.ndarray, pile_state=None) -> np.ndarray:
