@@ -32,3 +32,42 @@ def test_without_a_signal_other_exceptions_stay_what_they_are():
     with interrupts.handling():
         assert not interrupts.is_interrupt(ValueError("bad input"))
         assert interrupts.is_interrupt(KeyboardInterrupt())
+
+
+def test_keep_finished_ends_the_block_on_an_interrupt_and_passes_other_errors():
+    kept = []
+    with interrupts.handling():
+        with interrupts.keep_finished() as stop:
+            kept.append(1)
+            raise KeyboardInterrupt
+        assert stop.interrupted and bool(stop) and kept == [1]
+        with interrupts.keep_finished() as stop:
+            kept.append(2)
+        assert not stop.interrupted and not stop
+        with pytest.raises(ValueError, match="bad input"), interrupts.keep_finished():
+            raise ValueError("bad input")
+
+
+def test_keep_finished_takes_a_swallowed_signal_for_an_interrupt_unless_told_not_to():
+    with interrupts.handling():
+        with interrupts.keep_finished() as stop:
+            swallowed_interrupt(signal.SIGINT)
+        assert stop.interrupted
+        with pytest.raises(TypeError), interrupts.keep_finished(unless=TypeError):
+            swallowed_interrupt(signal.SIGINT)
+
+
+class Kept(Exception):
+    pass
+
+
+def test_keep_finished_raises_what_then_returns_counted_at_the_interrupt():
+    count = [0]
+    with interrupts.handling():
+        with pytest.raises(Kept, match="3 kept") as err:
+            with interrupts.keep_finished(lambda: Kept(f"{count[0]} kept")):
+                count[0] = 3
+                raise KeyboardInterrupt
+        assert err.value.__cause__ is None and err.value.__suppress_context__
+        with pytest.raises(ValueError), interrupts.keep_finished(lambda: Kept("never")):
+            raise ValueError("not an interrupt")

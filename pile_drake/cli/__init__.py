@@ -43,6 +43,10 @@ def main(argv=None) -> int:
             print(f"pile-drake: interrupted: {stop}", file=sys.stderr)
             return 130
         except BaseException as err:
+            # Explicit, not interrupts.keep_finished: the last resort maps what is left to
+            # an exit code, and the interrupt test must come between the handlers above
+            # (a command's own Interrupted wins) and bad input's exit 2 (a ValueError that
+            # an interrupt surfaced as is an interrupt).
             if interrupts.is_interrupt(err):
                 print("pile-drake: interrupted before anything was finished; nothing was written", file=sys.stderr)
                 return 130

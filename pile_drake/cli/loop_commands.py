@@ -202,12 +202,9 @@ def cmd_sweep(args) -> int:
     for target in targets:
         sc.replace(target=target).make_target()
     results = []
-    try:
+    with interrupts.keep_finished():  # the runs that finished are summarised and written, marked partial
         for _, r in map_with_progress(run_scenario_job, jobs, executor_from_args(args), "sweep", not args.no_progress):
             results.append(r)
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
     partial = len(results) < len(jobs)
     results.sort(key=lambda r: (r["model"], r["target"], r["seed"]))
     print(f"{'model':>9} {'target':>8} {'runs':>4} {'final/initial V_true':>22} {'<= 20%':>7} {'control (ms)':>13}")

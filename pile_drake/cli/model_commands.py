@@ -32,15 +32,11 @@ def cmd_collect(args) -> int:
     check_outputs(args, folders=("out",))
     check_memory(collection_memory(config.resolution, config.chunk, args.workers), f"collecting {config.resolution}x{config.resolution} "
                  f"pairs with {args.workers} workers", "choose a smaller --resolution or fewer --workers")
-    try:
+    with interrupts.keep_finished(lambda: Interrupted(
+            f"{_written_chunks(args.out)} of {config.chunks} chunks of {args.out} are written and kept; rerun the "
+            "same command to collect the rest")):
         path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
                        executor=executor_from_args(args), physics_class=physics_class)
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
-        written = _written_chunks(args.out)
-        raise Interrupted(f"{written} of {config.chunks} chunks of {args.out} are written and kept; rerun the same "
-                          "command to collect the rest") from None
     data = PushDataset(path)
     print(f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
           f"{'' if data.complete else ' (incomplete)'}")
@@ -79,7 +75,9 @@ def cmd_fit(args) -> int:
     test_arrays = test.arrays() if test is not None else None
     support = args.support or ("local" if args.method == "nnls" else "full")
     print(f"fitting {args.method} ({support} support) switched-linear model on {len(arrays['action'])} pairs of {args.data}")
-    try:
+    with interrupts.keep_finished(lambda: Interrupted(
+            f"before the fit finished; nothing was written to {args.out} (a model with bins missing would predict "
+            "wrongly): rerun the same command")):
         model = fit_switched_linear(
             arrays, data.config.action_grid.lengths, args.method, data.config.pile.board, workers=args.workers,
             progress=not args.no_progress,
@@ -89,11 +87,6 @@ def cmd_fit(args) -> int:
             from ..foresight.evaluation import prediction_errors, summarize
 
             model.metadata["test"] = {"set": Path(args.test).name, **summarize(prediction_errors(model, test_arrays))}
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
-        raise Interrupted(f"before the fit finished; nothing was written to {args.out} (a model with bins missing "
-                          "would predict wrongly): rerun the same command") from None
     npz, sidecar = model.save(args.out)
     print(f"wrote {npz} and {sidecar} ({model.metadata['fit_seconds']:.1f} s of fitting)")
     return 0
@@ -196,14 +189,11 @@ def cmd_train(args) -> int:
         import torch
 
         torch.set_num_threads(args.threads)
-    try:
+    with interrupts.keep_finished(lambda: Interrupted(
+            f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume")):
         meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
                          epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step,
                          batch_size=args.batch_size, seed=args.seed, progress=not args.no_progress, half=args.half)
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
-        raise Interrupted(f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume") from None
     curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
     histories = meta.get("histories") or [meta["history"]]
     save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")

@@ -65,7 +65,8 @@ def cmd_robot_sim(args) -> int:
           + (f"real time x{args.realtime:g}" if args.realtime > 0 else "as fast as the controller answers"),
           flush=True)
     step = LockStep(lcm, LcmChannels()) if args.realtime == 0 else None
-    try:
+    with interrupts.keep_finished(lambda: Interrupted(
+            f"the simulated robot stopped at t = {simulator.get_context().get_time():.2f} s")):
         # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
         while simulator.get_context().get_time() < end:
             if step is None:
@@ -73,10 +74,6 @@ def cmd_robot_sim(args) -> int:
             else:
                 simulator.AdvanceTo(min(end, simulator.get_context().get_time() + kIiwaLcmStatusPeriod))
                 step.wait_for_answer(simulator.get_context().get_time())
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
-        raise Interrupted(f"the simulated robot stopped at t = {simulator.get_context().get_time():.2f} s") from None
     return 0
 
 

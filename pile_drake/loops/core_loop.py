@@ -42,10 +42,9 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     started = time.perf_counter()
     initial = metrics(state)
     steps = []
-    interrupted = False
     fault = None
     previous = None  # (image, action) of the last push executed, for the adaptation
-    try:
+    with interrupts.keep_finished() as stop:
         for k in range(scenario.pushes):
             image = raster.render(physics.layout.carrot_poses(state))
             decision = policy.decide(image, previous, state)
@@ -57,15 +56,11 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
             steps.append(step_record(k, decision.action, metrics(after), decision.predicted_value, decision.seconds))
             previous = (image, decision.action)
             state = after
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
-        interrupted = True
     result = run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
                         physics.off_board_count(state), time.perf_counter() - started)
     if adaptation is not None:
         result["adaptation"] = adaptation.history()
-    if interrupted or fault:
+    if stop.interrupted or fault:
         result["partial"] = True
     if fault:
         result["fault"] = fault

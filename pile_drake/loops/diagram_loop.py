@@ -73,39 +73,34 @@ def run_closed_loop(
     images = [image.copy()] if record_images else []
     steps = []
     started = time.perf_counter()
-    interrupted = False
     fault = None
-    with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar:
-        try:
-            for k in range(scenario.pushes):
-                simulator.AdvanceTo(k * period + decided)
-                if explorer is not None and explorer.wait(context) == "stop":
-                    break
-                out = loop.diagram
-                action = out.GetOutputPort("action").Eval(context).copy()
-                predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
-                seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
-                    loop.controller.GetMyContextFromRoot(context))[0])
-                try:
-                    simulator.AdvanceTo((k + 1) * period)
-                except PileFault as err:
-                    fault = fault_record(k, action, err)
-                    break
-                metrics, image = _metrics(loop, context)
-                step = {**step_record(k, action, metrics, predicted, seconds),
-                        **_arm_and_camera_figures(loop, context, image)}
-                # a push counts once it has settled and been measured, never half of one
-                if record_images:
-                    images.append(image.copy())
-                steps.append(step)
-                if on_push is not None:
-                    on_push(k, loop, context)
-                bar.update(1)
-                bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
-        except BaseException as err:
-            if not interrupts.is_interrupt(err):
-                raise
-            interrupted = True
+    with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar, \
+            interrupts.keep_finished() as stop:
+        for k in range(scenario.pushes):
+            simulator.AdvanceTo(k * period + decided)
+            if explorer is not None and explorer.wait(context) == "stop":
+                break
+            out = loop.diagram
+            action = out.GetOutputPort("action").Eval(context).copy()
+            predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
+            seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
+                loop.controller.GetMyContextFromRoot(context))[0])
+            try:
+                simulator.AdvanceTo((k + 1) * period)
+            except PileFault as err:
+                fault = fault_record(k, action, err)
+                break
+            metrics, image = _metrics(loop, context)
+            step = {**step_record(k, action, metrics, predicted, seconds),
+                    **_arm_and_camera_figures(loop, context, image)}
+            # a push counts once it has settled and been measured, never half of one
+            if record_images:
+                images.append(image.copy())
+            steps.append(step)
+            if on_push is not None:
+                on_push(k, loop, context)
+            bar.update(1)
+            bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
     wall = time.perf_counter() - started
     if record_html:
         meshcat.StopRecording()
@@ -117,7 +112,7 @@ def run_closed_loop(
                         loop.physics.off_board_count(state), wall)
     if loop.controller.adaptation is not None:
         result["adaptation"] = loop.controller.adaptation.history()
-    if interrupted or fault:
+    if stop.interrupted or fault:
         result["partial"] = True
     if fault:
         result["fault"] = fault

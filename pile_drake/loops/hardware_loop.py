@@ -284,23 +284,24 @@ class HardwareLoop:
 
         self.narrate = not progress
         try:
-            self.start()
-            with tqdm(total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress) as bar:
-                while not self.done:
-                    self.poll()
-                    # a push is measured once the next decision (or the final image) has its image
-                    measured = len(self.decisions) - (self.final is None)
-                    if measured > bar.n:
-                        bar.update(measured - bar.n)
+            try:
+                # a stop is a stop even after a signal (unless=): it gives its reason and exits 3
+                with interrupts.keep_finished(unless=HardwareFault) as stop:
+                    self.start()
+                    with tqdm(total=self.c.scenario.pushes, desc="pushes over LCM", unit="push",
+                              disable=not progress) as bar:
+                        while not self.done:
+                            self.poll()
+                            # a push is measured once the next decision (or the final image) has its image
+                            measured = len(self.decisions) - (self.final is None)
+                            if measured > bar.n:
+                                bar.update(measured - bar.n)
+            finally:
+                self.hold()  # however the loop ended, before anything else
         except HardwareFault as fault:
-            self.hold()
             if self.started:  # what was finished before the stop, for the caller to keep
                 fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
             raise
-        except BaseException as err:
-            self.hold()
-            if not interrupts.is_interrupt(err):
-                raise
+        if stop.interrupted:
             return {**self.result(), "partial": True}
-        self.hold()
         return self.result()

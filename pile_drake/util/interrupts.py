@@ -6,6 +6,8 @@ SIGINT during pybind11's conversion of ``RigidTransform(...)``'s arguments, in a
 callback, surfaced as a ``TypeError`` and a traceback. So the handler :func:`handling`
 installs also records that an interrupt was asked for, and code that keeps what was
 finished on an interrupt tests :func:`is_interrupt` instead of the exception's type.
+:func:`keep_finished` is that test as a context manager: the block ends on an interrupt,
+and the code after it keeps what was finished (or raises what says what was kept).
 """
 
 from __future__ import annotations
@@ -46,3 +48,34 @@ def handling():
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         _requested = False
+
+
+class Interruption:
+    """What :func:`keep_finished` saw: ``interrupted`` turns True when an interrupt ended
+    the block."""
+
+    def __init__(self):
+        self.interrupted = False
+
+    def __bool__(self) -> bool:
+        return self.interrupted
+
+
+@contextlib.contextmanager
+def keep_finished(then=None, unless=()):
+    """Run the block; an interrupt (:func:`is_interrupt`: Ctrl-C, SIGTERM, or an exception
+    one surfaced as) ends it and goes no further, and the yielded :class:`Interruption`
+    says so, for the code after the block to keep what was finished. With ``then`` (a
+    callable, called at the interrupt, so that it can count what was kept), the exception
+    it returns is raised instead, from None. Exceptions of the types ``unless`` are never
+    taken for an interrupt (they pass through even after a signal), nor is any exception
+    while no interrupt was asked for."""
+    stop = Interruption()
+    try:
+        yield stop
+    except BaseException as err:
+        if isinstance(err, unless) or not is_interrupt(err):
+            raise
+        if then is not None:
+            raise then() from None
+        stop.interrupted = True
