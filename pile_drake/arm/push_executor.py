@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
@@ -15,7 +16,13 @@ from .push_planner import ArmPushPlanner, PushPlan, hold_plan
 
 log = logging.getLogger("pile_drake.arm")
 
-# Discrete state: [pushes latched, unreachable pushes, last reachable flag, latch time]
+#: The executor's ``push_status`` output, named once for it and its readers.
+ArmPushStatus = namedview("ArmPushStatus", ("pushes", "unreachable_pushes", "last_reachable"))
+#: The tracking monitor's discrete state, which is also its ``metrics`` output.
+ArmMetrics = namedview("ArmMetrics", ("max_contact_tracking_error", "max_joint_speed_over_limit",
+                                      "max_joint_position_over_limit", "contact_samples"))
+
+# Discrete state: ArmPushStatus's fields (the output is its first three), then the latch time
 _PUSHES, _UNREACHABLE, _LAST_OK, _T_LATCH = range(4)
 
 
@@ -113,7 +120,7 @@ class ArmPushExecutor(LeafSystem):
         output.set_value(self.planner.P.CalcPoseInWorld(self._plant_context))
 
     def _calc_status(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._xd).get_value()[:3])
+        output.SetFromVector(context.get_discrete_state(self._xd).get_value()[:_T_LATCH])  # ArmPushStatus
 
 
 class BodyPoseSelector(LeafSystem):
@@ -169,19 +176,22 @@ class ArmTrackingMonitor(LeafSystem):
         self._commanded = self.DeclareAbstractInputPort("commanded_pusher_pose", AbstractValue.Make(RigidTransform()))
         self._actual = self.DeclareAbstractInputPort("pusher_pose", AbstractValue.Make(RigidTransform()))
         self._state = self.DeclareVectorInputPort("arm_state", 2 * n)
-        self._xd = self.DeclareDiscreteState(4)
+        size = len(ArmMetrics.get_fields())
+        self._xd = self.DeclareDiscreteState(size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("metrics", 4, lambda c, o: o.SetFromVector(c.get_discrete_state(self._xd).get_value()),
+        self.DeclareVectorOutputPort("metrics", size, lambda c, o: o.SetFromVector(c.get_discrete_state(self._xd).get_value()),
                                      prerequisites_of_calc={self.xd_ticket()})
 
     def _update(self, context, discrete_state):
-        m = context.get_discrete_state(self._xd).get_value().copy()
+        m = ArmMetrics(context.get_discrete_state(self._xd).get_value().copy())
         X_cmd, X_act = self._commanded.Eval(context), self._actual.Eval(context)
         if (self.X_BW @ X_cmd).translation()[2] < self.contact_height:
-            m[0] = max(m[0], float(np.linalg.norm(X_cmd.translation() - X_act.translation())))
-            m[3] += 1
+            m.max_contact_tracking_error = max(m.max_contact_tracking_error,
+                                               float(np.linalg.norm(X_cmd.translation() - X_act.translation())))
+            m.contact_samples += 1
         x = self._state.Eval(context)
         n = len(self.q_limits)
-        m[1] = max(m[1], float(np.max(np.abs(x[n:]) / self.v_limits)))
-        m[2] = max(m[2], float(np.max(np.abs(x[:n]) / self.q_limits)))
-        discrete_state.get_mutable_vector(self._xd).set_value(m)
+        m.max_joint_speed_over_limit = max(m.max_joint_speed_over_limit, float(np.max(np.abs(x[n:]) / self.v_limits)))
+        m.max_joint_position_over_limit = max(m.max_joint_position_over_limit,
+                                              float(np.max(np.abs(x[:n]) / self.q_limits)))
+        discrete_state.get_mutable_vector(self._xd).set_value(m[:])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
@@ -17,10 +18,12 @@ log = logging.getLogger("pile_drake.hardware")
 WAIT_STATUS, SETTLING, WAIT_IMAGE, WAIT_DECISION, PLANNED, EXECUTING, DONE, STUCK = range(8)
 PHASES = ("waiting for the robot", "settling", "waiting for an image", "deciding", "planned", "pushing", "done",
           "no reachable push")
-# Discrete state
-(_PHASE, _T_READY, _REQUESTED, _STARTED, _DONE, _UNREACHABLE, _T0, _IMAGE_USED, _ERR, _SAMPLES,
- _T_FIRST) = range(11)
-_SIZE = 11
+#: The sequencer's discrete state, which is also its ``push_status`` output, named once for
+#: it and its readers: ``PushStatus(vector).done``.
+PushStatus = namedview("PushStatus", (
+    "phase", "t_ready", "requested", "started", "done", "unreachable", "t0", "image_used", "max_tracking_error",
+    "tracking_samples", "t_first"))
+_SIZE = len(PushStatus.get_fields())
 
 
 class HardwarePushSequencer(LeafSystem):
@@ -79,14 +82,15 @@ class HardwarePushSequencer(LeafSystem):
         self._action = self.DeclareVectorInputPort("action", 4)
         self._decisions = self.DeclareVectorInputPort("decision_count", 1)
         initial = np.zeros(_SIZE)
-        initial[_T_FIRST] = np.nan
+        PushStatus(initial).t_first = np.nan
         self._xd = self.DeclareDiscreteState(initial)
         self._allowed = self.DeclareDiscreteState(np.ones(len(self.actions)))
         self._plan = self.DeclareAbstractState(AbstractValue.Make(hold_plan(planner.q_home, 0.0)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort("position_desired", n, self._calc_desired,
                                      prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
-        self.DeclareVectorOutputPort("decision_request", 1, lambda c, o: o.SetFromVector([self.status(c)[_REQUESTED]]),
+        self.DeclareVectorOutputPort("decision_request", 1,
+                                     lambda c, o: o.SetFromVector([PushStatus(self.status(c)).requested]),
                                      prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("allowed_actions", len(self.actions),
                                      lambda c, o: o.SetFromVector(c.get_discrete_state(self._allowed).get_value()),
@@ -101,12 +105,12 @@ class HardwarePushSequencer(LeafSystem):
         return context.get_abstract_state(self._plan).get_value()
 
     def phase(self, context) -> int:
-        return int(self.status(context)[_PHASE])
+        return int(PushStatus(self.status(context)).phase)
 
     def _calc_desired(self, context, output):
-        x = self.status(context)
+        x = PushStatus(self.status(context))
         plan = self.plan(context)
-        tau = context.get_time() - x[_T0] if x[_PHASE] == EXECUTING else 0.0
+        tau = context.get_time() - x.t0 if x.phase == EXECUTING else 0.0
         output.SetFromVector(plan.q(tau))
 
     def _fk(self, q) -> np.ndarray:
@@ -114,65 +118,65 @@ class HardwarePushSequencer(LeafSystem):
         return self.planner.P.CalcPoseInWorld(self._fk_context).translation()
 
     def _update(self, context, state):
-        x = self.status(context).copy()
+        x = PushStatus(self.status(context).copy())
         t = context.get_time()
-        phase = int(x[_PHASE])
+        phase = int(x.phase)
         new_plan = None
         if phase == WAIT_STATUS:
             if self._status_gate.Eval(context)[0] >= 1:
                 new_plan = hold_plan(self._measured.Eval(context), 0.0)  # hold where the arm is
-                x[_PHASE], x[_T_READY] = SETTLING, t + self.settle_time
+                x.phase, x.t_ready = SETTLING, t + self.settle_time
         elif phase == SETTLING:
-            if t >= x[_T_READY]:
-                x[_PHASE] = WAIT_IMAGE
+            if t >= x.t_ready:
+                x.phase = WAIT_IMAGE
         elif phase == WAIT_IMAGE:
             gate = self._image_gate.Eval(context)
-            if gate[0] >= 1 and gate[2] >= x[_T_READY]:
-                x[_IMAGE_USED] = gate[0]
-                if x[_DONE] >= self.max_pushes:
-                    x[_PHASE] = DONE
+            if gate[0] >= 1 and gate[2] >= x.t_ready:
+                x.image_used = gate[0]
+                if x.done >= self.max_pushes:
+                    x.phase = DONE
                 else:
-                    x[_REQUESTED] += 1
-                    x[_PHASE] = WAIT_DECISION
+                    x.requested += 1
+                    x.phase = WAIT_DECISION
         elif phase == WAIT_DECISION:
-            if self._decisions.Eval(context)[0] >= x[_REQUESTED]:
+            if self._decisions.Eval(context)[0] >= x.requested:
                 new_plan = self._plan_push(context, state, x)
         elif phase == PLANNED:
             # after deciding and planning, start at the newest status: the arm held meanwhile
-            x[_T0] = max(t, float(self._status_time.Eval(context)[0]))
-            x[_PHASE] = EXECUTING
-            x[_STARTED] += 1
-            if not np.isfinite(x[_T_FIRST]):
-                x[_T_FIRST] = x[_T0]
+            x.t0 = max(t, float(self._status_time.Eval(context)[0]))
+            x.phase = EXECUTING
+            x.started += 1
+            if not np.isfinite(x.t_first):
+                x.t_first = x.t0
         elif phase == EXECUTING:
             plan = self.plan(context)
-            tau = t - x[_T0]
+            tau = t - x.t0
             if plan.action is not None and self.cycle.approach_time <= tau <= self.planner.lift_end(plan.action):
                 err = float(np.linalg.norm(self._fk(plan.q(tau)) - self._fk(self._measured.Eval(context))))
-                x[_ERR] = max(x[_ERR], err)
-                x[_SAMPLES] += 1
+                x.max_tracking_error = max(x.max_tracking_error, err)
+                x.tracking_samples += 1
             if tau >= plan.trajectory.end_time():
                 new_plan = hold_plan(plan.q(tau), plan.heading)  # hold where the push ended
-                x[_DONE] += 1
-                x[_PHASE], x[_T_READY] = SETTLING, t + self.settle_time
+                x.done += 1
+                x.phase, x.t_ready = SETTLING, t + self.settle_time
         if new_plan is not None:
             state.get_mutable_abstract_state(self._plan).set_value(new_plan)
-        state.get_mutable_discrete_state(self._xd).set_value(x)
+        state.get_mutable_discrete_state(self._xd).set_value(x[:])
 
     def _plan_push(self, context, state, x) -> PushPlan | None:
         action = validate_action(self._action.Eval(context), self.planner.pile_params.board)
         q_now = self._measured.Eval(context)
         plan = self.planner.plan(action, q_now, self.plan(context).heading)
         if plan.reachable:
-            x[_PHASE] = PLANNED
+            x.phase = PLANNED
             return plan
-        x[_UNREACHABLE] += 1
+        x.unreachable += 1
         log.warning("action %s not executed: the arm cannot reach it (%s); deciding again",
                     np.round(action, 4).tolist(), plan.reason)
         allowed = without_action(context.get_discrete_state(self._allowed).get_value(), self.actions, action)
         state.get_mutable_discrete_state(self._allowed).set_value(allowed)
         if not allowed.any():
-            x[_PHASE] = STUCK
+            x.phase = STUCK
         else:
-            x[_REQUESTED] += 1
+            x.requested += 1
         return None

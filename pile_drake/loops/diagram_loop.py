@@ -121,15 +121,17 @@ def run_closed_loop(
         result["camera"] = scenario.camera
         result["wall_seconds_per_push"] = wall / max(len(steps), 1)
     if scenario.arm:
-        m = loop.diagram.GetOutputPort("arm_metrics").Eval(context)
-        status = loop.diagram.GetOutputPort("push_status").Eval(context)
+        from ..arm.push_executor import ArmMetrics, ArmPushStatus  # the arm's own, imported only with it
+
+        m = ArmMetrics(loop.diagram.GetOutputPort("arm_metrics").Eval(context))
+        status = ArmPushStatus(loop.diagram.GetOutputPort("push_status").Eval(context))
         result["arm_tracking"] = {
-            "max_contact_tracking_error_m": float(m[0]),
-            "max_joint_speed_over_limit": float(m[1]),
-            "max_joint_position_over_limit": float(m[2]),
-            "contact_samples": int(m[3]),
-            "pushes": int(status[0]),
-            "unreachable_pushes": int(status[1]),
+            "max_contact_tracking_error_m": float(m.max_contact_tracking_error),
+            "max_joint_speed_over_limit": float(m.max_joint_speed_over_limit),
+            "max_joint_position_over_limit": float(m.max_joint_position_over_limit),
+            "contact_samples": int(m.contact_samples),
+            "pushes": int(status.pushes),
+            "unreachable_pushes": int(status.unreachable_pushes),
         }
     if scenario.camera == "rendered":
         diffs = [s["camera_vs_raster_mean_abs"] for s in steps]
@@ -143,7 +145,10 @@ def _arm_and_camera_figures(loop: ClosedLoop, context, image) -> dict:
     pile's fastest piece (m/s) and layer count at image time."""
     out = {}
     if loop.arm is not None:
-        out["push_reachable"] = bool(loop.diagram.GetOutputPort("push_status").Eval(context)[2])
+        from ..arm.push_executor import ArmPushStatus
+
+        status = ArmPushStatus(loop.diagram.GetOutputPort("push_status").Eval(context))
+        out["push_reachable"] = bool(status.last_reachable)
     physics = loop.physics
     if hasattr(physics, "layers"):  # a 3D pile: is it at rest, and how high, when the image is taken
         state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))

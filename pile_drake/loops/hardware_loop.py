@@ -29,7 +29,7 @@ from ..util.faults import HardwareFault
 from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
 from ..hardware.messages import check_status, truth_poses
-from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK
+from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK, PushStatus
 from .results import finite_or_none, run_result, step_record
 
 
@@ -162,14 +162,14 @@ class HardwareLoop:
         if passed >= 1 and passed not in self._image_seen_wall:
             self._image_seen_wall[passed] = self.clock()
         seq = self.c.sequencer
-        status = seq.status(self._sub(seq))
-        if int(status[3]) > self._pushes_started and int(status[0]) == EXECUTING:
+        status = PushStatus(seq.status(self._sub(seq)))
+        if int(status.started) > self._pushes_started and int(status.phase) == EXECUTING:
             # the first command of a new push: latency from the arrival of the image it used
-            self._pushes_started = int(status[3])
+            self._pushes_started = int(status.started)
             if self.narrate:
                 print(f"push {self._pushes_started} started at robot time {self.context.get_time():.2f} s",
                       file=sys.stderr, flush=True)
-            used = int(status[7])
+            used = int(status.image_used)
             if used in self._image_seen_wall:
                 self.latencies.append(self.clock() - self._image_seen_wall[used])
 
@@ -243,7 +243,7 @@ class HardwareLoop:
         """The run's JSON-ready figures, as :func:`~pile_drake.loops.results.run_result`
         writes them, plus what only hardware has: rates, latencies, tracking."""
         d = self.decisions
-        pushes = int(self.c.sequencer.status(self._sub(self.c.sequencer))[4])
+        pushes = int(PushStatus(self.c.sequencer.status(self._sub(self.c.sequencer))).done)
         steps = []
         for k in range(pushes):
             after = d[k + 1]["metrics"] if k + 1 < len(d) else self.final
@@ -254,8 +254,8 @@ class HardwareLoop:
         truth = self.seen.truth
         off_board = None if truth is None else int(np.sum(~self.c.scenario.pile.board.contains(truth[:, :2])))
         wall = self.clock() - self.started_wall
-        seq = self.c.sequencer.status(self._sub(self.c.sequencer))
-        robot_seconds = self.context.get_time() - float(seq[10]) if np.isfinite(seq[10]) else 0.0
+        seq = PushStatus(self.c.sequencer.status(self._sub(self.c.sequencer)))
+        robot_seconds = self.context.get_time() - float(seq.t_first) if np.isfinite(seq.t_first) else 0.0
         lat = np.asarray(self.latencies)
         gate, gate_context = self.c.image_gate, self._sub(self.c.image_gate)
         return {
@@ -264,8 +264,8 @@ class HardwareLoop:
             "hardware": "lcm",
             "wall_seconds_per_push": wall / max(len(steps), 1),
             "robot_seconds_per_push": robot_seconds / max(len(steps), 1),
-            "arm_tracking": {"max_contact_tracking_error_m": float(seq[8]), "contact_samples": int(seq[9]),
-                             "unreachable_pushes": int(seq[5])},
+            "arm_tracking": {"max_contact_tracking_error_m": float(seq.max_tracking_error),
+                             "contact_samples": int(seq.tracking_samples), "unreachable_pushes": int(seq.unreachable)},
             "rates_hz": {"status": self.seen.statuses / wall if wall > 0 else None,
                          "images": gate.passed(gate_context) / wall if wall > 0 else None},
             "max_status_gap_s": self.seen.max_status_gap,
