@@ -73,39 +73,34 @@ def run_closed_loop(
     images = [image.copy()] if record_images else []
     steps = []
     started = time.perf_counter()
-    interrupted = False
     fault = None
-    with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar:
-        try:
-            for k in range(scenario.pushes):
-                simulator.AdvanceTo(k * period + decided)
-                if explorer is not None and explorer.wait(context) == "stop":
-                    break
-                out = loop.diagram
-                action = out.GetOutputPort("action").Eval(context).copy()
-                predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
-                seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
-                    loop.controller.GetMyContextFromRoot(context))[0])
-                try:
-                    simulator.AdvanceTo((k + 1) * period)
-                except PileFault as err:
-                    fault = fault_record(k, action, err)
-                    break
-                metrics, image = _metrics(loop, context)
-                step = {**step_record(k, action, metrics, predicted, seconds),
-                        **_arm_and_camera_figures(loop, context, image)}
-                # a push counts once it has settled and been measured, never half of one
-                if record_images:
-                    images.append(image.copy())
-                steps.append(step)
-                if on_push is not None:
-                    on_push(k, loop, context)
-                bar.update(1)
-                bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
-        except BaseException as err:
-            if not interrupts.is_interrupt(err):
-                raise
-            interrupted = True
+    with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar, \
+            interrupts.keep_finished() as stop:
+        for k in range(scenario.pushes):
+            simulator.AdvanceTo(k * period + decided)
+            if explorer is not None and explorer.wait(context) == "stop":
+                break
+            out = loop.diagram
+            action = out.GetOutputPort("action").Eval(context).copy()
+            predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
+            seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
+                loop.controller.GetMyContextFromRoot(context))[0])
+            try:
+                simulator.AdvanceTo((k + 1) * period)
+            except PileFault as err:
+                fault = fault_record(k, action, err)
+                break
+            metrics, image = _metrics(loop, context)
+            step = {**step_record(k, action, metrics, predicted, seconds),
+                    **_arm_and_camera_figures(loop, context, image)}
+            # a push counts once it has settled and been measured, never half of one
+            if record_images:
+                images.append(image.copy())
+            steps.append(step)
+            if on_push is not None:
+                on_push(k, loop, context)
+            bar.update(1)
+            bar.set_postfix(V=f"{metrics['V']:.4f}", V_true=f"{metrics['V_true']:.4f}")
     wall = time.perf_counter() - started
     if record_html:
         meshcat.StopRecording()
@@ -117,7 +112,7 @@ def run_closed_loop(
                         loop.physics.off_board_count(state), wall)
     if loop.controller.adaptation is not None:
         result["adaptation"] = loop.controller.adaptation.history()
-    if interrupted or fault:
+    if stop.interrupted or fault:
         result["partial"] = True
     if fault:
         result["fault"] = fault
@@ -126,15 +121,17 @@ def run_closed_loop(
         result["camera"] = scenario.camera
         result["wall_seconds_per_push"] = wall / max(len(steps), 1)
     if scenario.arm:
-        m = loop.diagram.GetOutputPort("arm_metrics").Eval(context)
-        status = loop.diagram.GetOutputPort("push_status").Eval(context)
+        from ..arm.push_executor import ArmMetrics, ArmPushStatus  # the arm's own, imported only with it
+
+        m = ArmMetrics(loop.diagram.GetOutputPort("arm_metrics").Eval(context))
+        status = ArmPushStatus(loop.diagram.GetOutputPort("push_status").Eval(context))
         result["arm_tracking"] = {
-            "max_contact_tracking_error_m": float(m[0]),
-            "max_joint_speed_over_limit": float(m[1]),
-            "max_joint_position_over_limit": float(m[2]),
-            "contact_samples": int(m[3]),
-            "pushes": int(status[0]),
-            "unreachable_pushes": int(status[1]),
+            "max_contact_tracking_error_m": float(m.max_contact_tracking_error),
+            "max_joint_speed_over_limit": float(m.max_joint_speed_over_limit),
+            "max_joint_position_over_limit": float(m.max_joint_position_over_limit),
+            "contact_samples": int(m.contact_samples),
+            "pushes": int(status.pushes),
+            "unreachable_pushes": int(status.unreachable_pushes),
         }
     if scenario.camera == "rendered":
         diffs = [s["camera_vs_raster_mean_abs"] for s in steps]
@@ -148,7 +145,10 @@ def _arm_and_camera_figures(loop: ClosedLoop, context, image) -> dict:
     pile's fastest piece (m/s) and layer count at image time."""
     out = {}
     if loop.arm is not None:
-        out["push_reachable"] = bool(loop.diagram.GetOutputPort("push_status").Eval(context)[2])
+        from ..arm.push_executor import ArmPushStatus
+
+        status = ArmPushStatus(loop.diagram.GetOutputPort("push_status").Eval(context))
+        out["push_reachable"] = bool(status.last_reachable)
     physics = loop.physics
     if hasattr(physics, "layers"):  # a 3D pile: is it at rest, and how high, when the image is taken
         state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
