@@ -55,11 +55,9 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
                 "total_seconds": time.perf_counter() - started,
                 "run": {"command": command, "workers": workers, "generated": _now()}}
 
-    try:
+    with interrupts.keep_finished() as stop:
         results = _run_studies(ctx, timer, done)
-    except BaseException as err:
-        if not interrupts.is_interrupt(err):
-            raise
+    if stop:
         path = fig_dir / "results.partial.json"
         atomic_write_json(path, {**head(), **done, "partial": True}, indent=1, default=str)
         return path

@@ -35,8 +35,7 @@ def run(ctx: Context) -> dict:
     for name in ("linear", "object-centric", "dvf-affine", "dvf-original", "oracle"):
         model = make_model(name, physics=physics, cycle=PushCycle(), board=BOARD,
                            oracle_max_simulated=cfg.oracle_max_simulated, oracle_proposal=cfg.oracle_proposal)
-        if hasattr(model, "prepare"):
-            model.prepare(grid, lyap)
+        model.prepare(grid, lyap)
         greedy_action(model, image, grid, lyap, state)  # warm-up (caches, first-call costs)
         times = []
         for _ in range(cfg.timing_repeats):

@@ -40,8 +40,7 @@ def run(ctx: Context) -> dict:
         true_v = np.array([lyap.value(raster.render(physics.layout.carrot_poses(simulate_cycle(physics, state, a, cycle))))
                            for a in actions])
         for n, m in models.items():
-            if hasattr(m, "prepare"):
-                m.prepare(actions, lyap)
+            m.prepare(actions, lyap)
             pred = np.asarray(m.lyapunov_values(image, actions, lyap), dtype=float)
             rho = spearmanr(pred, true_v).correlation if np.ptp(pred) > 0 else float("nan")
             per_model[n]["spearman"].append(float(rho))
