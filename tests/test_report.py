@@ -328,3 +328,23 @@ def test_a_cached_run_keeps_its_key_while_new_features_are_off():
     adapting = ClosedLoopScenario(adapt=True).to_dict()
     assert run_key(adapting)["adapt_prior"] == 0.1
     assert "adapt_reference" not in run_key(adapting)  # the runs adapting before it existed keep their keys
+
+
+def test_an_interrupted_report_keeps_the_studies_that_finished(tmp_path, monkeypatch):
+    """Ctrl-C after one study: its numbers go to results.partial.json, marked partial, and
+    the last complete results.json is left as it was."""
+    from pile_drake.report import build
+
+    def two_studies(ctx, timer, done):
+        done["data"] = {"pairs": 12}
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(build, "_run_studies", two_studies)
+    (tmp_path / "out" / "results").mkdir(parents=True)
+    complete = tmp_path / "out" / "results" / "results.json"
+    complete.write_text('{"kept": true}')
+    path = build_report(ReportConfig.quick(), tmp_path / "out", tmp_path / "work", workers=1, progress=False)
+    assert path.name == "results.partial.json"
+    kept = json.loads(path.read_text())
+    assert kept["partial"] is True and kept["data"] == {"pairs": 12}
+    assert json.loads(complete.read_text()) == {"kept": True}
