@@ -19,7 +19,9 @@ from test_hardware_messages import status
 
 
 class FakeClock:
-    """Wall time that moves only when the test says (watchdogs without timing)."""
+    """Wall time that moves only when the test says: the watchdogs judge the simulated
+    robot's time, so a loaded machine cannot trip them (only the watchdog tests move it
+    past a limit on purpose)."""
 
     def __init__(self):
         self.t = 100.0
@@ -53,13 +55,14 @@ def step(sim, loop, clock=None, dt=0.005):
 
 @pytest.fixture(scope="module")
 def closed_loop():
-    lcm, robot, sim, loop = setup(pushes=2)
+    clock = FakeClock()  # the watchdogs judge simulated time, however busy the machine is
+    lcm, robot, sim, loop = setup(pushes=2, clock=clock)
     poses0 = robot.pile.GetOutputPort("carrot_poses").Eval(robot.pile.GetMyContextFromRoot(sim.get_context())).copy()
     # a malformed status (3 joints) mid-run: rejected with a message, never a crash
     bad = status(3, 0.0)
     injected = False
     while not loop.done and sim.get_context().get_time() < 40:
-        step(sim, loop)
+        step(sim, loop, clock)
         if not injected and loop.phase_name() == "pushing":
             lcm.Publish("IIWA_STATUS", bad.encode())
             injected = True
@@ -142,10 +145,11 @@ def test_no_image_for_longer_than_the_timeout_stops():
 
 
 def test_a_command_beyond_the_allowed_deviation_is_refused_and_the_loop_stops():
-    lcm, robot, sim, loop = setup(safety=HardwareSafety(max_deviation=1e-4))
+    clock = FakeClock()
+    lcm, robot, sim, loop = setup(safety=HardwareSafety(max_deviation=1e-4), clock=clock)
     with pytest.raises(HardwareFault, match="refused: joint .* from the measured position"):
         for _ in range(4000):
-            step(sim, loop)
+            step(sim, loop, clock)
     guard = loop.c.safety
     context = guard.GetMyContextFromRoot(loop.context)
     held = guard.GetOutputPort("position_command").Eval(context)
@@ -157,13 +161,15 @@ def test_a_command_beyond_the_allowed_deviation_is_refused_and_the_loop_stops():
 
 
 def test_ctrl_c_holds_at_the_measured_position_and_returns_the_pushes_finished():
-    lcm, robot, sim, loop = setup(pushes=3)
+    clock = FakeClock()
+    lcm, robot, sim, loop = setup(pushes=3, clock=clock)
     sent = []
     lcm.Subscribe("IIWA_COMMAND", lambda d: sent.append(lcmt_iiwa_command.decode(d)))
     real_poll = loop.poll
 
     def poll(timeout_ms=5):
         sim.AdvanceTo(sim.get_context().get_time() + 0.005)
+        clock.t += 0.005
         real_poll(0)
         if loop.c.sequencer.status(loop._sub(loop.c.sequencer))[3] >= 2:  # the second push has begun
             raise KeyboardInterrupt
