@@ -71,10 +71,8 @@ BEAM_HELP = "with --horizon above 1, the plans kept at each depth (default 4)"
 ADAPT_HELP = "the switched-linear model learns from every push it executes (online adaptation)"
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pile-drake", description=DESCRIPTION)
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_run(sub) -> None:
+    """``pile-drake run``."""
     run = sub.add_parser("run", help="run the closed loop and report per-push figures")
     run.add_argument("--scenario", help="scenario YAML (fields of ClosedLoopScenario); flags override it")
     run.add_argument("--model", choices=MODEL_NAMES,
@@ -123,6 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --hardware lcm: stop when no camera image came for this long (s; default 2)")
     run.set_defaults(func=cmd_run)
 
+
+
+def _add_collect(sub) -> None:
+    """``pile-drake collect``."""
     col = sub.add_parser("collect", help="collect (image, action, image) pairs into a zarr store")
     col.add_argument("--kind", choices=KINDS, required=True,
                      help="push-frame: per push-length bin, aimed at the pile; random: uniform over the grid")
@@ -137,6 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--no-progress", action="store_true")
     col.set_defaults(func=cmd_collect)
 
+
+
+def _add_fit(sub) -> None:
+    """``pile-drake fit``."""
     fit = sub.add_parser("fit", help="fit a switched-linear model on a push-frame dataset")
     fit.add_argument("--data", required=True, help="push-frame zarr store (pile-drake collect --kind push-frame)")
     fit.add_argument("--method", default="nnls", choices=METHODS, help="least-squares family (default nnls)")
@@ -149,6 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--no-progress", action="store_true")
     fit.set_defaults(func=cmd_fit)
 
+
+
+def _add_evaluate(sub) -> None:
+    """``pile-drake evaluate``."""
     ev = sub.add_parser("evaluate", help="prediction error of models, or the least-squares comparison")
     ev.add_argument("what", choices=["prediction", "lstsq"])
     ev.add_argument("--models", help="comma-separated model names (prediction; default identity,linear): any of "
@@ -165,6 +175,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(func=cmd_evaluate)
 
+
+
+def _add_inspect(sub) -> None:
+    """``pile-drake inspect``."""
     ins = sub.add_parser("inspect", help="figures of a model's internals")
     ins.add_argument("what", choices=["kernels"])
     ins.add_argument("--model-path", help="switched-linear .npz (default: the shipped model)")
@@ -172,6 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--out", default="kernels", help="output folder")
     ins.set_defaults(func=cmd_inspect)
 
+
+
+def _add_train(sub) -> None:
+    """``pile-drake train``."""
     tr = sub.add_parser("train", help="train DVF-Original or DVF-Affine (resumable)")
     tr.add_argument("kind", choices=DVF_MODELS)
     tr.add_argument("--data", required=True, help="random-action store (dvf-original) or push-frame store (dvf-affine)")
@@ -190,6 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(func=cmd_train)
 
+
+
+def _add_sweep(sub) -> None:
+    """``pile-drake sweep``."""
     sw = sub.add_parser("sweep", help="closed loops over models x targets x seeds, in parallel (local pool or Ray)")
     sw.add_argument("--models", default="linear", help=f"comma-separated, of {', '.join(MODEL_NAMES)} (default linear)")
     sw.add_argument("--targets", default="square")
@@ -209,6 +231,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(func=cmd_sweep)
 
+
+
+def _add_demo(sub) -> None:
+    """``pile-drake demo``."""
     demo = sub.add_parser("demo", help="the main job: the closed loop in Meshcat, demo.html and figures in --out")
     demo.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
     demo.add_argument("--seed", type=int, default=0)
@@ -221,6 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     demo.set_defaults(func=cmd_demo)
 
+
+
+def _add_report(sub) -> None:
+    """``pile-drake report``."""
     rep = sub.add_parser("report", help="regenerate docs/results.md: the paper's tables and figures, and more")
     rep.add_argument("--quick", action="store_true", help="the reduced run (under 30 minutes on 2 cores)")
     rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
@@ -236,6 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-progress", action="store_true")
     rep.set_defaults(func=cmd_report)
 
+
+
+def _add_markers(sub) -> None:
+    """``pile-drake markers``."""
     mk = sub.add_parser("markers", help="write the printable sheet of the four ArUco board markers (PNG)")
     mk.add_argument("--out", required=True, help="PNG path of the sheet")
     mk.add_argument("--pixels-per-metre", type=bounded_int(100, 20000), default=2000,
@@ -243,6 +277,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_marker_args(mk)
     mk.set_defaults(func=cmd_markers)
 
+
+
+def _add_calibrate(sub) -> None:
+    """``pile-drake calibrate``."""
     cal = sub.add_parser("calibrate", help="measure the camera-to-board homography from a photo of the four markers")
     cal.add_argument("--image", help="photo (PNG, JPEG, ...) showing all four board markers")
     cal.add_argument("--from-lcm", action="store_true",
@@ -261,6 +299,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_marker_args(cal)
     cal.set_defaults(func=cmd_calibrate)
 
+
+
+def _add_robot_sim(sub) -> None:
+    """``pile-drake robot-sim``."""
     rs = sub.add_parser("robot-sim", help="the simulated robot over LCM, in its own process: the iiwa behind its "
                                            "driver's messages, the pile, the camera (docs/hardware.md)")
     rs.add_argument("--lcm-url", help="LCM URL (default $LCM_DEFAULT_URL or LCM's default)")
@@ -273,6 +315,10 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--scenario", help="arm scenario YAML (pile, arm cycle, rendered_camera)")
     rs.set_defaults(func=cmd_robot_sim)
 
+
+
+def _add_plan(sub) -> None:
+    """``pile-drake plan``."""
     plan = sub.add_parser("plan", help="the best push for the pile in one photo (JSON, and the photo with it drawn)")
     plan.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) of the board, taken by the calibrated camera")
     plan.add_argument("--calibration", required=True, help="the camera's calibration (pile-drake calibrate --out)")
@@ -283,4 +329,16 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--json", help="write the push, the pile image and the prediction to this JSON file")
     plan.add_argument("--overlay", help="write the photo with the target and the push drawn on it (PNG/JPEG)")
     plan.set_defaults(func=cmd_plan)
+
+
+
+COMMANDS = (_add_run, _add_collect, _add_fit, _add_evaluate, _add_inspect, _add_train, _add_sweep, _add_demo, _add_report, _add_markers, _add_calibrate, _add_robot_sim, _add_plan)  # the order of ``pile-drake --help``
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``pile-drake`` parser: one sub-command per function of :data:`COMMANDS`."""
+    parser = argparse.ArgumentParser(prog="pile-drake", description=DESCRIPTION)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in COMMANDS:
+        add(sub)
     return parser
