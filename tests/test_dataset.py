@@ -3,6 +3,7 @@ import pytest
 import zarr
 
 from pile_drake.data import dataset as dataset_module
+from pile_drake.data import store as store_format
 from pile_drake.data.collect import CollectConfig, make_sample, sample_pile_seed
 from pile_drake.data.dataset import PushDataset, collect
 
@@ -133,14 +134,14 @@ def test_store_holds_checksums_and_every_flag_on_disk(store):
     g = zarr.open_group(str(store), mode="r")
     assert g.attrs["format"] == "pile_drake.push_dataset/2"
     assert g["chunk_sha256"].shape == (4, 6, 32) and g["chunk_sha256"].chunks == (1, 6, 32)
-    assert g["chunk_sha256"].attrs["fields"] == list(dataset_module.FIELDS)
+    assert g["chunk_sha256"].attrs["fields"] == list(store_format.FIELDS)
     assert sorted(p.name for p in (store / "chunk_done" / "c").iterdir()) == ["0", "1", "2", "3"]
     assert chunk_file(store, "before", 2) == store / "before" / "c" / "2" / "0" / "0"
     data = PushDataset(store)
     assert data.verify() == []
     a = data.arrays()
     lo, hi = 5, 10
-    expect = dataset_module.chunk_checksums({k: v[lo:hi] for k, v in a.items()})
+    expect = store_format.chunk_checksums({k: v[lo:hi] for k, v in a.items()})
     assert np.array_equal(g["chunk_sha256"][1], expect)
 
 

@@ -1,22 +1,5 @@
-"""Push datasets in chunked zarr stores, written chunk by chunk so collection resumes, and
-verified chunk by chunk when read.
-
-Layout of a store (one zarr group):
-
-- ``before``, ``after``: (S, N, N) float32 images, chunked ``chunk`` samples at a time
-- ``action``: (S, 4) float64; ``bin``: (S,) int16 push-length bin; ``pile_seed``: (S,)
-  int64; ``carrots``: (S,) int32
-- ``chunk_sha256``: (chunks, fields, 32) uint8, chunked one data chunk at a time: row
-  ``[k, f]`` is the SHA-256 of field ``f`` (in the order of :data:`FIELDS`, also in the
-  array's ``fields`` attribute) over chunk ``k``'s samples, the exact little-endian bytes
-  of the stored dtype, C order. Written after the chunk's data and before its flag.
-- ``chunk_done``: (chunks,) bool, one flag per zarr chunk, set only after that chunk's
-  data and checksums are written: a collection killed at any point loses at most the
-  chunks in flight, and a restart redoes exactly the chunks whose flag is unset. Every
-  flag is written out (as False) when the store is created, so a missing flag file is
-  damage, not "not done".
-- attributes: ``config`` (the :class:`~pile_drake.data.collect.CollectConfig`),
-  ``format`` (this layout's version)
+"""Push datasets in chunked zarr stores (:mod:`.store`), written chunk by chunk so collection
+resumes, and verified chunk by chunk when read.
 
 Reading (:class:`PushDataset`) checks the layout up front and every chunk it returns
 against its checksums, so a missing, truncated or garbled chunk file is an error naming
@@ -25,126 +8,19 @@ re-collects exactly the chunks that fail.
 """
 
 from __future__ import annotations
-
 import hashlib
-import json
 import logging
-import shutil
 from pathlib import Path
 from typing import Callable
-
 import numpy as np
 import zarr
 from tqdm import tqdm
-
 from .collect import CollectConfig, make_chunk
 from ..util.executor import map_unordered
+from .store import FIELDS, DETAILED, array_layout, chunk_checksums, error_text, chunk_label, open_group, check_format, open_for_writing
 
-FORMAT = "pile_drake.push_dataset/2"
-OLD_FORMATS = ("pile_drake.push_dataset/1",)  # no checksums: refused
-FIELDS = {
-    "before": np.float32,
-    "after": np.float32,
-    "action": np.float64,
-    "bin": np.int16,
-    "pile_seed": np.int64,
-    "carrots": np.int32,
-}
-DETAILED = 8  # bad chunks described in full in an error; the rest are only named
 
 log = logging.getLogger(__name__)
-
-
-def _shape(name: str, config: CollectConfig) -> tuple[tuple, tuple]:
-    s, n, c = config.samples, config.resolution, config.chunk
-    if name in ("before", "after"):
-        return (s, n, n), (c, n, n)
-    if name == "action":
-        return (s, 4), (c, 4)
-    if name == "chunk_done":
-        return (config.chunks,), (1,)
-    if name == "chunk_sha256":
-        return (config.chunks, len(FIELDS), 32), (1, len(FIELDS), 32)
-    return (s,), (c,)
-
-
-def _layout(config: CollectConfig) -> dict:
-    """name -> (shape, chunk shape, dtype) of every array of a store of ``config``."""
-    dtypes = {**FIELDS, "chunk_done": np.bool_, "chunk_sha256": np.uint8}
-    return {name: (*_shape(name, config), np.dtype(dtype)) for name, dtype in dtypes.items()}
-
-
-def chunk_checksums(data: dict) -> np.ndarray:
-    """(fields, 32) uint8: the SHA-256 of each field of one chunk's samples (``data[name]``,
-    in the stored dtype), over its little-endian bytes in C order."""
-    out = np.empty((len(FIELDS), 32), dtype=np.uint8)
-    for f, (name, dtype) in enumerate(FIELDS.items()):
-        arr = np.ascontiguousarray(data[name], dtype=np.dtype(dtype).newbyteorder("<"))
-        out[f] = np.frombuffer(hashlib.sha256(arr).digest(), dtype=np.uint8)
-    return out
-
-
-def _error_text(err: Exception) -> str:
-    text = str(err).splitlines()[0] if str(err) else ""
-    return f"{type(err).__name__}: {text}" if text else type(err).__name__
-
-
-def _samples(k: int, config: CollectConfig) -> str:
-    lo, hi = k * config.chunk, min((k + 1) * config.chunk, config.samples)
-    return f"chunk {k} (samples {lo}-{hi - 1})"
-
-
-def _open_group(path: Path, mode: str, what: str) -> zarr.Group:
-    try:
-        return zarr.open_group(str(path), mode=mode)
-    except Exception as err:  # zarr raises several types for a non-store or damaged folder
-        raise ValueError(f"{what} {str(path)!r} is not a readable zarr store ({_error_text(err)})") from None
-
-
-def _check_format(group: zarr.Group, path: Path, what: str, advice: str = "") -> None:
-    found = group.attrs.get("format")
-    if found in OLD_FORMATS:
-        raise ValueError(f"{what} {str(path)!r} was written by an older pile_drake without checksums ({found}); "
-                         "collect it again into a new --out")
-    if found != FORMAT or group.attrs.get("config") is None:
-        raise ValueError(f"{what} {str(path)!r} is not a pile_drake push dataset{advice}")
-
-
-def open_for_writing(path, config: CollectConfig) -> zarr.Group:
-    """Create the store, or reopen an interrupted one with the same configuration."""
-    path = Path(path)
-    wanted = json.loads(json.dumps(config.to_dict()))
-    if path.exists():
-        group = _open_group(path, "a", "--out")
-        _check_format(group, path, "--out", "; choose another --out")
-        found = group.attrs.get("config")
-        if found != wanted:
-            if not isinstance(found, dict):
-                raise ValueError(f"--out {str(path)!r} has a damaged config attribute; collect into a new --out")
-            diff = sorted(k for k in set(found) | set(wanted) if found.get(k) != wanted.get(k))
-            raise ValueError(
-                f"{path} holds a collection with a different configuration ({', '.join(diff)} {'differs' if len(diff) == 1 else 'differ'}); "
-                "use the same arguments to resume it, or another --out"
-            )
-        return group
-    # Built beside the target and renamed into place: a kill while the arrays are being
-    # created leaves a hidden temporary folder, never a half-made store that every rerun
-    # would refuse.
-    building = path.with_name(f".{path.name}.creating")
-    if building.exists():
-        shutil.rmtree(building)  # a creation killed earlier: nothing in it was collected
-    group = zarr.open_group(str(building), mode="w")
-    for name, (shape, chunks, dtype) in _layout(config).items():
-        arr = group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=0,
-                                 config={"write_empty_chunks": True} if name == "chunk_done" else None)
-        if name == "chunk_sha256":
-            arr.attrs["fields"] = list(FIELDS)
-        if name == "chunk_done":
-            arr[:] = False  # every flag on disk: a missing one is then damage
-    group.attrs["format"] = FORMAT
-    group.attrs["config"] = wanted
-    building.rename(path)
-    return zarr.open_group(str(path), mode="a")
 
 
 def collect(
@@ -177,7 +53,7 @@ def collect(
     done = existing._done.copy()
     if bad:
         log.warning("%s: re-collecting %d damaged chunk%s: %s", path, len(bad), "" if len(bad) == 1 else "s",
-                    ", ".join(_samples(k, config) for k in bad))
+                    ", ".join(chunk_label(k, config) for k in bad))
         flags = group["chunk_done"].with_config({"write_empty_chunks": True})
         for k in bad:
             flags[k] = False  # before any rewrite: a kill during the repair leaves it not done
@@ -213,14 +89,14 @@ class PushDataset:
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(f"dataset {str(self.path)!r} does not exist")
-        self.group = _open_group(self.path, "r", "dataset")
-        _check_format(self.group, self.path, "dataset")
+        self.group = open_group(self.path, "r", "dataset")
+        check_format(self.group, self.path, "dataset")
         try:
             self.config = CollectConfig.from_dict(self.group.attrs["config"])
             self.config.validate()
         except Exception as err:
-            raise ValueError(f"dataset {str(self.path)!r} has a damaged config attribute ({_error_text(err)})") from None
-        self._arrays = {name: self._check_array(name, *spec) for name, spec in _layout(self.config).items()}
+            raise ValueError(f"dataset {str(self.path)!r} has a damaged config attribute ({error_text(err)})") from None
+        self._arrays = {name: self._check_array(name, *spec) for name, spec in array_layout(self.config).items()}
         fields = self._arrays["chunk_sha256"].attrs.get("fields")
         if fields != list(FIELDS):
             raise ValueError(f"dataset {str(self.path)!r} is damaged: chunk_sha256 lists fields {fields!r}, "
@@ -236,7 +112,7 @@ class PushDataset:
         except Exception as err:  # a damaged zarr.json: JSONDecodeError, KeyError of a field, ...
             if not (self.path / name / "zarr.json").exists():
                 raise self._damaged(f"it has no array {name!r}") from None
-            raise self._damaged(f"the metadata of array {name!r} cannot be read ({_error_text(err)})") from None
+            raise self._damaged(f"the metadata of array {name!r} cannot be read ({error_text(err)})") from None
         if not isinstance(arr, zarr.Array):
             raise self._damaged(f"{name!r} is not an array")
         for what, found, wanted in (("shape", tuple(arr.shape), shape), ("chunk shape", tuple(arr.chunks), chunks),
@@ -262,7 +138,7 @@ class PushDataset:
                 try:
                     done[k] = arr[k]
                 except Exception as err:
-                    faults[k] = f"its done flag is unreadable ({_error_text(err)})"
+                    faults[k] = f"its done flag is unreadable ({error_text(err)})"
         for k in range(len(done)):
             if k not in faults and not self._chunk_file("chunk_done", k).exists():
                 faults[k] = "its done flag file is missing"
@@ -312,7 +188,7 @@ class PushDataset:
                         out[sel] = arr[sel]
                     except Exception as err:
                         unreadable.add((k, name))
-                        problems.setdefault(k, []).append(f"{name} unreadable ({_error_text(err)})")
+                        problems.setdefault(k, []).append(f"{name} unreadable ({error_text(err)})")
                 return out
 
         data = {name: read(name) for name in FIELDS}
@@ -341,9 +217,9 @@ class PushDataset:
 
     def _bad_chunks_error(self, problems: dict) -> ValueError:
         bad = sorted(problems)
-        parts = [f"{_samples(k, self.config)}: {', '.join(problems[k])}" for k in bad[:DETAILED]]
+        parts = [f"{chunk_label(k, self.config)}: {', '.join(problems[k])}" for k in bad[:DETAILED]]
         if len(bad) > DETAILED:
-            parts.append("and likewise " + ", ".join(_samples(k, self.config) for k in bad[DETAILED:]))
+            parts.append("and likewise " + ", ".join(chunk_label(k, self.config) for k in bad[DETAILED:]))
         return ValueError(
             f"dataset {str(self.path)!r} is damaged: {len(bad)} chunk{'' if len(bad) == 1 else 's'} "
             f"{'fails' if len(bad) == 1 else 'fail'} verification: {'; '.join(parts)}; rerun the same "
@@ -362,7 +238,7 @@ class PushDataset:
         pending = [int(k) for k in chunks if not self._done[k]]
         if pending:
             raise ValueError(f"dataset {str(self.path)!r}: the requested samples include chunks not collected yet "
-                             f"({', '.join(_samples(k, self.config) for k in pending)})")
+                             f"({', '.join(chunk_label(k, self.config) for k in pending)})")
         data, problems = self._read_verified(chunks)
         if problems:
             raise self._bad_chunks_error(problems)
