@@ -14,7 +14,8 @@ from pile_drake.pile.state import PusherPose
 from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism, foot_points
-from pile_drake.multibody.physics import PIECE_Q, MultibodyPileLayout, MultibodyPilePhysics
+from pile_drake.multibody.layout import PIECE_Q, MultibodyPileLayout
+from pile_drake.multibody.physics import MultibodyPilePhysics
 
 PARAMS = PileParams(count=30)
 

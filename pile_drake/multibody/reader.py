@@ -11,7 +11,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..pile.state import PUSHER_DOF
 from ..systems.pile_plant import pusher_pose_in_board
-from .physics import BAR_DOF, PIECE_Q
+from .layout import BAR_DOF, PIECE_Q
 
 
 class MultibodyPileReader(LeafSystem):
