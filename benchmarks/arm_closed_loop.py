@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pile_drake.arm.config import oblique_camera
 from pile_drake.cli import parse_seeds
 from pile_drake.loops.diagram_loop import run_closed_loop
-from pile_drake.scenario import ClosedLoopScenario, arm_scenario
+from pile_drake.scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 
 
 def run_one(job):
@@ -30,7 +30,7 @@ def run_one(job):
     torch.set_num_threads(1)
     scenario = arm_scenario(ClosedLoopScenario(model=model, seed=seed, pushes=pushes))
     if oblique:
-        scenario.rendered_camera = oblique_camera()
+        scenario = scenario.replace(camera=RenderedCamera.of(oblique_camera()))
     return run_closed_loop(scenario, progress=False).result
 
 

@@ -16,14 +16,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 from pile_drake.cli import parse_seeds
 from pile_drake.loops.diagram_loop import run_closed_loop
+from pile_drake.pile.params import PileParams
 from pile_drake.scenario import ClosedLoopScenario
 
 
 def run_one(job):
     seed, carrots, pushes, target, model, model_path, resolution = job
     scenario = ClosedLoopScenario(seed=seed, pushes=pushes, target=target, model=model, model_path=model_path or "",
-                                  resolution=resolution)
-    scenario.pile.count = carrots
+                                  resolution=resolution, pile=PileParams(count=carrots))
     return run_closed_loop(scenario, progress=False).result
 
 

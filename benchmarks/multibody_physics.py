@@ -120,7 +120,7 @@ def replay(pattern: str, overrides: dict) -> dict:
     for path in sorted(glob.glob(pattern)):
         run = json.load(open(path))
         scenario = ClosedLoopScenario.from_dict(run["scenario"])
-        config = MultibodyPileConfig.from_dict({**scenario.multibody.to_dict(), **overrides})
+        config = MultibodyPileConfig.from_dict({**scenario.to_dict()["multibody"], **overrides})
         physics, state = MultibodyPilePhysics.random(scenario.pile, scenario.seed, config)
         try:
             for step in run["steps"]:

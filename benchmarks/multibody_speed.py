@@ -33,7 +33,7 @@ from pile_drake.loops.core_loop import run_core_loop
 from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.physics import MultibodyPilePhysics
-from pile_drake.scenario import ClosedLoopScenario, arm_scenario
+from pile_drake.scenario import ClosedLoopScenario, arm_scenario, plant_named
 
 
 DRAKE_RELAXATION_TIME = 0.1  # s: what Drake gives a geometry whose relaxation time is not set
@@ -47,8 +47,8 @@ def played(physics, state, actions, cycle):
 
 
 def arm_seconds_per_push(plant: str, count: int, pushes: int) -> float:
-    scenario = arm_scenario(ClosedLoopScenario(pushes=pushes, plant=plant), camera="raster")
-    scenario.pile.count = count
+    scenario = arm_scenario(ClosedLoopScenario(pushes=pushes, plant=plant_named(plant), pile=PileParams(count=count)),
+                            camera="raster")
     return run_closed_loop(scenario, progress=False).result["wall_seconds_per_push"]  # its clock starts after the build
 
 
@@ -74,8 +74,7 @@ def pile_rows(sizes, pushes: int) -> list[dict]:
     print(f"{'carrots':>8} {'pymunk s/push':>14} {'multibody s/push':>17} {'multibody RTF':>14} "
           f"{'ratio':>6} {'updates run':>12} {'whole-pile rest s/push':>23} {'speed-up':>9} {'0.1 s damping s/push':>21}")
     for count in sizes:
-        scenario = ClosedLoopScenario(pushes=pushes)
-        scenario.pile.count = count
+        scenario = ClosedLoopScenario(pushes=pushes, pile=PileParams(count=count))
         actions = [s["action"] for s in run_core_loop(scenario)["steps"]]
         params = PileParams(count=count)
         pymunk_s, _ = played(*PilePhysics.random(params, 0), actions, cycle)

@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 
 from pile_drake.arm.config import oblique_camera
 from pile_drake.diagrams import build_closed_loop
-from pile_drake.scenario import ClosedLoopScenario, arm_scenario
+from pile_drake.scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 
 
 def main():
@@ -30,7 +30,7 @@ def main():
 
     scenario = arm_scenario(ClosedLoopScenario(model=args.model, seed=args.seed, pushes=args.pushes))
     if args.oblique:
-        scenario.rendered_camera = oblique_camera()
+        scenario = scenario.replace(camera=RenderedCamera.of(oblique_camera()))
     meshcat = None
     if args.meshcat:
         from pydrake.geometry import StartMeshcat

@@ -63,4 +63,4 @@ def add_controller(builder: DiagramBuilder, scenario, task: ControlTask, period:
     ``allowed_actions`` input (an arm cannot reach every push). The caller connects it."""
     return builder.AddNamedSystem("controller", LyapunovGreedyController(
         task.model, task.lyapunov, task.actions, period, pile_state_size=pile_state_size, action_mask=action_mask,
-        horizon=scenario.horizon, beam=scenario.beam, adaptation=task.adaptation))
+        horizon=scenario.planner.horizon, beam=scenario.planner.beam, adaptation=task.adaptation))

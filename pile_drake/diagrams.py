@@ -21,7 +21,9 @@ from .diagram_steps import ControlTask, add_controller, add_pile_plant, add_scen
 from .task.lyapunov import LyapunovFunction
 from .vision.marker_layout import MarkerLayout
 from .pile.pymunk_engine import PilePhysics
+from . import scenario_parts as parts
 from .scenario import ClosedLoopScenario
+from .scenario import MultibodyPile, RenderedCamera
 from .systems import ForesightPredictor, LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
 
 
@@ -43,8 +45,8 @@ class ClosedLoop:
     scenario: ClosedLoopScenario
     visualizer: object = None
     inspector: object = None  # pile_drake.visualization.inspector.PileInspector with meshcat
-    arm: object = None  # pile_drake.arm.station.ArmStation when scenario.arm
-    rendered_camera: object = None  # pile_drake.arm.camera.RenderedCamera when scenario.camera == "rendered"
+    arm: object = None  # pile_drake.arm.station.ArmStation with the Iiwa pusher
+    rendered_camera: object = None  # pile_drake.arm.camera.RenderedCamera with a RenderedCamera
 
 
 @dataclass
@@ -70,10 +72,10 @@ def build_closed_loop(
 ) -> ClosedLoop:
     """Pile plant <- pusher <- greedy controller <- camera <- pile plant.
 
-    The pusher is the scripted bar, or with ``scenario.arm`` the iiwa station
+    The pusher is the scripted bar, or with the ``Iiwa`` pusher the iiwa station
     (:func:`~pile_drake.arm.station.add_arm_station`: the arm's MultibodyPlant shares the
     SceneGraph, the tool's actual pose drives the pile). The camera is the raster one, or
-    with ``scenario.camera == "rendered"`` an ``RgbdSensor`` and ``RgbToPileImage``; the
+    with the ``RenderedCamera`` an ``RgbdSensor`` and ``RgbToPileImage``; the
     raster image is then still exported (``raster_image``) for comparison.
 
     The pile (shapes and settled initial state) is drawn from ``scenario.seed``. ``model``
@@ -84,8 +86,8 @@ def build_closed_loop(
     panels to its time for a recorded replay."""
     physics, initial_state, task = _prepare(scenario, model)
     builder = builder or DiagramBuilder()
-    rendered = scenario.camera == "rendered"
-    scene_graph = add_scene_graph(builder, scenario.rendered_camera if rendered else None)
+    rendered = isinstance(scenario.camera, RenderedCamera)
+    scene_graph = add_scene_graph(builder, scenario.camera if rendered else None)
     arm, arm_pile = _add_arm_station(builder, scene_graph, scenario, physics, initial_state, task.actions)
     X_WB = arm.X_WB if arm is not None else RigidTransform()
     # The simulated board carries the calibration markers a real one has (the rendered
@@ -111,32 +113,31 @@ def build_closed_loop(
 def _prepare(scenario: ClosedLoopScenario, model) -> tuple[PilePhysics, np.ndarray, ControlTask]:
     """Everything drawn or loaded before a system is built: the checked scenario, the pile
     (from ``scenario.seed``), and what the controller decides with."""
-    scenario.validate()
     scenario.check_memory()
-    physics, initial_state = scenario.make_pile()
-    lyapunov = scenario.make_lyapunov()
-    actions = scenario.make_actions()
+    physics, initial_state = parts.make_pile(scenario)
+    lyapunov = parts.make_lyapunov(scenario)
+    actions = parts.make_actions(scenario)
     if model is None:
-        model = scenario.make_model(physics)
-    model, adaptation = scenario.make_adaptation(model)
+        model = parts.make_model(scenario, physics)
+    model, adaptation = parts.make_adaptation(scenario, model)
     return physics, initial_state, ControlTask(lyapunov, actions, model, adaptation)
 
 
 def _add_arm_station(builder, scene_graph, scenario, physics, initial_state, actions) -> tuple:
-    """With ``scenario.arm``, the iiwa station and (with the multibody pile) the
+    """With the :class:`~pile_drake.scenario.Iiwa` pusher, the iiwa station and (with the multibody pile) the
     :class:`~pile_drake.arm.multibody_pile.ArmPile` whose pieces it holds; else (None, None).
     It comes before the pile: the arm's scene places the board, and a multibody pile's
     pieces must be in the arm's plant before that plant is finalised."""
-    if not scenario.arm:
+    if not scenario.uses_arm:
         return None, None
     from .arm.station import add_arm_station
 
     arm_pile = None
-    if scenario.plant == "multibody":  # the pieces in the arm's own plant, pushed by the tool
+    if isinstance(scenario.plant, MultibodyPile):  # the pieces in the arm's own plant, pushed by the tool
         from .arm.multibody_pile import ArmPile
 
         arm_pile = ArmPile(physics, initial_state)
-    arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.arm_cycle, scenario.pile, actions,
+    arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.pusher.arm, scenario.pile, actions,
                           before_finalize=arm_pile.add if arm_pile else None)
     return arm, arm_pile
 
@@ -177,11 +178,11 @@ def _add_camera(builder, scene_graph, scenario, physics, pile, X_WB) -> _Cameras
     board = scenario.pile.board
     raster = builder.AddNamedSystem("raster_camera", PileRasterCamera(physics.shapes, board, scenario.resolution))
     builder.Connect(pile.GetOutputPort("carrot_poses"), raster.GetInputPort("carrot_poses"))
-    if scenario.camera != "rendered":
+    if not isinstance(scenario.camera, RenderedCamera):
         return _Cameras(raster)
     from .arm.camera import add_rendered_camera
 
-    return _Cameras(raster, add_rendered_camera(builder, scene_graph, scenario.rendered_camera, X_WB, board,
+    return _Cameras(raster, add_rendered_camera(builder, scene_graph, scenario.camera, X_WB, board,
                                                 scenario.resolution, pile.carrot_height))
 
 

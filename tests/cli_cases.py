@@ -63,7 +63,7 @@ CASES = [
     ("malformed YAML", "run --scenario {yaml_broken}", 2, r"not valid YAML: .* at line \d+, column \d+"),
     ("unknown plant", "run --scenario {yaml_plant}", 2, "scenario.plant must be one of pymunk, multibody, got 'bullet'"),
     ("multibody without substeps", "run --plant multibody --scenario {yaml_substeps}", 2,
-     r"'multibody.substeps' must be in \[1, 1000\]"),
+     r"'plant.substeps' must be in \[1, 1000\]"),
     ("unknown --plant", "run --plant bullet", 2, "invalid choice: 'bullet'"),
     ("collect on an unknown plant", "collect --kind random --samples 2 --out {missing}.zarr --plant ode", 2,
      "invalid choice: 'ode'"),
@@ -166,8 +166,8 @@ def make_files(folder: Path) -> dict[str, str]:
              "iterations": "pile: {solver_iterations: 0}\n", "settle": "pile: {max_settle_time: -1}\n",
              "key": "pushs: 3\n", "nested": "pile: {frction: 0.5}\n", "float": "pushes: 2.5\n",
              "word": "seed: three\n", "broken": "pile: [1, 2\n", "empty": "", "list": "- 1\n- 2\n",
-             "period": "push_cycle: {period: 1.0}\n", "plant": "plant: bullet\n",
-             "substeps": "multibody: {substeps: 0}\n"}
+             "period": "pusher: {push_cycle: {period: 1.0}}\n", "plant": "plant: bullet\n",
+             "substeps": "plant: !MultibodyPile {substeps: 0}\n"}
     for name, text in yamls.items():
         files[f"yaml_{name}"] = folder / f"{name}.yaml"
         files[f"yaml_{name}"].write_text(text)

@@ -15,7 +15,7 @@ from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.pile.params import PileParams
 from pile_drake.diagrams import build_closed_loop
-from pile_drake.scenario import ClosedLoopScenario, arm_scenario
+from pile_drake.scenario import ClosedLoopScenario, Iiwa, MultibodyPile, arm_scenario
 
 REFERENCE_LIMITS = [2.96706, 2.09440, 2.96706, 2.09440, 2.96706, 2.09440, 3.05433]
 REFERENCE_SPEEDS = [1.48353, 1.48353, 1.74533, 1.30900, 2.26893, 2.35619, 2.35619]
@@ -95,7 +95,7 @@ def test_arm_config_is_validated():
     with pytest.raises(ValueError, match="max_pitch"):
         ArmPushCycle(max_pitch=2.0).validate()
     with pytest.raises(ValueError, match="push period of at least"):
-        arm_scenario().replace(push_cycle=ClosedLoopScenario().push_cycle).validate()
+        arm_scenario().replace(pusher=Iiwa(push_cycle=ClosedLoopScenario().push_cycle))
     with pytest.raises(ValueError, match="board model is 0.5 m"):
         build_closed_loop(arm_scenario(ClosedLoopScenario(model="identity"), camera="raster")
                           .replace(pile=PileParams(board_side=0.6)))
@@ -167,15 +167,15 @@ def test_the_example_arm_scenario_yaml_loads():
     from pile_drake.scenario import load_scenario
 
     sc = load_scenario(Path(__file__).resolve().parents[1] / "examples" / "arm_oblique.yaml")
-    assert sc.arm and sc.camera == "rendered" and sc.push_cycle.period == 6.0
-    assert sc.rendered_camera.eye == [0.75, 0.1, 0.65]
+    assert isinstance(sc.pusher, Iiwa) and sc.camera.kind == "rendered" and sc.push_cycle.period == 6.0
+    assert sc.camera.eye == [0.75, 0.1, 0.65]
     with pytest.raises(ValueError, match="camera must be one of"):
-        sc.replace(camera="lidar").validate()
+        sc.replace(camera="lidar")
 
 
 def test_with_the_multibody_pile_the_tools_own_geometry_pushes_the_pieces():
-    sc = arm_scenario(ClosedLoopScenario(seed=3, pushes=1, plant="multibody"), camera="raster")
-    sc.pile.count = 20
+    sc = arm_scenario(ClosedLoopScenario(seed=3, pushes=1, plant=MultibodyPile(), pile=PileParams(count=20)),
+                      camera="raster")
     loop = build_closed_loop(sc)
     # the tool's bar has collision geometry in the arm's plant; no PilePlant is fed its pose
     tool = loop.arm.plant.GetBodyByName("pusher")

@@ -7,7 +7,7 @@ from pile_drake.data.collect import CollectConfig
 from pile_drake.util.config import Range, check_mapping, check_value
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.push_cycle import PushCycle
-from pile_drake.scenario import ClosedLoopScenario
+from pile_drake.scenario import BeamSearch, ClosedLoopScenario, RlsAdaptation
 
 
 @pytest.mark.parametrize("cls, field, value, message", [
@@ -34,7 +34,8 @@ from pile_drake.scenario import ClosedLoopScenario
     (ClosedLoopScenario, "pushes", 10**6, r"ClosedLoopScenario.pushes must be in \[0, 100000\]"),
     (ClosedLoopScenario, "target_scale", 0.0, "ClosedLoopScenario.target_scale must be in"),
     (ClosedLoopScenario, "model", "hexagon", "unknown foresight model 'hexagon'"),
-    (ClosedLoopScenario, "arm", 1, "ClosedLoopScenario.arm must be true or false"),
+    (BeamSearch, "horizon", 0, r"BeamSearch.horizon must be in \[1, 10\]"),
+    (RlsAdaptation, "forgetting", 0.0, r"RlsAdaptation.forgetting must be in \(0, 1\]"),
 ])
 def test_every_field_is_checked_by_name(cls, field, value, message):
     with pytest.raises(ValueError, match=message):
@@ -75,10 +76,9 @@ def test_plain_data_is_checked_with_dotted_keys():
 
 
 def test_from_dict_round_trips_nested_configurations_and_names_unknown_fields():
-    sc = ClosedLoopScenario(seed=4, target="L")
-    sc.pile.count = 30
+    sc = ClosedLoopScenario(seed=4, target="L", pile=PileParams(count=30))
     again = ClosedLoopScenario.from_dict(sc.to_dict())
     assert again == sc and isinstance(again.pile, PileParams)
     assert CollectConfig.from_dict(CollectConfig(samples=7).to_dict()).samples == 7
     with pytest.raises(ValueError, match="ClosedLoopScenario has no field 'bogus'"):
-        ClosedLoopScenario.from_dict({**dataclasses.asdict(sc), "bogus": 1})
+        ClosedLoopScenario.from_dict({**sc.to_dict(), "bogus": 1})

@@ -6,12 +6,12 @@ import pytest
 from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.loops.results import summary_line
 from pile_drake.diagrams import build_closed_loop
-from pile_drake.scenario import ClosedLoopScenario, dump_scenario, load_scenario
+from pile_drake.pile.params import PileParams
+from pile_drake.scenario import ClosedLoopScenario, MultibodyPile, RenderedCamera, dump_scenario, load_scenario
 
 
 def small(**kw):
-    sc = ClosedLoopScenario(pushes=3, oracle_max_simulated=10, **kw)
-    sc.pile.count = 30
+    sc = ClosedLoopScenario(pushes=3, oracle_max_simulated=10, **kw, pile=PileParams(count=30))
     return sc
 
 
@@ -82,8 +82,7 @@ def test_builder_exports_ports():
 
 
 def test_the_multibody_pile_runs_in_the_loop_seen_by_the_rendered_camera():
-    sc = small(seed=1, model="linear", plant="multibody", camera="rendered")
-    sc.pushes = 2
+    sc = small(seed=1, model="linear", plant=MultibodyPile(), camera=RenderedCamera()).replace(pushes=2)
     loop = build_closed_loop(sc)
     from pydrake.systems.analysis import Simulator
 
@@ -110,7 +109,7 @@ def test_the_multibody_pile_runs_in_the_loop_seen_by_the_rendered_camera():
 
 
 def test_multibody_run_reports_its_pile_at_image_time():
-    run = run_closed_loop(small(seed=1, model="identity", plant="multibody"), progress=False)
+    run = run_closed_loop(small(seed=1, model="identity", plant=MultibodyPile()), progress=False)
     for step in run.result["steps"]:
         assert step["max_piece_speed"] < 1e-3 and 1 <= step["layers"] <= 2
     assert "fault" not in run.result
@@ -130,7 +129,7 @@ def test_a_pile_fault_stops_the_run_with_the_push_and_keeps_the_pushes_before(mo
             raise PileFault("carrot 5 is more than 10 mm under the board")
         return real(self, state)
 
-    sc = small(seed=1, model="identity", plant="multibody")
+    sc = small(seed=1, model="identity", plant=MultibodyPile())
     for run in (lambda: run_closed_loop(sc, progress=False).result, lambda: run_core_loop(sc)):
         calls["n"] = 0
         monkeypatch.setattr(MultibodyPilePhysics, "check", failing)

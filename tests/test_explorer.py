@@ -4,6 +4,7 @@ from pydrake.systems.analysis import Simulator
 
 from pile_drake.loops.diagram_loop import make_explorer
 from pile_drake.diagrams import build_closed_loop
+from pile_drake.pile.params import PileParams
 from pile_drake.scenario import ClosedLoopScenario
 from pile_drake.visualization.explorer import RUN, SLIDERS, STEP, STOP
 
@@ -17,8 +18,7 @@ def click(meshcat, name):
 
 
 def setup():
-    sc = ClosedLoopScenario(model="linear", pushes=2)
-    sc.pile.count = 40
+    sc = ClosedLoopScenario(model="linear", pushes=2, pile=PileParams(count=40))
     meshcat = Meshcat()
     loop = build_closed_loop(sc, meshcat=meshcat)
     sim = Simulator(loop.diagram)

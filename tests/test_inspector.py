@@ -3,12 +3,12 @@ import pytest
 from pydrake.geometry import Meshcat
 
 from pile_drake.loops.diagram_loop import run_closed_loop
+from pile_drake.pile.params import PileParams
 from pile_drake.scenario import ClosedLoopScenario
 
 
 def small(model="linear", pushes=2):
-    sc = ClosedLoopScenario(model=model, pushes=pushes, oracle_max_simulated=6)
-    sc.pile.count = 30
+    sc = ClosedLoopScenario(model=model, pushes=pushes, oracle_max_simulated=6, pile=PileParams(count=30))
     return sc
 
 

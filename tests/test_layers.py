@@ -36,6 +36,7 @@ LAYERS = {
     "pile_drake.arm": 4,
     "pile_drake.visualization": 4,
     "pile_drake.scenario": 5,
+    "pile_drake.scenario_parts": 5,
     "pile_drake.diagram_steps": 5,
     "pile_drake.diagrams": 5,
     "pile_drake.hardware": 5,

@@ -236,12 +236,11 @@ def render(intensity=1.0, color=(1.0, 1.0, 1.0)):
     from pile_drake.arm.config import RenderedCameraSpec
     from pile_drake.vision.photo import board_to_pixel_homography
     from pile_drake.diagrams import build_closed_loop
-    from pile_drake.scenario import ClosedLoopScenario
+    from pile_drake.scenario import ClosedLoopScenario, RenderedCamera
 
     spec = RenderedCameraSpec(eye=[0.0, -0.7, 0.8], target=[0.0, 0.0, 0.0], width=1280, height=960, fov_y=0.9,
                               light_intensity=intensity, light_color=list(color))
-    sc = ClosedLoopScenario(model="identity", pushes=0, camera="rendered", rendered_camera=spec)
-    sc.pile.count = 40
+    sc = ClosedLoopScenario(model="identity", pushes=0, camera=RenderedCamera.of(spec), pile=PileParams(count=40))
     loop = build_closed_loop(sc)
     ctx = loop.diagram.CreateDefaultContext()
     rgb = loop.diagram.GetOutputPort("color_image").Eval(ctx).data[..., :3].copy()

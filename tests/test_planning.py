@@ -91,12 +91,13 @@ def test_the_switched_linear_plan_looks_further_than_its_first_push():
     on the plan's own terms: the best sequence's end value is at most the greedy push
     followed by the greedy push from its prediction."""
     from pile_drake.vision.raster import PileRasterizer
+    from pile_drake.pile.params import PileParams
     from pile_drake.scenario import ClosedLoopScenario
+    from pile_drake.scenario_parts import make_actions, make_lyapunov, make_model, make_pile
 
-    sc = ClosedLoopScenario(target_fill=0.6)
-    sc.pile.count = 200
-    physics, state = sc.make_pile()
-    lyap, actions, model = sc.make_lyapunov(), sc.make_actions()[::7], sc.make_model(physics)
+    sc = ClosedLoopScenario(target_fill=0.6, pile=PileParams(count=200))
+    physics, state = make_pile(sc)
+    lyap, actions, model = make_lyapunov(sc), make_actions(sc)[::7], make_model(sc, physics)
     image = PileRasterizer(physics.shapes, sc.pile.board, 32).render(physics.carrot_poses(state))
     plan = plan_action(model, image, actions, lyap, horizon=2, beam=4)
     greedy = greedy_action(model, image, actions, lyap)

@@ -14,7 +14,7 @@ from pile_drake.report.build import build_report, render_report
 from pile_drake.report.markdown import markdown
 from pile_drake.pile.params import PileParams
 from pile_drake.report.config import ReportConfig
-from pile_drake.scenario import ClosedLoopScenario
+from pile_drake.scenario import BeamSearch, ClosedLoopScenario, RlsAdaptation
 
 from test_results import fake_run
 
@@ -323,8 +323,8 @@ def test_a_cached_run_keeps_its_key_while_new_features_are_off():
                                                           "adapt_prior", "adapt_reference", "target_fill")}
     old.pop("multibody")
     assert run_key(greedy) == old  # as keyed before planning and adaptation existed
-    planned = ClosedLoopScenario(horizon=2).to_dict()
+    planned = ClosedLoopScenario(planner=BeamSearch()).to_dict()
     assert run_key(planned) != run_key(greedy) and run_key(planned)["beam"] == 4
-    adapting = ClosedLoopScenario(adapt=True).to_dict()
+    adapting = ClosedLoopScenario(adaptation=RlsAdaptation()).to_dict()
     assert run_key(adapting)["adapt_prior"] == 0.1
     assert "adapt_reference" not in run_key(adapting)  # the runs adapting before it existed keep their keys

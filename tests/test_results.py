@@ -10,6 +10,7 @@ from pile_drake.loops.results import (
     summary_line,
 )
 from pile_drake.scenario import ClosedLoopScenario
+from pile_drake.scenario_parts import make_actions
 
 
 def fake_run(model, seed, v_true, actions=None, v=None):
@@ -44,11 +45,11 @@ def test_a_result_holds_the_header_the_steps_and_the_final_state():
     initial = {"V": 0.05, "V_true": 0.06, "coverage": 0.1}
     steps = [step_record(k, [0.0, 0.1, 0.0, 0.04], {"V": v, "V_true": v, "coverage": 0.2}, float("inf"), 0.001)
              for k, v in enumerate([0.04, 0.03])]
-    r = run_result(sc, "identity", sc.make_actions(), initial, steps, 0, 1.5)
+    r = run_result(sc, "identity", make_actions(sc), initial, steps, 0, 1.5)
     assert (r["model"], r["seed"], r["carrots"], r["actions_in_grid"]) == ("identity", 4, 100, 3240)
     assert r["final"] == {"V": 0.03, "V_true": 0.03, "coverage": 0.2, "carrots_off_board": 0}
     assert steps[0]["predicted_V"] is None and steps[1]["k"] == 1  # an infinite prediction is JSON null
-    no_pushes = run_result(sc, "identity", sc.make_actions(), initial, [], 0, 0.0)
+    no_pushes = run_result(sc, "identity", make_actions(sc), initial, [], 0, 0.0)
     assert no_pushes["final"]["V_true"] == 0.06
     assert "identity seed 4: V_true 0.0600 -> 0.0300 m (50.0% of initial)" in summary_line(r)
     assert finite_or_none(float("nan")) is None and finite_or_none(2) == 2.0

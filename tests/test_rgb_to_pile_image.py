@@ -9,7 +9,7 @@ from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from pile_drake.arm.config import RenderedCameraSpec, oblique_camera
 from pile_drake.diagrams import build_closed_loop
-from pile_drake.scenario import ClosedLoopScenario
+from pile_drake.scenario import ClosedLoopScenario, RenderedCamera
 from pile_drake.systems.rgb_to_pile_image import RgbToPileImage
 
 
@@ -17,7 +17,7 @@ from pile_drake.systems.rgb_to_pile_image import RgbToPileImage
                                   RenderedCameraSpec(eye=[-0.4, -0.6, 0.7], fov_y=0.8)],
                          ids=["straight-down", "oblique-right", "oblique-front-left"])
 def test_rendered_image_matches_the_raster_image(spec):
-    sc = ClosedLoopScenario(model="identity", camera="rendered", rendered_camera=spec)
+    sc = ClosedLoopScenario(model="identity", camera=RenderedCamera.of(spec))
     loop = build_closed_loop(sc)
     sim = Simulator(loop.diagram)
     sim.Initialize()

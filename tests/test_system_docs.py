@@ -15,7 +15,8 @@ import pile_drake
 from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.foresight import IdentityModel
-from pile_drake.scenario import ClosedLoopScenario, arm_scenario
+from pile_drake.pile.params import PileParams
+from pile_drake.scenario import ClosedLoopScenario, MultibodyPile, arm_scenario
 from pile_drake.systems import ForesightPredictor, LyapunovGreedyController, PilePlant, ScriptedPusher
 
 DIRECTIVE = ".. pydrake_system::"
@@ -46,8 +47,7 @@ OTHER_MODE = {"LyapunovGreedyController": ("decision_request",)}
 
 @pytest.fixture(scope="module")
 def arm_loop():
-    sc = ClosedLoopScenario(model="oracle", pushes=1)
-    sc.pile.count = 20
+    sc = ClosedLoopScenario(model="oracle", pushes=1, pile=PileParams(count=20))
     return build_closed_loop(arm_scenario(sc, camera="rendered"), meshcat=Meshcat(), recording=True)
 
 
@@ -72,8 +72,7 @@ MULTIBODY_ARM_SYSTEMS = ("pile_reader",)
 
 @pytest.fixture(scope="module")
 def multibody_arm_loop():
-    sc = ClosedLoopScenario(pushes=1, plant="multibody")
-    sc.pile.count = 5
+    sc = ClosedLoopScenario(pushes=1, plant=MultibodyPile(), pile=PileParams(count=5))
     return build_closed_loop(arm_scenario(sc, camera="raster"))
 
 

@@ -3,4 +3,4 @@
 ``config`` (the scenario's dataclasses) imports no Drake; ``scene`` (the models),
 ``push_planner`` (IK), ``push_executor`` (its LeafSystems), ``station`` and ``camera`` do.
 The closed-loop builder (:func:`pile_drake.diagrams.build_closed_loop`) uses them when
-``scenario.arm`` is set or ``scenario.camera`` is ``"rendered"``."""
+the scenario's pusher is the ``Iiwa`` or its camera the ``RenderedCamera``."""

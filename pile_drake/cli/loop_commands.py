@@ -6,35 +6,15 @@ from pathlib import Path
 
 from ..util import interrupts
 from .checks import Interrupted, check_model_path, check_outputs, reject, write_result_json
-
-
-# run's flags that override a scenario field: flag -> field (dotted for nested ones)
-SCENARIO_FLAGS = {
-    "camera": "camera", "plant": "plant", "model": "model", "target": "target", "carrots": "pile.count", "pushes": "pushes",
-    "seed": "seed", "resolution": "resolution", "norm": "norm", "oracle_subset": "oracle_max_simulated",
-    "oracle_proposal": "oracle_proposal", "model_path": "model_path", "target_fill": "target_fill",
-    "horizon": "horizon", "beam": "beam", "adapt": "adapt",
-}
+from .scenario_flags import SCENARIO_FLAGS, scenario_with_flags
 
 
 def scenario_from_args(args):
     """The scenario of ``run``: ``--scenario`` YAML (or the defaults), then the flags."""
-    from ..scenario import ClosedLoopScenario, arm_scenario, load_scenario, norm_from_cli
+    from ..scenario import ClosedLoopScenario, load_scenario
 
     scenario = load_scenario(args.scenario) if args.scenario else ClosedLoopScenario()
-    if args.arm and not scenario.arm:
-        # The arm's push cycle (slower approach, retreat) unless the YAML set the arm up.
-        scenario = arm_scenario(scenario, scenario.camera)
-    for flag, field in SCENARIO_FLAGS.items():
-        value = getattr(args, flag)
-        if value is None:
-            continue
-        *parents, name = field.split(".")
-        owner = scenario
-        for parent in parents:
-            owner = getattr(owner, parent)
-        setattr(owner, name, norm_from_cli(value) if flag == "norm" else value)
-    scenario.validate()
+    scenario = scenario_with_flags(scenario, {flag: getattr(args, flag) for flag in SCENARIO_FLAGS})
     check_model_path([scenario.model], args.model_path)
     if scenario.model != "oracle":
         reject(args, ("oracle_subset", "oracle_proposal"), f"to model {scenario.model!r} (only to the oracle)")
@@ -65,6 +45,7 @@ def keep_open(meshcat):
 def cmd_run(args) -> int:
     from ..loops.diagram_loop import run_closed_loop
     from ..loops.results import summary_line
+    from ..scenario_parts import make_target
     from ..visualization.figures import save_descent_plot, save_image_sequence
 
     if args.hardware:
@@ -75,7 +56,7 @@ def cmd_run(args) -> int:
     reject(args, ("lcm_url", "calibration"), "without --hardware lcm")
     scenario = scenario_from_args(args)
     check_outputs(args, files=("json", "images", "plot", "record"))
-    target = scenario.make_target()  # an unknown target or a bad mask image stops here, before Drake starts
+    target = make_target(scenario)  # an unknown target or a bad mask image stops here, before Drake starts
     meshcat = start_meshcat() if (args.meshcat or args.record or args.interactive) else None
     run = run_closed_loop(scenario, progress=not args.no_progress, record_images=bool(args.images),
                           meshcat=meshcat, record_html=args.record, interactive=args.interactive)
@@ -121,13 +102,14 @@ def cmd_demo(args) -> int:
     from ..loops.diagram_loop import run_closed_loop
     from ..loops.results import summary_line
     from ..scenario import ClosedLoopScenario
+    from ..scenario_parts import make_target
     from ..visualization.figures import save_descent_plot, save_image_sequence
 
-    scenario = ClosedLoopScenario(seed=args.seed, pushes=args.pushes, model=args.model, target=args.target)
-    scenario.pile.count = args.carrots
-    scenario.validate()
+    scenario = scenario_with_flags(ClosedLoopScenario(), {"seed": args.seed, "pushes": args.pushes,
+                                                          "model": args.model, "target": args.target,
+                                                          "carrots": args.carrots})
     check_outputs(args, folders=("out",))
-    target = scenario.make_target()
+    target = make_target(scenario)
     out = Path(args.out)
     print(f"pile-drake demo: {scenario.pile.count} carrots, target {scenario.target}, model {scenario.model}, "
           f"{scenario.pushes} pushes; writing {out}/")
@@ -178,6 +160,7 @@ def cmd_sweep(args) -> int:
     from ..loops.core_loop import run_scenario_job
     from ..loops.results import group_runs, summarize_runs
     from ..scenario import ClosedLoopScenario
+    from ..scenario_parts import make_model, make_pile, make_target
 
     models = [m.strip() for m in args.models.split(",") if m.strip()]
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
@@ -190,17 +173,16 @@ def cmd_sweep(args) -> int:
     for model in models:
         for target in targets:
             for seed in seeds:
-                sc = ClosedLoopScenario(model=model, target=target, seed=seed, pushes=args.pushes,
-                                        resolution=args.resolution, model_path=args.model_path or "",
-                                        plant=args.plant, camera=args.camera, target_fill=args.target_fill,
-                                        horizon=args.horizon, beam=args.beam, adapt=args.adapt)
-                sc.pile.count = args.carrots
-                sc.validate()
-                jobs.append(sc.to_dict())
+                sc = scenario_with_flags(ClosedLoopScenario(), {
+                    "model": model, "target": target, "seed": seed, "pushes": args.pushes,
+                    "resolution": args.resolution, "model_path": args.model_path or "", "plant": args.plant,
+                    "camera": args.camera, "target_fill": args.target_fill, "horizon": args.horizon,
+                    "beam": args.beam, "adapt": args.adapt, "carrots": args.carrots})
+                jobs.append(sc.to_dict())  # the flat form a worker rebuilds
         sc.check_memory()
-        sc.make_model(sc.make_pile()[0])  # a missing or mismatched model file stops here, not in a worker
+        make_model(sc, make_pile(sc)[0])  # a missing or mismatched model file stops here, not in a worker
     for target in targets:
-        sc.replace(target=target).make_target()
+        make_target(sc.replace(target=target))
     results = []
     with interrupts.keep_finished():  # the runs that finished are summarised and written, marked partial
         for _, r in map_with_progress(run_scenario_job, jobs, executor_from_args(args), "sweep", not args.no_progress):

@@ -270,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="target real-time rate (default 1); 0 runs in lock-step with the controller, as fast as it answers")
     rs.add_argument("--duration", type=float, help="simulated seconds to run (default: until Ctrl+C)")
     rs.add_argument("--camera-period", type=positive_float, default=0.5, help="seconds between camera images (default 0.5)")
-    rs.add_argument("--scenario", help="arm scenario YAML (pile, arm cycle, rendered_camera)")
+    rs.add_argument("--scenario", help="arm scenario YAML (pile, pusher: !Iiwa {...}, camera: !RenderedCamera {...})")
     rs.set_defaults(func=cmd_robot_sim)
 
     plan = sub.add_parser("plan", help="the best push for the pile in one photo (JSON, and the photo with it drawn)")

@@ -34,6 +34,7 @@ def cmd_robot_sim(args) -> int:
     from ..hardware.lock_step import LockStep
     from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
     from ..scenario import load_scenario
+    from .scenario_flags import scenario_with_flags
 
     if args.realtime < 0 or not math.isfinite(args.realtime):
         raise ValueError(f"--realtime must be 0 (lock-step with the controller) or a positive rate, got {args.realtime}")
@@ -41,13 +42,10 @@ def cmd_robot_sim(args) -> int:
         raise ValueError(f"--duration must be positive seconds, got {args.duration}")
     if args.scenario:
         scenario = load_scenario(args.scenario)
-        if not scenario.arm:
-            raise ValueError(f"--scenario {args.scenario!r}: the simulated robot needs an arm scenario (arm: true)")
-        if args.seed is not None:
-            scenario.seed = args.seed
-        if args.carrots is not None:
-            scenario.pile.count = args.carrots
-        scenario.validate()
+        if not scenario.uses_arm:
+            raise ValueError(f"--scenario {args.scenario!r}: the simulated robot needs an arm scenario "
+                             "(pusher: !Iiwa {})")
+        scenario = scenario_with_flags(scenario, {"seed": args.seed, "carrots": args.carrots})
     else:
         scenario = robot_sim_scenario(args.seed if args.seed is not None else 0,
                                       args.carrots if args.carrots is not None else 100)
@@ -95,7 +93,9 @@ def cmd_run_hardware(args, scenario) -> int:
     calibration = BoardCalibration.from_dict(read_json(args.calibration, "--calibration"))
     safety = HardwareSafety(status_timeout=args.status_timeout, image_timeout=args.image_timeout)
     safety.validate()
-    scenario.make_target()
+    from ..scenario_parts import make_target
+
+    make_target(scenario)
     lcm = make_lcm(args.lcm_url)
     controller = build_hardware_controller(scenario, calibration, lcm, safety=safety)
     loop = HardwareLoop(controller, lcm, safety=safety)

@@ -31,6 +31,7 @@ from pydrake.systems.sensors import LcmImageArrayToImages
 from ..arm.push_planner import ArmPushPlanner
 from ..arm.scene import board_pose
 from ..arm.station import make_push_planner
+from .. import scenario_parts as parts
 from ..diagram_steps import ControlTask, add_controller
 from .joint_limits import JointLimits
 from ..vision.calibration import BoardCalibration
@@ -83,7 +84,7 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     A chain of steps: the status input, the camera input, the controller (deciding on
     request), the push sequencer and the command output through the safety layer."""
     task = _prepare(scenario, calibration, channels, safety, model)
-    planner, _ = make_push_planner(board_pose(directives), scenario.push_cycle, scenario.arm_cycle, scenario.pile)
+    planner, _ = make_push_planner(board_pose(directives), scenario.push_cycle, scenario.pusher.arm, scenario.pile)
     builder = DiagramBuilder()
     status = _add_status_input(builder, channels, lcm)
     image_gate, pile_image = _add_camera_input(builder, channels, lcm, calibration, scenario.resolution)
@@ -111,21 +112,20 @@ class _StatusInput:
 def _prepare(scenario, calibration, channels, safety, model) -> ControlTask:
     """The checked settings and what the controller decides with. Only a model that works
     from images runs against hardware: no true pile state comes over the wire."""
-    scenario.validate()
     channels.validate()
     safety.validate()
     board = scenario.pile.board
     if abs(calibration.board_side - board.side) > 1e-9:
         raise ValueError(f"the calibration is for a {calibration.board_side} m board, the scenario's is {board.side} m")
-    lyapunov = scenario.make_lyapunov()
-    actions = scenario.make_actions()
+    lyapunov = parts.make_lyapunov(scenario)
+    actions = parts.make_actions(scenario)
     if model is None:
         if scenario.model == "oracle":
             raise ValueError("the oracle needs the true pile state; against hardware the model must work from images")
-        model = scenario.make_model(None)
+        model = parts.make_model(scenario, None)
     if model.requires_pile_state:
         raise ValueError(f"model {model.name!r} needs the true pile state; against hardware only image models run")
-    model, adaptation = scenario.make_adaptation(model)
+    model, adaptation = parts.make_adaptation(scenario, model)
     return ControlTask(lyapunov, actions, model, adaptation)
 
 

@@ -31,7 +31,9 @@ from ..arm.config import RenderedCameraSpec
 from ..arm.station import add_arm_at_home, add_pusher_pose
 from ..diagram_steps import add_pile_plant, add_scene_graph
 from ..vision.marker_layout import MarkerLayout
-from ..scenario import ClosedLoopScenario, arm_scenario
+from .. import scenario_parts as parts
+from ..pile.params import PileParams
+from ..scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 from ..systems import PilePlant
 from .config import LcmChannels, RobotSimRates
 from .message_gate import LcmMessageGate, add_gated_subscriber
@@ -54,9 +56,8 @@ def robot_sim_camera() -> RenderedCameraSpec:
 def robot_sim_scenario(seed: int = 0, carrots: int = 100) -> ClosedLoopScenario:
     """The arm scenario the simulated robot plays: ``seed`` and ``carrots`` of the pile,
     its camera :func:`robot_sim_camera`."""
-    base = ClosedLoopScenario(seed=seed)
-    base.pile.count = carrots
-    return arm_scenario(base).replace(rendered_camera=robot_sim_camera())
+    base = ClosedLoopScenario(seed=seed, pile=PileParams(count=carrots))
+    return arm_scenario(base).replace(camera=RenderedCamera.of(robot_sim_camera()))
 
 
 @dataclass
@@ -75,25 +76,25 @@ class RobotSim:
 
 def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = LcmChannels(),
                     rates: RobotSimRates = RobotSimRates(), directives=None) -> RobotSim:
-    """The simulated robot of ``scenario`` (its pile, arm cycle and ``rendered_camera``),
+    """The simulated robot of ``scenario`` (its pile, arm cycle and rendered ``camera``),
     talking over ``lcm`` (a ``DrakeLcm``) on ``channels``. The arm starts at the push
     planner's home posture; until a command arrives, the driver holds it there.
 
     A chain of steps: the arm at home with its driver, the command input, the status
     output, the pile the tool pushes, the camera output and the true poses."""
-    scenario.validate()
     channels.validate()
     rates.validate()
     builder = DiagramBuilder()
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    scene_graph = add_scene_graph(builder, scenario.rendered_camera)
+    camera = scenario.camera if isinstance(scenario.camera, RenderedCamera) else RenderedCameraSpec()
+    scene_graph = add_scene_graph(builder, camera)
     plant, scene, planner, control_plant = add_arm_at_home(builder, scene_graph, scenario.push_cycle,
-                                                           scenario.arm_cycle, scenario.pile, directives)
+                                                           scenario.pusher.arm, scenario.pile, directives)
     driver = _add_driver(builder, plant, scene.arm, control_plant)
     command_gate = _add_command_input(builder, channels, bus, driver)
     _add_status_output(builder, channels, bus, driver)
     pile = _add_pile(builder, scene_graph, scenario, plant, scene.X_WB)
-    _add_camera_output(builder, scene_graph, scenario.rendered_camera, scene.X_WB, channels, bus, rates)
+    _add_camera_output(builder, scene_graph, camera, scene.X_WB, channels, bus, rates)
     LcmScopeSystem.AddToBuilder(builder, lcm, pile.GetOutputPort("carrot_poses"), channels.truth, rates.truth_period)
     diagram = builder.Build()
     diagram.set_name("robot_sim")
@@ -134,7 +135,7 @@ def _add_status_output(builder, channels: LcmChannels, bus, driver) -> None:
 def _add_pile(builder, scene_graph, scenario: ClosedLoopScenario, plant, X_WB) -> PilePlant:
     """The pile on the arm's board, with the calibration markers a real board carries,
     pushed by the tool's actual pose."""
-    physics, initial_state = scenario.make_pile()
+    physics, initial_state = parts.make_pile(scenario)
     pile = add_pile_plant(builder, scene_graph, physics, initial_state, X_WB, on_arm=True, markers=MarkerLayout())
     pusher = add_pusher_pose(builder, plant)
     builder.Connect(pusher.GetOutputPort("pose"), pile.GetInputPort("pusher_pose"))

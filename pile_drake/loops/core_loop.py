@@ -16,6 +16,7 @@ from ..util.faults import PileFault
 from ..control.decision import DecisionPolicy
 from ..pile.push_cycle import simulate_cycle
 from ..vision.raster import PileRasterizer
+from .. import scenario_parts as parts
 from ..scenario import ClosedLoopScenario
 from .results import fault_record, metrics_record, run_result, step_record
 
@@ -24,15 +25,14 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     """Run ``scenario`` and return the same JSON-ready result as
     :func:`~pile_drake.loops.diagram_loop.run_closed_loop` (``wall_seconds`` included;
     interrupted, the pushes that finished, with ``"partial": True``)."""
-    scenario.validate()
     scenario.check_memory()
-    physics, state = scenario.make_pile()
-    lyapunov = scenario.make_lyapunov()
-    actions = scenario.make_actions()
+    physics, state = parts.make_pile(scenario)
+    lyapunov = parts.make_lyapunov(scenario)
+    actions = parts.make_actions(scenario)
     if model is None:
-        model = scenario.make_model(physics)
-    model, adaptation = scenario.make_adaptation(model)
-    policy = DecisionPolicy(model, lyapunov, actions, scenario.horizon, scenario.beam, adaptation)
+        model = parts.make_model(scenario, physics)
+    model, adaptation = parts.make_adaptation(scenario, model)
+    policy = DecisionPolicy(model, lyapunov, actions, scenario.planner.horizon, scenario.planner.beam, adaptation)
     raster = PileRasterizer(physics.shapes, scenario.pile.board, scenario.resolution)
 
     def metrics(s):
@@ -68,12 +68,12 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
 
 
 def run_scenario_job(job: dict) -> dict:
-    """Sweep work item: a scenario as :meth:`ClosedLoopScenario.to_dict` (picklable).
+    """Sweep work item: a scenario in its flat form (:func:`~pile_drake.scenario.flat_scenario_dict`, picklable).
     Raster-camera, arm-free scenarios run here, Drake-free; the others (a rendered camera,
     the arm) need the diagram and run in :func:`~pile_drake.loops.diagram_loop.run_closed_loop`."""
     scenario = ClosedLoopScenario.from_dict(job)
     try:
-        if scenario.camera == "raster" and not scenario.arm:
+        if scenario.camera.kind == "raster" and not scenario.uses_arm:
             result = run_core_loop(scenario)
         else:
             from .diagram_loop import run_closed_loop

@@ -12,6 +12,7 @@ from ..util import interrupts
 from ..util.faults import PileFault
 from ..util.files import atomic_write_text
 from ..diagrams import ClosedLoop, build_closed_loop
+from .. import scenario_parts as parts
 from ..scenario import ClosedLoopScenario
 from .results import fault_record, metrics_record, run_result, step_record
 
@@ -116,11 +117,11 @@ def run_closed_loop(
         result["partial"] = True
     if fault:
         result["fault"] = fault
-    if scenario.arm or scenario.camera != "raster":
-        result["arm"] = scenario.arm
-        result["camera"] = scenario.camera
+    if scenario.uses_arm or scenario.camera.kind != "raster":
+        result["arm"] = scenario.uses_arm
+        result["camera"] = scenario.camera.kind
         result["wall_seconds_per_push"] = wall / max(len(steps), 1)
-    if scenario.arm:
+    if scenario.uses_arm:
         from ..arm.push_executor import ArmMetrics, ArmPushStatus  # the arm's own, imported only with it
 
         m = ArmMetrics(loop.diagram.GetOutputPort("arm_metrics").Eval(context))
@@ -133,7 +134,7 @@ def run_closed_loop(
             "pushes": int(status.pushes),
             "unreachable_pushes": int(status.unreachable_pushes),
         }
-    if scenario.camera == "rendered":
+    if scenario.camera.kind == "rendered":
         diffs = [s["camera_vs_raster_mean_abs"] for s in steps]
         result["camera_vs_raster_mean_abs"] = float(sum(diffs) / len(diffs)) if diffs else None
     return ClosedLoopRun(result, images)
@@ -171,7 +172,7 @@ def make_explorer(meshcat, loop: ClosedLoop):
         if name in models:
             continue
         try:
-            models[name] = loop.scenario.replace(model=name, model_path="").make_model(loop.physics)
+            models[name] = parts.make_model(loop.scenario.replace(model=name, model_path=""), loop.physics)
         except (ValueError, FileNotFoundError):
             continue  # e.g. no shipped file for a learned model
     return ActionExplorer(meshcat, loop, models)

@@ -14,6 +14,8 @@ import statistics
 
 import numpy as np
 
+from ..scenario_parts import effective_target_scale
+
 # A run has converged when its final V_true is at most this fraction of the initial one.
 CONVERGED = 0.2
 
@@ -39,11 +41,11 @@ def result_header(scenario, model_name: str, actions) -> dict:
         "norm": finite_or_none(float(scenario.norm)) or "inf",
         "actions_in_grid": int(len(actions)),
         "push_period_s": float(scenario.push_cycle.period),
-        "plant": getattr(scenario, "plant", "pymunk"),
-        "horizon": int(scenario.horizon),
-        "beam": int(scenario.beam) if scenario.horizon > 1 else 1,
-        "adapt": bool(scenario.adapt),
-        "target_scale": float(scenario.effective_target_scale()),
+        "plant": scenario.plant.kind,
+        "horizon": int(scenario.planner.horizon),
+        "beam": int(scenario.planner.beam) if scenario.planner.horizon > 1 else 1,
+        "adapt": bool(scenario.adapts),
+        "target_scale": float(effective_target_scale(scenario)),
     }
 
 

@@ -4,6 +4,7 @@ target mask image, and the number formatter and notes of the page."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import numpy as np
 
 from ..loops.results import summarize_runs
 from ..pile.params import PileParams
-from ..scenario import ClosedLoopScenario
+from ..scenario import scenario_from_flat_dict
 
 BOARD = PileParams().board
 
@@ -43,15 +44,13 @@ def too_small(count: int, consequence: str) -> str:
 
 def scenario(pile: PileParams | None = None, carrots: int | None = None, **fields) -> dict:
     """A closed loop of a study, as a worker's job (a scenario dict): a
-    :class:`~pile_drake.scenario.ClosedLoopScenario` of ``fields``, on ``pile`` (default
+    :class:`~pile_drake.scenario.ClosedLoopScenario` of ``fields`` (in the flat form,
+    :func:`~pile_drake.scenario.flat_scenario_dict`), on ``pile`` (default
     the default pile) set to ``carrots`` pieces (default its own count), validated."""
-    sc = ClosedLoopScenario(**fields)
-    if pile is not None:
-        sc.pile = pile
+    pile = pile if pile is not None else PileParams()
     if carrots is not None:
-        sc.pile.count = carrots
-    sc.validate()
-    return sc.to_dict()
+        pile = dataclasses.replace(pile, count=carrots)
+    return scenario_from_flat_dict({**fields, "pile": pile}).to_dict()
 
 
 def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:

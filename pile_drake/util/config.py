@@ -8,6 +8,9 @@ message: a value the physics cannot take (a negative friction aborts Chipmunk) s
 before any work, as one line.
 """
 
+import contextlib
+import contextvars
+import copy
 import dataclasses
 import math
 import numbers
@@ -59,6 +62,12 @@ class Validated:
     def __post_init__(self):
         self.validate()
 
+    def __setattr__(self, name, value):
+        if self.__dict__.get("_sealed", False):
+            raise AttributeError(f"{type(self).__name__} is immutable once built: cannot set {name!r}; "
+                                 f"build a changed one with dataclasses.replace(...)")
+        object.__setattr__(self, name, value)
+
     def validate(self) -> None:
         """Raise ValueError naming the first field of a wrong type or out of range."""
         hints = typing.get_type_hints(type(self))
@@ -74,6 +83,57 @@ class Validated:
         """Rebuild from :meth:`to_dict`'s output, nested dataclass fields included. A key
         that is not a field raises ValueError naming it."""
         return _from_dict(cls, data)
+
+
+# Set while a loader (Drake's yaml_load_typed) fills the fields of freshly built objects.
+_FILLING = contextvars.ContextVar("pile_drake_filling", default=False)
+
+
+@contextlib.contextmanager
+def filling():
+    """Within this context a :class:`Sealed` object is neither validated nor sealed when
+    constructed, so that a loader can set its fields one by one; whoever opened the
+    context validates the result and calls :func:`seal` once it is filled."""
+    token = _FILLING.set(True)
+    try:
+        yield
+    finally:
+        _FILLING.reset(token)
+
+
+class Sealed(Validated):
+    """A :class:`Validated` dataclass that is immutable once built: construction (and so
+    ``dataclasses.replace``) validates it and seals it, and every configuration under it
+    (nested ones, copied first so that a caller's object stays its own); assigning a
+    field then raises AttributeError. Under :func:`filling` construction does neither."""
+
+    def __post_init__(self):
+        if _FILLING.get():
+            return
+        self.validate()
+        seal(self)
+
+
+def seal(obj) -> None:
+    """Make ``obj`` (a :class:`Validated` dataclass) and every Validated configuration in
+    its fields refuse assignment; an unsealed nested one is replaced by a sealed copy."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, Validated) and not value.__dict__.get("_sealed", False):
+            value = copy.deepcopy(value)
+            seal(value)
+            object.__setattr__(obj, f.name, value)
+    object.__setattr__(obj, "_sealed", True)
+
+
+def variant_options(kind) -> tuple:
+    """The dataclasses of a ``typing.Union`` of dataclasses (a YAML variant field: the
+    first is the default, the others are written with a tag, ``!Name {...}``), else ()."""
+    if typing.get_origin(kind) is typing.Union:
+        options = typing.get_args(kind)
+        if all(dataclasses.is_dataclass(o) for o in options):
+            return options
+    return ()
 
 
 def check_value(where: str, value, kind, allowed: "Range | None" = None, infinite_ok: bool = False) -> None:
@@ -119,7 +179,18 @@ def check_mapping(cls, data, where: str = "") -> None:
         if key not in fields:
             raise ValueError(f"unknown key '{where}{key}' ({cls.__name__} has the fields {', '.join(sorted(fields))})")
         kind = hints[key]
-        if dataclasses.is_dataclass(kind):
+        options = variant_options(kind)
+        if options:
+            tags = " or ".join(f"!{o.__name__}" for o in options)
+            if not isinstance(value, dict):
+                raise ValueError(f"'{where}{key}' must be a mapping, {tags} {{...}} (the first the default, "
+                                 f"untagged), got {value!r}"[:300])
+            tag = value.get("_tag")
+            chosen = options[0] if tag is None else next((o for o in options if f"!{o.__name__}" == tag), None)
+            if chosen is None:
+                raise ValueError(f"'{where}{key}' is {tags}, not {tag}")
+            check_mapping(chosen, {k: v for k, v in value.items() if k != "_tag"}, f"{where}{key}.")
+        elif dataclasses.is_dataclass(kind):
             check_mapping(kind, value, f"{where}{key}.")
         else:
             check_value(f"'{where}{key}'", value, kind, getattr(cls, "RANGES", {}).get(key),

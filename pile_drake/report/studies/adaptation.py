@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ...pile.params import PileParams
-from ...scenario import ClosedLoopScenario
+from ...scenario import RlsAdaptation
 from .. import figures
 from ..cached_runs import loop_seconds, run_cached_loops, slug
 from ..common import FLOOR, collect_pairs, fitted_model, fmt, scenario, summary_row
@@ -89,7 +89,7 @@ def run(ctx: Context) -> dict:
                        "closed_loop": {"fixed": summary_row(fixed), "adapted": summary_row(adapted)}}
     figures.adaptation_curves({name: runs[(name, True)] for name in table}, ctx.fig_dir / "adaptation.png")
     return {"seeds": cfg.adaptation_seeds, "multibody_seeds": cfg.adaptation_multibody_seeds, "pushes": n,
-            "forgetting": ClosedLoopScenario().adapt_forgetting, "prior": ClosedLoopScenario().adapt_prior,
+            "forgetting": RlsAdaptation().forgetting, "prior": RlsAdaptation().prior,
             "table": table, "loop_seconds": loop_seconds(runs)}
 
 
