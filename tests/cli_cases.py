@@ -67,6 +67,9 @@ CASES = [
     ("unknown --plant", "run --plant bullet", 2, "invalid choice: 'bullet'"),
     ("collect on an unknown plant", "collect --kind random --samples 2 --out {missing}.zarr --plant ode", 2,
      "invalid choice: 'ode'"),
+    ("a key of the flat scenario", "run --scenario {yaml_old_arm}", 2, "'arm' is now 'pusher: !Iiwa {}'"),
+    ("a camera by its old name", "run --scenario {yaml_old_camera}", 2,
+     "'camera: rendered' is now 'camera: !RenderedCamera {}'"),
     ("empty scenario", "run --scenario {yaml_empty}", 2, "the file is empty"),
     ("a list at the root", "run --scenario {yaml_list}", 2, "the document must be a mapping"),
     ("missing scenario", "run --scenario {missing}.yaml", 2, "scenario file .* does not exist"),
@@ -167,7 +170,8 @@ def make_files(folder: Path) -> dict[str, str]:
              "key": "pushs: 3\n", "nested": "pile: {frction: 0.5}\n", "float": "pushes: 2.5\n",
              "word": "seed: three\n", "broken": "pile: [1, 2\n", "empty": "", "list": "- 1\n- 2\n",
              "period": "pusher: {push_cycle: {period: 1.0}}\n", "plant": "plant: bullet\n",
-             "substeps": "plant: !MultibodyPile {substeps: 0}\n"}
+             "substeps": "plant: !MultibodyPile {substeps: 0}\n", "old_arm": "arm: true\n",
+             "old_camera": "camera: rendered\n"}
     for name, text in yamls.items():
         files[f"yaml_{name}"] = folder / f"{name}.yaml"
         files[f"yaml_{name}"].write_text(text)
