@@ -144,11 +144,12 @@ class RlsAdaptation(Sealed):
             raise ValueError(f"scenario.adaptation.reference: no model file at {self.reference}")
 
 
-Pusher = typing.Union[ScriptedBar, Iiwa]
-Camera = typing.Union[RasterCamera, RenderedCamera]
-Plant = typing.Union[PymunkPile, MultibodyPile]
-Planner = typing.Union[Greedy, BeamSearch]
-Adaptation = typing.Union[NoAdaptation, RlsAdaptation]
+# typing.Union, as Drake's YAML loader documents its variants (util.config.variant_options reads them)
+Pusher = typing.Union[ScriptedBar, Iiwa]  # noqa: UP007
+Camera = typing.Union[RasterCamera, RenderedCamera]  # noqa: UP007
+Plant = typing.Union[PymunkPile, MultibodyPile]  # noqa: UP007
+Planner = typing.Union[Greedy, BeamSearch]  # noqa: UP007
+Adaptation = typing.Union[NoAdaptation, RlsAdaptation]  # noqa: UP007
 
 
 @dataclass

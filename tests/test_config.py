@@ -1,5 +1,3 @@
-import dataclasses
-
 import pytest
 
 from pile_drake.pile.actions import ActionGridSpec

@@ -2,8 +2,8 @@ import sys
 
 import pytest
 
-from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.loops.core_loop import run_core_loop
+from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.pile.params import PileParams
 from pile_drake.scenario import BeamSearch, ClosedLoopScenario, Greedy, MultibodyPile, NoAdaptation, RlsAdaptation
 from pile_drake.scenario_parts import fitting_scale
@@ -28,7 +28,8 @@ def test_a_sweep_reproduces_the_drake_diagram_bit_for_bit(seed):
 def test_on_the_multibody_pile_too():
     """Its step is a pure function of the state, so the two loops agree on it as well (the
     diagram loop adds the pile's rest and layer figures)."""
-    sc = ClosedLoopScenario(model="linear", seed=5, pushes=3, plant=MultibodyPile(), pile=PileParams(count=30))
+    sc = ClosedLoopScenario(model="linear", seed=5, pushes=3, plant=MultibodyPile(),
+                            pile=PileParams(count=30))
     core = without_timings(run_core_loop(sc))
     drake = without_timings(run_closed_loop(sc, progress=False).result)
     drake["steps"] = [{k: v for k, v in s.items() if k not in ("max_piece_speed", "layers")} for s in drake["steps"]]
@@ -37,7 +38,8 @@ def test_on_the_multibody_pile_too():
 
 def test_the_oracle_too_with_its_state_seeded_random_subset():
     # The random subset is seeded by the pile state's bytes: equal only if the states are.
-    sc = ClosedLoopScenario(model="oracle", pushes=4, oracle_max_simulated=6, oracle_proposal="random", pile=PileParams(count=30))
+    sc = ClosedLoopScenario(model="oracle", pushes=4, oracle_max_simulated=6, oracle_proposal="random",
+                            pile=PileParams(count=30))
     assert without_timings(run_core_loop(sc)) == without_timings(run_closed_loop(sc, progress=False).result)
 
 
@@ -94,7 +96,8 @@ def test_sweep_plans_and_sizes_its_targets(tmp_path):
 def test_an_adapting_loop_agrees_with_the_diagram_and_learns():
     """The model learns from each push in both loops alike (the diagram's controller keeps
     the last image in its Context); its pushes part from the fixed model's."""
-    sc = ClosedLoopScenario(model="linear", seed=2, pushes=6, adaptation=RlsAdaptation(), pile=PileParams(count=80, friction=0.2))
+    sc = ClosedLoopScenario(model="linear", seed=2, pushes=6, adaptation=RlsAdaptation(),
+                            pile=PileParams(count=80, friction=0.2))
     core = run_core_loop(sc)
     assert without_timings(core) == without_timings(run_closed_loop(sc, progress=False).result)
     fixed = run_core_loop(sc.replace(adaptation=NoAdaptation()))

@@ -1,18 +1,31 @@
 """The scenario: YAML files that are wrong in any way stop with one line naming the file
 and the key; what a scenario builds."""
 
+import dataclasses
+
 import numpy as np
 import pytest
-
-import dataclasses
 
 from pile_drake import scenario_parts as parts
 from pile_drake.arm.config import ArmPushCycle, arm_push_cycle
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.push_cycle import PushCycle
-from pile_drake.scenario import (BeamSearch, ClosedLoopScenario, Greedy, Iiwa, MultibodyPile, NoAdaptation,
-                                 PymunkPile, RasterCamera, RenderedCamera, RlsAdaptation, ScriptedBar,
-                                 flat_scenario_dict, load_scenario, scenario_from_flat_dict)
+from pile_drake.scenario import (
+    BeamSearch,
+    ClosedLoopScenario,
+    Greedy,
+    Iiwa,
+    MultibodyPile,
+    NoAdaptation,
+    PymunkPile,
+    RasterCamera,
+    RenderedCamera,
+    RlsAdaptation,
+    ScriptedBar,
+    flat_scenario_dict,
+    load_scenario,
+    scenario_from_flat_dict,
+)
 
 
 @pytest.mark.parametrize("text, message", [
