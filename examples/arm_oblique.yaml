@@ -1,6 +1,6 @@
 # The arm experiment with an oblique camera:
 #   pile-drake run --scenario examples/arm_oblique.yaml --model linear --json arm.json
-# Fields are ClosedLoopScenario's (pile_drake/scenario.py); the alternatives are tagged
+# Fields are ClosedLoopScenario's (pile_drake/scenario/); the alternatives are tagged
 # variants. The camera pose is in the board frame B (m). The arm needs the slower push
 # cycle of pile_drake.arm.config.arm_push_cycle (the Iiwa pusher's default, written out).
 pusher: !Iiwa

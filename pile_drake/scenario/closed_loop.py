@@ -1,155 +1,30 @@
-"""The scenario of a closed loop: typed, immutable configuration dataclasses, loadable
-from YAML with Drake's ``yaml_load_typed`` (the alternatives as variant tags, ``pusher:
-!Iiwa {}``). (No ``from __future__ import annotations`` here: Drake's YAML loader reads
-the field types at run time.) Importing this module does not import Drake, so sweep
-workers can build scenarios; only the YAML loaders do. What a scenario builds (its pile,
-target, model, ...) is :mod:`pile_drake.scenario_parts`'s."""
+"""The closed loop's scenario, :class:`ClosedLoopScenario`: typed, validated once when built
+and immutable after; and its flat form, the sweep workers' job and the report's cache key.
+(No ``from __future__ import annotations``: Drake's YAML loader reads the field types.)"""
 
 import dataclasses
-import functools
 import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .arm.config import ArmPushCycle, RenderedCameraSpec, arm_push_cycle
-from .pile.actions import ActionGridSpec
-from .util.config import POSITIVE, SEED, Range, Sealed, Validated, check_mapping, filling, seal
-from .control.planning import check_plan
-from .pile.params import PLANTS, PileParams
-from .pile.shapes import CarrotShapes
-from .pile.pymunk_engine import PilePhysics
-from .util.resources import check_memory, closed_loop_memory
-from .pile.push_cycle import PushCycle
-from .task.targets import NORMS, fill_scale
-from .foresight.switched_linear.adaptation import FORGETTING, PRIOR
-from .foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS
-from .multibody.config import MultibodyPileConfig
+from ..arm.config import ArmPushCycle, RenderedCameraSpec
+from ..pile.actions import ActionGridSpec
+from ..util.config import SEED, Range, Sealed, Validated
+from ..pile.params import PLANTS, PileParams
+from ..pile.shapes import CarrotShapes
+from ..util.resources import check_memory, closed_loop_memory
+from ..pile.push_cycle import PushCycle
+from ..task.targets import NORMS, fill_scale
+from ..foresight.switched_linear.adaptation import FORGETTING, PRIOR
+from ..foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS
+from ..multibody.config import MultibodyPileConfig
+from .variants import CAMERAS, Adaptation, BeamSearch, Camera, Greedy, Iiwa, MultibodyPile, NoAdaptation, Plant, Planner, Pusher, PymunkPile, RasterCamera, RenderedCamera, RlsAdaptation, ScriptedBar, camera_named, planner_of
 
-
-CAMERAS = ("raster", "rendered")
 
 # Pushes a run may ask for: a run of 20,000 was measured with flat memory; a day of pushes
 # at the 4 s period is 21,600.
 MAX_PUSHES = 100_000
-
-
-# -- the variants: one field of the scenario each, the first alternative its default ------
-@dataclass
-class ScriptedBar(Sealed):
-    """The pusher is the scripted bar, moved through ``push_cycle``."""
-
-    push_cycle: PushCycle = field(default_factory=PushCycle)
-
-    def validate(self) -> None:
-        super().validate()
-        self.push_cycle.validate()
-
-
-@dataclass
-class Iiwa(Sealed):
-    """The iiwa executes the pushes: ``push_cycle`` (default the arm's slower one,
-    :func:`~pile_drake.arm.config.arm_push_cycle`) and what the arm adds to it, ``arm``."""
-
-    push_cycle: PushCycle = field(default_factory=arm_push_cycle)
-    arm: ArmPushCycle = field(default_factory=ArmPushCycle)
-
-    def validate(self) -> None:
-        super().validate()
-        self.push_cycle.validate()
-        self.arm.validate()
-
-
-@dataclass
-class RasterCamera(Sealed):
-    """The pile image by area-exact rasterisation of the carrot polygons."""
-
-    kind = "raster"
-
-
-@dataclass
-class RenderedCamera(Sealed, RenderedCameraSpec):
-    """A VTK-rendered colour camera (its pose and image, :class:`RenderedCameraSpec`'s
-    fields) and ``RgbToPileImage``."""
-
-    kind = "rendered"
-
-    @classmethod
-    def of(cls, spec: RenderedCameraSpec) -> "RenderedCamera":
-        """The rendered camera of ``spec`` (e.g. :func:`~pile_drake.arm.config.oblique_camera`)."""
-        return cls(**{f.name: getattr(spec, f.name) for f in dataclasses.fields(RenderedCameraSpec)})
-
-
-@dataclass
-class PymunkPile(Sealed):
-    """The pile's physics is pymunk's (the paper's 2D simulator)."""
-
-    kind = "pymunk"
-
-
-@dataclass
-class MultibodyPile(Sealed, MultibodyPileConfig):
-    """The pieces as free bodies in Drake's contact physics (its settings,
-    :class:`MultibodyPileConfig`'s fields); the same pile for the same seed."""
-
-    kind = "multibody"
-
-
-@dataclass
-class Greedy(Sealed):
-    """The paper's greedy step: the push whose predicted image has the lowest ``V``."""
-
-    horizon = 1  # a greedy step plans one push ahead, a beam of one
-    beam = 1
-
-
-@dataclass
-class BeamSearch(Sealed):
-    """Plan ``horizon`` pushes ahead by a beam search of width ``beam``
-    (:mod:`pile_drake.control.planning`); the first push of the best plan is executed."""
-
-    horizon: int = 2
-    beam: int = 4
-
-    RANGES = {"horizon": Range(1, 10), "beam": Range(1, 1000)}
-
-    def validate(self) -> None:
-        super().validate()
-        check_plan(self.horizon, self.beam)
-
-
-@dataclass
-class NoAdaptation(Sealed):
-    """The model stays as it was loaded."""
-
-
-@dataclass
-class RlsAdaptation(Sealed):
-    """The switched-linear model learns from every push it executes by recursive least
-    squares (:mod:`pile_drake.foresight.switched_linear.adaptation`): forgetting factor
-    ``forgetting``, prior covariance ``prior``; ``reference``, a switched-linear model
-    file scored on the same pushes beside it and never used to control (the report's
-    bound: the same fit made on the pile's own pairs)."""
-
-    forgetting: float = FORGETTING
-    prior: float = PRIOR
-    reference: str = ""
-
-    RANGES = {"forgetting": Range(0.0, 1.0, lo_open=True), "prior": POSITIVE}
-
-    def validate(self) -> None:
-        super().validate()
-        if self.reference and not Path(self.reference).is_file():
-            raise ValueError(f"scenario.adaptation.reference: no model file at {self.reference}")
-
-
-# typing.Union, as Drake's YAML loader documents its variants (util.config.variant_options reads them)
-Pusher = typing.Union[ScriptedBar, Iiwa]  # noqa: UP007
-Camera = typing.Union[RasterCamera, RenderedCamera]  # noqa: UP007
-Plant = typing.Union[PymunkPile, MultibodyPile]  # noqa: UP007
-Planner = typing.Union[Greedy, BeamSearch]  # noqa: UP007
-Adaptation = typing.Union[NoAdaptation, RlsAdaptation]  # noqa: UP007
 
 
 @dataclass
@@ -300,7 +175,7 @@ _PLAIN = ("seed", "model", "target", "target_scale", "target_fill", "norm", "res
           "oracle_max_simulated", "oracle_proposal", "model_path")
 
 
-def _fields_of(config, cls) -> dict:
+def config_fields(config, cls) -> dict:
     return {f.name: dataclasses.asdict(config)[f.name] for f in dataclasses.fields(cls)}
 
 
@@ -325,10 +200,10 @@ def flat_scenario_dict(scenario: ClosedLoopScenario) -> dict:
         "action_grid": dataclasses.asdict(scenario.action_grid), "arm": scenario.uses_arm,
         "camera": scenario.camera.kind,
         "arm_cycle": dataclasses.asdict(scenario.pusher.arm if scenario.uses_arm else ArmPushCycle()),
-        "rendered_camera": _fields_of(scenario.camera if isinstance(scenario.camera, RenderedCamera)
+        "rendered_camera": config_fields(scenario.camera if isinstance(scenario.camera, RenderedCamera)
                                       else RenderedCameraSpec(), RenderedCameraSpec),
         "plant": scenario.plant.kind,
-        "multibody": _fields_of(scenario.plant if isinstance(scenario.plant, MultibodyPile)
+        "multibody": config_fields(scenario.plant if isinstance(scenario.plant, MultibodyPile)
                                 else MultibodyPileConfig(), MultibodyPileConfig),
     })
     return {name: out[name] for name in FLAT_FIELDS}
@@ -373,38 +248,6 @@ def scenario_from_flat_dict(data: dict) -> ClosedLoopScenario:
                     else NoAdaptation()))
 
 
-def planner_of(horizon: int, beam: int = BeamSearch.beam):
-    """The planner of a horizon and a beam (both checked): greedy for horizon 1."""
-    planner = BeamSearch(horizon=horizon, beam=beam)
-    return Greedy() if planner.horizon == 1 else planner
-
-
-def pile_physics_class(plant: str, multibody: MultibodyPileConfig | None = None):
-    """The physics class of ``plant`` (one of :data:`PLANTS`), called with the pile's
-    parameters and shapes: what a collection of that plant's pairs steps (the multibody
-    pile with ``multibody``'s settings, default the defaults)."""
-    if plant not in PLANTS:
-        raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
-    if plant == "multibody":
-        from .multibody.physics import MultibodyPilePhysics
-
-        return functools.partial(MultibodyPilePhysics, config=multibody or MultibodyPileConfig())
-    return PilePhysics
-
-
-def collection_engine(config, multibody: MultibodyPileConfig | None = None):
-    """Record ``config.plant``'s engine settings in the :class:`CollectConfig` ``config``
-    (``multibody``, default the defaults, for the multibody pile) and return the physics
-    class that steps it, for :func:`~pile_drake.data.dataset.collect`."""
-    if config.plant == "multibody":
-        multibody = multibody or MultibodyPileConfig()
-        if isinstance(multibody, MultibodyPile):  # a scenario's: the engine record keeps its plain form
-            multibody = MultibodyPileConfig.from_dict(_fields_of(multibody, MultibodyPileConfig))
-        multibody.validate()
-        config.engine = multibody.to_dict()
-    return pile_physics_class(config.plant, multibody)
-
-
 def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "rendered") -> ClosedLoopScenario:
     """``scenario`` (default: the defaults) with the iiwa executing the pushes, the push
     cycle the arm needs (:func:`~pile_drake.arm.config.arm_push_cycle`) and ``camera``
@@ -412,109 +255,6 @@ def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "re
     scenario = scenario or ClosedLoopScenario()
     arm = scenario.pusher.arm if scenario.uses_arm else ArmPushCycle()
     return scenario.replace(pusher=Iiwa(arm=arm), camera=camera_named(camera, scenario.camera))
-
-
-def camera_named(name: str, current=None):
-    """The camera variant of ``name`` (``raster``, ``rendered``): ``current`` if it is that
-    one already (a rendered camera keeps its pose), else the variant's defaults."""
-    if name not in CAMERAS:
-        raise ValueError(f"scenario.camera must be one of {', '.join(CAMERAS)}, got {name!r}")
-    kind = RenderedCamera if name == "rendered" else RasterCamera
-    return current if isinstance(current, kind) else kind()
-
-
-def plant_named(name: str, current=None):
-    """The pile physics variant of ``name`` (one of :data:`PLANTS`): ``current`` if it is
-    that one already (the multibody pile keeps its settings), else the defaults."""
-    if name not in PLANTS:
-        raise ValueError(f"scenario.plant must be one of {', '.join(PLANTS)}, got {name!r}")
-    kind = MultibodyPile if name == "multibody" else PymunkPile
-    return current if isinstance(current, kind) else kind()
-
-
-#: the flat keys of the scenario before it was typed, and how each is written now
-OLD_KEYS = {
-    "arm": "'arm' is now 'pusher: !Iiwa {}'",
-    "arm_cycle": "'arm_cycle' is now 'pusher: !Iiwa {arm: {...}}'",
-    "push_cycle": "'push_cycle' is now 'pusher: {push_cycle: {...}}' (with the arm 'pusher: !Iiwa {push_cycle: "
-                  "{...}}')",
-    "rendered_camera": "'rendered_camera' is now 'camera: !RenderedCamera {...}'",
-    "multibody": "'multibody' is now 'plant: !MultibodyPile {...}'",
-    "horizon": "'horizon' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'",
-    "beam": "'beam' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'",
-    "adapt": "'adapt' is now 'adaptation: !RlsAdaptation {}'",
-    "adapt_forgetting": "'adapt_forgetting' is now 'adaptation: !RlsAdaptation {forgetting: ...}'",
-    "adapt_prior": "'adapt_prior' is now 'adaptation: !RlsAdaptation {prior: ...}'",
-    "adapt_reference": "'adapt_reference' is now 'adaptation: !RlsAdaptation {reference: ...}'",
-}
-_OLD_NAMES = {"camera": ("raster", "rendered", "Camera", CAMERAS), "plant": ("pymunk", "multibody", "Pile", PLANTS)}
-
-
-def check_old_keys(document) -> None:
-    """Raise ValueError, one line saying how it is written now, for a key of the flat
-    scenario (``arm: true``, ``camera: rendered``, ``horizon: 2``, ...)."""
-    if not isinstance(document, dict):
-        return
-    for key in document:
-        if key in OLD_KEYS:
-            raise ValueError(OLD_KEYS[key])
-    for key, (first, second, suffix, names) in _OLD_NAMES.items():
-        value = document.get(key)
-        if isinstance(value, str):
-            tag = f"!{value.capitalize()}{suffix}"
-            if value in names:
-                raise ValueError(f"'{key}: {value}' is now '{key}: {tag} {{}}'")
-            raise ValueError(f"scenario.{key} must be one of {', '.join(names)}, got {value!r} (written "
-                             f"'{key}: !{first.capitalize()}{suffix} {{}}' or '{key}: !{second.capitalize()}{suffix} "
-                             f"{{}}')")
-
-
-def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
-    """Load a scenario from a YAML file (or string); unspecified fields keep defaults.
-
-    Anything wrong with the document (not YAML, empty, not a mapping, an unknown key at
-    any depth, a value of the wrong type or out of range) raises ValueError with one line
-    naming the file and the key (``scenario.yaml: 'pile.friction' must be in [0, 10], got
-    -1.0``), before any work."""
-    from pydrake.common.yaml import yaml_load, yaml_load_typed
-
-    where = str(path) if path is not None else "scenario"
-    if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise FileNotFoundError(f"scenario file {where!r} does not exist" if not p.exists()
-                                    else f"scenario file {where!r} is not a file")
-        try:
-            data = p.read_text()
-        except (OSError, UnicodeDecodeError) as err:
-            raise ValueError(f"{where}: cannot be read as text ({err})") from None
-    if not data.strip():
-        raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
-    try:
-        document = yaml_load(data=data)
-    except Exception as err:  # PyYAML's parser and scanner errors, under Drake's loader
-        mark = getattr(err, "problem_mark", None)
-        problem = getattr(err, "problem", None) or " ".join(str(err).split())
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ValueError(f"{where}: not valid YAML: {problem}{at}") from None
-    if document is None:
-        raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
-    try:
-        check_old_keys(document)
-        check_mapping(ClosedLoopScenario, document)
-        with filling():  # the loader sets the fields after it builds each object
-            scenario = yaml_load_typed(schema=ClosedLoopScenario, data=data, retain_map_defaults=True)
-        scenario.validate()
-        seal(scenario)
-    except (ValueError, RuntimeError, TypeError) as err:
-        raise ValueError(f"{where}: {err}") from None
-    return scenario
-
-
-def dump_scenario(scenario: ClosedLoopScenario) -> str:
-    from pydrake.common.yaml import yaml_dump_typed
-
-    return yaml_dump_typed(scenario)
 
 
 def norm_from_cli(text: str) -> float:

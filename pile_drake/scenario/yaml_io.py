@@ -1,0 +1,95 @@
+"""Scenario YAML: loading (every fault one line naming the file and the key, an old flat
+key named with how it is written now) and dumping."""
+
+from pathlib import Path
+
+
+from ..util.config import check_mapping, filling, seal
+from ..pile.params import PLANTS
+from .variants import CAMERAS
+from .closed_loop import ClosedLoopScenario
+
+
+#: the flat keys of the scenario before it was typed, and how each is written now
+OLD_KEYS = {
+    "arm": "'arm' is now 'pusher: !Iiwa {}'",
+    "arm_cycle": "'arm_cycle' is now 'pusher: !Iiwa {arm: {...}}'",
+    "push_cycle": "'push_cycle' is now 'pusher: {push_cycle: {...}}' (with the arm 'pusher: !Iiwa {push_cycle: "
+                  "{...}}')",
+    "rendered_camera": "'rendered_camera' is now 'camera: !RenderedCamera {...}'",
+    "multibody": "'multibody' is now 'plant: !MultibodyPile {...}'",
+    "horizon": "'horizon' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'",
+    "beam": "'beam' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'",
+    "adapt": "'adapt' is now 'adaptation: !RlsAdaptation {}'",
+    "adapt_forgetting": "'adapt_forgetting' is now 'adaptation: !RlsAdaptation {forgetting: ...}'",
+    "adapt_prior": "'adapt_prior' is now 'adaptation: !RlsAdaptation {prior: ...}'",
+    "adapt_reference": "'adapt_reference' is now 'adaptation: !RlsAdaptation {reference: ...}'",
+}
+_OLD_NAMES = {"camera": ("raster", "rendered", "Camera", CAMERAS), "plant": ("pymunk", "multibody", "Pile", PLANTS)}
+
+
+def check_old_keys(document) -> None:
+    """Raise ValueError, one line saying how it is written now, for a key of the flat
+    scenario (``arm: true``, ``camera: rendered``, ``horizon: 2``, ...)."""
+    if not isinstance(document, dict):
+        return
+    for key in document:
+        if key in OLD_KEYS:
+            raise ValueError(OLD_KEYS[key])
+    for key, (first, second, suffix, names) in _OLD_NAMES.items():
+        value = document.get(key)
+        if isinstance(value, str):
+            tag = f"!{value.capitalize()}{suffix}"
+            if value in names:
+                raise ValueError(f"'{key}: {value}' is now '{key}: {tag} {{}}'")
+            raise ValueError(f"scenario.{key} must be one of {', '.join(names)}, got {value!r} (written "
+                             f"'{key}: !{first.capitalize()}{suffix} {{}}' or '{key}: !{second.capitalize()}{suffix} "
+                             f"{{}}')")
+
+
+def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
+    """Load a scenario from a YAML file (or string); unspecified fields keep defaults.
+
+    Anything wrong with the document (not YAML, empty, not a mapping, an unknown key at
+    any depth, a value of the wrong type or out of range) raises ValueError with one line
+    naming the file and the key (``scenario.yaml: 'pile.friction' must be in [0, 10], got
+    -1.0``), before any work."""
+    from pydrake.common.yaml import yaml_load, yaml_load_typed
+
+    where = str(path) if path is not None else "scenario"
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"scenario file {where!r} does not exist" if not p.exists()
+                                    else f"scenario file {where!r} is not a file")
+        try:
+            data = p.read_text()
+        except (OSError, UnicodeDecodeError) as err:
+            raise ValueError(f"{where}: cannot be read as text ({err})") from None
+    if not data.strip():
+        raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
+    try:
+        document = yaml_load(data=data)
+    except Exception as err:  # PyYAML's parser and scanner errors, under Drake's loader
+        mark = getattr(err, "problem_mark", None)
+        problem = getattr(err, "problem", None) or " ".join(str(err).split())
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ValueError(f"{where}: not valid YAML: {problem}{at}") from None
+    if document is None:
+        raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
+    try:
+        check_old_keys(document)
+        check_mapping(ClosedLoopScenario, document)
+        with filling():  # the loader sets the fields after it builds each object
+            scenario = yaml_load_typed(schema=ClosedLoopScenario, data=data, retain_map_defaults=True)
+        scenario.validate()
+        seal(scenario)
+    except (ValueError, RuntimeError, TypeError) as err:
+        raise ValueError(f"{where}: {err}") from None
+    return scenario
+
+
+def dump_scenario(scenario: ClosedLoopScenario) -> str:
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return yaml_dump_typed(scenario)
