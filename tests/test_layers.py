@@ -44,8 +44,15 @@ LAYERS = {
     "pile_drake.cli": 7,
     "pile_drake.report": 7,
 }
-DRAKE_FREE = ("pile_drake.util", "pile_drake.pile", "pile_drake.task", "pile_drake.vision", "pile_drake.data",
-              "pile_drake.foresight", "pile_drake.control")
+DRAKE_FREE = (
+    "pile_drake.util",
+    "pile_drake.pile",
+    "pile_drake.task",
+    "pile_drake.vision",
+    "pile_drake.data",
+    "pile_drake.foresight",
+    "pile_drake.control",
+)
 
 
 def module_name(path: Path) -> str:
@@ -90,8 +97,10 @@ KNOWN = set(SOURCES) | {"pile_drake.models"}
 def import_graph(sources) -> dict[str, list[tuple[int, str]]]:
     """Each module's imports of pile_drake's own modules and packages (a package stands for
     its ``__init__``; importing a name from a package is an import of the package)."""
-    return {name: [(line, t) for line, t in imports(name, text, is_package) if t in KNOWN | set(sources)]
-            for name, (text, is_package) in sources.items()}
+    return {
+        name: [(line, t) for line, t in imports(name, text, is_package) if t in KNOWN | set(sources)]
+        for name, (text, is_package) in sources.items()
+    }
 
 
 def upward_imports(sources) -> list[str]:
@@ -142,8 +151,10 @@ def module_circles(sources) -> list[list[str]]:
     def related(a, b):
         return a.startswith(b + ".") or b.startswith(a + ".")
 
-    edges = {name: {t for _, t in targets if t != name and not related(name, t)}
-             for name, targets in import_graph(sources).items()}
+    edges = {
+        name: {t for _, t in targets if t != name and not related(name, t)}
+        for name, targets in import_graph(sources).items()
+    }
     return circles(edges)
 
 
@@ -162,7 +173,8 @@ def test_imports_run_one_way():
 def test_no_two_modules_import_each_other_in_a_circle():
     found = module_circles(SOURCES)
     assert not found, "modules that import each other in a circle (lazy imports included):\n" + "\n".join(
-        " <-> ".join(c) for c in found)
+        " <-> ".join(c) for c in found
+    )
 
 
 def test_no_two_rooms_of_a_layer_import_each_other_in_a_circle():
@@ -170,10 +182,38 @@ def test_no_two_rooms_of_a_layer_import_each_other_in_a_circle():
     assert not found, "rooms that import each other in a circle:\n" + "\n".join(" <-> ".join(c) for c in found)
 
 
+def unresolved_imports(sources) -> list[str]:
+    """``from pile_drake.X import ...`` (relative forms too) whose module X does not exist:
+    a lazy import that would fail only when its code path runs."""
+    found = []
+    for name, (text, is_package) in sources.items():
+        package = name if is_package else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(text, name)):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module
+                if target.split(".")[0] == "pile_drake" and target not in KNOWN | set(sources):
+                    found.append(f"{name}:{node.lineno} imports from {target}, which does not exist")
+    return found
+
+
+def test_every_internal_import_names_a_module_that_exists():
+    found = unresolved_imports(SOURCES)
+    assert not found, "\n".join(found)
+
+
 @pytest.mark.parametrize("package", DRAKE_FREE)
 def test_the_cores_import_no_drake(package):
-    found = [f"{name}:{line} imports {t}" for name, (text, is_package) in SOURCES.items() if room(name) == package
-             for line, t in imports(name, text, is_package) if t.split(".")[0] in ("pydrake", "drake")]
+    found = [
+        f"{name}:{line} imports {t}"
+        for name, (text, is_package) in SOURCES.items()
+        if room(name) == package
+        for line, t in imports(name, text, is_package)
+        if t.split(".")[0] in ("pydrake", "drake")
+    ]
     assert not found, f"{package} must stay Drake-free:\n" + "\n".join(found)
 
 
@@ -181,20 +221,30 @@ def test_the_check_sees_a_lazy_upward_import_and_a_circle():
     """The checker itself, on modules that exist only in memory: a function-local import of
     a higher layer is caught, and so are two modules (and two rooms) that import each other."""
     probe = {
-        "pile_drake.pile.probe": ("def f():\n    from ..loops.core_loop import run_core_loop\n"
-                                  "    from ..task import probe_b\n", False),
+        "pile_drake.pile.probe": (
+            "def f():\n    from ..loops.core_loop import run_core_loop\n    from ..task import probe_b\n",
+            False,
+        ),
         "pile_drake.task.probe_b": ("from ..pile import probe\n", False),
     }
     assert upward_imports(probe) == [
-        "pile_drake.pile.probe:2 (pile_drake.pile) imports pile_drake.loops.core_loop (pile_drake.loops)"]
+        "pile_drake.pile.probe:2 (pile_drake.pile) imports pile_drake.loops.core_loop (pile_drake.loops)"
+    ]
     assert module_circles(probe) == [["pile_drake.pile.probe", "pile_drake.task.probe_b"]]
     assert room_circles(probe) == [["pile_drake.pile", "pile_drake.task"]]
+    lost = {"pile_drake.scenario.probe": ("def f():\n    from .multibody.physics import MultibodyPilePhysics\n", False)}
+    assert unresolved_imports(lost) == [
+        "pile_drake.scenario.probe:2 imports from pile_drake.scenario.multibody.physics, which does not exist"
+    ]
 
 
 def test_every_room_is_in_the_architecture_notes():
     text = (ROOT / "docs" / "architecture.md").read_text()
-    missing = [r for r in LAYERS if r not in ("pile_drake", "pile_drake.models")
-               and f"`{r.removeprefix('pile_drake.')}" not in text]
+    missing = [
+        r
+        for r in LAYERS
+        if r not in ("pile_drake", "pile_drake.models") and f"`{r.removeprefix('pile_drake.')}" not in text
+    ]
     assert not missing, f"docs/architecture.md does not list: {missing}"
 
 

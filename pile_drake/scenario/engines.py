@@ -2,12 +2,11 @@
 
 import functools
 
-
+from ..multibody.config import MultibodyPileConfig
 from ..pile.params import PLANTS
 from ..pile.pymunk_engine import PilePhysics
-from ..multibody.config import MultibodyPileConfig
-from .variants import MultibodyPile
 from .closed_loop import config_fields
+from .variants import MultibodyPile
 
 
 def pile_physics_class(plant: str, multibody: MultibodyPileConfig | None = None):
@@ -17,7 +16,7 @@ def pile_physics_class(plant: str, multibody: MultibodyPileConfig | None = None)
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {plant!r}")
     if plant == "multibody":
-        from .multibody.physics import MultibodyPilePhysics
+        from ..multibody.physics import MultibodyPilePhysics
 
         return functools.partial(MultibodyPilePhysics, config=multibody or MultibodyPileConfig())
     return PilePhysics
