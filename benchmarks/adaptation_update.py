@@ -16,16 +16,16 @@ import time
 
 import numpy as np
 
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
-from pile_drake.vision.raster import PileRasterizer
-from pile_drake.task.targets import make_target
-from pile_drake.foresight.switched_linear.adaptation import OnlineAdaptation
 from pile_drake.foresight.registry import shipped_model_path
+from pile_drake.foresight.switched_linear.adaptation import OnlineAdaptation
 from pile_drake.foresight.switched_linear.model import CompiledScorer, SwitchedLinearModel
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
+from pile_drake.vision.raster import PileRasterizer
 
 
 def main():
@@ -45,7 +45,11 @@ def main():
     observe, rows = [], []
     for _ in range(args.pushes):
         image = raster.render(physics.carrot_poses(state))
-        action = actions[int(np.argmin(scorer.scores(image)))] if rng.uniform() < 0.5 else actions[rng.integers(len(actions))]
+        action = (
+            actions[int(np.argmin(scorer.scores(image)))]
+            if rng.uniform() < 0.5
+            else actions[rng.integers(len(actions))]
+        )
         state = simulate_cycle(physics, state, action, PushCycle())
         after = raster.render(physics.carrot_poses(state))
         t = time.perf_counter()
@@ -59,7 +63,9 @@ def main():
     rel = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12)))
     assert rel <= 1e-5, f"updated and fresh scorers differ by {rel:.1e}"
     med = statistics.median(observe)
-    print(f"{len(actions)} actions, {args.pushes} pushes observed, median {statistics.median(rows):.0f} rows updated a push")
+    print(
+        f"{len(actions)} actions, {args.pushes} pushes observed, median {statistics.median(rows):.0f} rows updated a push"
+    )
     print(f"observe one push (row updates + scorer update): median {1e3 * med:.1f} ms")
     print(f"compile the scorer afresh: {1e3 * compile_s:.0f} ms")
     print(f"ratio compile / observe: {compile_s / med:.0f}x; updated vs fresh scores agree to {rel:.1e} relative")

@@ -46,18 +46,24 @@ def main():
     jobs = [(m, s, args.pushes, args.oblique) for m in args.models.split(",") for s in parse_seeds(args.seeds)]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_one, jobs))
-    print(f"arm + rendered camera ({'oblique' if args.oblique else 'top-down'}), 100 carrots, square target, "
-          f"{args.pushes} pushes")
-    print(f"{'model':>15} {'seed':>4} {'ratio':>6} {'track (mm)':>10} {'speed/lim':>9} {'pos/lim':>7} "
-          f"{'unreach':>7} {'cam diff':>8} {'s/push':>6}")
+    print(
+        f"arm + rendered camera ({'oblique' if args.oblique else 'top-down'}), 100 carrots, square target, "
+        f"{args.pushes} pushes"
+    )
+    print(
+        f"{'model':>15} {'seed':>4} {'ratio':>6} {'track (mm)':>10} {'speed/lim':>9} {'pos/lim':>7} "
+        f"{'unreach':>7} {'cam diff':>8} {'s/push':>6}"
+    )
     by_model = {}
     for r in results:
         v0, v1 = r["initial"]["V_true"], r["final"]["V_true"]
         a = r["arm_tracking"]
         by_model.setdefault(r["model"], []).append(v1 / v0)
-        print(f"{r['model']:>15} {r['seed']:>4} {v1 / v0:>6.3f} {1000 * a['max_contact_tracking_error_m']:>10.2f} "
-              f"{a['max_joint_speed_over_limit']:>9.2f} {a['max_joint_position_over_limit']:>7.2f} "
-              f"{a['unreachable_pushes']:>7d} {r['camera_vs_raster_mean_abs']:>8.4f} {r['wall_seconds_per_push']:>6.1f}")
+        print(
+            f"{r['model']:>15} {r['seed']:>4} {v1 / v0:>6.3f} {1000 * a['max_contact_tracking_error_m']:>10.2f} "
+            f"{a['max_joint_speed_over_limit']:>9.2f} {a['max_joint_position_over_limit']:>7.2f} "
+            f"{a['unreachable_pushes']:>7d} {r['camera_vs_raster_mean_abs']:>8.4f} {r['wall_seconds_per_push']:>6.1f}"
+        )
     for model, ratios in by_model.items():
         print(f"{model}: {sum(x <= 0.3 for x in ratios)}/{len(ratios)} seeds end at <= 30% of their initial V_true")
     if args.json:

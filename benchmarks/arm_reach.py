@@ -28,8 +28,9 @@ def main():
     args = parser.parse_args()
     scene = load_arm_scene(MultibodyPlant(0.0))
     plant, _ = make_arm_control_plant()
-    planner = ArmPushPlanner(plant, plant.GetFrameByName("pusher"), scene.X_WB, arm_push_cycle(), ArmPushCycle(),
-                             PileParams())
+    planner = ArmPushPlanner(
+        plant, plant.GetFrameByName("pusher"), scene.X_WB, arm_push_cycle(), ArmPushCycle(), PileParams()
+    )
     grid = ActionGridSpec().build(PileParams().board)[:: args.every]
     seconds, speeds, unreachable = [], [], []
     for action in tqdm(grid, desc="planning", unit="push"):
@@ -40,9 +41,11 @@ def main():
             speeds.append(planner.max_speed_ratio(plan.trajectory))
         else:
             unreachable.append((action, plan.reason))
-    print(f"{len(grid) - len(unreachable)}/{len(grid)} actions reachable; worst joint speed "
-          f"{max(speeds):.2f} of its limit; planning {1000 * np.median(seconds):.0f} ms median, "
-          f"{1000 * np.max(seconds):.0f} ms max per push")
+    print(
+        f"{len(grid) - len(unreachable)}/{len(grid)} actions reachable; worst joint speed "
+        f"{max(speeds):.2f} of its limit; planning {1000 * np.median(seconds):.0f} ms median, "
+        f"{1000 * np.max(seconds):.0f} ms max per push"
+    )
     for action, reason in unreachable[:10]:
         print("  unreachable", np.round(action, 3).tolist(), reason[:160])
 

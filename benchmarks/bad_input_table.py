@@ -38,8 +38,15 @@ def bad_input_rows(files) -> list[tuple]:
         proc = subprocess.run([*CLI, *argv], capture_output=True, text=True)
         line = last_line(proc.stderr)
         ok = proc.returncode == code and "Traceback" not in proc.stderr and re.search(pattern, line) is not None
-        rows.append((what, "pile-drake " + " ".join(argv).replace(str(Path(files["folder"]).parent) + "/", ""),
-                     proc.returncode, line, ok))
+        rows.append(
+            (
+                what,
+                "pile-drake " + " ".join(argv).replace(str(Path(files["folder"]).parent) + "/", ""),
+                proc.returncode,
+                line,
+                ok,
+            )
+        )
     return rows
 
 
@@ -57,25 +64,103 @@ def fault_rows(folder: Path) -> list[tuple]:
     for sig in (signal.SIGINT, signal.SIGTERM):
         code, line = interrupt(["run", "--pushes", "300", "--no-progress", "--json", str(out)], sig, 9.0, folder)
         partial = out.exists() and json.loads(out.read_text()).get("partial") is True
-        rows.append((f"{sig.name} during run", f"pile-drake run --pushes 300 --json run.json, {sig.name} after 9 s",
-                     code, line, code == 130 and partial and "marked partial" in line))
+        rows.append(
+            (
+                f"{sig.name} during run",
+                f"pile-drake run --pushes 300 --json run.json, {sig.name} after 9 s",
+                code,
+                line,
+                code == 130 and partial and "marked partial" in line,
+            )
+        )
         out.unlink(missing_ok=True)
     sweep = folder / "sweep.json"
-    code, line = interrupt(["sweep", "--seeds", "0-40", "--pushes", "5", "--carrots", "40", "--workers", "2",
-                            "--no-progress", "--json", str(sweep)], signal.SIGINT, 25.0, folder)
+    code, line = interrupt(
+        [
+            "sweep",
+            "--seeds",
+            "0-40",
+            "--pushes",
+            "5",
+            "--carrots",
+            "40",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--json",
+            str(sweep),
+        ],
+        signal.SIGINT,
+        25.0,
+        folder,
+    )
     partial = sweep.exists() and json.loads(sweep.read_text()).get("partial") is True
-    rows.append(("SIGINT during sweep", "pile-drake sweep --seeds 0-40 --workers 2 --json sweep.json, SIGINT after 25 s",
-                 code, line, code == 130 and partial))
+    rows.append(
+        (
+            "SIGINT during sweep",
+            "pile-drake sweep --seeds 0-40 --workers 2 --json sweep.json, SIGINT after 25 s",
+            code,
+            line,
+            code == 130 and partial,
+        )
+    )
     store = folder / "c.zarr"
-    code, line = interrupt(["collect", "--kind", "random", "--samples", "400", "--chunk", "10", "--resolution", "16",
-                            "--no-progress", "--out", str(store)], signal.SIGTERM, 12.0, folder)
-    rows.append(("SIGTERM during collect", "pile-drake collect --samples 400 --chunk 10, SIGTERM after 12 s", code, line,
-                 code == 130 and "chunks" in line and "rerun" in line))
-    proc = subprocess.run([*CLI, "collect", "--kind", "random", "--samples", "400", "--chunk", "10", "--resolution",
-                           "16", "--no-progress", "--out", str(store)], capture_output=True, text=True)
-    rows.append(("rerun of the interrupted collect", "the same command again", proc.returncode,
-                 proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else last_line(proc.stderr),
-                 proc.returncode == 0 and "400 random pairs" in proc.stdout))
+    code, line = interrupt(
+        [
+            "collect",
+            "--kind",
+            "random",
+            "--samples",
+            "400",
+            "--chunk",
+            "10",
+            "--resolution",
+            "16",
+            "--no-progress",
+            "--out",
+            str(store),
+        ],
+        signal.SIGTERM,
+        12.0,
+        folder,
+    )
+    rows.append(
+        (
+            "SIGTERM during collect",
+            "pile-drake collect --samples 400 --chunk 10, SIGTERM after 12 s",
+            code,
+            line,
+            code == 130 and "chunks" in line and "rerun" in line,
+        )
+    )
+    proc = subprocess.run(
+        [
+            *CLI,
+            "collect",
+            "--kind",
+            "random",
+            "--samples",
+            "400",
+            "--chunk",
+            "10",
+            "--resolution",
+            "16",
+            "--no-progress",
+            "--out",
+            str(store),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    rows.append(
+        (
+            "rerun of the interrupted collect",
+            "the same command again",
+            proc.returncode,
+            proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else last_line(proc.stderr),
+            proc.returncode == 0 and "400 random pairs" in proc.stdout,
+        )
+    )
     return rows
 
 

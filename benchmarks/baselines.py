@@ -14,22 +14,25 @@ import time
 
 import numpy as np
 
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.pile.board import Board
 from pile_drake.data.dataset import PushDataset
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.vision.raster import PileRasterizer
-from pile_drake.task.targets import make_target
 from pile_drake.foresight import make_model
 from pile_drake.foresight.evaluation import prediction_errors, summarize
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.board import Board
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
+from pile_drake.vision.raster import PileRasterizer
 
 
 def describe(name, model):
     if name == "linear":
-        return sum(A.shape[0] * A.shape[1] for A in model.matrices), model.metadata.get("training_pairs"), \
-            sum(A.nnz for A in model.matrices)
+        return (
+            sum(A.shape[0] * A.shape[1] for A in model.matrices),
+            model.metadata.get("training_pairs"),
+            sum(A.nnz for A in model.matrices),
+        )
     if name == "dvf-original":
         return model.metadata.get("parameters"), model.metadata.get("training_pairs"), None
     if name == "dvf-affine":
@@ -54,7 +57,9 @@ def main():
     lyap = LyapunovFunction(make_target("square", board), 32)
     actions = ActionGridSpec().build(board)
     print(f"{len(test['action'])} test pairs of {args.test}; grid of {len(actions)} actions")
-    print(f"{'model':>15} {'mean ||.||_F':>13} {'std':>7} {'parameters':>12} {'(non-zero)':>11} {'train pairs':>11} {'control step':>13}")
+    print(
+        f"{'model':>15} {'mean ||.||_F':>13} {'std':>7} {'parameters':>12} {'(non-zero)':>11} {'train pairs':>11} {'control step':>13}"
+    )
     for name in args.models.split(","):
         model = make_model(name, board=board, resolution=32)
         err = summarize(prediction_errors(model, test))
@@ -66,8 +71,10 @@ def main():
             times.append(time.perf_counter() - t)
         params, pairs, nnz = describe(name, model)
         ms = 1e3 * statistics.median(times)
-        print(f"{name:>15} {err['mean_frobenius']:>13.3f} {err['std_frobenius']:>7.3f} {params:>12,} "
-              f"{'' if nnz is None else f'{nnz:,}':>11} {pairs or '':>11} {ms:>10.1f} ms")
+        print(
+            f"{name:>15} {err['mean_frobenius']:>13.3f} {err['std_frobenius']:>7.3f} {params:>12,} "
+            f"{'' if nnz is None else f'{nnz:,}':>11} {pairs or '':>11} {ms:>10.1f} ms"
+        )
 
 
 if __name__ == "__main__":

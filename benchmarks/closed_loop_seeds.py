@@ -22,8 +22,15 @@ from pile_drake.scenario import ClosedLoopScenario
 
 def run_one(job):
     seed, carrots, pushes, target, model, model_path, resolution = job
-    scenario = ClosedLoopScenario(seed=seed, pushes=pushes, target=target, model=model, model_path=model_path or "",
-                                  resolution=resolution, pile=PileParams(count=carrots))
+    scenario = ClosedLoopScenario(
+        seed=seed,
+        pushes=pushes,
+        target=target,
+        model=model,
+        model_path=model_path or "",
+        resolution=resolution,
+        pile=PileParams(count=carrots),
+    )
     return run_closed_loop(scenario, progress=False).result
 
 
@@ -39,20 +46,26 @@ def main():
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json")
     args = parser.parse_args()
-    jobs = [(s, args.carrots, args.pushes, args.target, args.model, args.model_path, args.resolution)
-            for s in parse_seeds(args.seeds)]
+    jobs = [
+        (s, args.carrots, args.pushes, args.target, args.model, args.model_path, args.resolution)
+        for s in parse_seeds(args.seeds)
+    ]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(run_one, jobs))
     print(f"{args.model}, {args.carrots} carrots, target {args.target}, {args.pushes} pushes")
     final = f"V_true{args.pushes} (m)"
-    print(f"{'seed':>4} {'V_true0 (m)':>11} {final:>12} {'ratio':>6} {'coverage':>13} {'wall (s)':>8} {'ctrl/step (s)':>13}")
+    print(
+        f"{'seed':>4} {'V_true0 (m)':>11} {final:>12} {'ratio':>6} {'coverage':>13} {'wall (s)':>8} {'ctrl/step (s)':>13}"
+    )
     ok = 0
     for r in results:
         v0, v1 = r["initial"]["V_true"], r["final"]["V_true"]
         ctrl = statistics.median(s["control_seconds"] for s in r["steps"]) if r["steps"] else 0.0
         ok += v1 <= 0.2 * v0
-        print(f"{r['seed']:>4} {v0:>11.4f} {v1:>12.4f} {v1 / v0:>6.3f} {r['initial']['coverage']:>5.2f} -> {r['final']['coverage']:.2f} "
-              f"{r['wall_seconds']:>8.1f} {ctrl:>13.2f}")
+        print(
+            f"{r['seed']:>4} {v0:>11.4f} {v1:>12.4f} {v1 / v0:>6.3f} {r['initial']['coverage']:>5.2f} -> {r['final']['coverage']:.2f} "
+            f"{r['wall_seconds']:>8.1f} {ctrl:>13.2f}"
+        )
     print(f"{ok}/{len(results)} seeds end at <= 20% of their initial V_true")
     if args.json:
         with open(args.json, "w") as f:

@@ -25,16 +25,16 @@ import sys
 
 import numpy as np
 from threadpoolctl import ThreadpoolController
+from timing import median_seconds
 
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.task.lyapunov import LyapunovFunction, ratio_values
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.vision.raster import PileRasterizer
-from pile_drake.task.targets import make_target
 from pile_drake.foresight.registry import shipped_model_path
 from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
-from timing import median_seconds
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.task.lyapunov import LyapunovFunction, ratio_values
+from pile_drake.task.targets import make_target
+from pile_drake.vision.raster import PileRasterizer
 
 BLAS = ThreadpoolController().select(user_api="blas")
 
@@ -56,8 +56,9 @@ def agreement(model, scorer, actions, lyapunov, images) -> list[dict]:
     for name, image in images.items():
         compiled, naive = scorer.scores(image), naive_scores(model, image, actions, lyapunov)
         rel = np.abs(compiled - naive) / np.maximum(np.abs(naive), 1e-12)
-        rows.append({"pile": name, "max_rel": float(rel.max()),
-                     "same_push": int(np.argmin(compiled)) == int(np.argmin(naive))})
+        rows.append(
+            {"pile": name, "max_rel": float(rel.max()), "same_push": int(np.argmin(compiled)) == int(np.argmin(naive))}
+        )
     return rows
 
 
@@ -75,11 +76,13 @@ def timings(scorer, image, repeats: int) -> dict:
 
     def before():
         out = stacked @ y64
-        return int(np.argmin(ratio_values(out[: scorer.count], out[scorer.count:])))
+        return int(np.argmin(ratio_values(out[: scorer.count], out[scorer.count :])))
 
-    return {"project": median_seconds(lambda: int(np.argmin(scorer.scores(image))), repeats),
-            "limit": median_seconds(limit, repeats),
-            "float64 BLAS": median_seconds(before, repeats)}
+    return {
+        "project": median_seconds(lambda: int(np.argmin(scorer.scores(image))), repeats),
+        "limit": median_seconds(limit, repeats),
+        "float64 BLAS": median_seconds(before, repeats),
+    }
 
 
 def main():
@@ -96,14 +99,17 @@ def main():
     actions = ActionGridSpec().build(board)
     scorer = model.compile(actions, lyapunov)
     image = pile_image(model, 100, 0)
-    print(f"{len(actions)} actions at {model.resolution}x{model.resolution}, blend {model.blend}, target {args.target}; "
-          f"{np.count_nonzero(image)} of {image.size} pixels hold carrots; weights {scorer.weights.nbytes / 1e6:.1f} MB "
-          f"{scorer.weights.dtype}")
+    print(
+        f"{len(actions)} actions at {model.resolution}x{model.resolution}, blend {model.blend}, target {args.target}; "
+        f"{np.count_nonzero(image)} of {image.size} pixels hold carrots; weights {scorer.weights.nbytes / 1e6:.1f} MB "
+        f"{scorer.weights.dtype}"
+    )
 
     images = {f"{n} carrots, seed {s}": pile_image(model, n, s) for n in (50, 100, 200) for s in (0, 1)}
     for row in agreement(model, scorer, actions, lyapunov, images):
-        print(f"  {row['pile']}: max relative difference from float64 {row['max_rel']:.1e}, "
-              f"same push {row['same_push']}")
+        print(
+            f"  {row['pile']}: max relative difference from float64 {row['max_rel']:.1e}, same push {row['same_push']}"
+        )
 
     quiet = timings(scorer, image, args.repeats)
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
@@ -113,15 +119,21 @@ def main():
         busy.kill()
         busy.wait()
     for name in quiet:
-        print(f"{name:>13}: quiet {1e3 * quiet[name]:.3f} ms, loaded {1e3 * loaded[name]:.3f} ms "
-              f"(loaded / quiet {loaded[name] / quiet[name]:.2f})")
-    print(f"project / limit: quiet {quiet['project'] / quiet['limit']:.2f}, loaded {loaded['project'] / loaded['limit']:.2f}; "
-          f"float64 BLAS / project: quiet {quiet['float64 BLAS'] / quiet['project']:.1f}, "
-          f"loaded {loaded['float64 BLAS'] / loaded['project']:.1f}")
+        print(
+            f"{name:>13}: quiet {1e3 * quiet[name]:.3f} ms, loaded {1e3 * loaded[name]:.3f} ms "
+            f"(loaded / quiet {loaded[name] / quiet[name]:.2f})"
+        )
+    print(
+        f"project / limit: quiet {quiet['project'] / quiet['limit']:.2f}, loaded {loaded['project'] / loaded['limit']:.2f}; "
+        f"float64 BLAS / project: quiet {quiet['float64 BLAS'] / quiet['project']:.1f}, "
+        f"loaded {loaded['float64 BLAS'] / loaded['project']:.1f}"
+    )
     if args.naive_repeats:
         t = median_seconds(lambda: int(np.argmin(naive_scores(model, image, actions, lyapunov))), args.naive_repeats)
-        print(f"naive control step (median of {args.naive_repeats}): {1e3 * t:.1f} ms, "
-              f"{t / quiet['project']:.0f}x the project's")
+        print(
+            f"naive control step (median of {args.naive_repeats}): {1e3 * t:.1f} ms, "
+            f"{t / quiet['project']:.0f}x the project's"
+        )
 
 
 if __name__ == "__main__":

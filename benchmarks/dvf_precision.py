@@ -14,14 +14,14 @@ import time
 import numpy as np
 import torch
 
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.vision.raster import PileRasterizer
-from pile_drake.task.targets import make_target
 from pile_drake.foresight.dvf import load_dvf_model
 from pile_drake.foresight.registry import shipped_model_path
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
+from pile_drake.vision.raster import PileRasterizer
 
 
 def main():
@@ -35,7 +35,9 @@ def main():
     image = PileRasterizer(physics.shapes, board, 32).render(physics.layout.carrot_poses(state))
     grid = ActionGridSpec().build(board)
     lyap = LyapunovFunction(make_target("square", board), 32)
-    print(f"{'model':>13} {'float32 (s)':>11} {'bfloat16 (s)':>12} {'speed-up':>8} {'max |dV| (m)':>12} {'same push':>9}")
+    print(
+        f"{'model':>13} {'float32 (s)':>11} {'bfloat16 (s)':>12} {'speed-up':>8} {'max |dV| (m)':>12} {'same push':>9}"
+    )
     for kind in ("dvf-original", "dvf-affine"):
         scores, times = {}, {}
         for precision in ("float32", "bfloat16"):
@@ -52,8 +54,10 @@ def main():
             times[precision] = statistics.median(ts)
         d = np.abs(scores["float32"] - scores["bfloat16"]).max()
         same = np.argmin(scores["float32"]) == np.argmin(scores["bfloat16"])
-        print(f"{kind:>13} {times['float32']:>11.2f} {times['bfloat16']:>12.2f} "
-              f"{times['float32'] / times['bfloat16']:>7.2f}x {d:>12.2e} {str(bool(same)):>9}")
+        print(
+            f"{kind:>13} {times['float32']:>11.2f} {times['bfloat16']:>12.2f} "
+            f"{times['float32'] / times['bfloat16']:>7.2f}x {d:>12.2e} {str(bool(same)):>9}"
+        )
 
 
 if __name__ == "__main__":

@@ -51,9 +51,27 @@ TRAIN_EPOCHS = 12
 
 def collect_command(out: Path, kind: str, samples: int, seed: int, resolution: int, chunk: int) -> list[str]:
     """``pile-drake collect`` of ``samples`` ``kind`` samples (30-60 carrots, 2 workers)."""
-    return [*CLI, "collect", "--kind", kind, "--samples", str(samples), "--seed", str(seed),
-            "--resolution", str(resolution), "--chunk", str(chunk), "--carrots", "30-60", "--workers", "2",
-            "--out", str(out), "--no-progress"]
+    return [
+        *CLI,
+        "collect",
+        "--kind",
+        kind,
+        "--samples",
+        str(samples),
+        "--seed",
+        str(seed),
+        "--resolution",
+        str(resolution),
+        "--chunk",
+        str(chunk),
+        "--carrots",
+        "30-60",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
 
 
 def children(pid: int) -> list[int]:
@@ -125,8 +143,19 @@ class Fit:
         run(collect_command(self.data, "push-frame", 300, seed=4, resolution=8, chunk=25))
 
     def command(self, folder: Path) -> list[str]:
-        return [*CLI, "fit", "--data", str(self.data), "--method", "nnls", "--workers", "2",
-                "--out", str(folder / "m.npz"), "--no-progress"]
+        return [
+            *CLI,
+            "fit",
+            "--data",
+            str(self.data),
+            "--method",
+            "nnls",
+            "--workers",
+            "2",
+            "--out",
+            str(folder / "m.npz"),
+            "--no-progress",
+        ]
 
     def result(self, folder: Path):
         from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
@@ -161,9 +190,24 @@ class Train:
         run(collect_command(self.data, "random", 200, seed=5, resolution=16, chunk=25))
 
     def command(self, folder: Path) -> list[str]:
-        return [*CLI, "train", "dvf-original", "--data", str(self.data), "--out", str(folder / "o"),
-                "--epochs", str(TRAIN_EPOCHS), "--restarts", "1", "--batch-size", "16", "--max-samples", "200",
-                "--no-progress"]
+        return [
+            *CLI,
+            "train",
+            "dvf-original",
+            "--data",
+            str(self.data),
+            "--out",
+            str(folder / "o"),
+            "--epochs",
+            str(TRAIN_EPOCHS),
+            "--restarts",
+            "1",
+            "--batch-size",
+            "16",
+            "--max-samples",
+            "200",
+            "--no-progress",
+        ]
 
     def result(self, folder: Path):
         from safetensors.numpy import load_file
@@ -202,7 +246,9 @@ def run(cmd: list[str], timeout: float = 600) -> float:
     t = time.perf_counter()
     done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=timeout)
     if done.returncode:
-        raise RuntimeError(f"exit {done.returncode}: {done.stderr.strip().splitlines()[-1] if done.stderr.strip() else ''}")
+        raise RuntimeError(
+            f"exit {done.returncode}: {done.stderr.strip().splitlines()[-1] if done.stderr.strip() else ''}"
+        )
     return time.perf_counter() - t
 
 
@@ -240,8 +286,20 @@ def trial_rows(case, kills: int, rng: np.random.Generator, work: Path, verbose: 
         times.append(run(case.command(ref_dir)))
         results.append(case.result(ref_dir))
     reference, ref_time = results[0], min(times)
-    row = {"case": case, "command": case.name, "kills": kills, "mid_work": 0, "equal": 0, "bad_leftovers": 0, "orphans": 0,
-           "failed": 0, "rerun_max": 0.0, "reference": ref_time, "progress": [], "reproducible": case.equal(*results)}
+    row = {
+        "case": case,
+        "command": case.name,
+        "kills": kills,
+        "mid_work": 0,
+        "equal": 0,
+        "bad_leftovers": 0,
+        "orphans": 0,
+        "failed": 0,
+        "rerun_max": 0.0,
+        "reference": ref_time,
+        "progress": [],
+        "reproducible": case.equal(*results),
+    }
     for i in range(kills):
         folder = work / f"{case.name}-{i}"
         folder.mkdir()
@@ -264,9 +322,12 @@ def trial_rows(case, kills: int, rng: np.random.Generator, work: Path, verbose: 
             row["equal"] += equal
             outcome = f"rerun {rerun:.1f} s, {'equal' if equal else 'DIFFERENT'}"
         if verbose:
-            print(f"{case.name} kill {i}: after {delay:.1f} s, {'running' if running else 'already exited'}, "
-                  f"{case.progress_text(row['progress'][-1], row['progress'][-1])} left"
-                  f"{', finished output' if left is not None else ''}, {orphans} orphans; {outcome}", flush=True)
+            print(
+                f"{case.name} kill {i}: after {delay:.1f} s, {'running' if running else 'already exited'}, "
+                f"{case.progress_text(row['progress'][-1], row['progress'][-1])} left"
+                f"{', finished output' if left is not None else ''}, {orphans} orphans; {outcome}",
+                flush=True,
+            )
     return row
 
 
@@ -289,14 +350,20 @@ def main() -> int:
         data.mkdir()
         for name in names:
             rows.append(trial_rows(cases[name](data), kills, rng, work, args.verbose))
-    print(f"SIGKILL after U(5 %, 95 %) of the faster reference's wall time, then rerun; seed {args.seed}, {os.cpu_count()} cores")
-    print(f"{'command':>8} {'kills':>5} {'mid-work':>8} {'progress at kill':>24} {'equal after rerun':>17} "
-          f"{'rerun failed':>12} {'bad leftovers':>13} {'orphans':>7} {'reference (s)':>13} {'max rerun (s)':>13}")
+    print(
+        f"SIGKILL after U(5 %, 95 %) of the faster reference's wall time, then rerun; seed {args.seed}, {os.cpu_count()} cores"
+    )
+    print(
+        f"{'command':>8} {'kills':>5} {'mid-work':>8} {'progress at kill':>24} {'equal after rerun':>17} "
+        f"{'rerun failed':>12} {'bad leftovers':>13} {'orphans':>7} {'reference (s)':>13} {'max rerun (s)':>13}"
+    )
     for r in rows:
         case = r["case"]
         progress = case.progress_text(min(r["progress"]), max(r["progress"])) if r["progress"] else "-"
-        print(f"{r['command']:>8} {r['kills']:>5} {r['mid_work']:>8} {progress:>24} {r['equal']:>10} of {r['kills']:<4} "
-              f"{r['failed']:>12} {r['bad_leftovers']:>13} {r['orphans']:>7} {r['reference']:>13.1f} {r['rerun_max']:>13.1f}")
+        print(
+            f"{r['command']:>8} {r['kills']:>5} {r['mid_work']:>8} {progress:>24} {r['equal']:>10} of {r['kills']:<4} "
+            f"{r['failed']:>12} {r['bad_leftovers']:>13} {r['orphans']:>7} {r['reference']:>13.1f} {r['rerun_max']:>13.1f}"
+        )
     for r in rows:
         if not r["reproducible"]:
             print(f"{r['command']}: two uninterrupted runs of the same command differ")

@@ -36,14 +36,14 @@ import time
 
 import numpy as np
 
-from pile_drake.util.faults import PileFault
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
-from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism
+from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.physics import MultibodyPilePhysics
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile.pymunk_engine import PilePhysics
 from pile_drake.scenario import ClosedLoopScenario
+from pile_drake.util.faults import PileFault
 
 
 def creep(seeds: int) -> list[float]:
@@ -78,14 +78,19 @@ def wall_test() -> list[dict]:
     rows = []
     for speed in (0.1, 0.5, 1.0):
         rng = np.random.default_rng(0)
-        state = physics.settle(physics.from_planar_state(
-            pymunk.settle(pymunk.spawn(rng, center=(0.19, 0.0), half_size=0.05))))
+        state = physics.settle(
+            physics.from_planar_state(pymunk.settle(pymunk.spawn(rng, center=(0.19, 0.0), half_size=0.05)))
+        )
         row = {"speed": speed}
         try:
             state = simulate_cycle(physics, state, np.array([0.0, 0.0, 0.0, 0.25]), PushCycle(speed=speed))
-            row.update(fault=None, off_board=physics.off_board_count(state), layers=physics.layers(state),
-                       rim_depth_mm=1000 * rim_depth(physics, state),
-                       max_speed_mm_s=1000 * float(physics.layout.speeds(state)[0].max()))
+            row.update(
+                fault=None,
+                off_board=physics.off_board_count(state),
+                layers=physics.layers(state),
+                rim_depth_mm=1000 * rim_depth(physics, state),
+                max_speed_mm_s=1000 * float(physics.layout.speeds(state)[0].max()),
+            )
         except PileFault as fault:
             row["fault"] = str(fault)
         rows.append(row)
@@ -106,13 +111,17 @@ def study(folder: str) -> dict:
     if not runs:
         raise SystemExit(f"no multibody run in {folder} was made with today's multibody settings ({other} with others)")
     steps = [s for r in runs for s in r["steps"]]
-    return {"runs": len(runs), "runs_with_other_settings": other, "pushes": len(steps),
-            "faults": sum(1 for r in runs if r.get("fault")),
-            "off_board": sum(r["final"]["carrots_off_board"] or 0 for r in runs),
-            "max_piece_speed_mm_s": 1000 * max(s["max_piece_speed"] for s in steps),
-            "pushes_not_at_rest": sum(s["max_piece_speed"] > 0 for s in steps),
-            "max_layers": max(s["layers"] for s in steps),
-            "pushes_with_two_layers": sum(s["layers"] >= 2 for s in steps)}
+    return {
+        "runs": len(runs),
+        "runs_with_other_settings": other,
+        "pushes": len(steps),
+        "faults": sum(1 for r in runs if r.get("fault")),
+        "off_board": sum(r["final"]["carrots_off_board"] or 0 for r in runs),
+        "max_piece_speed_mm_s": 1000 * max(s["max_piece_speed"] for s in steps),
+        "pushes_not_at_rest": sum(s["max_piece_speed"] > 0 for s in steps),
+        "max_layers": max(s["layers"] for s in steps),
+        "pushes_with_two_layers": sum(s["layers"] >= 2 for s in steps),
+    }
 
 
 def replay(pattern: str, overrides: dict) -> dict:
@@ -131,10 +140,16 @@ def replay(pattern: str, overrides: dict) -> dict:
         except PileFault:
             faults += 1
     v = 1000 * np.array(speeds)
-    return {"overrides": overrides, "pushes": pushes, "faults": faults,
-            "share_faster_than_1_mm_s": float(np.mean(v > 1)), "faster_than_10_mm_s": int(np.sum(v > 10)),
-            "fastest_mm_s": float(v.max()), "max_layers": layers,
-            "seconds_per_push": (time.perf_counter() - started) / max(pushes, 1)}
+    return {
+        "overrides": overrides,
+        "pushes": pushes,
+        "faults": faults,
+        "share_faster_than_1_mm_s": float(np.mean(v > 1)),
+        "faster_than_10_mm_s": int(np.sum(v > 10)),
+        "fastest_mm_s": float(v.max()),
+        "max_layers": layers,
+        "seconds_per_push": (time.perf_counter() - started) / max(pushes, 1),
+    }
 
 
 LANDING_PUSH = 0.05  # m
@@ -169,20 +184,31 @@ def landing(overrides: dict) -> dict:
             rise.append(max(physics.layout.heights(s).max() for s in states) - rest)
             riding.append(np.mean([physics.bar_pose(s).z > 0.005 for s in states[lowered:pushed]]))
             planar_after = simulate_cycle(planar, planar_state, action, cycle)
-            moved.append((displacement(physics.carrot_poses(state), physics.carrot_poses(after)),
-                          displacement(planar.layout.carrot_poses(planar_state), planar.layout.carrot_poses(planar_after))))
+            moved.append(
+                (
+                    displacement(physics.carrot_poses(state), physics.carrot_poses(after)),
+                    displacement(planar.layout.carrot_poses(planar_state), planar.layout.carrot_poses(planar_after)),
+                )
+            )
     physics, state = MultibodyPilePhysics.random(PileParams(count=3), 0, config)  # the board nearly empty
     _, states = simulate_cycle(physics, state, np.array([0.2, 0.2, 0.0, 0.05]), cycle, record=True)
     lowering, pushing, riding, moved = np.array(lowering), np.array(pushing), np.array(riding), np.array(moved)
-    return {"overrides": overrides, "landings": len(lowering) + faults, "faults": faults,
-            "lowering_fastest_m_s": float(lowering.max()), "lowering_above_0.3_m_s": int(np.sum(lowering > 0.3)),
-            "pushing_fastest_m_s": float(pushing.max()), "pushing_above_0.3_m_s": int(np.sum(pushing > 0.3)),
-            "highest_rise_mm": 1000 * float(max(rise)), "rises_above_10_mm": int(np.sum(np.array(rise) > 0.01)),
-            "bar_rides_half_the_push": int(np.sum(riding > 0.5)),
-            "moved_over_pymunk": float(moved[:, 0].sum() / moved[:, 1].sum()),
-            "moved_under_half_pymunk": int(np.sum(moved[:, 0] < 0.5 * moved[:, 1])),
-            "free_landing_bar_height_mm": 1000 * physics.bar_pose(states[lowered - 1]).z,
-            "seconds": time.perf_counter() - started}
+    return {
+        "overrides": overrides,
+        "landings": len(lowering) + faults,
+        "faults": faults,
+        "lowering_fastest_m_s": float(lowering.max()),
+        "lowering_above_0.3_m_s": int(np.sum(lowering > 0.3)),
+        "pushing_fastest_m_s": float(pushing.max()),
+        "pushing_above_0.3_m_s": int(np.sum(pushing > 0.3)),
+        "highest_rise_mm": 1000 * float(max(rise)),
+        "rises_above_10_mm": int(np.sum(np.array(rise) > 0.01)),
+        "bar_rides_half_the_push": int(np.sum(riding > 0.5)),
+        "moved_over_pymunk": float(moved[:, 0].sum() / moved[:, 1].sum()),
+        "moved_under_half_pymunk": int(np.sum(moved[:, 0] < 0.5 * moved[:, 1])),
+        "free_landing_bar_height_mm": 1000 * physics.bar_pose(states[lowered - 1]).z,
+        "seconds": time.perf_counter() - started,
+    }
 
 
 def displacement(before: np.ndarray, after: np.ndarray) -> float:
@@ -213,10 +239,15 @@ def main():
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--runs", help="the transfer study's run folder (<work>/transfer/runs)")
     parser.add_argument("--replay", help="run files to play again (a glob)")
-    parser.add_argument("--set", action="append", default=[], type=override, help="with --replay or --landing: FIELD=VALUE")
+    parser.add_argument(
+        "--set", action="append", default=[], type=override, help="with --replay or --landing: FIELD=VALUE"
+    )
     parser.add_argument("--landing", action="store_true", help="the bar set down onto pieces")
-    parser.add_argument("--only-runs", action="store_true",
-                        help="with --runs: the study's figures only, added to --json's file (no creep or wall test)")
+    parser.add_argument(
+        "--only-runs",
+        action="store_true",
+        help="with --runs: the study's figures only, added to --json's file (no creep or wall test)",
+    )
     parser.add_argument("--json")
     args = parser.parse_args()
     if args.landing:
@@ -242,8 +273,10 @@ def main():
             write_json(out, args.json)
             return
     out["creep_m"] = creep(args.seeds)
-    print(f"creep of a resting 100-piece pile in 5 s, seeds 0-{args.seeds - 1}: max "
-          f"{1000 * max(out['creep_m']):.3g} mm, median {1000 * float(np.median(out['creep_m'])):.3g} mm")
+    print(
+        f"creep of a resting 100-piece pile in 5 s, seeds 0-{args.seeds - 1}: max "
+        f"{1000 * max(out['creep_m']):.3g} mm, median {1000 * float(np.median(out['creep_m'])):.3g} mm"
+    )
     out["wall"] = wall_test()
     for row in out["wall"]:
         print("wall test:", row)

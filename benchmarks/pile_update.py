@@ -14,14 +14,14 @@ import argparse
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
+from timing import median_seconds
 
 from pile_drake.pile import chipmunk_space
 from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.pile.pymunk_engine import PilePhysics
 from pile_drake.pile.state import PusherPose
-from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.systems import PilePlant
-from timing import median_seconds
 
 
 def median_ms(fn, repeats):
@@ -32,7 +32,9 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=50)
     args = parser.parse_args()
-    print(f"{'carrots':>8} {'plant update':>13} {'step (cffi)':>12} {'step (pymunk)':>14} {'ratio':>6} {'push cycle':>11}")
+    print(
+        f"{'carrots':>8} {'plant update':>13} {'step (cffi)':>12} {'step (pymunk)':>14} {'ratio':>6} {'push cycle':>11}"
+    )
     for count in (100, 300):
         physics, state = PilePhysics.random(PileParams(count=count), 0)
         # Mid-push state: the bar is in the pile and pieces are moving.
@@ -57,8 +59,12 @@ def main():
         ref.step_space = chipmunk_space.step_space_reference
         t_ref = median_ms(lambda: ref.step(mid, bar_next), args.repeats)
         assert np.array_equal(ref.step(mid, bar_next), physics.step(mid, bar_next))
-        t_cycle = median_ms(lambda: simulate_cycle(physics, state, [-0.2, 0.0, 0.0, 0.2], cycle), max(5, args.repeats // 5))
-        print(f"{count:>8} {t_plant:>10.2f} ms {t_fast:>9.2f} ms {t_ref:>11.2f} ms {t_ref / t_fast:>5.1f}x {t_cycle:>8.1f} ms")
+        t_cycle = median_ms(
+            lambda: simulate_cycle(physics, state, [-0.2, 0.0, 0.0, 0.2], cycle), max(5, args.repeats // 5)
+        )
+        print(
+            f"{count:>8} {t_plant:>10.2f} ms {t_fast:>9.2f} ms {t_ref:>11.2f} ms {t_ref / t_fast:>5.1f}x {t_cycle:>8.1f} ms"
+        )
 
 
 if __name__ == "__main__":

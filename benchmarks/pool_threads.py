@@ -15,14 +15,16 @@ import os
 import statistics
 import time
 
-from pile_drake.util.executor import LocalExecutor
 from pile_drake.loops.core_loop import run_scenario_job
 from pile_drake.scenario import ClosedLoopScenario
+from pile_drake.util.executor import LocalExecutor
 
 
 def run(jobs, workers):
     t = time.perf_counter()
-    results = sorted((r for _, r in LocalExecutor(workers).map_unordered(run_scenario_job, jobs)), key=lambda r: r["seed"])
+    results = sorted(
+        (r for _, r in LocalExecutor(workers).map_unordered(run_scenario_job, jobs)), key=lambda r: r["seed"]
+    )
     wall = time.perf_counter() - t
     steps = statistics.median(s["control_seconds"] for r in results for s in r["steps"])
     return wall, steps, [[s["action"] for s in r["steps"]] for r in results]
@@ -35,7 +37,9 @@ def main():
     parser.add_argument("--pushes", type=int, default=2)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    jobs = [dataclasses.asdict(ClosedLoopScenario(model=args.model, seed=s, pushes=args.pushes)) for s in range(args.jobs)]
+    jobs = [
+        dataclasses.asdict(ClosedLoopScenario(model=args.model, seed=s, pushes=args.pushes)) for s in range(args.jobs)
+    ]
     cores = os.cpu_count() or 1
     shared = run(jobs, args.workers)
     os.environ["OMP_NUM_THREADS"] = str(cores)  # inherited by the workers; the initializer keeps it
@@ -47,8 +51,10 @@ def main():
     print(f"{'threads per worker':>20} {'wall (s)':>9} {'median step (s)':>15}")
     print(f"{LocalExecutor(args.workers).threads_per_worker:>20} {shared[0]:>9.1f} {shared[1]:>15.2f}")
     print(f"{cores:>20} {every[0]:>9.1f} {every[1]:>15.2f}")
-    print(f"speed-up of sharing: wall {every[0] / shared[0]:.2f}x, step {every[1] / shared[1]:.2f}x; "
-          f"same pushes: {shared[2] == every[2]}")
+    print(
+        f"speed-up of sharing: wall {every[0] / shared[0]:.2f}x, step {every[1] / shared[1]:.2f}x; "
+        f"same pushes: {shared[2] == every[2]}"
+    )
 
 
 if __name__ == "__main__":

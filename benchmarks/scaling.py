@@ -22,17 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
-from pile_drake.foresight.switched_linear import lstsq
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.pile.board import Board
 from pile_drake.data.collect import CollectConfig
 from pile_drake.data.dataset import PushDataset, collect
-from pile_drake.util.executor import RayExecutor
+from pile_drake.foresight.registry import shipped_model_path
+from pile_drake.foresight.switched_linear import lstsq
+from pile_drake.foresight.switched_linear.fit import push_frame_pairs
+from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.board import Board
 from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
-from pile_drake.foresight.switched_linear.fit import push_frame_pairs
-from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
+from pile_drake.util.executor import RayExecutor
 
 
 def fit_costs(path, rows, counts, rng):
@@ -82,17 +82,23 @@ def main():
     counts = [int(c) for c in args.counts.split(",")]
 
     print("fit cost, local-support NNLS, longest push bin (one core)")
-    print(f"{'N':>3} {'pairs':>6} {'vars/row':>8} {'ms/row':>7} {'bin on 1 core (s)':>18} {'5 bins, 2 workers (s)':>22} {'5 bins, 32 workers (s)':>23}")
+    print(
+        f"{'N':>3} {'pairs':>6} {'vars/row':>8} {'ms/row':>7} {'bin on 1 core (s)':>18} {'5 bins, 2 workers (s)':>22} {'5 bins, 32 workers (s)':>23}"
+    )
     per_row_64 = None
     for spec in args.data:
         _, path = spec.split("=", 1)
         for n, count, per_row, bin_seconds, nvars in fit_costs(path, args.rows, counts, rng):
-            print(f"{n:>3} {count:>6} {nvars:>8} {1e3 * per_row:>7.2f} {bin_seconds:>18.1f} {5 * bin_seconds / 2:>22.1f} {5 * bin_seconds / 32:>23.1f}")
+            print(
+                f"{n:>3} {count:>6} {nvars:>8} {1e3 * per_row:>7.2f} {bin_seconds:>18.1f} {5 * bin_seconds / 2:>22.1f} {5 * bin_seconds / 32:>23.1f}"
+            )
             if n == 64 and count == max(counts):
                 per_row_64 = per_row
     if per_row_64 is not None:
-        print(f"extrapolation (an estimate, not a measurement): N = 64, 1,000 pairs a bin, 32-worker Ray cluster: "
-              f"{5 * per_row_64 * 4096 / 32:.1f} s of row work per worker, plus Ray task overheads")
+        print(
+            f"extrapolation (an estimate, not a measurement): N = 64, 1,000 pairs a bin, 32-worker Ray cluster: "
+            f"{5 * per_row_64 * 4096 / 32:.1f} s of row work per worker, plus Ray task overheads"
+        )
 
     print("\ncollection throughput, 120 random pairs at 32 x 32 (process start-up included)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -126,8 +132,10 @@ def main():
             t = time.perf_counter()
             int(np.argmin(scorer.scores(image)))
             times.append(time.perf_counter() - t)
-        print(f"\ncontrol step at 64 x 64, {len(actions)} actions: median {1e3 * statistics.median(times):.2f} ms "
-              f"(compile once per target: {compile_s:.1f} s)")
+        print(
+            f"\ncontrol step at 64 x 64, {len(actions)} actions: median {1e3 * statistics.median(times):.2f} ms "
+            f"(compile once per target: {compile_s:.1f} s)"
+        )
 
 
 if __name__ == "__main__":

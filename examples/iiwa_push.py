@@ -48,9 +48,11 @@ def main():
         camera_error = np.abs(image - out.GetOutputPort("raster_image").Eval(context)).mean()
         tracking, _, _, _ = out.GetOutputPort("arm_metrics").Eval(context)
         pushes, unreachable, _ = out.GetOutputPort("push_status").Eval(context)
-        print(f"after push {k:2d}: V = {m['V']:.4f} m, V_true = {m['V_true']:.4f} m, coverage = {m['coverage']:.2f}, "
-              f"tracking <= {1000 * tracking:.1f} mm, camera vs raster {camera_error:.4f}, "
-              f"{int(unreachable)} of {int(pushes)} pushes unreachable")
+        print(
+            f"after push {k:2d}: V = {m['V']:.4f} m, V_true = {m['V_true']:.4f} m, coverage = {m['coverage']:.2f}, "
+            f"tracking <= {1000 * tracking:.1f} mm, camera vs raster {camera_error:.4f}, "
+            f"{int(unreachable)} of {int(pushes)} pushes unreachable"
+        )
 
 
 if __name__ == "__main__":

@@ -42,25 +42,58 @@ def add_scene_graph(builder: DiagramBuilder, light=None) -> SceneGraph:
     return scene_graph
 
 
-def add_pile_plant(builder: DiagramBuilder, scene_graph: SceneGraph, physics, initial_state: np.ndarray,
-                   X_WB: RigidTransform, on_arm: bool = False, markers=None) -> PilePlant:
+def add_pile_plant(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    physics,
+    initial_state: np.ndarray,
+    X_WB: RigidTransform,
+    on_arm: bool = False,
+    markers=None,
+) -> PilePlant:
     """The ``pile_plant`` at the board's pose ``X_WB``, its geometry posed by ``scene_graph``.
 
     On the arm's table (``on_arm``) the arm scene already holds the board and the tool, so
     the plant draws neither. ``markers`` (a ``MarkerLayout``) puts the calibration markers
     a real board carries on this one. The caller connects ``pusher_pose``."""
-    pile = builder.AddNamedSystem("pile_plant", PilePlant(
-        physics, initial_state, scene_graph, X_WB=X_WB, register_pusher_geometry=not on_arm,
-        register_board_geometry=not on_arm, marker_layout=markers))
+    pile = builder.AddNamedSystem(
+        "pile_plant",
+        PilePlant(
+            physics,
+            initial_state,
+            scene_graph,
+            X_WB=X_WB,
+            register_pusher_geometry=not on_arm,
+            register_board_geometry=not on_arm,
+            marker_layout=markers,
+        ),
+    )
     builder.Connect(pile.GetOutputPort("geometry_pose"), scene_graph.get_source_pose_port(pile.source_id))
     return pile
 
 
-def add_controller(builder: DiagramBuilder, scenario, task: ControlTask, period: float | None, action_mask: bool,
-                   pile_state_size: int | None = None) -> LyapunovGreedyController:
+def add_controller(
+    builder: DiagramBuilder,
+    scenario,
+    task: ControlTask,
+    period: float | None,
+    action_mask: bool,
+    pile_state_size: int | None = None,
+) -> LyapunovGreedyController:
     """The greedy (or planning) ``controller`` of ``task`` with ``scenario``'s horizon and
     beam, deciding every ``period`` s (None: on request). ``action_mask`` gives it the
     ``allowed_actions`` input (an arm cannot reach every push). The caller connects it."""
-    return builder.AddNamedSystem("controller", LyapunovGreedyController(
-        task.model, task.lyapunov, task.actions, period, pile_state_size=pile_state_size, action_mask=action_mask,
-        horizon=scenario.planner.horizon, beam=scenario.planner.beam, adaptation=task.adaptation))
+    return builder.AddNamedSystem(
+        "controller",
+        LyapunovGreedyController(
+            task.model,
+            task.lyapunov,
+            task.actions,
+            period,
+            pile_state_size=pile_state_size,
+            action_mask=action_mask,
+            horizon=scenario.planner.horizon,
+            beam=scenario.planner.beam,
+            adaptation=task.adaptation,
+        ),
+    )

@@ -17,14 +17,13 @@ from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from . import scenario_parts as parts
 from .diagram_steps import ControlTask, add_controller, add_pile_plant, add_scene_graph
+from .pile.pymunk_engine import PilePhysics
+from .scenario import ClosedLoopScenario, MultibodyPile, RenderedCamera
+from .systems import ForesightPredictor, LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
 from .task.lyapunov import LyapunovFunction
 from .vision.marker_layout import MarkerLayout
-from .pile.pymunk_engine import PilePhysics
-from . import scenario_parts as parts
-from .scenario import ClosedLoopScenario
-from .scenario import MultibodyPile, RenderedCamera
-from .systems import ForesightPredictor, LyapunovGreedyController, PilePlant, PileRasterCamera, ScriptedPusher
 
 
 @dataclass
@@ -100,14 +99,32 @@ def build_closed_loop(
     _add_exports(builder, cameras, pile, controller, arm)
     visualizer = inspector = None
     if meshcat is not None:
-        visualizer = _add_meshcat(builder, scene_graph, meshcat, scenario, physics, pile, arm is not None, recording,
-                                  publish_period)
-        inspector = _add_inspector(builder, meshcat, scenario, task, physics, pile, cameras, controller, X_WB,
-                                   recording)
+        visualizer = _add_meshcat(
+            builder, scene_graph, meshcat, scenario, physics, pile, arm is not None, recording, publish_period
+        )
+        inspector = _add_inspector(
+            builder, meshcat, scenario, task, physics, pile, cameras, controller, X_WB, recording
+        )
     diagram = builder.Build()
     diagram.set_name("closed_loop")
-    return ClosedLoop(diagram, pile, pusher, cameras.raster, controller, scene_graph, physics, initial_state,
-                      task.lyapunov, task.actions, task.model, scenario, visualizer, inspector, arm, cameras.rendered)
+    return ClosedLoop(
+        diagram,
+        pile,
+        pusher,
+        cameras.raster,
+        controller,
+        scene_graph,
+        physics,
+        initial_state,
+        task.lyapunov,
+        task.actions,
+        task.model,
+        scenario,
+        visualizer,
+        inspector,
+        arm,
+        cameras.rendered,
+    )
 
 
 def _prepare(scenario: ClosedLoopScenario, model) -> tuple[PilePhysics, np.ndarray, ControlTask]:
@@ -137,8 +154,15 @@ def _add_arm_station(builder, scene_graph, scenario, physics, initial_state, act
         from .arm.multibody_pile import ArmPile
 
         arm_pile = ArmPile(physics, initial_state)
-    arm = add_arm_station(builder, scene_graph, scenario.push_cycle, scenario.pusher.arm, scenario.pile, actions,
-                          before_finalize=arm_pile.add if arm_pile else None)
+    arm = add_arm_station(
+        builder,
+        scene_graph,
+        scenario.push_cycle,
+        scenario.pusher.arm,
+        scenario.pile,
+        actions,
+        before_finalize=arm_pile.add if arm_pile else None,
+    )
     return arm, arm_pile
 
 
@@ -146,8 +170,9 @@ def _add_pile(builder, scene_graph, physics, initial_state, X_WB, arm, arm_pile,
     """The pile the cameras see: a ``PilePlant`` on the SceneGraph, or for the multibody
     pile in the arm's plant the ``MultibodyPileReader`` that reads it off that plant."""
     if arm_pile is None:
-        return add_pile_plant(builder, scene_graph, physics, initial_state, X_WB, on_arm=arm is not None,
-                              markers=markers)
+        return add_pile_plant(
+            builder, scene_graph, physics, initial_state, X_WB, on_arm=arm is not None, markers=markers
+        )
     from .systems.pile_plant import register_markers
 
     pile = arm_pile.finish(builder, arm.plant, scene_graph)
@@ -161,8 +186,9 @@ def _add_pusher(builder, scenario, physics, arm, pile, pushes_pile: bool):
     whose tool's actual pose then drives the pile. ``pushes_pile`` False: the pile is in
     the arm's plant and the tool's own geometry pushes it, no pose to hand over."""
     if arm is None:
-        pusher = builder.AddNamedSystem("scripted_pusher",
-                                        ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher()))
+        pusher = builder.AddNamedSystem(
+            "scripted_pusher", ScriptedPusher(scenario.push_cycle, scenario.pile, physics.home_pusher())
+        )
         pose = pusher.GetOutputPort("pusher_pose")
     else:
         pusher, pose = arm.executor, arm.pusher_pose.GetOutputPort("pose")
@@ -182,15 +208,25 @@ def _add_camera(builder, scene_graph, scenario, physics, pile, X_WB) -> _Cameras
         return _Cameras(raster)
     from .arm.camera import add_rendered_camera
 
-    return _Cameras(raster, add_rendered_camera(builder, scene_graph, scenario.camera, X_WB, board,
-                                                scenario.resolution, pile.carrot_height))
+    return _Cameras(
+        raster,
+        add_rendered_camera(
+            builder, scene_graph, scenario.camera, X_WB, board, scenario.resolution, pile.carrot_height
+        ),
+    )
 
 
 def _add_controller(builder, scenario, task: ControlTask, physics, image, pile, pusher, arm):
     """The controller, deciding once a push period on ``image`` and commanding ``pusher``;
     on the arm only among the pushes the arm can reach; the oracle also reads the true pile."""
-    controller = add_controller(builder, scenario, task, scenario.push_cycle.period, action_mask=arm is not None,
-                                pile_state_size=physics.layout.size)
+    controller = add_controller(
+        builder,
+        scenario,
+        task,
+        scenario.push_cycle.period,
+        action_mask=arm is not None,
+        pile_state_size=physics.layout.size,
+    )
     builder.Connect(image, controller.GetInputPort("image"))
     builder.Connect(controller.GetOutputPort("action"), pusher.GetInputPort("action"))
     if arm is not None:
@@ -210,13 +246,18 @@ def _add_exports(builder, cameras: _Cameras, pile, controller, arm) -> None:
     if arm is not None:
         builder.ExportOutput(arm.monitor.GetOutputPort("metrics"), "arm_metrics")
         builder.ExportOutput(arm.executor.GetOutputPort("push_status"), "push_status")
-    for system, port in ((pile, "carrot_poses"), (controller, "action"), (controller, "lyapunov_value"),
-                         (controller, "predicted_lyapunov_value")):
+    for system, port in (
+        (pile, "carrot_poses"),
+        (controller, "action"),
+        (controller, "lyapunov_value"),
+        (controller, "predicted_lyapunov_value"),
+    ):
         builder.ExportOutput(system.GetOutputPort(port), port)
 
 
-def _add_meshcat(builder, scene_graph, meshcat, scenario, physics, pile, on_arm: bool, recording: bool,
-                 publish_period: float):
+def _add_meshcat(
+    builder, scene_graph, meshcat, scenario, physics, pile, on_arm: bool, recording: bool, publish_period: float
+):
     """The ``MeshcatVisualizer`` of the SceneGraph and, ``recording``, the ``PileRecorder``."""
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
@@ -228,23 +269,36 @@ def _add_meshcat(builder, scene_graph, meshcat, scenario, physics, pile, on_arm:
     params.publish_period = scenario.push_cycle.period if recording and not on_arm else publish_period
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     if recording:
-        recorder = builder.AddNamedSystem("pile_recorder",
-                                          PileRecorder(meshcat, physics.layout, pile.X_WB, publish_period))
+        recorder = builder.AddNamedSystem(
+            "pile_recorder", PileRecorder(meshcat, physics.layout, pile.X_WB, publish_period)
+        )
         builder.Connect(pile.GetOutputPort("pile_state"), recorder.GetInputPort("pile_state"))
     return visualizer
 
 
-def _add_inspector(builder, meshcat, scenario, task: ControlTask, physics, pile, cameras: _Cameras, controller,
-                   X_WB, recording: bool):
+def _add_inspector(
+    builder, meshcat, scenario, task: ControlTask, physics, pile, cameras: _Cameras, controller, X_WB, recording: bool
+):
     """The ``PileInspector``'s panels, fed by a ``ForesightPredictor`` (the model's
     prediction for the chosen push), and with the rendered camera its ``CameraPanel``."""
     from .visualization.inspector import CameraPanel, PileInspector
 
     predictor = _add_predictor(builder, task, physics, pile, cameras.image, controller)
     cycle, board = scenario.push_cycle, scenario.pile.board
-    inspector = builder.AddNamedSystem("pile_inspector", PileInspector(
-        meshcat, task.lyapunov, board, cycle.period, 0.25 * cycle.latch_delay, scenario.pile.count,
-        scenario.pile.bar_width, recording=recording, X_WB=X_WB))
+    inspector = builder.AddNamedSystem(
+        "pile_inspector",
+        PileInspector(
+            meshcat,
+            task.lyapunov,
+            board,
+            cycle.period,
+            0.25 * cycle.latch_delay,
+            scenario.pile.count,
+            scenario.pile.bar_width,
+            recording=recording,
+            X_WB=X_WB,
+        ),
+    )
     builder.Connect(cameras.image, inspector.GetInputPort("image"))
     builder.Connect(predictor.GetOutputPort("predicted_image"), inspector.GetInputPort("predicted_image"))
     for port in ("action", "lyapunov_value", "predicted_lyapunov_value"):
@@ -252,16 +306,18 @@ def _add_inspector(builder, meshcat, scenario, task: ControlTask, physics, pile,
     builder.Connect(pile.GetOutputPort("carrot_poses"), inspector.GetInputPort("carrot_poses"))
     if cameras.rendered is not None:
         info = cameras.rendered.info
-        panel = builder.AddNamedSystem("camera_panel", CameraPanel(meshcat, board, info.width(), info.height(),
-                                                                   cycle.period, 0.0, X_WB))
+        panel = builder.AddNamedSystem(
+            "camera_panel", CameraPanel(meshcat, board, info.width(), info.height(), cycle.period, 0.0, X_WB)
+        )
         builder.Connect(cameras.rendered.sensor.color_image_output_port(), panel.GetInputPort("color_image"))
     return inspector
 
 
 def _add_predictor(builder, task: ControlTask, physics, pile, image, controller) -> ForesightPredictor:
     """The model's prediction of the chosen push from the image it was chosen on."""
-    predictor = builder.AddNamedSystem("foresight_predictor",
-                                       ForesightPredictor(task.model, pile_state_size=physics.layout.size))
+    predictor = builder.AddNamedSystem(
+        "foresight_predictor", ForesightPredictor(task.model, pile_state_size=physics.layout.size)
+    )
     builder.Connect(image, predictor.GetInputPort("image"))
     builder.Connect(controller.GetOutputPort("action"), predictor.GetInputPort("action"))
     if task.model.requires_pile_state:

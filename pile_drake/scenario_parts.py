@@ -65,8 +65,9 @@ def make_adaptation(scenario: ClosedLoopScenario, model) -> tuple:
         return model, None
     reference = None
     if a.reference:
-        reference = registry_model("linear", board=scenario.pile.board, resolution=scenario.resolution,
-                                   model_path=a.reference)
+        reference = registry_model(
+            "linear", board=scenario.pile.board, resolution=scenario.resolution, model_path=a.reference
+        )
     adaptation = OnlineAdaptation(model, a.forgetting, a.prior, reference)
     return adaptation.model, adaptation
 
@@ -74,7 +75,13 @@ def make_adaptation(scenario: ClosedLoopScenario, model) -> tuple:
 def make_model(scenario: ClosedLoopScenario, physics: PilePhysics):
     """The foresight model ``model`` names (the shipped file, or ``model_path``); the
     oracle simulates ``physics`` with the scenario's push cycle."""
-    return registry_model(scenario.model, physics=physics, cycle=scenario.push_cycle, resolution=scenario.resolution,
-                          oracle_max_simulated=scenario.oracle_max_simulated,
-                          oracle_proposal=scenario.oracle_proposal, seed=scenario.seed,
-                          model_path=scenario.model_path or None)
+    return registry_model(
+        scenario.model,
+        physics=physics,
+        cycle=scenario.push_cycle,
+        resolution=scenario.resolution,
+        oracle_max_simulated=scenario.oracle_max_simulated,
+        oracle_proposal=scenario.oracle_proposal,
+        seed=scenario.seed,
+        model_path=scenario.model_path or None,
+    )

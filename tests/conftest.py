@@ -13,4 +13,3 @@ def small_pile():
 @pytest.fixture(scope="session")
 def pile100():
     return PilePhysics.random(PileParams(count=100), 0)
-

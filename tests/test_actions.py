@@ -1,7 +1,15 @@
 import numpy as np
 import pytest
 
-from pile_drake.pile.actions import ActionGridSpec, effective_length, points_in_push_rectangles, push_rectangle, validate_action, validate_actions, without_action
+from pile_drake.pile.actions import (
+    ActionGridSpec,
+    effective_length,
+    points_in_push_rectangles,
+    push_rectangle,
+    validate_action,
+    validate_actions,
+    without_action,
+)
 from pile_drake.pile.board import Board
 
 BOARD = Board(0.5)

@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
+from pile_drake.foresight.registry import shipped_model_path
+from pile_drake.foresight.switched_linear.adaptation import OnlineAdaptation
+from pile_drake.foresight.switched_linear.model import CompiledScorer, SwitchedLinearModel
 from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.pile.board import Board
-from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
 from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
-from pile_drake.vision.raster import PileRasterizer
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
-from pile_drake.foresight.switched_linear.adaptation import OnlineAdaptation
-from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.foresight.switched_linear.model import CompiledScorer, SwitchedLinearModel
+from pile_drake.vision.raster import PileRasterizer
 
 BOARD = Board()
 
@@ -32,8 +32,9 @@ def pushes(params: PileParams, seed: int, count: int):
     for _ in range(count):
         poses = physics.carrot_poses(state)
         heading = rng.uniform(-np.pi, np.pi)
-        start = np.clip(poses[rng.integers(len(poses)), :2] - 0.06 * np.array([np.cos(heading), np.sin(heading)]),
-                        -0.2, 0.2)
+        start = np.clip(
+            poses[rng.integers(len(poses)), :2] - 0.06 * np.array([np.cos(heading), np.sin(heading)]), -0.2, 0.2
+        )
         action = np.array([*start, heading, 0.12])
         after = simulate_cycle(physics, state, action, PushCycle())
         out.append((raster.render(poses), action, raster.render(physics.carrot_poses(after))))
@@ -85,8 +86,9 @@ def test_bad_pushes_and_settings_are_refused(shipped):
     with pytest.raises(ValueError, match="forgetting factor"):
         OnlineAdaptation(shipped, forgetting=0.0)
     with pytest.raises(ValueError, match="compiled without updatable"):
-        shipped.compile(ActionGridSpec().build(BOARD)[:5], LyapunovFunction(make_target("square", BOARD), 32)).update_rows(
-            0, np.array([0]), np.zeros((1, 1024)))
+        shipped.compile(
+            ActionGridSpec().build(BOARD)[:5], LyapunovFunction(make_target("square", BOARD), 32)
+        ).update_rows(0, np.array([0]), np.zeros((1, 1024)))
 
 
 def test_a_reference_model_is_scored_on_the_same_pushes_and_learns_nothing(shipped):

@@ -11,10 +11,10 @@ from pydrake.systems.analysis import Simulator
 from pile_drake.arm.config import ArmPushCycle, arm_push_cycle
 from pile_drake.arm.push_planner import ArmPushPlanner
 from pile_drake.arm.scene import load_arm_scene, make_arm_control_plant
+from pile_drake.diagrams import build_closed_loop
 from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.pile.params import PileParams
-from pile_drake.diagrams import build_closed_loop
 from pile_drake.scenario import ClosedLoopScenario, Iiwa, MultibodyPile, arm_scenario
 
 REFERENCE_LIMITS = [2.96706, 2.09440, 2.96706, 2.09440, 2.96706, 2.09440, 3.05433]
@@ -25,8 +25,9 @@ REFERENCE_SPEEDS = [1.48353, 1.48353, 1.74533, 1.30900, 2.26893, 2.35619, 2.3561
 def planner():
     scene = load_arm_scene(MultibodyPlant(0.0))
     plant, _ = make_arm_control_plant()
-    return ArmPushPlanner(plant, plant.GetFrameByName("pusher"), scene.X_WB, arm_push_cycle(), ArmPushCycle(),
-                          PileParams())
+    return ArmPushPlanner(
+        plant, plant.GetFrameByName("pusher"), scene.X_WB, arm_push_cycle(), ArmPushCycle(), PileParams()
+    )
 
 
 def test_scene_has_the_reference_kinematics_and_places_the_board():
@@ -97,8 +98,9 @@ def test_arm_config_is_validated():
     with pytest.raises(ValueError, match="push period of at least"):
         arm_scenario().replace(pusher=Iiwa(push_cycle=ClosedLoopScenario().push_cycle))
     with pytest.raises(ValueError, match="board model is 0.5 m"):
-        build_closed_loop(arm_scenario(ClosedLoopScenario(model="identity"), camera="raster")
-                          .replace(pile=PileParams(board_side=0.6)))
+        build_closed_loop(
+            arm_scenario(ClosedLoopScenario(model="identity"), camera="raster").replace(pile=PileParams(board_side=0.6))
+        )
 
 
 def test_arm_closed_loop_pushes_the_pile_tracks_the_path_and_sees_it_through_the_camera():
@@ -157,8 +159,9 @@ def test_unreachable_push_in_the_loop_is_logged_and_counted(caplog):
     banned = np.flatnonzero(allowed == 0)
     assert len(banned) == 1 and np.allclose(loop.actions[banned[0]], chosen)
     sim.AdvanceTo(sc.push_cycle.period + 0.01)
-    assert not np.allclose(loop.controller.GetOutputPort("action").Eval(loop.controller.GetMyContextFromRoot(ctx)),
-                           loop.actions[banned[0]])
+    assert not np.allclose(
+        loop.controller.GetOutputPort("action").Eval(loop.controller.GetMyContextFromRoot(ctx)), loop.actions[banned[0]]
+    )
 
 
 def test_the_example_arm_scenario_yaml_loads():
@@ -174,8 +177,9 @@ def test_the_example_arm_scenario_yaml_loads():
 
 
 def test_with_the_multibody_pile_the_tools_own_geometry_pushes_the_pieces():
-    sc = arm_scenario(ClosedLoopScenario(seed=3, pushes=1, plant=MultibodyPile(), pile=PileParams(count=20)),
-                      camera="raster")
+    sc = arm_scenario(
+        ClosedLoopScenario(seed=3, pushes=1, plant=MultibodyPile(), pile=PileParams(count=20)), camera="raster"
+    )
     loop = build_closed_loop(sc)
     # the tool's bar has collision geometry in the arm's plant; no PilePlant is fed its pose
     tool = loop.arm.plant.GetBodyByName("pusher")

@@ -18,10 +18,22 @@ W, H = 1400, 900
 
 
 def screenshot(url, out, profile):
-    base = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
-            f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-            f"--window-size={W},{H}", f"--screenshot={out}"]
+    base = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--disable-quic",
+        f"--user-data-dir={profile}",
+        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",
+        f"--window-size={W},{H}",
+        f"--screenshot={out}",
+    ]
     try:
         # Virtual time lets the page finish loading and drawing however slow the machine.
         subprocess.run(base + ["--virtual-time-budget=10000", url], capture_output=True, timeout=150, check=True)
@@ -38,7 +50,9 @@ def counts(rgb):
     carrot = (r > 170) & (g > 60) & (g < 170) & (b < 80)
     board = (r > 200) & (g > 195) & (b > 170) & (r - b > 8) & (r - b < 60)
     # White panel backgrounds render light grey under Meshcat's lights.
-    panel_white = (np.minimum(np.minimum(r, g), b) > 215) & (np.maximum(np.maximum(r, g), b) - np.minimum(np.minimum(r, g), b) < 10)
+    panel_white = (np.minimum(np.minimum(r, g), b) > 215) & (
+        np.maximum(np.maximum(r, g), b) - np.minimum(np.minimum(r, g), b) < 10
+    )
     return carrot, board, panel_white
 
 

@@ -15,6 +15,7 @@ def _version_in(version: str, spec: str) -> bool:
     try:
         from packaging.specifiers import SpecifierSet
     except ImportError:  # by hand: comma-separated clauses of >=, <=, >, <, ==, != and a release
+
         def key(v):
             return tuple(int(p) for p in v.split("+")[0].split("."))
 
@@ -22,12 +23,18 @@ def _version_in(version: str, spec: str) -> bool:
             n = max(len(a), len(b))
             return a + (0,) * (n - len(a)), b + (0,) * (n - len(b))
 
-        ops = {">=": lambda a, b: a >= b, "<=": lambda a, b: a <= b, "==": lambda a, b: a == b,
-               "!=": lambda a, b: a != b, ">": lambda a, b: a > b, "<": lambda a, b: a < b}
+        ops = {
+            ">=": lambda a, b: a >= b,
+            "<=": lambda a, b: a <= b,
+            "==": lambda a, b: a == b,
+            "!=": lambda a, b: a != b,
+            ">": lambda a, b: a > b,
+            "<": lambda a, b: a < b,
+        }
         for clause in spec.split(","):
             clause = clause.strip()
             op = next(o for o in ops if clause.startswith(o))  # two-character operators first
-            if not ops[op](*padded(key(version), key(clause[len(op):].strip()))):
+            if not ops[op](*padded(key(version), key(clause[len(op) :].strip()))):
                 return False
         return True
     return SpecifierSet(spec).contains(version, prereleases=True)
@@ -53,14 +60,20 @@ def test_installed_pymunk_passes_and_is_in_the_tested_range():
 def test_checked_names_are_exactly_those_the_code_uses():
     tree = ast.parse(inspect.getsource(chipmunk_space))
     called = {
-        n.attr for n in ast.walk(tree)
+        n.attr
+        for n in ast.walk(tree)
         if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.value.id == "lib"
     }
     made = {
-        n.args[0].value for n in ast.walk(tree)
-        if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "new"
-        and isinstance(n.func.value, ast.Name) and n.func.value.id == "ffi"
-        and n.args and isinstance(n.args[0], ast.Constant)
+        n.args[0].value
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and isinstance(n.func, ast.Attribute)
+        and n.func.attr == "new"
+        and isinstance(n.func.value, ast.Name)
+        and n.func.value.id == "ffi"
+        and n.args
+        and isinstance(n.args[0], ast.Constant)
     }
     assert len(chipmunk_space.PRIVATE_FUNCTIONS) == len(set(chipmunk_space.PRIVATE_FUNCTIONS))
     assert called == set(chipmunk_space.PRIVATE_FUNCTIONS)
@@ -90,9 +103,7 @@ def test_check_reports_a_missing_function_and_a_missing_type():
 
 
 def test_error_names_the_missing_symbol_the_installed_version_and_the_tested_range(monkeypatch):
-    monkeypatch.setattr(
-        chipmunk_space, "PRIVATE_FUNCTIONS", chipmunk_space.PRIVATE_FUNCTIONS + ("cpNoSuchFunction",)
-    )
+    monkeypatch.setattr(chipmunk_space, "PRIVATE_FUNCTIONS", chipmunk_space.PRIVATE_FUNCTIONS + ("cpNoSuchFunction",))
     with pytest.raises(ImportError) as raised:
         chipmunk_space.require_private_api(chipmunk_space.lib, chipmunk_space.ffi)
     message = str(raised.value)
@@ -118,6 +129,8 @@ def test_the_package_pins_pymunk_to_the_tested_releases():
     import tomllib
     from pathlib import Path
 
-    deps = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]["dependencies"]
+    deps = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"][
+        "dependencies"
+    ]
     (pin,) = [d for d in deps if re.match(r"pymunk\b", d)]
     assert pin.replace(" ", "") == "pymunk" + chipmunk_space.TESTED_PYMUNK.replace(" ", "")

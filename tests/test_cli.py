@@ -5,9 +5,30 @@ from pile_drake.cli import main
 
 def test_run_writes_json_and_figures(tmp_path, capsys):
     out = tmp_path / "out.json"
-    code = main(["run", "--model", "oracle", "--target", "square", "--carrots", "20", "--pushes", "2",
-                 "--seed", "0", "--oracle-subset", "6", "--json", str(out), "--images", str(tmp_path / "seq.png"),
-                 "--plot", str(tmp_path / "descent.png"), "--no-progress"])
+    code = main(
+        [
+            "run",
+            "--model",
+            "oracle",
+            "--target",
+            "square",
+            "--carrots",
+            "20",
+            "--pushes",
+            "2",
+            "--seed",
+            "0",
+            "--oracle-subset",
+            "6",
+            "--json",
+            str(out),
+            "--images",
+            str(tmp_path / "seq.png"),
+            "--plot",
+            str(tmp_path / "descent.png"),
+            "--no-progress",
+        ]
+    )
     assert code == 0
     r = json.loads(out.read_text())
     assert r["carrots"] == 20 and len(r["steps"]) == 2
@@ -27,13 +48,57 @@ def test_bad_input_is_a_clear_error(tmp_path, capsys):
 
 def test_collect_fit_evaluate_inspect_and_run_linear(tmp_path, capsys):
     push, test = tmp_path / "push.zarr", tmp_path / "test.zarr"
-    assert main(["collect", "--kind", "push-frame", "--samples", "20", "--seed", "0", "--out", str(push),
-                 "--resolution", "8", "--chunk", "10", "--carrots", "30-60", "--no-progress"]) == 0
-    assert main(["collect", "--kind", "random", "--samples", "10", "--seed", "1", "--out", str(test),
-                 "--resolution", "8", "--chunk", "10", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "collect",
+                "--kind",
+                "push-frame",
+                "--samples",
+                "20",
+                "--seed",
+                "0",
+                "--out",
+                str(push),
+                "--resolution",
+                "8",
+                "--chunk",
+                "10",
+                "--carrots",
+                "30-60",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "collect",
+                "--kind",
+                "random",
+                "--samples",
+                "10",
+                "--seed",
+                "1",
+                "--out",
+                str(test),
+                "--resolution",
+                "8",
+                "--chunk",
+                "10",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     model = tmp_path / "m"
-    assert main(["fit", "--data", str(push), "--method", "nnls", "--out", str(model), "--test", str(test),
-                 "--no-progress"]) == 0
+    assert (
+        main(
+            ["fit", "--data", str(push), "--method", "nnls", "--out", str(model), "--test", str(test), "--no-progress"]
+        )
+        == 0
+    )
     meta = json.loads((tmp_path / "m.json").read_text())
     assert meta["test"]["n"] == 10 and meta["method"] == "nnls"
     out = tmp_path / "pred.json"
@@ -44,7 +109,10 @@ def test_collect_fit_evaluate_inspect_and_run_linear(tmp_path, capsys):
     try:
         (tmp_path / "m.npz").rename(tmp_path / "linear_nnls_8.npz")
         (tmp_path / "m.json").rename(tmp_path / "linear_nnls_8.json")
-        assert main(["evaluate", "prediction", "--models", "identity,linear", "--test", str(test), "--json", str(out)]) == 0
+        assert (
+            main(["evaluate", "prediction", "--models", "identity,linear", "--test", str(test), "--json", str(out)])
+            == 0
+        )
         r = json.loads(out.read_text())
         assert r["n"] == 10 and set(r["models"]) == {"identity", "linear"}
         assert set(r["models"]["linear"]) == {"mean_frobenius", "std_frobenius"}
@@ -64,7 +132,9 @@ def test_collect_fit_evaluate_inspect_and_run_linear(tmp_path, capsys):
 
 def test_run_with_the_shipped_linear_model(tmp_path):
     out = tmp_path / "lin.json"
-    assert main(["run", "--model", "linear", "--carrots", "50", "--pushes", "3", "--json", str(out), "--no-progress"]) == 0
+    assert (
+        main(["run", "--model", "linear", "--carrots", "50", "--pushes", "3", "--json", str(out), "--no-progress"]) == 0
+    )
     r = json.loads(out.read_text())
     assert r["model"] == "linear" and len(r["steps"]) == 3
     assert r["final"]["V_true"] < r["initial"]["V_true"]
@@ -73,8 +143,26 @@ def test_run_with_the_shipped_linear_model(tmp_path):
 
 def test_run_with_the_arm_and_the_rendered_camera(tmp_path, capsys):
     out = tmp_path / "arm.json"
-    assert main(["run", "--arm", "--camera", "rendered", "--model", "linear", "--pushes", "1", "--seed", "3",
-                 "--json", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--arm",
+                "--camera",
+                "rendered",
+                "--model",
+                "linear",
+                "--pushes",
+                "1",
+                "--seed",
+                "3",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["arm"] is True and r["camera"] == "rendered" and r["push_period_s"] == 6.0
     assert r["arm_tracking"]["pushes"] == 1 and r["arm_tracking"]["max_contact_tracking_error_m"] < 0.005
@@ -84,16 +172,33 @@ def test_run_with_the_arm_and_the_rendered_camera(tmp_path, capsys):
 
 def test_run_on_the_multibody_pile(tmp_path, capsys):
     out = tmp_path / "mb.json"
-    assert main(["run", "--plant", "multibody", "--model", "linear", "--carrots", "30", "--pushes", "2",
-                 "--json", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--plant",
+                "multibody",
+                "--model",
+                "linear",
+                "--carrots",
+                "30",
+                "--pushes",
+                "2",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["plant"] == "multibody" and len(r["steps"]) == 2
     assert all(s["max_piece_speed"] < 1e-3 for s in r["steps"])
 
 
 def test_a_pile_fault_exits_4_naming_the_push_and_keeps_what_finished(tmp_path, capsys, monkeypatch):
-    from pile_drake.util.faults import PileFault
     from pile_drake.multibody.physics import MultibodyPilePhysics
+    from pile_drake.util.faults import PileFault
 
     calls = {"n": 0}
     real = MultibodyPilePhysics.check
@@ -106,8 +211,25 @@ def test_a_pile_fault_exits_4_naming_the_push_and_keeps_what_finished(tmp_path, 
 
     monkeypatch.setattr(MultibodyPilePhysics, "check", failing)
     out = tmp_path / "fault.json"
-    assert main(["run", "--plant", "multibody", "--model", "identity", "--carrots", "20", "--pushes", "3",
-                 "--json", str(out), "--no-progress"]) == 4
+    assert (
+        main(
+            [
+                "run",
+                "--plant",
+                "multibody",
+                "--model",
+                "identity",
+                "--carrots",
+                "20",
+                "--pushes",
+                "3",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 4
+    )
     err = capsys.readouterr().err.strip().splitlines()
     r = json.loads(out.read_text())
     k = r["fault"]["push"]

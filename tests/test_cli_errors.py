@@ -2,8 +2,8 @@
 traceback, and nothing written or half-written."""
 
 import pytest
-
 from cli_cases import CASES, command, make_files
+
 from pile_drake.cli import main
 
 
@@ -37,8 +37,11 @@ def test_bad_input_stops_before_any_work_with_one_line(case, files, capsys):
     folder = files["folder"].rsplit("/", 1)[0]
     before = listing(folder)
     code, err = run(command(case, files), capsys)
-    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("usage:")
-             and not line.startswith("  ") and "WARNING" not in line]
+    lines = [
+        line
+        for line in err.splitlines()
+        if line.strip() and not line.startswith("usage:") and not line.startswith("  ") and "WARNING" not in line
+    ]
     assert code == case[2], err
     assert "Traceback" not in err
     assert len(lines) == 1 and re.search(case[3], lines[0]), err

@@ -35,8 +35,12 @@ def test_an_interrupted_run_writes_the_finished_pushes_marked_partial(tmp_path, 
 
     out = tmp_path / "run.json"
     # the progress bar says when pushes have finished: interrupt after the third
-    code, err = signal_when(["run", "--pushes", "500", "--carrots", "30", "--json", str(out)], sig,
-                            lambda text: re.search(r"\b([3-9]|\d\d+)/500", text), tmp_path)
+    code, err = signal_when(
+        ["run", "--pushes", "500", "--carrots", "30", "--json", str(out)],
+        sig,
+        lambda text: re.search(r"\b([3-9]|\d\d+)/500", text),
+        tmp_path,
+    )
     assert code == 130 and "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith("pile-drake: interrupted: after ")
     r = json.loads(out.read_text())
@@ -47,8 +51,22 @@ def test_an_interrupted_run_writes_the_finished_pushes_marked_partial(tmp_path, 
 
 def test_an_interrupted_collection_keeps_its_chunks_and_resumes(tmp_path):
     store = tmp_path / "c.zarr"
-    argv = ["collect", "--kind", "random", "--samples", "200", "--chunk", "10", "--resolution", "8", "--carrots",
-            "30-40", "--no-progress", "--out", str(store)]
+    argv = [
+        "collect",
+        "--kind",
+        "random",
+        "--samples",
+        "200",
+        "--chunk",
+        "10",
+        "--resolution",
+        "8",
+        "--carrots",
+        "30-40",
+        "--no-progress",
+        "--out",
+        str(store),
+    ]
 
     def some_chunks(_):
         import zarr

@@ -12,8 +12,21 @@ import zarr
 from pile_drake.data.collect import CollectConfig, sample_pile_seed
 from pile_drake.data.dataset import PushDataset, collect
 
-ARGS = ["--kind", "random", "--samples", "48", "--seed", "2", "--resolution", "8", "--chunk", "4",
-        "--carrots", "20-40", "--no-progress"]
+ARGS = [
+    "--kind",
+    "random",
+    "--samples",
+    "48",
+    "--seed",
+    "2",
+    "--resolution",
+    "8",
+    "--chunk",
+    "4",
+    "--carrots",
+    "20-40",
+    "--no-progress",
+]
 
 
 def done_chunks(path):

@@ -1,40 +1,43 @@
 import pytest
 
-from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.data.collect import CollectConfig
-from pile_drake.util.config import Range, check_mapping, check_value
+from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.scenario import BeamSearch, ClosedLoopScenario, RlsAdaptation
+from pile_drake.util.config import Range, check_mapping, check_value
 
 
-@pytest.mark.parametrize("cls, field, value, message", [
-    (PileParams, "friction", -1.0, r"PileParams.friction must be in \[0, 10\], got -1.0"),
-    (PileParams, "friction", float("nan"), "PileParams.friction must be finite"),
-    (PileParams, "solver_iterations", 0, r"PileParams.solver_iterations must be in \[1, 1000\]"),
-    (PileParams, "max_settle_time", -1.0, "PileParams.max_settle_time must be in"),
-    (PileParams, "damping", 0.0, r"PileParams.damping must be in \(0, 1\]"),
-    (PileParams, "count", 2.5, "PileParams.count must be an integer"),
-    (PileParams, "count", True, "PileParams.count must be an integer"),
-    (PileParams, "spawn_margin", 0.3, "spawn_margin 0.3 m leaves no room"),
-    (PileParams, "rest_speed", -0.1, "PileParams.rest_speed must be >= 0"),
-    (PileParams, "time_step", float("inf"), "PileParams.time_step must be finite"),
-    (PushCycle, "speed", 0.0, "PushCycle.speed must be in"),
-    (PushCycle, "latch_delay", 5.0, "latch_delay .* must be shorter than the period"),
-    (PushCycle, "min_settle_time", -1.0, "PushCycle.min_settle_time must be >= 0"),
-    (ActionGridSpec, "lengths", [0.1, -0.2], r"ActionGridSpec.lengths\[1\] must be in \(0, 10\]"),
-    (ActionGridSpec, "lengths", [], "must hold 1 to 100 push lengths"),
-    (ActionGridSpec, "headings", 0, "ActionGridSpec.headings must be in"),
-    (CollectConfig, "samples", 0, "CollectConfig.samples must be in"),
-    (CollectConfig, "contact_fraction", 1.5, "CollectConfig.contact_fraction must be in"),
-    (ClosedLoopScenario, "seed", -1, "ClosedLoopScenario.seed must be in"),
-    (ClosedLoopScenario, "seed", "three", "ClosedLoopScenario.seed must be an integer, got 'three'"),
-    (ClosedLoopScenario, "pushes", 10**6, r"ClosedLoopScenario.pushes must be in \[0, 100000\]"),
-    (ClosedLoopScenario, "target_scale", 0.0, "ClosedLoopScenario.target_scale must be in"),
-    (ClosedLoopScenario, "model", "hexagon", "unknown foresight model 'hexagon'"),
-    (BeamSearch, "horizon", 0, r"BeamSearch.horizon must be in \[1, 10\]"),
-    (RlsAdaptation, "forgetting", 0.0, r"RlsAdaptation.forgetting must be in \(0, 1\]"),
-])
+@pytest.mark.parametrize(
+    "cls, field, value, message",
+    [
+        (PileParams, "friction", -1.0, r"PileParams.friction must be in \[0, 10\], got -1.0"),
+        (PileParams, "friction", float("nan"), "PileParams.friction must be finite"),
+        (PileParams, "solver_iterations", 0, r"PileParams.solver_iterations must be in \[1, 1000\]"),
+        (PileParams, "max_settle_time", -1.0, "PileParams.max_settle_time must be in"),
+        (PileParams, "damping", 0.0, r"PileParams.damping must be in \(0, 1\]"),
+        (PileParams, "count", 2.5, "PileParams.count must be an integer"),
+        (PileParams, "count", True, "PileParams.count must be an integer"),
+        (PileParams, "spawn_margin", 0.3, "spawn_margin 0.3 m leaves no room"),
+        (PileParams, "rest_speed", -0.1, "PileParams.rest_speed must be >= 0"),
+        (PileParams, "time_step", float("inf"), "PileParams.time_step must be finite"),
+        (PushCycle, "speed", 0.0, "PushCycle.speed must be in"),
+        (PushCycle, "latch_delay", 5.0, "latch_delay .* must be shorter than the period"),
+        (PushCycle, "min_settle_time", -1.0, "PushCycle.min_settle_time must be >= 0"),
+        (ActionGridSpec, "lengths", [0.1, -0.2], r"ActionGridSpec.lengths\[1\] must be in \(0, 10\]"),
+        (ActionGridSpec, "lengths", [], "must hold 1 to 100 push lengths"),
+        (ActionGridSpec, "headings", 0, "ActionGridSpec.headings must be in"),
+        (CollectConfig, "samples", 0, "CollectConfig.samples must be in"),
+        (CollectConfig, "contact_fraction", 1.5, "CollectConfig.contact_fraction must be in"),
+        (ClosedLoopScenario, "seed", -1, "ClosedLoopScenario.seed must be in"),
+        (ClosedLoopScenario, "seed", "three", "ClosedLoopScenario.seed must be an integer, got 'three'"),
+        (ClosedLoopScenario, "pushes", 10**6, r"ClosedLoopScenario.pushes must be in \[0, 100000\]"),
+        (ClosedLoopScenario, "target_scale", 0.0, "ClosedLoopScenario.target_scale must be in"),
+        (ClosedLoopScenario, "model", "hexagon", "unknown foresight model 'hexagon'"),
+        (BeamSearch, "horizon", 0, r"BeamSearch.horizon must be in \[1, 10\]"),
+        (RlsAdaptation, "forgetting", 0.0, r"RlsAdaptation.forgetting must be in \(0, 1\]"),
+    ],
+)
 def test_every_field_is_checked_by_name(cls, field, value, message):
     with pytest.raises(ValueError, match=message):
         cls(**{field: value})

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.pile.push_cycle import PushCycle
-from pile_drake.task.targets import make_target
 from pile_drake.foresight import IdentityModel, OracleModel
+from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.systems import LyapunovGreedyController
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
 
 
 class Scripted(IdentityModel):

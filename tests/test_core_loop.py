@@ -28,8 +28,7 @@ def test_a_sweep_reproduces_the_drake_diagram_bit_for_bit(seed):
 def test_on_the_multibody_pile_too():
     """Its step is a pure function of the state, so the two loops agree on it as well (the
     diagram loop adds the pile's rest and layer figures)."""
-    sc = ClosedLoopScenario(model="linear", seed=5, pushes=3, plant=MultibodyPile(),
-                            pile=PileParams(count=30))
+    sc = ClosedLoopScenario(model="linear", seed=5, pushes=3, plant=MultibodyPile(), pile=PileParams(count=30))
     core = without_timings(run_core_loop(sc))
     drake = without_timings(run_closed_loop(sc, progress=False).result)
     drake["steps"] = [{k: v for k, v in s.items() if k not in ("max_piece_speed", "layers")} for s in drake["steps"]]
@@ -38,17 +37,20 @@ def test_on_the_multibody_pile_too():
 
 def test_the_oracle_too_with_its_state_seeded_random_subset():
     # The random subset is seeded by the pile state's bytes: equal only if the states are.
-    sc = ClosedLoopScenario(model="oracle", pushes=4, oracle_max_simulated=6, oracle_proposal="random",
-                            pile=PileParams(count=30))
+    sc = ClosedLoopScenario(
+        model="oracle", pushes=4, oracle_max_simulated=6, oracle_proposal="random", pile=PileParams(count=30)
+    )
     assert without_timings(run_core_loop(sc)) == without_timings(run_closed_loop(sc, progress=False).result)
 
 
 def test_sweep_workers_do_not_import_drake():
-    code = ("import sys; from pile_drake.loops.core_loop import run_scenario_job; "
-            "from pile_drake.scenario import ClosedLoopScenario; "
-            "from pile_drake.pile.params import PileParams; "
-            "sc = ClosedLoopScenario(model='identity', pushes=1, pile=PileParams(count=20)); "
-            "run_scenario_job(sc.to_dict()); print('pydrake' in sys.modules)")
+    code = (
+        "import sys; from pile_drake.loops.core_loop import run_scenario_job; "
+        "from pile_drake.scenario import ClosedLoopScenario; "
+        "from pile_drake.pile.params import PileParams; "
+        "sc = ClosedLoopScenario(model='identity', pushes=1, pile=PileParams(count=20)); "
+        "run_scenario_job(sc.to_dict()); print('pydrake' in sys.modules)"
+    )
     import subprocess
 
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -61,8 +63,27 @@ def test_sweep_cli(tmp_path, capsys):
     from pile_drake.cli import main
 
     out = tmp_path / "sweep.json"
-    assert main(["sweep", "--models", "linear,identity", "--targets", "square", "--seeds", "0-1", "--pushes", "2",
-                 "--carrots", "30", "--json", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "--models",
+                "linear,identity",
+                "--targets",
+                "square",
+                "--seeds",
+                "0-1",
+                "--pushes",
+                "2",
+                "--carrots",
+                "30",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     assert len(data["runs"]) == 4 and {s["model"] for s in data["summary"]} == {"linear", "identity"}
     assert "linear" in capsys.readouterr().out
@@ -71,8 +92,14 @@ def test_sweep_cli(tmp_path, capsys):
 def test_a_planned_loop_on_a_sized_target_agrees_with_the_diagram_and_says_how_it_planned():
     """Horizon 2 on 150 carrots in a square sized to 60% fill: both loops plan the same
     pushes, and the result records the plan and the target's scale."""
-    sc = ClosedLoopScenario(model="linear", seed=4, pushes=4, planner=BeamSearch(horizon=2, beam=3), target_fill=0.6,
-                             pile=PileParams(count=150))
+    sc = ClosedLoopScenario(
+        model="linear",
+        seed=4,
+        pushes=4,
+        planner=BeamSearch(horizon=2, beam=3),
+        target_fill=0.6,
+        pile=PileParams(count=150),
+    )
     core = run_core_loop(sc)
     assert without_timings(core) == without_timings(run_closed_loop(sc, progress=False).result)
     assert core["horizon"] == 2 and core["beam"] == 3 and core["target_scale"] == pytest.approx(fitting_scale(sc))
@@ -87,8 +114,31 @@ def test_sweep_plans_and_sizes_its_targets(tmp_path):
     from pile_drake.cli import main
 
     out = tmp_path / "sweep.json"
-    assert main(["sweep", "--models", "linear", "--seeds", "0", "--pushes", "2", "--carrots", "200",
-                 "--target-fill", "0.6", "--horizon", "2", "--beam", "2", "--json", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "--models",
+                "linear",
+                "--seeds",
+                "0",
+                "--pushes",
+                "2",
+                "--carrots",
+                "200",
+                "--target-fill",
+                "0.6",
+                "--horizon",
+                "2",
+                "--beam",
+                "2",
+                "--json",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     run = json.loads(out.read_text())["runs"][0]
     assert run["horizon"] == 2 and run["beam"] == 2 and run["target_scale"] > 1.3
 
@@ -96,8 +146,9 @@ def test_sweep_plans_and_sizes_its_targets(tmp_path):
 def test_an_adapting_loop_agrees_with_the_diagram_and_learns():
     """The model learns from each push in both loops alike (the diagram's controller keeps
     the last image in its Context); its pushes part from the fixed model's."""
-    sc = ClosedLoopScenario(model="linear", seed=2, pushes=6, adaptation=RlsAdaptation(),
-                            pile=PileParams(count=80, friction=0.2))
+    sc = ClosedLoopScenario(
+        model="linear", seed=2, pushes=6, adaptation=RlsAdaptation(), pile=PileParams(count=80, friction=0.2)
+    )
     core = run_core_loop(sc)
     assert without_timings(core) == without_timings(run_closed_loop(sc, progress=False).result)
     fixed = run_core_loop(sc.replace(adaptation=NoAdaptation()))

@@ -1,7 +1,12 @@
+import logging
+import os
+import shutil
+
 import numpy as np
 import pytest
 import zarr
 
+from pile_drake.cli import main as cli_main
 from pile_drake.data import dataset as dataset_module
 from pile_drake.data import store as store_format
 from pile_drake.data.collect import CollectConfig, make_sample, sample_pile_seed
@@ -98,12 +103,6 @@ def test_errors(store, tmp_path):
 
 # --- verification: a damaged store is an error naming the damage, never wrong numbers ---
 
-import logging
-import os
-import shutil
-
-from pile_drake.cli import main as cli_main
-
 
 def chunk_file(path, name, k):
     """The file of chunk ``k`` of array ``name``, found by listing the store on disk."""
@@ -145,12 +144,15 @@ def test_store_holds_checksums_and_every_flag_on_disk(store):
     assert np.array_equal(g["chunk_sha256"][1], expect)
 
 
-@pytest.mark.parametrize("damage, problem", [
-    (os.remove, "before does not match its checksum \\(its chunk file is missing\\)"),
-    (truncate, "before unreadable \\("),
-    (garble, "before unreadable \\("),
-    (lambda f: f.write_bytes(b""), "before unreadable \\("),
-])
+@pytest.mark.parametrize(
+    "damage, problem",
+    [
+        (os.remove, "before does not match its checksum \\(its chunk file is missing\\)"),
+        (truncate, "before unreadable \\("),
+        (garble, "before unreadable \\("),
+        (lambda f: f.write_bytes(b""), "before unreadable \\("),
+    ],
+)
 def test_a_damaged_chunk_is_named_not_read(damaged, damage, problem):
     damage(chunk_file(damaged, "before", 1))
     data = PushDataset(damaged)  # the layout is sound: opening works
@@ -183,19 +185,30 @@ def test_damaged_done_flags_are_damage(damaged):
     garble(chunk_file(damaged, "chunk_done", 3))
     data = PushDataset(damaged)
     assert data.complete and data.verify() == [2, 3]
-    with pytest.raises(ValueError, match="chunk 2 \\(samples 10-14\\): its done flag file is missing; "
-                                         "chunk 3 \\(samples 15-19\\): its done flag is unreadable"):
+    with pytest.raises(
+        ValueError,
+        match="chunk 2 \\(samples 10-14\\): its done flag file is missing; "
+        "chunk 3 \\(samples 15-19\\): its done flag is unreadable",
+    ):
         data.arrays()
 
 
-@pytest.mark.parametrize("damage, problem", [
-    (lambda p: (p / "before" / "zarr.json").write_text("garbage{"), "the metadata of array 'before' cannot be read"),
-    (lambda p: (p / "before" / "zarr.json").write_text('{"zarr_format": 3, "node_type": "array"}'),
-     "the metadata of array 'before' cannot be read"),
-    (lambda p: shutil.rmtree(p / "after"), "it has no array 'after'"),
-    (lambda p: shutil.rmtree(p / "chunk_sha256"), "it has no array 'chunk_sha256'"),
-    (lambda p: (p / "zarr.json").write_text("garbage{"), "is not a readable zarr store"),
-])
+@pytest.mark.parametrize(
+    "damage, problem",
+    [
+        (
+            lambda p: (p / "before" / "zarr.json").write_text("garbage{"),
+            "the metadata of array 'before' cannot be read",
+        ),
+        (
+            lambda p: (p / "before" / "zarr.json").write_text('{"zarr_format": 3, "node_type": "array"}'),
+            "the metadata of array 'before' cannot be read",
+        ),
+        (lambda p: shutil.rmtree(p / "after"), "it has no array 'after'"),
+        (lambda p: shutil.rmtree(p / "chunk_sha256"), "it has no array 'chunk_sha256'"),
+        (lambda p: (p / "zarr.json").write_text("garbage{"), "is not a readable zarr store"),
+    ],
+)
 def test_damaged_metadata_is_a_clear_error(damaged, damage, problem):
     damage(damaged)
     with pytest.raises(ValueError, match=f"'{damaged}'.*{problem}") as err:

@@ -68,7 +68,7 @@ def test_the_adaptation_learns_from_the_previous_push_before_scoring():
     assert adaptation.seen == []  # nothing to learn from before the first push
     now = np.roll(image(), 1)
     policy.decide(now, previous=(image(), first.action))
-    (before, action, after), = adaptation.seen
+    ((before, action, after),) = adaptation.seen
     assert np.array_equal(before, image()) and np.array_equal(action, first.action) and after is now
 
 

@@ -3,9 +3,9 @@ import json
 import numpy as np
 import pytest
 
+from pile_drake.diagrams import build_closed_loop
 from pile_drake.loops.diagram_loop import run_closed_loop
 from pile_drake.loops.results import summary_line
-from pile_drake.diagrams import build_closed_loop
 from pile_drake.pile.params import PileParams
 from pile_drake.scenario import ClosedLoopScenario, MultibodyPile, RenderedCamera, dump_scenario, load_scenario
 
@@ -47,7 +47,10 @@ def test_oracle_loop_descends(oracle_run):
 
 def test_same_seed_same_run(oracle_run):
     again = run_closed_loop(small(seed=2, model="oracle"), progress=False, record_images=True)
-    strip = lambda r: [{k: v for k, v in s.items() if k != "control_seconds"} for s in r["steps"]]
+
+    def strip(r):
+        return [{k: v for k, v in s.items() if k != "control_seconds"} for s in r["steps"]]
+
     assert strip(again.result) == strip(oracle_run.result)
     assert all(np.array_equal(a, b) for a, b in zip(again.images, oracle_run.images))
 
@@ -116,9 +119,9 @@ def test_multibody_run_reports_its_pile_at_image_time():
 
 
 def test_a_pile_fault_stops_the_run_with_the_push_and_keeps_the_pushes_before(monkeypatch):
-    from pile_drake.util.faults import PileFault
     from pile_drake.loops.core_loop import run_core_loop
     from pile_drake.multibody.physics import MultibodyPilePhysics
+    from pile_drake.util.faults import PileFault
 
     calls = {"n": 0}
     real = MultibodyPilePhysics.check

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
+from pile_drake.foresight.dvf import DVFOriginalModel, encode_actions, load_dvf_net, save_dvf
+from pile_drake.foresight.dvf_nets import DVFNet
 from pile_drake.pile.board import Board
 from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
-from pile_drake.foresight.dvf import DVFOriginalModel, encode_actions, load_dvf_net, save_dvf
-from pile_drake.foresight.dvf_nets import DVFNet
 
 ARCH = {"widths": (4, 8, 8, 8), "hidden": 16}
 

@@ -4,14 +4,13 @@ import os
 import numpy as np
 import pytest
 import torch
+from test_dvf import ARCH, data
 
-from pile_drake.pile.board import Board
+from pile_drake.foresight import dvf_training
 from pile_drake.foresight.dvf import DVFAffineModel, load_dvf_net
 from pile_drake.foresight.dvf_nets import DVFNet
-from pile_drake.foresight import dvf_training
 from pile_drake.foresight.dvf_training import train, train_dvf
-
-from test_dvf import ARCH, data
+from pile_drake.pile.board import Board
 
 
 def test_training_lowers_the_loss_and_resumes(tmp_path):
@@ -35,14 +34,26 @@ def test_an_interrupted_run_resumes_to_the_same_result(tmp_path):
     resumed = DVFNet(16, 5, **ARCH)
     assert json.loads((tmp_path / "cut.json").read_text())["epochs_done"] == 2
     h_resumed = train(resumed, x, y, u, tmp_path / "cut", epochs=4, restarts=1, step=2, batch_size=8, progress=False)
-    assert np.allclose(h_resumed["train"], h_whole["train"]) and np.allclose(h_resumed["validation"], h_whole["validation"])
+    assert np.allclose(h_resumed["train"], h_whole["train"]) and np.allclose(
+        h_resumed["validation"], h_whole["validation"]
+    )
 
 
 def test_train_dvf_affine_writes_one_network_per_bin_that_loads(tmp_path):
     x, y, _, acts = data(n=30)
     arrays = {"before": x, "after": y, "action": np.column_stack([acts[:, :3], np.where(np.arange(30) % 2, 0.2, 0.1)])}
-    meta = train_dvf("dvf-affine", arrays, [0.1, 0.2], Board(), tmp_path / "aff", epochs=1, restarts=1,
-                     batch_size=8, progress=False, **ARCH)
+    meta = train_dvf(
+        "dvf-affine",
+        arrays,
+        [0.1, 0.2],
+        Board(),
+        tmp_path / "aff",
+        epochs=1,
+        restarts=1,
+        batch_size=8,
+        progress=False,
+        **ARCH,
+    )
     assert [h["train"][0] > 0 for h in meta["histories"]] == [True, True]
     assert [json.loads((tmp_path / f"{name}.json").read_text())["training_pairs"] for name in meta["bins"]] == [15, 15]
     loaded = DVFAffineModel([load_dvf_net(tmp_path / name, **ARCH)[0] for name in meta["bins"]], meta["push_lengths"])
@@ -64,8 +75,13 @@ def same_weights(a, b):
 
 def test_a_run_killed_mid_checkpoint_resumes_from_the_last_whole_one(tmp_path, monkeypatch):
     whole, h_whole = run(tmp_path / "whole", 3)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["whole.e3.adam.safetensors", "whole.e3.safetensors", "whole.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "whole.e3.adam.safetensors",
+        "whole.e3.safetensors",
+        "whole.json",
+    ]
     run(tmp_path / "cut", 2)
+
     # interrupted after epoch 3's weights and Adam state are written, before the state naming them
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
@@ -79,7 +95,11 @@ def test_a_run_killed_mid_checkpoint_resumes_from_the_last_whole_one(tmp_path, m
     (tmp_path / "cut.e3.safetensors.tmp").write_bytes(b"half-written")  # as a SIGKILL mid-write leaves it
     resumed, h_resumed = run(tmp_path / "cut", 3)
     assert h_resumed == {**h_whole, "epoch_seconds": h_resumed["epoch_seconds"]} and same_weights(resumed, whole)
-    assert sorted(p.name for p in tmp_path.glob("cut*")) == ["cut.e3.adam.safetensors", "cut.e3.safetensors", "cut.json"]
+    assert sorted(p.name for p in tmp_path.glob("cut*")) == [
+        "cut.e3.adam.safetensors",
+        "cut.e3.safetensors",
+        "cut.json",
+    ]
 
 
 def test_a_corrupt_or_missing_checkpoint_is_never_used(tmp_path):
@@ -114,7 +134,11 @@ def test_an_older_versions_checkpoint_resumes_unless_interrupted_between_its_wri
     os.utime(tmp_path / "old.safetensors", ns=(stamp - 10**9, stamp - 10**9))
     resumed, _ = run(tmp_path / "old", 2)
     assert same_weights(resumed, whole)
-    assert sorted(p.name for p in tmp_path.glob("old*")) == ["old.e2.adam.safetensors", "old.e2.safetensors", "old.json"]
+    assert sorted(p.name for p in tmp_path.glob("old*")) == [
+        "old.e2.adam.safetensors",
+        "old.e2.safetensors",
+        "old.json",
+    ]
 
 
 def test_the_same_seed_gives_the_same_weights_in_any_process(tmp_path):
@@ -123,7 +147,17 @@ def test_the_same_seed_gives_the_same_weights_in_any_process(tmp_path):
     weights = []
     for k in range(2):
         torch.manual_seed(100 + k)  # as each new process starts: torch seeds itself at random
-        train_dvf("dvf-original", arrays, [0.2], Board(), tmp_path / f"run{k}", epochs=1, restarts=1, batch_size=8,
-                  progress=False, **ARCH)
+        train_dvf(
+            "dvf-original",
+            arrays,
+            [0.2],
+            Board(),
+            tmp_path / f"run{k}",
+            epochs=1,
+            restarts=1,
+            batch_size=8,
+            progress=False,
+            **ARCH,
+        )
         weights.append(load_dvf_net(tmp_path / f"run{k}", **ARCH)[0])
     assert same_weights(*weights)

@@ -71,7 +71,7 @@ def test_ray_nnls_rows_equal_the_local_fit(ray_executor):
     assert np.array_equal(lstsq.fit_nnls(X, Y, executor=ray_executor), lstsq.fit_nnls(X, Y))
 
 
-WORKER_SCRIPT = '''
+WORKER_SCRIPT = """
 import os, sys, time
 from pathlib import Path
 
@@ -89,7 +89,7 @@ def sleeper(item):
 if __name__ == "__main__":
     for _ in LocalExecutor(2).map_unordered(sleeper, range(2)):
         pass
-'''
+"""
 
 
 def alive(pid):

@@ -2,8 +2,8 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from pile_drake.loops.diagram_loop import make_explorer
 from pile_drake.diagrams import build_closed_loop
+from pile_drake.loops.diagram_loop import make_explorer
 from pile_drake.pile.params import PileParams
 from pile_drake.scenario import ClosedLoopScenario
 from pile_drake.visualization.explorer import RUN, SLIDERS, STEP, STOP
@@ -11,9 +11,11 @@ from pile_drake.visualization.explorer import RUN, SLIDERS, STEP, STOP
 
 def click(meshcat, name):
     """Inject a browser button click (the msgpack message Meshcat's page sends)."""
+
     def s(text):
         b = text.encode()
         return bytes([0xA0 | len(b)]) + b
+
     meshcat._InjectWebsocketMessage(bytes([0x82]) + s("type") + s("button") + s("name") + s(name))
 
 
@@ -38,7 +40,9 @@ def test_sliders_preview_the_chosen_model():
     expected = loop.model.predict(image, shown["action"][None])[0]
     assert np.allclose(shown["predicted_image"], expected)
     assert shown["predicted_V"] == loop.lyapunov.value(expected)
-    assert meshcat.HasPath("/pile_inspector/explore/image") and meshcat.HasPath("/pile_inspector/explore/push_rectangle")
+    assert meshcat.HasPath("/pile_inspector/explore/image") and meshcat.HasPath(
+        "/pile_inspector/explore/push_rectangle"
+    )
     meshcat.SetSliderValue(explorer.model_slider, explorer.names.index("oracle"))
     assert explorer.preview(sim.get_context())["model"] == "oracle"
 

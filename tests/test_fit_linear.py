@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from pile_drake.pile.board import Board
 from pile_drake.data.collect import CollectConfig
 from pile_drake.data.dataset import PushDataset, collect
 from pile_drake.foresight import IdentityModel
 from pile_drake.foresight.evaluation import lstsq_comparison, prediction_errors, summarize
 from pile_drake.foresight.switched_linear.fit import fit_switched_linear
+from pile_drake.pile.board import Board
 
 
 @pytest.fixture(scope="module")

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.pile.push_cycle import PushCycle
-from pile_drake.vision.raster import PileRasterizer
-from pile_drake.task.targets import make_target
 from pile_drake.foresight import IdentityModel, OracleModel, make_model
+from pile_drake.pile.actions import ActionGridSpec
+from pile_drake.pile.push_cycle import PushCycle
+from pile_drake.task.lyapunov import LyapunovFunction
+from pile_drake.task.targets import make_target
+from pile_drake.vision.raster import PileRasterizer
 
 
 @pytest.fixture(scope="module")

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from pile_drake.pile.board import Board
 from pile_drake.control.greedy import greedy_action
+from pile_drake.foresight import ForesightModel
+from pile_drake.pile.board import Board
 from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
-from pile_drake.foresight import ForesightModel
 
 
 class ToyModel(ForesightModel):
@@ -17,8 +17,10 @@ class ToyModel(ForesightModel):
         images, actions = self._broadcast(images, actions)
         board = Board()
         out = np.zeros_like(images)
-        for i, (x, y, th, l) in enumerate(actions):
-            c, r = np.floor(board.to_pixel([x + l * np.cos(th), y + l * np.sin(th)], self.resolution)).astype(int)
+        for i, (x, y, th, length) in enumerate(actions):
+            c, r = np.floor(board.to_pixel([x + length * np.cos(th), y + length * np.sin(th)], self.resolution)).astype(
+                int
+            )
             out[i, min(r, self.resolution - 1), min(c, self.resolution - 1)] = images[i].sum()
         return out
 
@@ -27,7 +29,9 @@ def test_greedy_picks_the_argmin_of_the_model():
     lyap = LyapunovFunction(make_target("square"), 16)
     image = np.zeros((16, 16), np.float32)
     image[0, 0] = 1
-    actions = np.array([[0.2, 0.2, 0.0, 0.04], [-0.2, -0.2, np.pi, 0.04], [0.0, 0.2, -np.pi / 2, 0.2], [0.2, 0.0, np.pi, 0.05]])
+    actions = np.array(
+        [[0.2, 0.2, 0.0, 0.04], [-0.2, -0.2, np.pi, 0.04], [0.0, 0.2, -np.pi / 2, 0.2], [0.2, 0.0, np.pi, 0.05]]
+    )
     model = ToyModel(16)
     choice = greedy_action(model, image, actions, lyap)
     expected = lyap.values(model.predict(image, actions))

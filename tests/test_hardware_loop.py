@@ -7,15 +7,15 @@ import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
+from test_hardware_messages import status
 
-from pile_drake.util.faults import HardwareFault
-from pile_drake.vision.calibration import calibrate
 from pile_drake.hardware.config import HardwareSafety, RobotSimRates
 from pile_drake.hardware.controller import build_hardware_controller
 from pile_drake.hardware.messages import decode_color_image
 from pile_drake.hardware.robot_sim import build_robot_sim, robot_sim_scenario
 from pile_drake.loops.hardware_loop import HardwareLoop
-from test_hardware_messages import status
+from pile_drake.util.faults import HardwareFault
+from pile_drake.vision.calibration import calibrate
 
 
 class FakeClock:
@@ -41,8 +41,12 @@ def setup(pushes=2, safety=HardwareSafety(), clock=None, camera_period=0.5):
     sim.AdvanceTo(0.6)
     lcm.HandleSubscriptions(0)
     calibration = calibrate(decode_color_image(lcmt_image_array.decode(frames[-1])))
-    loop = HardwareLoop(build_hardware_controller(scenario, calibration, lcm, safety=safety), lcm, safety=safety,
-                        **({"clock": clock} if clock else {}))
+    loop = HardwareLoop(
+        build_hardware_controller(scenario, calibration, lcm, safety=safety),
+        lcm,
+        safety=safety,
+        **({"clock": clock} if clock else {}),
+    )
     return lcm, robot, sim, loop
 
 
@@ -73,8 +77,9 @@ def closed_loop():
 def test_two_pushes_run_through_messages_alone(closed_loop):
     loop, result, poses0, poses1 = closed_loop
     assert loop.done and len(result["steps"]) == 2 and "partial" not in result
-    moved = np.linalg.norm(poses1[:, :2] - poses0[:, :2] if poses0.ndim == 2 else
-                           (poses1 - poses0).reshape(-1, 3)[:, :2], axis=1)
+    moved = np.linalg.norm(
+        poses1[:, :2] - poses0[:, :2] if poses0.ndim == 2 else (poses1 - poses0).reshape(-1, 3)[:, :2], axis=1
+    )
     assert 0 < np.sum(moved > 1e-3) < len(moved)  # the tool pushed some carrots, not all
     # the evaluation channel was read: V_true follows the true pile, V the calibrated image
     assert result["initial"]["V_true"] > 0 and result["final"]["V_true"] != result["initial"]["V_true"]
@@ -107,7 +112,10 @@ def test_the_gate_passes_good_messages_to_drakes_receiver_and_holds_the_last_ove
     context = sim.get_mutable_context()
 
     port = diagram.get_input_port(0)
-    measured = lambda: receiver.get_position_measured_output_port().Eval(receiver.GetMyContextFromRoot(context))
+
+    def measured():
+        return receiver.get_position_measured_output_port().Eval(receiver.GetMyContextFromRoot(context))
+
     port.FixValue(context, Value[object](status(7, 0.3, utime=300_000)))
     sim.AdvanceTo(0.01)
     np.testing.assert_allclose(measured(), 0.3)
@@ -190,7 +198,8 @@ def test_a_calibration_for_another_image_size_stops_the_run_naming_both_sizes():
     lcm, robot, sim, loop = setup(clock=clock)
     calibration = dataclasses.replace(loop.c.calibration, image_size=(1280, 960))
     loop = HardwareLoop(build_hardware_controller(loop.c.scenario, calibration, lcm), lcm, clock=clock)
-    with pytest.raises(HardwareFault, match="rejected, the last being a 640x480 camera image; the calibration is "
-                                            "for 1280x960"):
+    with pytest.raises(
+        HardwareFault, match="rejected, the last being a 640x480 camera image; the calibration is for 1280x960"
+    ):
         for _ in range(1000):
             step(sim, loop, clock)

@@ -18,8 +18,15 @@ def status(n=7, q=0.1, utime=5000):
     """An iiwa status of ``n`` joints, every array ``q`` (the other tests use it too)."""
     msg = lcmt_iiwa_status()
     msg.utime, msg.num_joints = utime, n
-    for name in ("joint_position_measured", "joint_position_commanded", "joint_velocity_estimated",
-                 "joint_torque_measured", "joint_torque_commanded", "joint_torque_external", "joint_position_ipo"):
+    for name in (
+        "joint_position_measured",
+        "joint_position_commanded",
+        "joint_velocity_estimated",
+        "joint_torque_measured",
+        "joint_torque_commanded",
+        "joint_torque_external",
+        "joint_position_ipo",
+    ):
         setattr(msg, name, [q] * n)
     return msg
 

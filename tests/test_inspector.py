@@ -20,10 +20,21 @@ def meshcat():
 def test_inspector_draws_panels_curve_and_rectangle(meshcat):
     run = run_closed_loop(small(), progress=False, meshcat=meshcat)
     root = "/pile_inspector"
-    for path in ("labels/current", "labels/predicted", "labels/difference", "labels/distance", "static/distance",
-                 "target/0", "dynamic/current/current", "dynamic/current/predicted",
-                 "dynamic/current/previous_prediction", "dynamic/current/difference",
-                 "dynamic/current/push_rectangle", "dynamic/current/curve/V", "dynamic/current/status"):
+    for path in (
+        "labels/current",
+        "labels/predicted",
+        "labels/difference",
+        "labels/distance",
+        "static/distance",
+        "target/0",
+        "dynamic/current/current",
+        "dynamic/current/predicted",
+        "dynamic/current/previous_prediction",
+        "dynamic/current/difference",
+        "dynamic/current/push_rectangle",
+        "dynamic/current/curve/V",
+        "dynamic/current/status",
+    ):
         assert meshcat.HasPath(f"{root}/{path}"), path
     assert meshcat.HasPath("/drake/visualizer/carrot_0") and meshcat.HasPath("/drake/visualizer/pusher")
     assert run.result["steps"][0]["V"] > 0

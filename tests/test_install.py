@@ -52,19 +52,35 @@ def _current_site_dirs() -> list[str]:
 def _own_entries() -> dict:
     """pile_drake's entries in the current site-packages (its package, dist-info, editable
     finder and .pth), with their modification times."""
-    return {str(p): p.stat().st_mtime_ns for d in _current_site_dirs() for p in Path(d).iterdir()
-            if "pile_drake" in p.name or "pile-drake" in p.name}
+    return {
+        str(p): p.stat().st_mtime_ns
+        for d in _current_site_dirs()
+        for p in Path(d).iterdir()
+        if "pile_drake" in p.name or "pile-drake" in p.name
+    }
 
 
 def _clean_env() -> dict:
     env = dict(os.environ)
-    for var in ("PILE_DRAKE_MODELS", "PILE_DRAKE_SCENE_MODELS", "PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP",
-                "VIRTUAL_ENV", "PYTHONSAFEPATH"):
+    for var in (
+        "PILE_DRAKE_MODELS",
+        "PILE_DRAKE_SCENE_MODELS",
+        "PYTHONPATH",
+        "PYTHONHOME",
+        "PYTHONSTARTUP",
+        "VIRTUAL_ENV",
+        "PYTHONSAFEPATH",
+    ):
         env.pop(var, None)
     for var in [v for v in env if v.startswith("PIP_")]:
         env.pop(var)
-    env.update(PIP_CONFIG_FILE=os.devnull, PIP_DISABLE_PIP_VERSION_CHECK="1", PIP_NO_INPUT="1",
-               PYTHONNOUSERSITE="1", MPLBACKEND="Agg")
+    env.update(
+        PIP_CONFIG_FILE=os.devnull,
+        PIP_DISABLE_PIP_VERSION_CHECK="1",
+        PIP_NO_INPUT="1",
+        PYTHONNOUSERSITE="1",
+        MPLBACKEND="Agg",
+    )
     return env
 
 
@@ -99,24 +115,42 @@ def test_wheel_install_finds_shipped_models_and_scene(tmp_path):
     venv = tmp_path / "venv"
     _check(_run([sys.executable, "-m", "venv", *([] if needs_own_pip else ["--without-pip"]), venv], work, env))
     py = venv / "bin" / "python"
-    new_site = Path(_check(_run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                                work, env)).stdout.strip())
+    new_site = Path(
+        _check(_run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], work, env)).stdout.strip()
+    )
     assert new_site.is_relative_to(venv)
     if needs_own_pip:  # the current environment's setuptools builds the wheel, not ensurepip's
-        for bundled in [*new_site.glob("setuptools"), *new_site.glob("setuptools-*"), *new_site.glob("_distutils_hack"),
-                        *new_site.glob("distutils-precedence.pth"), *new_site.glob("pkg_resources")]:
+        for bundled in [
+            *new_site.glob("setuptools"),
+            *new_site.glob("setuptools-*"),
+            *new_site.glob("_distutils_hack"),
+            *new_site.glob("distutils-precedence.pth"),
+            *new_site.glob("pkg_resources"),
+        ]:
             shutil.rmtree(bundled) if bundled.is_dir() else bundled.unlink()
     (new_site / "_current_env_deps.pth").write_text("".join(f"{d}\n" for d in _current_site_dirs()))
 
     # The dependencies are visible, the editable install is not.
-    probe = _check(_run([py, "-c", "\n".join([
-        "import sys, pydrake, torch, numpy",
-        "try:\n    import pile_drake\nexcept ModuleNotFoundError:\n    print('no pile_drake')",
-        "else:\n    print('found', pile_drake.__file__)",
-        "print([m for m in sys.modules if 'editable' in m])",
-        "print([type(f).__name__ for f in sys.meta_path if 'editable' in type(f).__name__.lower()])",
-        f"print({str(REPO)!r} in sys.path)",
-    ])], work, env)).stdout.split("\n")
+    probe = _check(
+        _run(
+            [
+                py,
+                "-c",
+                "\n".join(
+                    [
+                        "import sys, pydrake, torch, numpy",
+                        "try:\n    import pile_drake\nexcept ModuleNotFoundError:\n    print('no pile_drake')",
+                        "else:\n    print('found', pile_drake.__file__)",
+                        "print([m for m in sys.modules if 'editable' in m])",
+                        "print([type(f).__name__ for f in sys.meta_path if 'editable' in type(f).__name__.lower()])",
+                        f"print({str(REPO)!r} in sys.path)",
+                    ]
+                ),
+            ],
+            work,
+            env,
+        )
+    ).stdout.split("\n")
     assert probe[:4] == ["no pile_drake", "[]", "[]", "False"], probe
 
     # Build and install the wheel from a copy of the source tree, offline. --ignore-installed:
@@ -124,45 +158,109 @@ def test_wheel_install_finds_shipped_models_and_scene(tmp_path):
     # pip must not try to uninstall it.
     src = tmp_path / "src"
     shutil.copytree(REPO, src, ignore=_ignore)
-    _check(_run([py, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index", "--ignore-installed",
-                 "-q", src], work, env))
+    _check(
+        _run(
+            [
+                py,
+                "-m",
+                "pip",
+                "install",
+                "--no-deps",
+                "--no-build-isolation",
+                "--no-index",
+                "--ignore-installed",
+                "-q",
+                src,
+            ],
+            work,
+            env,
+        )
+    )
     installed = new_site / "pile_drake"
     assert (venv / "bin" / "pile-drake").is_file()
-    for rel in ("models/foresight/linear_nnls_32.npz", "models/foresight/linear_nnls_32.json",
-                "models/package.xml", "models/arm_station.dmd.yaml", "models/iiwa14/iiwa14_primitive.urdf",
-                "models/pusher_tool.urdf", "cli/__init__.py", "arm/scene.py"):
+    for rel in (
+        "models/foresight/linear_nnls_32.npz",
+        "models/foresight/linear_nnls_32.json",
+        "models/package.xml",
+        "models/arm_station.dmd.yaml",
+        "models/iiwa14/iiwa14_primitive.urdf",
+        "models/pusher_tool.urdf",
+        "cli/__init__.py",
+        "arm/scene.py",
+    ):
         assert (installed / rel).is_file(), f"the wheel lacks pile_drake/{rel}"
     # Every shipped model file of the checkout is in the wheel.
-    shipped = {p.relative_to(REPO / "models") for p in (REPO / "models").rglob("*")
-               if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"}
+    shipped = {
+        p.relative_to(REPO / "models")
+        for p in (REPO / "models").rglob("*")
+        if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc"
+    }
     missing = sorted(str(p) for p in shipped if not (installed / "models" / p).is_file())
     assert not missing, f"files of models/ missing from the wheel: {missing}"
 
     # Every module of the checkout is in the wheel (a package left out of pyproject's list is not).
-    modules = {p.relative_to(REPO / "pile_drake") for p in (REPO / "pile_drake").rglob("*.py")
-               if "__pycache__" not in p.parts}
+    modules = {
+        p.relative_to(REPO / "pile_drake") for p in (REPO / "pile_drake").rglob("*.py") if "__pycache__" not in p.parts
+    }
     missing = sorted(str(p) for p in modules if not (installed / p).is_file())
     assert not missing, f"modules of pile_drake/ missing from the wheel (a package not in pyproject's list?): {missing}"
 
     # The package imported is the installed one, not the checkout.
-    where = _check(_run([py, "-c", "import pile_drake, pile_drake.models\n"
-                                   "from pile_drake.util.files import shipped_models_dir\n"
-                                   "print(pile_drake.__file__); print(shipped_models_dir())"], work, env))
+    where = _check(
+        _run(
+            [
+                py,
+                "-c",
+                "import pile_drake, pile_drake.models\n"
+                "from pile_drake.util.files import shipped_models_dir\n"
+                "print(pile_drake.__file__); print(shipped_models_dir())",
+            ],
+            work,
+            env,
+        )
+    )
     package_file, models_dir = (Path(line) for line in where.stdout.split())
     assert package_file.is_relative_to(venv) and not package_file.is_relative_to(REPO), package_file
     assert models_dir == installed / "models", models_dir
 
     # The arm scene parses from the installed package data.
-    scene = _check(_run([py, "-c", "from pydrake.multibody.plant import MultibodyPlant\n"
-                                   "from pile_drake.arm.scene import load_arm_scene, scene_models_dir\n"
-                                   "s = load_arm_scene(MultibodyPlant(0.0))\n"
-                                   "print(scene_models_dir()); print(s.plant.num_positions(s.arm))"], work, env))
+    scene = _check(
+        _run(
+            [
+                py,
+                "-c",
+                "from pydrake.multibody.plant import MultibodyPlant\n"
+                "from pile_drake.arm.scene import load_arm_scene, scene_models_dir\n"
+                "s = load_arm_scene(MultibodyPlant(0.0))\n"
+                "print(scene_models_dir()); print(s.plant.num_positions(s.arm))",
+            ],
+            work,
+            env,
+        )
+    )
     scene_dir, arm_positions = scene.stdout.split()
     assert Path(scene_dir) == installed / "models" and int(arm_positions) == 7, scene.stdout
 
     # The installed command runs the loop with the shipped linear model.
-    run = _check(_run([venv / "bin" / "pile-drake", "run", "--model", "linear", "--pushes", "2", "--carrots", "30",
-                       "--no-progress", "--json", "out.json"], work, env))
+    run = _check(
+        _run(
+            [
+                venv / "bin" / "pile-drake",
+                "run",
+                "--model",
+                "linear",
+                "--pushes",
+                "2",
+                "--carrots",
+                "30",
+                "--no-progress",
+                "--json",
+                "out.json",
+            ],
+            work,
+            env,
+        )
+    )
     result = json.loads((work / "out.json").read_text())
     assert result["model"] == "linear" and len(result["steps"]) == 2, run.stdout
 

@@ -5,8 +5,9 @@ import pytest
 
 from pile_drake.hardware.joint_limits import JointLimits
 
-LIMITS = JointLimits(lower=[-1.0, -2.0], upper=[1.0, 2.0], velocity=[1.0, 2.0], margin=0.1,
-                     velocity_fraction=0.5, max_deviation=0.3)
+LIMITS = JointLimits(
+    lower=[-1.0, -2.0], upper=[1.0, 2.0], velocity=[1.0, 2.0], margin=0.1, velocity_fraction=0.5, max_deviation=0.3
+)
 
 
 def test_a_command_inside_every_limit_passes():
@@ -14,12 +15,15 @@ def test_a_command_inside_every_limit_passes():
     assert LIMITS.check([0.89, -1.89], q_previous=[0.887, -1.89], dt=0.01, q_measured=[0.8, -1.8]) is None
 
 
-@pytest.mark.parametrize("q, words", [
-    ([0.95, 0.0], ["joint 1", "margin"]),  # inside the limit, inside the margin
-    ([0.0, -2.5], ["joint 2", "outside"]),
-    ([np.nan, 0.0], ["not finite"]),
-    ([0.0], ["1 joint positions", "has 2"]),
-])
+@pytest.mark.parametrize(
+    "q, words",
+    [
+        ([0.95, 0.0], ["joint 1", "margin"]),  # inside the limit, inside the margin
+        ([0.0, -2.5], ["joint 2", "outside"]),
+        ([np.nan, 0.0], ["not finite"]),
+        ([0.0], ["1 joint positions", "has 2"]),
+    ],
+)
 def test_positions_outside_the_limits_less_the_margin_are_refused(q, words):
     reason = LIMITS.check(q)
     assert reason is not None and all(w in reason for w in words), reason

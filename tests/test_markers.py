@@ -10,12 +10,12 @@ import pytest
 
 from pile_drake.cli import main
 from pile_drake.pile.board import Board
-from pile_drake.vision.calibration import BoardCalibration, calibrate, pile_image_converter
-from pile_drake.vision.marker_layout import MarkerLayout, marker_corners
-from pile_drake.vision.marker_detection import find_markers
-from pile_drake.vision.marker_sheet import marker_sheet, sheet_homography
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.vision.calibration import BoardCalibration, calibrate, pile_image_converter
+from pile_drake.vision.marker_detection import find_markers
+from pile_drake.vision.marker_layout import MarkerLayout, marker_corners
+from pile_drake.vision.marker_sheet import marker_sheet, sheet_homography
 from pile_drake.vision.raster import PileRasterizer
 
 BOARD, LAYOUT = Board(), MarkerLayout()
@@ -53,8 +53,14 @@ def make_scene():
     quad2 = (SHEET_QUAD_IN_PHOTO + 0.5) * 2 - 0.5
     src = np.float32([[-0.5, -0.5], [side - 0.5, -0.5], [side - 0.5, side - 0.5], [-0.5, side - 0.5]])
     W2 = cv2.getPerspectiveTransform(src, quad2)
-    big = cv2.warpPerspective(sheet, W2, (2 * PHOTO[0], 2 * PHOTO[1]), flags=cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_CONSTANT, borderValue=(90, 90, 90))
+    big = cv2.warpPerspective(
+        sheet,
+        W2,
+        (2 * PHOTO[0], 2 * PHOTO[1]),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(90, 90, 90),
+    )
     photo = cv2.resize(big, PHOTO, interpolation=cv2.INTER_AREA)
     D = np.array([[0.5, 0, -0.25], [0, 0.5, -0.25], [0, 0, 1.0]])  # 2x-photo pixel -> photo pixel (centres)
     return photo, D @ W2 @ S, poses, physics
@@ -82,8 +88,17 @@ def test_layout_puts_upright_markers_outside_the_board_beyond_each_corner():
         assert np.allclose(c[0], [c[3, 0], c[0, 1]]) and np.allclose(c[2], [c[1, 0], c[3, 1]])
 
 
-@pytest.mark.parametrize("bad", [dict(ids=[0, 1, 2]), dict(ids=[0, 1, 1, 2]), dict(ids=[0, 1, 2, 50]),
-                                 dict(marker_side=0.0), dict(gap=-0.01), dict(dictionary="DICT_9X9_1")])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(ids=[0, 1, 2]),
+        dict(ids=[0, 1, 1, 2]),
+        dict(ids=[0, 1, 2, 50]),
+        dict(marker_side=0.0),
+        dict(gap=-0.01),
+        dict(dictionary="DICT_9X9_1"),
+    ],
+)
 def test_bad_layouts_are_one_line_errors(bad):
     with pytest.raises(ValueError) as err:
         MarkerLayout(**bad)
@@ -93,7 +108,9 @@ def test_bad_layouts_are_one_line_errors(bad):
 def test_sheet_is_white_with_the_markers_where_the_sheet_homography_says():
     sheet = marker_sheet(LAYOUT, BOARD, PPM)
     # the board, the gap and the markers, then a quiet zone of one cell or the gap
-    side = int(round(2 * (BOARD.half + LAYOUT.gap + LAYOUT.marker_side + max(LAYOUT.gap, LAYOUT.marker_side / 6)) * PPM))
+    side = int(
+        round(2 * (BOARD.half + LAYOUT.gap + LAYOUT.marker_side + max(LAYOUT.gap, LAYOUT.marker_side / 6)) * PPM)
+    )
     assert sheet.dtype == np.uint8 and sheet.shape == (side, side) == (740, 740)
     assert sheet[side // 2, side // 2] == 255  # board centre: blank
     found = find_markers(sheet)
@@ -116,8 +133,10 @@ def test_calibration_from_an_oblique_photo(scene):
     image = convert(photo)
     truth = PileRasterizer(physics.shapes, BOARD, 32).render(poses)
     diff = float(np.abs(image - truth).mean())
-    print(f"pile image: mean abs difference {diff:.4f} (max {np.abs(image - truth).max():.3f}), "
-          f"mass {image.sum():.2f} vs {truth.sum():.2f}")
+    print(
+        f"pile image: mean abs difference {diff:.4f} (max {np.abs(image - truth).max():.3f}), "
+        f"mass {image.sum():.2f} vs {truth.sum():.2f}"
+    )
     assert image.shape == (32, 32) and image.dtype == np.float32
     assert truth.sum() > 5  # the pile is really there
     assert diff < 0.02
@@ -153,13 +172,16 @@ def test_a_covered_marker_is_named(scene):
     assert sorted(find_markers(covered)) == [0, 1, 3]
 
 
-@pytest.mark.parametrize("image, match", [
-    (np.full((600, 800), 128, np.uint8), "missing ids 0, 1, 2, 3"),
-    (np.zeros((600, 800, 3), np.float32), "uint8"),
-    (np.zeros((600, 800, 2), np.uint8), "uint8"),
-    (np.zeros((8, 8), np.uint8), "too small"),
-    (None, "None"),
-])
+@pytest.mark.parametrize(
+    "image, match",
+    [
+        (np.full((600, 800), 128, np.uint8), "missing ids 0, 1, 2, 3"),
+        (np.zeros((600, 800, 3), np.float32), "uint8"),
+        (np.zeros((600, 800, 2), np.uint8), "uint8"),
+        (np.zeros((8, 8), np.uint8), "too small"),
+        (None, "None"),
+    ],
+)
 def test_images_without_markers_or_not_images_are_errors(image, match):
     with pytest.raises(ValueError, match=match):
         calibrate(image)
@@ -213,11 +235,14 @@ def test_cli_calibrate_writes_a_calibration_that_loads_back(scene, tmp_path, cap
     assert cal.image_size == PHOTO and board_error_mm(cal.homography, H_true) < 1.0
 
 
-@pytest.mark.parametrize("argv_tail, match", [
-    (["--image", "{txt}", "--out", "{out}"], "is not an image"),
-    (["--image", "{missing}", "--out", "{out}"], "does not exist"),
-    (["--image", "{frame}", "--out", "{tmp}"], "is a folder"),
-])
+@pytest.mark.parametrize(
+    "argv_tail, match",
+    [
+        (["--image", "{txt}", "--out", "{out}"], "is not an image"),
+        (["--image", "{missing}", "--out", "{out}"], "does not exist"),
+        (["--image", "{frame}", "--out", "{tmp}"], "is a folder"),
+    ],
+)
 def test_cli_calibrate_bad_input_is_one_line_exit_2(tmp_path, capsys, argv_tail, match):
     txt = tmp_path / "frame.png"
     txt.write_text("not a picture\n")
@@ -234,12 +259,19 @@ def render(intensity=1.0, color=(1.0, 1.0, 1.0)):
     markers) under a light of ``intensity`` and ``color``, its camera's intrinsics and
     true board homography, and the raster image."""
     from pile_drake.arm.config import RenderedCameraSpec
-    from pile_drake.vision.photo import board_to_pixel_homography
     from pile_drake.diagrams import build_closed_loop
     from pile_drake.scenario import ClosedLoopScenario, RenderedCamera
+    from pile_drake.vision.photo import board_to_pixel_homography
 
-    spec = RenderedCameraSpec(eye=[0.0, -0.7, 0.8], target=[0.0, 0.0, 0.0], width=1280, height=960, fov_y=0.9,
-                              light_intensity=intensity, light_color=list(color))
+    spec = RenderedCameraSpec(
+        eye=[0.0, -0.7, 0.8],
+        target=[0.0, 0.0, 0.0],
+        width=1280,
+        height=960,
+        fov_y=0.9,
+        light_intensity=intensity,
+        light_color=list(color),
+    )
     sc = ClosedLoopScenario(model="identity", pushes=0, camera=RenderedCamera.of(spec), pile=PileParams(count=40))
     loop = build_closed_loop(sc)
     ctx = loop.diagram.CreateDefaultContext()
@@ -254,9 +286,11 @@ def rendered():
     return render()
 
 
-@pytest.mark.parametrize("intensity, color", [(0.5, (1.0, 1.0, 1.0)), (1.5, (1.0, 1.0, 1.0)),
-                                              (1.0, (1.0, 0.9, 0.75)), (1.0, (0.8, 0.9, 1.0))],
-                         ids=["half light", "1.5 x light", "warm white", "cold white"])
+@pytest.mark.parametrize(
+    "intensity, color",
+    [(0.5, (1.0, 1.0, 1.0)), (1.5, (1.0, 1.0, 1.0)), (1.0, (1.0, 0.9, 0.75)), (1.0, (0.8, 0.9, 1.0))],
+    ids=["half light", "1.5 x light", "warm white", "cold white"],
+)
 def test_rendered_calibration_holds_under_other_lighting(intensity, color):
     rgb, K, H_true, raster = render(intensity, color)
     calibration = calibrate(rgb, camera_matrix=K)
@@ -282,10 +316,34 @@ def test_calibrate_reads_the_intrinsics_file(rendered, tmp_path, capsys):
     rgb, K, _, _ = rendered
     cv2.imwrite(str(tmp_path / "frame.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     (tmp_path / "K.yaml").write_text(f"camera_matrix: {np.asarray(K).tolist()}\n")
-    assert main(["calibrate", "--image", str(tmp_path / "frame.png"), "--intrinsics", str(tmp_path / "K.yaml"),
-                 "--out", str(tmp_path / "cal.json")]) == 0
+    assert (
+        main(
+            [
+                "calibrate",
+                "--image",
+                str(tmp_path / "frame.png"),
+                "--intrinsics",
+                str(tmp_path / "K.yaml"),
+                "--out",
+                str(tmp_path / "cal.json"),
+            ]
+        )
+        == 0
+    )
     assert json.loads((tmp_path / "cal.json").read_text())["board_pose"] is not None
     (tmp_path / "bad.yaml").write_text("focal: 3\n")
-    assert main(["calibrate", "--image", str(tmp_path / "frame.png"), "--intrinsics", str(tmp_path / "bad.yaml"),
-                 "--out", str(tmp_path / "cal2.json")]) == 2
+    assert (
+        main(
+            [
+                "calibrate",
+                "--image",
+                str(tmp_path / "frame.png"),
+                "--intrinsics",
+                str(tmp_path / "bad.yaml"),
+                "--out",
+                str(tmp_path / "cal2.json"),
+            ]
+        )
+        == 2
+    )
     assert "has no camera_matrix" in capsys.readouterr().err

@@ -6,16 +6,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pile_drake.util.faults import PileFault
-from pile_drake.pile.shapes import CarrotShapes
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.pile.state import PusherPose
-from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
-from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.bodies import extruded_prism, foot_points
+from pile_drake.multibody.config import MultibodyPileConfig
 from pile_drake.multibody.layout import PIECE_Q, MultibodyPileLayout
 from pile_drake.multibody.physics import MultibodyPilePhysics
+from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.shapes import CarrotShapes
+from pile_drake.pile.state import PusherPose
+from pile_drake.util.faults import PileFault
 
 PARAMS = PileParams(count=30)
 
@@ -42,8 +42,9 @@ def test_same_seed_same_pile_as_pymunk(pile):
     physics, state = pile
     pymunk_physics, pymunk_state = PilePhysics.random(PARAMS, 4)
     assert all(np.array_equal(a, b) for a, b in zip(physics.shapes.vertices, pymunk_physics.shapes.vertices))
-    moved = np.linalg.norm(physics.carrot_poses(state)[:, :2] - pymunk_physics.layout.carrot_poses(pymunk_state)[:, :2],
-                           axis=1)
+    moved = np.linalg.norm(
+        physics.carrot_poses(state)[:, :2] - pymunk_physics.layout.carrot_poses(pymunk_state)[:, :2], axis=1
+    )
     assert moved.max() < 2e-3  # settling again in Drake barely moves the pymunk pile
     assert physics.at_rest(state) and physics.layers(state) == 1
     z = physics.layout.heights(state)
@@ -93,8 +94,9 @@ def test_a_bar_driven_hard_into_a_wall_of_pieces_keeps_every_piece_on_the_board(
     physics = MultibodyPilePhysics(params, PilePhysics.random(params, 3)[0].shapes)
     rng = np.random.default_rng(0)
     pymunk_physics = PilePhysics(params, physics.shapes)
-    state = physics.settle(physics.from_planar_state(
-        pymunk_physics.settle(pymunk_physics.spawn(rng, center=(0.2, 0.0), half_size=0.04))))
+    state = physics.settle(
+        physics.from_planar_state(pymunk_physics.settle(pymunk_physics.spawn(rng, center=(0.2, 0.0), half_size=0.04)))
+    )
     state = simulate_cycle(physics, state, np.array([0.05, 0.0, 0.0, 0.2]), PushCycle(speed=1.0))
     poses = physics.carrot_poses(state)
     assert physics.off_board_count(state) == 0
@@ -123,8 +125,12 @@ def test_a_piece_pressed_into_its_neighbour_is_pushed_out_within_a_fifth_of_a_se
     def deepest_after(relaxation_time, updates=4):
         # the board as quick as the pieces: its own, longer relaxation time lets feet the
         # parting pieces rock onto sink in, and this measures the pieces' pair alone
-        config = MultibodyPileConfig(relaxation_time=relaxation_time, board_relaxation_time=relaxation_time,
-                                     rest_speed=0.0, rest_angular_speed=0.0)
+        config = MultibodyPileConfig(
+            relaxation_time=relaxation_time,
+            board_relaxation_time=relaxation_time,
+            rest_speed=0.0,
+            rest_angular_speed=0.0,
+        )
         physics = MultibodyPilePhysics(PileParams(count=2), shapes, config)
         half = 0.005 * (1.0 - config.inset / np.linalg.norm(square[0]))  # the collision prism's
         state = np.zeros(physics.layout.size)
@@ -211,7 +217,7 @@ def test_the_bar_reaches_the_board_as_the_push_starts():
     taus = cycle.update_taus(physics.params.time_step)  # each state reaches the command of its tau
     heights = np.array([physics.bar_pose(s).z for s in states])
     start = np.flatnonzero(np.isclose(taus, cycle.push_start))[0]
-    assert abs(heights[start]) < 1e-3 and np.abs(heights[start:start + 4]).max() < 5e-3
+    assert abs(heights[start]) < 1e-3 and np.abs(heights[start : start + 4]).max() < 5e-3
 
 
 def test_a_bar_set_down_onto_pieces_does_not_throw_them():

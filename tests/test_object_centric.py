@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
+from pile_drake.foresight.object_centric import ObjectCentricModel
+from pile_drake.foresight.registry import shipped_model_path
 from pile_drake.pile.board import Board
 from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
-from pile_drake.foresight.object_centric import ObjectCentricModel
-from pile_drake.foresight.registry import shipped_model_path
 
 BOARD = Board()
 
@@ -19,8 +19,12 @@ def test_scores_equal_the_mean_of_the_rendered_particles(model):
     lyap = LyapunovFunction(make_target("square", BOARD), 32)
     image = np.zeros((32, 32), np.float32)
     image[16, 2] = 1.0  # a particle at x ~ -0.227, y ~ 0
-    acts = np.array([[-0.24, -0.0, 0.0, 0.2],   # pushes it towards the target
-                     [0.2, 0.2, 0.0, 0.1]])     # misses it
+    acts = np.array(
+        [
+            [-0.24, -0.0, 0.0, 0.2],  # pushes it towards the target
+            [0.2, 0.2, 0.0, 0.1],
+        ]
+    )  # misses it
     v = model.lyapunov_values(image, acts, lyap)
     assert v[1] == pytest.approx(lyap.value(image))
     assert v[0] < v[1]

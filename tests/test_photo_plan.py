@@ -6,12 +6,11 @@ import json
 import cv2
 import numpy as np
 import pytest
+from test_markers import BOARD, LAYOUT, make_scene
 
 from pile_drake.cli import main
-from pile_drake.vision.calibration import calibrate
 from pile_drake.loops.photo_plan import overlay, plan_from_photo
-
-from test_markers import BOARD, LAYOUT, make_scene
+from pile_drake.vision.calibration import calibrate
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +43,22 @@ def test_the_chosen_push_is_the_greedy_one_in_board_and_photo_coordinates(scene)
 
 def test_plan_writes_the_push_and_the_overlay(files, capsys):
     out, picture = files / "plan.json", files / "plan.png"
-    assert main(["plan", "--image", str(files / "photo.png"), "--calibration", str(files / "cal.json"),
-                 "--json", str(out), "--overlay", str(picture)]) == 0
+    assert (
+        main(
+            [
+                "plan",
+                "--image",
+                str(files / "photo.png"),
+                "--calibration",
+                str(files / "cal.json"),
+                "--json",
+                str(out),
+                "--overlay",
+                str(picture),
+            ]
+        )
+        == 0
+    )
     r = json.loads(out.read_text())
     assert r["model"] == "linear" and set(r["action"]) == {"x", "y", "theta", "l"}
     assert r["predicted_V"] < r["V"] and np.array(r["pile_image"]).shape == (32, 32)
@@ -53,13 +66,16 @@ def test_plan_writes_the_push_and_the_overlay(files, capsys):
     assert "push from" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("change, message", [
-    ("text_as_png", "is not an image OpenCV can read"),
-    ("other_size", "the photo is 400x300 pixels but the calibration was measured in a 800x600 photo"),
-    ("not_a_calibration", "is not a pile_drake.board_calibration|not a board calibration"),
-    ("oracle", "invalid choice: 'oracle'"),
-    ("no_carrots", "no carrot is seen in the photo"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ("text_as_png", "is not an image OpenCV can read"),
+        ("other_size", "the photo is 400x300 pixels but the calibration was measured in a 800x600 photo"),
+        ("not_a_calibration", "is not a pile_drake.board_calibration|not a board calibration"),
+        ("oracle", "invalid choice: 'oracle'"),
+        ("no_carrots", "no carrot is seen in the photo"),
+    ],
+)
 def test_bad_inputs_are_one_line_errors(files, capsys, change, message):
     import re
 
@@ -107,5 +123,7 @@ def test_the_colour_range_is_part_of_the_calibration_and_its_overlay_shows_it(fi
     assert json.loads(blue.read_text())["carrot_color"]["hue_min"] == 190.0
     assert main(["plan", "--image", photo, "--calibration", str(blue)]) == 2
     assert "no carrot is seen" in capsys.readouterr().err
-    assert main(["calibrate", "--image", photo, "--out", str(files / "x.json"), "--hue-min", "50", "--hue-max", "10"]) == 2
+    assert (
+        main(["calibrate", "--image", photo, "--out", str(files / "x.json"), "--hue-min", "50", "--hue-max", "10"]) == 2
+    )
     assert "hue_min 50.0 is above hue_max 10.0" in capsys.readouterr().err

@@ -2,12 +2,11 @@ import numpy as np
 import pytest
 
 from pile_drake.pile import chipmunk_space
-from pile_drake.pile.shapes import CarrotShapes, polygon_area, polygon_centroid
 from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.pile.state import PusherPose
 from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
-
+from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.shapes import CarrotShapes, polygon_area, polygon_centroid
+from pile_drake.pile.state import PusherPose
 
 
 def test_same_seed_same_pile_and_other_seed_differs():
@@ -87,7 +86,9 @@ def test_pieces_do_not_pass_through_the_bar(pile100):
     before_xy = physics.carrot_poses(state)[:, :2]
     after_xy = physics.carrot_poses(after)[:, :2]
     end_x = action[0] + 0.2
-    ahead = (before_xy[:, 0] > action[0] + 0.01) & (before_xy[:, 0] < end_x) & (np.abs(before_xy[:, 1] - action[1]) < 0.025)
+    ahead = (
+        (before_xy[:, 0] > action[0] + 0.01) & (before_xy[:, 0] < end_x) & (np.abs(before_xy[:, 1] - action[1]) < 0.025)
+    )
     assert ahead.sum() >= 2
     # every piece swept by the bar centre line ends ahead of the bar's final position
     # or slid off sideways; none is left behind it
@@ -98,7 +99,12 @@ def test_pieces_do_not_pass_through_the_bar(pile100):
 
 def test_pieces_do_not_pass_through_the_walls():
     physics, state = PilePhysics.random(PileParams(count=200), 2)
-    for action in ([0.0, 0.0, 0.0, 0.2], [0.1, 0.1, np.pi / 4, 0.2], [0.0, -0.1, -np.pi / 2, 0.2], [0.24, 0.0, 0.0, 0.2]):
+    for action in (
+        [0.0, 0.0, 0.0, 0.2],
+        [0.1, 0.1, np.pi / 4, 0.2],
+        [0.0, -0.1, -np.pi / 2, 0.2],
+        [0.24, 0.0, 0.0, 0.2],
+    ):
         state = _push_once(physics, state, action)
         xy = physics.carrot_poses(state)[:, :2]
         assert np.all(np.abs(xy) < physics.params.board.half), action

@@ -122,8 +122,8 @@ def test_unconnected_pusher_leaves_a_resting_pile_alone(small_pile):
 
 
 def test_a_multibody_pile_clones_with_its_context_and_draws_its_tilt():
-    from pile_drake.pile.params import PileParams
     from pile_drake.multibody.physics import MultibodyPilePhysics
+    from pile_drake.pile.params import PileParams
 
     physics, state = MultibodyPilePhysics.random(PileParams(count=20), 2)
     poses = physics.carrot_poses(state)

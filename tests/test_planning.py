@@ -50,7 +50,10 @@ def start():
 
 def test_horizon_one_is_the_greedy_choice():
     model, image = GraphModel(N), start()
-    plan, greedy = plan_action(model, image, ACTIONS, PixelValue(), 1, 4), greedy_action(model, image, ACTIONS, PixelValue())
+    plan, greedy = (
+        plan_action(model, image, ACTIONS, PixelValue(), 1, 4),
+        greedy_action(model, image, ACTIONS, PixelValue()),
+    )
     assert plan.index == greedy.index == 0 and plan.predicted_value == greedy.predicted_value == 0.5
 
 
@@ -90,10 +93,10 @@ def test_the_switched_linear_plan_looks_further_than_its_first_push():
     """On a real pile the linear model's two-push plan ends at a V no greedy pair beats
     on the plan's own terms: the best sequence's end value is at most the greedy push
     followed by the greedy push from its prediction."""
-    from pile_drake.vision.raster import PileRasterizer
     from pile_drake.pile.params import PileParams
     from pile_drake.scenario import ClosedLoopScenario
     from pile_drake.scenario_parts import make_actions, make_lyapunov, make_model, make_pile
+    from pile_drake.vision.raster import PileRasterizer
 
     sc = ClosedLoopScenario(target_fill=0.6, pile=PileParams(count=200))
     physics, state = make_pile(sc)

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from pile_drake.pile.params import PileParams
-from pile_drake.pile.state import PusherPose
 from pile_drake.pile.push_cycle import PushCycle
+from pile_drake.pile.state import PusherPose
 
 PARAMS = PileParams(count=5)
 HOME = PusherPose(0.0, -0.25, np.pi / 2, 0.1)
@@ -12,7 +12,10 @@ HOME = PusherPose(0.0, -0.25, np.pi / 2, 0.1)
 def test_phases_of_one_cycle():
     cycle = PushCycle()
     action = [-0.1, 0.05, 0.0, 0.12]
-    pose = lambda tau: cycle.pose(action, HOME, tau, PARAMS)
+
+    def pose(tau):
+        return cycle.pose(action, HOME, tau, PARAMS)
+
     assert pose(-0.01) == HOME
     # approach: raised all the way, ends above the start
     for tau in np.linspace(0, cycle.approach_time - 1e-6, 7):

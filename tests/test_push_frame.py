@@ -2,8 +2,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pile_drake.pile.board import Board
 from pile_drake.foresight.push_frame import PushFrame, push_frame_origin
+from pile_drake.pile.board import Board
 
 BOARD = Board(0.5)
 N = 32
@@ -58,8 +58,9 @@ def test_agrees_with_cv2_warp_affine():
     q_board = BOARD.to_board(q_idx + 0.5, N)
     p_idx = BOARD.to_pixel(q_board @ R.T + c, N) - 0.5
     M = cv2.getAffineTransform(q_idx.astype(np.float32), p_idx.astype(np.float32))
-    ref = cv2.warpAffine(img, M, (N, N), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    ref = cv2.warpAffine(
+        img, M, (N, N), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+    )
     ours = f.to_push_frame(img)
     assert np.max(np.abs(ours - ref)) < 0.02  # cv2 quantises its weights to 1/32
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from pile_drake.vision.raster import PileRasterizer
 from pile_drake.systems import PileRasterCamera
+from pile_drake.vision.raster import PileRasterizer
 
 
 @pytest.mark.parametrize("n", [20, 32])

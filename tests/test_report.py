@@ -7,16 +7,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from test_results import fake_run
 
 from pile_drake.loops.results import summarize_runs
+from pile_drake.pile.params import PileParams
 from pile_drake.report import common, figures, training
 from pile_drake.report.build import build_report, render_report
-from pile_drake.report.markdown import markdown
-from pile_drake.pile.params import PileParams
 from pile_drake.report.config import ReportConfig
+from pile_drake.report.markdown import markdown
 from pile_drake.scenario import BeamSearch, ClosedLoopScenario, RlsAdaptation
-
-from test_results import fake_run
 
 
 def test_letter_mask_is_a_usable_target(tmp_path):
@@ -30,12 +29,19 @@ def test_letter_mask_is_a_usable_target(tmp_path):
 
 
 def test_figures_are_written(tmp_path):
-    runs = {"linear": [fake_run("linear", s, [0.05, 0.03, 0.01]) for s in range(2)],
-            "oracle": [fake_run("oracle", 0, [0.05, 0.02, 0.004])]}
+    runs = {
+        "linear": [fake_run("linear", s, [0.05, 0.03, 0.01]) for s in range(2)],
+        "oracle": [fake_run("oracle", 0, [0.05, 0.02, 0.004])],
+    }
     figures.descent_curves(runs, tmp_path / "d.png", "t")
     figures.delta_v_scatter(runs, tmp_path / "dv.png")
-    figures.ranking_bars({"linear": {"spearman_mean": 0.8, "regret_mean": 0.001},
-                          "identity": {"spearman_mean": float("nan"), "regret_mean": 0.01}}, tmp_path / "r.png")
+    figures.ranking_bars(
+        {
+            "linear": {"spearman_mean": 0.8, "regret_mean": 0.001},
+            "identity": {"spearman_mean": float("nan"), "regret_mean": 0.01},
+        },
+        tmp_path / "r.png",
+    )
     figures.prediction_bars({"linear": {"mean_frobenius": 1.0, "std_frobenius": 0.5}}, tmp_path / "p.png")
     img = np.full((8, 8), 0.3, np.float32)
     figures.step_response({"linear": img}, img, np.array([0, 0, 0, 0.1]), tmp_path / "s.png")
@@ -44,20 +50,38 @@ def test_figures_are_written(tmp_path):
 
 
 def fake_results():
-    summary = {"linear": summarize_runs([fake_run("linear", 0, [0.05, 0.01])]),
-               "oracle": summarize_runs([fake_run("oracle", 0, [0.05, 0.02])])}
+    summary = {
+        "linear": summarize_runs([fake_run("linear", 0, [0.05, 0.01])]),
+        "oracle": summarize_runs([fake_run("oracle", 0, [0.05, 0.02])]),
+    }
     table = {"mean_frobenius": 1.0, "std_frobenius": 0.5, "parameters": "5", "training_pairs": "100", "paper": 1.858}
-    arm = {**summary["linear"], "max_tracking_mm": 1.0, "max_speed_ratio": 0.7, "unreachable": 0, "camera_diff": 0.01,
-           "seconds_per_push": 1.2}
-    r = {"total_seconds": 600.0, "seconds": {"datasets": 10.0},
-         "datasets": {"push-frame": {"pairs": 100, "seconds": 3.0}, "random": {"pairs": 20, "seconds": 1.0}},
-         "prediction": {"pairs": 20, "table": {"linear": table}},
-         "lstsq": {"length": 0.12, "resolution": 16, "results": {"nnls": {"mean_frobenius": 1.0, "std_frobenius": 0.1, "fit_seconds": 2.0}}},
-         "kernels": {"mass_before": 300.0, "mass_after": {"linear": 299.0}},
-         "loops": {"50": summary}, "targets": {"L": summary}, "compute": {"linear": {"seconds": 0.002, "paper": "1.00 s"}},
-         "arm": {"linear": arm}, "generalisation": {"300 pieces": summary["linear"]},
-         "ranking": {"linear": {"spearman_mean": 0.7, "regret_mean": 0.001}},
-         "run": {"command": "pile-drake report --quick", "workers": 2, "generated": "2026-01-02 03:04 UTC"}}
+    arm = {
+        **summary["linear"],
+        "max_tracking_mm": 1.0,
+        "max_speed_ratio": 0.7,
+        "unreachable": 0,
+        "camera_diff": 0.01,
+        "seconds_per_push": 1.2,
+    }
+    r = {
+        "total_seconds": 600.0,
+        "seconds": {"datasets": 10.0},
+        "datasets": {"push-frame": {"pairs": 100, "seconds": 3.0}, "random": {"pairs": 20, "seconds": 1.0}},
+        "prediction": {"pairs": 20, "table": {"linear": table}},
+        "lstsq": {
+            "length": 0.12,
+            "resolution": 16,
+            "results": {"nnls": {"mean_frobenius": 1.0, "std_frobenius": 0.1, "fit_seconds": 2.0}},
+        },
+        "kernels": {"mass_before": 300.0, "mass_after": {"linear": 299.0}},
+        "loops": {"50": summary},
+        "targets": {"L": summary},
+        "compute": {"linear": {"seconds": 0.002, "paper": "1.00 s"}},
+        "arm": {"linear": arm},
+        "generalisation": {"300 pieces": summary["linear"]},
+        "ranking": {"linear": {"spearman_mean": 0.7, "regret_mean": 0.001}},
+        "run": {"command": "pile-drake report --quick", "workers": 2, "generated": "2026-01-02 03:04 UTC"},
+    }
     return r
 
 
@@ -65,9 +89,17 @@ def test_markdown_states_how_every_table_was_made():
     r = fake_results()
     md = markdown(ReportConfig.quick(), r)
     assert "`pile-drake report --quick` (quick run)" in md and "10.0 min" in md
-    for heading in ("Prediction error (the paper's Table 1)", "Least squares", "Kernels and step response",
-                    "descent curves", "Non-convex targets", "Compute per control step", "arm and rendered camera",
-                    "Generalisation", "ranks the pushes"):
+    for heading in (
+        "Prediction error (the paper's Table 1)",
+        "Least squares",
+        "Kernels and step response",
+        "descent curves",
+        "Non-convex targets",
+        "Compute per control step",
+        "arm and rendered camera",
+        "Generalisation",
+        "ranks the pushes",
+    ):
         assert heading in md
     assert "| linear | 1.000 | 0.500 | 5 | 100 | 1.858 |" in md
     assert "seeds 0-2" in md  # the quick run's 3 initial conditions are stated
@@ -85,20 +117,47 @@ def test_every_study_with_text_is_on_the_page_once():
 
 def test_quick_is_smaller_than_full_everywhere():
     q, f = ReportConfig.quick(), ReportConfig.full()
-    for name in ("push_pairs", "test_pairs", "seeds", "pushes", "ranking_actions", "arm_seeds", "transfer_seeds",
-                 "transfer_pairs", "transfer_test_pairs", "transfer_pushes"):
+    for name in (
+        "push_pairs",
+        "test_pairs",
+        "seeds",
+        "pushes",
+        "ranking_actions",
+        "arm_seeds",
+        "transfer_seeds",
+        "transfer_pairs",
+        "transfer_test_pairs",
+        "transfer_pushes",
+    ):
         assert getattr(q, name) < getattr(f, name)
     assert f.seeds == 10 and set(f.pile_sizes) == {50, 200} and "oracle" in f.loop_models
 
 
-TINY_TRANSFER = dict(transfer_models=("identity",), transfer_seeds=1, transfer_dvf_seeds=1, transfer_refit_seeds=1,
-                     transfer_pushes=1, transfer_carrots=15, transfer_pairs=5, transfer_test_pairs=5,
-                     transfer_collect_carrots=(10, 15))
-TINY_BEYOND = dict(planning_horizons=(1, 2), planning_beam=2, planning_seeds=1, planning_oracle_seeds=1,
-                   planning_pushes=2, planning_sizes=(60,), planning_compare=(("identity", (1, 2), 1, False), ("object-centric", (1,), 1, True)),
-                   planning_targets=("L",),
-                   adaptation_seeds=1,
-                   adaptation_multibody_seeds=1, adaptation_pushes=3, adaptation_reference_pairs=10)
+TINY_TRANSFER = dict(
+    transfer_models=("identity",),
+    transfer_seeds=1,
+    transfer_dvf_seeds=1,
+    transfer_refit_seeds=1,
+    transfer_pushes=1,
+    transfer_carrots=15,
+    transfer_pairs=5,
+    transfer_test_pairs=5,
+    transfer_collect_carrots=(10, 15),
+)
+TINY_BEYOND = dict(
+    planning_horizons=(1, 2),
+    planning_beam=2,
+    planning_seeds=1,
+    planning_oracle_seeds=1,
+    planning_pushes=2,
+    planning_sizes=(60,),
+    planning_compare=(("identity", (1, 2), 1, False), ("object-centric", (1,), 1, True)),
+    planning_targets=("L",),
+    adaptation_seeds=1,
+    adaptation_multibody_seeds=1,
+    adaptation_pushes=3,
+    adaptation_reference_pairs=10,
+)
 
 
 def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
@@ -113,12 +172,18 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     cfg = ReportConfig(name="tiny", **TINY_TRANSFER)
     md = build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False).read_text()
     after = json.loads((docs / "results" / "results.json").read_text())
-    assert {k: v for k, v in after.items() if k not in ("transfer", "seconds", "sections_run_later")} == \
-        {k: v for k, v in before.items() if k not in ("transfer", "seconds", "sections_run_later")}
+    assert {k: v for k, v in after.items() if k not in ("transfer", "seconds", "sections_run_later")} == {
+        k: v for k, v in before.items() if k not in ("transfer", "seconds", "sections_run_later")
+    }
     t = after["transfer"]
     assert set(t["loops"]) == {"identity", "linear (fit on multibody)"}
     assert set(t["loops"]["identity"]) == {"pymunk", "multibody"} and t["loops"]["identity"]["multibody"]["runs"] == 1
-    assert set(t["prediction"]) == {"identity", "linear (shipped)", "linear (fit on pymunk)", "linear (fit on multibody)"}
+    assert set(t["prediction"]) == {
+        "identity",
+        "linear (shipped)",
+        "linear (fit on pymunk)",
+        "linear (fit on multibody)",
+    }
     assert "Across physics engines" in md and (docs / "results" / "transfer_descent_multibody.png").exists()
     # finished runs are kept: a second run does not run them again
     runs = sorted((tmp_path / "work" / "transfer" / "runs").glob("*.json"))
@@ -127,6 +192,7 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     assert [p.stat().st_mtime_ns for p in runs] == stamps
     # a multibody setting changed: the multibody runs are run again, the pymunk ones kept
     from pile_drake.report.cached_runs import cached_run_job
+
     for path in runs:
         job = json.loads(path.read_text())["scenario"]
         job["multibody"]["substeps"] += 1
@@ -153,14 +219,32 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
 
 @pytest.mark.slow
 def test_tiny_report_end_to_end(tmp_path):
-    cfg = ReportConfig(name="tiny", push_pairs=100, test_pairs=20, lstsq_train=10, lstsq_test=5, lstsq_resolution=8,
-                       seeds=1, pushes=2,
-                       pile_sizes=(20,), loop_models=("linear", "identity", "oracle"), target_models=("linear",),
-                       target_seeds=1, target_pushes=2, generalisation_seeds=1, ranking_states=1, ranking_actions=12,
-                       arm_models=("linear",), arm_seeds=1, arm_pushes=1, oracle_max_simulated=4, timing_repeats=1,
-                       **TINY_TRANSFER, **TINY_BEYOND)
-    path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False,
-                        train=("object-centric",))
+    cfg = ReportConfig(
+        name="tiny",
+        push_pairs=100,
+        test_pairs=20,
+        lstsq_train=10,
+        lstsq_test=5,
+        lstsq_resolution=8,
+        seeds=1,
+        pushes=2,
+        pile_sizes=(20,),
+        loop_models=("linear", "identity", "oracle"),
+        target_models=("linear",),
+        target_seeds=1,
+        target_pushes=2,
+        generalisation_seeds=1,
+        ranking_states=1,
+        ranking_actions=12,
+        arm_models=("linear",),
+        arm_seeds=1,
+        arm_pushes=1,
+        oracle_max_simulated=4,
+        timing_repeats=1,
+        **TINY_TRANSFER,
+        **TINY_BEYOND,
+    )
+    path = build_report(cfg, tmp_path / "docs", tmp_path / "work", workers=1, progress=False, train=("object-centric",))
     md = path.read_text()
     assert "Reproduction report" in md and (tmp_path / "docs" / "results" / "descent_20.png").exists()
     assert "models trained in this run" in md and "object-centric on 100 pairs" in md
@@ -178,19 +262,24 @@ def test_train_spec_is_parsed_and_checked():
 
 
 def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkeypatch):
-    from pile_drake.util.executor import LocalExecutor
     from pile_drake.foresight import make_model
     from pile_drake.report.studies.data import collect_data
+    from pile_drake.util.executor import LocalExecutor
 
     monkeypatch.delenv("PILE_DRAKE_MODELS", raising=False)
     cfg = ReportConfig(name="tiny", push_pairs=30, test_pairs=4, train_random_pairs=12, train_epochs=1, train_step=1)
     executor = LocalExecutor(1)
     data = collect_data(cfg, tmp_path, executor, False)
     refit = common.refit_models(data["push-frame"], tmp_path, 1, False, executor)
-    out = training.train_models(("linear", "object-centric", "dvf-affine", "dvf-original"), cfg, data, refit,
-                                tmp_path, executor, False)
+    out = training.train_models(
+        ("linear", "object-centric", "dvf-affine", "dvf-original"), cfg, data, refit, tmp_path, executor, False
+    )
     assert {k: v["pairs"] for k, v in out["trained"].items()} == {
-        "linear": 30, "object-centric": 30, "dvf-affine": 30, "dvf-original": 12}
+        "linear": 30,
+        "object-centric": 30,
+        "dvf-affine": 30,
+        "dvf-original": 12,
+    }
     shipped = {name: make_model(name) for name in ("linear", "object-centric", "dvf-affine")}
     with training.using_models(out["dir"]):
         linear = make_model("linear")
@@ -227,8 +316,11 @@ def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_i
     from pile_drake.report.cached_runs import cached_run_job
 
     scenario = ClosedLoopScenario(pushes=1).to_dict()
-    for result, kept in (({"partial": True}, False), ({"partial": True, "fault": {"push": 0}}, True),
-                         ({"steps": []}, True)):
+    for result, kept in (
+        ({"partial": True}, False),
+        ({"partial": True, "fault": {"push": 0}}, True),
+        ({"steps": []}, True),
+    ):
         monkeypatch.setattr(core_loop, "run_scenario_job", lambda job, r=result: dict(r))
         path = tmp_path / f"run_{len(result)}_{kept}.json"
         cached_run_job((scenario, str(path)))
@@ -239,8 +331,12 @@ def test_the_transfer_section_answers_the_papers_question_from_its_table():
     from pile_drake.report.studies.transfer import _paper_question
 
     def loops(affine_converged):
-        cell = lambda n: {"pymunk": {"converged": 10, "runs": 10, "mean": 0.01},  # noqa: E731
-                          "multibody": {"converged": n, "runs": 10, "mean": 0.5 if n < 5 else 0.01}}
+        def cell(n):
+            return {
+                "pymunk": {"converged": 10, "runs": 10, "mean": 0.01},
+                "multibody": {"converged": n, "runs": 10, "mean": 0.5 if n < 5 else 0.01},
+            }
+
         return {"linear": cell(10), "dvf-affine": cell(affine_converged)}
 
     assert "DVF-Affine fails where the linear model succeeds" in _paper_question(loops(2), ["pymunk", "multibody"])[0]
@@ -253,10 +349,12 @@ def test_the_planning_section_reads_its_own_table():
     from pile_drake.report.studies.planning import _planning_reading
 
     row = lambda mean, std, ms: {"mean": mean, "std": std, "ms_per_step": ms}  # noqa: E731
-    table = {"helped": {"linear, H=1": row(0.10, 0.02, 1.0), "linear, H=2": row(0.05, 0.01, 20.0)},
-             "within the spread": {"linear, H=1": row(0.10, 0.05, 0.5), "linear, H=3": row(0.07, 0.01, 30.0)},
-             "in the target": {"linear, H=1": row(0.008, 0.001, 0.8), "linear, H=2": row(0.001, 0.0, 18.0)},
-             "greedy only": {"linear, H=1": row(0.2, 0.0, 1.0)}}
+    table = {
+        "helped": {"linear, H=1": row(0.10, 0.02, 1.0), "linear, H=2": row(0.05, 0.01, 20.0)},
+        "within the spread": {"linear, H=1": row(0.10, 0.05, 0.5), "linear, H=3": row(0.07, 0.01, 30.0)},
+        "in the target": {"linear, H=1": row(0.008, 0.001, 0.8), "linear, H=2": row(0.001, 0.0, 18.0)},
+        "greedy only": {"linear, H=1": row(0.2, 0.0, 1.0)},
+    }
     text = _planning_reading(table)[0]
     assert "on 1 of 3 conditions (helped)" in text and "took 18-30 ms against the greedy step's 0.5-1.0 ms" in text
     assert _planning_reading({"greedy only": table["greedy only"]}) == []
@@ -267,8 +365,13 @@ def test_the_adaptation_section_reads_its_own_table():
 
     def pile(adapted, reference, fixed_loop, adapted_loop, converged=(10, 10)):
         loop = lambda mean, n: {"mean": mean, "converged": n, "runs": 10}  # noqa: E731
-        return {"late": [21, 30], "fixed_21_30": 1.0, "adapted_21_30": adapted, "reference_21_30": reference,
-                "closed_loop": {"fixed": loop(fixed_loop, converged[0]), "adapted": loop(adapted_loop, converged[1])}}
+        return {
+            "late": [21, 30],
+            "fixed_21_30": 1.0,
+            "adapted_21_30": adapted,
+            "reference_21_30": reference,
+            "closed_loop": {"fixed": loop(fixed_loop, converged[0]), "adapted": loop(adapted_loop, converged[1])},
+        }
 
     text = _adaptation_reading({"a": pile(0.9, 0.95, 0.001, 0.002), "b": pile(0.8, 0.7, 0.2, 0.1)})[0]
     assert "by -20% to -10%" in text and "by -30% to -5%" in text and "on 1 of 2 piles" in text
@@ -281,12 +384,18 @@ def test_the_adaptation_section_reads_its_own_table():
 def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp_path, monkeypatch):
     import shutil
 
-    from pile_drake.report.studies import adaptation
     from pile_drake.report.build import build_section
+    from pile_drake.report.studies import adaptation
 
     # the multibody pile and 300 carrots cost minutes: two small pymunk piles stand in
-    monkeypatch.setattr(adaptation, "PILES", {"friction 0.2": (PileParams(count=40, friction=0.2), "pymunk", 0.0),
-                                            "sized": (PileParams(count=60), "pymunk", 0.6)})
+    monkeypatch.setattr(
+        adaptation,
+        "PILES",
+        {
+            "friction 0.2": (PileParams(count=40, friction=0.2), "pymunk", 0.0),
+            "sized": (PileParams(count=60), "pymunk", 0.6),
+        },
+    )
     docs = tmp_path / "docs"
     (docs / "results").mkdir(parents=True)
     shutil.copy(Path(__file__).resolve().parents[1] / "docs" / "results" / "results.json", docs / "results")
@@ -296,13 +405,25 @@ def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp
     after = json.loads((docs / "results" / "results.json").read_text())
     table = after["planning"]["table"]
     assert set(table) == {"60 carrots, sized square", "target L, 100 carrots"}
-    assert set(table["60 carrots, sized square"]) == {"linear, H=1", "linear, H=2", "identity (H=1)", "identity (H=2)",
-                                                     "object-centric (H=1)", "oracle (H=1)"}
+    assert set(table["60 carrots, sized square"]) == {
+        "linear, H=1",
+        "linear, H=2",
+        "identity (H=1)",
+        "identity (H=2)",
+        "object-centric (H=1)",
+        "oracle (H=1)",
+    }
     assert "object-centric (H=1)" not in table["target L, 100 carrots"]  # on the sized squares only
     assert all(c["runs"] == 1 for rows in table.values() for c in rows.values())
     runs = [json.loads(p.read_text()) for p in (tmp_path / "work" / "planning" / "runs").glob("*.json")]
-    assert {(r["model"], r["horizon"]) for r in runs} == {("linear", 1), ("linear", 2), ("identity", 1), ("identity", 2),
-                                                          ("object-centric", 1), ("oracle", 1)}
+    assert {(r["model"], r["horizon"]) for r in runs} == {
+        ("linear", 1),
+        ("linear", 2),
+        ("identity", 1),
+        ("identity", 2),
+        ("object-centric", 1),
+        ("oracle", 1),
+    }
     assert all(r["target_scale"] > 0.5 for r in runs if r["target"] == "square")
     a = after["adaptation"]["table"]["friction 0.2"]
     assert a["closed_loop"]["adapted"]["runs"] == a["closed_loop"]["fixed"]["runs"] == 1
@@ -319,8 +440,11 @@ def test_a_cached_run_keeps_its_key_while_new_features_are_off():
     from pile_drake.report.cached_runs import run_key
 
     greedy = ClosedLoopScenario().to_dict()
-    old = {k: v for k, v in greedy.items() if k not in ("horizon", "beam", "adapt", "adapt_forgetting",
-                                                          "adapt_prior", "adapt_reference", "target_fill")}
+    old = {
+        k: v
+        for k, v in greedy.items()
+        if k not in ("horizon", "beam", "adapt", "adapt_forgetting", "adapt_prior", "adapt_reference", "target_fill")
+    }
     old.pop("multibody")
     assert run_key(greedy) == old  # as keyed before planning and adaptation existed
     planned = ClosedLoopScenario(planner=BeamSearch()).to_dict()

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from pile_drake.pile.board import Board
-from pile_drake.vision.raster import PileRasterizer
 from pile_drake.vision.photo import PileImageFromRgb, board_to_pixel_homography, carrot_mask, intrinsic_matrix
+from pile_drake.vision.raster import PileRasterizer
 
 CARROT, BOARD, RIM, GREY = (242, 115, 13), (237, 224, 199), (140, 102, 64), (150, 150, 155)
 
@@ -24,7 +24,9 @@ def test_mask_keeps_lit_carrot_and_rejects_board_rim_greys_and_dark_sides():
     assert carrot_mask(rgba).tolist() == [[1, 0]]
 
 
-@pytest.mark.parametrize("bad", [np.zeros((4, 4), np.uint8), np.zeros((4, 4, 3), np.float32), np.zeros((4, 4, 2), np.uint8)])
+@pytest.mark.parametrize(
+    "bad", [np.zeros((4, 4), np.uint8), np.zeros((4, 4, 3), np.float32), np.zeros((4, 4, 2), np.uint8)]
+)
 def test_mask_rejects_what_is_not_a_colour_image(bad):
     with pytest.raises(ValueError, match="uint8 colour image"):
         carrot_mask(bad)

@@ -13,9 +13,11 @@ from pile_drake.scenario import ClosedLoopScenario, RenderedCamera
 from pile_drake.systems.rgb_to_pile_image import RgbToPileImage
 
 
-@pytest.mark.parametrize("spec", [RenderedCameraSpec(), oblique_camera(),
-                                  RenderedCameraSpec(eye=[-0.4, -0.6, 0.7], fov_y=0.8)],
-                         ids=["straight-down", "oblique-right", "oblique-front-left"])
+@pytest.mark.parametrize(
+    "spec",
+    [RenderedCameraSpec(), oblique_camera(), RenderedCameraSpec(eye=[-0.4, -0.6, 0.7], fov_y=0.8)],
+    ids=["straight-down", "oblique-right", "oblique-front-left"],
+)
 def test_rendered_image_matches_the_raster_image(spec):
     sc = ClosedLoopScenario(model="identity", camera=RenderedCamera.of(spec))
     loop = build_closed_loop(sc)

@@ -28,31 +28,34 @@ from pile_drake.scenario import (
 )
 
 
-@pytest.mark.parametrize("text, message", [
-    ("pile: {friction: -1}\n", r"'pile.friction' must be in \[0, 10\], got -1"),
-    ("pile: {friction: .nan}\n", "'pile.friction' must be finite"),
-    ("pile: {solver_iterations: 0}\n", "'pile.solver_iterations' must be in"),
-    ("pile: {max_settle_time: -1}\n", "'pile.max_settle_time' must be in"),
-    ("bogus: 1\n", "unknown key 'bogus'"),
-    ("pile: {bogus: 2}\n", "unknown key 'pile.bogus'"),
-    ("action_grid: {lengths: [0.1], extra: 1}\n", "unknown key 'action_grid.extra'"),
-    ("pushes: 2.5\n", "'pushes' must be an integer, got 2.5"),
-    ("seed: three\n", "'seed' must be an integer, got 'three'"),
-    ("pushes: true\n", "'pushes' must be an integer, got True"),
-    ("pile: [1, 2\n", "not valid YAML: .* at line"),
-    ("", "the file is empty"),
-    ("# nothing but a comment\n", "the file is empty"),
-    ("- 1\n- 2\n", "the document must be a mapping"),
-    ("pile: 3\n", "pile must be a mapping of PileParams fields"),
-    ("action_grid: {lengths: 0.1}\n", "'action_grid.lengths' must be a list"),
-    ("model: hexagon\n", "unknown foresight model 'hexagon'"),
-    ("pusher: {push_cycle: {period: 1.0}}\n", "push period of at least"),
-    ("pusher: !Iiwa {arm: {home: [0, 0]}}\n", "home must be 3 numbers"),
-    ("planner: !Dijkstra {}\n", "'planner' is !Greedy or !BeamSearch, not !Dijkstra"),
-    ("planner: !BeamSearch {depth: 2}\n", "unknown key 'planner.depth'"),
-    ("planner: !BeamSearch {horizon: 0}\n", r"'planner.horizon' must be in \[1, 10\]"),
-    ("model: oracle\nplanner: !BeamSearch {}\n", "the oracle plans one push ahead only"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("pile: {friction: -1}\n", r"'pile.friction' must be in \[0, 10\], got -1"),
+        ("pile: {friction: .nan}\n", "'pile.friction' must be finite"),
+        ("pile: {solver_iterations: 0}\n", "'pile.solver_iterations' must be in"),
+        ("pile: {max_settle_time: -1}\n", "'pile.max_settle_time' must be in"),
+        ("bogus: 1\n", "unknown key 'bogus'"),
+        ("pile: {bogus: 2}\n", "unknown key 'pile.bogus'"),
+        ("action_grid: {lengths: [0.1], extra: 1}\n", "unknown key 'action_grid.extra'"),
+        ("pushes: 2.5\n", "'pushes' must be an integer, got 2.5"),
+        ("seed: three\n", "'seed' must be an integer, got 'three'"),
+        ("pushes: true\n", "'pushes' must be an integer, got True"),
+        ("pile: [1, 2\n", "not valid YAML: .* at line"),
+        ("", "the file is empty"),
+        ("# nothing but a comment\n", "the file is empty"),
+        ("- 1\n- 2\n", "the document must be a mapping"),
+        ("pile: 3\n", "pile must be a mapping of PileParams fields"),
+        ("action_grid: {lengths: 0.1}\n", "'action_grid.lengths' must be a list"),
+        ("model: hexagon\n", "unknown foresight model 'hexagon'"),
+        ("pusher: {push_cycle: {period: 1.0}}\n", "push period of at least"),
+        ("pusher: !Iiwa {arm: {home: [0, 0]}}\n", "home must be 3 numbers"),
+        ("planner: !Dijkstra {}\n", "'planner' is !Greedy or !BeamSearch, not !Dijkstra"),
+        ("planner: !BeamSearch {depth: 2}\n", "unknown key 'planner.depth'"),
+        ("planner: !BeamSearch {horizon: 0}\n", r"'planner.horizon' must be in \[1, 10\]"),
+        ("model: oracle\nplanner: !BeamSearch {}\n", "the oracle plans one push ahead only"),
+    ],
+)
 def test_a_bad_scenario_file_is_one_line_naming_the_file_and_the_key(tmp_path, text, message):
     path = tmp_path / "scenario.yaml"
     path.write_text(text)
@@ -91,13 +94,15 @@ def test_a_scenario_builds_its_pile_target_grid_and_model():
 
 
 def test_the_variants_load_from_tagged_yaml_the_first_without_a_tag():
-    sc = load_scenario(data="""
+    sc = load_scenario(
+        data="""
 pusher: !Iiwa {push_cycle: {period: 7.0}, arm: {retreat_time: 1.0}}
 camera: !RenderedCamera {eye: [0.75, 0.1, 0.65], fov_y: 0.8}
 plant: !MultibodyPile {substeps: 2}
 planner: !BeamSearch {horizon: 3}
 adaptation: !RlsAdaptation {forgetting: 0.95}
-""")
+"""
+    )
     assert isinstance(sc.pusher, Iiwa) and sc.push_cycle.period == 7.0 and sc.pusher.arm.retreat_time == 1.0
     assert sc.push_cycle.approach_time == arm_push_cycle().approach_time  # the arm's cycle, one field changed
     assert isinstance(sc.camera, RenderedCamera) and sc.camera.eye == [0.75, 0.1, 0.65] and sc.camera.fov_y == 0.8
@@ -106,14 +111,22 @@ adaptation: !RlsAdaptation {forgetting: 0.95}
     defaults = load_scenario(data="pusher: {push_cycle: {period: 8.0}}\n")
     assert isinstance(defaults.pusher, ScriptedBar) and defaults.push_cycle.period == 8.0
     assert (defaults.camera, defaults.plant, defaults.planner, defaults.adaptation) == (
-        RasterCamera(), PymunkPile(), Greedy(), NoAdaptation())
+        RasterCamera(),
+        PymunkPile(),
+        Greedy(),
+        NoAdaptation(),
+    )
     assert load_scenario(data="pusher: !Iiwa {}\n").push_cycle == arm_push_cycle()
 
 
 def test_a_built_scenario_refuses_assignment_at_any_depth():
     sc = ClosedLoopScenario()
-    for owner, name, value in ((sc, "seed", 3), (sc.pile, "count", 5), (sc.push_cycle, "period", 8.0),
-                               (sc.planner, "horizon", 2)):
+    for owner, name, value in (
+        (sc, "seed", 3),
+        (sc.pile, "count", 5),
+        (sc.push_cycle, "period", 8.0),
+        (sc.planner, "horizon", 2),
+    ):
         with pytest.raises(AttributeError, match="immutable once built: cannot set"):
             setattr(owner, name, value)
     loaded = load_scenario(data="seed: 2\npusher: !Iiwa {}\n")
@@ -141,44 +154,53 @@ def test_replace_builds_a_new_validated_scenario():
         sc.replace(plant="multibody")
 
 
-@pytest.mark.parametrize("flags, yaml", [
-    ({"arm": True}, "pusher: !Iiwa {}\n"),
-    ({"camera": "rendered"}, "camera: !RenderedCamera {}\n"),
-    ({"plant": "multibody"}, "plant: !MultibodyPile {}\n"),
-    ({"horizon": 2}, "planner: !BeamSearch {horizon: 2}\n"),
-    ({"horizon": 3, "beam": 8}, "planner: !BeamSearch {horizon: 3, beam: 8}\n"),
-    ({"beam": 8}, ""),  # a beam without a horizon plans greedily, as before
-    ({"adapt": True}, "adaptation: !RlsAdaptation {}\n"),
-    ({"carrots": 40, "seed": 3, "norm": "inf"}, "pile: {count: 40}\nseed: 3\nnorm: .inf\n"),
-])
+@pytest.mark.parametrize(
+    "flags, yaml",
+    [
+        ({"arm": True}, "pusher: !Iiwa {}\n"),
+        ({"camera": "rendered"}, "camera: !RenderedCamera {}\n"),
+        ({"plant": "multibody"}, "plant: !MultibodyPile {}\n"),
+        ({"horizon": 2}, "planner: !BeamSearch {horizon: 2}\n"),
+        ({"horizon": 3, "beam": 8}, "planner: !BeamSearch {horizon: 3, beam: 8}\n"),
+        ({"beam": 8}, ""),  # a beam without a horizon plans greedily, as before
+        ({"adapt": True}, "adaptation: !RlsAdaptation {}\n"),
+        ({"carrots": 40, "seed": 3, "norm": "inf"}, "pile: {count: 40}\nseed: 3\nnorm: .inf\n"),
+    ],
+)
 def test_a_flag_override_equals_the_yaml_field(flags, yaml):
     from pile_drake.cli.scenario_flags import scenario_with_flags
 
-    assert scenario_with_flags(ClosedLoopScenario(), flags) == (load_scenario(data=yaml) if yaml
-                                                                else ClosedLoopScenario())
+    assert scenario_with_flags(ClosedLoopScenario(), flags) == (
+        load_scenario(data=yaml) if yaml else ClosedLoopScenario()
+    )
 
 
 def test_a_flag_keeps_what_the_yaml_set_for_its_variant():
     from pile_drake.cli.scenario_flags import scenario_with_flags
 
-    sc = load_scenario(data="camera: !RenderedCamera {fov_y: 0.8}\nplant: !MultibodyPile {substeps: 2}\n"
-                            "pusher: !Iiwa {arm: {kp: 300.0}}\nplanner: !BeamSearch {beam: 7}\n")
+    sc = load_scenario(
+        data="camera: !RenderedCamera {fov_y: 0.8}\nplant: !MultibodyPile {substeps: 2}\n"
+        "pusher: !Iiwa {arm: {kp: 300.0}}\nplanner: !BeamSearch {beam: 7}\n"
+    )
     again = scenario_with_flags(sc, {"camera": "rendered", "plant": "multibody", "arm": True, "horizon": 3})
     assert again.camera.fov_y == 0.8 and again.plant.substeps == 2 and again.pusher.arm.kp == 300.0
     assert again.planner == BeamSearch(horizon=3, beam=7)
     assert isinstance(scenario_with_flags(sc, {"horizon": 1}).planner, Greedy)
 
 
-@pytest.mark.parametrize("text, line", [
-    ("arm: true\n", "'arm' is now 'pusher: !Iiwa {}'"),
-    ("camera: rendered\n", "'camera: rendered' is now 'camera: !RenderedCamera {}'"),
-    ("plant: multibody\n", "'plant: multibody' is now 'plant: !MultibodyPile {}'"),
-    ("horizon: 2\n", "'horizon' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'"),
-    ("adapt: true\n", "'adapt' is now 'adaptation: !RlsAdaptation {}'"),
-    ("rendered_camera: {fov_y: 0.8}\n", "'rendered_camera' is now 'camera: !RenderedCamera {...}'"),
-    ("multibody: {substeps: 2}\n", "'multibody' is now 'plant: !MultibodyPile {...}'"),
-    ("push_cycle: {period: 6.0}\n", "'push_cycle' is now 'pusher: {push_cycle: {...}}'"),
-])
+@pytest.mark.parametrize(
+    "text, line",
+    [
+        ("arm: true\n", "'arm' is now 'pusher: !Iiwa {}'"),
+        ("camera: rendered\n", "'camera: rendered' is now 'camera: !RenderedCamera {}'"),
+        ("plant: multibody\n", "'plant: multibody' is now 'plant: !MultibodyPile {}'"),
+        ("horizon: 2\n", "'horizon' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'"),
+        ("adapt: true\n", "'adapt' is now 'adaptation: !RlsAdaptation {}'"),
+        ("rendered_camera: {fov_y: 0.8}\n", "'rendered_camera' is now 'camera: !RenderedCamera {...}'"),
+        ("multibody: {substeps: 2}\n", "'multibody' is now 'plant: !MultibodyPile {...}'"),
+        ("push_cycle: {period: 6.0}\n", "'push_cycle' is now 'pusher: {push_cycle: {...}}'"),
+    ],
+)
 def test_an_old_flat_key_is_one_line_naming_the_new_form(tmp_path, text, line):
     path = tmp_path / "old.yaml"
     path.write_text(text)
@@ -191,15 +213,41 @@ def old_form(**changes) -> dict:
     """Today's ClosedLoopScenario.to_dict() of the defaults, written out by hand (the shape
     of every kept run's scenario and run_key), with ``changes``."""
     flat = {
-        "seed": 0, "model": "linear", "target": "square", "target_scale": 1.0, "target_fill": 0.0, "horizon": 1,
-        "beam": 4, "adapt": False, "adapt_forgetting": 0.99, "adapt_prior": 0.1, "adapt_reference": "", "norm": 2.0,
-        "resolution": 32, "pushes": 30, "oracle_max_simulated": 48, "oracle_proposal": "auto", "model_path": "",
-        "pile": dataclasses.asdict(PileParams()), "push_cycle": dataclasses.asdict(PushCycle()),
+        "seed": 0,
+        "model": "linear",
+        "target": "square",
+        "target_scale": 1.0,
+        "target_fill": 0.0,
+        "horizon": 1,
+        "beam": 4,
+        "adapt": False,
+        "adapt_forgetting": 0.99,
+        "adapt_prior": 0.1,
+        "adapt_reference": "",
+        "norm": 2.0,
+        "resolution": 32,
+        "pushes": 30,
+        "oracle_max_simulated": 48,
+        "oracle_proposal": "auto",
+        "model_path": "",
+        "pile": dataclasses.asdict(PileParams()),
+        "push_cycle": dataclasses.asdict(PushCycle()),
         "action_grid": {"positions": 9, "extent": 0.24, "headings": 8, "lengths": [0.04, 0.08, 0.12, 0.16, 0.2]},
-        "arm": False, "camera": "raster", "arm_cycle": dataclasses.asdict(ArmPushCycle()),
-        "rendered_camera": {"eye": [0.0, 0.0, 1.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "width": 480,
-                            "height": 480, "fov_y": 0.62, "light_intensity": 1.0, "light_color": [1.0, 1.0, 1.0]},
-        "plant": "pymunk", "multibody": dataclasses.asdict(MultibodyPile()),
+        "arm": False,
+        "camera": "raster",
+        "arm_cycle": dataclasses.asdict(ArmPushCycle()),
+        "rendered_camera": {
+            "eye": [0.0, 0.0, 1.0],
+            "target": [0.0, 0.0, 0.0],
+            "up": [0.0, 1.0, 0.0],
+            "width": 480,
+            "height": 480,
+            "fov_y": 0.62,
+            "light_intensity": 1.0,
+            "light_color": [1.0, 1.0, 1.0],
+        },
+        "plant": "pymunk",
+        "multibody": dataclasses.asdict(MultibodyPile()),
     }
     for key, value in changes.items():
         if isinstance(value, dict):
@@ -209,18 +257,33 @@ def old_form(**changes) -> dict:
     return flat
 
 
-@pytest.mark.parametrize("scenario, old", [
-    (ClosedLoopScenario(), old_form()),
-    (ClosedLoopScenario(seed=7, model="oracle", pushes=40, pile=PileParams(count=60)),
-     old_form(seed=7, model="oracle", pushes=40, pile={"count": 60})),
-    (ClosedLoopScenario(planner=BeamSearch(horizon=2, beam=3), target_fill=0.6, pile=PileParams(count=150)),
-     old_form(horizon=2, beam=3, target_fill=0.6, pile={"count": 150})),
-    (ClosedLoopScenario(adaptation=RlsAdaptation(forgetting=0.95), plant=MultibodyPile(substeps=2)),
-     old_form(adapt=True, adapt_forgetting=0.95, plant="multibody", multibody={"substeps": 2})),
-    (ClosedLoopScenario(pusher=Iiwa(), camera=RenderedCamera(fov_y=0.8)),
-     old_form(arm=True, camera="rendered", push_cycle=dataclasses.asdict(arm_push_cycle()),
-              rendered_camera={"fov_y": 0.8})),
-])
+@pytest.mark.parametrize(
+    "scenario, old",
+    [
+        (ClosedLoopScenario(), old_form()),
+        (
+            ClosedLoopScenario(seed=7, model="oracle", pushes=40, pile=PileParams(count=60)),
+            old_form(seed=7, model="oracle", pushes=40, pile={"count": 60}),
+        ),
+        (
+            ClosedLoopScenario(planner=BeamSearch(horizon=2, beam=3), target_fill=0.6, pile=PileParams(count=150)),
+            old_form(horizon=2, beam=3, target_fill=0.6, pile={"count": 150}),
+        ),
+        (
+            ClosedLoopScenario(adaptation=RlsAdaptation(forgetting=0.95), plant=MultibodyPile(substeps=2)),
+            old_form(adapt=True, adapt_forgetting=0.95, plant="multibody", multibody={"substeps": 2}),
+        ),
+        (
+            ClosedLoopScenario(pusher=Iiwa(), camera=RenderedCamera(fov_y=0.8)),
+            old_form(
+                arm=True,
+                camera="rendered",
+                push_cycle=dataclasses.asdict(arm_push_cycle()),
+                rendered_camera={"fov_y": 0.8},
+            ),
+        ),
+    ],
+)
 def test_the_flat_form_and_the_cache_key_are_todays(scenario, old):
     """The flat form (worker jobs, kept runs' scenario and run_key) is the dict the
     scenario had before it was typed, and it reads back to the same scenario."""
@@ -265,7 +328,7 @@ def test_a_target_fill_sizes_the_target_to_this_seeds_pile():
     sc = ClosedLoopScenario(seed=3, target_fill=0.6, pile=PileParams(count=200))
     carrot_area = PilePhysics.random(sc.pile, 3)[0].shapes.areas.sum()
     target = parts.make_target(sc)
-    assert target.fine_mask.mean() * sc.pile.board.side ** 2 == pytest.approx(carrot_area / 0.6, rel=0.01)
+    assert target.fine_mask.mean() * sc.pile.board.side**2 == pytest.approx(carrot_area / 0.6, rel=0.01)
     assert parts.fitting_scale(sc) > 1.3  # 200 pieces need a bigger square than the default
     with pytest.raises(ValueError, match="leave target_scale at 1"):
         sc.replace(target_scale=1.2)

@@ -24,5 +24,9 @@ def test_the_arm_views_match_the_executor_and_monitor_layouts():
     assert (push_executor._PUSHES, push_executor._UNREACHABLE, push_executor._LAST_OK) == (0, 1, 2)
     assert push_executor._T_LATCH == len(ArmPushStatus.get_fields())  # the output is the state before it
     m = ArmMetrics(np.array([0.1, 0.2, 0.3, 4.0]))
-    assert (m.max_contact_tracking_error, m.max_joint_speed_over_limit, m.max_joint_position_over_limit,
-            m.contact_samples) == (0.1, 0.2, 0.3, 4.0)
+    assert (
+        m.max_contact_tracking_error,
+        m.max_joint_speed_over_limit,
+        m.max_joint_position_over_limit,
+        m.contact_samples,
+    ) == (0.1, 0.2, 0.3, 4.0)

@@ -3,11 +3,11 @@ import json
 import numpy as np
 import pytest
 
+from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
 from pile_drake.pile.actions import ActionGridSpec
 from pile_drake.pile.board import Board
 from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
-from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
 
 BOARD = Board()
 N = 16
@@ -122,11 +122,11 @@ def test_bad_construction():
 
 
 def test_shipped_model_loads_and_beats_identity_on_a_push():
-    from pile_drake.pile.params import PileParams
-    from pile_drake.pile.pymunk_engine import PilePhysics
-    from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
-    from pile_drake.vision.raster import PileRasterizer
     from pile_drake.foresight.registry import shipped_model_path
+    from pile_drake.pile.params import PileParams
+    from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
+    from pile_drake.pile.pymunk_engine import PilePhysics
+    from pile_drake.vision.raster import PileRasterizer
 
     model = SwitchedLinearModel.load(shipped_model_path("linear"), resolution=32, board=BOARD)
     assert model.metadata["method"] == "nnls" and len(model.lengths) == 5
@@ -145,10 +145,10 @@ def test_the_float32_scorer_of_the_shipped_model_chooses_the_float64_push():
     """The compiled scorer keeps its weights in float32 and reads only the carrot pixels;
     on piles of 50 and 200 carrots its scores agree with the direct float64 path to 1e-5
     relative and pick the same push, and an image with no carrots scores inf."""
+    from pile_drake.foresight.registry import shipped_model_path
     from pile_drake.pile.params import PileParams
     from pile_drake.pile.pymunk_engine import PilePhysics
     from pile_drake.vision.raster import PileRasterizer
-    from pile_drake.foresight.registry import shipped_model_path
 
     model = SwitchedLinearModel.load(shipped_model_path("linear"), resolution=32, board=BOARD)
     lyap = LyapunovFunction(make_target("square", BOARD), 32)

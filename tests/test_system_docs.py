@@ -12,10 +12,10 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.framework import LeafSystem
 
 import pile_drake
-from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.foresight import IdentityModel
 from pile_drake.pile.params import PileParams
+from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.scenario import ClosedLoopScenario, MultibodyPile, arm_scenario
 from pile_drake.systems import ForesightPredictor, LyapunovGreedyController, PilePlant, ScriptedPusher
 
@@ -57,8 +57,8 @@ def hardware():
     import numpy as np
     from pydrake.lcm import DrakeLcm
 
-    from pile_drake.vision.calibration import BoardCalibration
     from pile_drake.hardware.controller import build_hardware_controller
+    from pile_drake.vision.calibration import BoardCalibration
 
     H = np.array([[800.0, 0.0, 320.0], [0.0, -800.0, 240.0], [0.0, 0.0, 1.0]])  # the board mid-image
     calibration = BoardCalibration(H, (640, 480), (0, 1, 2, 3), 0.0, 0.0)
@@ -96,7 +96,7 @@ def doc_block(cls) -> dict:
     start = starts[0]
     indent = len(lines[start]) - len(lines[start].lstrip())
     body = []
-    for line in lines[start + 1:]:
+    for line in lines[start + 1 :]:
         if line.strip() and len(line) - len(line.lstrip()) <= indent:
             break
         body.append(line)
@@ -108,7 +108,8 @@ def doc_block(cls) -> dict:
         if key in data:  # a system without such ports omits the key
             ports = data[key]
             assert isinstance(ports, list) and ports and all(isinstance(p, str) for p in ports), (
-                f"{cls.__name__}: {key} must be a non-empty list of port names (omit it when there are none)")
+                f"{cls.__name__}: {key} must be a non-empty list of port names (omit it when there are none)"
+            )
     return data
 
 
@@ -153,8 +154,9 @@ def test_systems_without_optional_ports_declare_only_documented_ones(arm_loop):
         assert is_subsequence(input_names(system), block.get("input_ports", [])), type(system).__name__
         assert is_subsequence(output_names(system), block.get("output_ports", [])), type(system).__name__
         # the minimal build really lacks something, or this check would repeat the one above
-        assert (len(input_names(system)) + len(output_names(system))
-                < len(block.get("input_ports", [])) + len(block.get("output_ports", []))), type(system).__name__
+        assert len(input_names(system)) + len(output_names(system)) < len(block.get("input_ports", [])) + len(
+            block.get("output_ports", [])
+        ), type(system).__name__
 
 
 def package_leaf_systems() -> set[type]:

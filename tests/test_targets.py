@@ -79,7 +79,7 @@ def test_mask_errors(tmp_path):
 def test_a_target_sized_to_a_pile_holds_it_at_the_stated_fill(name):
     board = Board()
     scale = fill_scale(name, 0.043, 0.6, board)  # 200 pieces' worth of carrot
-    area = TargetSet.shape(name, board, scale).fine_mask.mean() * board.side ** 2
+    area = TargetSet.shape(name, board, scale).fine_mask.mean() * board.side**2
     assert area == pytest.approx(0.043 / 0.6, rel=0.01)
 
 

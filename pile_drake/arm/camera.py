@@ -13,9 +13,9 @@ from pydrake.geometry import (
     DepthRenderCamera,
     LightParameter,
     MakeRenderEngineVtk,
-    Rgba,
     RenderCameraCore,
     RenderEngineVtkParams,
+    Rgba,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
@@ -36,8 +36,13 @@ def add_renderer(scene_graph, intensity: float = 1.0, color=(1.0, 1.0, 1.0)) -> 
     does, and an oblique camera does not count the sides it sees. ``intensity`` and
     ``color`` (RGB in [0, 1]) change the light, as a real room's lighting varies."""
     if not scene_graph.HasRenderer(RENDERER):
-        light = LightParameter(type="directional", frame="world", direction=[0.0, 0.0, -1.0], intensity=float(intensity),
-                               color=Rgba(*[float(c) for c in color], 1.0))
+        light = LightParameter(
+            type="directional",
+            frame="world",
+            direction=[0.0, 0.0, -1.0],
+            intensity=float(intensity),
+            color=Rgba(*[float(c) for c in color], 1.0),
+        )
         scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams(lights=[light])))
 
 
@@ -53,8 +58,9 @@ def camera_pose(spec: RenderedCameraSpec, X_WB: RigidTransform) -> RigidTransfor
     return X_WB @ RigidTransform(RotationMatrix(spec.rotation_BC()), spec.eye)
 
 
-def add_camera_sensor(builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform
-                      ) -> tuple[RgbdSensor, RigidTransform, CameraInfo]:
+def add_camera_sensor(
+    builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform
+) -> tuple[RgbdSensor, RigidTransform, CameraInfo]:
     """An ``RgbdSensor`` (named ``rendered_camera``) at ``spec``'s pose (given in B): the
     sensor, its pose X_WC and its intrinsics."""
     spec.validate()
@@ -62,17 +68,32 @@ def add_camera_sensor(builder, scene_graph, spec: RenderedCameraSpec, X_WB: Rigi
     info = CameraInfo(spec.width, spec.height, spec.fov_y)
     core = RenderCameraCore(RENDERER, info, ClippingRange(0.01, 10.0), RigidTransform())
     X_WC = camera_pose(spec, X_WB)
-    sensor = builder.AddNamedSystem("rendered_camera", RgbdSensor(
-        scene_graph.world_frame_id(), X_WC, ColorRenderCamera(core, False), DepthRenderCamera(core, DepthRange(0.01, 9.9))))
+    sensor = builder.AddNamedSystem(
+        "rendered_camera",
+        RgbdSensor(
+            scene_graph.world_frame_id(),
+            X_WC,
+            ColorRenderCamera(core, False),
+            DepthRenderCamera(core, DepthRange(0.01, 9.9)),
+        ),
+    )
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
     return sensor, X_WC, info
 
 
-def add_rendered_camera(builder, scene_graph, spec: RenderedCameraSpec, X_WB: RigidTransform, board: Board,
-                        resolution: int, plane_height: float) -> RenderedCamera:
+def add_rendered_camera(
+    builder,
+    scene_graph,
+    spec: RenderedCameraSpec,
+    X_WB: RigidTransform,
+    board: Board,
+    resolution: int,
+    plane_height: float,
+) -> RenderedCamera:
     """An ``RgbdSensor`` at ``spec``'s pose (given in B) and its ``RgbToPileImage``."""
     sensor, X_WC, info = add_camera_sensor(builder, scene_graph, spec, X_WB)
-    to_image = builder.AddNamedSystem("rgb_to_pile_image",
-                                      RgbToPileImage(info, X_WC, X_WB, board, resolution, plane_height))
+    to_image = builder.AddNamedSystem(
+        "rgb_to_pile_image", RgbToPileImage(info, X_WC, X_WB, board, resolution, plane_height)
+    )
     builder.Connect(sensor.color_image_output_port(), to_image.GetInputPort("color_image"))
     return RenderedCamera(sensor, to_image, X_WC, info)

@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 from ..pile.push_cycle import PushCycle
+from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 
 
 @dataclass
@@ -80,13 +80,19 @@ class RenderedCameraSpec(Validated):
     light_intensity: float = 1.0  # the scene's light (straight down), as a room's lighting varies
     light_color: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])  # RGB in [0, 1]: warm or cold white
 
-    RANGES = {"width": Range(8, 8192), "height": Range(8, 8192), "fov_y": Range(0.0, 3.1, lo_open=True),
-              "light_intensity": Range(0.0, 10.0, lo_open=True)}
+    RANGES = {
+        "width": Range(8, 8192),
+        "height": Range(8, 8192),
+        "fov_y": Range(0.0, 3.1, lo_open=True),
+        "light_intensity": Range(0.0, 10.0, lo_open=True),
+    }
 
     def validate(self) -> None:
         super().validate()
         if len(self.light_color) != 3 or not all(0 <= c <= 1 for c in self.light_color):
-            raise ValueError(f"RenderedCameraSpec.light_color must be 3 numbers in [0, 1] (RGB), got {self.light_color!r}")
+            raise ValueError(
+                f"RenderedCameraSpec.light_color must be 3 numbers in [0, 1] (RGB), got {self.light_color!r}"
+            )
         for name in ("eye", "target", "up"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (3,) or not np.all(np.isfinite(v)):

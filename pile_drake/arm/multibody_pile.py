@@ -13,8 +13,11 @@ from ..multibody.bodies import PileBodies, add_pile_bodies, add_pusher_geometry,
 from ..multibody.reader import MultibodyPileReader
 from .scene import PUSHER_FRAME
 
-APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap, "similar": DiscreteContactApproximation.kSimilar,
-                  "lagged": DiscreteContactApproximation.kLagged}
+APPROXIMATIONS = {
+    "sap": DiscreteContactApproximation.kSap,
+    "similar": DiscreteContactApproximation.kSimilar,
+    "lagged": DiscreteContactApproximation.kLagged,
+}
 
 
 @dataclass
@@ -35,11 +38,15 @@ class ArmPile:
         plant.set_discrete_contact_approximation(APPROXIMATIONS[c.contact_approximation])
         plant.set_sap_near_rigid_threshold(c.near_rigid_threshold)
         self.scene_geometry = tuple(
-            g for b in range(plant.num_bodies()) for g in plant.GetCollisionGeometriesForBody(plant.get_body(BodyIndex(b))))
+            g
+            for b in range(plant.num_bodies())
+            for g in plant.GetCollisionGeometriesForBody(plant.get_body(BodyIndex(b)))
+        )
         self.X_WB = X_WB
         self.bodies = add_pile_bodies(plant, self.physics.shapes, self.physics.params, c, X_WB, visual=True)
-        self.tool_geometry = add_pusher_geometry(plant, plant.GetBodyByName(PUSHER_FRAME), RigidTransform(),
-                                                 self.physics.params, c)
+        self.tool_geometry = add_pusher_geometry(
+            plant, plant.GetBodyByName(PUSHER_FRAME), RigidTransform(), self.physics.params, c
+        )
 
     def finish(self, builder, plant, scene_graph):
         """After the plant is finalised: the collision filters, the settled pile as the
@@ -48,8 +55,10 @@ class ArmPile:
         filter_pile_collisions(scene_graph, self.bodies, [self.tool_geometry], self.physics.config, self.scene_geometry)
         for body, X_BC in zip(self.bodies.bodies, self.physics.body_transforms(self.initial_state)):
             plant.SetDefaultFloatingBaseBodyPose(body, self.X_WB @ X_BC)
-        reader = builder.AddNamedSystem("pile_reader", MultibodyPileReader(
-            self.physics, self.bodies.bodies, self.X_WB, plant.GetBodyByName(PUSHER_FRAME)))
+        reader = builder.AddNamedSystem(
+            "pile_reader",
+            MultibodyPileReader(self.physics, self.bodies.bodies, self.X_WB, plant.GetBodyByName(PUSHER_FRAME)),
+        )
         builder.Connect(plant.get_body_poses_output_port(), reader.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(), reader.GetInputPort("body_spatial_velocities"))
         return reader

@@ -19,8 +19,10 @@ log = logging.getLogger("pile_drake.arm")
 #: The executor's ``push_status`` output, named once for it and its readers.
 ArmPushStatus = namedview("ArmPushStatus", ("pushes", "unreachable_pushes", "last_reachable"))
 #: The tracking monitor's discrete state, which is also its ``metrics`` output.
-ArmMetrics = namedview("ArmMetrics", ("max_contact_tracking_error", "max_joint_speed_over_limit",
-                                      "max_joint_position_over_limit", "contact_samples"))
+ArmMetrics = namedview(
+    "ArmMetrics",
+    ("max_contact_tracking_error", "max_joint_speed_over_limit", "max_joint_position_over_limit", "contact_samples"),
+)
 
 # Discrete state: ArmPushStatus's fields (the output is its first three), then the latch time
 _PUSHES, _UNREACHABLE, _LAST_OK, _T_LATCH = range(4)
@@ -66,19 +68,31 @@ class ArmPushExecutor(LeafSystem):
         self._allowed = self.DeclareDiscreteState(np.ones(len(self.actions)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.cycle.period, self.cycle.latch_delay, self._latch)
         n = len(planner.q_home)
-        self.DeclareVectorOutputPort("iiwa_state_desired", 2 * n, self._calc_state_desired,
-                                     prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
-        self.DeclareVectorOutputPort("iiwa_acceleration_desired", n,
-                                     lambda c, o: o.SetFromVector(self.plan(c).a(self._tau(c))),
-                                     prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
-        self.DeclareAbstractOutputPort("commanded_pusher_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_commanded_pose,
-                                       prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "iiwa_state_desired",
+            2 * n,
+            self._calc_state_desired,
+            prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "iiwa_acceleration_desired",
+            n,
+            lambda c, o: o.SetFromVector(self.plan(c).a(self._tau(c))),
+            prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()},
+        )
+        self.DeclareAbstractOutputPort(
+            "commanded_pusher_pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_commanded_pose,
+            prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()},
+        )
         self.DeclareVectorOutputPort("push_status", 3, self._calc_status, prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort(
-            "allowed_actions", len(self.actions),
+            "allowed_actions",
+            len(self.actions),
             lambda c, o: o.SetFromVector(c.get_discrete_state(self._allowed).get_value()),
-            prerequisites_of_calc={self.xd_ticket()})
+            prerequisites_of_calc={self.xd_ticket()},
+        )
 
     def plan(self, context) -> PushPlan:
         return context.get_abstract_state(self._plan).get_value()
@@ -97,8 +111,12 @@ class ArmPushExecutor(LeafSystem):
         xd[_T_LATCH] = context.get_time()
         if not plan.reachable:
             xd[_UNREACHABLE] += 1
-            log.warning("push %d, action %s, not executed: the arm cannot reach it (%s)",
-                        int(xd[_PUSHES]), np.round(action, 4).tolist(), plan.reason)
+            log.warning(
+                "push %d, action %s, not executed: the arm cannot reach it (%s)",
+                int(xd[_PUSHES]),
+                np.round(action, 4).tolist(),
+                plan.reason,
+            )
             allowed = context.get_discrete_state(self._allowed).get_value()
             state.get_mutable_discrete_state(self._allowed).set_value(without_action(allowed, self.actions, action))
         state.get_mutable_abstract_state(self._plan).set_value(plan)
@@ -179,19 +197,25 @@ class ArmTrackingMonitor(LeafSystem):
         size = len(ArmMetrics.get_fields())
         self._xd = self.DeclareDiscreteState(size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("metrics", size, lambda c, o: o.SetFromVector(c.get_discrete_state(self._xd).get_value()),
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "metrics",
+            size,
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._xd).get_value()),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
 
     def _update(self, context, discrete_state):
         m = ArmMetrics(context.get_discrete_state(self._xd).get_value().copy())
         X_cmd, X_act = self._commanded.Eval(context), self._actual.Eval(context)
         if (self.X_BW @ X_cmd).translation()[2] < self.contact_height:
-            m.max_contact_tracking_error = max(m.max_contact_tracking_error,
-                                               float(np.linalg.norm(X_cmd.translation() - X_act.translation())))
+            m.max_contact_tracking_error = max(
+                m.max_contact_tracking_error, float(np.linalg.norm(X_cmd.translation() - X_act.translation()))
+            )
             m.contact_samples += 1
         x = self._state.Eval(context)
         n = len(self.q_limits)
         m.max_joint_speed_over_limit = max(m.max_joint_speed_over_limit, float(np.max(np.abs(x[n:]) / self.v_limits)))
-        m.max_joint_position_over_limit = max(m.max_joint_position_over_limit,
-                                              float(np.max(np.abs(x[:n]) / self.q_limits)))
+        m.max_joint_position_over_limit = max(
+            m.max_joint_position_over_limit, float(np.max(np.abs(x[:n]) / self.q_limits))
+        )
         discrete_state.get_mutable_vector(self._xd).set_value(m[:])

@@ -30,8 +30,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from ..pile.actions import effective_length
 from ..pile.params import PileParams
-from ..pile.state import PusherPose, wrap_angle
 from ..pile.push_cycle import PushCycle
+from ..pile.state import PusherPose, wrap_angle
 from .config import ArmPushCycle
 
 
@@ -71,8 +71,15 @@ class ArmPushPlanner:
     """IK-based planner for one push cycle on the arm-and-tool ``plant`` (finalised, arm
     base at its world origin), with the board at ``X_WB``."""
 
-    def __init__(self, plant, pusher_frame, X_WB: RigidTransform, cycle: PushCycle, arm_cycle: ArmPushCycle,
-                 pile_params: PileParams):
+    def __init__(
+        self,
+        plant,
+        pusher_frame,
+        X_WB: RigidTransform,
+        cycle: PushCycle,
+        arm_cycle: ArmPushCycle,
+        pile_params: PileParams,
+    ):
         arm_cycle.validate()
         self.plant = plant
         self.P = pusher_frame
@@ -125,12 +132,15 @@ class ArmPushPlanner:
         ik = InverseKinematics(plant, with_joint_limits=False)
         ik.AddPositionConstraint(self.P, np.zeros(3), W, p - tol, p + tol)
         ik.AddAngleBetweenVectorsConstraint(self.P, [0.0, 1.0, 0.0], W, X.rotation().col(1), 0.0, 1e-3)
-        ik.AddAngleBetweenVectorsConstraint(self.P, [0.0, 0.0, 1.0], W, self.X_WB.rotation().col(2), 0.0,
-                                            self.arm_cycle.max_pitch)
+        ik.AddAngleBetweenVectorsConstraint(
+            self.P, [0.0, 0.0, 1.0], W, self.X_WB.rotation().col(2), 0.0, self.arm_cycle.max_pitch
+        )
         prog = ik.get_mutable_prog()
         q = ik.q()
         # The joint limits less a margin, so the tracked arm never touches a limit.
-        prog.AddBoundingBoxConstraint(self.q_lower + self.arm_cycle.joint_margin, self.q_upper - self.arm_cycle.joint_margin, q)
+        prog.AddBoundingBoxConstraint(
+            self.q_lower + self.arm_cycle.joint_margin, self.q_upper - self.arm_cycle.joint_margin, q
+        )
         prog.AddQuadraticErrorCost(weight * np.eye(len(q_seed)), q_seed, q)
         prog.SetInitialGuess(q, q_seed)
         result = Solve(prog)
@@ -157,13 +167,16 @@ class ArmPushPlanner:
             for seed in (self.q_nominal, q_start):
                 qs = []
                 for tau in contact:
-                    q = self.solve_ik(self.pose(action, heading, float(tau)),
-                                      qs[-1] if qs else seed, weight=1.0 if qs else 0.1)
+                    q = self.solve_ik(
+                        self.pose(action, heading, float(tau)), qs[-1] if qs else seed, weight=1.0 if qs else 0.1
+                    )
                     solves += 1
                     if q is None:
                         pose = self.pose(action, heading, float(tau))
-                        reasons.append(f"heading {heading:+.2f}: no IK solution at tau={tau:.2f} s "
-                                       f"(bar at x={pose.x:+.3f}, y={pose.y:+.3f}, z={pose.z:.3f} m in B)")
+                        reasons.append(
+                            f"heading {heading:+.2f}: no IK solution at tau={tau:.2f} s "
+                            f"(bar at x={pose.x:+.3f}, y={pose.y:+.3f}, z={pose.z:.3f} m in B)"
+                        )
                         break
                     qs.append(q)
                 else:
@@ -190,10 +203,14 @@ class ArmPushPlanner:
         c, a = self.cycle, self.arm_cycle
         zero = np.zeros((len(q_start), 1))
         approach = PiecewisePolynomial.CubicHermite(
-            [0.0, c.approach_time], np.column_stack([q_start, q_contact[0]]), np.hstack([zero, zero]))
+            [0.0, c.approach_time], np.column_stack([q_start, q_contact[0]]), np.hstack([zero, zero])
+        )
         contact = PiecewisePolynomial.CubicShapePreserving(contact_taus, q_contact.T, zero_end_point_derivatives=True)
         retreat = PiecewisePolynomial.CubicHermite(
-            [lift_end, lift_end + a.retreat_time], np.column_stack([q_contact[-1], self.q_home]), np.hstack([zero, zero]))
+            [lift_end, lift_end + a.retreat_time],
+            np.column_stack([q_contact[-1], self.q_home]),
+            np.hstack([zero, zero]),
+        )
         approach.ConcatenateInTime(contact)
         approach.ConcatenateInTime(retreat)
         return approach

@@ -56,8 +56,9 @@ class ArmScene:
         return self.plant.GetFrameByName(PUSHER_FRAME)
 
 
-def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None = None,
-                   before_finalize=None) -> ArmScene:
+def load_arm_scene(
+    plant: MultibodyPlant, directives: str | os.PathLike | None = None, before_finalize=None
+) -> ArmScene:
     """Add the scene of ``directives`` (default ``models/arm_station.dmd.yaml``) to an
     unfinalised ``plant``, finalise it and return handles. ``X_WB`` is the pose of the
     ``board`` frame (the board frame B, docs/architecture.md). ``before_finalize(plant,
@@ -74,7 +75,6 @@ def load_arm_scene(plant: MultibodyPlant, directives: str | os.PathLike | None =
     return ArmScene(plant, plant.GetModelInstanceByName(ARM), X_WB)
 
 
-
 def make_arm_control_plant(time_step: float = 0.0) -> tuple[MultibodyPlant, object]:
     """The arm and its tool alone, base welded at the origin: the model an inverse-dynamics
     controller and the planner's IK use (the station's arm also stands at the origin)."""
@@ -87,7 +87,6 @@ def make_arm_control_plant(time_step: float = 0.0) -> tuple[MultibodyPlant, obje
     plant.WeldFrames(plant.GetFrameByName("iiwa_link_ee", arm), plant.GetFrameByName("pusher_tool_base", tool))
     plant.Finalize()
     return plant, arm
-
 
 
 def board_pose(directives: str | os.PathLike | None = None) -> RigidTransform:

@@ -32,8 +32,10 @@ def cmd_markers(args) -> int:
         if not cv2.imwrite(str(tmp), sheet):
             raise ValueError(f"--out: OpenCV could not write {args.out!r}")
     side_m = sheet.shape[0] / args.pixels_per_metre
-    print(f"{args.out}: {sheet.shape[1]}x{sheet.shape[0]} px marker sheet, {side_m:.3f} m square; print it at "
-          f"{args.pixels_per_metre * 0.0254:.1f} dpi (100 % scale) so a marker is {layout.marker_side * 1000:g} mm wide")
+    print(
+        f"{args.out}: {sheet.shape[1]}x{sheet.shape[0]} px marker sheet, {side_m:.3f} m square; print it at "
+        f"{args.pixels_per_metre * 0.0254:.1f} dpi (100 % scale) so a marker is {layout.marker_side * 1000:g} mm wide"
+    )
     return 0
 
 
@@ -59,7 +61,9 @@ def read_intrinsics(path):
     try:
         doc = yaml_load(filename=str(path))
     except Exception as err:
-        raise ValueError(f"--intrinsics: {str(path)!r} is not YAML or JSON ({' '.join(str(err).split())[:120]})") from None
+        raise ValueError(
+            f"--intrinsics: {str(path)!r} is not YAML or JSON ({' '.join(str(err).split())[:120]})"
+        ) from None
     if not isinstance(doc, dict) or "camera_matrix" not in doc:
         raise ValueError(f"--intrinsics: {str(path)!r} has no camera_matrix (a 3 x 3 list)")
     return doc["camera_matrix"]
@@ -99,8 +103,10 @@ def cmd_calibrate(args) -> int:
             cv2.imwrite(str(tmp), cv2.cvtColor(segmentation_overlay(rgb, calibration), cv2.COLOR_RGB2BGR))
     atomic_write_json(args.out, calibration.to_dict(), allow_nan=False)
     w, h = calibration.image_size
-    print(f"{args.out}: board homography of a {w}x{h} photo from markers {list(calibration.marker_ids)}; "
-          f"reprojection error {calibration.rms_px:.3f} px RMS, {calibration.max_px:.3f} px max")
+    print(
+        f"{args.out}: board homography of a {w}x{h} photo from markers {list(calibration.marker_ids)}; "
+        f"reprojection error {calibration.rms_px:.3f} px RMS, {calibration.max_px:.3f} px max"
+    )
     return 0
 
 
@@ -108,9 +114,9 @@ def cmd_plan(args) -> int:
     """The best push for the pile in one photo, as JSON and as an overlay on the photo."""
     import cv2
 
+    from ..loops.photo_plan import overlay, plan_from_photo
     from ..util.files import read_json
     from ..vision.calibration import BoardCalibration
-    from ..loops.photo_plan import overlay, plan_from_photo
 
     check_outputs(args, files=("json", "overlay"))
     if args.overlay and Path(args.overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
@@ -127,7 +133,9 @@ def cmd_plan(args) -> int:
             cv2.imwrite(str(tmp), cv2.cvtColor(overlay(rgb, plan, calibration, args.target), cv2.COLOR_RGB2BGR))
     a = result["action"]
     (u0, v0), (u1, v1) = result["push_start_pixel"], result["push_end_pixel"]
-    print(f"push from ({a['x']:+.3f}, {a['y']:+.3f}) m along {a['theta']:.2f} rad for {a['l']:.2f} m "
-          f"(pixels ({u0:.0f}, {v0:.0f}) -> ({u1:.0f}, {v1:.0f})); V {plan.value:.4f} m, predicted "
-          f"{plan.predicted_value:.4f} m")
+    print(
+        f"push from ({a['x']:+.3f}, {a['y']:+.3f}) m along {a['theta']:.2f} rad for {a['l']:.2f} m "
+        f"(pixels ({u0:.0f}, {v0:.0f}) -> ({u1:.0f}, {v1:.0f})); V {plan.value:.4f} m, predicted "
+        f"{plan.predicted_value:.4f} m"
+    )
     return 0

@@ -7,8 +7,8 @@ wrong (exit 2); Ctrl-C or SIGTERM stops cleanly with one line saying what was ke
 
 from __future__ import annotations
 
-from ..util.files import atomic_write_json, check_output
 from ..foresight.registry import SHIPPED
+from ..util.files import atomic_write_json, check_output
 
 LEARNED = tuple(SHIPPED)  # the models that load a file: what --model-path can point at
 
@@ -47,8 +47,10 @@ def check_model_path(model_names, model_path) -> None:
         return
     names = list(dict.fromkeys(model_names))
     if len(names) != 1 or names[0] not in LEARNED:
-        raise ValueError(f"--model-path is the file of one learned model ({', '.join(LEARNED)}); "
-                         f"it does not apply to {', '.join(names)}")
+        raise ValueError(
+            f"--model-path is the file of one learned model ({', '.join(LEARNED)}); "
+            f"it does not apply to {', '.join(names)}"
+        )
 
 
 def write_result_json(path, data) -> None:

@@ -58,8 +58,14 @@ def cmd_run(args) -> int:
     check_outputs(args, files=("json", "images", "plot", "record"))
     target = make_target(scenario)  # an unknown target or a bad mask image stops here, before Drake starts
     meshcat = start_meshcat() if (args.meshcat or args.record or args.interactive) else None
-    run = run_closed_loop(scenario, progress=not args.no_progress, record_images=bool(args.images),
-                          meshcat=meshcat, record_html=args.record, interactive=args.interactive)
+    run = run_closed_loop(
+        scenario,
+        progress=not args.no_progress,
+        record_images=bool(args.images),
+        meshcat=meshcat,
+        record_html=args.record,
+        interactive=args.interactive,
+    )
     written = [path for path in (args.json, args.images, args.plot, args.record) if path]
     if args.json:
         write_result_json(args.json, run.result)
@@ -74,8 +80,10 @@ def cmd_run(args) -> int:
         print(f"wrote {args.record}")
     raise_fault(run.result, scenario.pushes, written)
     if run.result.get("partial"):
-        raise Interrupted(f"after {len(run.result['steps'])} of {scenario.pushes} pushes"
-                          + (f"; wrote them, marked partial, to {', '.join(map(str, written))}" if written else ""))
+        raise Interrupted(
+            f"after {len(run.result['steps'])} of {scenario.pushes} pushes"
+            + (f"; wrote them, marked partial, to {', '.join(map(str, written))}" if written else "")
+        )
     if meshcat is not None and args.keep_open:
         keep_open(meshcat)
     return 0
@@ -89,11 +97,16 @@ def raise_fault(result: dict, pushes: int, written) -> None:
     fault = result.get("fault")
     if fault:
         a = ", ".join(f"{v:.3f}" for v in fault["action"])
-        raise PileFault(f"the pile simulation failed during push {fault['push'] + 1} of {pushes} (action {a}): "
-                        f"{fault['message']}; "
-                        f"the {len(result['steps'])} of {pushes} pushes before it"
-                        + (f" were written, marked partial, to {', '.join(map(str, written))}" if written
-                           else " are in the summary above"))
+        raise PileFault(
+            f"the pile simulation failed during push {fault['push'] + 1} of {pushes} (action {a}): "
+            f"{fault['message']}; "
+            f"the {len(result['steps'])} of {pushes} pushes before it"
+            + (
+                f" were written, marked partial, to {', '.join(map(str, written))}"
+                if written
+                else " are in the summary above"
+            )
+        )
 
 
 def cmd_demo(args) -> int:
@@ -105,28 +118,41 @@ def cmd_demo(args) -> int:
     from ..scenario_parts import make_target
     from ..visualization.figures import save_descent_plot, save_image_sequence
 
-    scenario = scenario_with_flags(ClosedLoopScenario(), {"seed": args.seed, "pushes": args.pushes,
-                                                          "model": args.model, "target": args.target,
-                                                          "carrots": args.carrots})
+    scenario = scenario_with_flags(
+        ClosedLoopScenario(),
+        {"seed": args.seed, "pushes": args.pushes, "model": args.model, "target": args.target, "carrots": args.carrots},
+    )
     check_outputs(args, folders=("out",))
     target = make_target(scenario)
     out = Path(args.out)
-    print(f"pile-drake demo: {scenario.pile.count} carrots, target {scenario.target}, model {scenario.model}, "
-          f"{scenario.pushes} pushes; writing {out}/")
+    print(
+        f"pile-drake demo: {scenario.pile.count} carrots, target {scenario.target}, model {scenario.model}, "
+        f"{scenario.pushes} pushes; writing {out}/"
+    )
     meshcat = start_meshcat()
-    run = run_closed_loop(scenario, progress=True, record_images=True, meshcat=meshcat,
-                          record_html=out / "demo.html", interactive=args.interactive)
+    run = run_closed_loop(
+        scenario,
+        progress=True,
+        record_images=True,
+        meshcat=meshcat,
+        record_html=out / "demo.html",
+        interactive=args.interactive,
+    )
     write_result_json(out / "run.json", run.result)
     mask = target.mask(scenario.resolution)
-    save_image_sequence(run.images, out / "sequence.png", mask, every=max(1, scenario.pushes // 15),
-                        title=summary_line(run.result))
+    save_image_sequence(
+        run.images, out / "sequence.png", mask, every=max(1, scenario.pushes // 15), title=summary_line(run.result)
+    )
     save_descent_plot([run.result], out / "descent.png")
     print(summary_line(run.result))
-    print(f"wrote {out / 'demo.html'} (open it in any browser, offline), {out / 'descent.png'}, "
-          f"{out / 'sequence.png'}, {out / 'run.json'}")
+    print(
+        f"wrote {out / 'demo.html'} (open it in any browser, offline), {out / 'descent.png'}, "
+        f"{out / 'sequence.png'}, {out / 'run.json'}"
+    )
     if run.result.get("partial"):
-        raise Interrupted(f"after {len(run.result['steps'])} of {scenario.pushes} pushes; wrote them, marked partial, "
-                          f"to {out}/")
+        raise Interrupted(
+            f"after {len(run.result['steps'])} of {scenario.pushes} pushes; wrote them, marked partial, to {out}/"
+        )
     if args.keep_open:
         keep_open(meshcat)
     return 0
@@ -156,11 +182,11 @@ def executor_from_args(args):
 
 def cmd_sweep(args) -> int:
     """Many closed loops (models x targets x seeds) on the executor; a summary table."""
-    from ..util.executor import map_with_progress
     from ..loops.core_loop import run_scenario_job
     from ..loops.results import group_runs, summarize_runs
     from ..scenario import ClosedLoopScenario
     from ..scenario_parts import make_model, make_pile, make_target
+    from ..util.executor import map_with_progress
 
     models = [m.strip() for m in args.models.split(",") if m.strip()]
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
@@ -173,11 +199,24 @@ def cmd_sweep(args) -> int:
     for model in models:
         for target in targets:
             for seed in seeds:
-                sc = scenario_with_flags(ClosedLoopScenario(), {
-                    "model": model, "target": target, "seed": seed, "pushes": args.pushes,
-                    "resolution": args.resolution, "model_path": args.model_path or "", "plant": args.plant,
-                    "camera": args.camera, "target_fill": args.target_fill, "horizon": args.horizon,
-                    "beam": args.beam, "adapt": args.adapt, "carrots": args.carrots})
+                sc = scenario_with_flags(
+                    ClosedLoopScenario(),
+                    {
+                        "model": model,
+                        "target": target,
+                        "seed": seed,
+                        "pushes": args.pushes,
+                        "resolution": args.resolution,
+                        "model_path": args.model_path or "",
+                        "plant": args.plant,
+                        "camera": args.camera,
+                        "target_fill": args.target_fill,
+                        "horizon": args.horizon,
+                        "beam": args.beam,
+                        "adapt": args.adapt,
+                        "carrots": args.carrots,
+                    },
+                )
                 jobs.append(sc.to_dict())  # the flat form a worker rebuilds
         sc.check_memory()
         make_model(sc, make_pile(sc)[0])  # a missing or mismatched model file stops here, not in a worker
@@ -193,14 +232,18 @@ def cmd_sweep(args) -> int:
     summary = []
     for (model, target), runs in group_runs(results, "model", "target").items():
         s = summarize_runs(runs)
-        print(f"{model:>9} {target:>8} {s['runs']:>4} {s['mean']:>12.3f} +- {s['std']:.3f} "
-              f"{s['converged']:>4}/{s['runs']} {1e3 * s['median_control_seconds']:>12.2f}")
+        print(
+            f"{model:>9} {target:>8} {s['runs']:>4} {s['mean']:>12.3f} +- {s['std']:.3f} "
+            f"{s['converged']:>4}/{s['runs']} {1e3 * s['median_control_seconds']:>12.2f}"
+        )
         summary.append({"model": model, "target": target, **s})
     if args.json:
         write_result_json(args.json, {"summary": summary, "runs": results, **({"partial": True} if partial else {})})
     if partial:
-        raise Interrupted(f"after {len(results)} of {len(jobs)} runs"
-                          + (f"; wrote them, marked partial, to {args.json}" if args.json else ""))
+        raise Interrupted(
+            f"after {len(results)} of {len(jobs)} runs"
+            + (f"; wrote them, marked partial, to {args.json}" if args.json else "")
+        )
     return 0
 
 
@@ -219,18 +262,30 @@ def cmd_report(args) -> int:
     workers = args.workers or 2
     args.out, args.work = args.out or "docs", args.work or "report_work"
     check_outputs(args, folders=("out", "work"))
-    command = ("pile-drake report" + (" --quick" if args.quick else "") + f" --workers {workers}"
-               + (f" --train {','.join(train)}" if train else ""))
+    command = (
+        "pile-drake report"
+        + (" --quick" if args.quick else "")
+        + f" --workers {workers}"
+        + (f" --train {','.join(train)}" if train else "")
+    )
     if args.section:
         from ..report.build import build_section
 
         reject(args, ("train",), "with --section (it uses the models the report used)")
-        path = build_section(cfg, args.section, args.out, args.work, workers=workers, progress=not args.no_progress,
-                             command=f"{command} --section {args.section}")
+        path = build_section(
+            cfg,
+            args.section,
+            args.out,
+            args.work,
+            workers=workers,
+            progress=not args.no_progress,
+            command=f"{command} --section {args.section}",
+        )
         print(f"wrote {path}")
         return 0
-    path = build_report(cfg, args.out, args.work, workers=workers, progress=not args.no_progress,
-                        command=command, train=train)
+    path = build_report(
+        cfg, args.out, args.work, workers=workers, progress=not args.no_progress, command=command, train=train
+    )
     if path.suffix == ".json":  # interrupted: the sections that finished, marked partial
         raise Interrupted(f"wrote the finished sections, marked partial, to {path}; results.md was not changed")
     print(f"wrote {path}")

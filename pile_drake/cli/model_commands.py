@@ -7,8 +7,7 @@ from pathlib import Path
 
 from ..util import interrupts
 from ..util.resources import check_memory, collection_memory, least_squares_memory
-from .checks import Interrupted, check_outputs, reject
-from .checks import write_result_json
+from .checks import Interrupted, check_outputs, reject, write_result_json
 from .loop_commands import executor_from_args
 
 
@@ -17,29 +16,51 @@ def cmd_collect(args) -> int:
     from ..data.dataset import PushDataset, collect
     from ..scenario import collection_engine
 
-    config = CollectConfig(kind=args.kind, samples=args.samples, seed=args.seed, resolution=args.resolution,
-                           chunk=args.chunk, plant=args.plant)
+    config = CollectConfig(
+        kind=args.kind,
+        samples=args.samples,
+        seed=args.seed,
+        resolution=args.resolution,
+        chunk=args.chunk,
+        plant=args.plant,
+    )
     physics_class = collection_engine(config)
     if args.carrots:
         lo, _, hi = args.carrots.partition("-")
         try:
             config.carrots_min, config.carrots_max = int(lo), int(hi or lo)
         except ValueError:
-            raise ValueError(f"--carrots: cannot read {args.carrots!r}; write a piece count range such as 30-200")
+            raise ValueError(
+                f"--carrots: cannot read {args.carrots!r}; write a piece count range such as 30-200"
+            ) from None
         config.validate()
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out: {args.out!r} is a file, not a dataset (a zarr store is a folder)")
     check_outputs(args, folders=("out",))
-    check_memory(collection_memory(config.resolution, config.chunk, args.workers), f"collecting {config.resolution}x{config.resolution} "
-                 f"pairs with {args.workers} workers", "choose a smaller --resolution or fewer --workers")
-    with interrupts.keep_finished(lambda: Interrupted(
+    check_memory(
+        collection_memory(config.resolution, config.chunk, args.workers),
+        f"collecting {config.resolution}x{config.resolution} pairs with {args.workers} workers",
+        "choose a smaller --resolution or fewer --workers",
+    )
+    with interrupts.keep_finished(
+        lambda: Interrupted(
             f"{_written_chunks(args.out)} of {config.chunks} chunks of {args.out} are written and kept; rerun the "
-            "same command to collect the rest")):
-        path = collect(config, args.out, workers=args.workers, progress=not args.no_progress,
-                       executor=executor_from_args(args), physics_class=physics_class)
+            "same command to collect the rest"
+        )
+    ):
+        path = collect(
+            config,
+            args.out,
+            workers=args.workers,
+            progress=not args.no_progress,
+            executor=executor_from_args(args),
+            physics_class=physics_class,
+        )
     data = PushDataset(path)
-    print(f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
-          f"{'' if data.complete else ' (incomplete)'}")
+    print(
+        f"{args.out}: {len(data)} {config.kind} pairs at {config.resolution}x{config.resolution}"
+        f"{'' if data.complete else ' (incomplete)'}"
+    )
     return 0
 
 
@@ -60,8 +81,10 @@ def cmd_fit(args) -> int:
     if args.support == "local" and args.method != "nnls":
         raise ValueError(f"--support local is implemented for --method nnls only, not {args.method}")
     if args.method != "nnls" and (args.workers > 1 or args.ray_address):
-        raise ValueError(f"--{'workers' if args.workers > 1 else 'ray-address'} does not apply to --method "
-                         f"{args.method} (only the nnls fit splits its rows over workers)")
+        raise ValueError(
+            f"--{'workers' if args.workers > 1 else 'ray-address'} does not apply to --method "
+            f"{args.method} (only the nnls fit splits its rows over workers)"
+        )
     check_outputs(args, files=("out",))
     data = PushDataset(args.data)
     test = PushDataset(args.test) if args.test else None
@@ -69,20 +92,33 @@ def cmd_fit(args) -> int:
         raise ValueError(f"--test is {test.resolution}x{test.resolution}, --data {data.resolution}x{data.resolution}")
     n = data.resolution
     per_bin = -(-len(data) // len(data.config.action_grid.lengths))
-    check_memory(least_squares_memory(per_bin, n, args.method), f"an {args.method} fit at {n}x{n}",
-                 "fit at a lower resolution")
+    check_memory(
+        least_squares_memory(per_bin, n, args.method), f"an {args.method} fit at {n}x{n}", "fit at a lower resolution"
+    )
     arrays = data.arrays()
     test_arrays = test.arrays() if test is not None else None
     support = args.support or ("local" if args.method == "nnls" else "full")
-    print(f"fitting {args.method} ({support} support) switched-linear model on {len(arrays['action'])} pairs of {args.data}")
-    with interrupts.keep_finished(lambda: Interrupted(
+    print(
+        f"fitting {args.method} ({support} support) switched-linear model on {len(arrays['action'])} pairs of {args.data}"
+    )
+    with interrupts.keep_finished(
+        lambda: Interrupted(
             f"before the fit finished; nothing was written to {args.out} (a model with bins missing would predict "
-            "wrongly): rerun the same command")):
+            "wrongly): rerun the same command"
+        )
+    ):
         model = fit_switched_linear(
-            arrays, data.config.action_grid.lengths, args.method, data.config.pile.board, workers=args.workers,
+            arrays,
+            data.config.action_grid.lengths,
+            args.method,
+            data.config.pile.board,
+            workers=args.workers,
             progress=not args.no_progress,
             training_set=f"{Path(args.data).name} (kind {data.config.kind}, seed {data.config.seed})",
-            support=support, executor=executor_from_args(args), bar_width=data.config.pile.bar_width)
+            support=support,
+            executor=executor_from_args(args),
+            bar_width=data.config.pile.bar_width,
+        )
         if test_arrays is not None:
             from ..foresight.evaluation import prediction_errors, summarize
 
@@ -113,8 +149,11 @@ def cmd_evaluate(args) -> int:
         check_outputs(args, files=("json",))
         test = PushDataset(args.test)
         arrays = test.arrays()
-        models = _load_models([m.strip() for m in (args.models or "identity,linear").split(",") if m.strip()],
-                              test.resolution, test.config.pile.board)
+        models = _load_models(
+            [m.strip() for m in (args.models or "identity,linear").split(",") if m.strip()],
+            test.resolution,
+            test.config.pile.board,
+        )
         result = {"n": int(len(arrays["action"])), "test": str(args.test), "models": {}}
         for name, model in models.items():
             result["models"][name] = {k: v for k, v in summarize(prediction_errors(model, arrays)).items() if k != "n"}
@@ -135,15 +174,26 @@ def cmd_evaluate(args) -> int:
         length = lengths[len(lengths) // 2] if args.length is None else args.length
         n = data.resolution
         for method in METHODS:
-            check_memory(least_squares_memory(train, n, method), f"the {method} fit at {n}x{n}",
-                         "compare at a lower resolution")
-        result = lstsq_comparison(data.arrays(), length, data.config.pile.board, train, test_pairs,
-                                  seed=seed, workers=args.workers, progress=not args.no_progress)
+            check_memory(
+                least_squares_memory(train, n, method), f"the {method} fit at {n}x{n}", "compare at a lower resolution"
+            )
+        result = lstsq_comparison(
+            data.arrays(),
+            length,
+            data.config.pile.board,
+            train,
+            test_pairs,
+            seed=seed,
+            workers=args.workers,
+            progress=not args.no_progress,
+        )
         print(f"least squares, push length {length} m, {train}/{test_pairs} split")
         print(f"{'method':>9} {'test mean':>10} {'test std':>9} {'train rms':>10} {'KKT res.':>9} {'fit (s)':>8}")
         for name, r in result["results"].items():
-            print(f"{name:>9} {r['mean_frobenius']:>10.4f} {r['std_frobenius']:>9.4f} {r.get('train_frobenius', float('nan')):>10.4f} "
-                  f"{r.get('kkt_residual', float('nan')):>9.1e} {r.get('fit_seconds', 0.0):>8.1f}")
+            print(
+                f"{name:>9} {r['mean_frobenius']:>10.4f} {r['std_frobenius']:>9.4f} {r.get('train_frobenius', float('nan')):>10.4f} "
+                f"{r.get('kkt_residual', float('nan')):>9.1e} {r.get('fit_seconds', 0.0):>8.1f}"
+            )
         if args.plot:
             save_lstsq_chart(result, args.plot)
             print(f"wrote {args.plot}")
@@ -153,17 +203,18 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_inspect(args) -> int:
-    from ..pile.params import PileParams
     from ..foresight.registry import shipped_model_path
     from ..foresight.switched_linear.model import SwitchedLinearModel
+    from ..pile.params import PileParams
     from ..visualization.figures import save_kernel_figure
 
     check_outputs(args, folders=("out",))
     model = SwitchedLinearModel.load(args.model_path or shipped_model_path("linear"))
     out = Path(args.out)
     if args.bin is not None and args.bin >= len(model.lengths):
-        raise ValueError(f"--bin {args.bin}: the model has {len(model.lengths)} push-length bins (0 to "
-                         f"{len(model.lengths) - 1})")
+        raise ValueError(
+            f"--bin {args.bin}: the model has {len(model.lengths)} push-length bins (0 to {len(model.lengths) - 1})"
+        )
     bins = range(len(model.lengths)) if args.bin is None else [args.bin]
     for b in bins:
         path = out / f"kernels_l{model.lengths[b]:.2f}.png"
@@ -180,8 +231,9 @@ def cmd_train(args) -> int:
     check_outputs(args, files=("out",))
     data = PushDataset(args.data)
     if data.resolution % 8:
-        raise ValueError(f"--data is {data.resolution}x{data.resolution}; the DVF networks need a resolution "
-                         "divisible by 8")
+        raise ValueError(
+            f"--data is {data.resolution}x{data.resolution}; the DVF networks need a resolution divisible by 8"
+        )
     arrays = data.arrays()
     if args.max_samples:
         arrays = {k: v[: args.max_samples] for k, v in arrays.items()}
@@ -189,11 +241,24 @@ def cmd_train(args) -> int:
         import torch
 
         torch.set_num_threads(args.threads)
-    with interrupts.keep_finished(lambda: Interrupted(
-            f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume")):
-        meta = train_dvf(args.kind, arrays, data.config.action_grid.lengths, data.config.pile.board, args.out,
-                         epochs=args.epochs, restarts=args.restarts, lr=args.lr, step=args.step,
-                         batch_size=args.batch_size, seed=args.seed, progress=not args.no_progress, half=args.half)
+    with interrupts.keep_finished(
+        lambda: Interrupted(f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume")
+    ):
+        meta = train_dvf(
+            args.kind,
+            arrays,
+            data.config.action_grid.lengths,
+            data.config.pile.board,
+            args.out,
+            epochs=args.epochs,
+            restarts=args.restarts,
+            lr=args.lr,
+            step=args.step,
+            batch_size=args.batch_size,
+            seed=args.seed,
+            progress=not args.no_progress,
+            half=args.half,
+        )
     curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
     histories = meta.get("histories") or [meta["history"]]
     save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")

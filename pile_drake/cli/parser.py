@@ -6,15 +6,15 @@ from __future__ import annotations
 import argparse
 
 from ..data.collect import KINDS
-from ..pile.params import PLANTS
-from ..foresight.switched_linear.lstsq import METHODS
-from ..foresight.switched_linear.fit import SUPPORTS
 from ..foresight.registry import DVF_MODELS, MODEL_NAMES, ORACLE_PROPOSALS
+from ..foresight.switched_linear.fit import SUPPORTS
+from ..foresight.switched_linear.lstsq import METHODS
+from ..pile.params import PLANTS
 from ..scenario import CAMERAS, ClosedLoopScenario
 from .camera_commands import cmd_calibrate, cmd_markers, cmd_plan
-from .robot_commands import cmd_robot_sim
 from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
 from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
+from .robot_commands import cmd_robot_sim
 
 DESCRIPTION = """Linear visual foresight for object-pile manipulation, in Drake: run the
 Lyapunov-greedy closed loop with any foresight model, collect data, fit and train models,
@@ -23,6 +23,7 @@ evaluate them, and regenerate the reproduction report."""
 
 def bounded_int(lo: int, hi: int):
     """An argparse type: an integer in [lo, hi], else argparse's one-line error (exit 2)."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -31,6 +32,7 @@ def bounded_int(lo: int, hi: int):
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"{value} is not in [{lo}, {hi}]")
         return value
+
     return parse
 
 
@@ -49,7 +51,9 @@ WORKERS = bounded_int(1, 512)
 
 def _add_executor_args(parser, what: str) -> None:
     parser.add_argument("--workers", type=WORKERS, default=1, help="local worker processes")
-    parser.add_argument("--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address")
+    parser.add_argument(
+        "--ray-address", help=f"{what} on Ray: 'auto' (running cluster), 'local' (start one) or an address"
+    )
 
 
 def _add_marker_args(parser) -> None:
@@ -57,15 +61,24 @@ def _add_marker_args(parser) -> None:
 
     layout = MarkerLayout()
     parser.add_argument("--board-side", type=positive_float, default=0.5, help="board side (m; default 0.5)")
-    parser.add_argument("--marker-side", type=positive_float, default=layout.marker_side,
-                        help=f"edge of a marker's black square (m; default {layout.marker_side:g})")
-    parser.add_argument("--gap", type=positive_float, default=layout.gap,
-                        help=f"gap between the board's edge and each marker (m; default {layout.gap:g}, clear of a "
-                             "2 cm rim)")
+    parser.add_argument(
+        "--marker-side",
+        type=positive_float,
+        default=layout.marker_side,
+        help=f"edge of a marker's black square (m; default {layout.marker_side:g})",
+    )
+    parser.add_argument(
+        "--gap",
+        type=positive_float,
+        default=layout.gap,
+        help=f"gap between the board's edge and each marker (m; default {layout.gap:g}, clear of a 2 cm rim)",
+    )
 
 
-TARGET_FILL_HELP = ("size the target (a built-in shape) so that the pile's carrots cover this fraction of its area, "
-                    "e.g. 0.6: 200 carrots do not fit in the default square")
+TARGET_FILL_HELP = (
+    "size the target (a built-in shape) so that the pile's carrots cover this fraction of its area, "
+    "e.g. 0.6: 200 carrots do not fit in the default square"
+)
 HORIZON_HELP = "pushes the controller plans ahead (default 1: the paper's greedy step)"
 BEAM_HELP = "with --horizon above 1, the plans kept at each depth (default 4)"
 ADAPT_HELP = "the switched-linear model learns from every push it executes (online adaptation)"
@@ -75,9 +88,12 @@ def _add_run(sub) -> None:
     """``pile-drake run``."""
     run = sub.add_parser("run", help="run the closed loop and report per-push figures")
     run.add_argument("--scenario", help="scenario YAML (fields of ClosedLoopScenario); flags override it")
-    run.add_argument("--model", choices=MODEL_NAMES,
-                     help=f"foresight model: {', '.join(MODEL_NAMES)} (default {ClosedLoopScenario().model}; "
-                          "linear, object-centric and the DVF models are the shipped trained files)")
+    run.add_argument(
+        "--model",
+        choices=MODEL_NAMES,
+        help=f"foresight model: {', '.join(MODEL_NAMES)} (default {ClosedLoopScenario().model}; "
+        "linear, object-centric and the DVF models are the shipped trained files)",
+    )
     run.add_argument("--model-path", help="file of a learned model (default: the shipped one)")
     run.add_argument("--target", help="square, circle, pentagon, L, ring, or a mask image path")
     run.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
@@ -90,44 +106,74 @@ def _add_run(sub) -> None:
     run.add_argument("--resolution", type=int, help="image resolution N (default 32)")
     run.add_argument("--norm", help="distance p-norm: 1, 2 or inf (default 2)")
     run.add_argument("--oracle-subset", type=int, help="max candidate pushes the oracle simulates per step")
-    run.add_argument("--oracle-proposal", choices=ORACLE_PROPOSALS,
-                     help="which candidates the oracle simulates: those this shipped model predicts best, random, "
-                          "or auto (default: linear where a shipped model fits the board and resolution)")
-    run.add_argument("--arm", action="store_true",
-                     help="the iiwa arm executes the pushes (push period 6 s; see docs/arm.md)")
-    run.add_argument("--camera", choices=CAMERAS,
-                     help="pile image from the raster camera (default) or a rendered RGB camera + colour threshold")
-    run.add_argument("--plant", choices=PLANTS,
-                     help="the pile's physics: pymunk (default, the paper's 2D pile) or multibody (the pieces as free "
-                          "bodies in Drake's contact physics; docs/multibody.md)")
+    run.add_argument(
+        "--oracle-proposal",
+        choices=ORACLE_PROPOSALS,
+        help="which candidates the oracle simulates: those this shipped model predicts best, random, "
+        "or auto (default: linear where a shipped model fits the board and resolution)",
+    )
+    run.add_argument(
+        "--arm", action="store_true", help="the iiwa arm executes the pushes (push period 6 s; see docs/arm.md)"
+    )
+    run.add_argument(
+        "--camera",
+        choices=CAMERAS,
+        help="pile image from the raster camera (default) or a rendered RGB camera + colour threshold",
+    )
+    run.add_argument(
+        "--plant",
+        choices=PLANTS,
+        help="the pile's physics: pymunk (default, the paper's 2D pile) or multibody (the pieces as free "
+        "bodies in Drake's contact physics; docs/multibody.md)",
+    )
     run.add_argument("--json", help="write the run's figures to this JSON file")
     run.add_argument("--images", help="write the image sequence to this PNG")
     run.add_argument("--plot", help="write the descent curve to this PNG")
     run.add_argument("--meshcat", action="store_true", help="show the loop in Meshcat (prints the URL)")
     run.add_argument("--record", help="record the run to this self-contained HTML replay (implies --meshcat)")
-    run.add_argument("--interactive", action="store_true",
-                     help="pause before every push for the Meshcat controls (step, run, stop, action sliders)")
+    run.add_argument(
+        "--interactive",
+        action="store_true",
+        help="pause before every push for the Meshcat controls (step, run, stop, action sliders)",
+    )
     run.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run.add_argument("--hardware", choices=["lcm"],
-                     help="drive a robot and a camera over LCM (a real iiwa, or pile-drake robot-sim) instead of "
-                          "simulating the loop; needs --calibration (docs/hardware.md)")
-    run.add_argument("--lcm-url", help="LCM URL with --hardware lcm, e.g. udpm://239.255.76.67:7667?ttl=0 "
-                                       "(default $LCM_DEFAULT_URL or LCM's default)")
+    run.add_argument(
+        "--hardware",
+        choices=["lcm"],
+        help="drive a robot and a camera over LCM (a real iiwa, or pile-drake robot-sim) instead of "
+        "simulating the loop; needs --calibration (docs/hardware.md)",
+    )
+    run.add_argument(
+        "--lcm-url",
+        help="LCM URL with --hardware lcm, e.g. udpm://239.255.76.67:7667?ttl=0 "
+        "(default $LCM_DEFAULT_URL or LCM's default)",
+    )
     run.add_argument("--calibration", help="the camera's calibration with --hardware lcm (pile-drake calibrate --out)")
-    run.add_argument("--status-timeout", type=positive_float, default=0.1,
-                     help="with --hardware lcm: stop when no robot status came for this long (s; default 0.1)")
-    run.add_argument("--image-timeout", type=positive_float, default=2.0,
-                     help="with --hardware lcm: stop when no camera image came for this long (s; default 2)")
+    run.add_argument(
+        "--status-timeout",
+        type=positive_float,
+        default=0.1,
+        help="with --hardware lcm: stop when no robot status came for this long (s; default 0.1)",
+    )
+    run.add_argument(
+        "--image-timeout",
+        type=positive_float,
+        default=2.0,
+        help="with --hardware lcm: stop when no camera image came for this long (s; default 2)",
+    )
     run.set_defaults(func=cmd_run)
-
 
 
 def _add_collect(sub) -> None:
     """``pile-drake collect``."""
     col = sub.add_parser("collect", help="collect (image, action, image) pairs into a zarr store")
-    col.add_argument("--kind", choices=KINDS, required=True,
-                     help="push-frame: per push-length bin, aimed at the pile; random: uniform over the grid")
+    col.add_argument(
+        "--kind",
+        choices=KINDS,
+        required=True,
+        help="push-frame: per push-length bin, aimed at the pile; random: uniform over the grid",
+    )
     col.add_argument("--samples", type=int, required=True)
     col.add_argument("--seed", type=int, default=0)
     col.add_argument("--out", required=True, help="zarr store path (resumed if it exists with the same arguments)")
@@ -140,7 +186,6 @@ def _add_collect(sub) -> None:
     col.set_defaults(func=cmd_collect)
 
 
-
 def _add_fit(sub) -> None:
     """``pile-drake fit``."""
     fit = sub.add_parser("fit", help="fit a switched-linear model on a push-frame dataset")
@@ -148,21 +193,26 @@ def _add_fit(sub) -> None:
     fit.add_argument("--method", default="nnls", choices=METHODS, help="least-squares family (default nnls)")
     fit.add_argument("--out", required=True, help="model path (.npz; a .json sidecar is written beside it)")
     fit.add_argument("--test", help="random-action zarr store to record the model's test error in its metadata")
-    fit.add_argument("--support", choices=SUPPORTS,
-                     help="nnls row support: local (default for nnls: the push-frame neighbourhood a pixel's mass "
-                          "can come from) or full (every entry, as in the paper; the only choice for other methods)")
+    fit.add_argument(
+        "--support",
+        choices=SUPPORTS,
+        help="nnls row support: local (default for nnls: the push-frame neighbourhood a pixel's mass "
+        "can come from) or full (every entry, as in the paper; the only choice for other methods)",
+    )
     _add_executor_args(fit, "fit the rows")
     fit.add_argument("--no-progress", action="store_true")
     fit.set_defaults(func=cmd_fit)
-
 
 
 def _add_evaluate(sub) -> None:
     """``pile-drake evaluate``."""
     ev = sub.add_parser("evaluate", help="prediction error of models, or the least-squares comparison")
     ev.add_argument("what", choices=["prediction", "lstsq"])
-    ev.add_argument("--models", help="comma-separated model names (prediction; default identity,linear): any of "
-                                      f"{', '.join(m for m in MODEL_NAMES if m != 'oracle')}")
+    ev.add_argument(
+        "--models",
+        help="comma-separated model names (prediction; default identity,linear): any of "
+        f"{', '.join(m for m in MODEL_NAMES if m != 'oracle')}",
+    )
     ev.add_argument("--test", help="random-action zarr store (prediction)")
     ev.add_argument("--data", help="push-frame zarr store (lstsq)")
     ev.add_argument("--length", type=float, help="push length whose pairs are compared (lstsq; default the middle bin)")
@@ -176,7 +226,6 @@ def _add_evaluate(sub) -> None:
     ev.set_defaults(func=cmd_evaluate)
 
 
-
 def _add_inspect(sub) -> None:
     """``pile-drake inspect``."""
     ins = sub.add_parser("inspect", help="figures of a model's internals")
@@ -187,7 +236,6 @@ def _add_inspect(sub) -> None:
     ins.set_defaults(func=cmd_inspect)
 
 
-
 def _add_train(sub) -> None:
     """``pile-drake train``."""
     tr = sub.add_parser("train", help="train DVF-Original or DVF-Affine (resumable)")
@@ -195,11 +243,19 @@ def _add_train(sub) -> None:
     tr.add_argument("--data", required=True, help="random-action store (dvf-original) or push-frame store (dvf-affine)")
     tr.add_argument("--out", required=True, help="model path (no suffix); checkpoints go to <out>.ckpt/")
     tr.add_argument("--epochs", type=bounded_int(1, 100_000), default=500, help="epochs per round (the paper: 500)")
-    tr.add_argument("--restarts", type=bounded_int(1, 100), default=2,
-                    help="rounds, each restarting the StepLR schedule (the paper: 2)")
+    tr.add_argument(
+        "--restarts",
+        type=bounded_int(1, 100),
+        default=2,
+        help="rounds, each restarting the StepLR schedule (the paper: 2)",
+    )
     tr.add_argument("--lr", type=positive_float, default=0.01)
-    tr.add_argument("--step", type=bounded_int(1, 100_000), default=100,
-                    help="StepLR: multiply the rate by 0.1 every this many epochs")
+    tr.add_argument(
+        "--step",
+        type=bounded_int(1, 100_000),
+        default=100,
+        help="StepLR: multiply the rate by 0.1 every this many epochs",
+    )
     tr.add_argument("--batch-size", type=bounded_int(1, 65536), default=64)
     tr.add_argument("--seed", type=bounded_int(0, 2**63 - 1), default=0)
     tr.add_argument("--max-samples", type=bounded_int(2, 10**8), help="use only the first N pairs")
@@ -207,7 +263,6 @@ def _add_train(sub) -> None:
     tr.add_argument("--half", action="store_true", help="store the final weights as float16 (half the size)")
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(func=cmd_train)
-
 
 
 def _add_sweep(sub) -> None:
@@ -232,7 +287,6 @@ def _add_sweep(sub) -> None:
     sw.set_defaults(func=cmd_sweep)
 
 
-
 def _add_demo(sub) -> None:
     """``pile-drake demo``."""
     demo = sub.add_parser("demo", help="the main job: the closed loop in Meshcat, demo.html and figures in --out")
@@ -240,13 +294,16 @@ def _add_demo(sub) -> None:
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--carrots", type=int, default=100)
     demo.add_argument("--pushes", type=int, default=30)
-    demo.add_argument("--model", default="linear", choices=MODEL_NAMES,
-                      help=f"foresight model: {', '.join(MODEL_NAMES)} (default linear, the shipped switched-linear one)")
+    demo.add_argument(
+        "--model",
+        default="linear",
+        choices=MODEL_NAMES,
+        help=f"foresight model: {', '.join(MODEL_NAMES)} (default linear, the shipped switched-linear one)",
+    )
     demo.add_argument("--target", default="square")
     demo.add_argument("--interactive", action="store_true", help="pause before every push for the Meshcat controls")
     demo.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     demo.set_defaults(func=cmd_demo)
-
 
 
 def _add_report(sub) -> None:
@@ -256,74 +313,105 @@ def _add_report(sub) -> None:
     rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
     rep.add_argument("--work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default 2)")
-    rep.add_argument("--section", help="run only this section (transfer, planning, adaptation) and add it to the "
-                                       "last complete report's results/results.json and results.md")
-    rep.add_argument("--train", help="models to train on this run's data and evaluate instead of the shipped ones: "
-                                     "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
-                                     "(DVF: hours on 2 cores in the full run)")
-    rep.add_argument("--render", metavar="RESULTS_JSON",
-                     help="only rewrite results.md from a run's results/results.json (no experiment is rerun)")
+    rep.add_argument(
+        "--section",
+        help="run only this section (transfer, planning, adaptation) and add it to the "
+        "last complete report's results/results.json and results.md",
+    )
+    rep.add_argument(
+        "--train",
+        help="models to train on this run's data and evaluate instead of the shipped ones: "
+        "a comma list of linear, object-centric, dvf-affine, dvf-original, or all "
+        "(DVF: hours on 2 cores in the full run)",
+    )
+    rep.add_argument(
+        "--render",
+        metavar="RESULTS_JSON",
+        help="only rewrite results.md from a run's results/results.json (no experiment is rerun)",
+    )
     rep.add_argument("--no-progress", action="store_true")
     rep.set_defaults(func=cmd_report)
-
 
 
 def _add_markers(sub) -> None:
     """``pile-drake markers``."""
     mk = sub.add_parser("markers", help="write the printable sheet of the four ArUco board markers (PNG)")
     mk.add_argument("--out", required=True, help="PNG path of the sheet")
-    mk.add_argument("--pixels-per-metre", type=bounded_int(100, 20000), default=2000,
-                    help="sheet scale in pixels per metre (default 2000; the command prints the dpi to print it at)")
+    mk.add_argument(
+        "--pixels-per-metre",
+        type=bounded_int(100, 20000),
+        default=2000,
+        help="sheet scale in pixels per metre (default 2000; the command prints the dpi to print it at)",
+    )
     _add_marker_args(mk)
     mk.set_defaults(func=cmd_markers)
-
 
 
 def _add_calibrate(sub) -> None:
     """``pile-drake calibrate``."""
     cal = sub.add_parser("calibrate", help="measure the camera-to-board homography from a photo of the four markers")
     cal.add_argument("--image", help="photo (PNG, JPEG, ...) showing all four board markers")
-    cal.add_argument("--from-lcm", action="store_true",
-                     help="take the photo from the next camera image over LCM instead of --image")
+    cal.add_argument(
+        "--from-lcm", action="store_true", help="take the photo from the next camera image over LCM instead of --image"
+    )
     cal.add_argument("--lcm-url", help="LCM URL with --from-lcm (default $LCM_DEFAULT_URL or LCM's default)")
     cal.add_argument("--channel", default="PILE_CAMERA", help="camera channel with --from-lcm (default PILE_CAMERA)")
     cal.add_argument("--save-frame", help="with --from-lcm: also write the photo used to this PNG")
     cal.add_argument("--out", required=True, help="calibration JSON path")
     cal.add_argument("--overlay", help="write the photo with the board outline and the pixels seen as carrot (PNG)")
-    cal.add_argument("--intrinsics", help="YAML/JSON with the camera's camera_matrix (3 x 3): the camera's pose is then "
-                                          "measured too, and the pile image read on the carrots' top faces")
-    for name, default, text in (("hue-min", 8.0, "lowest carrot hue (degrees)"), ("hue-max", 45.0, "highest carrot hue"),
-                                ("saturation-min", 0.75, "lowest carrot saturation (0-1)"),
-                                ("value-min", 0.45, "lowest carrot brightness (0-1)")):
+    cal.add_argument(
+        "--intrinsics",
+        help="YAML/JSON with the camera's camera_matrix (3 x 3): the camera's pose is then "
+        "measured too, and the pile image read on the carrots' top faces",
+    )
+    for name, default, text in (
+        ("hue-min", 8.0, "lowest carrot hue (degrees)"),
+        ("hue-max", 45.0, "highest carrot hue"),
+        ("saturation-min", 0.75, "lowest carrot saturation (0-1)"),
+        ("value-min", 0.45, "lowest carrot brightness (0-1)"),
+    ):
         cal.add_argument(f"--{name}", type=float, default=default, help=f"{text}; default {default:g}")
     _add_marker_args(cal)
     cal.set_defaults(func=cmd_calibrate)
 
 
-
 def _add_robot_sim(sub) -> None:
     """``pile-drake robot-sim``."""
-    rs = sub.add_parser("robot-sim", help="the simulated robot over LCM, in its own process: the iiwa behind its "
-                                           "driver's messages, the pile, the camera (docs/hardware.md)")
+    rs = sub.add_parser(
+        "robot-sim",
+        help="the simulated robot over LCM, in its own process: the iiwa behind its "
+        "driver's messages, the pile, the camera (docs/hardware.md)",
+    )
     rs.add_argument("--lcm-url", help="LCM URL (default $LCM_DEFAULT_URL or LCM's default)")
     rs.add_argument("--seed", type=int, help="pile seed (default 0)")
     rs.add_argument("--carrots", type=int, help="number of carrot pieces (default 100)")
-    rs.add_argument("--realtime", type=float, default=1.0,
-                    help="target real-time rate (default 1); 0 runs in lock-step with the controller, as fast as it answers")
+    rs.add_argument(
+        "--realtime",
+        type=float,
+        default=1.0,
+        help="target real-time rate (default 1); 0 runs in lock-step with the controller, as fast as it answers",
+    )
     rs.add_argument("--duration", type=float, help="simulated seconds to run (default: until Ctrl+C)")
-    rs.add_argument("--camera-period", type=positive_float, default=0.5, help="seconds between camera images (default 0.5)")
+    rs.add_argument(
+        "--camera-period", type=positive_float, default=0.5, help="seconds between camera images (default 0.5)"
+    )
     rs.add_argument("--scenario", help="arm scenario YAML (pile, pusher: !Iiwa {...}, camera: !RenderedCamera {...})")
     rs.set_defaults(func=cmd_robot_sim)
-
 
 
 def _add_plan(sub) -> None:
     """``pile-drake plan``."""
     plan = sub.add_parser("plan", help="the best push for the pile in one photo (JSON, and the photo with it drawn)")
-    plan.add_argument("--image", required=True, help="photo (PNG, JPEG, ...) of the board, taken by the calibrated camera")
+    plan.add_argument(
+        "--image", required=True, help="photo (PNG, JPEG, ...) of the board, taken by the calibrated camera"
+    )
     plan.add_argument("--calibration", required=True, help="the camera's calibration (pile-drake calibrate --out)")
-    plan.add_argument("--model", default="linear", choices=[m for m in MODEL_NAMES if m != "oracle"],
-                      help="foresight model (default linear, the shipped switched-linear one)")
+    plan.add_argument(
+        "--model",
+        default="linear",
+        choices=[m for m in MODEL_NAMES if m != "oracle"],
+        help="foresight model (default linear, the shipped switched-linear one)",
+    )
     plan.add_argument("--target", default="square", help="square, circle, pentagon, L, ring, or a mask image path")
     plan.add_argument("--resolution", type=bounded_int(8, 256), default=32, help="pile image size N (default 32)")
     plan.add_argument("--json", help="write the push, the pile image and the prediction to this JSON file")
@@ -331,8 +419,21 @@ def _add_plan(sub) -> None:
     plan.set_defaults(func=cmd_plan)
 
 
-
-COMMANDS = (_add_run, _add_collect, _add_fit, _add_evaluate, _add_inspect, _add_train, _add_sweep, _add_demo, _add_report, _add_markers, _add_calibrate, _add_robot_sim, _add_plan)  # the order of ``pile-drake --help``
+COMMANDS = (
+    _add_run,
+    _add_collect,
+    _add_fit,
+    _add_evaluate,
+    _add_inspect,
+    _add_train,
+    _add_sweep,
+    _add_demo,
+    _add_report,
+    _add_markers,
+    _add_calibrate,
+    _add_robot_sim,
+    _add_plan,
+)  # the order of ``pile-drake --help``
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -25,30 +25,33 @@ def make_lcm(url: str | None):
 
 def cmd_robot_sim(args) -> int:
     """The simulated robot: the iiwa behind its driver's messages, the pile, the camera."""
+    from pydrake.manipulation import kIiwaLcmStatusPeriod
     from pydrake.systems.analysis import Simulator
 
-    from pydrake.manipulation import kIiwaLcmStatusPeriod
-
-    from ..util import interrupts
     from ..hardware.config import LcmChannels, RobotSimRates
     from ..hardware.lock_step import LockStep
     from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
     from ..scenario import load_scenario
+    from ..util import interrupts
     from .scenario_flags import scenario_with_flags
 
     if args.realtime < 0 or not math.isfinite(args.realtime):
-        raise ValueError(f"--realtime must be 0 (lock-step with the controller) or a positive rate, got {args.realtime}")
+        raise ValueError(
+            f"--realtime must be 0 (lock-step with the controller) or a positive rate, got {args.realtime}"
+        )
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration must be positive seconds, got {args.duration}")
     if args.scenario:
         scenario = load_scenario(args.scenario)
         if not scenario.uses_arm:
-            raise ValueError(f"--scenario {args.scenario!r}: the simulated robot needs an arm scenario "
-                             "(pusher: !Iiwa {})")
+            raise ValueError(
+                f"--scenario {args.scenario!r}: the simulated robot needs an arm scenario (pusher: !Iiwa {{}})"
+            )
         scenario = scenario_with_flags(scenario, {"seed": args.seed, "carrots": args.carrots})
     else:
-        scenario = robot_sim_scenario(args.seed if args.seed is not None else 0,
-                                      args.carrots if args.carrots is not None else 100)
+        scenario = robot_sim_scenario(
+            args.seed if args.seed is not None else 0, args.carrots if args.carrots is not None else 100
+        )
     rates = RobotSimRates(camera_period=args.camera_period)
     rates.validate()
     lcm = make_lcm(args.lcm_url)
@@ -58,13 +61,16 @@ def cmd_robot_sim(args) -> int:
         simulator.set_target_realtime_rate(args.realtime)
     simulator.Initialize()
     end = args.duration if args.duration is not None else math.inf
-    print(f"pile-drake robot-sim: {scenario.pile.count} carrots (seed {scenario.seed}), iiwa on "
-          f"{lcm.get_lcm_url()}; status at 200 Hz, camera every {rates.camera_period} s, "
-          + (f"real time x{args.realtime:g}" if args.realtime > 0 else "as fast as the controller answers"),
-          flush=True)
+    print(
+        f"pile-drake robot-sim: {scenario.pile.count} carrots (seed {scenario.seed}), iiwa on "
+        f"{lcm.get_lcm_url()}; status at 200 Hz, camera every {rates.camera_period} s, "
+        + (f"real time x{args.realtime:g}" if args.realtime > 0 else "as fast as the controller answers"),
+        flush=True,
+    )
     step = LockStep(lcm, LcmChannels()) if args.realtime == 0 else None
-    with interrupts.keep_finished(lambda: Interrupted(
-            f"the simulated robot stopped at t = {simulator.get_context().get_time():.2f} s")):
+    with interrupts.keep_finished(
+        lambda: Interrupted(f"the simulated robot stopped at t = {simulator.get_context().get_time():.2f} s")
+    ):
         # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
         while simulator.get_context().get_time() < end:
             if step is None:
@@ -77,16 +83,19 @@ def cmd_robot_sim(args) -> int:
 
 def cmd_run_hardware(args, scenario) -> int:
     """The closed loop against a robot and a camera over LCM."""
-    from ..util.faults import HardwareFault
-    from ..util.files import read_json
-    from ..vision.calibration import BoardCalibration
     from ..hardware.config import HardwareSafety
     from ..hardware.controller import build_hardware_controller
     from ..loops.hardware_loop import HardwareLoop
     from ..loops.results import summary_line
+    from ..util.faults import HardwareFault
+    from ..util.files import read_json
+    from ..vision.calibration import BoardCalibration
 
-    reject(args, ("meshcat", "record", "interactive", "images", "camera", "keep_open"),
-           "with --hardware lcm (the camera is the real one; watch the robot)")
+    reject(
+        args,
+        ("meshcat", "record", "interactive", "images", "camera", "keep_open"),
+        "with --hardware lcm (the camera is the real one; watch the robot)",
+    )
     if not args.calibration:
         raise ValueError("--hardware lcm needs --calibration (pile-drake calibrate --out)")
     check_outputs(args, files=("json", "plot"))
@@ -104,8 +113,9 @@ def cmd_run_hardware(args, scenario) -> int:
     except HardwareFault as fault:
         if args.json and getattr(fault, "result", None):
             write_result_json(args.json, fault.result)
-            fault.args = (f"{fault}; wrote the {len(fault.result['steps'])} pushes finished, marked partial, "
-                          f"to {args.json}",)
+            fault.args = (
+                f"{fault}; wrote the {len(fault.result['steps'])} pushes finished, marked partial, to {args.json}",
+            )
         raise
     if args.json:
         write_result_json(args.json, result)
@@ -116,9 +126,13 @@ def cmd_run_hardware(args, scenario) -> int:
     print(summary_line(result))
     lat = result["latency_image_to_push_s"]
     if lat["count"]:
-        print(f"status {result['rates_hz']['status']:.0f} Hz, images {result['rates_hz']['images']:.2f} Hz; image to "
-              f"first push command {1000 * lat['median']:.0f} ms median, {1000 * lat['max']:.0f} ms max")
+        print(
+            f"status {result['rates_hz']['status']:.0f} Hz, images {result['rates_hz']['images']:.2f} Hz; image to "
+            f"first push command {1000 * lat['median']:.0f} ms median, {1000 * lat['max']:.0f} ms max"
+        )
     if result.get("partial"):
-        raise Interrupted(f"after {len(result['steps'])} of {scenario.pushes} pushes; the arm was told to hold"
-                          + (f"; wrote them, marked partial, to {args.json}" if args.json else ""))
+        raise Interrupted(
+            f"after {len(result['steps'])} of {scenario.pushes} pushes; the arm was told to hold"
+            + (f"; wrote them, marked partial, to {args.json}" if args.json else "")
+        )
     return 0

@@ -64,11 +64,23 @@ def _norm(value):
 #: dict, the overrides before it applied) and the flag's value, returning the fields it
 #: sets. A flag left out (None, or False for a switch) changes nothing.
 SCENARIO_FLAGS = {
-    "arm": _arm, "camera": _camera, "plant": _plant, "model": _field("model"), "target": _field("target"),
-    "carrots": _carrots, "pushes": _field("pushes"), "seed": _field("seed"), "resolution": _field("resolution"),
-    "norm": _field("norm", _norm), "oracle_subset": _field("oracle_max_simulated"),
-    "oracle_proposal": _field("oracle_proposal"), "model_path": _field("model_path"),
-    "target_fill": _field("target_fill"), "horizon": _horizon, "beam": _beam, "adapt": _adapt,
+    "arm": _arm,
+    "camera": _camera,
+    "plant": _plant,
+    "model": _field("model"),
+    "target": _field("target"),
+    "carrots": _carrots,
+    "pushes": _field("pushes"),
+    "seed": _field("seed"),
+    "resolution": _field("resolution"),
+    "norm": _field("norm", _norm),
+    "oracle_subset": _field("oracle_max_simulated"),
+    "oracle_proposal": _field("oracle_proposal"),
+    "model_path": _field("model_path"),
+    "target_fill": _field("target_fill"),
+    "horizon": _horizon,
+    "beam": _beam,
+    "adapt": _adapt,
 }
 
 

@@ -72,7 +72,8 @@ class DecisionPolicy:
             last_image, last_action = previous
             self.adaptation.observe(last_image, last_action, image)
         start = time.perf_counter()
-        choice = plan_action(self.model, image, self.actions, self.lyapunov, self.horizon, self.beam, pile_state,
-                             allowed)
+        choice = plan_action(
+            self.model, image, self.actions, self.lyapunov, self.horizon, self.beam, pile_state, allowed
+        )
         seconds = time.perf_counter() - start
         return Decision(choice.action, self.lyapunov.value(image), choice.predicted_value, seconds, choice)

@@ -25,8 +25,9 @@ def check_plan(horizon: int, beam: int) -> None:
             raise ValueError(f"planning {name} must be a whole number >= 1, got {value!r}")
 
 
-def plan_action(model, image, actions, lyapunov, horizon: int = 1, beam: int = 1, pile_state=None,
-                allowed=None) -> GreedyChoice:
+def plan_action(
+    model, image, actions, lyapunov, horizon: int = 1, beam: int = 1, pile_state=None, allowed=None
+) -> GreedyChoice:
     """The first push of the best ``horizon``-push sequence found by a beam of width
     ``beam`` (``horizon`` 1: the greedy choice, exactly). ``allowed`` (a boolean per
     action) leaves out pushes the robot cannot execute, at every depth. The choice's
@@ -39,8 +40,10 @@ def plan_action(model, image, actions, lyapunov, horizon: int = 1, beam: int = 1
         return first
     if getattr(model, "requires_pile_state", False):
         name = getattr(model, "name", type(model).__name__)
-        raise ValueError(f"model {name!r} needs the true pile state, which a predicted image does not carry: "
-                         "it plans one push ahead only (horizon 1)")
+        raise ValueError(
+            f"model {name!r} needs the true pile state, which a predicted image does not carry: "
+            "it plans one push ahead only (horizon 1)"
+        )
     actions = np.asarray(actions, dtype=float)
     barred = None if allowed is None else ~np.asarray(allowed, dtype=bool)
     # The greedy search's scores already leave out the barred pushes. Ties go to the
@@ -64,5 +67,11 @@ def plan_action(model, image, actions, lyapunov, horizon: int = 1, beam: int = 1
         images = model.predict(images[parent], actions[push])
     best = int(np.argmin(values))
     i = sequences[best][0]
-    return GreedyChoice(i, actions[i].copy(), float(first.scores[i]), first.scores,
-                        sequence=sequences[best], sequence_value=float(values[best]))
+    return GreedyChoice(
+        i,
+        actions[i].copy(),
+        float(first.scores[i]),
+        first.scores,
+        sequence=sequences[best],
+        sequence_value=float(values[best]),
+    )

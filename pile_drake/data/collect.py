@@ -26,9 +26,9 @@ import numpy as np
 
 from ..pile.actions import ActionGridSpec
 from ..pile.params import PLANTS, PileParams
-from ..pile.shapes import CarrotShapes
-from ..pile.pymunk_engine import PilePhysics
 from ..pile.push_cycle import PushCycle, simulate_cycle
+from ..pile.pymunk_engine import PilePhysics
+from ..pile.shapes import CarrotShapes
 from ..util.config import SEED, Range, Validated
 from ..vision.raster import PileRasterizer
 

@@ -8,17 +8,29 @@ re-collects exactly the chunks that fail.
 """
 
 from __future__ import annotations
+
 import hashlib
 import logging
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
+
 import numpy as np
 import zarr
 from tqdm import tqdm
-from .collect import CollectConfig, make_chunk
-from ..util.executor import map_unordered
-from .store import FIELDS, DETAILED, array_layout, chunk_checksums, error_text, chunk_label, open_group, check_format, open_for_writing
 
+from ..util.executor import map_unordered
+from .collect import CollectConfig, make_chunk
+from .store import (
+    DETAILED,
+    FIELDS,
+    array_layout,
+    check_format,
+    chunk_checksums,
+    chunk_label,
+    error_text,
+    open_for_writing,
+    open_group,
+)
 
 log = logging.getLogger(__name__)
 
@@ -45,15 +57,22 @@ def collect(
     gives both)."""
     config.validate()
     if config.plant != "pymunk" and (physics_class is None or not config.engine):
-        raise ValueError(f"a {config.plant} collection needs its physics class and its engine's settings in "
-                         "CollectConfig.engine (pile_drake.scenario.collection_engine gives both)")
+        raise ValueError(
+            f"a {config.plant} collection needs its physics class and its engine's settings in "
+            "CollectConfig.engine (pile_drake.scenario.collection_engine gives both)"
+        )
     group = open_for_writing(path, config)
     existing = PushDataset(path)  # checks the layout (ValueError on damaged metadata)
     bad = existing.verify()
     done = existing._done.copy()
     if bad:
-        log.warning("%s: re-collecting %d damaged chunk%s: %s", path, len(bad), "" if len(bad) == 1 else "s",
-                    ", ".join(chunk_label(k, config) for k in bad))
+        log.warning(
+            "%s: re-collecting %d damaged chunk%s: %s",
+            path,
+            len(bad),
+            "" if len(bad) == 1 else "s",
+            ", ".join(chunk_label(k, config) for k in bad),
+        )
         flags = group["chunk_done"].with_config({"write_empty_chunks": True})
         for k in bad:
             flags[k] = False  # before any rewrite: a kill during the repair leaves it not done
@@ -63,8 +82,9 @@ def collect(
     jobs = [(cfg, k * config.chunk, min((k + 1) * config.chunk, config.samples), physics_class) for k in todo]
     already = config.samples - sum(hi - lo for _, lo, hi, _ in jobs)
     sha = group["chunk_sha256"]
-    with tqdm(total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair",
-              disable=not progress) as bar:
+    with tqdm(
+        total=config.samples, initial=already, desc=f"collect {config.kind}", unit="pair", disable=not progress
+    ) as bar:
         for (_, lo, hi, _), data in map_unordered(make_chunk, jobs, workers, executor):
             k = lo // config.chunk
             data = {name: np.asarray(data[name], dtype=dtype) for name, dtype in FIELDS.items()}
@@ -99,8 +119,10 @@ class PushDataset:
         self._arrays = {name: self._check_array(name, *spec) for name, spec in array_layout(self.config).items()}
         fields = self._arrays["chunk_sha256"].attrs.get("fields")
         if fields != list(FIELDS):
-            raise ValueError(f"dataset {str(self.path)!r} is damaged: chunk_sha256 lists fields {fields!r}, "
-                             f"expected {list(FIELDS)!r}")
+            raise ValueError(
+                f"dataset {str(self.path)!r} is damaged: chunk_sha256 lists fields {fields!r}, "
+                f"expected {list(FIELDS)!r}"
+            )
         self._done, self._flag_faults = self._read_flags()
 
     def _damaged(self, what: str) -> ValueError:
@@ -115,8 +137,11 @@ class PushDataset:
             raise self._damaged(f"the metadata of array {name!r} cannot be read ({error_text(err)})") from None
         if not isinstance(arr, zarr.Array):
             raise self._damaged(f"{name!r} is not an array")
-        for what, found, wanted in (("shape", tuple(arr.shape), shape), ("chunk shape", tuple(arr.chunks), chunks),
-                                    ("dtype", np.dtype(arr.dtype), dtype)):
+        for what, found, wanted in (
+            ("shape", tuple(arr.shape), shape),
+            ("chunk shape", tuple(arr.chunks), chunks),
+            ("dtype", np.dtype(arr.dtype), dtype),
+        ):
             if found != wanted:
                 raise self._damaged(f"array {name!r} has {what} {found}, expected {wanted} for its configuration")
         return arr
@@ -205,7 +230,8 @@ class PushDataset:
                 if (k, name) not in unreadable and not np.array_equal(got[f], sha[k, f]):
                     missing = not self._chunk_file(name, k).exists()
                     problems.setdefault(k, []).append(
-                        f"{name} does not match its checksum{' (its chunk file is missing)' if missing else ''}")
+                        f"{name} does not match its checksum{' (its chunk file is missing)' if missing else ''}"
+                    )
         return data, problems
 
     def verify(self) -> list[int]:
@@ -223,7 +249,8 @@ class PushDataset:
         return ValueError(
             f"dataset {str(self.path)!r} is damaged: {len(bad)} chunk{'' if len(bad) == 1 else 's'} "
             f"{'fails' if len(bad) == 1 else 'fail'} verification: {'; '.join(parts)}; rerun the same "
-            f"`pile-drake collect` command (same --out and arguments) to re-collect {'it' if len(bad) == 1 else 'them'}")
+            f"`pile-drake collect` command (same --out and arguments) to re-collect {'it' if len(bad) == 1 else 'them'}"
+        )
 
     def arrays(self, indices=None) -> dict:
         """All fields as numpy arrays (of ``indices``, default every written sample), every
@@ -237,8 +264,10 @@ class PushDataset:
         chunks = np.unique(idx // self.config.chunk)
         pending = [int(k) for k in chunks if not self._done[k]]
         if pending:
-            raise ValueError(f"dataset {str(self.path)!r}: the requested samples include chunks not collected yet "
-                             f"({', '.join(chunk_label(k, self.config) for k in pending)})")
+            raise ValueError(
+                f"dataset {str(self.path)!r}: the requested samples include chunks not collected yet "
+                f"({', '.join(chunk_label(k, self.config) for k in pending)})"
+            )
         data, problems = self._read_verified(chunks)
         if problems:
             raise self._bad_chunks_error(problems)

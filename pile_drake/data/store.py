@@ -19,15 +19,16 @@ Layout of a store (one zarr group):
   ``format`` (this layout's version)"""
 
 from __future__ import annotations
+
 import hashlib
 import json
 import shutil
 from pathlib import Path
+
 import numpy as np
 import zarr
+
 from .collect import CollectConfig
-
-
 
 FORMAT = "pile_drake.push_dataset/2"
 OLD_FORMATS = ("pile_drake.push_dataset/1",)  # no checksums: refused
@@ -91,8 +92,10 @@ def open_group(path: Path, mode: str, what: str) -> zarr.Group:
 def check_format(group: zarr.Group, path: Path, what: str, advice: str = "") -> None:
     found = group.attrs.get("format")
     if found in OLD_FORMATS:
-        raise ValueError(f"{what} {str(path)!r} was written by an older pile_drake without checksums ({found}); "
-                         "collect it again into a new --out")
+        raise ValueError(
+            f"{what} {str(path)!r} was written by an older pile_drake without checksums ({found}); "
+            "collect it again into a new --out"
+        )
     if found != FORMAT or group.attrs.get("config") is None:
         raise ValueError(f"{what} {str(path)!r} is not a pile_drake push dataset{advice}")
 
@@ -122,8 +125,14 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
         shutil.rmtree(building)  # a creation killed earlier: nothing in it was collected
     group = zarr.open_group(str(building), mode="w")
     for name, (shape, chunks, dtype) in array_layout(config).items():
-        arr = group.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=0,
-                                 config={"write_empty_chunks": True} if name == "chunk_done" else None)
+        arr = group.create_array(
+            name,
+            shape=shape,
+            chunks=chunks,
+            dtype=dtype,
+            fill_value=0,
+            config={"write_empty_chunks": True} if name == "chunk_done" else None,
+        )
         if name == "chunk_sha256":
             arr.attrs["fields"] = list(FIELDS)
         if name == "chunk_done":

@@ -5,5 +5,12 @@ from .object_centric import ObjectCentricModel
 from .oracle import OracleModel
 from .registry import MODEL_NAMES, ORACLE_PROPOSALS, make_model
 
-__all__ = ["ForesightModel", "IdentityModel", "ObjectCentricModel", "OracleModel", "MODEL_NAMES", "ORACLE_PROPOSALS",
-           "make_model"]
+__all__ = [
+    "ForesightModel",
+    "IdentityModel",
+    "ObjectCentricModel",
+    "OracleModel",
+    "MODEL_NAMES",
+    "ORACLE_PROPOSALS",
+    "make_model",
+]

@@ -36,7 +36,7 @@ class ForesightModel(ABC):
     def __init__(self, resolution: int = 32):
         self.resolution = check_resolution(resolution)
 
-    def prepare(self, actions, lyapunov) -> None:
+    def prepare(self, actions, lyapunov) -> None:  # noqa: B027 (a no-op default, not abstract)
         """Precompute whatever depends only on the action grid and the target set, so
         control steps pay only for scoring (called once when a controller is built, on
         every model: callers do not ask whether a model has it). The default does

@@ -22,11 +22,11 @@ import torch
 
 from ..pile.actions import nearest_length_bin
 from ..pile.board import Board
-from ..util.files import atomic_path, atomic_write_json, read_json
 from ..task.lyapunov import ratio_values
-from .push_frame import push_frames
+from ..util.files import atomic_path, atomic_write_json, read_json
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
+from .push_frame import push_frames
 
 FORMAT = "pile_drake.dvf/1"
 
@@ -34,8 +34,9 @@ FORMAT = "pile_drake.dvf/1"
 def encode_actions(actions, board: Board, max_length: float) -> np.ndarray:
     """(A, 5) network inputs: x / half, y / half, cos theta, sin theta, l / max length."""
     a = np.asarray(actions, dtype=float).reshape(-1, 4)
-    return np.stack([a[:, 0] / board.half, a[:, 1] / board.half, np.cos(a[:, 2]), np.sin(a[:, 2]),
-                     a[:, 3] / max_length], axis=1).astype(np.float32)
+    return np.stack(
+        [a[:, 0] / board.half, a[:, 1] / board.half, np.cos(a[:, 2]), np.sin(a[:, 2]), a[:, 3] / max_length], axis=1
+    ).astype(np.float32)
 
 
 def device() -> torch.device:
@@ -68,8 +69,15 @@ def scoring_context(dtype: torch.dtype, dev: torch.device):
 class DVFOriginalModel(ForesightModel):
     name = "dvf-original"
 
-    def __init__(self, net: DVFNet, board: Board = Board(), max_length: float = 0.2, metadata: dict | None = None,
-                 batch_size: int = 256, precision: str | None = None):
+    def __init__(
+        self,
+        net: DVFNet,
+        board: Board = Board(),
+        max_length: float = 0.2,
+        metadata: dict | None = None,
+        batch_size: int = 256,
+        precision: str | None = None,
+    ):
         super().__init__(net.resolution)
         self.net = net.eval()
         self.board = board
@@ -84,8 +92,10 @@ class DVFOriginalModel(ForesightModel):
         out = []
         with torch.inference_mode():
             for lo in range(0, len(actions), self.batch_size):
-                x = torch.as_tensor(np.ascontiguousarray(images[lo:lo + self.batch_size]), device=dev)
-                u = torch.as_tensor(encode_actions(actions[lo:lo + self.batch_size], self.board, self.max_length), device=dev)
+                x = torch.as_tensor(np.ascontiguousarray(images[lo : lo + self.batch_size]), device=dev)
+                u = torch.as_tensor(
+                    encode_actions(actions[lo : lo + self.batch_size], self.board, self.max_length), device=dev
+                )
                 out.append(self.net(x, u).cpu().numpy())
         return np.concatenate(out).astype(np.float32)
 
@@ -99,7 +109,9 @@ class DVFOriginalModel(ForesightModel):
             with scoring_context(self.dtype, dev):
                 z, skips = self.net.encode(x)
             for lo in range(0, len(actions), self.batch_size):
-                u = torch.as_tensor(encode_actions(actions[lo:lo + self.batch_size], self.board, self.max_length), device=dev)
+                u = torch.as_tensor(
+                    encode_actions(actions[lo : lo + self.batch_size], self.board, self.max_length), device=dev
+                )
                 with scoring_context(self.dtype, dev):  # the network only; the sums in float32
                     pred = self.net.decode(z.expand(len(u), -1, -1, -1), skips, u, x)
                 pred = pred.float().flatten(1)
@@ -117,8 +129,14 @@ def save_dvf(net: DVFNet, path, metadata: dict, half: bool = False) -> Path:
     dtype = torch.float16 if half else torch.float32
     with atomic_path(path) as tmp:
         save_file({k: v.detach().cpu().to(dtype).contiguous() for k, v in net.state_dict().items()}, str(tmp))
-    meta = {**metadata, "format": FORMAT, "resolution": net.resolution, "action_dim": net.action_dim,
-            "parameters": parameter_count(net), "stored_as": str(dtype).replace("torch.", "")}
+    meta = {
+        **metadata,
+        "format": FORMAT,
+        "resolution": net.resolution,
+        "action_dim": net.action_dim,
+        "parameters": parameter_count(net),
+        "stored_as": str(dtype).replace("torch.", ""),
+    }
     atomic_write_json(path.with_suffix(".json"), meta)
     return path
 
@@ -135,7 +153,9 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
     try:
         net.load_state_dict(load_file(str(path)))
     except (SafetensorError, RuntimeError, OSError) as err:
-        raise ValueError(f"DVF weights {str(path)!r} are truncated, corrupt or of another architecture: {err}") from None
+        raise ValueError(
+            f"DVF weights {str(path)!r} are truncated, corrupt or of another architecture: {err}"
+        ) from None
     return net.eval(), meta
 
 
@@ -145,8 +165,15 @@ class DVFAffineModel(ForesightModel):
 
     name = "dvf-affine"
 
-    def __init__(self, nets: list[DVFNet], lengths, board: Board = Board(), metadata: dict | None = None,
-                 batch_size: int = 256, precision: str | None = None):
+    def __init__(
+        self,
+        nets: list[DVFNet],
+        lengths,
+        board: Board = Board(),
+        metadata: dict | None = None,
+        batch_size: int = 256,
+        precision: str | None = None,
+    ):
         super().__init__(nets[0].resolution)
         if len(nets) != len(lengths):
             raise ValueError(f"{len(nets)} networks for {len(lengths)} push lengths")
@@ -173,7 +200,7 @@ class DVFAffineModel(ForesightModel):
             for b in np.unique(bins):
                 idx = np.flatnonzero(bins == b)
                 for lo in range(0, len(idx), self.batch_size):
-                    sel = idx[lo:lo + self.batch_size]
+                    sel = idx[lo : lo + self.batch_size]
                     x = torch.as_tensor(Z[sel].reshape(-1, n, n).astype(np.float32), device=dev)
                     with scoring_context(dtype, dev):
                         y = self.nets[b](x)
@@ -190,7 +217,7 @@ class DVFAffineModel(ForesightModel):
         bins = self._bins(actions)
         for i, (img, a) in enumerate(zip(images, actions)):
             Z, frames = self._warped(img, a[None])
-            change = self._net_outputs(Z, bins[i:i + 1]) - Z
+            change = self._net_outputs(Z, bins[i : i + 1]) - Z
             out[i] = (img.ravel() + frames[0].splat @ change[0]).reshape(n, n)
         return out
 
@@ -217,7 +244,9 @@ def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board 
         nets = [load_dvf_net(path.parent / name)[0] for name in meta["bins"]]
         model = DVFAffineModel(nets, meta["push_lengths"], Board(meta["board_side"]), meta)
     if resolution is not None and model.resolution != resolution:
-        raise ValueError(f"{kind} model {str(path)!r} is {model.resolution}x{model.resolution}, the loop {resolution}x{resolution}")
+        raise ValueError(
+            f"{kind} model {str(path)!r} is {model.resolution}x{model.resolution}, the loop {resolution}x{resolution}"
+        )
     if board is not None and abs(model.board.side - board.side) > 1e-9:
         raise ValueError(f"{kind} model {str(path)!r} was trained on a {model.board.side} m board, not {board.side} m")
     return model

@@ -39,9 +39,12 @@ class DVFNet(nn.Module):
         self.latent_shape = (w3, resolution // 8, resolution // 8)
         latent = w3 * (resolution // 8) ** 2
         self.mlp = nn.Sequential(
-            nn.Linear(latent + action_dim, hidden), nn.ReLU(inplace=True),
-            nn.Linear(hidden, hidden), nn.ReLU(inplace=True),
-            nn.Linear(hidden, latent), nn.ReLU(inplace=True),
+            nn.Linear(latent + action_dim, hidden),
+            nn.ReLU(inplace=True),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(inplace=True),
+            nn.Linear(hidden, latent),
+            nn.ReLU(inplace=True),
         )
         self.up3 = nn.ConvTranspose2d(w3, w2, 4, stride=2, padding=1)
         self.dec3 = _conv(2 * w2, w2)

@@ -27,13 +27,26 @@ from ..pile.board import Board
 from ..util.files import atomic_path, atomic_write_json, read_json
 from .dvf import FORMAT, device, encode_actions, save_dvf
 from .dvf_nets import DVFNet
-from .switched_linear.fit import push_frame_pairs
 from .registry import DVF_MODELS as KINDS
+from .switched_linear.fit import push_frame_pairs
 
 
-def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndarray | None, checkpoint: Path,
-          epochs: int = 500, restarts: int = 2, lr: float = 0.01, step: int = 100, gamma: float = 0.1,
-          batch_size: int = 64, validation: float = 0.1, seed: int = 0, progress: bool = True) -> dict:
+def train(
+    net: DVFNet,
+    inputs: np.ndarray,
+    targets: np.ndarray,
+    actions: np.ndarray | None,
+    checkpoint: Path,
+    epochs: int = 500,
+    restarts: int = 2,
+    lr: float = 0.01,
+    step: int = 100,
+    gamma: float = 0.1,
+    batch_size: int = 64,
+    validation: float = 0.1,
+    seed: int = 0,
+    progress: bool = True,
+) -> dict:
     """Train ``net`` to map ``inputs`` (and ``actions``) to ``targets``; resumable.
 
     ``restarts`` rounds of ``epochs`` epochs, each with a fresh StepLR schedule from
@@ -73,7 +86,7 @@ def train(net: DVFNet, inputs: np.ndarray, targets: np.ndarray, actions: np.ndar
             perm = torch.as_tensor(np.random.default_rng([seed, epoch]).permutation(tr))
             losses = []
             for lo in range(0, len(perm), batch_size):
-                idx = perm[lo:lo + batch_size]
+                idx = perm[lo : lo + batch_size]
                 x, y = X[idx].to(dev), Y[idx].to(dev)
                 pred = net(x, None if U is None else U[idx].to(dev))
                 loss = torch.linalg.matrix_norm(pred - y).mean()  # the paper's Frobenius loss
@@ -121,16 +134,19 @@ def _write_checkpoint(checkpoint: Path, epochs_done: int, history: dict, net: DV
     never the weights of one epoch with the Adam state or history of another."""
     from safetensors.torch import save
 
-    blobs = {"weights": save({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}),
-             "adam": save(_adam_tensors(opt))}
+    blobs = {
+        "weights": save({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}),
+        "adam": save(_adam_tensors(opt)),
+    }
     files = {}
     for what, blob in blobs.items():
         path = _epoch_file(checkpoint, epochs_done, what)
         with atomic_path(path) as tmp:
             tmp.write_bytes(blob)
         files[what] = {"file": path.name, "sha256": hashlib.sha256(blob).hexdigest()}
-    atomic_write_json(_state_path(checkpoint), {"epochs_done": epochs_done, "history": history, "files": files},
-                      indent=None)
+    atomic_write_json(
+        _state_path(checkpoint), {"epochs_done": epochs_done, "history": history, "files": files}, indent=None
+    )
     _remove_orphans(checkpoint, {f["file"] for f in files.values()})
 
 
@@ -167,25 +183,33 @@ def _read_checkpoint(checkpoint: Path, net: DVFNet, opt: torch.optim.Adam) -> di
         done = int(state["epochs_done"])
         state["history"]["train"]
     except (KeyError, TypeError, ValueError) as err:
-        raise ValueError(f"training checkpoint state {str(state_path)!r} is incomplete ({err!r}): {start_again}") from None
+        raise ValueError(
+            f"training checkpoint state {str(state_path)!r} is incomplete ({err!r}): {start_again}"
+        ) from None
     tensors = {}
     for what, entry in files.items():
         path = checkpoint.parent / entry["file"]
         try:
             blob = path.read_bytes()
         except OSError as err:
-            raise ValueError(f"checkpoint file {str(path)!r}, named by {str(state_path)!r}, cannot be read ({err.strerror}): "
-                             f"{start_again}") from None
+            raise ValueError(
+                f"checkpoint file {str(path)!r}, named by {str(state_path)!r}, cannot be read ({err.strerror}): "
+                f"{start_again}"
+            ) from None
         if hashlib.sha256(blob).hexdigest() != entry.get("sha256"):
-            raise ValueError(f"checkpoint file {str(path)!r} is truncated or corrupt (its SHA-256 does not match "
-                             f"{str(state_path)!r}): {start_again}")
+            raise ValueError(
+                f"checkpoint file {str(path)!r} is truncated or corrupt (its SHA-256 does not match "
+                f"{str(state_path)!r}): {start_again}"
+            )
         tensors[what] = _load_tensors(load, blob, path, start_again)
     _load_state(net, opt, tensors, checkpoint, start_again)
     _remove_orphans(checkpoint, {entry["file"] for entry in files.values()})
     return {**state, "epochs_done": done}
 
 
-def _read_legacy_checkpoint(checkpoint: Path, state: dict, net: DVFNet, opt: torch.optim.Adam, start_again: str) -> dict | None:
+def _read_legacy_checkpoint(
+    checkpoint: Path, state: dict, net: DVFNet, opt: torch.optim.Adam, start_again: str
+) -> dict | None:
     """A checkpoint of an older version: weights and Adam state rewritten in place each
     epoch, then the JSON state. It is consistent only if the state was written after both
     files (a kill between the writes leaves a newer file with an older state)."""
@@ -198,8 +222,10 @@ def _read_legacy_checkpoint(checkpoint: Path, state: dict, net: DVFNet, opt: tor
     stamp = state_path.stat().st_mtime_ns
     for path in (weights, adam):
         if path.is_file() and path.stat().st_mtime_ns > stamp:
-            raise ValueError(f"checkpoint file {str(path)!r} is newer than its state {str(state_path)!r} "
-                             f"(the run was interrupted between the two): {start_again}")
+            raise ValueError(
+                f"checkpoint file {str(path)!r} is newer than its state {str(state_path)!r} "
+                f"(the run was interrupted between the two): {start_again}"
+            )
     tensors = {"weights": _load_tensors(load, weights.read_bytes(), weights, start_again)}
     if adam.is_file():
         tensors["adam"] = _load_tensors(load, adam.read_bytes(), adam, start_again)
@@ -222,8 +248,10 @@ def _load_state(net: DVFNet, opt: torch.optim.Adam, tensors: dict, checkpoint: P
         if "adam" in tensors:
             _load_adam(opt, tensors["adam"])
     except (RuntimeError, ValueError, KeyError) as err:
-        raise ValueError(f"checkpoint {str(checkpoint)!r} does not fit this network (another architecture or "
-                         f"resolution?): {err}: {start_again}") from None
+        raise ValueError(
+            f"checkpoint {str(checkpoint)!r} does not fit this network (another architecture or "
+            f"resolution?): {err}: {start_again}"
+        ) from None
 
 
 def _adam_tensors(opt: torch.optim.Adam) -> dict:
@@ -243,9 +271,22 @@ def _load_adam(opt: torch.optim.Adam, tensors: dict) -> None:
     opt.load_state_dict({"state": state, "param_groups": opt.state_dict()["param_groups"]})
 
 
-def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int = 500, restarts: int = 2,
-              lr: float = 0.01, step: int = 100, batch_size: int = 64, seed: int = 0, progress: bool = True,
-              half: bool = False, **arch) -> dict:
+def train_dvf(
+    kind: str,
+    arrays: dict,
+    lengths,
+    board: Board,
+    out,
+    epochs: int = 500,
+    restarts: int = 2,
+    lr: float = 0.01,
+    step: int = 100,
+    batch_size: int = 64,
+    seed: int = 0,
+    progress: bool = True,
+    half: bool = False,
+    **arch,
+) -> dict:
     """Train DVF-Original (``kind="dvf-original"``, on (I_k, u, I_{k+1}) triples) or
     DVF-Affine (``"dvf-affine"``, one network per bin on push-frame pairs); checkpoints in
     ``<out>.ckpt/`` so an interrupted run resumes; final weights and sidecars at ``out``.
@@ -255,16 +296,41 @@ def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int =
     ckpt = out.parent / (out.name + ".ckpt")
     ckpt.mkdir(parents=True, exist_ok=True)
     n = arrays["before"].shape[-1]
-    common = {"epochs": epochs, "restarts": restarts, "lr": lr, "step": step, "batch_size": batch_size, "seed": seed,
-              "device": str(device())}
+    common = {
+        "epochs": epochs,
+        "restarts": restarts,
+        "lr": lr,
+        "step": step,
+        "batch_size": batch_size,
+        "seed": seed,
+        "device": str(device()),
+    }
     if kind == "dvf-original":
         torch.manual_seed(seed)  # torch seeds itself at random in each process: fix the initial weights
         net = DVFNet(n, 5, **arch)
         u = encode_actions(arrays["action"], board, max(lengths))
-        hist = train(net, arrays["before"], arrays["after"], u, ckpt / "net", epochs, restarts, lr, step,
-                     batch_size=batch_size, seed=seed, progress=progress)
-        meta = {**common, "model": "dvf-original", "training_pairs": int(len(u)), "history": hist,
-                "max_length": float(max(lengths)), "board_side": board.side}
+        hist = train(
+            net,
+            arrays["before"],
+            arrays["after"],
+            u,
+            ckpt / "net",
+            epochs,
+            restarts,
+            lr,
+            step,
+            batch_size=batch_size,
+            seed=seed,
+            progress=progress,
+        )
+        meta = {
+            **common,
+            "model": "dvf-original",
+            "training_pairs": int(len(u)),
+            "history": hist,
+            "max_length": float(max(lengths)),
+            "board_side": board.side,
+        }
         save_dvf(net, out, meta, half)
         return meta
     if kind not in KINDS:
@@ -277,13 +343,43 @@ def train_dvf(kind: str, arrays: dict, lengths, board: Board, out, epochs: int =
         X, Y = push_frame_pairs(arrays["before"][idx], arrays["after"][idx], arrays["action"][idx], board)
         torch.manual_seed(seed + b)
         net = DVFNet(n, 0, **arch)
-        hist = train(net, X.reshape(-1, n, n), Y.reshape(-1, n, n), None, ckpt / f"bin{b}", epochs, restarts, lr, step,
-                     batch_size=batch_size, seed=seed + b, progress=progress)
-        save_dvf(net, out.parent / f"{out.name}_bin{b}", {**common, "model": "dvf-affine", "bin": b,
-                                                           "length": float(lengths[b]), "training_pairs": int(len(idx)), "history": hist}, half)
+        hist = train(
+            net,
+            X.reshape(-1, n, n),
+            Y.reshape(-1, n, n),
+            None,
+            ckpt / f"bin{b}",
+            epochs,
+            restarts,
+            lr,
+            step,
+            batch_size=batch_size,
+            seed=seed + b,
+            progress=progress,
+        )
+        save_dvf(
+            net,
+            out.parent / f"{out.name}_bin{b}",
+            {
+                **common,
+                "model": "dvf-affine",
+                "bin": b,
+                "length": float(lengths[b]),
+                "training_pairs": int(len(idx)),
+                "history": hist,
+            },
+            half,
+        )
         histories.append(hist)
-    meta = {**common, "model": "dvf-affine", "push_lengths": lengths.tolist(), "board_side": board.side,
-            "bins": [f"{out.name}_bin{b}" for b in range(len(lengths))], "training_pairs": int(len(bins)),
-            "format": FORMAT, "resolution": n}
+    meta = {
+        **common,
+        "model": "dvf-affine",
+        "push_lengths": lengths.tolist(),
+        "board_side": board.side,
+        "bins": [f"{out.name}_bin{b}" for b in range(len(lengths))],
+        "training_pairs": int(len(bins)),
+        "format": FORMAT,
+        "resolution": n,
+    }
     atomic_write_json(out.with_suffix(".json"), {**meta, "histories": histories})
     return {**meta, "histories": histories}

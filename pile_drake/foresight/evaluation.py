@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .switched_linear import lstsq
 from ..pile.board import Board
+from .switched_linear import lstsq
 from .switched_linear.fit import push_frame_pairs
 from .switched_linear.model import SwitchedLinearModel
 
@@ -31,8 +31,15 @@ def summarize(errors: np.ndarray) -> dict:
 
 
 def lstsq_comparison(
-    arrays: dict, length: float, board: Board = Board(), train: int = 800, test: int = 200, seed: int = 0,
-    methods=lstsq.METHODS, workers: int = 1, progress: bool = True,
+    arrays: dict,
+    length: float,
+    board: Board = Board(),
+    train: int = 800,
+    test: int = 200,
+    seed: int = 0,
+    methods=lstsq.METHODS,
+    workers: int = 1,
+    progress: bool = True,
 ) -> dict:
     """The paper's comparison: the pairs of one push length split ``train``/``test``
     (shuffled by ``seed``), one matrix fitted by each method, test error in image space
@@ -45,7 +52,11 @@ def lstsq_comparison(
     X, Y = push_frame_pairs(arrays["before"][tr], arrays["after"][tr], arrays["action"][tr], board)
     test_arrays = {k: arrays[k][te] for k in ("before", "after", "action")}
     n = arrays["before"].shape[-1]
-    rows = {"identity": summarize(np.linalg.norm((test_arrays["after"] - test_arrays["before"]).reshape(len(te), -1), axis=1))}
+    rows = {
+        "identity": summarize(
+            np.linalg.norm((test_arrays["after"] - test_arrays["before"]).reshape(len(te), -1), axis=1)
+        )
+    }
     import time
 
     for method in methods:

@@ -27,9 +27,9 @@ import numpy as np
 
 from ..pile.actions import nearest_length_bin, points_in_push_rectangles
 from ..pile.board import Board
-from .push_frame import bilinear_splat, push_frame_batch
-from .base import ForesightModel
 from ..util.files import atomic_write_json, read_json
+from .base import ForesightModel
+from .push_frame import bilinear_splat, push_frame_batch
 
 FORMAT = "pile_drake.object_centric/1"
 
@@ -37,8 +37,18 @@ FORMAT = "pile_drake.object_centric/1"
 class ObjectCentricModel(ForesightModel):
     name = "object-centric"
 
-    def __init__(self, lengths, front_depths, board: Board = Board(), resolution: int = 32, bar_width: float = 0.08,
-                 samples: int = 32, seed: int = 0, threshold: float = 1e-3, metadata: dict | None = None):
+    def __init__(
+        self,
+        lengths,
+        front_depths,
+        board: Board = Board(),
+        resolution: int = 32,
+        bar_width: float = 0.08,
+        samples: int = 32,
+        seed: int = 0,
+        threshold: float = 1e-3,
+        metadata: dict | None = None,
+    ):
         super().__init__(resolution)
         self.lengths = np.asarray(lengths, dtype=float)
         self.front_depths = np.asarray(front_depths, dtype=float)
@@ -109,8 +119,15 @@ class ObjectCentricModel(ForesightModel):
 
     # -- fitting and files -----------------------------------------------------------
     @staticmethod
-    def fit(arrays: dict, lengths, board: Board = Board(), bar_width: float = 0.08, threshold: float = 0.1,
-            quantile: float = 0.9, **kwargs) -> "ObjectCentricModel":
+    def fit(
+        arrays: dict,
+        lengths,
+        board: Board = Board(),
+        bar_width: float = 0.08,
+        threshold: float = 0.1,
+        quantile: float = 0.9,
+        **kwargs,
+    ) -> ObjectCentricModel:
         """Fit the front depth of every length bin from push-frame pairs."""
         n = arrays["before"].shape[-1]
         px = board.side / n
@@ -137,17 +154,34 @@ class ObjectCentricModel(ForesightModel):
 
     def save(self, path) -> Path:
         path = Path(path).with_suffix(".json")
-        doc = {**self.metadata, "format": FORMAT, "model": "object-centric transport", "resolution": self.resolution,
-               "board_side": self.board.side, "push_lengths": self.lengths.tolist(),
-               "front_depths": self.front_depths.tolist(), "bar_width": self.bar_width, "seed": self.seed}
+        doc = {
+            **self.metadata,
+            "format": FORMAT,
+            "model": "object-centric transport",
+            "resolution": self.resolution,
+            "board_side": self.board.side,
+            "push_lengths": self.lengths.tolist(),
+            "front_depths": self.front_depths.tolist(),
+            "bar_width": self.bar_width,
+            "seed": self.seed,
+        }
         return atomic_write_json(path, doc)
 
     @staticmethod
-    def load(path, resolution: int | None = None, board: Board | None = None) -> "ObjectCentricModel":
+    def load(path, resolution: int | None = None, board: Board | None = None) -> ObjectCentricModel:
         path = Path(path).with_suffix(".json")
         doc = read_json(path, "object-centric model", FORMAT)
         if board is not None and abs(doc["board_side"] - board.side) > 1e-9:
-            raise ValueError(f"model {str(path)!r} was fitted on a {doc['board_side']} m board, but the board is {board.side} m")
+            raise ValueError(
+                f"model {str(path)!r} was fitted on a {doc['board_side']} m board, but the board is {board.side} m"
+            )
         n = int(resolution or doc["resolution"])
-        return ObjectCentricModel(doc["push_lengths"], doc["front_depths"], Board(doc["board_side"]), n,
-                                  doc["bar_width"], seed=doc.get("seed", 0), metadata=doc)
+        return ObjectCentricModel(
+            doc["push_lengths"],
+            doc["front_depths"],
+            Board(doc["board_side"]),
+            n,
+            doc["bar_width"],
+            seed=doc.get("seed", 0),
+            metadata=doc,
+        )

@@ -29,8 +29,8 @@ import zlib
 import numpy as np
 
 from ..pile.actions import points_in_push_rectangles
-from ..pile.pymunk_engine import PilePhysics
 from ..pile.push_cycle import PushCycle, simulate_cycle
+from ..pile.pymunk_engine import PilePhysics
 from ..vision.raster import PileRasterizer
 from .base import ForesightModel
 

@@ -100,5 +100,9 @@ def _auto_proposal(board, resolution: int):
             return model
     logging.getLogger(__name__).warning(
         "no shipped linear model for a %s m board at %dx%d: the oracle simulates a random subset "
-        "of the touching pushes", board.side, resolution, resolution)
+        "of the touching pushes",
+        board.side,
+        resolution,
+        resolution,
+    )
     return None

@@ -15,28 +15,28 @@ log = logging.getLogger("pile_drake.hardware")
 
 class JointCommandSafety(LeafSystem):
     """Input ``position_desired`` (the sequencer's command), ``position_measured`` (the
-    arm's) and ``status_gate`` (the status gate's ``gate_status``: a status has passed once
-its first entry is nonzero). Output
-    ``position_command``: ``position_desired`` if :meth:`JointLimits.check` passes it
-    (position limits less a margin, the speed since the last command sent, the distance
-    from the measured position), else the hold position; once a command has been refused
-    the system stays stopped and holds (output ``stopped``: 0, or 1 after a refusal).
+        arm's) and ``status_gate`` (the status gate's ``gate_status``: a status has passed once
+    its first entry is nonzero). Output
+        ``position_command``: ``position_desired`` if :meth:`JointLimits.check` passes it
+        (position limits less a margin, the speed since the last command sent, the distance
+        from the measured position), else the hold position; once a command has been refused
+        the system stays stopped and holds (output ``stopped``: 0, or 1 after a refusal).
 
-    The check runs where the command is computed, so what goes out is always what was
-    checked; the periodic update (``period``, the driver's status period) records the
-    command sent and latches a refusal. The hold position is the last command that passed,
-    or the measured position before any did. The refusal's reason is :meth:`reason`.
+        The check runs where the command is computed, so what goes out is always what was
+        checked; the periodic update (``period``, the driver's status period) records the
+        command sent and latches a refusal. The hold position is the last command that passed,
+        or the measured position before any did. The refusal's reason is :meth:`reason`.
 
-    .. pydrake_system::
+        .. pydrake_system::
 
-        name: JointCommandSafety
-        input_ports:
-        - position_desired
-        - position_measured
-        - status_gate
-        output_ports:
-        - position_command
-        - stopped
+            name: JointCommandSafety
+            input_ports:
+            - position_desired
+            - position_measured
+            - status_gate
+            output_ports:
+            - position_command
+            - stopped
     """
 
     def __init__(self, limits: JointLimits, period: float):
@@ -51,10 +51,15 @@ its first entry is nonzero). Output
         self._xd = self.DeclareDiscreteState(initial)
         self._reason = self.DeclareAbstractState(AbstractValue.Make(""))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("position_command", n, self._calc_command,
-                                     prerequisites_of_calc={self.all_sources_ticket()})
-        self.DeclareVectorOutputPort("stopped", 1, lambda c, o: o.SetFromVector([self._state(c)[n + 1]]),
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "position_command", n, self._calc_command, prerequisites_of_calc={self.all_sources_ticket()}
+        )
+        self.DeclareVectorOutputPort(
+            "stopped",
+            1,
+            lambda c, o: o.SetFromVector([self._state(c)[n + 1]]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
 
     def _state(self, context) -> np.ndarray:
         return context.get_discrete_state(self._xd).get_value()

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 from ..util.config import POSITIVE, Range, Validated
 
+
 @dataclass
 class LcmChannels(Validated):
     """LCM channel names. ``status`` and ``command`` are the iiwa driver's

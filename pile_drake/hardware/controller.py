@@ -28,17 +28,17 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.sensors import LcmImageArrayToImages
 
+from .. import scenario_parts as parts
 from ..arm.push_planner import ArmPushPlanner
 from ..arm.scene import board_pose
 from ..arm.station import make_push_planner
-from .. import scenario_parts as parts
 from ..diagram_steps import ControlTask, add_controller
-from .joint_limits import JointLimits
-from ..vision.calibration import BoardCalibration
 from ..scenario import ClosedLoopScenario
 from ..systems import LyapunovGreedyController, RgbToPileImage
+from ..vision.calibration import BoardCalibration
 from .command_safety import JointCommandSafety
 from .config import HardwareSafety, LcmChannels
+from .joint_limits import JointLimits
 from .message_gate import LcmMessageGate, add_gated_subscriber
 from .messages import check_image_array, check_status, image_fingerprint
 from .push_sequencer import HardwarePushSequencer
@@ -69,13 +69,25 @@ class HardwareController:
 def joint_limits(planner: ArmPushPlanner, safety: HardwareSafety) -> JointLimits:
     """The limits every command is checked against: the arm model's, with the margins of
     ``safety``."""
-    return JointLimits(planner.q_lower, planner.q_upper, planner.v_limit, safety.joint_margin,
-                       safety.velocity_fraction, safety.max_deviation)
+    return JointLimits(
+        planner.q_lower,
+        planner.q_upper,
+        planner.v_limit,
+        safety.joint_margin,
+        safety.velocity_fraction,
+        safety.max_deviation,
+    )
 
 
-def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCalibration, lcm,
-                              channels: LcmChannels = LcmChannels(), safety: HardwareSafety = HardwareSafety(),
-                              model=None, directives=None) -> HardwareController:
+def build_hardware_controller(
+    scenario: ClosedLoopScenario,
+    calibration: BoardCalibration,
+    lcm,
+    channels: LcmChannels = LcmChannels(),
+    safety: HardwareSafety = HardwareSafety(),
+    model=None,
+    directives=None,
+) -> HardwareController:
     """The controller of ``scenario`` (its model, target, action grid, push cycle and arm
     cycle) for a robot and a camera reached through ``lcm`` (a ``DrakeLcm``), the camera
     calibrated by ``calibration``. The board's pose for the arm is the scene's
@@ -95,9 +107,24 @@ def build_hardware_controller(scenario: ClosedLoopScenario, calibration: BoardCa
     builder.ExportOutput(pile_image.GetOutputPort("image"), "image")
     diagram = builder.Build()
     diagram.set_name("hardware_controller")
-    return HardwareController(diagram, status.subscriber, status.gate, status.receiver, image_gate, pile_image,
-                              controller, sequencer, guard, publisher, planner, scenario, calibration, task.model,
-                              task.lyapunov, task.actions)
+    return HardwareController(
+        diagram,
+        status.subscriber,
+        status.gate,
+        status.receiver,
+        image_gate,
+        pile_image,
+        controller,
+        sequencer,
+        guard,
+        publisher,
+        planner,
+        scenario,
+        calibration,
+        task.model,
+        task.lyapunov,
+        task.actions,
+    )
 
 
 @dataclass
@@ -131,8 +158,9 @@ def _prepare(scenario, calibration, channels, safety, model) -> ControlTask:
 
 def _add_status_input(builder, channels: LcmChannels, lcm) -> _StatusInput:
     """``IIWA_STATUS`` through its gate into Drake's ``IiwaStatusReceiver``."""
-    subscriber, gate = add_gated_subscriber(builder, "status", channels.status, lcmt_iiwa_status, lcm,
-                                            lambda m: check_status(m, kIiwaArmNumJoints))
+    subscriber, gate = add_gated_subscriber(
+        builder, "status", channels.status, lcmt_iiwa_status, lcm, lambda m: check_status(m, kIiwaArmNumJoints)
+    )
     receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(kIiwaArmNumJoints))
     builder.Connect(gate.GetOutputPort("message"), receiver.get_input_port())
     return _StatusInput(subscriber, gate, receiver)
@@ -143,8 +171,15 @@ def _add_camera_input(builder, channels: LcmChannels, lcm, calibration: BoardCal
     new image is one whose fingerprint changed) to the calibrated ``RgbToPileImage``.
     Returns the gate and the pile image."""
     width, height = calibration.image_size
-    _, gate = add_gated_subscriber(builder, "camera", channels.camera, lcmt_image_array, lcm,
-                                   lambda m: check_image_array(m, width, height), fingerprint=image_fingerprint)
+    _, gate = add_gated_subscriber(
+        builder,
+        "camera",
+        channels.camera,
+        lcmt_image_array,
+        lcm,
+        lambda m: check_image_array(m, width, height),
+        fingerprint=image_fingerprint,
+    )
     to_images = builder.AddNamedSystem("camera_images", LcmImageArrayToImages())
     pile_image = builder.AddNamedSystem("rgb_to_pile_image", RgbToPileImage.from_calibration(calibration, resolution))
     builder.Connect(gate.GetOutputPort("message"), to_images.image_array_t_input_port())
@@ -152,12 +187,14 @@ def _add_camera_input(builder, channels: LcmChannels, lcm, calibration: BoardCal
     return gate, pile_image
 
 
-def _add_sequencer(builder, scenario, planner, actions, controller, status: _StatusInput, image_gate
-                   ) -> HardwarePushSequencer:
+def _add_sequencer(
+    builder, scenario, planner, actions, controller, status: _StatusInput, image_gate
+) -> HardwarePushSequencer:
     """The push sequencer, paced by what it measures: it asks the controller for a decision
     (only among the pushes the arm can reach) and plays the chosen push."""
-    sequencer = builder.AddNamedSystem("push_sequencer", HardwarePushSequencer(
-        planner, actions, scenario.pushes, kIiwaLcmStatusPeriod))
+    sequencer = builder.AddNamedSystem(
+        "push_sequencer", HardwarePushSequencer(planner, actions, scenario.pushes, kIiwaLcmStatusPeriod)
+    )
     builder.Connect(sequencer.GetOutputPort("decision_request"), controller.GetInputPort("decision_request"))
     builder.Connect(sequencer.GetOutputPort("allowed_actions"), controller.GetInputPort("allowed_actions"))
     builder.Connect(controller.GetOutputPort("action"), sequencer.GetInputPort("action"))
@@ -169,16 +206,22 @@ def _add_sequencer(builder, scenario, planner, actions, controller, status: _Sta
     return sequencer
 
 
-def _add_command_output(builder, channels: LcmChannels, lcm, limits: JointLimits, sequencer,
-                        status: _StatusInput) -> tuple[JointCommandSafety, LcmPublisherSystem]:
+def _add_command_output(
+    builder, channels: LcmChannels, lcm, limits: JointLimits, sequencer, status: _StatusInput
+) -> tuple[JointCommandSafety, LcmPublisherSystem]:
     """The sequencer's positions through the safety layer (checked against ``limits`` and
     the measured position) to ``IIWA_COMMAND``, published only when the loop forces it (once
     per status it answers). Returns the safety layer and the publisher."""
     guard = builder.AddNamedSystem("command_safety", JointCommandSafety(limits, kIiwaLcmStatusPeriod))
-    sender = builder.AddNamedSystem("iiwa_command_sender", IiwaCommandSender(kIiwaArmNumJoints,
-                                                                             IiwaControlMode.kPositionOnly))
-    publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
-        channels.command, lcmt_iiwa_command, lcm, use_cpp_serializer=True, publish_triggers={TriggerType.kForced}))
+    sender = builder.AddNamedSystem(
+        "iiwa_command_sender", IiwaCommandSender(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly)
+    )
+    publisher = builder.AddNamedSystem(
+        "command_publisher",
+        LcmPublisherSystem.Make(
+            channels.command, lcmt_iiwa_command, lcm, use_cpp_serializer=True, publish_triggers={TriggerType.kForced}
+        ),
+    )
     builder.Connect(sequencer.GetOutputPort("position_desired"), guard.GetInputPort("position_desired"))
     builder.Connect(status.receiver.get_position_measured_output_port(), guard.GetInputPort("position_measured"))
     builder.Connect(status.gate.GetOutputPort("gate_status"), guard.GetInputPort("status_gate"))

@@ -31,8 +31,10 @@ class JointLimits:
     def __post_init__(self):
         lo, hi, v = (np.asarray(a, dtype=float).ravel() for a in (self.lower, self.upper, self.velocity))
         if not (len(lo) == len(hi) == len(v)) or len(lo) == 0:
-            raise ValueError(f"joint limits need one lower, upper and velocity limit per joint, got {len(lo)}, "
-                             f"{len(hi)} and {len(v)}")
+            raise ValueError(
+                f"joint limits need one lower, upper and velocity limit per joint, got {len(lo)}, "
+                f"{len(hi)} and {len(v)}"
+            )
         if np.any(hi - lo <= 2 * self.margin) or np.any(v <= 0) or not np.all(np.isfinite(np.r_[lo, hi, v])):
             raise ValueError("joint limits must be finite, upper - lower above twice the margin, velocities positive")
         if not 0 < self.velocity_fraction <= 1:
@@ -61,20 +63,26 @@ class JointLimits:
         bad = np.flatnonzero((q < lo) | (q > hi))
         if len(bad):
             j = int(bad[0])
-            return (f"joint {j + 1} command {q[j]:+.4f} rad is outside its limits less the {self.margin} rad margin "
-                    f"[{lo[j]:+.4f}, {hi[j]:+.4f}]")
+            return (
+                f"joint {j + 1} command {q[j]:+.4f} rad is outside its limits less the {self.margin} rad margin "
+                f"[{lo[j]:+.4f}, {hi[j]:+.4f}]"
+            )
         if q_previous is not None and dt is not None and dt > 0:
             speed = np.abs(q - np.asarray(q_previous, dtype=float).ravel()) / dt
             allowed = self.velocity_fraction * self.velocity
             bad = np.flatnonzero(speed > allowed)
             if len(bad):
                 j = int(bad[0])
-                return (f"joint {j + 1} command moves at {speed[j]:.3f} rad/s, above {allowed[j]:.3f} rad/s "
-                        f"({self.velocity_fraction:g} of its velocity limit)")
+                return (
+                    f"joint {j + 1} command moves at {speed[j]:.3f} rad/s, above {allowed[j]:.3f} rad/s "
+                    f"({self.velocity_fraction:g} of its velocity limit)"
+                )
         if q_measured is not None:
             gap = np.abs(q - np.asarray(q_measured, dtype=float).ravel())
             j = int(np.argmax(gap))
             if gap[j] > self.max_deviation:
-                return (f"joint {j + 1} command is {gap[j]:.3f} rad from the measured position "
-                        f"(at most {self.max_deviation} rad allowed)")
+                return (
+                    f"joint {j + 1} command is {gap[j]:.3f} rad from the measured position "
+                    f"(at most {self.max_deviation} rad allowed)"
+                )
         return None

@@ -57,11 +57,18 @@ class LcmMessageGate(LeafSystem):
         self._reason = self.DeclareAbstractState(AbstractValue.Make(""))
         self._xd = self.DeclareDiscreteState(np.array([0.0, 0.0, -np.inf]))
         self.DeclarePerStepUnrestrictedUpdateEvent(self._update)
-        self.DeclareAbstractOutputPort("message", self._serializer.CreateDefaultValue, self._calc_message,
-                                       prerequisites_of_calc={self.abstract_state_ticket(self._passed)})
-        self.DeclareVectorOutputPort("gate_status", 3,
-                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._xd).get_value()),
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareAbstractOutputPort(
+            "message",
+            self._serializer.CreateDefaultValue,
+            self._calc_message,
+            prerequisites_of_calc={self.abstract_state_ticket(self._passed)},
+        )
+        self.DeclareVectorOutputPort(
+            "gate_status",
+            3,
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._xd).get_value()),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
 
     def passed(self, context) -> int:
         return int(context.get_discrete_state(self._xd).get_value()[_PASSED])
@@ -104,7 +111,8 @@ def add_gated_subscriber(builder, name: str, channel: str, lcm_type, lcm, check,
     every message the controller or the simulated robot takes in passes such a gate first.
     Returns both; the gate's ``message`` output goes to a receiver."""
     subscriber = builder.AddNamedSystem(f"{name}_subscriber", LcmSubscriberSystem.Make(channel, lcm_type, lcm))
-    gate = builder.AddNamedSystem(f"{name}_gate", LcmMessageGate(lcm_type, check, f"a message on {channel}",
-                                                                 fingerprint=fingerprint))
+    gate = builder.AddNamedSystem(
+        f"{name}_gate", LcmMessageGate(lcm_type, check, f"a message on {channel}", fingerprint=fingerprint)
+    )
     builder.Connect(subscriber.get_output_port(), gate.GetInputPort("message"))
     return subscriber, gate

@@ -11,8 +11,14 @@ import zlib
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image, lcmt_image_array, lcmt_scope
 
-_STATUS_ARRAYS = ("joint_position_measured", "joint_position_commanded", "joint_velocity_estimated",
-                  "joint_torque_measured", "joint_torque_commanded", "joint_torque_external")
+_STATUS_ARRAYS = (
+    "joint_position_measured",
+    "joint_position_commanded",
+    "joint_velocity_estimated",
+    "joint_torque_measured",
+    "joint_torque_commanded",
+    "joint_torque_external",
+)
 _COLOR_FORMATS = {lcmt_image.PIXEL_FORMAT_RGB: 3, lcmt_image.PIXEL_FORMAT_RGBA: 4}
 _COMPRESSIONS = (lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED, lcmt_image.COMPRESSION_METHOD_ZLIB)
 
@@ -61,7 +67,7 @@ def check_image_array(msg: lcmt_image_array, width: int, height: int) -> str | N
     return pixels if isinstance(pixels, str) else None
 
 
-def _color_pixels(msg: lcmt_image_array, size=None) -> "bytes | str":
+def _color_pixels(msg: lcmt_image_array, size=None) -> bytes | str:
     """The colour image's pixel bytes (inflated), or why there are none; ``size`` (width,
     height) is the size it must have."""
     if msg.num_images != len(msg.images) or msg.num_images < 1:
@@ -99,8 +105,12 @@ def truth_poses(msg: lcmt_scope):
 def image_fingerprint(msg: lcmt_image_array):
     """What tells a new image array from the last one without reading all of its pixels:
     the header and each image's size and first and last bytes."""
-    return (msg.header.utime, msg.header.seq, msg.num_images,
-            tuple((i.size, bytes(i.data[:2048]), bytes(i.data[-2048:])) for i in msg.images))
+    return (
+        msg.header.utime,
+        msg.header.seq,
+        msg.num_images,
+        tuple((i.size, bytes(i.data[:2048]), bytes(i.data[-2048:])) for i in msg.images),
+    )
 
 
 def decode_color_image(msg: lcmt_image_array):

@@ -16,13 +16,34 @@ log = logging.getLogger("pile_drake.hardware")
 
 # Phases of one push cycle.
 WAIT_STATUS, SETTLING, WAIT_IMAGE, WAIT_DECISION, PLANNED, EXECUTING, DONE, STUCK = range(8)
-PHASES = ("waiting for the robot", "settling", "waiting for an image", "deciding", "planned", "pushing", "done",
-          "no reachable push")
+PHASES = (
+    "waiting for the robot",
+    "settling",
+    "waiting for an image",
+    "deciding",
+    "planned",
+    "pushing",
+    "done",
+    "no reachable push",
+)
 #: The sequencer's discrete state, which is also its ``push_status`` output, named once for
 #: it and its readers: ``PushStatus(vector).done``.
-PushStatus = namedview("PushStatus", (
-    "phase", "t_ready", "requested", "started", "done", "unreachable", "t0", "image_used", "max_tracking_error",
-    "tracking_samples", "t_first"))
+PushStatus = namedview(
+    "PushStatus",
+    (
+        "phase",
+        "t_ready",
+        "requested",
+        "started",
+        "done",
+        "unreachable",
+        "t0",
+        "image_used",
+        "max_tracking_error",
+        "tracking_samples",
+        "t_first",
+    ),
+)
 _SIZE = len(PushStatus.get_fields())
 
 
@@ -65,8 +86,14 @@ class HardwarePushSequencer(LeafSystem):
         - push_status
     """
 
-    def __init__(self, planner: ArmPushPlanner, actions: np.ndarray, max_pushes: int, period: float,
-                 settle_time: float | None = None):
+    def __init__(
+        self,
+        planner: ArmPushPlanner,
+        actions: np.ndarray,
+        max_pushes: int,
+        period: float,
+        settle_time: float | None = None,
+    ):
         LeafSystem.__init__(self)
         self.planner = planner
         self.cycle = planner.cycle
@@ -87,16 +114,27 @@ class HardwarePushSequencer(LeafSystem):
         self._allowed = self.DeclareDiscreteState(np.ones(len(self.actions)))
         self._plan = self.DeclareAbstractState(AbstractValue.Make(hold_plan(planner.q_home, 0.0)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("position_desired", n, self._calc_desired,
-                                     prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()})
-        self.DeclareVectorOutputPort("decision_request", 1,
-                                     lambda c, o: o.SetFromVector([PushStatus(self.status(c)).requested]),
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("allowed_actions", len(self.actions),
-                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._allowed).get_value()),
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("push_status", _SIZE, lambda c, o: o.SetFromVector(self.status(c)),
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "position_desired",
+            n,
+            self._calc_desired,
+            prerequisites_of_calc={self.all_state_ticket(), self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "decision_request",
+            1,
+            lambda c, o: o.SetFromVector([PushStatus(self.status(c)).requested]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "allowed_actions",
+            len(self.actions),
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._allowed).get_value()),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "push_status", _SIZE, lambda c, o: o.SetFromVector(self.status(c)), prerequisites_of_calc={self.xd_ticket()}
+        )
 
     def status(self, context) -> np.ndarray:
         return context.get_discrete_state(self._xd).get_value()
@@ -171,8 +209,11 @@ class HardwarePushSequencer(LeafSystem):
             x.phase = PLANNED
             return plan
         x.unreachable += 1
-        log.warning("action %s not executed: the arm cannot reach it (%s); deciding again",
-                    np.round(action, 4).tolist(), plan.reason)
+        log.warning(
+            "action %s not executed: the arm cannot reach it (%s); deciding again",
+            np.round(action, 4).tolist(),
+            plan.reason,
+        )
         allowed = without_action(context.get_discrete_state(self._allowed).get_value(), self.actions, action)
         state.get_mutable_discrete_state(self._allowed).set_value(allowed)
         if not allowed.any():

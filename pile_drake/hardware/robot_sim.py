@@ -26,21 +26,27 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem
 from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
 
+from .. import scenario_parts as parts
 from ..arm.camera import add_camera_sensor
 from ..arm.config import RenderedCameraSpec
 from ..arm.station import add_arm_at_home, add_pusher_pose
 from ..diagram_steps import add_pile_plant, add_scene_graph
-from ..vision.marker_layout import MarkerLayout
-from .. import scenario_parts as parts
 from ..pile.params import PileParams
 from ..scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 from ..systems import PilePlant
+from ..vision.marker_layout import MarkerLayout
 from .config import LcmChannels, RobotSimRates
 from .message_gate import LcmMessageGate, add_gated_subscriber
 from .messages import check_command
 
-_STATUS_PORTS = ("position_commanded", "position_measured", "velocity_estimated", "torque_commanded",
-                 "torque_measured", "torque_external")
+_STATUS_PORTS = (
+    "position_commanded",
+    "position_measured",
+    "velocity_estimated",
+    "torque_commanded",
+    "torque_measured",
+    "torque_external",
+)
 
 
 SIM_KP = [4000.0, 3000.0, 3000.0, 3000.0, 3000.0, 1500.0, 1500.0]
@@ -74,8 +80,13 @@ class RobotSim:
     X_WB: object
 
 
-def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = LcmChannels(),
-                    rates: RobotSimRates = RobotSimRates(), directives=None) -> RobotSim:
+def build_robot_sim(
+    scenario: ClosedLoopScenario,
+    lcm,
+    channels: LcmChannels = LcmChannels(),
+    rates: RobotSimRates = RobotSimRates(),
+    directives=None,
+) -> RobotSim:
     """The simulated robot of ``scenario`` (its pile, arm cycle and rendered ``camera``),
     talking over ``lcm`` (a ``DrakeLcm``) on ``channels``. The arm starts at the push
     planner's home posture; until a command arrives, the driver holds it there.
@@ -88,8 +99,9 @@ def build_robot_sim(scenario: ClosedLoopScenario, lcm, channels: LcmChannels = L
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     camera = scenario.camera if isinstance(scenario.camera, RenderedCamera) else RenderedCameraSpec()
     scene_graph = add_scene_graph(builder, camera)
-    plant, scene, planner, control_plant = add_arm_at_home(builder, scene_graph, scenario.push_cycle,
-                                                           scenario.pusher.arm, scenario.pile, directives)
+    plant, scene, planner, control_plant = add_arm_at_home(
+        builder, scene_graph, scenario.push_cycle, scenario.pusher.arm, scenario.pile, directives
+    )
     driver = _add_driver(builder, plant, scene.arm, control_plant)
     command_gate = _add_command_input(builder, channels, bus, driver)
     _add_status_output(builder, channels, bus, driver)
@@ -105,17 +117,20 @@ def _add_driver(builder, plant, arm, control_plant):
     """Drake's simulated iiwa driver in position mode on the arm of ``plant``."""
     # Stiffer than the driver's default gains: a real iiwa's joint position control tracks
     # fast wrist motions closely; the defaults lag a 3 rad/s wrist turn by ~0.5 rad.
-    return SimIiwaDriver.AddToBuilder(builder, plant, arm, IiwaDriver(
-        control_mode="position_only", desired_kp_gains=SIM_KP), control_plant)
+    return SimIiwaDriver.AddToBuilder(
+        builder, plant, arm, IiwaDriver(control_mode="position_only", desired_kp_gains=SIM_KP), control_plant
+    )
 
 
 def _add_command_input(builder, channels: LcmChannels, bus, driver) -> LcmMessageGate:
     """``IIWA_COMMAND`` through its gate into Drake's ``IiwaCommandReceiver``, whose commanded
     position the driver tracks (the measured one until a command has passed)."""
-    _, gate = add_gated_subscriber(builder, "command", channels.command, lcmt_iiwa_command, bus,
-                                   lambda m: check_command(m, kIiwaArmNumJoints))
-    receiver = builder.AddNamedSystem("iiwa_command_receiver",
-                                      IiwaCommandReceiver(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly))
+    _, gate = add_gated_subscriber(
+        builder, "command", channels.command, lcmt_iiwa_command, bus, lambda m: check_command(m, kIiwaArmNumJoints)
+    )
+    receiver = builder.AddNamedSystem(
+        "iiwa_command_receiver", IiwaCommandReceiver(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly)
+    )
     builder.Connect(gate.GetOutputPort("message"), receiver.get_message_input_port())
     builder.Connect(driver.GetOutputPort("position_measured"), receiver.get_position_measured_input_port())
     builder.Connect(receiver.get_commanded_position_output_port(), driver.GetInputPort("position"))
@@ -127,8 +142,12 @@ def _add_status_output(builder, channels: LcmChannels, bus, driver) -> None:
     status = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(kIiwaArmNumJoints))
     for port in _STATUS_PORTS:
         builder.Connect(driver.GetOutputPort(port), status.GetInputPort(port))
-    publisher = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
-        channels.status, lcmt_iiwa_status, bus, publish_period=kIiwaLcmStatusPeriod, use_cpp_serializer=True))
+    publisher = builder.AddNamedSystem(
+        "status_publisher",
+        LcmPublisherSystem.Make(
+            channels.status, lcmt_iiwa_status, bus, publish_period=kIiwaLcmStatusPeriod, use_cpp_serializer=True
+        ),
+    )
     builder.Connect(status.get_output_port(), publisher.get_input_port())
 
 
@@ -142,14 +161,19 @@ def _add_pile(builder, scene_graph, scenario: ClosedLoopScenario, plant, X_WB) -
     return pile
 
 
-def _add_camera_output(builder, scene_graph, spec: RenderedCameraSpec, X_WB, channels: LcmChannels, bus,
-                       rates: RobotSimRates) -> None:
+def _add_camera_output(
+    builder, scene_graph, spec: RenderedCameraSpec, X_WB, channels: LcmChannels, bus, rates: RobotSimRates
+) -> None:
     """The rendered camera's colour images, compressed, as ``lcmt_image_array`` every
     ``rates.camera_period`` s."""
     sensor, _, _ = add_camera_sensor(builder, scene_graph, spec, X_WB)
     to_lcm = builder.AddNamedSystem("camera_to_lcm", ImageToLcmImageArrayT(do_compress=True))
     color = to_lcm.DeclareImageInputPort[PixelType.kRgba8U]("color")
     builder.Connect(sensor.color_image_output_port(), color)
-    publisher = builder.AddNamedSystem("camera_publisher", LcmPublisherSystem.Make(
-        channels.camera, lcmt_image_array, bus, publish_period=rates.camera_period, use_cpp_serializer=True))
+    publisher = builder.AddNamedSystem(
+        "camera_publisher",
+        LcmPublisherSystem.Make(
+            channels.camera, lcmt_image_array, bus, publish_period=rates.camera_period, use_cpp_serializer=True
+        ),
+    )
     builder.Connect(to_lcm.image_array_t_msg_output_port(), publisher.get_input_port())

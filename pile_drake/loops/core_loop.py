@@ -11,13 +11,13 @@ from __future__ import annotations
 import gc
 import time
 
-from ..util import interrupts
-from ..util.faults import PileFault
+from .. import scenario_parts as parts
 from ..control.decision import DecisionPolicy
 from ..pile.push_cycle import simulate_cycle
-from ..vision.raster import PileRasterizer
-from .. import scenario_parts as parts
 from ..scenario import ClosedLoopScenario
+from ..util import interrupts
+from ..util.faults import PileFault
+from ..vision.raster import PileRasterizer
 from .results import fault_record, metrics_record, run_result, step_record
 
 
@@ -56,8 +56,15 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
             steps.append(step_record(k, decision.action, metrics(after), decision.predicted_value, decision.seconds))
             previous = (image, decision.action)
             state = after
-    result = run_result(scenario, getattr(model, "name", scenario.model), actions, initial, steps,
-                        physics.off_board_count(state), time.perf_counter() - started)
+    result = run_result(
+        scenario,
+        getattr(model, "name", scenario.model),
+        actions,
+        initial,
+        steps,
+        physics.off_board_count(state),
+        time.perf_counter() - started,
+    )
     if adaptation is not None:
         result["adaptation"] = adaptation.history()
     if stop.interrupted or fault:

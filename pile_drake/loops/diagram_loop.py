@@ -8,12 +8,12 @@ from dataclasses import dataclass, field
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
+from .. import scenario_parts as parts
+from ..diagrams import ClosedLoop, build_closed_loop
+from ..scenario import ClosedLoopScenario
 from ..util import interrupts
 from ..util.faults import PileFault
 from ..util.files import atomic_write_text
-from ..diagrams import ClosedLoop, build_closed_loop
-from .. import scenario_parts as parts
-from ..scenario import ClosedLoopScenario
 from .results import fault_record, metrics_record, run_result, step_record
 
 
@@ -58,7 +58,10 @@ def run_closed_loop(
     if (record_html or interactive) and meshcat is None:
         raise ValueError("recording and interactive mode need a Meshcat instance")
     loop = build_closed_loop(
-        scenario, model=model, meshcat=meshcat, recording=record_html is not None,
+        scenario,
+        model=model,
+        meshcat=meshcat,
+        recording=record_html is not None,
         publish_period=0.1 if record_html else 0.05,  # recorded frames: 10 a second
     )
     simulator = Simulator(loop.diagram)
@@ -75,8 +78,10 @@ def run_closed_loop(
     steps = []
     started = time.perf_counter()
     fault = None
-    with tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar, \
-            interrupts.keep_finished() as stop:
+    with (
+        tqdm(total=scenario.pushes, desc=f"{scenario.model} pushes", unit="push", disable=not progress) as bar,
+        interrupts.keep_finished() as stop,
+    ):
         for k in range(scenario.pushes):
             simulator.AdvanceTo(k * period + decided)
             if explorer is not None and explorer.wait(context) == "stop":
@@ -84,16 +89,19 @@ def run_closed_loop(
             out = loop.diagram
             action = out.GetOutputPort("action").Eval(context).copy()
             predicted = float(out.GetOutputPort("predicted_lyapunov_value").Eval(context)[0])
-            seconds = float(loop.controller.GetOutputPort("control_seconds").Eval(
-                loop.controller.GetMyContextFromRoot(context))[0])
+            seconds = float(
+                loop.controller.GetOutputPort("control_seconds").Eval(loop.controller.GetMyContextFromRoot(context))[0]
+            )
             try:
                 simulator.AdvanceTo((k + 1) * period)
             except PileFault as err:
                 fault = fault_record(k, action, err)
                 break
             metrics, image = _metrics(loop, context)
-            step = {**step_record(k, action, metrics, predicted, seconds),
-                    **_arm_and_camera_figures(loop, context, image)}
+            step = {
+                **step_record(k, action, metrics, predicted, seconds),
+                **_arm_and_camera_figures(loop, context, image),
+            }
             # a push counts once it has settled and been measured, never half of one
             if record_images:
                 images.append(image.copy())
@@ -109,8 +117,15 @@ def run_closed_loop(
         atomic_write_text(record_html, meshcat.StaticHtml())
     # interrupted mid-push, the Context is past the last measured push: count what that one left
     state = loop.plant.get_pile_state(loop.plant.GetMyContextFromRoot(context))
-    result = run_result(scenario, getattr(loop.model, "name", str(scenario.model)), loop.actions, initial, steps,
-                        loop.physics.off_board_count(state), wall)
+    result = run_result(
+        scenario,
+        getattr(loop.model, "name", str(scenario.model)),
+        loop.actions,
+        initial,
+        steps,
+        loop.physics.off_board_count(state),
+        wall,
+    )
     if loop.controller.adaptation is not None:
         result["adaptation"] = loop.controller.adaptation.history()
     if stop.interrupted or fault:

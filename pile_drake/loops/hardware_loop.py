@@ -24,12 +24,12 @@ from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
 from pydrake.manipulation import kIiwaArmNumJoints
 from pydrake.systems.analysis import Simulator
 
-from ..util import interrupts
-from ..util.faults import HardwareFault
 from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
 from ..hardware.messages import check_status, truth_poses
 from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK, PushStatus
+from ..util import interrupts
+from ..util.faults import HardwareFault
 from .results import finite_or_none, run_result, step_record
 
 
@@ -50,8 +50,14 @@ class HardwareLoop:
     """One run of ``controller`` over ``lcm`` (the ``DrakeLcm`` the controller was built
     on). :meth:`start`, then :meth:`poll` until :attr:`done`, or :meth:`run` for both."""
 
-    def __init__(self, controller: HardwareController, lcm, channels: LcmChannels = LcmChannels(),
-                 safety: HardwareSafety = HardwareSafety(), clock=time.monotonic):
+    def __init__(
+        self,
+        controller: HardwareController,
+        lcm,
+        channels: LcmChannels = LcmChannels(),
+        safety: HardwareSafety = HardwareSafety(),
+        clock=time.monotonic,
+    ):
         self.c = controller
         self.lcm = lcm
         self.channels = channels
@@ -134,7 +140,8 @@ class HardwareLoop:
                 if self.clock() - self._created > self.safety.startup_timeout:
                     raise HardwareFault(
                         f"no valid iiwa status on {self.channels.status} within {self.safety.startup_timeout} s: is "
-                        f"the robot's driver running, on the same LCM URL?")
+                        f"the robot's driver running, on the same LCM URL?"
+                    )
                 return
             # Start on a status that is current: a socket holds what queued while the diagram
             # was built, and a robot may be racing ahead. Hold it where it is measured until
@@ -167,8 +174,11 @@ class HardwareLoop:
             # the first command of a new push: latency from the arrival of the image it used
             self._pushes_started = int(status.started)
             if self.narrate:
-                print(f"push {self._pushes_started} started at robot time {self.context.get_time():.2f} s",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"push {self._pushes_started} started at robot time {self.context.get_time():.2f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
             used = int(status.image_used)
             if used in self._image_seen_wall:
                 self.latencies.append(self.clock() - self._image_seen_wall[used])
@@ -177,15 +187,18 @@ class HardwareLoop:
         now = self.clock()
         quiet = now - self.seen.status_wall
         if quiet > self.safety.status_timeout:
-            raise HardwareFault(f"no iiwa status on {self.channels.status} for {quiet:.3f} s "
-                                f"(limit {self.safety.status_timeout} s)")
+            raise HardwareFault(
+                f"no iiwa status on {self.channels.status} for {quiet:.3f} s (limit {self.safety.status_timeout} s)"
+            )
         last_image = max(self._image_seen_wall.values(), default=self.started_wall)
         if now - last_image > self.safety.image_timeout:
             gate, context = self.c.image_gate, self._sub(self.c.image_gate)
             rejected = gate.rejected(context)
             why = f"; {rejected} rejected, the last being {gate.last_rejection(context)}" if rejected else ""
-            raise HardwareFault(f"no valid camera image on {self.channels.camera} for {now - last_image:.2f} s "
-                                f"(limit {self.safety.image_timeout} s){why}")
+            raise HardwareFault(
+                f"no valid camera image on {self.channels.camera} for {now - last_image:.2f} s "
+                f"(limit {self.safety.image_timeout} s){why}"
+            )
 
     def _check_stops(self) -> None:
         guard = self.c.safety
@@ -208,12 +221,14 @@ class HardwareLoop:
         count = ctrl.decisions(cctx)
         if count > self._decisions_seen:
             self._decisions_seen = count
-            self.decisions.append({
-                "metrics": self._metrics(),
-                "action": ctrl.GetOutputPort("action").Eval(cctx).copy(),
-                "predicted": float(ctrl.GetOutputPort("predicted_lyapunov_value").Eval(cctx)[0]),
-                "seconds": float(ctrl.GetOutputPort("control_seconds").Eval(cctx)[0]),
-            })
+            self.decisions.append(
+                {
+                    "metrics": self._metrics(),
+                    "action": ctrl.GetOutputPort("action").Eval(cctx).copy(),
+                    "predicted": float(ctrl.GetOutputPort("predicted_lyapunov_value").Eval(cctx)[0]),
+                    "seconds": float(ctrl.GetOutputPort("control_seconds").Eval(cctx)[0]),
+                }
+            )
         if self.final is None and self.c.sequencer.phase(self._sub(self.c.sequencer)) == DONE:
             self.final = self._metrics()
 
@@ -259,20 +274,34 @@ class HardwareLoop:
         lat = np.asarray(self.latencies)
         gate, gate_context = self.c.image_gate, self._sub(self.c.image_gate)
         return {
-            **run_result(self.c.scenario, getattr(self.c.model, "name", self.c.scenario.model), self.c.actions,
-                         initial, steps, off_board, wall),
+            **run_result(
+                self.c.scenario,
+                getattr(self.c.model, "name", self.c.scenario.model),
+                self.c.actions,
+                initial,
+                steps,
+                off_board,
+                wall,
+            ),
             "hardware": "lcm",
             "wall_seconds_per_push": wall / max(len(steps), 1),
             "robot_seconds_per_push": robot_seconds / max(len(steps), 1),
-            "arm_tracking": {"max_contact_tracking_error_m": float(seq.max_tracking_error),
-                             "contact_samples": int(seq.tracking_samples), "unreachable_pushes": int(seq.unreachable)},
-            "rates_hz": {"status": self.seen.statuses / wall if wall > 0 else None,
-                         "images": gate.passed(gate_context) / wall if wall > 0 else None},
+            "arm_tracking": {
+                "max_contact_tracking_error_m": float(seq.max_tracking_error),
+                "contact_samples": int(seq.tracking_samples),
+                "unreachable_pushes": int(seq.unreachable),
+            },
+            "rates_hz": {
+                "status": self.seen.statuses / wall if wall > 0 else None,
+                "images": gate.passed(gate_context) / wall if wall > 0 else None,
+            },
             "max_status_gap_s": self.seen.max_status_gap,
             "rejected_messages": {"status": self.seen.rejected_statuses, "images": gate.rejected(gate_context)},
-            "latency_image_to_push_s": {"median": float(np.median(lat)) if len(lat) else None,
-                                        "max": float(np.max(lat)) if len(lat) else None,
-                                        "count": int(len(lat))},
+            "latency_image_to_push_s": {
+                "median": float(np.median(lat)) if len(lat) else None,
+                "max": float(np.max(lat)) if len(lat) else None,
+                "count": int(len(lat)),
+            },
         }
 
     def run(self, progress: bool = True) -> dict:
@@ -288,8 +317,9 @@ class HardwareLoop:
                 # a stop is a stop even after a signal (unless=): it gives its reason and exits 3
                 with interrupts.keep_finished(unless=HardwareFault) as stop:
                     self.start()
-                    with tqdm(total=self.c.scenario.pushes, desc="pushes over LCM", unit="push",
-                              disable=not progress) as bar:
+                    with tqdm(
+                        total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress
+                    ) as bar:
                         while not self.done:
                             self.poll()
                             # a push is measured once the next decision (or the final image) has its image

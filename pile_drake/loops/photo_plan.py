@@ -14,13 +14,13 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..pile.actions import ActionGridSpec, push_rectangle
 from ..control.greedy import greedy_action
-from ..task.lyapunov import LyapunovFunction
-from ..vision.calibration import BoardCalibration, pile_image_converter
-from ..pile.params import PileParams
-from ..task.targets import make_target
 from ..foresight.registry import make_model
+from ..pile.actions import ActionGridSpec, push_rectangle
+from ..pile.params import PileParams
+from ..task.lyapunov import LyapunovFunction
+from ..task.targets import make_target
+from ..vision.calibration import BoardCalibration, pile_image_converter
 from .results import finite_or_none
 
 
@@ -45,19 +45,30 @@ class PhotoPlan:
         x, y, theta, length = (float(v) for v in self.action)
         start, end = calibration.project(self.push_ends())
         return {
-            "model": model, "target": target, "resolution": int(self.image.shape[0]),
+            "model": model,
+            "target": target,
+            "resolution": int(self.image.shape[0]),
             "action": {"x": x, "y": y, "theta": theta, "l": length},
-            "push_start_pixel": start.tolist(), "push_end_pixel": end.tolist(),
+            "push_start_pixel": start.tolist(),
+            "push_end_pixel": end.tolist(),
             "push_rectangle_board": self.rectangle_board.tolist(),
             "push_rectangle_pixels": self.rectangle_pixels.tolist(),
-            "V": finite_or_none(self.value), "predicted_V": finite_or_none(self.predicted_value),
-            "pile_image": np.round(self.image, 5).tolist(), "predicted_image": np.round(self.predicted_image, 5).tolist(),
+            "V": finite_or_none(self.value),
+            "predicted_V": finite_or_none(self.predicted_value),
+            "pile_image": np.round(self.image, 5).tolist(),
+            "predicted_image": np.round(self.predicted_image, 5).tolist(),
         }
 
 
-def plan_from_photo(rgb: np.ndarray, calibration: BoardCalibration, model_name: str = "linear",
-                    target: str = "square", resolution: int = 32, bar_width: float | None = None,
-                    grid: ActionGridSpec = ActionGridSpec()) -> PhotoPlan:
+def plan_from_photo(
+    rgb: np.ndarray,
+    calibration: BoardCalibration,
+    model_name: str = "linear",
+    target: str = "square",
+    resolution: int = 32,
+    bar_width: float | None = None,
+    grid: ActionGridSpec = ActionGridSpec(),
+) -> PhotoPlan:
     """The greedy push for the pile in ``rgb`` (an (H, W, 3) uint8 RGB photo of the
     calibration's size) over ``grid``, with a bar ``bar_width`` wide (default the
     simulated pile's). ValueError, before any scoring, for a model that needs the true
@@ -77,8 +88,15 @@ def plan_from_photo(rgb: np.ndarray, calibration: BoardCalibration, model_name: 
     model.prepare(actions, lyapunov)
     choice = greedy_action(model, image, actions, lyapunov)
     rectangle = push_rectangle(choice.action, bar_width)
-    return PhotoPlan(choice.action, rectangle, calibration.project(rectangle), image,
-                     model.predict(image, choice.action[None])[0], value, choice.predicted_value)
+    return PhotoPlan(
+        choice.action,
+        rectangle,
+        calibration.project(rectangle),
+        image,
+        model.predict(image, choice.action[None])[0],
+        value,
+        choice.predicted_value,
+    )
 
 
 def overlay(rgb: np.ndarray, plan: PhotoPlan, calibration: BoardCalibration, target: str) -> np.ndarray:

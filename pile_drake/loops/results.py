@@ -52,8 +52,13 @@ def result_header(scenario, model_name: str, actions) -> dict:
 def step_record(k: int, action, metrics: dict, predicted_value: float, control_seconds: float) -> dict:
     """One push: the action chosen, ``metrics`` (:func:`metrics_record` of the state once
     it settled), the ``V`` the model predicted for it and the decision's wall time."""
-    return {"k": int(k), "action": [float(v) for v in action], **metrics,
-            "predicted_V": finite_or_none(predicted_value), "control_seconds": float(control_seconds)}
+    return {
+        "k": int(k),
+        "action": [float(v) for v in action],
+        **metrics,
+        "predicted_V": finite_or_none(predicted_value),
+        "control_seconds": float(control_seconds),
+    }
 
 
 def fault_record(k: int, action, fault: Exception) -> dict:
@@ -62,14 +67,26 @@ def fault_record(k: int, action, fault: Exception) -> dict:
     return {"push": int(k), "action": [float(v) for v in action], "message": str(fault)}
 
 
-def run_result(scenario, model_name: str, actions, initial: dict, steps: list[dict], carrots_off_board: int | None,
-               wall_seconds: float) -> dict:
+def run_result(
+    scenario,
+    model_name: str,
+    actions,
+    initial: dict,
+    steps: list[dict],
+    carrots_off_board: int | None,
+    wall_seconds: float,
+) -> dict:
     """The whole result of a run (see the module docstring); ``carrots_off_board`` is None
     where nobody knows the true pile (a real robot)."""
     final = {key: (steps[-1] if steps else initial)[key] for key in ("V", "V_true", "coverage")}
     final["carrots_off_board"] = None if carrots_off_board is None else int(carrots_off_board)
-    return {**result_header(scenario, model_name, actions), "initial": initial, "final": final, "steps": steps,
-            "wall_seconds": wall_seconds}
+    return {
+        **result_header(scenario, model_name, actions),
+        "initial": initial,
+        "final": final,
+        "steps": steps,
+        "wall_seconds": wall_seconds,
+    }
 
 
 def summary_line(result: dict) -> str:
@@ -84,8 +101,10 @@ def summary_line(result: dict) -> str:
     line += f", {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
     arm = result.get("arm_tracking")
     if arm:
-        line += (f"; arm: tracking <= {1000 * arm['max_contact_tracking_error_m']:.1f} mm, "
-                 f"{arm['unreachable_pushes']} unreachable")
+        line += (
+            f"; arm: tracking <= {1000 * arm['max_contact_tracking_error_m']:.1f} mm, "
+            f"{arm['unreachable_pushes']} unreachable"
+        )
     if result.get("camera_vs_raster_mean_abs") is not None:
         line += f"; camera vs raster {result['camera_vs_raster_mean_abs']:.4f}"
     return line
@@ -98,11 +117,15 @@ def summarize_runs(runs: list[dict], converge_at: float = CONVERGED) -> dict:
     ratios = [r["final"]["V_true"] / r["initial"]["V_true"] for r in runs]
     ctrl = [s["control_seconds"] for r in runs for s in r["steps"]]
     stuck = [longest_stuck_streak(r) for r in runs]
-    return {"runs": len(runs), "ratios": ratios, "mean": statistics.mean(ratios),
-            "std": statistics.pstdev(ratios) if len(ratios) > 1 else 0.0,
-            "converged": sum(x <= converge_at for x in ratios),
-            "median_control_seconds": statistics.median(ctrl) if ctrl else 0.0,
-            "max_repeats": max(stuck) if stuck else 0}
+    return {
+        "runs": len(runs),
+        "ratios": ratios,
+        "mean": statistics.mean(ratios),
+        "std": statistics.pstdev(ratios) if len(ratios) > 1 else 0.0,
+        "converged": sum(x <= converge_at for x in ratios),
+        "median_control_seconds": statistics.median(ctrl) if ctrl else 0.0,
+        "max_repeats": max(stuck) if stuck else 0,
+    }
 
 
 def longest_stuck_streak(run: dict, converged: float = CONVERGED) -> int:
@@ -113,8 +136,12 @@ def longest_stuck_streak(run: dict, converged: float = CONVERGED) -> int:
     v0 = run["initial"]["V_true"]
     prev_a, prev_v = None, v0
     for s in run["steps"]:
-        same = (prev_a is not None and np.allclose(s["action"], prev_a) and abs(s["V_true"] - prev_v) < 1e-5
-                and prev_v > converged * v0)
+        same = (
+            prev_a is not None
+            and np.allclose(s["action"], prev_a)
+            and abs(s["V_true"] - prev_v) < 1e-5
+            and prev_v > converged * v0
+        )
         cur = cur + 1 if same else 0
         best = max(best, cur)
         prev_a, prev_v = s["action"], s["V_true"]

@@ -125,11 +125,17 @@ class MultibodyPileConfig(Validated):
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
         super().validate()
         if self.ceiling_height and not 2 * self.height < self.ceiling_height < self.rim_height:
-            raise ValueError(f"MultibodyPileConfig.ceiling_height ({self.ceiling_height} m) must lie between two "
-                             f"pieces' height ({2 * self.height} m) and the rim's ({self.rim_height} m), or be 0 (none)")
+            raise ValueError(
+                f"MultibodyPileConfig.ceiling_height ({self.ceiling_height} m) must lie between two "
+                f"pieces' height ({2 * self.height} m) and the rim's ({self.rim_height} m), or be 0 (none)"
+            )
         if self.contact_approximation not in CONTACT_APPROXIMATIONS:
-            raise ValueError(f"MultibodyPileConfig.contact_approximation must be one of "
-                             f"{', '.join(CONTACT_APPROXIMATIONS)}, got {self.contact_approximation!r}")
+            raise ValueError(
+                f"MultibodyPileConfig.contact_approximation must be one of "
+                f"{', '.join(CONTACT_APPROXIMATIONS)}, got {self.contact_approximation!r}"
+            )
         if self.foot_drop >= self.foot_radius:
-            raise ValueError(f"MultibodyPileConfig.foot_drop ({self.foot_drop} m) must be smaller than "
-                             f"foot_radius ({self.foot_radius} m)")
+            raise ValueError(
+                f"MultibodyPileConfig.foot_drop ({self.foot_drop} m) must be smaller than "
+                f"foot_radius ({self.foot_radius} m)"
+            )

@@ -31,13 +31,14 @@ class MultibodyPileLayout:
         """(n, 13) view of every piece's free-body positions and velocities."""
         state = np.asarray(state)
         if state.shape != (self.size,):
-            raise ValueError(f"multibody pile state must have {self.size} entries for {self.count} carrots, "
-                             f"got shape {state.shape}")
-        return state[PUSHER_DOF + 2 * BAR_DOF:].reshape(self.count, PIECE_SIZE)
+            raise ValueError(
+                f"multibody pile state must have {self.size} entries for {self.count} carrots, got shape {state.shape}"
+            )
+        return state[PUSHER_DOF + 2 * BAR_DOF :].reshape(self.count, PIECE_SIZE)
 
     def bar(self, state: np.ndarray) -> np.ndarray:
         """The bar's joint positions and velocities, (8,) view."""
-        return np.asarray(state)[PUSHER_DOF:PUSHER_DOF + 2 * BAR_DOF]
+        return np.asarray(state)[PUSHER_DOF : PUSHER_DOF + 2 * BAR_DOF]
 
     def pusher(self, state: np.ndarray) -> PusherPose:
         """The last commanded bar pose."""

@@ -29,12 +29,12 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PdControllerGains, PrismaticJoint, RevoluteJoint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from ..util.faults import PileFault
-from ..pile.state import PUSHER_DOF, PusherPose, wrap_angle
-from ..pile.shapes import CarrotShapes
 from ..pile.engine import PileEngine
 from ..pile.params import PileParams
 from ..pile.pymunk_engine import PilePhysics
+from ..pile.shapes import CarrotShapes
+from ..pile.state import PUSHER_DOF, PusherPose, wrap_angle
+from ..util.faults import PileFault
 from .bodies import add_pile_bodies, add_pusher_geometry, filter_pile_collisions
 from .config import MultibodyPileConfig
 from .layout import BAR_DOF, PIECE_Q, PIECE_SIZE, PIECE_V, MultibodyPileLayout
@@ -76,19 +76,27 @@ class MultibodyPilePhysics(PileEngine):
         p, c = self.params, self.config
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(
-            MultibodyPlantConfig(time_step=p.time_step / c.substeps, discrete_contact_approximation=c.contact_approximation,
-                                 sap_near_rigid_threshold=c.near_rigid_threshold, contact_model="point"), builder)
+            MultibodyPlantConfig(
+                time_step=p.time_step / c.substeps,
+                discrete_contact_approximation=c.contact_approximation,
+                sap_near_rigid_threshold=c.near_rigid_threshold,
+                contact_model="point",
+            ),
+            builder,
+        )
         pile = add_pile_bodies(plant, self.shapes, p, c)
         self._bodies = pile.bodies
-        self._piece_of_geometry = {gid: i for i, body in enumerate(pile.bodies)
-                                   for gid in plant.GetCollisionGeometriesForBody(body)}
+        self._piece_of_geometry = {
+            gid: i for i, body in enumerate(pile.bodies) for gid in plant.GetCollisionGeometriesForBody(body)
+        }
         world = plant.world_body()
         bar_instance = plant.AddModelInstance("bar")
         link = SpatialInertia.SolidBoxWithMass(0.1 * c.bar_mass, 0.01, 0.01, 0.01)
         links = [plant.AddRigidBody(f"bar_{a}", bar_instance, link) for a in "xyz"]
         bar_height = 0.05
-        bar = plant.AddRigidBody("bar", bar_instance, SpatialInertia.SolidBoxWithMass(
-            c.bar_mass, p.bar_thickness, p.bar_width, bar_height))
+        bar = plant.AddRigidBody(
+            "bar", bar_instance, SpatialInertia.SolidBoxWithMass(c.bar_mass, p.bar_thickness, p.bar_width, bar_height)
+        )
         frames = [world.body_frame()] + [b.body_frame() for b in links] + [bar.body_frame()]
         self._joints = []
         for k, axis in enumerate(([1, 0, 0], [0, 1, 0], [0, 0, 1])):
@@ -100,13 +108,18 @@ class MultibodyPilePhysics(PileEngine):
         # bar_press_limit: a piece under the landing bar is pinched between it and the
         # board, and pressed harder it shoots out sideways.
         plant.set_gravity_enabled(bar_instance, False)
-        limits = {"bar_x": c.bar_force_limit, "bar_y": c.bar_force_limit, "bar_z": c.bar_press_limit,
-                  "bar_yaw": c.bar_torque_limit}
+        limits = {
+            "bar_x": c.bar_force_limit,
+            "bar_y": c.bar_force_limit,
+            "bar_z": c.bar_press_limit,
+            "bar_yaw": c.bar_torque_limit,
+        }
         for joint in self._joints:
             actuator = plant.AddJointActuator(f"{joint.name()}_actuator", joint, limits[joint.name()])
             yaw = joint.name() == "bar_yaw"
-            actuator.set_controller_gains(PdControllerGains(p=c.bar_yaw_kp if yaw else c.bar_kp,
-                                                            d=c.bar_yaw_kd if yaw else c.bar_kd))
+            actuator.set_controller_gains(
+                PdControllerGains(p=c.bar_yaw_kp if yaw else c.bar_kp, d=c.bar_yaw_kd if yaw else c.bar_kd)
+            )
         bar_geometry = add_pusher_geometry(plant, bar, RigidTransform(), p, c)
         plant.Finalize()
         filter_pile_collisions(scene_graph, pile, [bar_geometry], c)
@@ -118,13 +131,15 @@ class MultibodyPilePhysics(PileEngine):
         self._desired = plant.get_desired_state_input_port(bar_instance)
         nq = plant.num_positions()
         q_idx = np.array([[b.floating_positions_start() + k for k in range(PIECE_Q)] for b in self._bodies], int)
-        v_idx = np.array([[nq + b.floating_velocities_start_in_v() + k for k in range(PIECE_V)]
-                          for b in self._bodies], int)
+        v_idx = np.array(
+            [[nq + b.floating_velocities_start_in_v() + k for k in range(PIECE_V)] for b in self._bodies], int
+        )
         self._piece_idx = np.concatenate([q_idx, v_idx], axis=1).ravel()
         # the bar's joints in the pusher pose's order (x, y, heading, height)
         pusher_order = [self._joints[i] for i in (0, 1, 3, 2)]
-        self._bar_idx = np.array([j.position_start() for j in pusher_order]
-                                 + [nq + j.velocity_start() for j in pusher_order], int)
+        self._bar_idx = np.array(
+            [j.position_start() for j in pusher_order] + [nq + j.velocity_start() for j in pusher_order], int
+        )
 
     # -- state construction -------------------------------------------------------------
     def home_pusher(self) -> PusherPose:
@@ -186,8 +201,8 @@ class MultibodyPilePhysics(PileEngine):
                 break
             awake = awake | near
         self.steps_simulated += 1
-        out[PUSHER_DOF + 2 * BAR_DOF:] = new_pieces.ravel()
-        out[PUSHER_DOF:PUSHER_DOF + 2 * BAR_DOF] = bar
+        out[PUSHER_DOF + 2 * BAR_DOF :] = new_pieces.ravel()
+        out[PUSHER_DOF : PUSHER_DOF + 2 * BAR_DOF] = bar
         self.check(out)
         speed, spin = self.layout.speeds(out)
         # A piece still pressed into another or into the rim creeps out slowly; frozen,
@@ -230,8 +245,9 @@ class MultibodyPilePhysics(PileEngine):
         delta_q = np.array([delta[0], delta[1], delta[3], float(wrap_angle(delta[2]))])  # joint order x, y, z, yaw
         start_q = np.array([start[0], start[1], start[3], start[2]])
         for k in range(c.substeps):
-            self._desired.FixValue(self._plant_context,
-                                   np.concatenate([start_q + (k + 1) / c.substeps * delta_q, delta_q / h]))
+            self._desired.FixValue(
+                self._plant_context, np.concatenate([start_q + (k + 1) / c.substeps * delta_q, delta_q / h])
+            )
             # Exactly one plant step each (a Simulator's clock would sometimes fit one
             # more or one less step into an update as round-off accumulates).
             self._plant.ExecuteForcedEvents(self._plant_context, publish=False)
@@ -293,14 +309,18 @@ class MultibodyPilePhysics(PileEngine):
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             x, y, z = pieces[i, 4:7]
-            raise PileFault(f"carrot {i} {what} (at x={x:.3f}, y={y:.3f}, z={z:.3f} m); "
-                            f"{int(bad.sum())} of {self.params.count} pieces are so")
+            raise PileFault(
+                f"carrot {i} {what} (at x={x:.3f}, y={y:.3f}, z={z:.3f} m); "
+                f"{int(bad.sum())} of {self.params.count} pieces are so"
+            )
 
     # -- derived quantities -------------------------------------------------------------
     def body_transforms(self, state: np.ndarray) -> list[RigidTransform]:
         """Every piece's body frame (at its centre) in B, tilt included."""
-        return [RigidTransform(RotationMatrix(Quaternion(row[:4] / np.linalg.norm(row[:4]))), row[4:7])
-                for row in self.layout.pieces(state)]
+        return [
+            RigidTransform(RotationMatrix(Quaternion(row[:4] / np.linalg.norm(row[:4]))), row[4:7])
+            for row in self.layout.pieces(state)
+        ]
 
     def carrot_transforms(self, state: np.ndarray) -> list[RigidTransform]:
         """Every piece's full pose in B, at its bottom face (the frame the pile plant's

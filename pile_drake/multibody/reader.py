@@ -44,8 +44,9 @@ class MultibodyPileReader(LeafSystem):
         self._indices = [int(b.index()) for b in bodies]
         self._pusher = None if pusher_body is None else int(pusher_body.index())
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self._velocities = self.DeclareAbstractInputPort("body_spatial_velocities",
-                                                         AbstractValue.Make([SpatialVelocity()]))
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
         self.DeclareVectorOutputPort("carrot_poses", 3 * len(bodies), self._calc_carrot_poses)
         self.DeclareVectorOutputPort("pile_state", self.layout.size, self._calc_pile_state)
 
@@ -62,12 +63,12 @@ class MultibodyPileReader(LeafSystem):
             X_BC = X_BW @ poses[i]
             q = X_BC.rotation().ToQuaternion()
             row[:PIECE_Q] = [q.w(), q.x(), q.y(), q.z(), *X_BC.translation()]
-            row[PIECE_Q:PIECE_Q + 3] = R_BW @ velocities[i].rotational()
-            row[PIECE_Q + 3:] = R_BW @ velocities[i].translational()
+            row[PIECE_Q : PIECE_Q + 3] = R_BW @ velocities[i].rotational()
+            row[PIECE_Q + 3 :] = R_BW @ velocities[i].translational()
         if self._pusher is not None:
             pusher = pusher_pose_in_board(self.X_WB, poses[self._pusher]).as_array()
             state[:PUSHER_DOF] = pusher
-            state[PUSHER_DOF:PUSHER_DOF + BAR_DOF] = pusher
+            state[PUSHER_DOF : PUSHER_DOF + BAR_DOF] = pusher
         output.SetFromVector(state)
 
     def _calc_carrot_poses(self, context, output):

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .board import Board
 from ..util.config import Range, Validated
+from .board import Board
 
 ACTION_FIELDS = ("x", "y", "theta", "l")
 
@@ -90,7 +90,9 @@ def push_rectangle(action, bar_width: float) -> np.ndarray:
     return np.array([p0 - n, p1 - n, p1 + n, p0 + n])
 
 
-def points_in_push_rectangles(points: np.ndarray, actions: np.ndarray, bar_width: float, pad: float = 0.0) -> np.ndarray:
+def points_in_push_rectangles(
+    points: np.ndarray, actions: np.ndarray, bar_width: float, pad: float = 0.0
+) -> np.ndarray:
     """(A, P) boolean: whether each point lies in each action's push rectangle grown by
     ``pad`` on every side. Vectorised over actions and points."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -128,16 +130,16 @@ class ActionGridSpec(Validated):
         super().validate()
         if not 1 <= len(self.lengths) <= 100:
             raise ValueError(f"ActionGridSpec.lengths must hold 1 to 100 push lengths, got {self.lengths!r}")
-        if self.positions ** 2 * self.headings * len(self.lengths) > 1_000_000:
-            raise ValueError(f"ActionGridSpec: {self.positions} x {self.positions} x {self.headings} x "
-                             f"{len(self.lengths)} actions is more than the 1,000,000 a grid may hold")
+        if self.positions**2 * self.headings * len(self.lengths) > 1_000_000:
+            raise ValueError(
+                f"ActionGridSpec: {self.positions} x {self.positions} x {self.headings} x "
+                f"{len(self.lengths)} actions is more than the 1,000,000 a grid may hold"
+            )
 
     def build(self, board: Board) -> np.ndarray:
         """All actions as an (A, 4) array, ordered by (x, y, theta, length)."""
         if self.extent > board.half:
-            raise ValueError(
-                f"ActionGridSpec.extent {self.extent} m reaches off a board of half-side {board.half} m"
-            )
+            raise ValueError(f"ActionGridSpec.extent {self.extent} m reaches off a board of half-side {board.half} m")
         xs = np.linspace(-self.extent, self.extent, self.positions) if self.positions > 1 else np.zeros(1)
         ths = np.arange(self.headings) * (2 * np.pi / self.headings)
         grid = np.stack(np.meshgrid(xs, xs, ths, np.asarray(self.lengths), indexing="ij"), axis=-1)

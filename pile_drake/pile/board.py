@@ -86,8 +86,7 @@ def check_image(image, resolution: int | None = None, name: str = "image") -> np
         raise ValueError(f"{name} must be a square (N, N) array, got shape {arr.shape}")
     if resolution is not None and arr.shape[0] != resolution:
         raise ValueError(
-            f"{name} has resolution {arr.shape[0]}x{arr.shape[1]} but "
-            f"{resolution}x{resolution} was expected"
+            f"{name} has resolution {arr.shape[0]}x{arr.shape[1]} but {resolution}x{resolution} was expected"
         )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or infinite pixels")

@@ -2,6 +2,7 @@
 and the oracle use (pymunk's pile and Drake's multibody pile implement it)."""
 
 import numpy as np
+
 from .state import PusherPose
 
 

@@ -1,9 +1,9 @@
 """The pile's parameters: how many carrots, their sizes, friction, the rim and the board."""
 
 from dataclasses import dataclass
-from .board import Board
-from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 
+from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
+from .board import Board
 
 #: the pile's physics engines: this module's pymunk pile, and Drake's free bodies
 #: (:mod:`pile_drake.multibody`, above this layer: here only its name)
@@ -65,8 +65,9 @@ class PileParams(Validated):
         if self.carrot_radius * 4 > self.board_side:
             raise ValueError("PileParams.carrot_radius is too large for the board")
         if self.spawn_margin + 2 * self.carrot_radius >= self.board.half:
-            raise ValueError(f"PileParams.spawn_margin {self.spawn_margin} m leaves no room on a "
-                             f"{self.board_side} m board")
+            raise ValueError(
+                f"PileParams.spawn_margin {self.spawn_margin} m leaves no room on a {self.board_side} m board"
+            )
         if self.bar_width > self.board_side:
             raise ValueError(f"PileParams.bar_width {self.bar_width} m is wider than the {self.board_side} m board")
 

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 from .actions import effective_length, validate_action
 from .pymunk_engine import PilePhysics
 from .state import PusherPose, wrap_angle
-from ..util.config import NON_NEGATIVE, POSITIVE, Range, Validated
 
 
 @dataclass
@@ -54,11 +54,14 @@ class PushCycle(Validated):
         """Raise ValueError naming the first bad field (also run after YAML loading)."""
         super().validate()
         if self.latch_delay >= self.period:
-            raise ValueError(f"PushCycle.latch_delay ({self.latch_delay} s) must be shorter than the period "
-                             f"({self.period} s)")
+            raise ValueError(
+                f"PushCycle.latch_delay ({self.latch_delay} s) must be shorter than the period ({self.period} s)"
+            )
         if self.park_time > self.min_settle_time:
-            raise ValueError(f"PushCycle.park_time ({self.park_time} s) must not exceed min_settle_time "
-                             f"({self.min_settle_time} s): the bar parks while the pile settles")
+            raise ValueError(
+                f"PushCycle.park_time ({self.park_time} s) must not exceed min_settle_time "
+                f"({self.min_settle_time} s): the bar parks while the pile settles"
+            )
 
     def check_fits(self, max_length: float) -> None:
         """Raise if the longest push does not leave ``min_settle_time`` in the period."""
@@ -147,9 +150,7 @@ class PushCycle(Validated):
         return since_latch
 
 
-def simulate_cycle(
-    physics: PilePhysics, state: np.ndarray, action, cycle: PushCycle, record: bool = False
-):
+def simulate_cycle(physics: PilePhysics, state: np.ndarray, action, cycle: PushCycle, record: bool = False):
     """Run one whole push cycle of ``action`` from ``state`` (taken at the controller's
     decision time) and return the state one period later; with ``record``, also the
     list of intermediate states.

@@ -17,12 +17,12 @@ much larger than 0.1 units. :data:`MM` is the single conversion point.
 
 import numpy as np
 import pymunk
-from .chipmunk_space import SpaceSpec, step_space
-from .params import PileParams
-from .state import PUSHER_DOF, PusherPose, PileLayout, wrap_angle
-from .shapes import CarrotShapes
-from .engine import PileEngine
 
+from .chipmunk_space import SpaceSpec, step_space
+from .engine import PileEngine
+from .params import PileParams
+from .shapes import CarrotShapes
+from .state import PUSHER_DOF, PileLayout, PusherPose, wrap_angle
 
 MM = 1000.0  # pymunk length unit per metre; the only SI <-> pymunk conversion factor
 

@@ -1,7 +1,9 @@
 """The carrot pieces' convex polygons, drawn at random from the pile's parameters."""
 
 from dataclasses import dataclass, field
+
 import numpy as np
+
 from .params import PileParams
 
 

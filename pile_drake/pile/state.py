@@ -2,8 +2,8 @@
 
 import math
 from dataclasses import dataclass
-import numpy as np
 
+import numpy as np
 
 PUSHER_DOF = 4  # pusher pose in the state vector: x, y, theta (B) and height z
 PIECE_DOF = 6  # per piece: x, y, theta, vx, vy, omega (B)
@@ -54,8 +54,7 @@ class PileLayout:
         state = np.asarray(state)
         if state.shape != (self.size,):
             raise ValueError(
-                f"pile state must have {self.size} entries for {self.count} carrots, "
-                f"got shape {state.shape}"
+                f"pile state must have {self.size} entries for {self.count} carrots, got shape {state.shape}"
             )
         return state[PUSHER_DOF:].reshape(self.count, PIECE_DOF)
 

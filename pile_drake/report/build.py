@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from ..util import interrupts
@@ -29,8 +29,15 @@ class _Timer:
         return out
 
 
-def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progress: bool = True,
-                 command: str = "pile-drake report", train: tuple[str, ...] = ()) -> Path:
+def build_report(
+    cfg: ReportConfig,
+    out_dir,
+    work_dir,
+    workers: int = 2,
+    progress: bool = True,
+    command: str = "pile-drake report",
+    train: tuple[str, ...] = (),
+) -> Path:
     """Run the report's experiments with ``cfg`` (datasets in ``work_dir``) and write
     ``out_dir/results.md`` and ``out_dir/results/*.png``; returns the markdown's path.
     ``train`` names models (of :data:`.training.TRAINABLE`) to fit on this run's data and
@@ -51,9 +58,12 @@ def build_report(cfg: ReportConfig, out_dir, work_dir, workers: int = 2, progres
     done = {}
 
     def head():
-        return {"config": {k: v for k, v in cfg.__dict__.items()}, "seconds": timer.seconds,
-                "total_seconds": time.perf_counter() - started,
-                "run": {"command": command, "workers": workers, "generated": _now()}}
+        return {
+            "config": {k: v for k, v in cfg.__dict__.items()},
+            "seconds": timer.seconds,
+            "total_seconds": time.perf_counter() - started,
+            "run": {"command": command, "workers": workers, "generated": _now()},
+        }
 
     with interrupts.keep_finished() as stop:
         results = _run_studies(ctx, timer, done)
@@ -86,8 +96,15 @@ def _run_studies(ctx: Context, timer: _Timer, done: dict) -> dict:
 SECTIONS = tuple(s.key for s in STUDIES if s.alone)
 
 
-def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int = 2, progress: bool = True,
-                  command: str = "pile-drake report") -> Path:
+def build_section(
+    cfg: ReportConfig,
+    name: str,
+    out_dir,
+    work_dir,
+    workers: int = 2,
+    progress: bool = True,
+    command: str = "pile-drake report",
+) -> Path:
     """Run one section (of :data:`SECTIONS`) and put its numbers into the last complete
     run's ``results/results.json`` (the other sections stay as they were), then write
     ``results.md`` again. An interrupted section changes neither file (its finished runs
@@ -102,15 +119,20 @@ def build_section(cfg: ReportConfig, name: str, out_dir, work_dir, workers: int 
     try:
         results = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as err:
-        raise ValueError(f"--section needs a complete report's {str(path)!r} to add to ({err}); run "
-                         "'pile-drake report' first") from None
+        raise ValueError(
+            f"--section needs a complete report's {str(path)!r} to add to ({err}); run 'pile-drake report' first"
+        ) from None
     work_dir.mkdir(parents=True, exist_ok=True)
     timer = _Timer()
     ctx = Context(cfg, work_dir, path.parent, make_executor(workers), workers, progress)
     results[name] = timer.run(study.title, study.run, ctx)
     results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
-    results.setdefault("sections_run_later", {})[name] = {"command": command, "workers": workers,
-                                                          "generated": _now(), "config": cfg.name}
+    results.setdefault("sections_run_later", {})[name] = {
+        "command": command,
+        "workers": workers,
+        "generated": _now(),
+        "config": cfg.name,
+    }
     atomic_write_json(path, results, indent=1, default=str)
     return _write_markdown(out_dir, markdown(cfg, results))
 
@@ -127,14 +149,18 @@ def render_report(results_json, out_dir=None) -> Path:
     except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{str(results_json)!r} is not a report's results.json: {err}") from None
     # runs from before the run was recorded: the file's time, the command unknown
-    r["run"] = {"command": "pile-drake report", "workers": "?", "generated": _now(results_json.stat().st_mtime),
-                **r.get("run", {})}
+    r["run"] = {
+        "command": "pile-drake report",
+        "workers": "?",
+        "generated": _now(results_json.stat().st_mtime),
+        **r.get("run", {}),
+    }
     out_dir = Path(out_dir) if out_dir else results_json.parent.parent
     return _write_markdown(out_dir, markdown(cfg, r))
 
 
 def _now(timestamp: float | None = None) -> str:
-    when = datetime.now(timezone.utc) if timestamp is None else datetime.fromtimestamp(timestamp, timezone.utc)
+    when = datetime.now(UTC) if timestamp is None else datetime.fromtimestamp(timestamp, UTC)
     return when.strftime("%Y-%m-%d %H:%M UTC")
 
 

@@ -37,9 +37,11 @@ def yes(flag) -> str:
 
 def too_small(count: int, consequence: str) -> str:
     """The page's note under a pile too large for the default square target."""
-    return (f"The default square ({SQUARE_AREA:.3f} m^2) cannot hold {count} carrots (about "
-            f"{count * CARROT_AREA:.3f} m^2 of carrot): {consequence}. The planning section below gives such piles a "
-            "square sized to them (the carrots cover 60% of it), the models beside the oracle on the same piles.")
+    return (
+        f"The default square ({SQUARE_AREA:.3f} m^2) cannot hold {count} carrots (about "
+        f"{count * CARROT_AREA:.3f} m^2 of carrot): {consequence}. The planning section below gives such piles a "
+        "square sized to them (the carrots cover 60% of it), the models beside the oracle on the same piles."
+    )
 
 
 def scenario(pile: PileParams | None = None, carrots: int | None = None, **fields) -> dict:
@@ -55,8 +57,8 @@ def scenario(pile: PileParams | None = None, carrots: int | None = None, **field
 
 def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:
     """Closed loops of scenario dicts ``jobs`` on ``executor`` (not kept), sorted."""
-    from ..util.executor import map_with_progress
     from ..loops.core_loop import run_scenario_job
+    from ..util.executor import map_with_progress
 
     results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor, desc, progress)]
     return sorted(results, key=lambda r: (r["model"], r["target"], r["carrots"], r["seed"]))
@@ -77,13 +79,30 @@ def summary_row(runs: list[dict]) -> dict:
     pushes to 20% (over the runs that got there) and the median decision time."""
     s = summarize_runs(runs, converge_at=CONVERGED_AT)
     reached = [p for p in (pushes_to(r) for r in runs) if p is not None]
-    return {"runs": s["runs"], "mean": s["mean"], "std": s["std"], "converged": s["converged"], "ratios": s["ratios"],
-            "pushes_to_20": float(np.median(reached)) if reached else None, "reached": len(reached),
-            "ms_per_step": 1e3 * s["median_control_seconds"]}
+    return {
+        "runs": s["runs"],
+        "mean": s["mean"],
+        "std": s["std"],
+        "converged": s["converged"],
+        "ratios": s["ratios"],
+        "pushes_to_20": float(np.median(reached)) if reached else None,
+        "reached": len(reached),
+        "ms_per_step": 1e3 * s["median_control_seconds"],
+    }
 
 
-def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: bool, plant: str = "pymunk",
-                  carrots: tuple | None = None, pile=None, pile_name: str = "") -> dict:
+def collect_pairs(
+    kind: str,
+    n: int,
+    seed: int,
+    work: Path,
+    executor,
+    progress: bool,
+    plant: str = "pymunk",
+    carrots: tuple | None = None,
+    pile=None,
+    pile_name: str = "",
+) -> dict:
     """``n`` pairs of ``kind`` with ``seed`` in ``work`` (resumed if there), on ``plant``'s
     pile, of ``carrots`` (min, max) pieces (default the collection's own range), of
     ``pile`` (:class:`~pile_drake.pile.params.PileParams`, default the default pile; then
@@ -105,8 +124,9 @@ def collect_pairs(kind: str, n: int, seed: int, work: Path, executor, progress: 
         config.validate()
         name = f"{plant}_{name}_c{config.carrots_min}-{config.carrots_max}"
     t = time.perf_counter()
-    path = collect(config, Path(work) / f"{name}.zarr", executor=executor, progress=progress,
-                   physics_class=physics_class)
+    path = collect(
+        config, Path(work) / f"{name}.zarr", executor=executor, progress=progress, physics_class=physics_class
+    )
     return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
 
 
@@ -117,9 +137,17 @@ def refit_models(push_data, work: Path, workers: int, progress: bool, executor, 
 
     data = push_data["data"]
     t = time.perf_counter()
-    model = fit_switched_linear(data.arrays(), data.config.action_grid.lengths, "nnls", BOARD, workers=workers,
-                                progress=progress, training_set=Path(push_data["path"]).name, support="local",
-                                executor=executor)
+    model = fit_switched_linear(
+        data.arrays(),
+        data.config.action_grid.lengths,
+        "nnls",
+        BOARD,
+        workers=workers,
+        progress=progress,
+        training_set=Path(push_data["path"]).name,
+        support="local",
+        executor=executor,
+    )
     path, _ = model.save(Path(work) / name)
     return {"linear_refit": str(path), "seconds": time.perf_counter() - t}
 

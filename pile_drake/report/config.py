@@ -58,8 +58,11 @@ class ReportConfig:
     # Planning with H=2 costs ~K+1 decisions a step: affordable for the object-centric
     # model (tens of ms), not for DVF (~10 s a decision on a worker: its greedy step, 3
     # seeds, on the large-pile benchmark only)
-    planning_compare: tuple = (("object-centric", (1, 2), 10, False), ("dvf-affine", (1,), 3, True),
-                               ("dvf-original", (1,), 3, True))
+    planning_compare: tuple = (
+        ("object-centric", (1, 2), 10, False),
+        ("dvf-affine", (1,), 3, True),
+        ("dvf-original", (1,), 3, True),
+    )
     planning_fill: float = 0.6  # the sized square: the carrots cover this fraction of it
     planning_targets: tuple = ("L", "ring", "letter")
     # online adaptation (report/studies/adaptation.py)
@@ -75,20 +78,51 @@ class ReportConfig:
     extra: dict = field(default_factory=dict)
 
     @staticmethod
-    def full() -> "ReportConfig":
+    def full() -> ReportConfig:
         return ReportConfig()
 
     @staticmethod
-    def quick() -> "ReportConfig":
+    def quick() -> ReportConfig:
         return ReportConfig(
-            name="quick", push_pairs=1000, test_pairs=200, lstsq_train=150, lstsq_test=50, lstsq_resolution=16, seeds=3, pushes=15,
-            loop_models=("oracle", "linear", "object-centric", "identity"), target_seeds=2, target_pushes=25,
-            generalisation_seeds=2, ranking_states=2, ranking_actions=120, arm_models=("linear",), arm_seeds=1,
-            arm_pushes=8, oracle_max_simulated=24, timing_repeats=1, train_epochs=2, train_step=1,
-            transfer_models=("linear", "identity"), transfer_seeds=2, transfer_dvf_seeds=1, transfer_refit_seeds=1,
-            transfer_pushes=10, transfer_pairs=10, transfer_test_pairs=5,
-            planning_horizons=(1, 2), planning_beam=2, planning_seeds=2, planning_oracle_seeds=1, planning_pushes=8,
-            planning_sizes=(200,), planning_compare=(), planning_targets=("L",), adaptation_seeds=1, adaptation_multibody_seeds=1,
-            adaptation_pushes=8, adaptation_reference_pairs=100,
+            name="quick",
+            push_pairs=1000,
+            test_pairs=200,
+            lstsq_train=150,
+            lstsq_test=50,
+            lstsq_resolution=16,
+            seeds=3,
+            pushes=15,
+            loop_models=("oracle", "linear", "object-centric", "identity"),
+            target_seeds=2,
+            target_pushes=25,
+            generalisation_seeds=2,
+            ranking_states=2,
+            ranking_actions=120,
+            arm_models=("linear",),
+            arm_seeds=1,
+            arm_pushes=8,
+            oracle_max_simulated=24,
+            timing_repeats=1,
+            train_epochs=2,
+            train_step=1,
+            transfer_models=("linear", "identity"),
+            transfer_seeds=2,
+            transfer_dvf_seeds=1,
+            transfer_refit_seeds=1,
+            transfer_pushes=10,
+            transfer_pairs=10,
+            transfer_test_pairs=5,
+            planning_horizons=(1, 2),
+            planning_beam=2,
+            planning_seeds=2,
+            planning_oracle_seeds=1,
+            planning_pushes=8,
+            planning_sizes=(200,),
+            planning_compare=(),
+            planning_targets=("L",),
+            adaptation_seeds=1,
+            adaptation_multibody_seeds=1,
+            adaptation_pushes=8,
+            adaptation_reference_pairs=100,
             train_random_pairs=1000,
         )

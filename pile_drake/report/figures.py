@@ -7,8 +7,15 @@ import numpy as np
 from ..visualization import colormaps
 from ..visualization.figures import _pyplot, _save
 
-COLORS = {"oracle": "black", "linear": "tab:orange", "object-centric": "tab:green", "dvf-original": "tab:purple",
-          "dvf-affine": "tab:red", "identity": "tab:gray", "linear (refit)": "tab:brown"}
+COLORS = {
+    "oracle": "black",
+    "linear": "tab:orange",
+    "object-centric": "tab:green",
+    "dvf-original": "tab:purple",
+    "dvf-affine": "tab:red",
+    "identity": "tab:gray",
+    "linear (refit)": "tab:brown",
+}
 
 
 def descent_curves(runs_by_model: dict[str, list[dict]], path, title: str):
@@ -39,8 +46,11 @@ def adaptation_curves(adapting_runs: dict[str, list[dict]], path):
         fixed = np.sum([r["adaptation"]["fixed_errors"][:n] for r in runs], axis=0)
         ax.plot(np.arange(1, n + 1), adapted / np.maximum(fixed, 1e-12), label=f"{name} ({len(runs)} runs)")
     ax.axhline(1.0, color="gray", lw=0.8)
-    ax.set(xlabel="observed push", ylabel="adapted / fixed prediction error",
-           title="online adaptation: the next push's prediction error")
+    ax.set(
+        xlabel="observed push",
+        ylabel="adapted / fixed prediction error",
+        title="online adaptation: the next push's prediction error",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     _save(fig, path)
@@ -100,8 +110,11 @@ def step_response(predictions: dict[str, np.ndarray], image: np.ndarray, action,
         ax.imshow(img, cmap=colormaps.IMAGE, vmin=0, vmax=1, interpolation="nearest")
         ax.set_title(name, fontsize=8)
         ax.axis("off")
-    fig.suptitle(f"step response (coverage 0 white - 1 dark orange): push from ({action[0]:+.2f}, "
-                 f"{action[1]:+.2f}) m along {np.degrees(action[2]):.0f} deg for {action[3]:.2f} m", fontsize=9)
+    fig.suptitle(
+        f"step response (coverage 0 white - 1 dark orange): push from ({action[0]:+.2f}, "
+        f"{action[1]:+.2f}) m along {np.degrees(action[2]):.0f} deg for {action[3]:.2f} m",
+        fontsize=9,
+    )
     _save(fig, path)
 
 
@@ -110,8 +123,13 @@ def prediction_bars(table: dict, path):
     plt = _pyplot()
     models = list(table)
     fig, ax = plt.subplots(figsize=(6.4, 3.2))
-    ax.bar(models, [table[m]["mean_frobenius"] for m in models], yerr=[table[m]["std_frobenius"] for m in models],
-           color=[COLORS.get(m, "tab:blue") for m in models], capsize=3)
+    ax.bar(
+        models,
+        [table[m]["mean_frobenius"] for m in models],
+        yerr=[table[m]["std_frobenius"] for m in models],
+        color=[COLORS.get(m, "tab:blue") for m in models],
+        capsize=3,
+    )
     ax.set(ylabel="mean ||f(I, u) - I'||_F", title="prediction error on random-action test pairs")
     ax.tick_params(axis="x", rotation=30, labelsize=8)
     ax.grid(alpha=0.3, axis="y")

@@ -43,7 +43,9 @@ def parse_train(spec: str | None) -> tuple[str, ...]:
     names = TRAINABLE if spec.strip() == "all" else tuple(n.strip() for n in spec.split(",") if n.strip())
     unknown = [n for n in names if n not in TRAINABLE]
     if unknown:
-        raise ValueError(f"cannot train {', '.join(map(repr, unknown))} in a report; trainable: {', '.join(TRAINABLE)}, or all")
+        raise ValueError(
+            f"cannot train {', '.join(map(repr, unknown))} in a report; trainable: {', '.join(TRAINABLE)}, or all"
+        )
     return tuple(dict.fromkeys(names))
 
 
@@ -80,8 +82,19 @@ def train_models(names, cfg, data: dict, refit: dict, work: Path, executor, prog
                 arrays = collect_pairs("random", cfg.train_random_pairs, 102, work, executor, progress)["data"].arrays()
             else:
                 arrays = push.arrays()
-            train_dvf(name, arrays, lengths, BOARD, stem, epochs=cfg.train_epochs, restarts=1, lr=1e-3,
-                      step=cfg.train_step, progress=progress, half=True)
+            train_dvf(
+                name,
+                arrays,
+                lengths,
+                BOARD,
+                stem,
+                epochs=cfg.train_epochs,
+                restarts=1,
+                lr=1e-3,
+                step=cfg.train_step,
+                progress=progress,
+                half=True,
+            )
             info = {"pairs": int(len(arrays["action"])), "epochs": cfg.train_epochs}
         trained[name] = {**info, "seconds": time.perf_counter() - t}
     return {"dir": str(model_dir), "trained": trained}

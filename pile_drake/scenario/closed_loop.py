@@ -9,18 +9,36 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..arm.config import ArmPushCycle, RenderedCameraSpec
-from ..pile.actions import ActionGridSpec
-from ..util.config import SEED, Range, Sealed, Validated
-from ..pile.params import PLANTS, PileParams
-from ..pile.shapes import CarrotShapes
-from ..util.resources import check_memory, closed_loop_memory
-from ..pile.push_cycle import PushCycle
-from ..task.targets import NORMS, fill_scale
-from ..foresight.switched_linear.adaptation import FORGETTING, PRIOR
 from ..foresight.registry import MODEL_NAMES, ORACLE_PROPOSALS
+from ..foresight.switched_linear.adaptation import FORGETTING, PRIOR
 from ..multibody.config import MultibodyPileConfig
-from .variants import CAMERAS, Adaptation, BeamSearch, Camera, Greedy, Iiwa, MultibodyPile, NoAdaptation, Plant, Planner, Pusher, PymunkPile, RasterCamera, RenderedCamera, RlsAdaptation, ScriptedBar, camera_named, planner_of
-
+from ..pile.actions import ActionGridSpec
+from ..pile.params import PLANTS, PileParams
+from ..pile.push_cycle import PushCycle
+from ..pile.shapes import CarrotShapes
+from ..task.targets import NORMS, fill_scale
+from ..util.config import SEED, Range, Sealed, Validated
+from ..util.resources import check_memory, closed_loop_memory
+from .variants import (
+    CAMERAS,
+    Adaptation,
+    BeamSearch,
+    Camera,
+    Greedy,
+    Iiwa,
+    MultibodyPile,
+    NoAdaptation,
+    Planner,
+    Plant,
+    Pusher,
+    PymunkPile,
+    RasterCamera,
+    RenderedCamera,
+    RlsAdaptation,
+    ScriptedBar,
+    camera_named,
+    planner_of,
+)
 
 # Pushes a run may ask for: a run of 20,000 was measured with flat memory; a day of pushes
 # at the 4 s period is 21,600.
@@ -91,23 +109,33 @@ class ClosedLoopScenario(Sealed):
         """Raise ValueError naming the first bad field; construction runs it (and the
         loader, once the fields are filled)."""
         super().validate()
-        for name, kind in (("pusher", Pusher), ("camera", Camera), ("plant", Plant), ("planner", Planner),
-                           ("adaptation", Adaptation)):
+        for name, kind in (
+            ("pusher", Pusher),
+            ("camera", Camera),
+            ("plant", Plant),
+            ("planner", Planner),
+            ("adaptation", Adaptation),
+        ):
             options = typing.get_args(kind)
             if not isinstance(getattr(self, name), options):
-                raise ValueError(f"scenario.{name} must be one of {', '.join(o.__name__ for o in options)}, "
-                                 f"got {getattr(self, name)!r}"[:300])
+                raise ValueError(
+                    f"scenario.{name} must be one of {', '.join(o.__name__ for o in options)}, "
+                    f"got {getattr(self, name)!r}"[:300]
+                )
             getattr(self, name).validate()
         if self.model not in MODEL_NAMES:
             raise ValueError(f"unknown foresight model {self.model!r}; available: {', '.join(MODEL_NAMES)}")
         if float(self.norm) not in NORMS:
             raise ValueError(f"scenario.norm must be 1, 2 or inf, got {self.norm!r}")
         if self.oracle_proposal not in ORACLE_PROPOSALS:
-            raise ValueError(f"scenario.oracle_proposal must be one of {', '.join(ORACLE_PROPOSALS)}, "
-                             f"got {self.oracle_proposal!r}")
+            raise ValueError(
+                f"scenario.oracle_proposal must be one of {', '.join(ORACLE_PROPOSALS)}, got {self.oracle_proposal!r}"
+            )
         if self.planner.horizon > 1 and self.model == "oracle":
-            raise ValueError("scenario.planner: the oracle plans one push ahead only (its foresight needs the true "
-                             "pile state, which a predicted image does not carry); use horizon 1")
+            raise ValueError(
+                "scenario.planner: the oracle plans one push ahead only (its foresight needs the true "
+                "pile state, which a predicted image does not carry); use horizon 1"
+            )
         if isinstance(self.adaptation, RlsAdaptation) and self.model != "linear":
             raise ValueError(f"scenario.adaptation: only the switched-linear model adapts online, not {self.model!r}")
         self.pile.validate()
@@ -152,8 +180,12 @@ class ClosedLoopScenario(Sealed):
         g = self.action_grid
         actions = g.positions * g.positions * g.headings * len(g.lengths)
         parts = closed_loop_memory(self.resolution, actions, self.model, self.oracle_proposal, self.adapts)
-        check_memory(parts, f"a {self.resolution}x{self.resolution} {self.model} run over {actions} actions",
-                     "choose a smaller resolution or action grid", available)
+        check_memory(
+            parts,
+            f"a {self.resolution}x{self.resolution} {self.model} run over {actions} actions",
+            "choose a smaller resolution or action grid",
+            available,
+        )
 
     def to_dict(self) -> dict:
         """The flat form, :func:`flat_scenario_dict`."""
@@ -167,12 +199,47 @@ class ClosedLoopScenario(Sealed):
 
 # -- the flat form: worker jobs and the report's cache key ----------------------------------
 #: the flat form's fields, in order (the scenario's fields before the variants)
-FLAT_FIELDS = ("seed", "model", "target", "target_scale", "target_fill", "horizon", "beam", "adapt",
-               "adapt_forgetting", "adapt_prior", "adapt_reference", "norm", "resolution", "pushes",
-               "oracle_max_simulated", "oracle_proposal", "model_path", "pile", "push_cycle", "action_grid", "arm",
-               "camera", "arm_cycle", "rendered_camera", "plant", "multibody")
-_PLAIN = ("seed", "model", "target", "target_scale", "target_fill", "norm", "resolution", "pushes",
-          "oracle_max_simulated", "oracle_proposal", "model_path")
+FLAT_FIELDS = (
+    "seed",
+    "model",
+    "target",
+    "target_scale",
+    "target_fill",
+    "horizon",
+    "beam",
+    "adapt",
+    "adapt_forgetting",
+    "adapt_prior",
+    "adapt_reference",
+    "norm",
+    "resolution",
+    "pushes",
+    "oracle_max_simulated",
+    "oracle_proposal",
+    "model_path",
+    "pile",
+    "push_cycle",
+    "action_grid",
+    "arm",
+    "camera",
+    "arm_cycle",
+    "rendered_camera",
+    "plant",
+    "multibody",
+)
+_PLAIN = (
+    "seed",
+    "model",
+    "target",
+    "target_scale",
+    "target_fill",
+    "norm",
+    "resolution",
+    "pushes",
+    "oracle_max_simulated",
+    "oracle_proposal",
+    "model_path",
+)
 
 
 def config_fields(config, cls) -> dict:
@@ -192,20 +259,31 @@ def flat_scenario_dict(scenario: ClosedLoopScenario) -> dict:
     p, a = scenario.planner, scenario.adaptation
     rls = isinstance(a, RlsAdaptation)
     out = {name: getattr(scenario, name) for name in _PLAIN}
-    out.update({
-        "horizon": p.horizon, "beam": p.beam if isinstance(p, BeamSearch) else BeamSearch.beam,
-        "adapt": rls, "adapt_forgetting": a.forgetting if rls else FORGETTING,
-        "adapt_prior": a.prior if rls else PRIOR, "adapt_reference": a.reference if rls else "",
-        "pile": dataclasses.asdict(scenario.pile), "push_cycle": dataclasses.asdict(scenario.push_cycle),
-        "action_grid": dataclasses.asdict(scenario.action_grid), "arm": scenario.uses_arm,
-        "camera": scenario.camera.kind,
-        "arm_cycle": dataclasses.asdict(scenario.pusher.arm if scenario.uses_arm else ArmPushCycle()),
-        "rendered_camera": config_fields(scenario.camera if isinstance(scenario.camera, RenderedCamera)
-                                      else RenderedCameraSpec(), RenderedCameraSpec),
-        "plant": scenario.plant.kind,
-        "multibody": config_fields(scenario.plant if isinstance(scenario.plant, MultibodyPile)
-                                else MultibodyPileConfig(), MultibodyPileConfig),
-    })
+    out.update(
+        {
+            "horizon": p.horizon,
+            "beam": p.beam if isinstance(p, BeamSearch) else BeamSearch.beam,
+            "adapt": rls,
+            "adapt_forgetting": a.forgetting if rls else FORGETTING,
+            "adapt_prior": a.prior if rls else PRIOR,
+            "adapt_reference": a.reference if rls else "",
+            "pile": dataclasses.asdict(scenario.pile),
+            "push_cycle": dataclasses.asdict(scenario.push_cycle),
+            "action_grid": dataclasses.asdict(scenario.action_grid),
+            "arm": scenario.uses_arm,
+            "camera": scenario.camera.kind,
+            "arm_cycle": dataclasses.asdict(scenario.pusher.arm if scenario.uses_arm else ArmPushCycle()),
+            "rendered_camera": config_fields(
+                scenario.camera if isinstance(scenario.camera, RenderedCamera) else RenderedCameraSpec(),
+                RenderedCameraSpec,
+            ),
+            "plant": scenario.plant.kind,
+            "multibody": config_fields(
+                scenario.plant if isinstance(scenario.plant, MultibodyPile) else MultibodyPileConfig(),
+                MultibodyPileConfig,
+            ),
+        }
+    )
     return {name: out[name] for name in FLAT_FIELDS}
 
 
@@ -234,18 +312,26 @@ def scenario_from_flat_dict(data: dict) -> ClosedLoopScenario:
     if d["adapt_reference"] and not d["adapt"]:
         raise ValueError("scenario.adapt_reference is scored beside an adapting model: set adapt too")
     push_cycle = _config(PushCycle, d["push_cycle"])
-    pusher = (Iiwa(push_cycle=push_cycle, arm=_config(ArmPushCycle, d["arm_cycle"])) if d["arm"]
-              else ScriptedBar(push_cycle=push_cycle))
+    pusher = (
+        Iiwa(push_cycle=push_cycle, arm=_config(ArmPushCycle, d["arm_cycle"]))
+        if d["arm"]
+        else ScriptedBar(push_cycle=push_cycle)
+    )
     spec, mb = d["rendered_camera"], d["multibody"]
     return ClosedLoopScenario(
         **{name: d[name] for name in _PLAIN},
-        pile=_config(PileParams, d["pile"]), action_grid=_config(ActionGridSpec, d["action_grid"]),
+        pile=_config(PileParams, d["pile"]),
+        action_grid=_config(ActionGridSpec, d["action_grid"]),
         pusher=pusher,
         camera=_config(RenderedCamera, spec) if camera == "rendered" else RasterCamera(),
         plant=_config(MultibodyPile, mb) if plant == "multibody" else PymunkPile(),
         planner=planner_of(d["horizon"], d["beam"]),
-        adaptation=(RlsAdaptation(d["adapt_forgetting"], d["adapt_prior"], d["adapt_reference"]) if d["adapt"]
-                    else NoAdaptation()))
+        adaptation=(
+            RlsAdaptation(d["adapt_forgetting"], d["adapt_prior"], d["adapt_reference"])
+            if d["adapt"]
+            else NoAdaptation()
+        ),
+    )
 
 
 def arm_scenario(scenario: "ClosedLoopScenario | None" = None, camera: str = "rendered") -> ClosedLoopScenario:

@@ -8,15 +8,13 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from ..arm.config import ArmPushCycle, RenderedCameraSpec, arm_push_cycle
-from ..util.config import POSITIVE, Range, Sealed
 from ..control.planning import check_plan
-from ..pile.params import PLANTS
-from ..pile.push_cycle import PushCycle
 from ..foresight.switched_linear.adaptation import FORGETTING, PRIOR
 from ..multibody.config import MultibodyPileConfig
-
+from ..pile.params import PLANTS
+from ..pile.push_cycle import PushCycle
+from ..util.config import POSITIVE, Range, Sealed
 
 CAMERAS = ("raster", "rendered")
 

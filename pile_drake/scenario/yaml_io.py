@@ -3,19 +3,17 @@ key named with how it is written now) and dumping."""
 
 from pathlib import Path
 
-
-from ..util.config import check_mapping, filling, seal
 from ..pile.params import PLANTS
-from .variants import CAMERAS
+from ..util.config import check_mapping, filling, seal
 from .closed_loop import ClosedLoopScenario
-
+from .variants import CAMERAS
 
 #: the flat keys of the scenario before it was typed, and how each is written now
 OLD_KEYS = {
     "arm": "'arm' is now 'pusher: !Iiwa {}'",
     "arm_cycle": "'arm_cycle' is now 'pusher: !Iiwa {arm: {...}}'",
     "push_cycle": "'push_cycle' is now 'pusher: {push_cycle: {...}}' (with the arm 'pusher: !Iiwa {push_cycle: "
-                  "{...}}')",
+    "{...}}')",
     "rendered_camera": "'rendered_camera' is now 'camera: !RenderedCamera {...}'",
     "multibody": "'multibody' is now 'plant: !MultibodyPile {...}'",
     "horizon": "'horizon' is now 'planner: !BeamSearch {horizon: 2, beam: 4}'",
@@ -42,9 +40,11 @@ def check_old_keys(document) -> None:
             tag = f"!{value.capitalize()}{suffix}"
             if value in names:
                 raise ValueError(f"'{key}: {value}' is now '{key}: {tag} {{}}'")
-            raise ValueError(f"scenario.{key} must be one of {', '.join(names)}, got {value!r} (written "
-                             f"'{key}: !{first.capitalize()}{suffix} {{}}' or '{key}: !{second.capitalize()}{suffix} "
-                             f"{{}}')")
+            raise ValueError(
+                f"scenario.{key} must be one of {', '.join(names)}, got {value!r} (written "
+                f"'{key}: !{first.capitalize()}{suffix} {{}}' or '{key}: !{second.capitalize()}{suffix} "
+                f"{{}}')"
+            )
 
 
 def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
@@ -60,8 +60,11 @@ def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
     if path is not None:
         p = Path(path)
         if not p.is_file():
-            raise FileNotFoundError(f"scenario file {where!r} does not exist" if not p.exists()
-                                    else f"scenario file {where!r} is not a file")
+            raise FileNotFoundError(
+                f"scenario file {where!r} does not exist"
+                if not p.exists()
+                else f"scenario file {where!r} is not a file"
+            )
         try:
             data = p.read_text()
         except (OSError, UnicodeDecodeError) as err:

@@ -49,8 +49,19 @@ class LyapunovGreedyController(LeafSystem):
         - decision_count
     """
 
-    def __init__(self, model, lyapunov, actions: np.ndarray, period: float | None, offset: float = 0.0, pile_state_size: int | None = None,
-                 action_mask: bool = False, horizon: int = 1, beam: int = 1, adaptation=None):
+    def __init__(
+        self,
+        model,
+        lyapunov,
+        actions: np.ndarray,
+        period: float | None,
+        offset: float = 0.0,
+        pile_state_size: int | None = None,
+        action_mask: bool = False,
+        horizon: int = 1,
+        beam: int = 1,
+        adaptation=None,
+    ):
         LeafSystem.__init__(self)
         # the decision itself (checks, prepare, adaptation pairing, timing, search) is
         # the Drake-free loop's too; this system owns the ports and the Context's state
@@ -91,8 +102,9 @@ class LyapunovGreedyController(LeafSystem):
         self.DeclareVectorOutputPort(
             "control_seconds", 1, self._output(slice(_SECONDS, _SECONDS + 1)), prerequisites_of_calc=ticket
         )
-        self.DeclareVectorOutputPort("decision_count", 1, self._output(slice(_COUNT, _COUNT + 1)),
-                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "decision_count", 1, self._output(slice(_COUNT, _COUNT + 1)), prerequisites_of_calc=ticket
+        )
 
     def _output(self, index):
         def calc(context, output):

@@ -57,7 +57,8 @@ def register_markers(scene_graph, layout, board, X_WB: RigidTransform, source_id
     for marker_id, (png, (x, y), side) in marker_texture_files(layout, board, folder).items():
         X_WG = X_WB @ RigidTransform([x, y, -0.0005])  # top face on the board's plane
         gid = scene_graph.RegisterAnchoredGeometry(
-            source_id, GeometryInstance(X_WG, Box(side, side, 0.001), f"marker_{marker_id}"))
+            source_id, GeometryInstance(X_WG, Box(side, side, 0.001), f"marker_{marker_id}")
+        )
         scene_graph.AssignRole(source_id, gid, MakePhongIllustrationProperties(MARKER_RGBA.rgba))
         props = _perception(MARKER_RGBA, 4)
         props.AddProperty("phong", "diffuse_map", str(png))

@@ -32,14 +32,23 @@ class RgbToPileImage(LeafSystem):
         - image
     """
 
-    def __init__(self, camera_info: CameraInfo, X_WC: RigidTransform, X_WB: RigidTransform, board: Board = Board(),
-                 resolution: int = 32, plane_height: float = 0.015, color: CarrotColor = CarrotColor(),
-                 converter=None):
+    def __init__(
+        self,
+        camera_info: CameraInfo,
+        X_WC: RigidTransform,
+        X_WB: RigidTransform,
+        board: Board = Board(),
+        resolution: int = 32,
+        plane_height: float = 0.015,
+        color: CarrotColor = CarrotColor(),
+        converter=None,
+    ):
         LeafSystem.__init__(self)
         if converter is None:
             X_CB = (X_WC.inverse() @ X_WB).GetAsMatrix4()
-            converter = PileImageFromRgb(camera_info.intrinsic_matrix(), X_CB, board, resolution, plane_height,
-                                         color=color)
+            converter = PileImageFromRgb(
+                camera_info.intrinsic_matrix(), X_CB, board, resolution, plane_height, color=color
+            )
         self.converter = converter
         self.width, self.height = camera_info.width(), camera_info.height()
         if not self.converter.sees_whole_board(self.width, self.height):
@@ -48,23 +57,33 @@ class RgbToPileImage(LeafSystem):
                 f"{np.round(self.converter.board_corners_px, 1).tolist()} of a {self.width} x {self.height} image"
             )
         self.resolution = self.converter.resolution
-        self._color_port = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U(self.width, self.height)))
+        self._color_port = self.DeclareAbstractInputPort(
+            "color_image", AbstractValue.Make(ImageRgba8U(self.width, self.height))
+        )
         n = self.resolution
-        self.DeclareAbstractOutputPort("image", lambda: AbstractValue.Make(np.zeros((n, n), np.float32)), self._calc_image)
+        self.DeclareAbstractOutputPort(
+            "image", lambda: AbstractValue.Make(np.zeros((n, n), np.float32)), self._calc_image
+        )
 
     @classmethod
-    def from_calibration(cls, calibration, resolution: int = 32) -> "RgbToPileImage":
+    def from_calibration(cls, calibration, resolution: int = 32) -> RgbToPileImage:
         """The conversion of a camera calibrated from its own image (ArUco markers,
         :func:`~pile_drake.vision.calibration.calibrate`): its homography, colour range and
         image size; photos of another size are refused."""
         from ..vision.calibration import pile_image_converter
 
         width, height = calibration.image_size
-        return cls(CameraInfo(width, height, 1.0), RigidTransform(), RigidTransform(),
-                   converter=pile_image_converter(calibration, resolution))
+        return cls(
+            CameraInfo(width, height, 1.0),
+            RigidTransform(),
+            RigidTransform(),
+            converter=pile_image_converter(calibration, resolution),
+        )
 
     def _calc_image(self, context, output):
         image = self._color_port.Eval(context)
         if (image.width(), image.height()) != (self.width, self.height):
-            raise ValueError(f"color_image is {image.width()} x {image.height()}, expected {self.width} x {self.height}")
+            raise ValueError(
+                f"color_image is {image.width()} x {image.height()}, expected {self.width} x {self.height}"
+            )
         output.set_value(self.converter(image.data))

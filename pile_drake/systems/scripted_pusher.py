@@ -9,8 +9,8 @@ from pydrake.systems.framework import LeafSystem
 
 from ..pile.actions import validate_action
 from ..pile.params import PileParams
-from ..pile.state import PusherPose
 from ..pile.push_cycle import PushCycle
+from ..pile.state import PusherPose
 from .pile_plant import board_pose_of_pusher
 
 # Discrete state layout: [latched flag, action (4), start pose (x, y, theta, z), latch time]

@@ -41,9 +41,7 @@ class LyapunovFunction:
         """V of a batch (B, N, N) of images, ``inf`` where an image is empty."""
         imgs = np.asarray(images, dtype=float)
         if imgs.ndim != 3 or imgs.shape[1:] != (self.resolution, self.resolution):
-            raise ValueError(
-                f"images must have shape (B, {self.resolution}, {self.resolution}), got {imgs.shape}"
-            )
+            raise ValueError(f"images must have shape (B, {self.resolution}, {self.resolution}), got {imgs.shape}")
         flat = imgs.reshape(len(imgs), -1)
         return ratio_values(flat @ self.d, flat.sum(axis=1))
 

@@ -76,9 +76,7 @@ class TargetSet:
     def __init__(self, fine_mask: np.ndarray, board: Board, name: str):
         mask = np.asarray(fine_mask, dtype=bool)
         if mask.ndim != 2 or mask.shape[0] != mask.shape[1]:
-            raise ValueError(
-                f"target mask must be square (it covers the whole board), got shape {mask.shape}"
-            )
+            raise ValueError(f"target mask must be square (it covers the whole board), got shape {mask.shape}")
         if not mask.any():
             raise ValueError(f"target '{name}' has no target pixel: nothing to push the pile into")
         if mask.shape[0] != FINE:
@@ -90,7 +88,7 @@ class TargetSet:
 
     # -- construction ------------------------------------------------------------------
     @staticmethod
-    def shape(name: str, board: Board = Board(), scale: float = 1.0) -> "TargetSet":
+    def shape(name: str, board: Board = Board(), scale: float = 1.0) -> TargetSet:
         if name not in SHAPES:
             raise ValueError(f"unknown target shape {name!r}; built-in shapes are {', '.join(SHAPES)}")
         if not (np.isfinite(scale) and scale > 0):
@@ -100,12 +98,12 @@ class TargetSet:
         return TargetSet(_shape_contains(name, x, y, s), board, name)
 
     @staticmethod
-    def from_mask(mask: np.ndarray, board: Board = Board(), name: str = "mask") -> "TargetSet":
+    def from_mask(mask: np.ndarray, board: Board = Board(), name: str = "mask") -> TargetSet:
         """Target from a boolean (or 0/1) square array stretched over the whole board."""
         return TargetSet(np.asarray(mask) > 0, board, name)
 
     @staticmethod
-    def from_image_file(path, board: Board = Board()) -> "TargetSet":
+    def from_image_file(path, board: Board = Board()) -> TargetSet:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"target mask image {str(path)!r} does not exist")
@@ -168,9 +166,7 @@ def make_target(spec: str, board: Board = Board(), scale: float = 1.0) -> Target
     looks_like_path = any(sep in spec for sep in ("/", "\\")) or Path(spec).suffix != ""
     if looks_like_path:
         return TargetSet.from_image_file(spec, board)
-    raise ValueError(
-        f"unknown target {spec!r}: use one of {', '.join(SHAPES)} or the path of a square mask image"
-    )
+    raise ValueError(f"unknown target {spec!r}: use one of {', '.join(SHAPES)} or the path of a square mask image")
 
 
 def fill_scale(name: str, carrot_area: float, fill: float, board: Board = Board()) -> float:
@@ -180,14 +176,19 @@ def fill_scale(name: str, carrot_area: float, fill: float, board: Board = Board(
         raise ValueError(f"a target sized to the pile must be a built-in shape ({', '.join(SHAPES)}), got {name!r}")
     if not 0.0 < fill <= 1.0:
         raise ValueError(f"target fill must be in (0, 1], got {fill!r}")
-    board_area = board.side ** 2
+    board_area = board.side**2
     unit = _shape_cached(name, board, 1.0).fine_mask.mean() * board_area
     scale = float(np.sqrt(carrot_area / (fill * unit)))
     # A shape that reaches past the board is clipped: its area falls short of s^2 times
     # the unit shape's.
-    if not np.isfinite(scale) or _shape_cached(name, board, scale).fine_mask.mean() * board_area < 0.99 * scale ** 2 * unit:
-        raise ValueError(f"a {name} target holding {carrot_area:.4f} m^2 of carrot at fill {fill:g} (scale {scale:.2f}) "
-                         f"does not fit on the {board.side:g} m board")
+    if (
+        not np.isfinite(scale)
+        or _shape_cached(name, board, scale).fine_mask.mean() * board_area < 0.99 * scale**2 * unit
+    ):
+        raise ValueError(
+            f"a {name} target holding {carrot_area:.4f} m^2 of carrot at fill {fill:g} (scale {scale:.2f}) "
+            f"does not fit on the {board.side:g} m board"
+        )
     return scale
 
 

@@ -64,16 +64,23 @@ class Validated:
 
     def __setattr__(self, name, value):
         if self.__dict__.get("_sealed", False):
-            raise AttributeError(f"{type(self).__name__} is immutable once built: cannot set {name!r}; "
-                                 f"build a changed one with dataclasses.replace(...)")
+            raise AttributeError(
+                f"{type(self).__name__} is immutable once built: cannot set {name!r}; "
+                f"build a changed one with dataclasses.replace(...)"
+            )
         object.__setattr__(self, name, value)
 
     def validate(self) -> None:
         """Raise ValueError naming the first field of a wrong type or out of range."""
         hints = typing.get_type_hints(type(self))
         for f in dataclasses.fields(self):
-            check_value(f"{type(self).__name__}.{f.name}", getattr(self, f.name), hints.get(f.name),
-                        self.RANGES.get(f.name), f.name in self.INFINITE_OK)
+            check_value(
+                f"{type(self).__name__}.{f.name}",
+                getattr(self, f.name),
+                hints.get(f.name),
+                self.RANGES.get(f.name),
+                f.name in self.INFINITE_OK,
+            )
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -171,8 +178,10 @@ def check_mapping(cls, data, where: str = "") -> None:
     too); every value of its field's type and range. Raises ValueError naming the key by
     its dotted path (``pile.friction``)."""
     if not isinstance(data, dict):
-        raise ValueError(f"{where.rstrip('.') or 'the document'} must be a mapping of {cls.__name__} fields, "
-                         f"got {type(data).__name__} {data!r}"[:300])
+        raise ValueError(
+            f"{where.rstrip('.') or 'the document'} must be a mapping of {cls.__name__} fields, "
+            f"got {type(data).__name__} {data!r}"[:300]
+        )
     fields = {f.name for f in dataclasses.fields(cls)}
     hints = typing.get_type_hints(cls)
     for key, value in data.items():
@@ -183,8 +192,10 @@ def check_mapping(cls, data, where: str = "") -> None:
         if options:
             tags = " or ".join(f"!{o.__name__}" for o in options)
             if not isinstance(value, dict):
-                raise ValueError(f"'{where}{key}' must be a mapping, {tags} {{...}} (the first the default, "
-                                 f"untagged), got {value!r}"[:300])
+                raise ValueError(
+                    f"'{where}{key}' must be a mapping, {tags} {{...}} (the first the default, "
+                    f"untagged), got {value!r}"[:300]
+                )
             tag = value.get("_tag")
             chosen = options[0] if tag is None else next((o for o in options if f"!{o.__name__}" == tag), None)
             if chosen is None:
@@ -193,8 +204,13 @@ def check_mapping(cls, data, where: str = "") -> None:
         elif dataclasses.is_dataclass(kind):
             check_mapping(kind, value, f"{where}{key}.")
         else:
-            check_value(f"'{where}{key}'", value, kind, getattr(cls, "RANGES", {}).get(key),
-                        key in getattr(cls, "INFINITE_OK", ()))
+            check_value(
+                f"'{where}{key}'",
+                value,
+                kind,
+                getattr(cls, "RANGES", {}).get(key),
+                key in getattr(cls, "INFINITE_OK", ()),
+            )
 
 
 def _from_dict(cls, data: dict):

@@ -25,9 +25,8 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Callable, Iterable, Iterator
-
 
 # Thread pools that torch, OpenMP and BLAS size to the whole machine in each process.
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
@@ -116,8 +115,12 @@ class LocalExecutor:
         # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
         # The workers are spawned by submit() below, from this thread: see _die_with_parent.
         deathsig = threading.current_thread() is threading.main_thread()
-        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                   initializer=_init_worker, initargs=(self.threads_per_worker, os.getpid(), deathsig))
+        pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(self.threads_per_worker, os.getpid(), deathsig),
+        )
         finished = False
         try:
             futures = {pool.submit(fn, item): item for item in items}
@@ -152,8 +155,7 @@ class RayExecutor:
         if not ray.is_initialized():
             if address == "local":
                 # Loopback only: a local instance needs no other interface.
-                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
-                         _node_ip_address="127.0.0.1")
+                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
             else:
                 ray.init(address=address, log_to_driver=False)
         self.address = address
@@ -190,8 +192,9 @@ def map_unordered(fn: Callable, items: Iterable, workers: int = 1, executor=None
     yield from executor.map_unordered(fn, items)
 
 
-def map_with_progress(fn: Callable, items: Iterable, executor=None, desc: str = "", progress: bool = True,
-                      unit: str = "run") -> Iterator[tuple[object, object]]:
+def map_with_progress(
+    fn: Callable, items: Iterable, executor=None, desc: str = "", progress: bool = True, unit: str = "run"
+) -> Iterator[tuple[object, object]]:
     """:func:`map_unordered` with a tqdm bar counting finished items."""
     from tqdm import tqdm
 

@@ -29,12 +29,16 @@ def raster_bytes(resolution: int, supersample: int = 16) -> int:
     return 3 * resolution * supersample * (resolution + 1) * 8
 
 
-def closed_loop_memory(resolution: int, actions: int, model: str, oracle_proposal: str = "auto",
-                       adapt: bool = False) -> dict[str, int]:
+def closed_loop_memory(
+    resolution: int, actions: int, model: str, oracle_proposal: str = "auto", adapt: bool = False
+) -> dict[str, int]:
     """Bytes of the dominant arrays of a closed loop, by what holds them."""
     pixels = resolution * resolution
-    parts = {"interpreter and libraries": BASELINE, "rasteriser": raster_bytes(resolution),
-             "distance map": 4 * pixels * 8}
+    parts = {
+        "interpreter and libraries": BASELINE,
+        "rasteriser": raster_bytes(resolution),
+        "distance map": 4 * pixels * 8,
+    }
     linear = model in ("linear", "dvf-affine") or (model == "oracle" and oracle_proposal in ("auto", "linear"))
     if linear:
         parts["push-frame operators"] = actions * pixels * PUSH_FRAME_BYTES
@@ -53,8 +57,11 @@ def collection_memory(resolution: int, chunk: int, workers: int) -> dict[str, in
     """Bytes of a data collection: each worker's interpreter and rasteriser, and two
     chunks of (before, after) float32 images in flight per worker."""
     n = resolution
-    return {"interpreter and libraries": BASELINE * (1 + workers), "workers' rasterisers": workers * raster_bytes(n),
-            "chunks in flight": 2 * workers * chunk * 2 * n * n * 4}
+    return {
+        "interpreter and libraries": BASELINE * (1 + workers),
+        "workers' rasterisers": workers * raster_bytes(n),
+        "chunks in flight": 2 * workers * chunk * 2 * n * n * 4,
+    }
 
 
 def least_squares_memory(pairs: int, resolution: int, method: str) -> dict[str, int]:
@@ -90,5 +97,7 @@ def check_memory(parts: dict[str, int], what: str, hint: str, available: int | N
     if need > 0.9 * available:
         biggest = sorted(parts.items(), key=lambda kv: -kv[1])[:3]
         detail = ", ".join(f"{name} {value / GB:.1f} GB" for name, value in biggest)
-        raise ValueError(f"{what} needs about {need / GB:.1f} GB of memory ({detail}) but {available / GB:.1f} GB "
-                         f"is available; {hint}")
+        raise ValueError(
+            f"{what} needs about {need / GB:.1f} GB of memory ({detail}) but {available / GB:.1f} GB "
+            f"is available; {hint}"
+        )

@@ -25,15 +25,17 @@ homography of the board plane alone cannot correct.
 """
 
 from __future__ import annotations
+
 import dataclasses
 from dataclasses import dataclass, field
+
 import cv2
 import numpy as np
-from ..pile.board import Board
-from .photo import CarrotColor, PileImageFromRgb, board_to_pixel_homography
-from .marker_layout import CORNER_SIGNS, MarkerLayout, marker_corners
-from .marker_detection import as_gray, find_markers
 
+from ..pile.board import Board
+from .marker_detection import as_gray, find_markers
+from .marker_layout import CORNER_SIGNS, MarkerLayout, marker_corners
+from .photo import CarrotColor, PileImageFromRgb, board_to_pixel_homography
 
 CALIBRATION_FORMAT = "pile_drake.board_calibration"
 
@@ -67,7 +69,9 @@ class BoardCalibration:
     def __post_init__(self):
         H = np.asarray(self.homography, dtype=float)
         if H.shape != (3, 3) or not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-300:
-            raise ValueError(f"a board calibration's homography must be a finite invertible 3 x 3 matrix, got {H.tolist()}")
+            raise ValueError(
+                f"a board calibration's homography must be a finite invertible 3 x 3 matrix, got {H.tolist()}"
+            )
         w, h = self.image_size
         if int(w) != w or int(h) != h or w < 1 or h < 1:
             raise ValueError(f"a board calibration's image size must be two positive integers, got {self.image_size!r}")
@@ -99,8 +103,10 @@ class BoardCalibration:
         this calibration was measured in (another size is another camera mode: the
         homography does not carry over)."""
         if (int(width), int(height)) != self.image_size:
-            raise ValueError(f"the photo is {int(width)}x{int(height)} pixels but the calibration was measured in a "
-                             f"{self.image_size[0]}x{self.image_size[1]} photo; recalibrate for this camera mode")
+            raise ValueError(
+                f"the photo is {int(width)}x{int(height)} pixels but the calibration was measured in a "
+                f"{self.image_size[0]}x{self.image_size[1]} photo; recalibrate for this camera mode"
+            )
 
     def to_dict(self) -> dict:
         """Plain lists and numbers (JSON / YAML)."""
@@ -120,14 +126,17 @@ class BoardCalibration:
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> "BoardCalibration":
+    def from_dict(cls, data: dict) -> BoardCalibration:
         """Inverse of :meth:`to_dict`; ValueError naming what is missing or wrong."""
         if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT:
             got = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise ValueError(f"not a board calibration (format {got!r}, expected {CALIBRATION_FORMAT!r})")
         names = {f.name for f in dataclasses.fields(cls)}
-        missing = sorted(n for n in names - {"board_side", "layout", "carrot_color", "camera_matrix", "board_pose",
-                                              "carrot_height"} if n not in data)
+        missing = sorted(
+            n
+            for n in names - {"board_side", "layout", "carrot_color", "camera_matrix", "board_pose", "carrot_height"}
+            if n not in data
+        )
         if missing:
             raise ValueError(f"the board calibration lacks {', '.join(missing)}")
         kwargs = {k: v for k, v in data.items() if k in names}
@@ -172,8 +181,14 @@ def segmentation_overlay(rgb: np.ndarray, calibration: BoardCalibration) -> np.n
     return out
 
 
-def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
-              color: CarrotColor = CarrotColor(), camera_matrix=None, carrot_height: float = 0.015) -> BoardCalibration:
+def calibrate(
+    image,
+    layout: MarkerLayout = MarkerLayout(),
+    board: Board = Board(),
+    color: CarrotColor = CarrotColor(),
+    camera_matrix=None,
+    carrot_height: float = 0.015,
+) -> BoardCalibration:
     """Measure the board-to-pixel homography from one photo showing the four markers.
 
     All 16 corners are fitted at once by least squares (``cv2.findHomography``, no
@@ -187,7 +202,8 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
     if missing:
         raise ValueError(
             f"found {len(found)} of the 4 board markers; missing id{'s' if len(missing) > 1 else ''} "
-            f"{', '.join(map(str, missing))} (a marker may be hidden, out of frame or too small in the image)")
+            f"{', '.join(map(str, missing))} (a marker may be hidden, out of frame or too small in the image)"
+        )
     truth = marker_corners(layout, board)
     ids = [int(i) for i in layout.ids]
     board_pts = np.concatenate([truth[i] for i in ids])
@@ -215,11 +231,24 @@ def calibrate(image, layout: MarkerLayout = MarkerLayout(), board: Board = Board
     # markers were matched to the wrong corners (e.g. the sheet is upside down in a mirror).
     w = (np.column_stack([CORNER_SIGNS * board.half, np.ones(4)]) @ H.T)[:, 2]
     if not (np.all(w > 0) or np.all(w < 0)):
-        raise ValueError("the fitted board homography puts part of the board behind the camera; "
-                         "check that the markers are the layout's, at the board's corners")
+        raise ValueError(
+            "the fitted board homography puts part of the board behind the camera; "
+            "check that the markers are the layout's, at the board's corners"
+        )
     height, width = gray.shape[:2]
-    return BoardCalibration(H, (width, height), tuple(ids), float(np.sqrt(np.mean(err ** 2))), float(err.max()),
-                            board.side, layout, color, None if board_pose is None else K, board_pose, carrot_height)
+    return BoardCalibration(
+        H,
+        (width, height),
+        tuple(ids),
+        float(np.sqrt(np.mean(err**2))),
+        float(err.max()),
+        board.side,
+        layout,
+        color,
+        None if board_pose is None else K,
+        board_pose,
+        carrot_height,
+    )
 
 
 class _CalibratedPileImage:
@@ -239,8 +268,13 @@ class _CalibratedPileImage:
         return self.converter(rgb)
 
 
-def pile_image_converter(calibration: BoardCalibration, resolution: int = 32, board: Board | None = None,
-                         color: CarrotColor | None = None, supersample: int = 8):
+def pile_image_converter(
+    calibration: BoardCalibration,
+    resolution: int = 32,
+    board: Board | None = None,
+    color: CarrotColor | None = None,
+    supersample: int = 8,
+):
     """A :class:`~pile_drake.vision.photo.PileImageFromRgb`-like converter, built from a
     measured calibration: called on an (H, W, 3|4) uint8 RGB photo of the calibration's
     size, it returns the (N, N) float32 pile image (fraction of each pixel's area seen as
@@ -250,6 +284,7 @@ def pile_image_converter(calibration: BoardCalibration, resolution: int = 32, bo
     color = calibration.carrot_color if color is None else color
     if not (isinstance(supersample, (int, np.integer)) and 1 <= supersample <= 64):
         raise ValueError(f"supersample must be an integer in [1, 64], got {supersample!r}")
-    converter = PileImageFromRgb.from_homography(calibration.carrot_plane_homography, board, resolution,
-                                                 int(supersample), color)
+    converter = PileImageFromRgb.from_homography(
+        calibration.carrot_plane_homography, board, resolution, int(supersample), color
+    )
     return _CalibratedPileImage(calibration, converter)

@@ -1,15 +1,22 @@
 """Finding the layout's ArUco markers in a photo (OpenCV's detector, refined to sub-pixel corners)."""
 
 from __future__ import annotations
+
 import cv2
 import numpy as np
+
 from .marker_layout import MarkerLayout
 
 
 def as_gray(image) -> np.ndarray:
     arr = np.asarray(image) if image is not None else None
-    if arr is None or not isinstance(arr, np.ndarray) or arr.dtype != np.uint8 or arr.ndim not in (2, 3) \
-            or (arr.ndim == 3 and arr.shape[2] not in (1, 3, 4)):
+    if (
+        arr is None
+        or not isinstance(arr, np.ndarray)
+        or arr.dtype != np.uint8
+        or arr.ndim not in (2, 3)
+        or (arr.ndim == 3 and arr.shape[2] not in (1, 3, 4))
+    ):
         what = "None" if arr is None else f"shape {arr.shape} dtype {arr.dtype}"
         raise ValueError(f"expected a uint8 grey (H, W) or colour (H, W, 3|4) image, got {what}")
     if min(arr.shape[:2]) < 16:
@@ -43,7 +50,8 @@ def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.n
         if i not in wanted:
             continue
         if i in found:
-            raise ValueError(f"marker {i} is seen twice in the image; only one of each of the ids "
-                             f"{list(layout.ids)} may be in view")
+            raise ValueError(
+                f"marker {i} is seen twice in the image; only one of each of the ids {list(layout.ids)} may be in view"
+            )
         found[i] = np.asarray(c, dtype=float).reshape(4, 2)
     return found

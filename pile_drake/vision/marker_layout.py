@@ -7,12 +7,14 @@ Drawn upright (the marker's top edge faces +y of B), so the marker's own corner 
 (top-left, top-right, bottom-right, bottom-left) is a fixed order of board points."""
 
 from __future__ import annotations
+
 from dataclasses import dataclass, field
+
 import cv2
 import numpy as np
+
 from ..pile.board import Board
 from ..util.config import Range, Validated
-
 
 #: ArUco dictionaries a layout may name: the 4 x 4 to 7 x 7 families OpenCV predefines.
 DICTIONARIES = tuple(f"DICT_{b}X{b}_{n}" for b in (4, 5, 6, 7) for n in (50, 100, 250, 1000))
@@ -45,7 +47,9 @@ class MarkerLayout(Validated):
     def validate(self) -> None:
         super().validate()
         if self.dictionary not in DICTIONARIES:
-            raise ValueError(f"MarkerLayout.dictionary must be one of {', '.join(DICTIONARIES)}, got {self.dictionary!r}")
+            raise ValueError(
+                f"MarkerLayout.dictionary must be one of {', '.join(DICTIONARIES)}, got {self.dictionary!r}"
+            )
         if len(self.ids) != 4 or len(set(self.ids)) != 4:
             raise ValueError(f"MarkerLayout.ids must be 4 different marker ids, got {list(self.ids)!r}")
         size = int(self.dictionary.rsplit("_", 1)[1])

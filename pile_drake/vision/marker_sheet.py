@@ -3,8 +3,10 @@ and lay under (or cut out and glue beside) the board; and the markers as texture
 for a rendered scene."""
 
 from __future__ import annotations
+
 import cv2
 import numpy as np
+
 from ..pile.board import Board
 from .marker_layout import CORNER_SIGNS, MarkerLayout, marker_corners
 
@@ -24,8 +26,9 @@ def _sheet_half(layout: MarkerLayout, board: Board) -> float:
     return layout.extent(board) + max(layout.gap, layout.marker_side / (bits + 2))
 
 
-def marker_sheet(layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
-                 pixels_per_metre: float = 2000.0) -> np.ndarray:
+def marker_sheet(
+    layout: MarkerLayout = MarkerLayout(), board: Board = Board(), pixels_per_metre: float = 2000.0
+) -> np.ndarray:
     """The printable sheet, an (S, S) uint8 grey image: white, the board's square outlined
     thin grey, the four markers at true scale beyond its corners (scale
     ``pixels_per_metre``; the sheet's board-to-pixel map is :func:`sheet_homography`).
@@ -52,7 +55,7 @@ def marker_sheet(layout: MarkerLayout = MarkerLayout(), board: Board = Board(),
     for marker_id, pts in marker_corners(layout, board).items():
         (c0, r0), (c1, r1) = np.round(to_px(pts[[0, 2]])).astype(int)  # top-left, bottom-right edges
         side = c1 - c0
-        sheet[r0:r0 + side, c0:c0 + side] = cv2.aruco.generateImageMarker(dictionary, marker_id, side)
+        sheet[r0 : r0 + side, c0 : c0 + side] = cv2.aruco.generateImageMarker(dictionary, marker_id, side)
     return sheet
 
 

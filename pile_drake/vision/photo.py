@@ -40,8 +40,12 @@ class CarrotColor(Validated):
     saturation_min: float = 0.75
     value_min: float = 0.45
 
-    RANGES = {"hue_min": Range(0.0, 360.0), "hue_max": Range(0.0, 360.0), "saturation_min": Range(0.0, 1.0),
-              "value_min": Range(0.0, 1.0)}
+    RANGES = {
+        "hue_min": Range(0.0, 360.0),
+        "hue_max": Range(0.0, 360.0),
+        "saturation_min": Range(0.0, 1.0),
+        "value_min": Range(0.0, 1.0),
+    }
 
     def validate(self) -> None:
         super().validate()
@@ -84,13 +88,22 @@ class PileImageFromRgb:
     The fine-grid-to-camera map is built once; each call is a colour threshold, one
     ``cv2.warpPerspective`` and a block mean (~1 ms at 480 x 480)."""
 
-    def __init__(self, K, X_CB, board: Board = Board(), resolution: int = 32, plane_height: float = 0.015,
-                 supersample: int = 8, color: CarrotColor = CarrotColor()):
+    def __init__(
+        self,
+        K,
+        X_CB,
+        board: Board = Board(),
+        resolution: int = 32,
+        plane_height: float = 0.015,
+        supersample: int = 8,
+        color: CarrotColor = CarrotColor(),
+    ):
         self._setup(board_to_pixel_homography(K, X_CB, plane_height), board, resolution, supersample, color)
 
     @classmethod
-    def from_homography(cls, H, board: Board = Board(), resolution: int = 32, supersample: int = 8,
-                        color: CarrotColor = CarrotColor()) -> "PileImageFromRgb":
+    def from_homography(
+        cls, H, board: Board = Board(), resolution: int = 32, supersample: int = 8, color: CarrotColor = CarrotColor()
+    ) -> PileImageFromRgb:
         """The converter of a measured board-to-pixel homography ``H`` (e.g. from markers,
         :mod:`pile_drake.vision.calibration`) instead of a camera model. ``H`` may have either
         sign (a fitted one is defined up to scale): it is oriented so that the board lies
@@ -127,13 +140,19 @@ class PileImageFromRgb:
 
     def sees_whole_board(self, width: int, height: int) -> bool:
         u, v = self.board_corners_px.T
-        return bool(np.all(self._corner_depths > 0) and np.all((u >= 0) & (u <= width - 1) & (v >= 0) & (v <= height - 1)))
+        return bool(
+            np.all(self._corner_depths > 0) and np.all((u >= 0) & (u <= width - 1) & (v >= 0) & (v <= height - 1))
+        )
 
     def __call__(self, rgb: np.ndarray) -> np.ndarray:
         mask = carrot_mask(rgb, self.color)
         fine = cv2.warpPerspective(
-            mask, self._fine_to_pixel, (self._fine, self._fine),
-            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT, borderValue=0.0,
+            mask,
+            self._fine_to_pixel,
+            (self._fine, self._fine),
+            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0.0,
         )
         n, k = self.resolution, self.supersample
         return fine.reshape(n, k, n, k).mean(axis=(1, 3)).astype(np.float32)

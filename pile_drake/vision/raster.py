@@ -16,9 +16,7 @@ import numpy as np
 from ..pile.board import Board, check_resolution
 
 
-def rasterize_polygons(
-    polygons: list[np.ndarray], board: Board, resolution: int, supersample: int = 16
-) -> np.ndarray:
+def rasterize_polygons(polygons: list[np.ndarray], board: Board, resolution: int, supersample: int = 16) -> np.ndarray:
     """Coverage image (N, N) float32 in [0, 1] of convex ``polygons`` (each (k, 2) in B, m)."""
     n = check_resolution(resolution)
     if supersample < 1:

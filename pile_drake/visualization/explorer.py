@@ -73,11 +73,19 @@ class ActionExplorer:
         predicted = model.predict(image, action[None], state)[0]
         value = self.loop.lyapunov.value(predicted)
         m = self.meshcat
-        draw_texture(m, f"{ROOT}/explore/image", panels.png_bytes(colormaps.image_colors(predicted)), self._center, PANEL, PANEL)
-        m.SetLine(f"{ROOT}/explore/push_rectangle", panels.rectangle_outline(push_rectangle(action, self.loop.scenario.pile.bar_width), 0.025), 4.0,
-                  Rgba(0.8, 0.1, 0.7, 1.0))
+        draw_texture(
+            m, f"{ROOT}/explore/image", panels.png_bytes(colormaps.image_colors(predicted)), self._center, PANEL, PANEL
+        )
+        m.SetLine(
+            f"{ROOT}/explore/push_rectangle",
+            panels.rectangle_outline(push_rectangle(action, self.loop.scenario.pile.bar_width), 0.025),
+            4.0,
+            Rgba(0.8, 0.1, 0.7, 1.0),
+        )
         label = f"explore: {name}, predicted V = {value:.4f} m"
-        draw_text(m, f"{ROOT}/explore/label", label, (self._center[0] - PANEL / 2, self._center[1] + PANEL / 2 + 0.028), 0.022)
+        draw_text(
+            m, f"{ROOT}/explore/label", label, (self._center[0] - PANEL / 2, self._center[1] + PANEL / 2 + 0.028), 0.022
+        )
         shown = {"action": action, "model": name, "predicted_V": value, "predicted_image": predicted}
         return shown
 

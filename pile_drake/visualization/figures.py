@@ -101,8 +101,9 @@ def save_kernel_figure(model, path, bar_width: float, length_bin: int | None = N
         "beside the rectangle": (int(min(n - 1, centre + (0.5 * bar_width + 0.02) / px + 2)), int(centre + half_len)),
     }
     fig, axes = plt.subplots(1, len(pixels) + 1, figsize=(3.0 * (len(pixels) + 1), 3.3))
-    rect = dict(xy=(centre - half_len - 0.5, centre - 0.5 * bar_width / px - 0.5), width=2 * half_len,
-                height=bar_width / px)
+    rect = dict(
+        xy=(centre - half_len - 0.5, centre - 0.5 * bar_width / px - 0.5), width=2 * half_len, height=bar_width / px
+    )
     for ax, (label, (r, c)) in zip(axes, pixels.items()):
         k = model.kernel(b, r, c)
         vmax = max(float(np.abs(k).max()), 1e-6)
@@ -118,7 +119,9 @@ def save_kernel_figure(model, path, bar_width: float, length_bin: int | None = N
     axes[-1].set_title("step response A·0.5\n(push frame, push → +col)", fontsize=9)
     axes[-1].axis("off")
     fig.colorbar(im, ax=axes[-1], fraction=0.046, pad=0.02)
-    fig.suptitle(f"switched-linear kernels, push length {length:.2f} m ({model.metadata.get('method', '?')})", fontsize=10)
+    fig.suptitle(
+        f"switched-linear kernels, push length {length:.2f} m ({model.metadata.get('method', '?')})", fontsize=10
+    )
     _save(fig, path)
 
 
@@ -136,7 +139,8 @@ def save_lstsq_chart(comparison: dict, path):
     ax.set_ylabel("test ||I_{k+1} - f(I_k, u)||_F")
     ax.set_title(
         f"least-squares families, push length {comparison['length']:.2f} m, "
-        f"{comparison['train']}/{comparison['test']} split", fontsize=9
+        f"{comparison['train']}/{comparison['test']} split",
+        fontsize=9,
     )
     ax.grid(axis="y", alpha=0.3)
     _save(fig, path)

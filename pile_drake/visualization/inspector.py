@@ -36,10 +36,15 @@ def draw_texture(meshcat, path: str, png: bytes, center, width: float, height: f
     """A textured rectangle: one PNG (a few kB) instead of four vertices per pixel, which
     keeps live updates light and a recorded page small."""
     obj, mtl = panels.textured_quad_obj(width, height)
-    mesh = Mesh(InMemoryMesh(
-        mesh_file=MemoryFile(obj, ".obj", "panel.obj"),
-        supporting_files={"panel.mtl": MemoryFile(mtl, ".mtl", "panel.mtl"), "panel.png": MemoryFile(png, ".png", "panel.png")},
-    ))
+    mesh = Mesh(
+        InMemoryMesh(
+            mesh_file=MemoryFile(obj, ".obj", "panel.obj"),
+            supporting_files={
+                "panel.mtl": MemoryFile(mtl, ".mtl", "panel.mtl"),
+                "panel.png": MemoryFile(png, ".png", "panel.png"),
+            },
+        )
+    )
     meshcat.SetObject(path, mesh, Rgba(1, 1, 1, 1))
     meshcat.SetTransform(path, RigidTransform([center[0], center[1], z]))
 
@@ -94,9 +99,19 @@ class PileInspector(LeafSystem):
         - carrot_poses
     """
 
-    def __init__(self, meshcat, lyapunov, board: Board, period: float, offset: float, carrot_count: int,
-                 bar_width: float, max_pushes: int = 1000, recording: bool = False,
-                 X_WB: RigidTransform = RigidTransform()):
+    def __init__(
+        self,
+        meshcat,
+        lyapunov,
+        board: Board,
+        period: float,
+        offset: float,
+        carrot_count: int,
+        bar_width: float,
+        max_pushes: int = 1000,
+        recording: bool = False,
+        X_WB: RigidTransform = RigidTransform(),
+    ):
         LeafSystem.__init__(self)
         self.meshcat = meshcat
         self.X_WB = RigidTransform(X_WB)
@@ -160,13 +175,23 @@ class PileInspector(LeafSystem):
         for i, cnt in enumerate(contours):
             pts = self.board.to_board(cnt[:, 0, :].astype(float) + 0.5, mask.shape[0])
             pts = np.vstack([pts, pts[:1]])
-            mc.SetLine(f"{ROOT}/target/{i}", np.asfortranarray(np.column_stack([pts, np.full(len(pts), 0.001)]).T),
-                       3.0, Rgba(0.1, 0.35, 0.9, 1.0))
+            mc.SetLine(
+                f"{ROOT}/target/{i}",
+                np.asfortranarray(np.column_stack([pts, np.full(len(pts), 0.001)]).T),
+                3.0,
+                Rgba(0.1, 0.35, 0.9, 1.0),
+            )
         d = self.lyapunov.D
         self._draw_panel("static/distance", "distance", colormaps.distance_colors(d))
         for name, (cx, cy) in self._centers.items():
             draw_text(mc, f"{ROOT}/labels/{name}", LABELS[name], (cx - PANEL / 2, cy + PANEL / 2 + 0.028), 0.022)
-        draw_text(mc, f"{ROOT}/labels/title", "pile_drake: Lyapunov-greedy closed loop", (-self.board.half, self.board.half + 0.08), 0.03)
+        draw_text(
+            mc,
+            f"{ROOT}/labels/title",
+            "pile_drake: Lyapunov-greedy closed loop",
+            (-self.board.half, self.board.half + 0.08),
+            0.03,
+        )
         mc.SetCameraPose(self.X_WB @ np.array([0.42, -0.5, 1.05]), self.X_WB @ np.array([0.42, -0.1, 0.0]))
 
     def _draw_panel(self, path, where, colors):
@@ -203,11 +228,14 @@ class PileInspector(LeafSystem):
             self._draw_panel(f"{step_root}/difference", "difference", colormaps.difference_colors(diff, 0.5))
         action = self._action.Eval(context)
         rect = push_rectangle(action, self.bar_width)
-        self.meshcat.SetLine(f"{ROOT}/{step_root}/push_rectangle", panels.rectangle_outline(rect, 0.02), 4.0,
-                             Rgba(0.1, 0.7, 0.2, 1.0))
+        self.meshcat.SetLine(
+            f"{ROOT}/{step_root}/push_rectangle", panels.rectangle_outline(rect, 0.02), 4.0, Rgba(0.1, 0.7, 0.2, 1.0)
+        )
         self._draw_curve(step_root, hist)
         status = f"push {k}: V {hist['V'][-1]:.4f} m, predicted {hist['predicted_V'][-1]:.4f} m, V_true {hist['V_true'][-1]:.4f} m"
-        draw_text(self.meshcat, f"{ROOT}/{step_root}/status", status, (-self.board.half, -self.board.half - 0.05), 0.025)
+        draw_text(
+            self.meshcat, f"{ROOT}/{step_root}/status", status, (-self.board.half, -self.board.half - 0.05), 0.025
+        )
 
     def _draw_curve(self, step_root, hist):
         """V, V_true and predicted V against push index, in a plot below the panels."""
@@ -216,11 +244,13 @@ class PileInspector(LeafSystem):
         y0 = -0.5 * (PANEL + _GAP + 0.03) - PANEL / 2 - 0.09 - height
         kmax = max(10, len(hist["V"]))
         vmax = max(1e-6, float(np.nanmax(np.concatenate([hist["V"], hist["V_true"], [1e-6]])))) * 1.1
+
         def pts(values, shift=0):
             ks = np.arange(len(values)) + shift
             ok = np.isfinite(values)
             xy = np.column_stack([x0 + width * ks[ok] / kmax, y0 + height * np.clip(values[ok], 0, vmax) / vmax])
             return np.asfortranarray(np.column_stack([xy, np.full(len(xy), 0.001)]).T)
+
         mc = self.meshcat
         axes = np.asfortranarray(np.array([[x0, y0 + height, 0.001], [x0, y0, 0.001], [x0 + width, y0, 0.001]]).T)
         mc.SetLine(f"{ROOT}/curve_axes", axes, 2.0, Rgba(0.2, 0.2, 0.2, 1.0))
@@ -247,8 +277,17 @@ class CameraPanel(LeafSystem):
         - color_image
     """
 
-    def __init__(self, meshcat, board: Board, width: int, height: int, period: float, offset: float = 0.0,
-                 X_WB: RigidTransform = RigidTransform(), pixels: int = 160):
+    def __init__(
+        self,
+        meshcat,
+        board: Board,
+        width: int,
+        height: int,
+        period: float,
+        offset: float = 0.0,
+        X_WB: RigidTransform = RigidTransform(),
+        pixels: int = 160,
+    ):
         from pydrake.systems.sensors import ImageRgba8U
 
         LeafSystem.__init__(self)
@@ -261,12 +300,18 @@ class CameraPanel(LeafSystem):
         self.aspect = width / height
         self.DeclarePeriodicPublishEvent(period, offset, self._draw)
         meshcat.SetTransform(ROOT, RigidTransform(X_WB))
-        draw_text(meshcat, f"{ROOT}/labels/camera", "rendered camera",
-                  (self.center[0] - PANEL / 2, self.center[1] + PANEL / 2 + 0.028), 0.022)
+        draw_text(
+            meshcat,
+            f"{ROOT}/labels/camera",
+            "rendered camera",
+            (self.center[0] - PANEL / 2, self.center[1] + PANEL / 2 + 0.028),
+            0.022,
+        )
 
     def _draw(self, context):
         rgb = self._image.Eval(context).data[..., :3]
         h = self.pixels
         small = cv2.resize(np.ascontiguousarray(rgb), (int(round(h * self.aspect)), h), interpolation=cv2.INTER_AREA)
-        draw_texture(self.meshcat, f"{ROOT}/camera", panels.png_bytes(small / 255.0, 1), self.center,
-                     PANEL * self.aspect, PANEL)
+        draw_texture(
+            self.meshcat, f"{ROOT}/camera", panels.png_bytes(small / 255.0, 1), self.center, PANEL * self.aspect, PANEL
+        )

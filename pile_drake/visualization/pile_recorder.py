@@ -27,8 +27,15 @@ class PileRecorder(LeafSystem):
         - pile_state
     """
 
-    def __init__(self, meshcat, layout: PileLayout, X_WB: RigidTransform, frame_period: float = 0.1,
-                 prefix: str = "/drake/visualizer", tolerance: float = 1e-6):
+    def __init__(
+        self,
+        meshcat,
+        layout: PileLayout,
+        X_WB: RigidTransform,
+        frame_period: float = 0.1,
+        prefix: str = "/drake/visualizer",
+        tolerance: float = 1e-6,
+    ):
         LeafSystem.__init__(self)
         self.meshcat = meshcat
         self.layout = layout

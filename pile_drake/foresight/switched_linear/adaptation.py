@@ -76,7 +76,9 @@ class OnlineAdaptation:
         n = m.resolution
         for name, img in (("before", before), ("after", after)):
             if np.shape(img) != (n, n) or not np.all(np.isfinite(img)):
-                raise ValueError(f"the image {name} the push must be a finite ({n}, {n}) array, got shape {np.shape(img)}")
+                raise ValueError(
+                    f"the image {name} the push must be a finite ({n}, {n}) array, got shape {np.shape(img)}"
+                )
         action = np.asarray(action, dtype=float)
         if action.shape != (4,) or not np.all(np.isfinite(action)):
             raise ValueError(f"the push must be a finite (x, y, theta, length), got {action!r}")
@@ -117,10 +119,14 @@ class OnlineAdaptation:
                 A.data[lo:hi] = new
         if changed_rows:
             P_ = A.shape[1]
-            delta = sp.csr_matrix((np.concatenate([c for _, c in deltas]),
-                                   np.concatenate([s for s, _ in deltas]),
-                                   np.concatenate([[0], np.cumsum([len(s) for s, _ in deltas])])),
-                                  shape=(len(changed_rows), P_))
+            delta = sp.csr_matrix(
+                (
+                    np.concatenate([c for _, c in deltas]),
+                    np.concatenate([s for s, _ in deltas]),
+                    np.concatenate([[0], np.cumsum([len(s) for s, _ in deltas])]),
+                ),
+                shape=(len(changed_rows), P_),
+            )
             for scorer in m._scorers.values():
                 scorer.update_rows(b, np.asarray(changed_rows), delta)
         self.pushes_seen += 1
@@ -131,9 +137,14 @@ class OnlineAdaptation:
         """What the run learned, JSON-ready: per observed push, the adapted and the loaded
         model's prediction error (and the reference's, when there is one), and the rows
         updated in all."""
-        history = {"errors": list(self.errors), "fixed_errors": list(self.fixed_errors),
-                   "pushes_seen": self.pushes_seen, "rows_updated": self.rows_updated,
-                   "forgetting": self.forgetting, "prior": self.prior}
+        history = {
+            "errors": list(self.errors),
+            "fixed_errors": list(self.fixed_errors),
+            "pushes_seen": self.pushes_seen,
+            "rows_updated": self.rows_updated,
+            "forgetting": self.forgetting,
+            "prior": self.prior,
+        }
         if self.reference is not None:
             history["reference_errors"] = list(self.reference_errors)
         return history

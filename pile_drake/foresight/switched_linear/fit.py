@@ -6,10 +6,10 @@ import time
 
 import numpy as np
 
-from . import lstsq
 from ...pile.actions import nearest_length_bin
 from ...pile.board import Board
 from ..push_frame import push_frame_batch
+from . import lstsq
 from .model import SwitchedLinearModel
 
 # Which entries of a matrix row are fitted: only the push-frame neighbourhood its mass can
@@ -64,9 +64,13 @@ def fit_switched_linear(
                 px = board.side / n
                 kwargs["support"] = lstsq.push_frame_support(n, lengths[b] / px, 0.5 * bar_width / px + 1)
         mats.append(lstsq.fit(X, Y, method, workers=workers, progress=progress, **kwargs))
-        per_bin.append({"bin": b, "length": float(lengths[b]), "pairs": int(len(idx)), "fit_seconds": time.perf_counter() - t})
+        per_bin.append(
+            {"bin": b, "length": float(lengths[b]), "pairs": int(len(idx)), "fit_seconds": time.perf_counter() - t}
+        )
         if progress:
-            print(f"  bin {b} (l = {lengths[b]:.2f} m): {len(idx)} pairs, {method} in {per_bin[-1]['fit_seconds']:.1f} s")
+            print(
+                f"  bin {b} (l = {lengths[b]:.2f} m): {len(idx)} pairs, {method} in {per_bin[-1]['fit_seconds']:.1f} s"
+            )
     meta = {
         "method": method,
         "support": support,

@@ -89,7 +89,10 @@ def _nnls_rows(job):
         ri.append(np.full(int(nz.sum()), i))
         ci.append(cols[nz])
         vals.append(a[nz])
-    cat = lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+
+    def cat(parts, dtype):
+        return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+
     return cat(ri, np.int64), cat(ci, np.int64), cat(vals, float)
 
 
@@ -100,14 +103,28 @@ def _nnls_row(X, y, maxiter: int, row: int) -> np.ndarray:
         try:
             return scipy_nnls(X, y, maxiter=cap)[0]
         except RuntimeError:  # scipy: "Maximum number of iterations reached."
-            log.warning("nnls: row %d stopped at the iteration cap (%d)%s", row, cap,
-                        "; retrying with ten times the cap" if cap == maxiter else "")
-    raise ValueError(f"nnls: row {row} did not converge in {10 * maxiter} iterations; the pairs are too few or too "
-                     "alike for this fit (collect more, or use a local support)")
+            log.warning(
+                "nnls: row %d stopped at the iteration cap (%d)%s",
+                row,
+                cap,
+                "; retrying with ten times the cap" if cap == maxiter else "",
+            )
+    raise ValueError(
+        f"nnls: row {row} did not converge in {10 * maxiter} iterations; the pairs are too few or too "
+        "alike for this fit (collect more, or use a local support)"
+    )
 
 
-def fit_nnls(X, Y, workers: int = 1, progress: bool = False, maxiter: int | None = None,
-             support=None, executor=None, sparse: bool = False):
+def fit_nnls(
+    X,
+    Y,
+    workers: int = 1,
+    progress: bool = False,
+    maxiter: int | None = None,
+    support=None,
+    executor=None,
+    sparse: bool = False,
+):
     """Row-decomposed exact NNLS; a row whose pixel is never occupied after the push
     is all zero (its least-squares optimum under A >= 0).
 
@@ -139,11 +156,13 @@ def push_frame_support(n: int, length_px: float, lateral_px: float, margin_px: i
     ``lateral_px`` (plus the margin) to either side. Returns ``support(i) -> columns``."""
     back = int(np.ceil(length_px)) + margin_px
     side = int(np.ceil(lateral_px)) + margin_px
+
     def support(i: int) -> np.ndarray:
         r, c = divmod(int(i), n)
         rows = np.arange(max(0, r - side), min(n, r + side + 1))
         cols = np.arange(max(0, c - back), min(n, c + margin_px + 1))
         return (rows[:, None] * n + cols[None, :]).ravel()
+
     return support
 
 
@@ -158,9 +177,14 @@ def fit_projected_gradient(
     Q, B = gram(X, Y)
     P = Q.shape[0]
     if len(X) < P:
-        log.warning("%s: %d pairs for %d unknowns per row: the fit is underdetermined, so FISTA converges slowly "
-                    "and may stop at its cap of %d iterations (more pairs, or a lower resolution, help)",
-                    method, len(X), P, max_iter)
+        log.warning(
+            "%s: %d pairs for %d unknowns per row: the fit is underdetermined, so FISTA converges slowly "
+            "and may stop at its cap of %d iterations (more pairs, or a lower resolution, help)",
+            method,
+            len(X),
+            P,
+            max_iter,
+        )
     L = float(np.linalg.eigvalsh(Q)[-1]) or 1.0
     scale = max(np.abs(B).max(), 1e-12)
     A = project(np.zeros((P, P)) if A0 is None else np.asarray(A0, dtype=float))
@@ -187,8 +211,14 @@ def fit_projected_gradient(
         A, t = A_new, t_new
     bar.close()
     if not residual < tol:
-        log.warning("%s: stopped at the iteration cap (%d) with a KKT residual of %.1e, above the tolerance %.0e: "
-                    "the fit has not converged", method, max_iter, residual, tol)
+        log.warning(
+            "%s: stopped at the iteration cap (%d) with a KKT residual of %.1e, above the tolerance %.0e: "
+            "the fit has not converged",
+            method,
+            max_iter,
+            residual,
+            tol,
+        )
     return A, {"iterations": it, "kkt_residual": residual, "lipschitz": L, "converged": bool(residual < tol)}
 
 

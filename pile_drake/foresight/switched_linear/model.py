@@ -37,10 +37,10 @@ import scipy.sparse as sp
 
 from ...pile.actions import nearest_length_bin
 from ...pile.board import Board, check_resolution
-from ...util.files import atomic_path, atomic_write_json, read_json
 from ...task.lyapunov import ratio_values
-from ..push_frame import PushFrame, push_frames
+from ...util.files import atomic_path, atomic_write_json, read_json
 from ..base import ForesightModel
+from ..push_frame import PushFrame, push_frames
 
 try:  # scipy's own kernel of a CSR matrix times dense vectors, without building the matrix
     from scipy.sparse._sparsetools import csr_matvecs
@@ -64,7 +64,7 @@ class CompiledScorer:
     :meth:`update_rows` follows a change of some rows of one bin's matrix (online
     adaptation) at the cost of one product per action of that bin, not a recompile."""
 
-    def __init__(self, model: "SwitchedLinearModel", actions: np.ndarray, lyapunov, updatable: bool = False):
+    def __init__(self, model: SwitchedLinearModel, actions: np.ndarray, lyapunov, updatable: bool = False):
         actions = np.asarray(actions, dtype=float)
         frames = model.push_frames(actions)
         d = lyapunov.d
@@ -131,8 +131,16 @@ class CompiledScorer:
         # of a step, benchmarks/control_step.py).
         if csr_matvecs is not None:
             out32 = np.zeros(self.weights.shape[1], np.float32)
-            csr_matvecs(1, y.size, self.weights.shape[1], np.array([0, carrots.size], np.intp), carrots,
-                        y[carrots], self.weights.ravel(), out32)
+            csr_matvecs(
+                1,
+                y.size,
+                self.weights.shape[1],
+                np.array([0, carrots.size], np.intp),
+                carrots,
+                y[carrots],
+                self.weights.ravel(),
+                out32,
+            )
             out = out32.astype(float)
         else:
             row = sp.csr_array((y[carrots], carrots, np.array([0, carrots.size])), shape=(1, y.size))
@@ -155,11 +163,12 @@ class SwitchedLinearModel(ForesightModel):
         metadata: dict | None = None,
         blend: str = "residual",
     ):
-        mats = [sp.csr_matrix(m, dtype=np.float32) for m in (matrices if isinstance(matrices, (list, tuple)) else np.asarray(matrices))]
+        mats = [
+            sp.csr_matrix(m, dtype=np.float32)
+            for m in (matrices if isinstance(matrices, (list, tuple)) else np.asarray(matrices))
+        ]
         if not mats or any(m.ndim != 2 or m.shape[0] != m.shape[1] or m.shape != mats[0].shape for m in mats):
-            raise ValueError(
-                f"matrices must be (bins, N^2, N^2), got {[m.shape for m in mats] or np.shape(matrices)}"
-            )
+            raise ValueError(f"matrices must be (bins, N^2, N^2), got {[m.shape for m in mats] or np.shape(matrices)}")
         n = int(round(np.sqrt(mats[0].shape[0])))
         if n * n != mats[0].shape[0]:
             raise ValueError(f"matrix size {mats[0].shape[0]} is not the square of an image side")
@@ -216,7 +225,10 @@ class SwitchedLinearModel(ForesightModel):
         """The compiled scorer for this grid and Lyapunov function (cached; updatable
         when the model adapts online, :mod:`pile_drake.foresight.switched_linear.adaptation`)."""
         actions = np.ascontiguousarray(actions, dtype=float)
-        key = (hashlib.sha1(actions.tobytes()).hexdigest(), hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest())
+        key = (
+            hashlib.sha1(actions.tobytes()).hexdigest(),
+            hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest(),
+        )
         if key not in self._scorers:
             self._scorers[key] = CompiledScorer(self, actions, lyapunov, updatable=self.adapting)
             while len(self._scorers) > 4:
@@ -241,7 +253,11 @@ class SwitchedLinearModel(ForesightModel):
         for b, S in enumerate(self.matrices):
             dense_bytes = S.shape[0] * S.shape[1] * 4
             if S.data.nbytes + S.indices.nbytes + S.indptr.nbytes < dense_bytes:
-                arrays[f"A{b}_data"], arrays[f"A{b}_indices"], arrays[f"A{b}_indptr"] = S.data, S.indices.astype(np.int32), S.indptr.astype(np.int64)
+                arrays[f"A{b}_data"], arrays[f"A{b}_indices"], arrays[f"A{b}_indptr"] = (
+                    S.data,
+                    S.indices.astype(np.int32),
+                    S.indptr.astype(np.int64),
+                )
                 storage.append("csr")
             else:
                 arrays[f"A{b}"] = S.toarray()
@@ -263,7 +279,9 @@ class SwitchedLinearModel(ForesightModel):
         return path, sidecar
 
     @staticmethod
-    def load(path, resolution: int | None = None, board: Board | None = None, blend: str | None = None) -> "SwitchedLinearModel":
+    def load(
+        path, resolution: int | None = None, board: Board | None = None, blend: str | None = None
+    ) -> SwitchedLinearModel:
         """Load a model; a missing, truncated or corrupt file, or one of another
         resolution or board size than asked for, raises with the reason. ``blend``
         overrides the blend recorded in the metadata."""
@@ -283,7 +301,11 @@ class SwitchedLinearModel(ForesightModel):
                 mats = []
                 for b, kind in enumerate(meta["storage"]):
                     if kind == "csr":
-                        mats.append(sp.csr_matrix((z[f"A{b}_data"], z[f"A{b}_indices"], z[f"A{b}_indptr"]), shape=(n * n, n * n)))
+                        mats.append(
+                            sp.csr_matrix(
+                                (z[f"A{b}_data"], z[f"A{b}_indices"], z[f"A{b}_indptr"]), shape=(n * n, n * n)
+                            )
+                        )
                     else:
                         mats.append(z[f"A{b}"])
         except (zipfile.BadZipFile, KeyError, ValueError, OSError) as err:
@@ -292,4 +314,6 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
         if board is not None and abs(side - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
-        return SwitchedLinearModel(mats, lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual"))
+        return SwitchedLinearModel(
+            mats, lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual")
+        )

@@ -41,7 +41,7 @@ REFERENCE_SEED = 500
 def window(runs: list[dict], key: str, first: int, last: int) -> float | None:
     """Mean of ``key`` (``errors`` or ``fixed_errors``) over observed pushes ``first`` to
     ``last`` (1-based, inclusive) of the adapting runs (None if no run got that far)."""
-    values = [e for r in runs for e in r["adaptation"].get(key, [])[first - 1:last]]
+    values = [e for r in runs for e in r["adaptation"].get(key, [])[first - 1 : last]]
     return float(np.mean(values)) if values else None
 
 
@@ -54,8 +54,17 @@ def reference_fits(cfg, work, workers: int, executor, progress: bool) -> dict:
             data = engine_pairs("multibody", "push-frame", cfg, work, executor, progress)
         else:
             count = (pile.count, pile.count) if pile.count > 200 else None  # the collection's own range holds the rest
-            data = collect_pairs("push-frame", cfg.adaptation_reference_pairs, REFERENCE_SEED + i, folder, executor,
-                                 progress, carrots=count, pile=pile, pile_name=slug(name))
+            data = collect_pairs(
+                "push-frame",
+                cfg.adaptation_reference_pairs,
+                REFERENCE_SEED + i,
+                folder,
+                executor,
+                progress,
+                carrots=count,
+                pile=pile,
+                pile_name=slug(name),
+            )
         fits[name] = (fitted_model(data, workers, progress, executor), data["pairs"])
     return fits
 
@@ -70,10 +79,21 @@ def run(ctx: Context) -> dict:
             if plant == "multibody" and seed >= cfg.adaptation_multibody_seeds:
                 continue
             for adapt in (False, True):
-                jobs.append(((name, adapt), f"{name}_{'adapted' if adapt else 'fixed'}_{seed}",
-                             scenario(pile=pile, seed=seed, pushes=cfg.adaptation_pushes, plant=plant,
-                                      target_fill=fill, adapt=adapt,
-                                      adapt_reference=references[name][0] if adapt else "")))
+                jobs.append(
+                    (
+                        (name, adapt),
+                        f"{name}_{'adapted' if adapt else 'fixed'}_{seed}",
+                        scenario(
+                            pile=pile,
+                            seed=seed,
+                            pushes=cfg.adaptation_pushes,
+                            plant=plant,
+                            target_fill=fill,
+                            adapt=adapt,
+                            adapt_reference=references[name][0] if adapt else "",
+                        ),
+                    )
+                )
     runs = run_cached_loops(jobs, Path(work) / "adaptation" / "runs", executor, "adaptation loops", progress)
     table = {}
     n = cfg.adaptation_pushes
@@ -82,15 +102,28 @@ def run(ctx: Context) -> dict:
         adapted, fixed = runs.get((name, True), []), runs.get((name, False), [])
         if not adapted:
             continue
-        errors = {f"{which}_{a}_{b}": window(adapted, key, a, b)
-                  for which, key in (("adapted", "errors"), ("fixed", "fixed_errors"), ("reference", "reference_errors"))
-                  for a, b in (early, late)}
-        table[name] = {**errors, "early": list(early), "late": list(late), "reference_pairs": references[name][1],
-                       "closed_loop": {"fixed": summary_row(fixed), "adapted": summary_row(adapted)}}
+        errors = {
+            f"{which}_{a}_{b}": window(adapted, key, a, b)
+            for which, key in (("adapted", "errors"), ("fixed", "fixed_errors"), ("reference", "reference_errors"))
+            for a, b in (early, late)
+        }
+        table[name] = {
+            **errors,
+            "early": list(early),
+            "late": list(late),
+            "reference_pairs": references[name][1],
+            "closed_loop": {"fixed": summary_row(fixed), "adapted": summary_row(adapted)},
+        }
     figures.adaptation_curves({name: runs[(name, True)] for name in table}, ctx.fig_dir / "adaptation.png")
-    return {"seeds": cfg.adaptation_seeds, "multibody_seeds": cfg.adaptation_multibody_seeds, "pushes": n,
-            "forgetting": RlsAdaptation().forgetting, "prior": RlsAdaptation().prior,
-            "table": table, "loop_seconds": loop_seconds(runs)}
+    return {
+        "seeds": cfg.adaptation_seeds,
+        "multibody_seeds": cfg.adaptation_multibody_seeds,
+        "pushes": n,
+        "forgetting": RlsAdaptation().forgetting,
+        "prior": RlsAdaptation().prior,
+        "table": table,
+        "loop_seconds": loop_seconds(runs),
+    }
 
 
 def _change(value, base) -> str:
@@ -103,23 +136,30 @@ def render(t: dict | None, cfg) -> str:
     if t is None:
         return ""
     referenced = any(c.get(f"reference_{c['late'][0]}_{c['late'][1]}") is not None for c in t["table"].values())
-    L = ["## Online adaptation", "",
-         "Every executed push is one more push-frame pair: with `--adapt`, the rows of the push's bin that the push "
-         "touched are updated by recursive least squares from the fitted row (prior covariance "
-         f"{t['prior']:g} I, forgetting factor {t['forgetting']:g}), projected onto non-negative weights, and the "
-         "compiled scorer follows without a recompile. On piles outside the training range (30-200 pieces of radius "
-         "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
-         "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
-         f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
-         f"(the multibody pile: 0-{t['multibody_seeds'] - 1})."
-         + (" *Reference*: the same fit made on the pile's own push-frame pairs (how many: in brackets; the multibody "
+    L = [
+        "## Online adaptation",
+        "",
+        "Every executed push is one more push-frame pair: with `--adapt`, the rows of the push's bin that the push "
+        "touched are updated by recursive least squares from the fitted row (prior covariance "
+        f"{t['prior']:g} I, forgetting factor {t['forgetting']:g}), projected onto non-negative weights, and the "
+        "compiled scorer follows without a recompile. On piles outside the training range (30-200 pieces of radius "
+        "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
+        "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
+        f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
+        f"(the multibody pile: 0-{t['multibody_seeds'] - 1})."
+        + (
+            " *Reference*: the same fit made on the pile's own push-frame pairs (how many: in brackets; the multibody "
             "pile's is the transfer study's fit), scored on the same pushes and learning nothing: what a "
             "switched-linear model can reach on that pile, and so a bound on what adaptation can gain."
-            if referenced else ""), "",
-         "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
-         + ("reference, last 10 pushes (change) | " if referenced else "")
-         + "fixed loop: final / initial V_true, converged | adapted loop |",
-         "|---|---|---|---|---|" + ("---|" if referenced else "")]
+            if referenced
+            else ""
+        ),
+        "",
+        "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
+        + ("reference, last 10 pushes (change) | " if referenced else "")
+        + "fixed loop: final / initial V_true, converged | adapted loop |",
+        "|---|---|---|---|---|" + ("---|" if referenced else ""),
+    ]
     for name, c in t["table"].items():
         a, b = c["early"]
         x, y = c["late"]
@@ -127,9 +167,11 @@ def render(t: dict | None, cfg) -> str:
         rl = c.get(f"reference_{x}_{y}")
         f, d = c["closed_loop"]["fixed"], c["closed_loop"]["adapted"]
         reference = f"{fmt(rl)} ({_change(rl, fl)}; {c.get('reference_pairs', '?')} pairs)" if rl is not None else "n/a"
-        L.append(f"| {name} | {fmt(fe)} / {fmt(ae)} | {fmt(fl)} / {fmt(al)} ({_change(al, fl)}) | "
-                 + (f"{reference} | " if referenced else "") +
-                 f"{fmt(f['mean'])}, {f['converged']}/{f['runs']} | {fmt(d['mean'])}, {d['converged']}/{d['runs']} |")
+        L.append(
+            f"| {name} | {fmt(fe)} / {fmt(ae)} | {fmt(fl)} / {fmt(al)} ({_change(al, fl)}) | "
+            + (f"{reference} | " if referenced else "")
+            + f"{fmt(f['mean'])}, {f['converged']}/{f['runs']} | {fmt(d['mean'])}, {d['converged']}/{d['runs']} |"
+        )
     L += ["", *_adaptation_reading(t["table"]), "![adaptation](results/adaptation.png)", ""]
     return "\n".join(L)
 
@@ -159,11 +201,16 @@ def _adaptation_reading(table: dict) -> list[str]:
 
     out = f"Over the last 10 pushes, adapting changes the next push's prediction error by {span(change)}"
     if ref:
-        out += (f"; the fit made on the pile's own pairs changes it by {span(ref)}, and the adapted model predicts "
-                f"as well as or better than that fit on {as_good} of {len(ref)} piles: the rest of the error is out of "
-                "reach of a switched-linear model of the pile (it is where each piece lands)")
-    out += (". The adapted loop ends worse than the fixed one on " + (", ".join(worse) if worse else "no pile")
-            + f" (final / initial `V_true` below {FLOOR} counts as in the target, or fewer runs converged).")
+        out += (
+            f"; the fit made on the pile's own pairs changes it by {span(ref)}, and the adapted model predicts "
+            f"as well as or better than that fit on {as_good} of {len(ref)} piles: the rest of the error is out of "
+            "reach of a switched-linear model of the pile (it is where each piece lands)"
+        )
+    out += (
+        ". The adapted loop ends worse than the fixed one on "
+        + (", ".join(worse) if worse else "no pile")
+        + f" (final / initial `V_true` below {FLOOR} counts as in the target, or fewer runs converged)."
+    )
     return [out, ""]
 
 

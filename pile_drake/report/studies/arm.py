@@ -19,8 +19,12 @@ def run(ctx: Context) -> dict:
     cfg = ctx.cfg
     out = {}
     for model in cfg.arm_models:
-        runs = [run_closed_loop(arm_scenario(ClosedLoopScenario(model=model, seed=s, pushes=cfg.arm_pushes)),
-                                progress=ctx.progress).result for s in range(cfg.arm_seeds)]
+        runs = [
+            run_closed_loop(
+                arm_scenario(ClosedLoopScenario(model=model, seed=s, pushes=cfg.arm_pushes)), progress=ctx.progress
+            ).result
+            for s in range(cfg.arm_seeds)
+        ]
         out[model] = {
             **summarize_runs(runs, converge_at=0.3),
             "max_tracking_mm": max(1000 * r["arm_tracking"]["max_contact_tracking_error_m"] for r in runs),
@@ -34,15 +38,22 @@ def run(ctx: Context) -> dict:
 
 def render(arm: dict, cfg) -> str:
     """The section's table."""
-    L = ["## The experiment: arm and rendered camera", "",
-         f"The iiwa executes the pushes, a rendered RGB camera and `RgbToPileImage` give the image; the models "
-         f"were trained on raster images only (docs/arm.md). {cfg.arm_pushes} pushes, seeds 0-{cfg.arm_seeds - 1}; "
-         "*converged*: final `V_true` <= 30% of initial.", "",
-         "| model | final / initial V_true | converged | max tracking (mm) | max joint speed / limit | unreachable "
-         "| camera vs raster | s / push |", "|---|---|---|---|---|---|---|---|"]
+    L = [
+        "## The experiment: arm and rendered camera",
+        "",
+        f"The iiwa executes the pushes, a rendered RGB camera and `RgbToPileImage` give the image; the models "
+        f"were trained on raster images only (docs/arm.md). {cfg.arm_pushes} pushes, seeds 0-{cfg.arm_seeds - 1}; "
+        "*converged*: final `V_true` <= 30% of initial.",
+        "",
+        "| model | final / initial V_true | converged | max tracking (mm) | max joint speed / limit | unreachable "
+        "| camera vs raster | s / push |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for m, a in arm.items():
-        L.append(f"| {m} | {fmt(a['mean'])} +- {fmt(a['std'])} | {a['converged']}/{a['runs']} | {a['max_tracking_mm']:.2f} "
-                 f"| {a['max_speed_ratio']:.2f} | {a['unreachable']} | {a['camera_diff']:.4f} | {a['seconds_per_push']:.1f} |")
+        L.append(
+            f"| {m} | {fmt(a['mean'])} +- {fmt(a['std'])} | {a['converged']}/{a['runs']} | {a['max_tracking_mm']:.2f} "
+            f"| {a['max_speed_ratio']:.2f} | {a['unreachable']} | {a['camera_diff']:.4f} | {a['seconds_per_push']:.1f} |"
+        )
     L += [""]
     return "\n".join(L)
 
@@ -52,9 +63,13 @@ def claims(arm: dict) -> list[tuple[str, str, str]]:
     if "linear" not in arm:
         return []
     a = arm["linear"]
-    return [("models trained on simulated 2D images work on the arm + camera setup without retraining",
-             f"linear with the arm: {a['converged']}/{a['runs']} seeds at <= 30% of the initial V_true",
-             yes(a["converged"] >= 0.8 * a["runs"]))]
+    return [
+        (
+            "models trained on simulated 2D images work on the arm + camera setup without retraining",
+            f"linear with the arm: {a['converged']}/{a['runs']} seeds at <= 30% of the initial V_true",
+            yes(a["converged"] >= 0.8 * a["runs"]),
+        )
+    ]
 
 
 STUDY = Study("arm", "arm", run, render, claims)

@@ -16,8 +16,12 @@ from ...vision.raster import PileRasterizer
 from ..common import BOARD, yes
 from ..study import Context, Study
 
-PAPER_SECONDS = {"linear": "1.00 s (CPU)", "object-centric": "27.00 s (CPU)", "dvf-affine": "4.00 s (CPU)",
-                 "dvf-original": "0.17 s (GPU)"}
+PAPER_SECONDS = {
+    "linear": "1.00 s (CPU)",
+    "object-centric": "27.00 s (CPU)",
+    "dvf-affine": "4.00 s (CPU)",
+    "dvf-original": "0.17 s (GPU)",
+}
 
 
 def run(ctx: Context) -> dict:
@@ -33,8 +37,14 @@ def run(ctx: Context) -> dict:
     grid = ActionGridSpec().build(BOARD)
     out = {}
     for name in ("linear", "object-centric", "dvf-affine", "dvf-original", "oracle"):
-        model = make_model(name, physics=physics, cycle=PushCycle(), board=BOARD,
-                           oracle_max_simulated=cfg.oracle_max_simulated, oracle_proposal=cfg.oracle_proposal)
+        model = make_model(
+            name,
+            physics=physics,
+            cycle=PushCycle(),
+            board=BOARD,
+            oracle_max_simulated=cfg.oracle_max_simulated,
+            oracle_proposal=cfg.oracle_proposal,
+        )
         model.prepare(grid, lyap)
         greedy_action(model, image, grid, lyap, state)  # warm-up (caches, first-call costs)
         times = []
@@ -48,9 +58,15 @@ def run(ctx: Context) -> dict:
 
 def render(compute: dict, cfg) -> str:
     """The section's table, beside the paper's figures."""
-    L = ["## Compute per control step", "", "One decision over the whole 3,240-action grid, 100 carrots, this "
-         f"machine's CPU (median of {cfg.timing_repeats} after a warm-up), beside the paper's figures.", "",
-         "| model | this run | paper |", "|---|---|---|"]
+    L = [
+        "## Compute per control step",
+        "",
+        "One decision over the whole 3,240-action grid, 100 carrots, this "
+        f"machine's CPU (median of {cfg.timing_repeats} after a warm-up), beside the paper's figures.",
+        "",
+        "| model | this run | paper |",
+        "|---|---|---|",
+    ]
     for m, c in compute.items():
         L.append(f"| {m} | {1000 * c['seconds']:.1f} ms | {c['paper']} |")
     L += [""]
@@ -62,9 +78,13 @@ def claims(compute: dict) -> list[tuple[str, str, str]]:
     learned = {k: v["seconds"] for k, v in compute.items() if k != "oracle"}
     if "linear" not in learned:
         return []
-    return [("the linear model's control step is the cheapest (paper: 1 s vs 27 s and 4 s)",
-             ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in learned.items()),
-             yes(min(learned, key=learned.get) == "linear"))]
+    return [
+        (
+            "the linear model's control step is the cheapest (paper: 1 s vs 27 s and 4 s)",
+            ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in learned.items()),
+            yes(min(learned, key=learned.get) == "linear"),
+        )
+    ]
 
 
 STUDY = Study("compute", "compute", run, render, claims)

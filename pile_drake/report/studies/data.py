@@ -11,8 +11,10 @@ from ..study import Context, Study
 
 def collect_data(cfg, work: Path, executor, progress: bool) -> dict:
     """Push-frame pairs (seed 100) and random-action test pairs (seed 101), at 32 x 32."""
-    return {kind: collect_pairs(kind, n, seed, work, executor, progress)
-            for kind, n, seed in (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101))}
+    return {
+        kind: collect_pairs(kind, n, seed, work, executor, progress)
+        for kind, n, seed in (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101))
+    }
 
 
 def run(ctx: Context) -> dict:
@@ -24,11 +26,16 @@ def run(ctx: Context) -> dict:
 
 def render(d: dict, cfg) -> str:
     """The page's Data section (its models line is :mod:`.models`')."""
-    return "\n".join([
-        "## Data", "",
-        f"- push-frame pairs: {d['push-frame']['pairs']} (`pile-drake collect --kind push-frame --seed 100`, "
-        f"{d['push-frame']['seconds']:.0f} s); random-action test pairs: {d['random']['pairs']} (seed 101, "
-        f"{d['random']['seconds']:.0f} s). 30-200 carrots, 32 x 32, the 3,240-action grid.", ""])
+    return "\n".join(
+        [
+            "## Data",
+            "",
+            f"- push-frame pairs: {d['push-frame']['pairs']} (`pile-drake collect --kind push-frame --seed 100`, "
+            f"{d['push-frame']['seconds']:.0f} s); random-action test pairs: {d['random']['pairs']} (seed 101, "
+            f"{d['random']['seconds']:.0f} s). 30-200 carrots, 32 x 32, the 3,240-action grid.",
+            "",
+        ]
+    )
 
 
 STUDY = Study("datasets", "datasets", run, render)

@@ -23,9 +23,22 @@ def run(ctx: Context) -> dict:
         "friction 0.2": PileParams(friction=0.2),
         "friction 1.2": PileParams(friction=1.2),
     }
-    items = [(name, scenario(pile=pile, model="linear", seed=s, pushes=cfg.pushes, target="square",
-                             oracle_max_simulated=48, oracle_proposal="auto"))
-             for name, pile in conditions.items() for s in range(cfg.generalisation_seeds)]
+    items = [
+        (
+            name,
+            scenario(
+                pile=pile,
+                model="linear",
+                seed=s,
+                pushes=cfg.pushes,
+                target="square",
+                oracle_max_simulated=48,
+                oracle_proposal="auto",
+            ),
+        )
+        for name, pile in conditions.items()
+        for s in range(cfg.generalisation_seeds)
+    ]
     by_name = {name: [] for name in conditions}
     for (name, _), r in map_with_progress(_named_job, items, ctx.executor, "generalisation", ctx.progress):
         by_name[name].append(r)
@@ -41,9 +54,15 @@ def _named_job(item):
 
 def render(g: dict, cfg) -> str:
     """The section's table, with a note when a pile cannot fit the square target."""
-    L = ["## Generalisation", "", f"The shipped linear model (trained on 30-200 pieces of radius 10 mm, friction "
-         f"0.6) on piles outside that range; square target, {cfg.pushes} pushes, seeds 0-{cfg.generalisation_seeds - 1}.",
-         "", "| pile | final / initial V_true | converged (<= 20%) |", "|---|---|---|"]
+    L = [
+        "## Generalisation",
+        "",
+        f"The shipped linear model (trained on 30-200 pieces of radius 10 mm, friction "
+        f"0.6) on piles outside that range; square target, {cfg.pushes} pushes, seeds 0-{cfg.generalisation_seeds - 1}.",
+        "",
+        "| pile | final / initial V_true | converged (<= 20%) |",
+        "|---|---|---|",
+    ]
     for name, s in g.items():
         L.append(f"| {name} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} |")
     L += [""]

@@ -16,13 +16,26 @@ def run(ctx: Context) -> dict:
     cfg = ctx.cfg
     out = {}
     for count in cfg.pile_sizes:
-        jobs = [scenario(carrots=count, model=m, seed=s, pushes=cfg.pushes, target="square",
-                         oracle_max_simulated=cfg.oracle_max_simulated, oracle_proposal=cfg.oracle_proposal)
-                for m in cfg.loop_models for s in range(cfg.seeds)]
+        jobs = [
+            scenario(
+                carrots=count,
+                model=m,
+                seed=s,
+                pushes=cfg.pushes,
+                target="square",
+                oracle_max_simulated=cfg.oracle_max_simulated,
+                oracle_proposal=cfg.oracle_proposal,
+            )
+            for m in cfg.loop_models
+            for s in range(cfg.seeds)
+        ]
         runs = run_loops(jobs, ctx.executor, ctx.progress, f"closed loops, {count} carrots")
         by_model = {m: [r for r in runs if r["model"] == m] for m in cfg.loop_models}
-        figures.descent_curves(by_model, ctx.fig_dir / f"descent_{count}.png",
-                               f"{count} carrots, square target, {cfg.seeds} initial conditions")
+        figures.descent_curves(
+            by_model,
+            ctx.fig_dir / f"descent_{count}.png",
+            f"{count} carrots, square target, {cfg.seeds} initial conditions",
+        )
         out[count] = {"summary": {m: summarize_runs(rs) for m, rs in by_model.items()}, "runs": by_model}
     largest = out[max(cfg.pile_sizes)]["runs"]
     figures.delta_v_scatter(largest, ctx.fig_dir / "delta_v.png")
@@ -39,17 +52,27 @@ def _oracle_subset(cfg) -> str:
 
 def render(loops: dict, cfg) -> str:
     """The section's table per pile size, its figures and notes."""
-    L = ["## Closed loop: descent curves", "",
-         f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
-         f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates "
-         f"{_oracle_subset(cfg)} at each step. *Converged*: final `V_true` <= 20% of initial. "
-         "*Stuck*: the longest run of one action repeated with `V_true` unchanged before the pile converged.", ""]
+    L = [
+        "## Closed loop: descent curves",
+        "",
+        f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
+        f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates "
+        f"{_oracle_subset(cfg)} at each step. *Converged*: final `V_true` <= 20% of initial. "
+        "*Stuck*: the longest run of one action repeated with `V_true` unchanged before the pile converged.",
+        "",
+    ]
     for count, summary in loops.items():
-        L += [f"### {count} carrots", "", "| model | final / initial V_true (mean +- std) | converged | stuck (pushes) "
-              "| control step (median) |", "|---|---|---|---|---|"]
+        L += [
+            f"### {count} carrots",
+            "",
+            "| model | final / initial V_true (mean +- std) | converged | stuck (pushes) | control step (median) |",
+            "|---|---|---|---|---|",
+        ]
         for m, s in summary.items():
-            L.append(f"| {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} | {s['max_repeats']} "
-                     f"| {1000 * s['median_control_seconds']:.0f} ms |")
+            L.append(
+                f"| {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} | {s['max_repeats']} "
+                f"| {1000 * s['median_control_seconds']:.0f} ms |"
+            )
         L += ["", f"![descent {count}](results/descent_{count}.png)", ""]
         if int(count) * CARROT_AREA > SQUARE_AREA:
             L += [too_small(int(count), "these rows measure the target as much as the controller"), ""]
@@ -63,10 +86,14 @@ def claims(loops: dict) -> list[tuple[str, str, str]]:
     largest = max(loops, key=int)
     big = loops[largest]
     if "linear" in big and "oracle" in big:
-        out.append((f"the switched-linear loop drives the pile into the target ({largest} carrots)",
-                    f"converged linear {big['linear']['converged']}/{big['linear']['runs']}, oracle "
-                    f"{big['oracle']['converged']}/{big['oracle']['runs']}",
-                    yes(big["linear"]["converged"] >= 0.8 * big["linear"]["runs"])))
+        out.append(
+            (
+                f"the switched-linear loop drives the pile into the target ({largest} carrots)",
+                f"converged linear {big['linear']['converged']}/{big['linear']['runs']}, oracle "
+                f"{big['oracle']['converged']}/{big['oracle']['runs']}",
+                yes(big["linear"]["converged"] >= 0.8 * big["linear"]["runs"]),
+            )
+        )
     rows = []
     for n, by_model in loops.items():
         learned = [m for m in by_model if m not in ("oracle", "identity")]
@@ -74,13 +101,21 @@ def claims(loops: dict) -> list[tuple[str, str, str]]:
             best = min(learned, key=lambda m: by_model[m]["mean"])
             rows.append((n, by_model["oracle"]["mean"], best, by_model[best]["mean"]))
     if rows:
-        out.append(("(design) the oracle is the upper bound: no learned model ends lower on average",
-                    "; ".join(f"{n} carrots: oracle {o:.3f}, best model {b} {v:.3f}" for n, o, b, v in rows),
-                    yes(all(o <= v for _, o, _, v in rows))))
+        out.append(
+            (
+                "(design) the oracle is the upper bound: no learned model ends lower on average",
+                "; ".join(f"{n} carrots: oracle {o:.3f}, best model {b} {v:.3f}" for n, o, b, v in rows),
+                yes(all(o <= v for _, o, _, v in rows)),
+            )
+        )
     if "dvf-original" in big:
-        out.append(("DVF-Original gets stuck repeating actions that do not change the scene",
-                    f"longest streak {big['dvf-original']['max_repeats']} pushes",
-                    yes(big["dvf-original"]["max_repeats"] >= 3)))
+        out.append(
+            (
+                "DVF-Original gets stuck repeating actions that do not change the scene",
+                f"longest streak {big['dvf-original']['max_repeats']} pushes",
+                yes(big["dvf-original"]["max_repeats"] >= 3),
+            )
+        )
     return out
 
 

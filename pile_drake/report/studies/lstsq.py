@@ -24,22 +24,37 @@ def run(ctx: Context) -> dict:
         if k * cfg.lstsq_resolution != n:
             raise ValueError(f"lstsq_resolution {cfg.lstsq_resolution} must divide the data's {n}")
         m = cfg.lstsq_resolution
-        arrays = {**arrays, **{key: arrays[key].reshape(-1, m, k, m, k).mean(axis=(2, 4)) for key in ("before", "after")}}
-    result = lstsq_comparison(arrays, length, BOARD, cfg.lstsq_train, cfg.lstsq_test, seed=0, workers=ctx.workers,
-                              progress=ctx.progress)
+        arrays = {
+            **arrays,
+            **{key: arrays[key].reshape(-1, m, k, m, k).mean(axis=(2, 4)) for key in ("before", "after")},
+        }
+    result = lstsq_comparison(
+        arrays, length, BOARD, cfg.lstsq_train, cfg.lstsq_test, seed=0, workers=ctx.workers, progress=ctx.progress
+    )
     save_lstsq_chart(result, ctx.fig_dir / "lstsq.png")
-    return {"length": length, "resolution": cfg.lstsq_resolution, **{k: v for k, v in result.items() if k != "matrices"}}
+    return {
+        "length": length,
+        "resolution": cfg.lstsq_resolution,
+        **{k: v for k, v in result.items() if k != "matrices"},
+    }
 
 
 def render(ls: dict, cfg) -> str:
     """The section's table and figure."""
-    L = ["## Least squares: OLS, NNLS, row-sum, column-sum", "",
-         f"One matrix per method on the push length {ls['length']} m pairs, {cfg.lstsq_train}/{cfg.lstsq_test} "
-         f"train/test split (seed 0), images at {ls['resolution']} x {ls['resolution']}, full rows as in the paper "
-         "(`pile-drake evaluate lstsq`).", "",
-         "| method | test mean | test std | fit (s) |", "|---|---|---|---|"]
+    L = [
+        "## Least squares: OLS, NNLS, row-sum, column-sum",
+        "",
+        f"One matrix per method on the push length {ls['length']} m pairs, {cfg.lstsq_train}/{cfg.lstsq_test} "
+        f"train/test split (seed 0), images at {ls['resolution']} x {ls['resolution']}, full rows as in the paper "
+        "(`pile-drake evaluate lstsq`).",
+        "",
+        "| method | test mean | test std | fit (s) |",
+        "|---|---|---|---|",
+    ]
     for name, t in ls["results"].items():
-        L.append(f"| {name} | {fmt(t['mean_frobenius'])} | {fmt(t['std_frobenius'])} | {fmt(t.get('fit_seconds'), 1)} |")
+        L.append(
+            f"| {name} | {fmt(t['mean_frobenius'])} | {fmt(t['std_frobenius'])} | {fmt(t.get('fit_seconds'), 1)} |"
+        )
     L += ["", "![least squares](results/lstsq.png)", ""]
     return "\n".join(L)
 
@@ -50,9 +65,13 @@ def claims(ls: dict) -> list[tuple[str, str, str]]:
     if not all(k in res for k in ("ols", "nnls", "rowsum")):
         return []
     e = {k: res[k]["mean_frobenius"] for k in res}
-    return [("NNLS fits better than OLS; the row-sum constraint over-regularises",
-             ", ".join(f"{k} {v:.3f}" for k, v in e.items()),
-             yes(e["nnls"] < e["ols"] and e["rowsum"] > e["nnls"]))]
+    return [
+        (
+            "NNLS fits better than OLS; the row-sum constraint over-regularises",
+            ", ".join(f"{k} {v:.3f}" for k, v in e.items()),
+            yes(e["nnls"] < e["ols"] and e["rowsum"] > e["nnls"]),
+        )
+    ]
 
 
 STUDY = Study("lstsq", "least squares", run, render, claims)

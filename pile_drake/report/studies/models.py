@@ -18,17 +18,44 @@ def render(t: dict | None, cfg) -> str:
     """The Data section's line on the models (runs older than ``--train`` have no numbers)."""
     trained = (t or {}).get("trained", {})
     if not trained:
-        return "\n".join(["- models: the shipped ones (`models/foresight/`); `pile-drake report --train all` trains "
-                          "them on this run's data first.", ""])
-    return "\n".join([
-        "- models trained in this run and evaluated in every section instead of the shipped ones (`--train`): "
-        + "; ".join(f"{k} on {v['pairs']} pairs" + (f", {v['epochs']} epochs" if "epochs" in v else "")
-                    + f" ({v['seconds']:.0f} s)" for k, v in trained.items())
-        + (". DVF-Original trained on random-action triples collected with seed 102" if "dvf-original" in trained else "")
-        + (f". Shipped: {', '.join(m for m in training.TRAINABLE if m not in trained)}."
-           if set(training.TRAINABLE) - set(trained) else "."), ""])
+        return "\n".join(
+            [
+                "- models: the shipped ones (`models/foresight/`); `pile-drake report --train all` trains "
+                "them on this run's data first.",
+                "",
+            ]
+        )
+    return "\n".join(
+        [
+            "- models trained in this run and evaluated in every section instead of the shipped ones (`--train`): "
+            + "; ".join(
+                f"{k} on {v['pairs']} pairs"
+                + (f", {v['epochs']} epochs" if "epochs" in v else "")
+                + f" ({v['seconds']:.0f} s)"
+                for k, v in trained.items()
+            )
+            + (
+                ". DVF-Original trained on random-action triples collected with seed 102"
+                if "dvf-original" in trained
+                else ""
+            )
+            + (
+                f". Shipped: {', '.join(m for m in training.TRAINABLE if m not in trained)}."
+                if set(training.TRAINABLE) - set(trained)
+                else "."
+            ),
+            "",
+        ]
+    )
 
 
 # Nothing to train: the shipped models, untimed (as before --train existed)
-STUDY = Study("training", "training", run, render, optional=True, wanted=lambda ctx: bool(ctx.train),
-              idle={"dir": None, "trained": {}})
+STUDY = Study(
+    "training",
+    "training",
+    run,
+    render,
+    optional=True,
+    wanted=lambda ctx: bool(ctx.train),
+    idle={"dir": None, "trained": {}},
+)

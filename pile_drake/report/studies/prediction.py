@@ -17,8 +17,10 @@ def _parameters(name: str, model) -> tuple[str, str]:
     meta = getattr(model, "metadata", {}) or {}
     if name.startswith("linear"):
         nnz = sum(int(m.nnz) for m in model.matrices)
-        n = model.resolution ** 2
-        return f"{len(model.matrices) * n * n:,} ({nnz:,} non-zero)", str(meta.get("training_pairs", meta.get("pairs", "")))
+        n = model.resolution**2
+        return f"{len(model.matrices) * n * n:,} ({nnz:,} non-zero)", str(
+            meta.get("training_pairs", meta.get("pairs", ""))
+        )
     if name == "object-centric":
         return f"{len(model.lengths)} front depths", str(meta.get("fitted_from", meta.get("training_pairs", "")))
     if name.startswith("dvf"):
@@ -37,8 +39,10 @@ def run(ctx: Context) -> dict:
     from ...foresight.evaluation import prediction_errors, summarize
 
     arrays = ctx.data["random"]["data"].arrays()
-    models = {name: make_model(name, board=BOARD) for name in ("identity", "linear", "object-centric", "dvf-original",
-                                                                 "dvf-affine")}
+    models = {
+        name: make_model(name, board=BOARD)
+        for name in ("identity", "linear", "object-centric", "dvf-original", "dvf-affine")
+    }
     if "linear" not in ctx.train:
         models["linear (refit)"] = make_model("linear", board=BOARD, model_path=ctx.refit["linear_refit"])
     table = {}
@@ -46,23 +50,35 @@ def run(ctx: Context) -> dict:
         t = time.perf_counter()
         s = summarize(prediction_errors(model, arrays))
         params, samples = _parameters(name, model)
-        table[name] = {"mean_frobenius": s["mean_frobenius"], "std_frobenius": s["std_frobenius"],
-                       "parameters": params, "training_pairs": samples, "paper": PAPER_TABLE1.get(name),
-                       "seconds": time.perf_counter() - t}
+        table[name] = {
+            "mean_frobenius": s["mean_frobenius"],
+            "std_frobenius": s["std_frobenius"],
+            "parameters": params,
+            "training_pairs": samples,
+            "paper": PAPER_TABLE1.get(name),
+            "seconds": time.perf_counter() - t,
+        }
     figures.prediction_bars(table, ctx.fig_dir / "prediction_error.png")
     return {"pairs": int(len(arrays["action"])), "table": table}
 
 
 def render(p: dict, cfg) -> str:
     """Table 1 as the page shows it."""
-    L = ["## Prediction error (the paper's Table 1)", "",
-         f"Mean and standard deviation of `||f(I, u) - I'||_F` over the {p['pairs']} random-action test pairs "
-         "(`pile-drake evaluate prediction`). Models as listed under Data; *refit*: the linear model fitted in "
-         "this run on its push-frame pairs (local-support NNLS) beside the shipped one.", "",
-         "| model | mean | std | parameters | training pairs | paper (its own data) |", "|---|---|---|---|---|---|"]
+    L = [
+        "## Prediction error (the paper's Table 1)",
+        "",
+        f"Mean and standard deviation of `||f(I, u) - I'||_F` over the {p['pairs']} random-action test pairs "
+        "(`pile-drake evaluate prediction`). Models as listed under Data; *refit*: the linear model fitted in "
+        "this run on its push-frame pairs (local-support NNLS) beside the shipped one.",
+        "",
+        "| model | mean | std | parameters | training pairs | paper (its own data) |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, t in p["table"].items():
-        L.append(f"| {name} | {fmt(t['mean_frobenius'])} | {fmt(t['std_frobenius'])} | {t['parameters']} | "
-                 f"{t['training_pairs']} | {fmt(t['paper']) if t['paper'] else '-'} |")
+        L.append(
+            f"| {name} | {fmt(t['mean_frobenius'])} | {fmt(t['std_frobenius'])} | {t['parameters']} | "
+            f"{t['training_pairs']} | {fmt(t['paper']) if t['paper'] else '-'} |"
+        )
     L += ["", "![prediction error](results/prediction_error.png)", ""]
     return "\n".join(L)
 
@@ -73,9 +89,13 @@ def claims(p: dict) -> list[tuple[str, str, str]]:
     if not all(k in t for k in ("linear", "dvf-original", "dvf-affine")):
         return []
     lin, orig, aff = (t[k]["mean_frobenius"] for k in ("linear", "dvf-original", "dvf-affine"))
-    return [("the linear model predicts better than DVF-Original and DVF-Affine (Table 1)",
-             f"test error linear {lin:.3f}, DVF-Original {orig:.3f}, DVF-Affine {aff:.3f}",
-             yes(lin < orig and lin < aff))]
+    return [
+        (
+            "the linear model predicts better than DVF-Original and DVF-Affine (Table 1)",
+            f"test error linear {lin:.3f}, DVF-Original {orig:.3f}, DVF-Affine {aff:.3f}",
+            yes(lin < orig and lin < aff),
+        )
+    ]
 
 
 STUDY = Study("prediction", "prediction table", run, render, claims)

@@ -37,28 +37,43 @@ def run(ctx: Context) -> dict:
         raster = PileRasterizer(physics.shapes, BOARD, 32)
         image = raster.render(physics.layout.carrot_poses(state))
         actions = grid[rng.choice(len(grid), cfg.ranking_actions, replace=False)]
-        true_v = np.array([lyap.value(raster.render(physics.layout.carrot_poses(simulate_cycle(physics, state, a, cycle))))
-                           for a in actions])
+        true_v = np.array(
+            [
+                lyap.value(raster.render(physics.layout.carrot_poses(simulate_cycle(physics, state, a, cycle))))
+                for a in actions
+            ]
+        )
         for n, m in models.items():
             m.prepare(actions, lyap)
             pred = np.asarray(m.lyapunov_values(image, actions, lyap), dtype=float)
             rho = spearmanr(pred, true_v).correlation if np.ptp(pred) > 0 else float("nan")
             per_model[n]["spearman"].append(float(rho))
             per_model[n]["regret"].append(float(true_v[int(np.argmin(pred))] - true_v.min()))
-    out = {n: {"spearman": v["spearman"], "regret": v["regret"],
-               "spearman_mean": float(np.nanmean(v["spearman"])) if np.any(np.isfinite(v["spearman"])) else float("nan"),
-               "regret_mean": float(np.mean(v["regret"]))} for n, v in per_model.items()}
+    out = {
+        n: {
+            "spearman": v["spearman"],
+            "regret": v["regret"],
+            "spearman_mean": float(np.nanmean(v["spearman"])) if np.any(np.isfinite(v["spearman"])) else float("nan"),
+            "regret_mean": float(np.mean(v["regret"])),
+        }
+        for n, v in per_model.items()
+    }
     figures.ranking_bars(out, ctx.fig_dir / "ranking.png")
     return out
 
 
 def render(ranking: dict, cfg) -> str:
     """The section's table and figure."""
-    L = ["## Beyond the paper: how well each model ranks the pushes", "",
-         f"At {cfg.ranking_states} settled 100-carrot piles (seeds 1000+), {cfg.ranking_actions} random actions of "
-         "the grid, each simulated to get its true `V`: the Spearman correlation between the model's predicted `V` "
-         "and the true one, and the regret (true `V` of the model's choice minus the best true `V`).", "",
-         "| model | Spearman (mean) | regret (mean, mm) |", "|---|---|---|"]
+    L = [
+        "## Beyond the paper: how well each model ranks the pushes",
+        "",
+        f"At {cfg.ranking_states} settled 100-carrot piles (seeds 1000+), {cfg.ranking_actions} random actions of "
+        "the grid, each simulated to get its true `V`: the Spearman correlation between the model's predicted `V` "
+        "and the true one, and the regret (true `V` of the model's choice minus the best true `V`).",
+        "",
+        "| model | Spearman (mean) | regret (mean, mm) |",
+        "|---|---|---|",
+    ]
     for m, k in ranking.items():
         L.append(f"| {m} | {fmt(k['spearman_mean'])} | {1000 * k['regret_mean']:.2f} |")
     L += ["", "![ranking](results/ranking.png)", ""]

@@ -13,9 +13,20 @@ def run(ctx: Context) -> dict:
     """Each target model's closed loops on each non-convex target, and their figures."""
     cfg = ctx.cfg
     specs = {t: (str(letter_mask(ctx.work / "letter_S.png")) if t == "letter" else t) for t in cfg.targets}
-    jobs = [scenario(carrots=100, model=m, seed=s, pushes=cfg.target_pushes, target=spec, oracle_max_simulated=48,
-                     oracle_proposal="auto")
-            for spec in specs.values() for m in cfg.target_models for s in range(cfg.target_seeds)]
+    jobs = [
+        scenario(
+            carrots=100,
+            model=m,
+            seed=s,
+            pushes=cfg.target_pushes,
+            target=spec,
+            oracle_max_simulated=48,
+            oracle_proposal="auto",
+        )
+        for spec in specs.values()
+        for m in cfg.target_models
+        for s in range(cfg.target_seeds)
+    ]
     runs = run_loops(jobs, ctx.executor, ctx.progress, "non-convex targets")
     out = {}
     for name, spec in specs.items():
@@ -27,9 +38,15 @@ def run(ctx: Context) -> dict:
 
 def render(targets: dict, cfg) -> str:
     """The section's table and figures."""
-    L = ["## Non-convex targets", "", f"{cfg.target_pushes} pushes, seeds 0-{cfg.target_seeds - 1}, 100 carrots; "
-         "`letter` is an `S` mask image written by the report (any square mask image works as a target).", "",
-         "| target | model | final / initial V_true | converged (<= 20%) |", "|---|---|---|---|"]
+    L = [
+        "## Non-convex targets",
+        "",
+        f"{cfg.target_pushes} pushes, seeds 0-{cfg.target_seeds - 1}, 100 carrots; "
+        "`letter` is an `S` mask image written by the report (any square mask image works as a target).",
+        "",
+        "| target | model | final / initial V_true | converged (<= 20%) |",
+        "|---|---|---|---|",
+    ]
     for t, by_model in targets.items():
         for m, s in by_model.items():
             L.append(f"| {t} | {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} |")
