@@ -36,9 +36,10 @@ def screenshot(url, out, profile):
     ]
     try:
         # Virtual time lets the page finish loading and drawing however slow the machine.
-        subprocess.run(base + ["--virtual-time-budget=10000", url], capture_output=True, timeout=150, check=True)
+        subprocess.run(base + ["--virtual-time-budget=10000", url], capture_output=True, timeout=20, check=True)
     except subprocess.TimeoutExpired:
-        # Under heavy load software WebGL can starve virtual time; a wall-clock cap then.
+        # Software WebGL can starve virtual time: the replay's animation, measured here,
+        # finished in 3 s or not in 150 s; a wall-clock cap then (it shot in about 4 s).
         subprocess.run(base + ["--timeout=30000", url], capture_output=True, timeout=150, check=True)
     image = cv2.imread(str(out))
     assert image is not None and image.shape[:2] == (H, W)
