@@ -10,25 +10,13 @@ builders; each builder keeps its own steps in its own module.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
+from .scenario_parts import ControlTask
 from .systems import LyapunovGreedyController, PilePlant
-
-
-@dataclass
-class ControlTask:
-    """What the controller decides with: the target's Lyapunov function, the action grid,
-    the model to control with and its online adaptation (None without ``adapt``)."""
-
-    lyapunov: object
-    actions: np.ndarray
-    model: object
-    adaptation: object = None
 
 
 def add_scene_graph(builder: DiagramBuilder, light=None) -> SceneGraph:

@@ -83,7 +83,7 @@ def build_closed_loop(
     ``publish_period`` s) and a ``ForesightPredictor`` feeds a ``PileInspector`` that draws
     the images, the push rectangle and the Lyapunov curve; ``recording`` keys every push's
     panels to its time for a recorded replay."""
-    physics, initial_state, task = _prepare(scenario, model)
+    physics, initial_state, task = parts.prepare_run(scenario, model)
     builder = builder or DiagramBuilder()
     rendered = isinstance(scenario.camera, RenderedCamera)
     scene_graph = add_scene_graph(builder, scenario.camera if rendered else None)
@@ -125,19 +125,6 @@ def build_closed_loop(
         arm,
         cameras.rendered,
     )
-
-
-def _prepare(scenario: ClosedLoopScenario, model) -> tuple[PilePhysics, np.ndarray, ControlTask]:
-    """Everything drawn or loaded before a system is built: the checked scenario, the pile
-    (from ``scenario.seed``), and what the controller decides with."""
-    scenario.check_memory()
-    physics, initial_state = parts.make_pile(scenario)
-    lyapunov = parts.make_lyapunov(scenario)
-    actions = parts.make_actions(scenario)
-    if model is None:
-        model = parts.make_model(scenario, physics)
-    model, adaptation = parts.make_adaptation(scenario, model)
-    return physics, initial_state, ControlTask(lyapunov, actions, model, adaptation)
 
 
 def _add_arm_station(builder, scene_graph, scenario, physics, initial_state, actions) -> tuple:

@@ -5,6 +5,8 @@ for the diagram (:mod:`pile_drake.diagrams`), the Drake-free loop
 (:mod:`pile_drake.scenario`) is configuration only. Imports no Drake (the multibody
 pile's physics only when it is asked for)."""
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .foresight.registry import make_model as registry_model
@@ -85,3 +87,29 @@ def make_model(scenario: ClosedLoopScenario, physics: PilePhysics):
         seed=scenario.seed,
         model_path=scenario.model_path or None,
     )
+
+
+@dataclass
+class ControlTask:
+    """What the controller decides with: the target's Lyapunov function, the action grid,
+    the model to control with and its online adaptation (None without ``adapt``)."""
+
+    lyapunov: object
+    actions: np.ndarray
+    model: object
+    adaptation: object = None
+
+
+def prepare_run(scenario: ClosedLoopScenario, model=None) -> tuple[PilePhysics, np.ndarray, ControlTask]:
+    """Everything a run draws or loads before it starts, in the one order both loops use
+    (the diagram and the Drake-free loop compute the very same numbers): the memory check,
+    the pile (from ``scenario.seed``) and its initial state, and what the controller
+    decides with (``model``, default the scenario's)."""
+    scenario.check_memory()
+    physics, initial_state = make_pile(scenario)
+    lyapunov = make_lyapunov(scenario)
+    actions = make_actions(scenario)
+    if model is None:
+        model = make_model(scenario, physics)
+    model, adaptation = make_adaptation(scenario, model)
+    return physics, initial_state, ControlTask(lyapunov, actions, model, adaptation)

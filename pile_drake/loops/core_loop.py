@@ -25,13 +25,8 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
     """Run ``scenario`` and return the same JSON-ready result as
     :func:`~pile_drake.loops.diagram_loop.run_closed_loop` (``wall_seconds`` included;
     interrupted, the pushes that finished, with ``"partial": True``)."""
-    scenario.check_memory()
-    physics, state = parts.make_pile(scenario)
-    lyapunov = parts.make_lyapunov(scenario)
-    actions = parts.make_actions(scenario)
-    if model is None:
-        model = parts.make_model(scenario, physics)
-    model, adaptation = parts.make_adaptation(scenario, model)
+    physics, state, task = parts.prepare_run(scenario, model)
+    lyapunov, model, actions, adaptation = task.lyapunov, task.model, task.actions, task.adaptation
     policy = DecisionPolicy(model, lyapunov, actions, scenario.planner.horizon, scenario.planner.beam, adaptation)
     raster = PileRasterizer(physics.shapes, scenario.pile.board, scenario.resolution)
 
