@@ -105,21 +105,10 @@ def fault_rows(folder: Path) -> list[tuple]:
         )
     )
     store = folder / "c.zarr"
+    collect = ["collect", "--kind", "random", "--samples", "400", "--chunk", "10", "--resolution", "16"]
+    collect += ["--no-progress", "--out", str(store)]
     code, line = interrupt(
-        [
-            "collect",
-            "--kind",
-            "random",
-            "--samples",
-            "400",
-            "--chunk",
-            "10",
-            "--resolution",
-            "16",
-            "--no-progress",
-            "--out",
-            str(store),
-        ],
+        collect,
         signal.SIGTERM,
         12.0,
         folder,
@@ -134,21 +123,7 @@ def fault_rows(folder: Path) -> list[tuple]:
         )
     )
     proc = subprocess.run(
-        [
-            *CLI,
-            "collect",
-            "--kind",
-            "random",
-            "--samples",
-            "400",
-            "--chunk",
-            "10",
-            "--resolution",
-            "16",
-            "--no-progress",
-            "--out",
-            str(store),
-        ],
+        [*CLI, *collect],
         capture_output=True,
         text=True,
     )
