@@ -8,12 +8,15 @@ import textwrap
 
 import pytest
 import yaml
+from drake import lcmt_iiwa_command
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import LeafSystem
 
 import pile_drake
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.foresight import IdentityModel
+from pile_drake.hardware.message_gate import LcmMessageGate
+from pile_drake.hardware.messages import check_command
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.scenario import ClosedLoopScenario, MultibodyPile, arm_scenario
@@ -41,7 +44,7 @@ ARM_LOOP_SYSTEMS = (
 
 
 # Ports of another mode of the same class, which the arm loop's instance cannot have: the
-# controller decides on request only with period=None (the hardware loop's, tested below).
+# controller decides on request only with period=None (tested below).
 OTHER_MODE = {"LyapunovGreedyController": ("decision_request",)}
 
 
@@ -51,21 +54,6 @@ def arm_loop():
     return build_closed_loop(arm_scenario(sc, camera="rendered"), meshcat=Meshcat(), recording=True)
 
 
-@pytest.fixture(scope="module")
-def hardware():
-    """The controller's diagram against hardware (over memq://, nothing sent)."""
-    import numpy as np
-    from pydrake.lcm import DrakeLcm
-
-    from pile_drake.hardware.controller import build_hardware_controller
-    from pile_drake.vision.calibration import BoardCalibration
-
-    H = np.array([[800.0, 0.0, 320.0], [0.0, -800.0, 240.0], [0.0, 0.0, 1.0]])  # the board mid-image
-    calibration = BoardCalibration(H, (640, 480), (0, 1, 2, 3), 0.0, 0.0)
-    return build_hardware_controller(arm_scenario(ClosedLoopScenario(pushes=1)), calibration, DrakeLcm("memq://"))
-
-
-HARDWARE_SYSTEMS = ("status_gate", "push_sequencer", "command_safety")
 # The multibody pile in the arm's plant is read off it, not simulated by a PilePlant.
 MULTIBODY_ARM_SYSTEMS = ("pile_reader",)
 
@@ -77,10 +65,11 @@ def multibody_arm_loop():
 
 
 @pytest.fixture(scope="module")
-def full_systems(arm_loop, hardware, multibody_arm_loop):
+def full_systems(arm_loop, multibody_arm_loop):
     """One instance of every LeafSystem class, each with all of its ports."""
     systems = {name: arm_loop.diagram.GetSubsystemByName(name) for name in ARM_LOOP_SYSTEMS}
-    systems.update({name: hardware.diagram.GetSubsystemByName(name) for name in HARDWARE_SYSTEMS})
+    # The message gate, as the simulated robot puts it before Drake's command receiver.
+    systems["command_gate"] = LcmMessageGate(lcmt_iiwa_command, lambda m: check_command(m, 7), "a command")
     systems.update({name: multibody_arm_loop.diagram.GetSubsystemByName(name) for name in MULTIBODY_ARM_SYSTEMS})
     # The arm loop has no scripted bar; it is cheap to build on its own.
     systems["scripted_pusher"] = ScriptedPusher(PushCycle(), arm_loop.physics.params, arm_loop.physics.home_pusher())
@@ -181,8 +170,14 @@ def test_every_package_leaf_system_has_a_port_block_and_a_port_check(full_system
     assert not unchecked, f"LeafSystems not covered by test_documented_ports_are_the_declared_ports: {unchecked}"
 
 
-def test_the_controller_on_request_declares_its_documented_ports(hardware):
+def test_the_controller_on_request_declares_its_documented_ports():
+    from pile_drake import scenario_parts as parts
+
+    sc = ClosedLoopScenario(pushes=1)
+    controller = LyapunovGreedyController(
+        IdentityModel(sc.resolution), parts.make_lyapunov(sc), parts.make_actions(sc), None, action_mask=True
+    )
     block = doc_block(LyapunovGreedyController)
-    # everything but the oracle's pile_state, which no model against hardware has
-    assert [p for p in block["input_ports"] if p != "pile_state"] == input_names(hardware.controller)
-    assert block["output_ports"] == output_names(hardware.controller)
+    # everything but the oracle's pile_state, which an image model does not read
+    assert [p for p in block["input_ports"] if p != "pile_state"] == input_names(controller)
+    assert block["output_ports"] == output_names(controller)

@@ -148,14 +148,15 @@ class ArmPushPlanner:
             return None
         return np.clip(result.GetSolution(q), self.q_lower, self.q_upper)
 
-    def plan(self, action, q_start, start_heading: float = 0.0) -> PushPlan:
+    def plan(self, action, q_start, start_heading: float = 0.0, accept=None) -> PushPlan:
         """The joint trajectory of one push cycle from ``q_start`` (the arm at rest).
 
         Free motions (approach to above the start, retreat to ``q_home``) are smooth
         joint-space moves; the contact phase (lower, push, lift) follows the Cartesian path
         through IK waypoints. Of the two bar headings the one with the lower peak joint
         speed is taken. Unreachable pushes come back as a hold at ``q_start`` with
-        ``reachable=False`` and the reason."""
+        ``reachable=False`` and the reason. ``accept(trajectory)``, when given, is one more
+        check a plan must pass (None, or why not): against a real arm, the safety layer's."""
         action = np.asarray(action, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
         lift_end = self.lift_end(action)
@@ -185,6 +186,10 @@ class ArmPushPlanner:
                     if speed > 1.0:
                         reasons.append(f"heading {heading:+.2f}: the joint path needs {speed:.2f}x a velocity limit")
                     elif best is None or speed < best[0]:
+                        refused = accept(traj) if accept is not None else None
+                        if refused:
+                            reasons.append(f"heading {heading:+.2f}: {refused}")
+                            continue
                         best = (speed, PushPlan(action, heading, traj, True, "", 0))
                         if speed < 0.8:
                             break  # comfortably within the limits: no need to try more

@@ -157,6 +157,13 @@ def _add_run(sub) -> None:
         help="with --hardware lcm: stop when no robot status came for this long (s; default 0.1)",
     )
     run.add_argument(
+        "--command-timeout",
+        type=positive_float,
+        default=0.05,
+        help="with --hardware lcm: stop when the command stream itself left this long between two "
+        "commands (s; default 0.05)",
+    )
+    run.add_argument(
         "--image-timeout",
         type=positive_float,
         default=2.0,

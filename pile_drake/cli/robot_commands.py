@@ -81,6 +81,19 @@ def cmd_robot_sim(args) -> int:
     return 0
 
 
+def stream_line(result: dict) -> str:
+    """One line on the command stream and the rates of a hardware result."""
+    s, rates, lat = result["command_stream"], result["rates_hz"], result["latency_image_to_push_s"]
+    line = (
+        f"status {rates['status']:.0f} Hz, {100 * (s['fraction_answered'] or 0):.1f}% answered; largest step "
+        f"{s['largest_step_rad']:.4f} rad ({100 * (s['largest_step_fraction_of_bound'] or 0):.0f}% of the bound), "
+        f"longest command gap {1000 * s['longest_command_gap_s']:.1f} ms; images {rates['images']:.2f} Hz"
+    )
+    if lat["count"]:
+        line += f"; image to push {1000 * lat['median']:.0f} ms median, {1000 * lat['max']:.0f} ms max"
+    return line
+
+
 def cmd_run_hardware(args, scenario) -> int:
     """The closed loop against a robot and a camera over LCM."""
     from ..hardware.config import HardwareSafety
@@ -100,14 +113,16 @@ def cmd_run_hardware(args, scenario) -> int:
         raise ValueError("--hardware lcm needs --calibration (pile-drake calibrate --out)")
     check_outputs(args, files=("json", "plot"))
     calibration = BoardCalibration.from_dict(read_json(args.calibration, "--calibration"))
-    safety = HardwareSafety(status_timeout=args.status_timeout, image_timeout=args.image_timeout)
+    safety = HardwareSafety(
+        status_timeout=args.status_timeout, command_timeout=args.command_timeout, image_timeout=args.image_timeout
+    )
     safety.validate()
     from ..scenario_parts import make_target
 
     make_target(scenario)
+    controller = build_hardware_controller(scenario, calibration, safety=safety)
     lcm = make_lcm(args.lcm_url)
-    controller = build_hardware_controller(scenario, calibration, lcm, safety=safety)
-    loop = HardwareLoop(controller, lcm, safety=safety)
+    loop = HardwareLoop(controller, lcm)
     try:
         result = loop.run(progress=not args.no_progress)
     except HardwareFault as fault:
@@ -124,12 +139,7 @@ def cmd_run_hardware(args, scenario) -> int:
 
         save_descent_plot([result], args.plot)
     print(summary_line(result))
-    lat = result["latency_image_to_push_s"]
-    if lat["count"]:
-        print(
-            f"status {result['rates_hz']['status']:.0f} Hz, images {result['rates_hz']['images']:.2f} Hz; image to "
-            f"first push command {1000 * lat['median']:.0f} ms median, {1000 * lat['max']:.0f} ms max"
-        )
+    print(stream_line(result))
     if result.get("partial"):
         raise Interrupted(
             f"after {len(result['steps'])} of {scenario.pushes} pushes; the arm was told to hold"

@@ -1,278 +1,291 @@
-"""Run the controller against hardware over LCM: the robot's clock, the watchdogs, the
-hold on a stop, and the per-push record.
+"""Run the controller against hardware over LCM: the push cycle in the main thread, the
+command stream beside it, the stop and the per-push record.
 
-The loop handles LCM messages, advances the controller's diagram
-(:func:`~pile_drake.hardware.controller.build_hardware_controller`) to the time of the
-newest robot status and publishes the command that answers it, as the iiwa driver
-expects a command per status. The watchdogs judge wall-clock arrivals: of every valid
-status (the loop decodes those itself, for the clock and the hold), and of every image
-the diagram's camera gate passes. No status for ``status_timeout`` or no image for
-``image_timeout`` is a stop. A stop (watchdog, refused
-command, no reachable push) or Ctrl-C tells the arm to hold where it is measured to be,
-for ``hold_time``, and then the loop ends: :class:`HardwareFault` for a stop, the partial
-result for Ctrl-C.
+The :class:`~pile_drake.hardware.command_stream.CommandStream` answers every robot status
+from its own thread. This loop, in the main thread, does what may take a while: settle,
+wait for a camera image that arrived after the arm settled, decide on it, plan the push
+from where the stream holds the arm, check the whole trajectory against the safety layer
+and hand it over; then wait for the stream to finish it, and again. A push the arm cannot
+reach, or whose trajectory fails the safety layer, is logged, left out of the grid and
+decided again on the same image.
+
+A stop (any of the stream's: watchdog, refused command, hostile status; no valid camera
+image for ``image_timeout``; no reachable push) or Ctrl-C brakes the arm to rest and
+holds it there for ``hold_time``, every status answered, and the loop ends:
+:class:`HardwareFault` for a stop, the partial result for Ctrl-C.
 """
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
-from dataclasses import dataclass
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
-from pydrake.manipulation import kIiwaArmNumJoints
-from pydrake.systems.analysis import Simulator
 
+from ..hardware.command_stream import CommandStream
 from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
-from ..hardware.messages import check_status, truth_poses
-from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK, PushStatus
+from ..hardware.message_decoding import MessageRejected, decode_image, image_message_limit, truth_from_bytes
+from ..pile.actions import validate_action, without_action
 from ..util import interrupts
 from ..util.faults import HardwareFault
 from .results import finite_or_none, run_result, step_record
 
+log = logging.getLogger("pile_drake.hardware")
 
-@dataclass
-class _Arrivals:
-    """What the loop saw arrive, in wall-clock seconds (``time.monotonic``)."""
-
-    status_wall: float = float("nan")
-    status_utime: int | None = None
-    status_position: np.ndarray | None = None
-    statuses: int = 0
-    max_status_gap: float = 0.0
-    rejected_statuses: int = 0
-    truth: np.ndarray | None = None
+#: How often the main thread looks at the stream while it waits (s).
+WAIT = 0.002
+#: The interpreter's thread switch interval while the loop runs (s): the command stream
+#: must get the interpreter within a fraction of a status period of asking for it.
+SWITCH_INTERVAL = 0.0005
 
 
 class HardwareLoop:
-    """One run of ``controller`` over ``lcm`` (the ``DrakeLcm`` the controller was built
-    on). :meth:`start`, then :meth:`poll` until :attr:`done`, or :meth:`run` for both."""
+    """One run of ``controller`` over ``lcm`` (a ``DrakeLcm`` nothing else handles):
+    :meth:`run`. ``safety`` defaults to the controller's."""
 
     def __init__(
         self,
         controller: HardwareController,
         lcm,
         channels: LcmChannels = LcmChannels(),
-        safety: HardwareSafety = HardwareSafety(),
+        safety: HardwareSafety | None = None,
         clock=time.monotonic,
     ):
         self.c = controller
-        self.lcm = lcm
         self.channels = channels
-        self.safety = safety
+        self.safety = controller.safety if safety is None else safety
         self.clock = clock
-        self.seen = _Arrivals()
-        lcm.Subscribe(channels.status, self._on_status)
-        lcm.Subscribe(channels.truth, self._on_truth)
-        self.simulator = Simulator(controller.diagram)
-        self.context = self.simulator.get_mutable_context()
-        self._sub = lambda system: system.GetMyContextFromRoot(self.context)
+        self.image_size = tuple(controller.calibration.image_size)
+        planner = controller.planner
+        workspace = controller.layer.workspace
+        self.stream = CommandStream(
+            lcm,
+            controller.layer,
+            self.safety,
+            channels,
+            image_limit=image_message_limit(*self.image_size),
+            tool_point=None if workspace is None else (lambda q: workspace.tool_points(q).mean(axis=1)),
+            clock=clock,
+        )
+        self.rejections = self.stream.rejections
         self.decisions: list[dict] = []
         self.latencies: list[float] = []
-        self.started_wall = float("nan")
-        self._created = clock()
-        self._startup_utime = None
-        self._pushes_started = 0
-        self._decisions_seen = 0
         self.final: dict | None = None
-        self._image_seen_wall: dict[int, float] = {}  # camera-gate count -> when the diagram first had it
+        self.pushes_done = 0
+        self.unreachable = 0
+        self.started_wall = float("nan")
+        self.first_push_robot_time = float("nan")
         self.narrate = False  # one line on stderr per push started (run without a progress bar)
+        self._allowed = np.ones(len(controller.actions), dtype=bool)
+        self._heading = 0.0
+        self._camera_seen = 0
+        self._image = None  # (rgb, arrival wall s) of the newest valid image
+        self._truth_seen = 0
+        self._truth = None
 
-    # -- what arrives ------------------------------------------------------------------
-    def _on_status(self, data: bytes) -> None:
-        try:
-            msg = lcmt_iiwa_status.decode(data)
-        except (ValueError, IndexError, RuntimeError):
-            self.seen.rejected_statuses += 1
-            return
-        if check_status(msg, kIiwaArmNumJoints) is not None:
-            self.seen.rejected_statuses += 1
-            return
+    # -- waiting on the stream ---------------------------------------------------------------
+    def _check(self) -> None:
+        """Raise the stream's stop, or the camera watchdog's; take in the newest image."""
+        if self.stream.fault:
+            raise HardwareFault(self.stream.fault)
+        if self.stream.ended.is_set():
+            raise HardwareFault("the command stream ended")
+        self._take_image()
         now = self.clock()
-        if self.seen.statuses and self.started:
-            self.seen.max_status_gap = max(self.seen.max_status_gap, now - self.seen.status_wall)
-        self.seen.status_wall = now
-        self.seen.status_utime = int(msg.utime)
-        self.seen.status_position = np.asarray(msg.joint_position_measured, dtype=float)
-        self.seen.statuses += 1
+        last = self._image[1] if self._image is not None else self.started_wall
+        if now - last > self.safety.image_timeout:
+            rejected = self.rejections.count("camera")
+            why = f"; {rejected} rejected, the last being {self.rejections.last('camera')}" if rejected else ""
+            raise HardwareFault(
+                f"no valid camera image on {self.channels.camera} for {now - last:.2f} s "
+                f"(limit {self.safety.image_timeout} s){why}"
+            )
 
-    def _on_truth(self, data: bytes) -> None:
+    def _wait(self, done) -> None:
+        while not done():
+            self._check()
+            time.sleep(WAIT)
+
+    def _take_image(self) -> None:
+        """Decode the newest camera message if it is new; a bad one is counted by reason."""
+        received = self.stream.camera
+        if received is None or received.count == self._camera_seen:
+            return
+        self._camera_seen = received.count
         try:
-            poses = truth_poses(lcmt_scope.decode(data))
-        except (ValueError, IndexError, RuntimeError):
-            poses = None
-        if poses is not None:
-            self.seen.truth = poses
+            self._image = (decode_image(received.data, *self.image_size), received.wall)
+        except MessageRejected as err:
+            self.rejections.reject("camera", err)
 
-    # -- running -----------------------------------------------------------------------
-    def start(self) -> None:
-        """Wait (``startup_timeout``) for the first valid status; HardwareFault if none comes."""
-        while not self.started:
-            self.poll(10)
+    def _true_poses(self):
+        received = self.stream.truth
+        if received is not None and received.count != self._truth_seen:
+            self._truth_seen = received.count
+            try:
+                self._truth = truth_from_bytes(received.data)
+            except MessageRejected as err:
+                self.rejections.reject("truth", err)
+        return self._truth
+
+    # -- the push cycle ------------------------------------------------------------------------
+    def _start(self) -> None:
+        if not self.stream.wait_started(self.safety.startup_timeout):
+            if self.stream.fault:
+                raise HardwareFault(self.stream.fault)
+            why = self.rejections.count("status")
+            raise HardwareFault(
+                f"no valid iiwa status on {self.channels.status} within {self.safety.startup_timeout} s"
+                + (f" ({why} rejected, the last being {self.rejections.last('status')})" if why else "")
+                + ": is the robot's driver running, on the same LCM URL?"
+            )
+        self.started_wall = self.clock()
+
+    def _settled_image(self):
+        """Wait ``min_settle_time`` of robot time with the arm held, then for an image that
+        arrived after that; returns it and its arrival time."""
+        t_ready = self.stream.robot_time + self.c.scenario.push_cycle.min_settle_time
+        self._wait(lambda: self.stream.robot_time >= t_ready)
+        settled = self.clock()
+        self._wait(lambda: self._image is not None and self._image[1] >= settled)
+        return self._image
+
+    def _metrics(self, rgb) -> dict:
+        image = self.c.pile_image(rgb)
+        out = {"V": finite_or_none(self.c.lyapunov.value(image)), "V_true": None, "coverage": None}
+        truth = self._true_poses()
+        if truth is not None:
+            out["V_true"] = finite_or_none(self.c.lyapunov.true_value(truth))
+            out["coverage"] = float(self.c.lyapunov.coverage(truth))
+        return out, image
+
+    def _decide_and_plan(self, image, previous):
+        """The decision on ``image`` and a trajectory for it that the safety layer passes
+        from where the arm is held; unreachable pushes are left out and decided again."""
+        policy, planner, board = self.c.policy, self.c.planner, self.c.scenario.pile.board
+        while True:
+            decision = policy.decide(image, previous, allowed=self._allowed)
+            previous = None  # the adaptation learns from the last push once
+            action = validate_action(decision.action, board)
+            q_hold = self.stream.hold_position()
+
+            def passes(trajectory, q_hold=q_hold):
+                return self.c.layer.check_trajectory(
+                    lambda tau: trajectory.value(tau).ravel(), trajectory.end_time(), q_hold
+                )
+
+            plan = planner.plan(action, q_hold, self._heading, accept=passes)
+            if plan.reachable:
+                return decision, action, plan
+            self.unreachable += 1
+            log.warning(
+                "action %s not executed: %s; deciding again", np.round(action, 4).tolist(), plan.reason
+            )
+            self._allowed = without_action(self._allowed, self.c.actions, action)
+            if not self._allowed.any():
+                raise HardwareFault("the arm can reach none of the pushes in the action grid within the safety layer")
+            self._check()
+
+    def _push(self, plan, action, image_wall: float) -> None:
+        finished = self.stream.finished
+        contact = (self.c.scenario.push_cycle.approach_time, self.c.planner.lift_end(action))
+        self.stream.play(plan, contact)
+        self.latencies.append(self.clock() - image_wall)
+        if not np.isfinite(self.first_push_robot_time):
+            self.first_push_robot_time = self.stream.robot_time
+        if self.narrate:
+            print(
+                f"push {self.pushes_done + 1} started at robot time {self.stream.robot_time:.2f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+        self._wait(lambda: self.stream.finished > finished)
+        self._heading = plan.heading
+
+    def _cycle(self, bar) -> None:
+        previous = None
+        while True:
+            rgb, arrival = self._settled_image()
+            metrics, image = self._metrics(rgb)
+            if self.pushes_done >= self.c.scenario.pushes:
+                self.final = metrics
+                return
+            decision, action, plan = self._decide_and_plan(image, previous)
+            self.decisions.append(
+                {
+                    "metrics": metrics,
+                    "action": action,
+                    "predicted": decision.predicted_value,
+                    "seconds": decision.seconds,
+                }
+            )
+            self._push(plan, action, arrival)
+            previous = (image, action)
+            self.pushes_done += 1
+            bar.update(1)
+
+    def run(self, progress: bool = True) -> dict:
+        """Start the stream and run the pushes; on a stop the arm brakes and holds, and the
+        HardwareFault is re-raised with ``result`` holding the pushes finished, ``partial:
+        True`` and ``stopped``: the reason; on Ctrl-C it returns the partial result
+        (``partial: True``)."""
+        from tqdm import tqdm
+
+        self.narrate = not progress
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        self.stream.start()
+        try:
+            try:
+                # a stop is a stop even after a signal (unless=): it gives its reason and exits 3
+                with interrupts.keep_finished(unless=HardwareFault) as stop:
+                    self._start()
+                    with tqdm(
+                        total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress
+                    ) as bar:
+                        self._cycle(bar)
+            finally:
+                self.stream.stop()  # however the loop ended: brake, hold, answer every status
+                self.stream.join(self.safety.hold_time + 5.0)
+                sys.setswitchinterval(switch)
+        except HardwareFault as fault:
+            if self.started:  # what was finished before the stop, for the caller to keep
+                fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
+            raise
+        if self.stream.fault:  # the stream stopped after the last push was measured
+            fault = HardwareFault(self.stream.fault)
+            fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
+            raise fault
+        if stop.interrupted:
+            return {**self.result(), "partial": True}
+        return self.result()
 
     @property
     def started(self) -> bool:
         return np.isfinite(self.started_wall)
 
-    def _begin(self) -> None:
-        # the diagram's clock is the robot's from its first status on
-        self.context.SetTime(self.seen.status_utime * 1e-6)
-        self.simulator.Initialize()
-        self.started_wall = self.clock()
-        self._last_answered = None
-
-    @property
-    def done(self) -> bool:
-        return self.started and self.c.sequencer.phase(self._sub(self.c.sequencer)) == DONE and self.final is not None
-
-    def poll(self, timeout_ms: int = 5) -> None:
-        """Handle what arrived (waiting up to ``timeout_ms``), advance to the newest status
-        and answer it; HardwareFault on a stop."""
-        # everything queued, so the diagram goes to the newest status (never a stale one)
-        handled, drained = self.lcm.HandleSubscriptions(timeout_ms), 0
-        while handled and drained < 10_000:
-            handled, drained = self.lcm.HandleSubscriptions(0), drained + 1
-        utime = self.seen.status_utime
-        if not self.started:
-            if utime is None:
-                if self.clock() - self._created > self.safety.startup_timeout:
-                    raise HardwareFault(
-                        f"no valid iiwa status on {self.channels.status} within {self.safety.startup_timeout} s: is "
-                        f"the robot's driver running, on the same LCM URL?"
-                    )
-                return
-            # Start on a status that is current: a socket holds what queued while the diagram
-            # was built, and a robot may be racing ahead. Hold it where it is measured until
-            # two looks at the newest status are less than 50 ms of robot time apart.
-            previous, self._startup_utime = self._startup_utime, utime
-            self._send_hold()
-            if previous is None or not 0 < utime - previous <= 50_000:
-                return
-            self._begin()
-        # the watchdogs judge what has arrived by now, before the work that may take a while
-        self._check()
-        if self.seen.statuses != self._last_answered:
-            # every status gets its answer, a repeated one too (the driver expects one each)
-            self._last_answered = self.seen.statuses
-            self.simulator.AdvanceTo(max(utime * 1e-6, self.context.get_time()))
-            self._publish()
-            self._record()
-            self._check_stops()
-
-    def _publish(self) -> None:
-        publisher = self.c.command_publisher
-        publisher.ForcedPublish(self._sub(publisher))
-        gate = self.c.image_gate
-        passed = gate.passed(self._sub(gate))
-        if passed >= 1 and passed not in self._image_seen_wall:
-            self._image_seen_wall[passed] = self.clock()
-        seq = self.c.sequencer
-        status = PushStatus(seq.status(self._sub(seq)))
-        if int(status.started) > self._pushes_started and int(status.phase) == EXECUTING:
-            # the first command of a new push: latency from the arrival of the image it used
-            self._pushes_started = int(status.started)
-            if self.narrate:
-                print(
-                    f"push {self._pushes_started} started at robot time {self.context.get_time():.2f} s",
-                    file=sys.stderr,
-                    flush=True,
-                )
-            used = int(status.image_used)
-            if used in self._image_seen_wall:
-                self.latencies.append(self.clock() - self._image_seen_wall[used])
-
-    def _check(self) -> None:
-        now = self.clock()
-        quiet = now - self.seen.status_wall
-        if quiet > self.safety.status_timeout:
-            raise HardwareFault(
-                f"no iiwa status on {self.channels.status} for {quiet:.3f} s (limit {self.safety.status_timeout} s)"
-            )
-        last_image = max(self._image_seen_wall.values(), default=self.started_wall)
-        if now - last_image > self.safety.image_timeout:
-            gate, context = self.c.image_gate, self._sub(self.c.image_gate)
-            rejected = gate.rejected(context)
-            why = f"; {rejected} rejected, the last being {gate.last_rejection(context)}" if rejected else ""
-            raise HardwareFault(
-                f"no valid camera image on {self.channels.camera} for {now - last_image:.2f} s "
-                f"(limit {self.safety.image_timeout} s){why}"
-            )
-
-    def _check_stops(self) -> None:
-        guard = self.c.safety
-        if guard.GetOutputPort("stopped").Eval(self._sub(guard))[0] > 0:
-            raise HardwareFault(f"a joint command was refused: {guard.reason(self._sub(guard))}")
-        if self.c.sequencer.phase(self._sub(self.c.sequencer)) == STUCK:
-            raise HardwareFault("the arm can reach none of the pushes in the action grid")
-
-    def _metrics(self) -> dict:
-        image = self.c.diagram.GetOutputPort("image").Eval(self.context)
-        out = {"V": finite_or_none(self.c.lyapunov.value(image)), "V_true": None, "coverage": None}
-        if self.seen.truth is not None:
-            out["V_true"] = finite_or_none(self.c.lyapunov.true_value(self.seen.truth))
-            out["coverage"] = float(self.c.lyapunov.coverage(self.seen.truth))
-        return out
-
-    def _record(self) -> None:
-        ctrl = self.c.controller
-        cctx = self._sub(ctrl)
-        count = ctrl.decisions(cctx)
-        if count > self._decisions_seen:
-            self._decisions_seen = count
-            self.decisions.append(
-                {
-                    "metrics": self._metrics(),
-                    "action": ctrl.GetOutputPort("action").Eval(cctx).copy(),
-                    "predicted": float(ctrl.GetOutputPort("predicted_lyapunov_value").Eval(cctx)[0]),
-                    "seconds": float(ctrl.GetOutputPort("control_seconds").Eval(cctx)[0]),
-                }
-            )
-        if self.final is None and self.c.sequencer.phase(self._sub(self.c.sequencer)) == DONE:
-            self.final = self._metrics()
-
-    def hold(self) -> None:
-        """Tell the arm to hold where it was last measured, for ``hold_time`` (at the
-        driver's rate); sent directly, so it goes out whatever state the diagram is in."""
-        end = self.clock() + self.safety.hold_time
-        while self._send_hold() and self.clock() < end:
-            time.sleep(0.005)
-
-    def _send_hold(self) -> bool:
-        """One command to hold at the last measured position, answering the newest status."""
-        q = self.seen.status_position
-        if q is None:
-            return False
-        msg = lcmt_iiwa_command()
-        msg.num_joints, msg.joint_position, msg.num_torques, msg.joint_torque = kIiwaArmNumJoints, list(q), 0, []
-        msg.utime = int(self.seen.status_utime or 0)
-        self.lcm.Publish(self.channels.command, msg.encode())
-        return True
-
-    # -- the result --------------------------------------------------------------------
-    def phase_name(self) -> str:
-        return PHASES[self.c.sequencer.phase(self._sub(self.c.sequencer))]
-
+    # -- the result ---------------------------------------------------------------------------
     def result(self) -> dict:
         """The run's JSON-ready figures, as :func:`~pile_drake.loops.results.run_result`
-        writes them, plus what only hardware has: rates, latencies, tracking."""
+        writes them, plus what only hardware has: the command stream, rates, latencies,
+        tracking, rejections by reason."""
         d = self.decisions
-        pushes = int(PushStatus(self.c.sequencer.status(self._sub(self.c.sequencer))).done)
         steps = []
-        for k in range(pushes):
+        for k in range(self.pushes_done):
             after = d[k + 1]["metrics"] if k + 1 < len(d) else self.final
             if after is None:
                 break
             steps.append(step_record(k, d[k]["action"], after, d[k]["predicted"], d[k]["seconds"]))
-        initial = d[0]["metrics"] if d else self._metrics()
-        truth = self.seen.truth
+        initial = d[0]["metrics"] if d else {"V": None, "V_true": None, "coverage": None}
+        truth = self._truth
         off_board = None if truth is None else int(np.sum(~self.c.scenario.pile.board.contains(truth[:, :2])))
         wall = self.clock() - self.started_wall
-        seq = PushStatus(self.c.sequencer.status(self._sub(self.c.sequencer)))
-        robot_seconds = self.context.get_time() - float(seq.t_first) if np.isfinite(seq.t_first) else 0.0
+        robot_seconds = (
+            self.stream.robot_time - self.first_push_robot_time if np.isfinite(self.first_push_robot_time) else 0.0
+        )
         lat = np.asarray(self.latencies)
-        gate, gate_context = self.c.image_gate, self._sub(self.c.image_gate)
+        stream = self.stream.summary()
         return {
             **run_result(
                 self.c.scenario,
@@ -284,54 +297,24 @@ class HardwareLoop:
                 wall,
             ),
             "hardware": "lcm",
-            "wall_seconds_per_push": wall / max(len(steps), 1),
-            "robot_seconds_per_push": robot_seconds / max(len(steps), 1),
+            "wall_seconds_per_push": wall / len(steps) if steps else None,
+            "robot_seconds_per_push": robot_seconds / len(steps) if steps else None,
             "arm_tracking": {
-                "max_contact_tracking_error_m": float(seq.max_tracking_error),
-                "contact_samples": int(seq.tracking_samples),
-                "unreachable_pushes": int(seq.unreachable),
+                "max_contact_tracking_error_m": self.stream.max_tracking_error,
+                "contact_samples": self.stream.tracking_samples,
+                "unreachable_pushes": self.unreachable,
             },
+            "command_stream": stream,
             "rates_hz": {
-                "status": self.seen.statuses / wall if wall > 0 else None,
-                "images": gate.passed(gate_context) / wall if wall > 0 else None,
+                "status": stream["statuses"] / wall if wall > 0 else None,
+                "commands": stream["commands"] / wall if wall > 0 else None,
+                "images": self._camera_seen / wall if wall > 0 else None,
             },
-            "max_status_gap_s": self.seen.max_status_gap,
-            "rejected_messages": {"status": self.seen.rejected_statuses, "images": gate.rejected(gate_context)},
+            "max_status_gap_s": max(stream["longest_status_gap_s"], self.stream.quiet_at_stop),
+            "rejected_messages": self.rejections.as_dict(),
             "latency_image_to_push_s": {
                 "median": float(np.median(lat)) if len(lat) else None,
                 "max": float(np.max(lat)) if len(lat) else None,
                 "count": int(len(lat)),
             },
         }
-
-    def run(self, progress: bool = True) -> dict:
-        """:meth:`start`, then poll until done; holds and re-raises on a stop (the
-        HardwareFault's ``result`` then holds the pushes finished, ``partial: True`` and
-        ``stopped``: the reason), holds and returns the partial result (``partial: True``)
-        on Ctrl-C."""
-        from tqdm import tqdm
-
-        self.narrate = not progress
-        try:
-            try:
-                # a stop is a stop even after a signal (unless=): it gives its reason and exits 3
-                with interrupts.keep_finished(unless=HardwareFault) as stop:
-                    self.start()
-                    with tqdm(
-                        total=self.c.scenario.pushes, desc="pushes over LCM", unit="push", disable=not progress
-                    ) as bar:
-                        while not self.done:
-                            self.poll()
-                            # a push is measured once the next decision (or the final image) has its image
-                            measured = len(self.decisions) - (self.final is None)
-                            if measured > bar.n:
-                                bar.update(measured - bar.n)
-            finally:
-                self.hold()  # however the loop ended, before anything else
-        except HardwareFault as fault:
-            if self.started:  # what was finished before the stop, for the caller to keep
-                fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
-            raise
-        if stop.interrupted:
-            return {**self.result(), "partial": True}
-        return self.result()
