@@ -92,6 +92,8 @@ def test_two_pushes_run_through_messages_alone(closed_loop):
 def test_a_malformed_status_is_rejected_and_counted(closed_loop):
     loop, result, _, _ = closed_loop
     assert result["rejected_messages"]["status"] == 1  # and the run above went on to the end
+    assert loop.rejections.as_dict() == {"status": {"joint count": 1}}
+    assert loop.rejections.last("status").startswith("an iiwa status of 188 bytes, a 3-joint status")
 
 
 def test_the_gate_passes_good_messages_to_drakes_receiver_and_holds_the_last_over_bad_ones():

@@ -20,13 +20,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
+from drake import lcmt_iiwa_command
 from pydrake.manipulation import kIiwaArmNumJoints
 from pydrake.systems.analysis import Simulator
 
 from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
-from ..hardware.messages import check_status, truth_poses
+from ..hardware.message_decoding import MessageRejected, RejectionLog, decode_status, truth_from_bytes
 from ..hardware.push_sequencer import DONE, EXECUTING, PHASES, STUCK, PushStatus
 from ..util import interrupts
 from ..util.faults import HardwareFault
@@ -42,7 +42,6 @@ class _Arrivals:
     status_position: np.ndarray | None = None
     statuses: int = 0
     max_status_gap: float = 0.0
-    rejected_statuses: int = 0
     truth: np.ndarray | None = None
 
 
@@ -64,6 +63,7 @@ class HardwareLoop:
         self.safety = safety
         self.clock = clock
         self.seen = _Arrivals()
+        self.rejections = RejectionLog()  # of the messages the loop decodes itself: status, truth
         lcm.Subscribe(channels.status, self._on_status)
         lcm.Subscribe(channels.truth, self._on_truth)
         self.simulator = Simulator(controller.diagram)
@@ -83,12 +83,9 @@ class HardwareLoop:
     # -- what arrives ------------------------------------------------------------------
     def _on_status(self, data: bytes) -> None:
         try:
-            msg = lcmt_iiwa_status.decode(data)
-        except (ValueError, IndexError, RuntimeError):
-            self.seen.rejected_statuses += 1
-            return
-        if check_status(msg, kIiwaArmNumJoints) is not None:
-            self.seen.rejected_statuses += 1
+            msg = decode_status(data, kIiwaArmNumJoints)
+        except MessageRejected as err:
+            self.rejections.reject("status", err)
             return
         now = self.clock()
         if self.seen.statuses and self.started:
@@ -100,11 +97,9 @@ class HardwareLoop:
 
     def _on_truth(self, data: bytes) -> None:
         try:
-            poses = truth_poses(lcmt_scope.decode(data))
-        except (ValueError, IndexError, RuntimeError):
-            poses = None
-        if poses is not None:
-            self.seen.truth = poses
+            self.seen.truth = truth_from_bytes(data)
+        except MessageRejected as err:
+            self.rejections.reject("truth", err)
 
     # -- running -----------------------------------------------------------------------
     def start(self) -> None:
@@ -296,7 +291,7 @@ class HardwareLoop:
                 "images": gate.passed(gate_context) / wall if wall > 0 else None,
             },
             "max_status_gap_s": self.seen.max_status_gap,
-            "rejected_messages": {"status": self.seen.rejected_statuses, "images": gate.rejected(gate_context)},
+            "rejected_messages": {"status": self.rejections.count("status"), "images": gate.rejected(gate_context)},
             "latency_image_to_push_s": {
                 "median": float(np.median(lat)) if len(lat) else None,
                 "max": float(np.max(lat)) if len(lat) else None,
