@@ -409,3 +409,24 @@ def test_the_rejection_log_counts_every_rejection_of_two_threads():
     for t in threads:
         t.join()
     assert rejections.count("status") == 20_000 and rejections.as_dict() == {"status": {"garbage": 20_000}}
+
+
+def test_the_lock_step_ignores_a_malformed_command_instead_of_raising_in_the_lcm_handler():
+    from pile_drake.hardware.config import LcmChannels
+    from pile_drake.hardware.lock_step import LockStep
+
+    class Bus:
+        def __init__(self):
+            self.handlers = {}
+
+        def Subscribe(self, channel, handler):  # noqa: N802 (DrakeLcm's name)
+            self.handlers[channel] = handler
+
+    bus, channels = Bus(), LcmChannels()
+    step = LockStep(bus, channels)
+    on_command = bus.handlers[channels.command]
+    on_command(command().encode()[:20])  # the header only: struct.error in lcmt_iiwa_command.decode
+    on_command(command(3, utime=9_000_000).encode())
+    assert step.answered is None
+    on_command(command(utime=2_000_000).encode())
+    assert step.answered == 2.0

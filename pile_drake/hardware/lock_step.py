@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import time
 
-from drake import lcmt_iiwa_command
-from pydrake.manipulation import kIiwaLcmStatusPeriod
+from pydrake.manipulation import kIiwaArmNumJoints, kIiwaLcmStatusPeriod
 
 from .config import LcmChannels
+from .message_decoding import MessageRejected, decode_command
 
 
 class LockStep:
@@ -27,14 +27,13 @@ class LockStep:
         self.answered = None  # robot time (s) of the newest command
         self.engaged = False
         self.last_status = None  # our own last status, as it went out
-        self._decode = lcmt_iiwa_command.decode
         lcm.Subscribe(channels.command, self._on_command)
         lcm.Subscribe(channels.status, self._on_status)
 
     def _on_command(self, data: bytes) -> None:
-        try:
-            self.answered = max(self.answered or 0.0, self._decode(data).utime * 1e-6)
-        except (ValueError, IndexError):
+        try:  # a malformed command (the command gate rejects it too) answers nothing
+            self.answered = max(self.answered or 0.0, decode_command(data, kIiwaArmNumJoints).utime * 1e-6)
+        except MessageRejected:
             pass
 
     def _on_status(self, data: bytes) -> None:
