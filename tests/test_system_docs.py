@@ -115,7 +115,7 @@ def is_subsequence(actual, documented) -> bool:
     return all(name in it for name in actual)
 
 
-@pytest.mark.parametrize("name", ARM_LOOP_SYSTEMS + HARDWARE_SYSTEMS + MULTIBODY_ARM_SYSTEMS + ("scripted_pusher",))
+@pytest.mark.parametrize("name", ARM_LOOP_SYSTEMS + MULTIBODY_ARM_SYSTEMS + ("scripted_pusher", "command_gate"))
 def test_documented_ports_are_the_declared_ports(full_systems, name):
     system = full_systems[name]
     cls = type(system)

@@ -54,6 +54,26 @@ POLL = 0.0005
 DRAIN = 1000
 
 
+def raise_thread_priority() -> str:
+    """Give the calling thread the scheduler's attention a driver's stream needs: real-time
+    (``SCHED_FIFO``) where the process may, else a nice of -10, else nothing. Returns what
+    it got, for the result. The stream sleeps between looks at the socket, so it can never
+    starve the machine."""
+    import os
+
+    tid = threading.get_native_id()
+    try:
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(10))
+        return "SCHED_FIFO 10"
+    except (AttributeError, OSError):
+        pass
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, -10)
+        return "nice -10"
+    except (AttributeError, OSError):
+        return "normal (no permission to raise it)"
+
+
 @dataclass
 class Received:
     """The newest message of a channel as it arrived: its bytes, its count on the
@@ -123,6 +143,7 @@ class CommandStream:
         self.quiet_at_stop = 0.0  # s without a status when the stop came
         self.max_tracking_error = 0.0
         self.tracking_samples = 0
+        self.priority = "not started"
         self.camera: Received | None = None
         self.truth: Received | None = None
         self._counts = {"camera": 0, "truth": 0}
@@ -195,11 +216,12 @@ class CommandStream:
             self._thread.join(timeout)
 
     def summary(self) -> dict:
-        """The command stream's figures (:meth:`CommandLog.summary`)."""
-        return self.log.summary(self.period)
+        """The command stream's figures (:meth:`CommandLog.summary`) and the thread's priority."""
+        return {**self.log.summary(self.period), "priority": self.priority}
 
     # -- the thread ------------------------------------------------------------------------
     def _run(self) -> None:
+        self.priority = raise_thread_priority()
         try:
             while True:
                 handled = 0

@@ -17,6 +17,7 @@ holds it there for ``hold_time``, every status answered, and the loop ends:
 
 from __future__ import annotations
 
+import gc
 import logging
 import sys
 import time
@@ -233,6 +234,10 @@ class HardwareLoop:
         from tqdm import tqdm
 
         self.narrate = not progress
+        # Everything built so far lives for the whole run: out of the collector's sight, so
+        # that no full collection holds the interpreter for tens of milliseconds mid-push.
+        gc.collect()
+        gc.freeze()
         switch = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
         self.stream.start()
@@ -249,6 +254,7 @@ class HardwareLoop:
                 self.stream.stop()  # however the loop ended: brake, hold, answer every status
                 self.stream.join(self.safety.hold_time + 5.0)
                 sys.setswitchinterval(switch)
+                gc.unfreeze()
         except HardwareFault as fault:
             if self.started:  # what was finished before the stop, for the caller to keep
                 fault.result = {**self.result(), "partial": True, "stopped": str(fault)}
