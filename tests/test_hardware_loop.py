@@ -4,7 +4,7 @@ watchdogs, refused commands and the hold."""
 
 import numpy as np
 import pytest
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
+from drake import lcmt_iiwa_command, lcmt_image_array
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from test_hardware_messages import status
@@ -94,38 +94,6 @@ def test_a_malformed_status_is_rejected_and_counted(closed_loop):
     assert result["rejected_messages"]["status"] == 1  # and the run above went on to the end
     assert loop.rejections.as_dict() == {"status": {"joint count": 1}}
     assert loop.rejections.last("status").startswith("an iiwa status of 188 bytes, a 3-joint status")
-
-
-def test_the_gate_passes_good_messages_to_drakes_receiver_and_holds_the_last_over_bad_ones():
-    from pydrake.common.value import Value
-    from pydrake.manipulation import IiwaStatusReceiver
-    from pydrake.systems.framework import DiagramBuilder
-
-    from pile_drake.hardware.message_gate import LcmMessageGate
-    from pile_drake.hardware.messages import check_status
-
-    builder = DiagramBuilder()
-    gate = builder.AddSystem(LcmMessageGate(lcmt_iiwa_status, lambda m: check_status(m, 7), "a status"))
-    receiver = builder.AddSystem(IiwaStatusReceiver(7))
-    builder.Connect(gate.GetOutputPort("message"), receiver.get_input_port())
-    builder.ExportInput(gate.GetInputPort("message"), "message")
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    context = sim.get_mutable_context()
-
-    port = diagram.get_input_port(0)
-
-    def measured():
-        return receiver.get_position_measured_output_port().Eval(receiver.GetMyContextFromRoot(context))
-
-    port.FixValue(context, Value[object](status(7, 0.3, utime=300_000)))
-    sim.AdvanceTo(0.01)
-    np.testing.assert_allclose(measured(), 0.3)
-    port.FixValue(context, Value[object](status(3, 0.9, utime=900_000)))  # would abort IiwaStatusReceiver
-    sim.AdvanceTo(0.02)
-    np.testing.assert_allclose(measured(), 0.3)
-    gate_context = gate.GetMyContextFromRoot(context)
-    assert (gate.passed(gate_context), gate.rejected(gate_context)) == (1, 1)
 
 
 def test_no_status_for_longer_than_the_timeout_stops_and_holds():

@@ -15,8 +15,8 @@ from pydrake.systems.framework import LeafSystem
 import pile_drake
 from pile_drake.diagrams import build_closed_loop
 from pile_drake.foresight import IdentityModel
+from pile_drake.hardware.message_decoding import decode_command
 from pile_drake.hardware.message_gate import LcmMessageGate
-from pile_drake.hardware.messages import check_command
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.push_cycle import PushCycle
 from pile_drake.scenario import ClosedLoopScenario, MultibodyPile, arm_scenario
@@ -69,7 +69,7 @@ def full_systems(arm_loop, multibody_arm_loop):
     """One instance of every LeafSystem class, each with all of its ports."""
     systems = {name: arm_loop.diagram.GetSubsystemByName(name) for name in ARM_LOOP_SYSTEMS}
     # The message gate, as the simulated robot puts it before Drake's command receiver.
-    systems["command_gate"] = LcmMessageGate(lcmt_iiwa_command, lambda m: check_command(m, 7), "a command")
+    systems["command_gate"] = LcmMessageGate("IIWA_COMMAND", lcmt_iiwa_command, lambda data: decode_command(data, 7))
     systems.update({name: multibody_arm_loop.diagram.GetSubsystemByName(name) for name in MULTIBODY_ARM_SYSTEMS})
     # The arm loop has no scripted bar; it is cheap to build on its own.
     systems["scripted_pusher"] = ScriptedPusher(PushCycle(), arm_loop.physics.params, arm_loop.physics.home_pusher())
