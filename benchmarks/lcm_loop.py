@@ -52,7 +52,7 @@ def lcm_run(seed: int, pushes: int, carrots: int, realtime: float, loaded: bool,
         "REC=$!; sleep 2; "
         f"{CLI} run --hardware lcm --lcm-url '{TEST_URL}' --calibration cal.json --seed {seed} --carrots {carrots} "
         f"--pushes {pushes} --json run.json --no-progress > run.log 2>&1; RC=$?; "
-        "kill -TERM $REC; wait $REC; kill $ROBOT; wait $ROBOT; [ -n \"$LOAD\" ] && kill $LOAD; echo $RC > rc.txt"
+        'kill -TERM $REC; wait $REC; kill $ROBOT; wait $ROBOT; [ -n "$LOAD" ] && kill $LOAD; echo $RC > rc.txt'
     )
     proc = subprocess.run(namespace_command(script), capture_output=True, text=True)
     logs = "\n".join(

@@ -72,7 +72,7 @@ class Rig:
             self.clock.t += dt
             self.driver.t += dt - self.driver.period
             self.driver.step()
-            wait_for(lambda: self.driver.log.commands > answered or self.stream.ended.is_set())
+            wait_for(lambda answered=answered: self.driver.log.commands > answered or self.stream.ended.is_set())
 
     def publish(self, msg):
         """A status from somewhere else than the driver; waits until it was handled."""
@@ -190,7 +190,10 @@ def moved(q, joint=0, by=0.0):
 @pytest.mark.parametrize(
     "make, words",
     [
-        (lambda d: status_message(round(d.t * 1e6) + 5000, moved(d.q, 0, 5.637 - d.q[0])), "joint 1 is measured at +5.6370"),
+        (
+            lambda d: status_message(round(d.t * 1e6) + 5000, moved(d.q, 0, 5.637 - d.q[0])),
+            "joint 1 is measured at +5.6370",
+        ),
         (lambda d: status_message(round(d.t * 1e6) + 5000, moved(d.q, 3, 0.3)), "joint 4 measured 0.3000 rad"),
         (lambda d: status_message(round(d.t * 1e6) - 100_000, d.q), "went back in time"),
         (lambda d: status_message(round(d.t * 1e6), moved(d.q, 2, 1e-3)), "a second source"),

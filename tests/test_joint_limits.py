@@ -21,7 +21,9 @@ LIMITS = JointLimits(
 
 def test_a_command_inside_every_limit_passes():
     assert LIMITS.check([0.0, 0.0]) is None
-    assert LIMITS.check([0.89, -1.89], q_previous=[0.887, -1.89], q_before=[0.885, -1.89], q_measured=[0.8, -1.8]) is None
+    assert (
+        LIMITS.check([0.89, -1.89], q_previous=[0.887, -1.89], q_before=[0.885, -1.89], q_measured=[0.8, -1.8]) is None
+    )
 
 
 @pytest.mark.parametrize(

@@ -264,7 +264,8 @@ class CommandStream:
             self.rejections.reject(
                 "camera",
                 MessageRejected(
-                    "oversized", f"a camera message of {len(data)} bytes (at most {self.image_limit} for the calibration)"
+                    "oversized",
+                    f"a camera message of {len(data)} bytes (at most {self.image_limit} for the calibration)",
                 ),
             )
             return

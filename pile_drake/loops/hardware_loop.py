@@ -59,7 +59,6 @@ class HardwareLoop:
         self.safety = controller.safety if safety is None else safety
         self.clock = clock
         self.image_size = tuple(controller.calibration.image_size)
-        planner = controller.planner
         workspace = controller.layer.workspace
         self.stream = CommandStream(
             lcm,
@@ -180,9 +179,7 @@ class HardwareLoop:
             if plan.reachable:
                 return decision, action, plan
             self.unreachable += 1
-            log.warning(
-                "action %s not executed: %s; deciding again", np.round(action, 4).tolist(), plan.reason
-            )
+            log.warning("action %s not executed: %s; deciding again", np.round(action, 4).tolist(), plan.reason)
             self._allowed = without_action(self._allowed, self.c.actions, action)
             if not self._allowed.any():
                 raise HardwareFault("the arm can reach none of the pushes in the action grid within the safety layer")
