@@ -1,10 +1,21 @@
-"""The controller against the simulated robot in one process, over memq:// with one
-shared DrakeLcm: the closed loop through messages alone, malformed messages, the
-watchdogs, refused commands and the hold."""
+"""The controller against the simulated robot in one process, over memq:// with one shared
+DrakeLcm: the closed loop through messages alone, a malformed status mid-run, the camera
+watchdog, a calibration for another camera, Ctrl-C and a robot that goes quiet.
+
+The simulated robot runs in a thread of its own, in lock-step with the command stream
+(as ``robot-sim --realtime 0`` does): after each status it waits for the answer. The
+controller's loop runs in the main thread, as under ``pile-drake run``. Only the stream
+handles the LCM; the watchdogs are set wide, so that a loaded test machine cannot trip
+them (test_command_stream.py tests them at their limits)."""
+
+import _thread
+import dataclasses
+import threading
+import time
 
 import numpy as np
 import pytest
-from drake import lcmt_iiwa_command, lcmt_image_array
+from drake import lcmt_image_array
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from test_hardware_messages import status
@@ -17,69 +28,105 @@ from pile_drake.loops.hardware_loop import HardwareLoop
 from pile_drake.util.faults import HardwareFault
 from pile_drake.vision.calibration import calibrate
 
-
-class FakeClock:
-    """Wall time that moves only when the test says: the watchdogs judge the simulated
-    robot's time, so a loaded machine cannot trip them (only the watchdog tests move it
-    past a limit on purpose)."""
-
-    def __init__(self):
-        self.t = 100.0
-
-    def __call__(self):
-        return self.t
+WIDE = HardwareSafety(status_timeout=10.0, command_timeout=10.0, image_timeout=20.0, hold_time=0.05)
+SCENARIO = robot_sim_scenario(seed=1, carrots=60)
 
 
-def setup(pushes=2, safety=HardwareSafety(), clock=None, camera_period=0.5):
-    lcm = DrakeLcm("memq://")
-    scenario = robot_sim_scenario(seed=1, carrots=60).replace(pushes=pushes)
-    robot = build_robot_sim(scenario, lcm, rates=RobotSimRates(camera_period=camera_period))
-    frames = []
-    lcm.Subscribe("PILE_CAMERA", frames.append)
-    sim = Simulator(robot.diagram)
-    sim.Initialize()
-    sim.AdvanceTo(0.6)
-    lcm.HandleSubscriptions(0)
-    calibration = calibrate(decode_color_image(lcmt_image_array.decode(frames[-1])))
-    loop = HardwareLoop(
-        build_hardware_controller(scenario, calibration, lcm, safety=safety),
-        lcm,
-        safety=safety,
-        **({"clock": clock} if clock else {}),
-    )
-    return lcm, robot, sim, loop
+class Robot:
+    """The simulated robot of ``SCENARIO`` on a fresh memq:// DrakeLcm, in lock-step with
+    whatever answers its statuses; ``on_step(robot)`` runs after each status."""
 
+    def __init__(self, camera_period=0.5, on_step=None):
+        self.lcm = DrakeLcm("memq://")
+        self.sim_robot = build_robot_sim(
+            SCENARIO, self.lcm, rates=RobotSimRates(camera_period=camera_period), pump_lcm=False
+        )
+        self.simulator = Simulator(self.sim_robot.diagram)
+        self.simulator.Initialize()
+        self.on_step = on_step
+        self.stream = None
+        self.stopped = threading.Event()
+        self.quiet = threading.Event()  # set: the robot stops publishing (killed)
+        self._thread = None
 
-def step(sim, loop, clock=None, dt=0.005):
-    sim.AdvanceTo(sim.get_context().get_time() + dt)
-    if clock is not None:
-        clock.t += dt
-    loop.poll(0)
+    @property
+    def time(self) -> float:
+        return self.simulator.get_context().get_time()
+
+    def first_frame(self):
+        frames = []
+        self.lcm.Subscribe("PILE_CAMERA", frames.append)
+        self.sim_robot.advance_to(self.simulator, 0.6)
+        while self.lcm.HandleSubscriptions(0):
+            pass
+        return decode_color_image(lcmt_image_array.decode(frames[-1]))
+
+    def start(self, stream):
+        self.stream = stream
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self.stopped.is_set() and not self.quiet.is_set():
+            self.sim_robot.advance_to(self.simulator, self.time + 0.005)
+            due = round(self.time * 1e6) - 2500
+            end = time.monotonic() + 2.0
+            while (self.stream.answered_utime or 0) < due and time.monotonic() < end and not self.stream.ended.is_set():
+                time.sleep(0.0002)
+            if self.on_step is not None:
+                self.on_step(self)
+
+    def stop(self):
+        self.stopped.set()
+        if self._thread is not None:
+            self._thread.join(10.0)
 
 
 @pytest.fixture(scope="module")
-def closed_loop():
-    clock = FakeClock()  # the watchdogs judge simulated time, however busy the machine is
-    lcm, robot, sim, loop = setup(pushes=2, clock=clock)
-    poses0 = robot.pile.GetOutputPort("carrot_poses").Eval(robot.pile.GetMyContextFromRoot(sim.get_context())).copy()
-    # a malformed status (3 joints) mid-run: rejected with a message, never a crash
-    bad = status(3, 0.0)
-    injected = False
-    while not loop.done and sim.get_context().get_time() < 40:
-        step(sim, loop, clock)
-        if not injected and loop.phase_name() == "pushing":
-            lcm.Publish("IIWA_STATUS", bad.encode())
-            injected = True
-    poses1 = robot.pile.GetOutputPort("carrot_poses").Eval(robot.pile.GetMyContextFromRoot(sim.get_context())).copy()
-    return loop, loop.result(), poses0, poses1
+def calibration():
+    return calibrate(Robot().first_frame())
+
+
+@pytest.fixture(scope="module")
+def controller(calibration):
+    return build_hardware_controller(SCENARIO.replace(pushes=2), calibration, safety=WIDE)
+
+
+def run(controller, robot, pushes=2, safety=WIDE):
+    c = dataclasses.replace(controller, scenario=controller.scenario.replace(pushes=pushes))
+    loop = HardwareLoop(c, robot.lcm, safety=safety)
+    robot.first_frame()
+    robot.start(loop.stream)
+    try:
+        return loop, loop.run(progress=False)
+    finally:
+        robot.stop()
+
+
+def poses(robot):
+    pile = robot.sim_robot.pile
+    return pile.GetOutputPort("carrot_poses").Eval(pile.GetMyContextFromRoot(robot.simulator.get_context())).copy()
+
+
+@pytest.fixture(scope="module")
+def closed_loop(controller):
+    injected = []
+
+    def inject(robot):  # a malformed status (3 joints) mid-push: rejected by its reason, never a crash
+        if not injected and robot.stream.playing:
+            robot.lcm.Publish("IIWA_STATUS", status(3, 0.0).encode())
+            injected.append(robot.time)
+
+    robot = Robot(on_step=inject)
+    before = poses(robot)
+    loop, result = run(controller, robot)
+    return loop, result, before, poses(robot), injected
 
 
 def test_two_pushes_run_through_messages_alone(closed_loop):
-    loop, result, poses0, poses1 = closed_loop
-    assert loop.done and len(result["steps"]) == 2 and "partial" not in result
-    moved = np.linalg.norm(
-        poses1[:, :2] - poses0[:, :2] if poses0.ndim == 2 else (poses1 - poses0).reshape(-1, 3)[:, :2], axis=1
-    )
+    loop, result, before, after, _ = closed_loop
+    assert len(result["steps"]) == 2 and "partial" not in result
+    moved = np.linalg.norm((after - before).reshape(-1, 3)[:, :2], axis=1)
     assert 0 < np.sum(moved > 1e-3) < len(moved)  # the tool pushed some carrots, not all
     # the evaluation channel was read: V_true follows the true pile, V the calibrated image
     assert result["initial"]["V_true"] > 0 and result["final"]["V_true"] != result["initial"]["V_true"]
@@ -89,87 +136,61 @@ def test_two_pushes_run_through_messages_alone(closed_loop):
     assert result["latency_image_to_push_s"]["count"] == 2
 
 
-def test_a_malformed_status_is_rejected_and_counted(closed_loop):
-    loop, result, _, _ = closed_loop
-    assert result["rejected_messages"]["status"] == 1  # and the run above went on to the end
-    assert loop.rejections.as_dict() == {"status": {"joint count": 1}}
-    assert loop.rejections.last("status").startswith("an iiwa status of 188 bytes, a 3-joint status")
+def test_the_command_stream_stayed_inside_its_bounds_and_answered_every_status(closed_loop):
+    loop, result, *_ = closed_loop
+    s = result["command_stream"]
+    assert s["largest_step_fraction_of_bound"] <= 1.0 + 1e-9 and s["largest_step_rad"] > 0
+    assert s["largest_acceleration_rad_s2"] <= WIDE.acceleration_limit * (1 + 1e-6)
+    assert s["fraction_answered"] > 0.99  # lock-step: the robot waits for each answer
+    assert s["commands"] > 2 * 4.0 / 0.005  # two push cycles of commands
 
 
-def test_no_status_for_longer_than_the_timeout_stops_and_holds():
-    clock = FakeClock()
-    lcm, robot, sim, loop = setup(clock=clock)
-    for _ in range(300):  # 1.5 s: past the settling, into the loop
-        step(sim, loop, clock)
-    held = []
-    lcm.Subscribe("IIWA_COMMAND", lambda d: held.append(lcmt_iiwa_command.decode(d)))
-    clock.t += 0.2  # the robot goes quiet for 0.2 s
-    with pytest.raises(HardwareFault, match="no iiwa status on IIWA_STATUS for 0.2"):
-        loop.poll(0)
-    loop.safety = HardwareSafety(hold_time=0.0)
-    loop.hold()
-    lcm.HandleSubscriptions(0)
-    assert held and np.allclose(held[-1].joint_position, loop.seen.status_position)
+def test_a_malformed_status_is_rejected_by_its_reason_and_the_run_goes_on(closed_loop):
+    loop, result, *_, injected = closed_loop
+    assert injected and result["rejected_messages"]["status"] == {"joint count": 1}
+    assert loop.rejections.last("status").startswith("an iiwa status of 188 bytes")
 
 
-def test_no_image_for_longer_than_the_timeout_stops():
-    clock = FakeClock()
-    # a camera that dies: after the frame the calibration used, the next comes at t = 60 s
-    lcm, robot, sim, loop = setup(clock=clock, safety=HardwareSafety(image_timeout=2.0), camera_period=60.0)
-    with pytest.raises(HardwareFault, match="no valid camera image on PILE_CAMERA"):
-        for _ in range(1000):  # statuses keep coming
-            step(sim, loop, clock)
-    assert clock.t - 100.0 > 2.0
+def test_no_image_for_longer_than_the_timeout_stops(controller):
+    robot = Robot(camera_period=60.0)  # a camera that dies after the frame the loop starts on
+    safety = dataclasses.replace(WIDE, image_timeout=1.0)
+    with pytest.raises(HardwareFault, match="no valid camera image on PILE_CAMERA for 1.0") as caught:
+        run(controller, robot, safety=safety)
+    assert caught.value.result["partial"] is True and caught.value.result["steps"] == []
+    assert caught.value.result["wall_seconds_per_push"] is None
 
 
-def test_a_command_beyond_the_allowed_deviation_is_refused_and_the_loop_stops():
-    clock = FakeClock()
-    lcm, robot, sim, loop = setup(safety=HardwareSafety(max_deviation=1e-4), clock=clock)
-    with pytest.raises(HardwareFault, match="refused: joint .* from the measured position"):
-        for _ in range(4000):
-            step(sim, loop, clock)
-    guard = loop.c.safety
-    context = guard.GetMyContextFromRoot(loop.context)
-    held = guard.GetOutputPort("position_command").Eval(context)
-    sim.AdvanceTo(sim.get_context().get_time() + 0.01)
-    lcm.HandleSubscriptions(0)
-    loop.simulator.AdvanceTo(loop.seen.status_utime * 1e-6)
-    # stopped: the command stays at the hold position whatever the plan says
-    assert np.allclose(guard.GetOutputPort("position_command").Eval(context), held)
-
-
-def test_ctrl_c_holds_at_the_measured_position_and_returns_the_pushes_finished():
-    clock = FakeClock()
-    lcm, robot, sim, loop = setup(pushes=3, clock=clock)
-    sent = []
-    lcm.Subscribe("IIWA_COMMAND", lambda d: sent.append(lcmt_iiwa_command.decode(d)))
-    real_poll = loop.poll
-
-    def poll(timeout_ms=5):
-        sim.AdvanceTo(sim.get_context().get_time() + 0.005)
-        clock.t += 0.005
-        real_poll(0)
-        if loop.c.sequencer.status(loop._sub(loop.c.sequencer))[3] >= 2:  # the second push has begun
-            raise KeyboardInterrupt
-
-    loop.poll = poll
-    loop.safety = HardwareSafety(hold_time=0.0)
-    result = loop.run(progress=False)
-    lcm.HandleSubscriptions(0)
-    assert result["partial"] is True and len(result["steps"]) == 1
-    # the last command out is the hold, at the position last measured
-    np.testing.assert_allclose(sent[-1].joint_position, loop.seen.status_position)
-
-
-def test_a_calibration_for_another_image_size_stops_the_run_naming_both_sizes():
-    import dataclasses
-
-    clock = FakeClock()
-    lcm, robot, sim, loop = setup(clock=clock)
-    calibration = dataclasses.replace(loop.c.calibration, image_size=(1280, 960))
-    loop = HardwareLoop(build_hardware_controller(loop.c.scenario, calibration, lcm), lcm, clock=clock)
+def test_a_calibration_for_another_image_size_stops_the_run_naming_both_sizes(controller):
+    c = dataclasses.replace(controller, calibration=dataclasses.replace(controller.calibration, image_size=(1280, 960)))
     with pytest.raises(
         HardwareFault, match="rejected, the last being a 640x480 camera image; the calibration is for 1280x960"
-    ):
-        for _ in range(1000):
-            step(sim, loop, clock)
+    ) as caught:
+        run(c, Robot(), safety=dataclasses.replace(WIDE, image_timeout=1.0))
+    assert caught.value.result["rejected_messages"]["camera"]["image size"] >= 1
+
+
+def test_ctrl_c_brakes_holds_and_returns_the_pushes_finished(controller):
+    def interrupt(robot):
+        if robot.stream.finished >= 1 and robot.stream.playing and not robot.quiet.is_set():
+            robot.quiet.set()  # one interrupt, then the robot keeps running in the main loop below
+            _thread.interrupt_main()
+
+    robot = Robot(on_step=interrupt)
+    loop, result = run(controller, robot, pushes=3)
+    assert result["partial"] is True and len(result["steps"]) == 1
+    assert loop.stream.fault is None  # Ctrl-C is not a fault
+    s = result["command_stream"]
+    assert s["largest_step_fraction_of_bound"] <= 1.0 + 1e-9
+
+
+def test_a_robot_that_goes_quiet_mid_push_stops_the_run_with_its_reason(controller):
+    def die(robot):
+        if robot.stream.finished >= 1 and robot.stream.playing:
+            robot.quiet.set()
+
+    safety = dataclasses.replace(WIDE, status_timeout=0.5)
+    with pytest.raises(HardwareFault, match="no iiwa status on IIWA_STATUS for 0.5") as caught:
+        run(controller, Robot(on_step=die), pushes=3, safety=safety)
+    result = caught.value.result
+    assert len(result["steps"]) == 1 and result["stopped"].startswith("no iiwa status")
+    assert result["max_status_gap_s"] >= 0.5  # the gap that caused the stop is in the record

@@ -172,6 +172,11 @@ class CommandStream:
         return status[0] * 1e-6 if status is not None else float("nan")
 
     @property
+    def answered_utime(self) -> int | None:
+        """The ``utime`` of the newest status answered (None before the first)."""
+        return self._answered_utime
+
+    @property
     def measured(self) -> np.ndarray | None:
         status = self._status
         return None if status is None else status[1].copy()
