@@ -1,9 +1,11 @@
 """The simulated robot: what ``pile-drake robot-sim`` runs in its own process.
 
-It plays the hardware behind LCM, and nothing else: the iiwa behind Drake's driver
-messages (``IiwaCommandReceiver`` → ``SimIiwaDriver`` → ``IiwaStatusSender``, status at
-200 Hz), the pile pushed by the tool's actual pose, an RGB camera whose images go out as
-``lcmt_image_array`` (zlib), and, for evaluation only, the carrots' true poses as
+It plays the hardware behind LCM, and nothing else: the simulated station
+(:func:`pile_drake.hardware.station.build_sim_station`: the iiwa behind Drake's
+simulated driver, the pile pushed by the tool's actual pose) with the LCM bridges a real
+iiwa driver and camera speak: ``IIWA_COMMAND`` in through ``IiwaCommandReceiver``, the
+driver's status out through ``IiwaStatusSender`` at 200 Hz, an RGB camera whose images go
+out as ``lcmt_image_array`` (zlib) and, for evaluation only, the carrots' true poses as
 ``lcmt_scope``. The board carries the four calibration markers, so the controller
 calibrates this camera from its own image as it would a real one.
 """
@@ -16,9 +18,7 @@ from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
 from pydrake.manipulation import (
     IiwaCommandReceiver,
     IiwaControlMode,
-    IiwaDriver,
     IiwaStatusSender,
-    SimIiwaDriver,
     kIiwaArmNumJoints,
     kIiwaLcmStatusPeriod,
 )
@@ -26,30 +26,14 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem
 from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
 
-from .. import scenario_parts as parts
-from ..arm.camera import add_camera_sensor
 from ..arm.config import RenderedCameraSpec
-from ..arm.station import add_arm_at_home, add_pusher_pose
-from ..diagram_steps import add_pile_plant, add_scene_graph
 from ..pile.params import PileParams
 from ..scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 from ..systems import PilePlant
-from ..vision.marker_layout import MarkerLayout
 from .config import LcmChannels, RobotSimRates
 from .message_gate import LcmMessageGate, add_gated_subscriber
 from .messages import check_command
-
-_STATUS_PORTS = (
-    "position_commanded",
-    "position_measured",
-    "velocity_estimated",
-    "torque_commanded",
-    "torque_measured",
-    "torque_external",
-)
-
-
-SIM_KP = [4000.0, 3000.0, 3000.0, 3000.0, 3000.0, 1500.0, 1500.0]
+from .station import IIWA_STATUS_PORTS, SimStation, build_sim_station
 
 
 def robot_sim_camera() -> RenderedCameraSpec:
@@ -78,6 +62,7 @@ class RobotSim:
     scenario: ClosedLoopScenario
     q_home: object
     X_WB: object
+    station: SimStation
 
 
 def build_robot_sim(
@@ -91,40 +76,40 @@ def build_robot_sim(
     talking over ``lcm`` (a ``DrakeLcm``) on ``channels``. The arm starts at the push
     planner's home posture; until a command arrives, the driver holds it there.
 
-    A chain of steps: the arm at home with its driver, the command input, the status
-    output, the pile the tool pushes, the camera output and the true poses."""
+    The station, then one step per bridge: the command input, the status output, the
+    camera output and the true poses."""
     channels.validate()
     rates.validate()
+    station = build_sim_station(scenario, directives, camera=True)
     builder = DiagramBuilder()
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    camera = scenario.camera if isinstance(scenario.camera, RenderedCamera) else RenderedCameraSpec()
-    scene_graph = add_scene_graph(builder, camera)
-    plant, scene, planner, control_plant = add_arm_at_home(
-        builder, scene_graph, scenario.push_cycle, scenario.pusher.arm, scenario.pile, directives
+    station_system = builder.AddNamedSystem("station", station.diagram)
+    command_gate = _add_command_input(builder, channels, bus, station_system)
+    _add_status_output(builder, channels, bus, station_system)
+    _add_camera_output(
+        builder, station_system.GetOutputPort("camera.rgb_image"), channels.camera, bus, rates.camera_period
     )
-    driver = _add_driver(builder, plant, scene.arm, control_plant)
-    command_gate = _add_command_input(builder, channels, bus, driver)
-    _add_status_output(builder, channels, bus, driver)
-    pile = _add_pile(builder, scene_graph, scenario, plant, scene.X_WB)
-    _add_camera_output(builder, scene_graph, camera, scene.X_WB, channels, bus, rates)
-    LcmScopeSystem.AddToBuilder(builder, lcm, pile.GetOutputPort("carrot_poses"), channels.truth, rates.truth_period)
+    LcmScopeSystem.AddToBuilder(
+        builder, lcm, station_system.GetOutputPort("pile.carrot_poses"), channels.truth, rates.truth_period
+    )
     diagram = builder.Build()
     diagram.set_name("robot_sim")
-    return RobotSim(diagram, plant, pile, driver, command_gate, scenario, planner.q_home, scene.X_WB)
-
-
-def _add_driver(builder, plant, arm, control_plant):
-    """Drake's simulated iiwa driver in position mode on the arm of ``plant``."""
-    # Stiffer than the driver's default gains: a real iiwa's joint position control tracks
-    # fast wrist motions closely; the defaults lag a 3 rad/s wrist turn by ~0.5 rad.
-    return SimIiwaDriver.AddToBuilder(
-        builder, plant, arm, IiwaDriver(control_mode="position_only", desired_kp_gains=SIM_KP), control_plant
+    return RobotSim(
+        diagram,
+        station.plant,
+        station.pile,
+        station.driver,
+        command_gate,
+        scenario,
+        station.q_home,
+        station.X_WB,
+        station,
     )
 
 
-def _add_command_input(builder, channels: LcmChannels, bus, driver) -> LcmMessageGate:
+def _add_command_input(builder, channels: LcmChannels, bus, station) -> LcmMessageGate:
     """``IIWA_COMMAND`` through its gate into Drake's ``IiwaCommandReceiver``, whose commanded
-    position the driver tracks (the measured one until a command has passed)."""
+    position goes to ``iiwa.position`` (the measured one until a command has passed)."""
     _, gate = add_gated_subscriber(
         builder, "command", channels.command, lcmt_iiwa_command, bus, lambda m: check_command(m, kIiwaArmNumJoints)
     )
@@ -132,16 +117,16 @@ def _add_command_input(builder, channels: LcmChannels, bus, driver) -> LcmMessag
         "iiwa_command_receiver", IiwaCommandReceiver(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly)
     )
     builder.Connect(gate.GetOutputPort("message"), receiver.get_message_input_port())
-    builder.Connect(driver.GetOutputPort("position_measured"), receiver.get_position_measured_input_port())
-    builder.Connect(receiver.get_commanded_position_output_port(), driver.GetInputPort("position"))
+    builder.Connect(station.GetOutputPort("iiwa.position_measured"), receiver.get_position_measured_input_port())
+    builder.Connect(receiver.get_commanded_position_output_port(), station.GetInputPort("iiwa.position"))
     return gate
 
 
-def _add_status_output(builder, channels: LcmChannels, bus, driver) -> None:
-    """The driver's measurements as ``IIWA_STATUS``, at the real driver's 200 Hz."""
+def _add_status_output(builder, channels: LcmChannels, bus, station) -> None:
+    """The station's status outputs as ``IIWA_STATUS``, at the real driver's 200 Hz."""
     status = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(kIiwaArmNumJoints))
-    for port in _STATUS_PORTS:
-        builder.Connect(driver.GetOutputPort(port), status.GetInputPort(port))
+    for port in IIWA_STATUS_PORTS:
+        builder.Connect(station.GetOutputPort(f"iiwa.{port}"), status.GetInputPort(port))
     publisher = builder.AddNamedSystem(
         "status_publisher",
         LcmPublisherSystem.Make(
@@ -151,29 +136,13 @@ def _add_status_output(builder, channels: LcmChannels, bus, driver) -> None:
     builder.Connect(status.get_output_port(), publisher.get_input_port())
 
 
-def _add_pile(builder, scene_graph, scenario: ClosedLoopScenario, plant, X_WB) -> PilePlant:
-    """The pile on the arm's board, with the calibration markers a real board carries,
-    pushed by the tool's actual pose."""
-    physics, initial_state = parts.make_pile(scenario)
-    pile = add_pile_plant(builder, scene_graph, physics, initial_state, X_WB, on_arm=True, markers=MarkerLayout())
-    pusher = add_pusher_pose(builder, plant)
-    builder.Connect(pusher.GetOutputPort("pose"), pile.GetInputPort("pusher_pose"))
-    return pile
-
-
-def _add_camera_output(
-    builder, scene_graph, spec: RenderedCameraSpec, X_WB, channels: LcmChannels, bus, rates: RobotSimRates
-) -> None:
-    """The rendered camera's colour images, compressed, as ``lcmt_image_array`` every
-    ``rates.camera_period`` s."""
-    sensor, _, _ = add_camera_sensor(builder, scene_graph, spec, X_WB)
+def _add_camera_output(builder, image_port, channel: str, lcm, period: float) -> None:
+    """The station's colour images, compressed, as ``lcmt_image_array`` every ``period`` s."""
     to_lcm = builder.AddNamedSystem("camera_to_lcm", ImageToLcmImageArrayT(do_compress=True))
     color = to_lcm.DeclareImageInputPort[PixelType.kRgba8U]("color")
-    builder.Connect(sensor.color_image_output_port(), color)
+    builder.Connect(image_port, color)
     publisher = builder.AddNamedSystem(
         "camera_publisher",
-        LcmPublisherSystem.Make(
-            channels.camera, lcmt_image_array, bus, publish_period=rates.camera_period, use_cpp_serializer=True
-        ),
+        LcmPublisherSystem.Make(channel, lcmt_image_array, lcm, publish_period=period, use_cpp_serializer=True),
     )
     builder.Connect(to_lcm.image_array_t_msg_output_port(), publisher.get_input_port())
