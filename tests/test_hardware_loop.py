@@ -38,7 +38,7 @@ def setup(pushes=2, safety=HardwareSafety(), clock=None, camera_period=0.5):
     lcm.Subscribe("PILE_CAMERA", frames.append)
     sim = Simulator(robot.diagram)
     sim.Initialize()
-    sim.AdvanceTo(0.6)
+    robot.advance_to(sim, 0.6)  # the camera renders synchronously, in this thread: frames at 0 and 0.5 s
     lcm.HandleSubscriptions(0)
     calibration = calibrate(decode_color_image(lcmt_image_array.decode(frames[-1])))
     loop = HardwareLoop(
@@ -50,8 +50,8 @@ def setup(pushes=2, safety=HardwareSafety(), clock=None, camera_period=0.5):
     return lcm, robot, sim, loop
 
 
-def step(sim, loop, clock=None, dt=0.005):
-    sim.AdvanceTo(sim.get_context().get_time() + dt)
+def step(robot, sim, loop, clock=None, dt=0.005):
+    robot.advance_to(sim, sim.get_context().get_time() + dt)
     if clock is not None:
         clock.t += dt
     loop.poll(0)
@@ -66,7 +66,7 @@ def closed_loop():
     bad = status(3, 0.0)
     injected = False
     while not loop.done and sim.get_context().get_time() < 40:
-        step(sim, loop, clock)
+        step(robot, sim, loop, clock)
         if not injected and loop.phase_name() == "pushing":
             lcm.Publish("IIWA_STATUS", bad.encode())
             injected = True
@@ -130,7 +130,7 @@ def test_no_status_for_longer_than_the_timeout_stops_and_holds():
     clock = FakeClock()
     lcm, robot, sim, loop = setup(clock=clock)
     for _ in range(300):  # 1.5 s: past the settling, into the loop
-        step(sim, loop, clock)
+        step(robot, sim, loop, clock)
     held = []
     lcm.Subscribe("IIWA_COMMAND", lambda d: held.append(lcmt_iiwa_command.decode(d)))
     clock.t += 0.2  # the robot goes quiet for 0.2 s
@@ -148,7 +148,7 @@ def test_no_image_for_longer_than_the_timeout_stops():
     lcm, robot, sim, loop = setup(clock=clock, safety=HardwareSafety(image_timeout=2.0), camera_period=60.0)
     with pytest.raises(HardwareFault, match="no valid camera image on PILE_CAMERA"):
         for _ in range(1000):  # statuses keep coming
-            step(sim, loop, clock)
+            step(robot, sim, loop, clock)
     assert clock.t - 100.0 > 2.0
 
 
@@ -157,11 +157,11 @@ def test_a_command_beyond_the_allowed_deviation_is_refused_and_the_loop_stops():
     lcm, robot, sim, loop = setup(safety=HardwareSafety(max_deviation=1e-4), clock=clock)
     with pytest.raises(HardwareFault, match="refused: joint .* from the measured position"):
         for _ in range(4000):
-            step(sim, loop, clock)
+            step(robot, sim, loop, clock)
     guard = loop.c.safety
     context = guard.GetMyContextFromRoot(loop.context)
     held = guard.GetOutputPort("position_command").Eval(context)
-    sim.AdvanceTo(sim.get_context().get_time() + 0.01)
+    robot.advance_to(sim, sim.get_context().get_time() + 0.01)
     lcm.HandleSubscriptions(0)
     loop.simulator.AdvanceTo(loop.seen.status_utime * 1e-6)
     # stopped: the command stays at the hold position whatever the plan says
@@ -176,7 +176,7 @@ def test_ctrl_c_holds_at_the_measured_position_and_returns_the_pushes_finished()
     real_poll = loop.poll
 
     def poll(timeout_ms=5):
-        sim.AdvanceTo(sim.get_context().get_time() + 0.005)
+        robot.advance_to(sim, sim.get_context().get_time() + 0.005)
         clock.t += 0.005
         real_poll(0)
         if loop.c.sequencer.status(loop._sub(loop.c.sequencer))[3] >= 2:  # the second push has begun
@@ -202,4 +202,4 @@ def test_a_calibration_for_another_image_size_stops_the_run_naming_both_sizes():
         HardwareFault, match="rejected, the last being a 640x480 camera image; the calibration is for 1280x960"
     ):
         for _ in range(1000):
-            step(sim, loop, clock)
+            step(robot, sim, loop, clock)

@@ -14,8 +14,8 @@ from pile_drake.hardware.netns import TEST_URL, namespace_command, namespace_una
 WHY = namespace_unavailable()
 pytestmark = pytest.mark.skipif(WHY is not None, reason=WHY or "")
 CLI = f"{sys.executable} -m pile_drake.cli"
-# On a loaded 2-core machine the simulated robot can stall past the real robot's 100 ms
-# (its camera renders in software); the watchdog itself is tested at its own limit below.
+# On a loaded 2-core machine (the suite under xdist) the processes can starve each other past
+# the real robot's 100 ms; the watchdog itself is tested at its own limit below.
 TIMEOUT = "--status-timeout 0.5"
 
 

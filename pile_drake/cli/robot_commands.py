@@ -25,12 +25,10 @@ def make_lcm(url: str | None):
 
 def cmd_robot_sim(args) -> int:
     """The simulated robot: the iiwa behind its driver's messages, the pile, the camera."""
-    from pydrake.manipulation import kIiwaLcmStatusPeriod
     from pydrake.systems.analysis import Simulator
 
-    from ..hardware.config import LcmChannels, RobotSimRates
-    from ..hardware.lock_step import LockStep
-    from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario
+    from ..hardware.config import RobotSimRates
+    from ..hardware.robot_sim import build_robot_sim, robot_sim_scenario, run_robot_sim
     from ..scenario import load_scenario
     from ..util import interrupts
     from .scenario_flags import scenario_with_flags
@@ -59,7 +57,6 @@ def cmd_robot_sim(args) -> int:
     simulator = Simulator(robot.diagram)
     if args.realtime > 0:
         simulator.set_target_realtime_rate(args.realtime)
-    simulator.Initialize()
     end = args.duration if args.duration is not None else math.inf
     print(
         f"pile-drake robot-sim: {scenario.pile.count} carrots (seed {scenario.seed}), iiwa on "
@@ -67,17 +64,10 @@ def cmd_robot_sim(args) -> int:
         + (f"real time x{args.realtime:g}" if args.realtime > 0 else "as fast as the controller answers"),
         flush=True,
     )
-    step = LockStep(lcm, LcmChannels()) if args.realtime == 0 else None
     with interrupts.keep_finished(
         lambda: Interrupted(f"the simulated robot stopped at t = {simulator.get_context().get_time():.2f} s")
     ):
-        # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
-        while simulator.get_context().get_time() < end:
-            if step is None:
-                simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.1))
-            else:
-                simulator.AdvanceTo(min(end, simulator.get_context().get_time() + kIiwaLcmStatusPeriod))
-                step.wait_for_answer(simulator.get_context().get_time())
+        run_robot_sim(robot, simulator, lcm, end, lock_step=args.realtime == 0)
     return 0
 
 

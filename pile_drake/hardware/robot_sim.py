@@ -8,13 +8,17 @@ driver's status out through ``IiwaStatusSender`` at 200 Hz, an RGB camera whose 
 out as ``lcmt_image_array`` (zlib) and, for evaluation only, the carrots' true poses as
 ``lcmt_scope``. The board carries the four calibration markers, so the controller
 calibrates this camera from its own image as it would a real one.
+
+The camera renders in a diagram and a thread of its own
+(:class:`~pile_drake.hardware.camera_renderer.CameraRenderer`), so that a frame never
+stalls the status stream; :meth:`RobotSim.advance_to` hands it each frame when due.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.manipulation import (
     IiwaCommandReceiver,
     IiwaControlMode,
@@ -24,13 +28,14 @@ from pydrake.manipulation import (
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem
-from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
 
 from ..arm.config import RenderedCameraSpec
 from ..pile.params import PileParams
 from ..scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 from ..systems import PilePlant
+from .camera_renderer import CameraRenderer, add_image_publisher
 from .config import LcmChannels, RobotSimRates
+from .lock_step import LockStep
 from .message_gate import LcmMessageGate, add_gated_subscriber
 from .messages import check_command
 from .station import IIWA_STATUS_PORTS, SimStation, build_sim_station
@@ -52,7 +57,9 @@ def robot_sim_scenario(seed: int = 0, carrots: int = 100) -> ClosedLoopScenario:
 
 @dataclass
 class RobotSim:
-    """The simulated robot's diagram and handles to its parts."""
+    """The simulated robot's diagram and handles to its parts. ``camera`` renders the
+    images off the status path (None when they are rendered inside ``diagram``:
+    ``build_robot_sim(..., camera_in_diagram=True)``)."""
 
     diagram: Diagram
     plant: object  # the arm's MultibodyPlant
@@ -63,6 +70,21 @@ class RobotSim:
     q_home: object
     X_WB: object
     station: SimStation
+    camera: CameraRenderer | None
+
+    def advance_to(self, simulator, t: float) -> None:
+        """Advance ``simulator`` (of :attr:`diagram`) to robot time ``t``, stopping at each
+        camera frame due on the way to hand the camera its snapshot (rendered by the
+        camera thread once started, else here, before this returns)."""
+        camera = self.camera
+        if camera is not None:
+            camera.skip_to(simulator.get_context().get_time())
+            while camera.next_frame_time <= t:
+                if simulator.get_context().get_time() < camera.next_frame_time:
+                    simulator.AdvanceTo(camera.next_frame_time)
+                camera.capture(simulator.get_context())
+        if simulator.get_context().get_time() < t:
+            simulator.AdvanceTo(t)
 
 
 def build_robot_sim(
@@ -71,27 +93,33 @@ def build_robot_sim(
     channels: LcmChannels = LcmChannels(),
     rates: RobotSimRates = RobotSimRates(),
     directives=None,
+    camera_in_diagram: bool = False,
 ) -> RobotSim:
     """The simulated robot of ``scenario`` (its pile, arm cycle and rendered ``camera``),
     talking over ``lcm`` (a ``DrakeLcm``) on ``channels``. The arm starts at the push
     planner's home posture; until a command arrives, the driver holds it there.
 
-    The station, then one step per bridge: the command input, the status output, the
-    camera output and the true poses."""
+    The station, then one step per bridge: the command input, the status output, the true
+    poses. The camera is a :class:`CameraRenderer` beside the diagram; with
+    ``camera_in_diagram`` it renders inside the diagram instead, in the status
+    simulator's step, as it once did (for comparison: ``benchmarks/robot_sim_rate.py``)."""
     channels.validate()
     rates.validate()
-    station = build_sim_station(scenario, directives, camera=True)
+    station = build_sim_station(scenario, directives, camera=camera_in_diagram)
     builder = DiagramBuilder()
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     station_system = builder.AddNamedSystem("station", station.diagram)
     command_gate = _add_command_input(builder, channels, bus, station_system)
     _add_status_output(builder, channels, bus, station_system)
-    _add_camera_output(
-        builder, station_system.GetOutputPort("camera.rgb_image"), channels.camera, bus, rates.camera_period
-    )
     LcmScopeSystem.AddToBuilder(
         builder, lcm, station_system.GetOutputPort("pile.carrot_poses"), channels.truth, rates.truth_period
     )
+    camera = None
+    if camera_in_diagram:
+        image = station_system.GetOutputPort("camera.rgb_image")
+        add_image_publisher(builder, image, channels.camera, bus, rates.camera_period)
+    else:
+        camera = CameraRenderer(station, lcm, channels.camera, rates.camera_period, directives)
     diagram = builder.Build()
     diagram.set_name("robot_sim")
     return RobotSim(
@@ -104,6 +132,7 @@ def build_robot_sim(
         station.q_home,
         station.X_WB,
         station,
+        camera,
     )
 
 
@@ -136,13 +165,28 @@ def _add_status_output(builder, channels: LcmChannels, bus, station) -> None:
     builder.Connect(status.get_output_port(), publisher.get_input_port())
 
 
-def _add_camera_output(builder, image_port, channel: str, lcm, period: float) -> None:
-    """The station's colour images, compressed, as ``lcmt_image_array`` every ``period`` s."""
-    to_lcm = builder.AddNamedSystem("camera_to_lcm", ImageToLcmImageArrayT(do_compress=True))
-    color = to_lcm.DeclareImageInputPort[PixelType.kRgba8U]("color")
-    builder.Connect(image_port, color)
-    publisher = builder.AddNamedSystem(
-        "camera_publisher",
-        LcmPublisherSystem.Make(channel, lcmt_image_array, lcm, publish_period=period, use_cpp_serializer=True),
-    )
-    builder.Connect(to_lcm.image_array_t_msg_output_port(), publisher.get_input_port())
+def run_robot_sim(
+    robot: RobotSim, simulator, lcm, end: float, lock_step: bool, channels: LcmChannels = LcmChannels()
+) -> None:
+    """Initialise ``simulator`` (of ``robot``, at the real-time rate it is set to) and run
+    it to robot time ``end``; with ``lock_step``, as fast as the controller answers
+    (:class:`LockStep`). The camera thread renders beside it: started first (its diagram
+    is built in it, and the real-time clock starts after that), stopped on the way out,
+    however the run ends (``end``, Ctrl-C, an error)."""
+    step = LockStep(lcm, channels) if lock_step else None
+    slice_ = kIiwaLcmStatusPeriod if lock_step else 0.1
+    try:
+        if robot.camera is not None:
+            robot.camera.restart()
+            robot.camera.start()
+        simulator.Initialize()
+        # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
+        while simulator.get_context().get_time() < end:
+            robot.advance_to(simulator, min(end, simulator.get_context().get_time() + slice_))
+            if step is not None:
+                step.wait_for_answer(simulator.get_context().get_time())
+        if robot.camera is not None:
+            robot.camera.flush()
+    finally:
+        if robot.camera is not None:
+            robot.camera.stop()
