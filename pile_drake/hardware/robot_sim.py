@@ -1,55 +1,44 @@
 """The simulated robot: what ``pile-drake robot-sim`` runs in its own process.
 
-It plays the hardware behind LCM, and nothing else: the iiwa behind Drake's driver
-messages (``IiwaCommandReceiver`` → ``SimIiwaDriver`` → ``IiwaStatusSender``, status at
-200 Hz), the pile pushed by the tool's actual pose, an RGB camera whose images go out as
-``lcmt_image_array`` (zlib), and, for evaluation only, the carrots' true poses as
+It plays the hardware behind LCM, and nothing else: the simulated station
+(:func:`pile_drake.hardware.station.build_sim_station`: the iiwa behind Drake's
+simulated driver, the pile pushed by the tool's actual pose) with the LCM bridges a real
+iiwa driver and camera speak: ``IIWA_COMMAND`` in through ``IiwaCommandReceiver``, the
+driver's status out through ``IiwaStatusSender`` at 200 Hz, an RGB camera whose images go
+out as ``lcmt_image_array`` (zlib) and, for evaluation only, the carrots' true poses as
 ``lcmt_scope``. The board carries the four calibration markers, so the controller
 calibrates this camera from its own image as it would a real one.
+
+The camera renders in a diagram and a thread of its own
+(:class:`~pile_drake.hardware.camera_renderer.CameraRenderer`), so that a frame never
+stalls the status stream; :meth:`RobotSim.advance_to` hands it each frame when due.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_image_array
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.manipulation import (
     IiwaCommandReceiver,
     IiwaControlMode,
-    IiwaDriver,
     IiwaStatusSender,
-    SimIiwaDriver,
     kIiwaArmNumJoints,
     kIiwaLcmStatusPeriod,
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem
-from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType
 
-from .. import scenario_parts as parts
-from ..arm.camera import add_camera_sensor
 from ..arm.config import RenderedCameraSpec
-from ..arm.station import add_arm_at_home, add_pusher_pose
-from ..diagram_steps import add_pile_plant, add_scene_graph
 from ..pile.params import PileParams
 from ..scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 from ..systems import PilePlant
-from ..vision.marker_layout import MarkerLayout
+from .camera_renderer import CameraRenderer, add_image_publisher
 from .config import LcmChannels, RobotSimRates
+from .lock_step import LockStep
 from .message_gate import LcmMessageGate, add_gated_subscriber
 from .messages import check_command
-
-_STATUS_PORTS = (
-    "position_commanded",
-    "position_measured",
-    "velocity_estimated",
-    "torque_commanded",
-    "torque_measured",
-    "torque_external",
-)
-
-
-SIM_KP = [4000.0, 3000.0, 3000.0, 3000.0, 3000.0, 1500.0, 1500.0]
+from .station import IIWA_STATUS_PORTS, SimStation, build_sim_station
 
 
 def robot_sim_camera() -> RenderedCameraSpec:
@@ -68,7 +57,9 @@ def robot_sim_scenario(seed: int = 0, carrots: int = 100) -> ClosedLoopScenario:
 
 @dataclass
 class RobotSim:
-    """The simulated robot's diagram and handles to its parts."""
+    """The simulated robot's diagram and handles to its parts. ``camera`` renders the
+    images off the status path (None when they are rendered inside ``diagram``:
+    ``build_robot_sim(..., camera_in_diagram=True)``)."""
 
     diagram: Diagram
     plant: object  # the arm's MultibodyPlant
@@ -78,6 +69,22 @@ class RobotSim:
     scenario: ClosedLoopScenario
     q_home: object
     X_WB: object
+    station: SimStation
+    camera: CameraRenderer | None
+
+    def advance_to(self, simulator, t: float) -> None:
+        """Advance ``simulator`` (of :attr:`diagram`) to robot time ``t``, stopping at each
+        camera frame due on the way to hand the camera its snapshot (rendered by the
+        camera thread once started, else here, before this returns)."""
+        camera = self.camera
+        if camera is not None:
+            camera.skip_to(simulator.get_context().get_time())
+            while camera.next_frame_time <= t:
+                if simulator.get_context().get_time() < camera.next_frame_time:
+                    simulator.AdvanceTo(camera.next_frame_time)
+                camera.capture(simulator.get_context())
+        if simulator.get_context().get_time() < t:
+            simulator.AdvanceTo(t)
 
 
 def build_robot_sim(
@@ -86,45 +93,52 @@ def build_robot_sim(
     channels: LcmChannels = LcmChannels(),
     rates: RobotSimRates = RobotSimRates(),
     directives=None,
+    camera_in_diagram: bool = False,
 ) -> RobotSim:
     """The simulated robot of ``scenario`` (its pile, arm cycle and rendered ``camera``),
     talking over ``lcm`` (a ``DrakeLcm``) on ``channels``. The arm starts at the push
     planner's home posture; until a command arrives, the driver holds it there.
 
-    A chain of steps: the arm at home with its driver, the command input, the status
-    output, the pile the tool pushes, the camera output and the true poses."""
+    The station, then one step per bridge: the command input, the status output, the true
+    poses. The camera is a :class:`CameraRenderer` beside the diagram; with
+    ``camera_in_diagram`` it renders inside the diagram instead, in the status
+    simulator's step, as it once did (for comparison: ``benchmarks/robot_sim_rate.py``)."""
     channels.validate()
     rates.validate()
+    station = build_sim_station(scenario, directives, camera=camera_in_diagram)
     builder = DiagramBuilder()
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    camera = scenario.camera if isinstance(scenario.camera, RenderedCamera) else RenderedCameraSpec()
-    scene_graph = add_scene_graph(builder, camera)
-    plant, scene, planner, control_plant = add_arm_at_home(
-        builder, scene_graph, scenario.push_cycle, scenario.pusher.arm, scenario.pile, directives
+    station_system = builder.AddNamedSystem("station", station.diagram)
+    command_gate = _add_command_input(builder, channels, bus, station_system)
+    _add_status_output(builder, channels, bus, station_system)
+    LcmScopeSystem.AddToBuilder(
+        builder, lcm, station_system.GetOutputPort("pile.carrot_poses"), channels.truth, rates.truth_period
     )
-    driver = _add_driver(builder, plant, scene.arm, control_plant)
-    command_gate = _add_command_input(builder, channels, bus, driver)
-    _add_status_output(builder, channels, bus, driver)
-    pile = _add_pile(builder, scene_graph, scenario, plant, scene.X_WB)
-    _add_camera_output(builder, scene_graph, camera, scene.X_WB, channels, bus, rates)
-    LcmScopeSystem.AddToBuilder(builder, lcm, pile.GetOutputPort("carrot_poses"), channels.truth, rates.truth_period)
+    camera = None
+    if camera_in_diagram:
+        image = station_system.GetOutputPort("camera.rgb_image")
+        add_image_publisher(builder, image, channels.camera, bus, rates.camera_period)
+    else:
+        camera = CameraRenderer(station, lcm, channels.camera, rates.camera_period, directives)
     diagram = builder.Build()
     diagram.set_name("robot_sim")
-    return RobotSim(diagram, plant, pile, driver, command_gate, scenario, planner.q_home, scene.X_WB)
-
-
-def _add_driver(builder, plant, arm, control_plant):
-    """Drake's simulated iiwa driver in position mode on the arm of ``plant``."""
-    # Stiffer than the driver's default gains: a real iiwa's joint position control tracks
-    # fast wrist motions closely; the defaults lag a 3 rad/s wrist turn by ~0.5 rad.
-    return SimIiwaDriver.AddToBuilder(
-        builder, plant, arm, IiwaDriver(control_mode="position_only", desired_kp_gains=SIM_KP), control_plant
+    return RobotSim(
+        diagram,
+        station.plant,
+        station.pile,
+        station.driver,
+        command_gate,
+        scenario,
+        station.q_home,
+        station.X_WB,
+        station,
+        camera,
     )
 
 
-def _add_command_input(builder, channels: LcmChannels, bus, driver) -> LcmMessageGate:
+def _add_command_input(builder, channels: LcmChannels, bus, station) -> LcmMessageGate:
     """``IIWA_COMMAND`` through its gate into Drake's ``IiwaCommandReceiver``, whose commanded
-    position the driver tracks (the measured one until a command has passed)."""
+    position goes to ``iiwa.position`` (the measured one until a command has passed)."""
     _, gate = add_gated_subscriber(
         builder, "command", channels.command, lcmt_iiwa_command, bus, lambda m: check_command(m, kIiwaArmNumJoints)
     )
@@ -132,16 +146,16 @@ def _add_command_input(builder, channels: LcmChannels, bus, driver) -> LcmMessag
         "iiwa_command_receiver", IiwaCommandReceiver(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly)
     )
     builder.Connect(gate.GetOutputPort("message"), receiver.get_message_input_port())
-    builder.Connect(driver.GetOutputPort("position_measured"), receiver.get_position_measured_input_port())
-    builder.Connect(receiver.get_commanded_position_output_port(), driver.GetInputPort("position"))
+    builder.Connect(station.GetOutputPort("iiwa.position_measured"), receiver.get_position_measured_input_port())
+    builder.Connect(receiver.get_commanded_position_output_port(), station.GetInputPort("iiwa.position"))
     return gate
 
 
-def _add_status_output(builder, channels: LcmChannels, bus, driver) -> None:
-    """The driver's measurements as ``IIWA_STATUS``, at the real driver's 200 Hz."""
+def _add_status_output(builder, channels: LcmChannels, bus, station) -> None:
+    """The station's status outputs as ``IIWA_STATUS``, at the real driver's 200 Hz."""
     status = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(kIiwaArmNumJoints))
-    for port in _STATUS_PORTS:
-        builder.Connect(driver.GetOutputPort(port), status.GetInputPort(port))
+    for port in IIWA_STATUS_PORTS:
+        builder.Connect(station.GetOutputPort(f"iiwa.{port}"), status.GetInputPort(port))
     publisher = builder.AddNamedSystem(
         "status_publisher",
         LcmPublisherSystem.Make(
@@ -151,29 +165,28 @@ def _add_status_output(builder, channels: LcmChannels, bus, driver) -> None:
     builder.Connect(status.get_output_port(), publisher.get_input_port())
 
 
-def _add_pile(builder, scene_graph, scenario: ClosedLoopScenario, plant, X_WB) -> PilePlant:
-    """The pile on the arm's board, with the calibration markers a real board carries,
-    pushed by the tool's actual pose."""
-    physics, initial_state = parts.make_pile(scenario)
-    pile = add_pile_plant(builder, scene_graph, physics, initial_state, X_WB, on_arm=True, markers=MarkerLayout())
-    pusher = add_pusher_pose(builder, plant)
-    builder.Connect(pusher.GetOutputPort("pose"), pile.GetInputPort("pusher_pose"))
-    return pile
-
-
-def _add_camera_output(
-    builder, scene_graph, spec: RenderedCameraSpec, X_WB, channels: LcmChannels, bus, rates: RobotSimRates
+def run_robot_sim(
+    robot: RobotSim, simulator, lcm, end: float, lock_step: bool, channels: LcmChannels = LcmChannels()
 ) -> None:
-    """The rendered camera's colour images, compressed, as ``lcmt_image_array`` every
-    ``rates.camera_period`` s."""
-    sensor, _, _ = add_camera_sensor(builder, scene_graph, spec, X_WB)
-    to_lcm = builder.AddNamedSystem("camera_to_lcm", ImageToLcmImageArrayT(do_compress=True))
-    color = to_lcm.DeclareImageInputPort[PixelType.kRgba8U]("color")
-    builder.Connect(sensor.color_image_output_port(), color)
-    publisher = builder.AddNamedSystem(
-        "camera_publisher",
-        LcmPublisherSystem.Make(
-            channels.camera, lcmt_image_array, bus, publish_period=rates.camera_period, use_cpp_serializer=True
-        ),
-    )
-    builder.Connect(to_lcm.image_array_t_msg_output_port(), publisher.get_input_port())
+    """Initialise ``simulator`` (of ``robot``, at the real-time rate it is set to) and run
+    it to robot time ``end``; with ``lock_step``, as fast as the controller answers
+    (:class:`LockStep`). The camera thread renders beside it: started first (its diagram
+    is built in it, and the real-time clock starts after that), stopped on the way out,
+    however the run ends (``end``, Ctrl-C, an error)."""
+    step = LockStep(lcm, channels) if lock_step else None
+    slice_ = kIiwaLcmStatusPeriod if lock_step else 0.1
+    try:
+        if robot.camera is not None:
+            robot.camera.restart()
+            robot.camera.start()
+        simulator.Initialize()
+        # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
+        while simulator.get_context().get_time() < end:
+            robot.advance_to(simulator, min(end, simulator.get_context().get_time() + slice_))
+            if step is not None:
+                step.wait_for_answer(simulator.get_context().get_time())
+        if robot.camera is not None:
+            robot.camera.flush()
+    finally:
+        if robot.camera is not None:
+            robot.camera.stop()
