@@ -43,6 +43,7 @@ class Robot:
         )
         self.simulator = Simulator(self.sim_robot.diagram)
         self.simulator.Initialize()
+        self.sim_robot.camera.start()  # renders in its own thread, as under robot-sim (its GL context stays there)
         self.on_step = on_step
         self.stream = None
         self.stopped = threading.Event()
@@ -57,6 +58,7 @@ class Robot:
         frames = []
         self.lcm.Subscribe("PILE_CAMERA", frames.append)
         self.sim_robot.advance_to(self.simulator, 0.6)
+        self.sim_robot.camera.flush()
         while self.lcm.HandleSubscriptions(0):
             pass
         return decode_color_image(lcmt_image_array.decode(frames[-1]))
@@ -68,10 +70,17 @@ class Robot:
 
     def _run(self):
         while not self.stopped.is_set() and not self.quiet.is_set():
-            self.sim_robot.advance_to(self.simulator, self.time + 0.005)
-            due = round(self.time * 1e6) - 2500
+            # on the 5 ms grid exactly: one status out per step, none doubled by rounding
+            self.sim_robot.advance_to(self.simulator, (round(self.time / 0.005) + 1) * 0.005)
+            due = round(self.time * 1e6) - 5500  # the newest status out: the one of the step before
             end = time.monotonic() + 2.0
-            while (self.stream.answered_utime or 0) < due and time.monotonic() < end and not self.stream.ended.is_set():
+            gate = self.sim_robot.command_gate
+            # lock-step: the newest status answered, and every command sent arrived at the gate
+            while (
+                ((self.stream.answered_utime or 0) < due or gate.arrivals() < self.stream.log.commands)
+                and time.monotonic() < end
+                and not self.stream.ended.is_set()
+            ):
                 time.sleep(0.0002)
             if self.on_step is not None:
                 self.on_step(self)
@@ -80,11 +89,16 @@ class Robot:
         self.stopped.set()
         if self._thread is not None:
             self._thread.join(10.0)
+        self.sim_robot.camera.stop()
 
 
 @pytest.fixture(scope="module")
 def calibration():
-    return calibrate(Robot().first_frame())
+    robot = Robot()
+    try:
+        return calibrate(robot.first_frame())
+    finally:
+        robot.stop()
 
 
 @pytest.fixture(scope="module")

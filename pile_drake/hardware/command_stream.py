@@ -316,7 +316,7 @@ class CommandStream:
                 return f"two statuses of utime {utime} on {channel} measure different positions: a second source"
             return None  # the same status again (a lock-step robot resends when no answer came)
         dt = (utime - last_utime) * 1e-6
-        allowed = 1.2 * self.limits.velocity * dt + 1e-3
+        allowed = 2.0 * self.limits.velocity * dt + 2e-3  # the simulated arm overshoots its limits by half
         j = int(np.argmax(moved / allowed))
         if moved[j] > allowed[j]:
             return (

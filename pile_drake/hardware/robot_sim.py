@@ -27,7 +27,8 @@ from pydrake.manipulation import (
     kIiwaLcmStatusPeriod,
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmScopeSystem, _Serializer_
+from pydrake.systems.primitives import ZeroOrderHold
 
 from ..arm.config import RenderedCameraSpec
 from ..pile.params import PileParams
@@ -37,7 +38,7 @@ from .camera_renderer import CameraRenderer, add_image_publisher
 from .config import LcmChannels, RobotSimRates
 from .lock_step import LockStep
 from .message_gate import LcmMessageGate, add_gated_subscriber
-from .messages import check_command
+from .message_decoding import decode_command
 from .station import IIWA_STATUS_PORTS, SimStation, build_sim_station
 
 
@@ -94,6 +95,7 @@ def build_robot_sim(
     rates: RobotSimRates = RobotSimRates(),
     directives=None,
     camera_in_diagram: bool = False,
+    pump_lcm: bool = True,
 ) -> RobotSim:
     """The simulated robot of ``scenario`` (its pile, arm cycle and rendered ``camera``),
     talking over ``lcm`` (a ``DrakeLcm``) on ``channels``. The arm starts at the push
@@ -102,12 +104,15 @@ def build_robot_sim(
     The station, then one step per bridge: the command input, the status output, the true
     poses. The camera is a :class:`CameraRenderer` beside the diagram; with
     ``camera_in_diagram`` it renders inside the diagram instead, in the status
-    simulator's step, as it once did (for comparison: ``benchmarks/robot_sim_rate.py``)."""
+    simulator's step, as it once did (for comparison: ``benchmarks/robot_sim_rate.py``).
+    With ``pump_lcm=False`` the diagram never handles ``lcm`` itself (no
+    ``LcmInterfaceSystem``): another thread does, as the controller's command stream does
+    for a robot that shares its ``memq://`` DrakeLcm in a test."""
     channels.validate()
     rates.validate()
     station = build_sim_station(scenario, directives, camera=camera_in_diagram)
     builder = DiagramBuilder()
-    bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm)) if pump_lcm else lcm
     station_system = builder.AddNamedSystem("station", station.diagram)
     command_gate = _add_command_input(builder, channels, bus, station_system)
     _add_status_output(builder, channels, bus, station_system)
@@ -140,12 +145,25 @@ def _add_command_input(builder, channels: LcmChannels, bus, station) -> LcmMessa
     """``IIWA_COMMAND`` through its gate into Drake's ``IiwaCommandReceiver``, whose commanded
     position goes to ``iiwa.position`` (the measured one until a command has passed)."""
     _, gate = add_gated_subscriber(
-        builder, "command", channels.command, lcmt_iiwa_command, bus, lambda m: check_command(m, kIiwaArmNumJoints)
+        builder, "command", channels.command, lcmt_iiwa_command, bus, decode=lambda d: decode_command(d, kIiwaArmNumJoints)
+    )
+    # A driver applies the newest command once per cycle, on its own clock. Sampled half a
+    # period after each status, every command answering it has arrived, and the driver's
+    # discrete derivative of the commanded position sees one new command per period, never
+    # none and then two (a velocity spike) when commands arrive unevenly.
+    cycle = builder.AddNamedSystem(
+        "command_cycle",
+        ZeroOrderHold(
+            kIiwaLcmStatusPeriod,
+            _Serializer_[lcmt_iiwa_command]().CreateDefaultValue(),
+            offset_sec=kIiwaLcmStatusPeriod / 2,
+        ),
     )
     receiver = builder.AddNamedSystem(
         "iiwa_command_receiver", IiwaCommandReceiver(kIiwaArmNumJoints, IiwaControlMode.kPositionOnly)
     )
-    builder.Connect(gate.GetOutputPort("message"), receiver.get_message_input_port())
+    builder.Connect(gate.GetOutputPort("message"), cycle.get_input_port())
+    builder.Connect(cycle.get_output_port(), receiver.get_message_input_port())
     builder.Connect(station.GetOutputPort("iiwa.position_measured"), receiver.get_position_measured_input_port())
     builder.Connect(receiver.get_commanded_position_output_port(), station.GetInputPort("iiwa.position"))
     return gate
