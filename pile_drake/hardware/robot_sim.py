@@ -114,12 +114,7 @@ def build_robot_sim(
     LcmScopeSystem.AddToBuilder(
         builder, lcm, station_system.GetOutputPort("pile.carrot_poses"), channels.truth, rates.truth_period
     )
-    camera = None
-    if camera_in_diagram:
-        image = station_system.GetOutputPort("camera.rgb_image")
-        add_image_publisher(builder, image, channels.camera, bus, rates.camera_period)
-    else:
-        camera = CameraRenderer(station, lcm, channels.camera, rates.camera_period, directives)
+    camera = _add_camera_output(builder, station, station_system, lcm, bus, channels.camera, rates, directives)
     diagram = builder.Build()
     diagram.set_name("robot_sim")
     return RobotSim(
@@ -163,6 +158,20 @@ def _add_status_output(builder, channels: LcmChannels, bus, station) -> None:
         ),
     )
     builder.Connect(status.get_output_port(), publisher.get_input_port())
+
+
+def _add_camera_output(
+    builder, station: SimStation, station_system, lcm, bus, channel: str, rates: RobotSimRates, directives
+) -> CameraRenderer | None:
+    """``PILE_CAMERA`` every ``rates.camera_period``: from the station's ``camera.rgb_image``
+    when the station renders it (``camera_in_diagram``; returns None), else from a
+    :class:`CameraRenderer` of its own (returned)."""
+    if station_system.HasOutputPort("camera.rgb_image"):
+        add_image_publisher(
+            builder, station_system.GetOutputPort("camera.rgb_image"), channel, bus, rates.camera_period
+        )
+        return None
+    return CameraRenderer(station, lcm, channel, rates.camera_period, directives)
 
 
 def run_robot_sim(
