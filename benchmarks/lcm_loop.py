@@ -118,6 +118,11 @@ def row_of(result: dict) -> dict:
         "fraction_answered": wire["fraction_answered"],
         "longest_status_gap_ms": 1000 * wire["longest_status_gap_s"],
         "controller_longest_command_gap_ms": 1000 * own["longest_command_gap_s"],
+        "controller_largest_step_fraction_of_bound": own["largest_step_fraction_of_bound"],
+        "controller_largest_acceleration_rad_s2": own["largest_acceleration_rad_s2"],
+        "controller_commands": own["commands"],
+        "wire_commands": wire["commands"],
+        "stream_priority": own.get("priority"),
         "controller_fraction_answered": own["fraction_answered"],
         "tracking_mm": 1000 * result["arm_tracking"]["max_contact_tracking_error_m"],
         "status_hz": result["rates_hz"]["status"],
@@ -172,6 +177,13 @@ def main() -> int:
                     f"{row['longest_command_gap_ms']:>10.1f} {100 * row['fraction_answered']:>7.2f}% "
                     f"{row['longest_status_gap_ms']:>13.1f} {row['tracking_mm']:>8.1f} {fmt(row['status_hz'], '.0f'):>9} "
                     f"{fmt(row['latency_median_ms'], '.0f'):>5}/{fmt(row['latency_max_ms'], '.0f'):<5}",
+                    flush=True,
+                )
+                print(
+                    f"     the controller's own count: {row['controller_commands']} commands (the wire: "
+                    f"{row['wire_commands']}), largest step {fmt(row['controller_largest_step_fraction_of_bound'], '.2f')} "
+                    f"of the bound, {row['controller_largest_acceleration_rad_s2']:.0f} rad/s², longest gap "
+                    f"{row['controller_longest_command_gap_ms']:.1f} ms; stream: {row['stream_priority']}",
                     flush=True,
                 )
                 if row["exit_code"]:

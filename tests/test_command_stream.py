@@ -11,7 +11,7 @@ import pytest
 from pydrake.lcm import DrakeLcm
 from pydrake.trajectories import PiecewisePolynomial
 
-from pile_drake.hardware.command_stream import CommandStream
+from pile_drake.hardware.command_stream import CommandStream, SampledTrajectory
 from pile_drake.hardware.config import HardwareSafety
 from pile_drake.hardware.fake_driver import FakeIiwaDriver, status_message
 from pile_drake.hardware.joint_limits import JointLimits
@@ -33,19 +33,14 @@ class FakeClock:
         return self.t
 
 
-class Plan:
-    """A rest-to-rest move of every joint by ``delta`` over ``duration`` s."""
-
-    def __init__(self, q0, delta, duration):
-        q0 = np.asarray(q0, dtype=float)
-        zero = np.zeros((len(q0), 1))
-        self.trajectory = PiecewisePolynomial.CubicHermite(
-            [0.0, duration], np.column_stack([q0, q0 + delta]), np.hstack([zero, zero])
-        )
-
-    def q(self, tau):
-        t = min(max(tau, 0.0), self.trajectory.end_time())
-        return self.trajectory.value(t).ravel()
+def Plan(q0, delta, duration):
+    """A rest-to-rest move of every joint by ``delta`` over ``duration`` s, as the stream plays it."""
+    q0 = np.asarray(q0, dtype=float)
+    zero = np.zeros((len(q0), 1))
+    cubic = PiecewisePolynomial.CubicHermite(
+        [0.0, duration], np.column_stack([q0, q0 + delta]), np.hstack([zero, zero])
+    )
+    return SampledTrajectory.of(lambda t: cubic.value(t).ravel(), duration, 0.005)
 
 
 def wait_for(condition, timeout=5.0):

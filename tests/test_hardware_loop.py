@@ -70,9 +70,11 @@ class Robot:
 
     def _run(self):
         while not self.stopped.is_set() and not self.quiet.is_set():
-            # on the 5 ms grid exactly: one status out per step, none doubled by rounding
-            self.sim_robot.advance_to(self.simulator, (round(self.time / 0.005) + 1) * 0.005)
-            due = round(self.time * 1e6) - 5500  # the newest status out: the one of the step before
+            # a quarter period past each status: every step publishes one status, and the
+            # driver's next look at the commands (half a period after it) comes in the next step
+            k = round((self.time - 0.00125) / 0.005) + 1
+            self.sim_robot.advance_to(self.simulator, k * 0.005 + 0.00125)
+            due = k * 5000 - 500
             end = time.monotonic() + 2.0
             gate = self.sim_robot.command_gate
             # lock-step: the newest status answered, and every command sent arrived at the gate

@@ -112,7 +112,9 @@ def cmd_run_hardware(args, scenario) -> int:
     make_target(scenario)
     controller = build_hardware_controller(scenario, calibration, safety=safety)
     lcm = make_lcm(args.lcm_url)
-    loop = HardwareLoop(controller, lcm)
+    url = lcm.get_lcm_url()
+    # on a network the command stream gets a process of its own; memq:// lives in this one
+    loop = HardwareLoop(controller, lcm) if url.startswith("memq://") else HardwareLoop(controller, url=url)
     try:
         result = loop.run(progress=not args.no_progress)
     except HardwareFault as fault:

@@ -84,9 +84,32 @@ class Received:
     wall: float
 
 
+class SampledTrajectory:
+    """The commands a trajectory ``q_of(tau)`` gives over ``[0, end]``, one per ``period``
+    (and the last at ``end`` itself): exactly what the stream sends, what the safety layer
+    checked, and small enough to hand to another process."""
+
+    def __init__(self, samples, period: float):
+        self.samples = np.asarray(samples, dtype=float)
+        self.period = float(period)
+        if self.samples.ndim != 2 or len(self.samples) < 1 or not np.all(np.isfinite(self.samples)):
+            raise ValueError(f"a trajectory needs finite (K, joints) samples, got shape {self.samples.shape}")
+
+    @classmethod
+    def of(cls, q_of, end: float, period: float) -> SampledTrajectory:
+        taus = np.append(np.arange(0.0, end, period), end)
+        return cls(np.array([np.asarray(q_of(float(t)), dtype=float).ravel() for t in taus]), period)
+
+    def end_time(self) -> float:
+        return (len(self.samples) - 1) * self.period
+
+    def q(self, tau: float) -> np.ndarray:
+        return self.samples[min(max(round(tau / self.period), 0), len(self.samples) - 1)]
+
+
 @dataclass
 class _Playing:
-    plan: object  # anything with q(tau) and trajectory.end_time()
+    plan: SampledTrajectory
     end: float
     contact: tuple[float, float] | None
     tau: float = -1.0  # plan time of the last command; -1 until its first
@@ -96,7 +119,9 @@ class CommandStream:
     """Answers every status on ``lcm`` (a ``DrakeLcm``) through ``layer``. ``safety`` holds
     the watchdogs and the hold time; ``image_limit`` (bytes) is the largest camera
     message kept (larger ones are rejected as they arrive); ``tool_point(q)`` (m, in the
-    board frame), when given, measures tracking during a trajectory's contact window."""
+    board frame), when given, measures tracking during a trajectory's contact window. With
+    ``inbox``, it also keeps the newest camera and truth messages (:attr:`camera`,
+    :attr:`truth`)."""
 
     def __init__(
         self,
@@ -108,6 +133,7 @@ class CommandStream:
         rejections: RejectionLog | None = None,
         tool_point=None,
         clock=time.monotonic,
+        inbox: bool = True,
     ):
         safety.validate()
         self.lcm = lcm
@@ -148,8 +174,9 @@ class CommandStream:
         self.truth: Received | None = None
         self._counts = {"camera": 0, "truth": 0}
         lcm.Subscribe(channels.status, self._on_status)
-        lcm.Subscribe(channels.camera, lambda data: self._on_bulk("camera", data))
-        lcm.Subscribe(channels.truth, lambda data: self._on_bulk("truth", data))
+        if inbox:
+            lcm.Subscribe(channels.camera, lambda data: self._on_bulk("camera", data))
+            lcm.Subscribe(channels.truth, lambda data: self._on_bulk("truth", data))
 
     # -- what the controller calls -------------------------------------------------------
     def start(self) -> None:
@@ -192,12 +219,14 @@ class CommandStream:
                 raise RuntimeError("the stream is playing a trajectory; it holds nowhere yet")
             return None if self._q1 is None else self._q1.copy()
 
-    def play(self, plan, contact: tuple[float, float] | None = None) -> None:
-        """Play ``plan`` (``q(tau)``, ``trajectory.end_time()``) from the next status on,
-        one nominal period of plan time per command. It must start at rest where the
-        stream holds: ValueError otherwise (it would jump). ``contact`` (plan times) is the
-        window whose tracking is measured."""
-        end = float(plan.trajectory.end_time())
+    def play(self, plan: SampledTrajectory, contact: tuple[float, float] | None = None) -> None:
+        """Play ``plan`` from the next status on, one sample (one nominal period of plan
+        time) per command. It must start at rest where the stream holds: ValueError
+        otherwise (it would jump). ``contact`` (plan times) is the window whose tracking is
+        measured."""
+        if abs(plan.period - self.period) > 1e-12:
+            raise ValueError(f"the trajectory is sampled every {plan.period} s, the stream's period is {self.period} s")
+        end = plan.end_time()
         with self._lock:
             if self._playing is not None:
                 raise RuntimeError("the stream is already playing a trajectory")
@@ -285,7 +314,8 @@ class CommandStream:
             return
         utime = int(msg.utime)
         q = np.asarray(msg.joint_position_measured, dtype=float)
-        self.log.status(now, utime)
+        if self._answered_first.is_set():  # what queued before the stream began is not a status missed
+            self.log.status(now, utime)
         with self._lock:
             if self.fault is None:
                 reason = self._judge_status(utime, q)
@@ -360,6 +390,8 @@ class CommandStream:
             self._q2, self._q1 = (self._q1 if self._q1 is not None else q), q
             self._answered_utime = utime
             self._command_wall = now
+        if not self._answered_first.is_set():
+            self.log.status(now, utime)
         self.log.command(now, utime, q)
         self._answered_first.set()
 

@@ -13,7 +13,7 @@ from .message_decoding import MessageRejected, decode_command
 class LockStep:
     """``--realtime 0``: the simulated robot runs as fast as the controller answers. Once a
     controller answers a status of the last 0.1 s (it is in step), the robot waits after
-    each status until the status before it has been answered, so it never runs ahead of
+    each status until that status has been answered, so it never runs ahead of
     its controller, not even while the controller decides and plans. UDP may drop a
     message either way: after ``resend`` s without an answer the robot sends its last
     status again (the controller answers every status it gets), and after ``timeout`` s it
@@ -51,9 +51,12 @@ class LockStep:
             self.engaged = True
         start = time.monotonic()
         sent = start
-        # The command answering the status before last carries that status's time, give or
-        # take the microsecond lost to utime's truncation: half a period of slack.
-        while self.answered < t - 2.5 * kIiwaLcmStatusPeriod:
+        # After advancing to t the newest status out is the one of t - period (a publish at
+        # t goes out with the next step). Its answer must be in before the driver applies
+        # commands again, half a period on; else it would see none and then two. The
+        # command carries that status's time, give or take the microsecond lost to utime's
+        # truncation: half a period of slack.
+        while self.answered < t - 1.5 * kIiwaLcmStatusPeriod:
             now = time.monotonic()
             if now - start > self.timeout:
                 return

@@ -37,8 +37,8 @@ from ..systems import PilePlant
 from .camera_renderer import CameraRenderer, add_image_publisher
 from .config import LcmChannels, RobotSimRates
 from .lock_step import LockStep
-from .message_gate import LcmMessageGate, add_gated_subscriber
 from .message_decoding import decode_command
+from .message_gate import LcmMessageGate, add_gated_subscriber
 from .station import IIWA_STATUS_PORTS, SimStation, build_sim_station
 
 
@@ -140,7 +140,12 @@ def _add_command_input(builder, channels: LcmChannels, bus, station) -> LcmMessa
     """``IIWA_COMMAND`` through its gate into Drake's ``IiwaCommandReceiver``, whose commanded
     position goes to ``iiwa.position`` (the measured one until a command has passed)."""
     _, gate = add_gated_subscriber(
-        builder, "command", channels.command, lcmt_iiwa_command, bus, decode=lambda d: decode_command(d, kIiwaArmNumJoints)
+        builder,
+        "command",
+        channels.command,
+        lcmt_iiwa_command,
+        bus,
+        decode=lambda d: decode_command(d, kIiwaArmNumJoints),
     )
     # A driver applies the newest command once per cycle, on its own clock. Sampled half a
     # period after each status, every command answering it has arrived, and the driver's

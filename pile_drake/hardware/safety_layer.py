@@ -32,6 +32,8 @@ class ToolWorkspace:
         self.upper = np.asarray(upper, dtype=float)
         if self.lower.shape != (3,) or self.upper.shape != (3,) or np.any(self.upper <= self.lower):
             raise ValueError(f"the tool workspace needs lower < upper in x, y, z, got {lower} and {upper}")
+        self.X_WB = RigidTransform(X_WB)
+        self.bar_width = float(bar_width)
         self._plant = plant
         self._frame = pusher_frame
         self._context = plant.CreateDefaultContext()
@@ -85,17 +87,35 @@ class SafetyLayer:
         """None if the commands ``q_of(tau)``, ``tau`` = 0, period, 2 period, ... up to
         ``duration`` (and once at ``duration`` itself) all pass, each after the two before
         it, starting at rest at ``q_start`` (the position the stream holds when it takes the
-        trajectory over), else why not and when."""
-        taus = np.arange(0.0, duration, self.period)
-        taus = np.append(taus, duration)
-        q_previous = q_before = None if q_start is None else np.asarray(q_start, dtype=float)
-        for tau in taus:
-            q = q_of(float(tau))
-            reason = self.check_command(q, q_previous, q_before)
-            if reason:
-                return f"at {tau:.3f} s into the trajectory: {reason}"
-            q_before, q_previous = q_previous, q
-        return None
+        trajectory over), else why not and when. The joint checks run on all samples at
+        once; the first sample any check refuses is named, with that check's reason."""
+        taus = np.append(np.arange(0.0, duration, self.period), duration)
+        q = np.array([np.asarray(q_of(float(t)), dtype=float).ravel() for t in taus])
+        lim = self.limits
+        if q.shape[1:] != lim.lower.shape or not np.all(np.isfinite(q)):
+            first = 0 if q.shape[1:] != lim.lower.shape else int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
+            return self._refusal(taus, q, first, q_start)
+        bad = np.any((q < lim.lower + lim.margin) | (q > lim.upper - lim.margin), axis=1)
+        if q_start is not None:
+            start = np.asarray(q_start, dtype=float)
+            full = np.vstack([start, start, q])  # at rest at q_start before the first sample
+            steps = np.diff(full, axis=0)
+            bad |= np.any(np.abs(steps[1:]) > lim.step_bound * (1 + 1e-9), axis=1)
+            bad |= np.any(np.abs(np.diff(steps, axis=0)) > lim.step_change_bound * (1 + 1e-9), axis=1)
+        first = int(np.argmax(bad)) if bad.any() else len(q)
+        if self.workspace is not None:
+            for k in range(first):
+                if self.workspace.check(q[k]) is not None:
+                    first = k
+                    break
+        return None if first == len(q) else self._refusal(taus, q, first, q_start)
+
+    def _refusal(self, taus, q, k: int, q_start) -> str:
+        """Why the ``k``-th sample of a trajectory fails, said as for a single command."""
+        previous = q[k - 1] if k >= 1 else q_start
+        before = q[k - 2] if k >= 2 else q_start
+        reason = self.check_command(q[k], previous, before) or "refused"
+        return f"at {taus[k]:.3f} s into the trajectory: {reason}"
 
     def brake(self, q_previous, q_before) -> np.ndarray:
         """The next command of a stop (see :meth:`JointLimits.brake`)."""

@@ -24,10 +24,11 @@ import time
 
 import numpy as np
 
-from ..hardware.command_stream import CommandStream
+from ..hardware.command_stream import CommandStream, SampledTrajectory
 from ..hardware.config import HardwareSafety, LcmChannels
 from ..hardware.controller import HardwareController
 from ..hardware.message_decoding import MessageRejected, decode_image, image_message_limit, truth_from_bytes
+from ..hardware.stream_process import StreamProcess
 from ..pile.actions import validate_action, without_action
 from ..util import interrupts
 from ..util.faults import HardwareFault
@@ -43,32 +44,40 @@ SWITCH_INTERVAL = 0.0005
 
 
 class HardwareLoop:
-    """One run of ``controller`` over ``lcm`` (a ``DrakeLcm`` nothing else handles):
-    :meth:`run`. ``safety`` defaults to the controller's."""
+    """One run of ``controller``: :meth:`run`. With ``url`` (a udpm:// LCM URL), the command
+    stream runs in a process of its own (:class:`~pile_drake.hardware.stream_process.StreamProcess`);
+    else in a thread on ``lcm`` (a ``DrakeLcm`` nothing else handles: a test's memq://).
+    ``safety`` defaults to the controller's."""
 
     def __init__(
         self,
         controller: HardwareController,
-        lcm,
+        lcm=None,
         channels: LcmChannels = LcmChannels(),
         safety: HardwareSafety | None = None,
         clock=time.monotonic,
+        url: str | None = None,
     ):
         self.c = controller
         self.channels = channels
         self.safety = controller.safety if safety is None else safety
         self.clock = clock
         self.image_size = tuple(controller.calibration.image_size)
-        workspace = controller.layer.workspace
-        self.stream = CommandStream(
-            lcm,
-            controller.layer,
-            self.safety,
-            channels,
-            image_limit=image_message_limit(*self.image_size),
-            tool_point=None if workspace is None else (lambda q: workspace.tool_points(q).mean(axis=1)),
-            clock=clock,
-        )
+        limit = image_message_limit(*self.image_size)
+        if url is not None:
+            # a real network: the stream in a process of its own, with an interpreter of its own
+            self.stream = StreamProcess(url, controller.layer, self.safety, channels, image_limit=limit, clock=clock)
+        else:
+            workspace = controller.layer.workspace
+            self.stream = CommandStream(
+                lcm,
+                controller.layer,
+                self.safety,
+                channels,
+                image_limit=limit,
+                tool_point=None if workspace is None else (lambda q: workspace.tool_points(q).mean(axis=1)),
+                clock=clock,
+            )
         self.rejections = self.stream.rejections
         self.decisions: list[dict] = []
         self.latencies: list[float] = []
@@ -188,7 +197,8 @@ class HardwareLoop:
     def _push(self, plan, action, image_wall: float) -> None:
         finished = self.stream.finished
         contact = (self.c.scenario.push_cycle.approach_time, self.c.planner.lift_end(action))
-        self.stream.play(plan, contact)
+        # the commands exactly as the safety layer checked them: one per status period
+        self.stream.play(SampledTrajectory.of(plan.q, plan.trajectory.end_time(), self.c.layer.period), contact)
         self.latencies.append(self.clock() - image_wall)
         if not np.isfinite(self.first_push_robot_time):
             self.first_push_robot_time = self.stream.robot_time
@@ -314,7 +324,7 @@ class HardwareLoop:
                 "images": self._camera_seen / wall if wall > 0 else None,
             },
             "max_status_gap_s": max(stream["longest_status_gap_s"], self.stream.quiet_at_stop),
-            "rejected_messages": self.rejections.as_dict(),
+            "rejected_messages": {**self.rejections.as_dict(), **getattr(self.stream, "status_rejections", dict)()},
             "latency_image_to_push_s": {
                 "median": float(np.median(lat)) if len(lat) else None,
                 "max": float(np.max(lat)) if len(lat) else None,
