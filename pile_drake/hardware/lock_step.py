@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 from pydrake.manipulation import kIiwaArmNumJoints, kIiwaLcmStatusPeriod
@@ -51,12 +52,11 @@ class LockStep:
             self.engaged = True
         start = time.monotonic()
         sent = start
-        # After advancing to t the newest status out is the one of t - period (a publish at
-        # t goes out with the next step). Its answer must be in before the driver applies
-        # commands again, half a period on; else it would see none and then two. The
-        # command carries that status's time, give or take the microsecond lost to utime's
-        # truncation: half a period of slack.
-        while self.answered < t - 1.5 * kIiwaLcmStatusPeriod:
+        # The newest status out by robot time t is the one of the last multiple of the period
+        # at or before it; its answer carries its time, give or take the microsecond lost to
+        # utime's truncation: half a period of slack.
+        newest = math.floor(t / kIiwaLcmStatusPeriod + 1e-9) * kIiwaLcmStatusPeriod
+        while self.answered < newest - 0.5 * kIiwaLcmStatusPeriod:
             now = time.monotonic()
             if now - start > self.timeout:
                 return

@@ -35,6 +35,7 @@ from ..pile.params import PileParams
 from ..scenario import ClosedLoopScenario, RenderedCamera, arm_scenario
 from ..systems import PilePlant
 from .camera_renderer import CameraRenderer, add_image_publisher
+from .command_stream import raise_thread_priority
 from .config import LcmChannels, RobotSimRates
 from .lock_step import LockStep
 from .message_decoding import decode_command
@@ -206,16 +207,23 @@ def run_robot_sim(
     is built in it, and the real-time clock starts after that), stopped on the way out,
     however the run ends (``end``, Ctrl-C, an error)."""
     step = LockStep(lcm, channels) if lock_step else None
-    slice_ = kIiwaLcmStatusPeriod if lock_step else 0.1
+    T = kIiwaLcmStatusPeriod
     try:
         if robot.camera is not None:
             robot.camera.restart()
-            robot.camera.start()
+            robot.camera.start()  # at normal priority: it renders when the statuses leave it time
+        # the statuses as steady as a driver's: real-time priority where allowed
+        raise_thread_priority()
         simulator.Initialize()
         # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
         while simulator.get_context().get_time() < end:
-            robot.advance_to(simulator, min(end, simulator.get_context().get_time() + slice_))
-            if step is not None:
+            t = simulator.get_context().get_time()
+            if step is None:
+                robot.advance_to(simulator, min(end, t + 0.1))
+            else:
+                # a quarter period past each status: one status out per step, and its answer
+                # in before the driver next applies commands, half a period after it
+                robot.advance_to(simulator, min(end, (round((t - T / 4) / T) + 1) * T + T / 4))
                 step.wait_for_answer(simulator.get_context().get_time())
         if robot.camera is not None:
             robot.camera.flush()

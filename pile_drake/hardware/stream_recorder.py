@@ -75,7 +75,10 @@ def main(argv=None) -> int:
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
-    print("recording", flush=True)
+    from .command_stream import raise_thread_priority
+
+    # the instrument must not add its own delays to the gaps it measures
+    print(f"recording ({raise_thread_priority()})", flush=True)
     while not stop:
         lcm.HandleSubscriptions(10)
     summary = log.summary(kIiwaLcmStatusPeriod)
