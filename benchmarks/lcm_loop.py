@@ -180,8 +180,8 @@ def main() -> int:
                     flush=True,
                 )
                 print(
-                    f"     the controller's own count: {row['controller_commands']} commands (the wire: "
-                    f"{row['wire_commands']}), largest step {fmt(row['controller_largest_step_fraction_of_bound'], '.2f')} "
+                    f"     the controller's own count: {row['controller_commands']} commands (the recorder "
+                    f"missed {row['controller_commands'] - row['wire_commands']}), largest step {fmt(row['controller_largest_step_fraction_of_bound'], '.2f')} "
                     f"of the bound, {row['controller_largest_acceleration_rad_s2']:.0f} rad/s², longest gap "
                     f"{row['controller_longest_command_gap_ms']:.1f} ms; stream: {row['stream_priority']}",
                     flush=True,

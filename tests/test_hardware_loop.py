@@ -18,7 +18,7 @@ import pytest
 from drake import lcmt_image_array
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
-from test_hardware_messages import status
+from test_hardware_messages import bomb_image_array, edited, image_bytes, status
 
 from pile_drake.hardware.config import HardwareSafety, RobotSimRates
 from pile_drake.hardware.controller import build_hardware_controller
@@ -128,9 +128,16 @@ def poses(robot):
 def closed_loop(controller):
     injected = []
 
-    def inject(robot):  # a malformed status (3 joints) mid-push: rejected by its reason, never a crash
+    bomb = bomb_image_array(inflated=64 << 20)
+    wrong_size = edited(image_bytes(640, 480)[0], size=12345)
+
+    def inject(robot):  # hostile messages mid-push: rejected by their reasons, never a crash
         if not injected and robot.stream.playing:
             robot.lcm.Publish("IIWA_STATUS", status(3, 0.0).encode())
+            robot.lcm.Publish("PILE_CAMERA", bomb)
+            injected.append(robot.time)
+        elif len(injected) == 1 and robot.time > injected[0] + 0.6:  # after the bomb was looked at
+            robot.lcm.Publish("PILE_CAMERA", wrong_size)
             injected.append(robot.time)
 
     robot = Robot(on_step=inject)
@@ -161,10 +168,12 @@ def test_the_command_stream_stayed_inside_its_bounds_and_answered_every_status(c
     assert s["commands"] > 2 * 4.0 / 0.005  # two push cycles of commands
 
 
-def test_a_malformed_status_is_rejected_by_its_reason_and_the_run_goes_on(closed_loop):
+def test_hostile_messages_are_rejected_by_their_reasons_and_the_run_goes_on(closed_loop):
     loop, result, *_, injected = closed_loop
-    assert injected and result["rejected_messages"]["status"] == {"joint count": 1}
+    assert len(injected) == 2 and result["rejected_messages"]["status"] == {"joint count": 1}
     assert loop.rejections.last("status").startswith("an iiwa status of 188 bytes")
+    # the camera's newest message is the one looked at: each of these was, before a good frame replaced it
+    assert result["rejected_messages"]["camera"] == {"inflation": 1, "declared size": 1}
 
 
 def test_no_image_for_longer_than_the_timeout_stops(controller):

@@ -121,7 +121,9 @@ class CommandStream:
     message kept (larger ones are rejected as they arrive); ``tool_point(q)`` (m, in the
     board frame), when given, measures tracking during a trajectory's contact window. With
     ``inbox``, it also keeps the newest camera and truth messages (:attr:`camera`,
-    :attr:`truth`)."""
+    :attr:`truth`). ``wait_ms`` > 0 waits on the socket that long per look instead of
+    sleeping between looks (it answers a status as it arrives), but keeps the
+    interpreter's lock while it waits: only for a process of its own."""
 
     def __init__(
         self,
@@ -134,8 +136,10 @@ class CommandStream:
         tool_point=None,
         clock=time.monotonic,
         inbox: bool = True,
+        wait_ms: int = 0,
     ):
         safety.validate()
+        self.wait_ms = int(wait_ms)
         self.lcm = lcm
         self.layer = layer
         self.limits = layer.limits
@@ -258,8 +262,8 @@ class CommandStream:
         self.priority = raise_thread_priority()
         try:
             while True:
-                handled = 0
-                while handled < DRAIN and self.lcm.HandleSubscriptions(0) > 0:
+                handled = self.lcm.HandleSubscriptions(self.wait_ms)
+                while handled and handled < DRAIN and self.lcm.HandleSubscriptions(0) > 0:
                     handled += 1
                 now = self.clock()
                 pending, self._pending = self._pending, None
@@ -268,7 +272,8 @@ class CommandStream:
                 self._watch(now)
                 if self._quit.is_set() and self._held_long_enough(now):
                     break
-                time.sleep(POLL)
+                if not self.wait_ms:
+                    time.sleep(POLL)
         except Exception as err:  # never die silently: a dead stream is a stop with its reason
             with self._lock:
                 self._begin_stop(f"the command stream failed: {type(err).__name__}: {err}")

@@ -16,6 +16,7 @@ stalls the status stream; :meth:`RobotSim.advance_to` hands it each frame when d
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
@@ -212,8 +213,10 @@ def run_robot_sim(
         if robot.camera is not None:
             robot.camera.restart()
             robot.camera.start()  # at normal priority: it renders when the statuses leave it time
-        # the statuses as steady as a driver's: real-time priority where allowed
+        # the statuses as steady as a driver's: real-time priority where allowed, and the
+        # interpreter's lock back from the camera thread's Python within half a millisecond
         raise_thread_priority()
+        sys.setswitchinterval(0.0005)
         simulator.Initialize()
         # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
         while simulator.get_context().get_time() < end:

@@ -68,10 +68,13 @@ class LayerRecipe:
 
 def _child(conn, state, fault, url: str, recipe: LayerRecipe, safety: HardwareSafety, channels: LcmChannels) -> None:
     """The child process: the stream, and a loop relaying the parent's requests to it."""
+    import sys
+
     from pydrake.lcm import DrakeLcm
 
     from .command_stream import CommandStream
 
+    sys.setswitchinterval(0.0005)  # the relay thread hands the interpreter back at once
     layer = recipe.build()
     workspace = layer.workspace
     stream = CommandStream(
@@ -81,8 +84,13 @@ def _child(conn, state, fault, url: str, recipe: LayerRecipe, safety: HardwareSa
         channels,
         tool_point=lambda q: workspace.tool_points(q).mean(axis=1),
         inbox=False,
+        wait_ms=1,  # this interpreter is the stream's: wait on the socket, answer on arrival
     )
     n = layer.limits.num_joints
+    import gc
+
+    gc.collect()
+    gc.freeze()  # what was built lives for the whole run: no full collection pauses the stream
     stream.start()
     conn.send(("ready", None))
     while True:
