@@ -4,6 +4,7 @@ its lag, every command recorded, bad commands counted, and the steady 200 Hz thr
 import time
 
 import numpy as np
+import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 
@@ -54,4 +55,4 @@ def test_paused_it_publishes_nothing_and_steady_it_publishes_at_200_hz():
     time.sleep(0.5)
     driver.stop()
     assert 50 < driver.published < 150  # about 100 in 0.5 s; loose, the machine may be busy
-    assert driver.t == driver.published * 0.005 + 0.005
+    assert driver.t == pytest.approx(driver.published * 0.005 + 0.005)

@@ -129,7 +129,7 @@ def closed_loop(controller):
     injected = []
 
     bomb = bomb_image_array(inflated=64 << 20)
-    wrong_size = edited(image_bytes(640, 480)[0], size=12345)
+    wrong_stride = edited(image_bytes(640, 480)[0], row_stride=640 * 4 + 100)
 
     def inject(robot):  # hostile messages mid-push: rejected by their reasons, never a crash
         if not injected and robot.stream.playing:
@@ -137,7 +137,7 @@ def closed_loop(controller):
             robot.lcm.Publish("PILE_CAMERA", bomb)
             injected.append(robot.time)
         elif len(injected) == 1 and robot.time > injected[0] + 0.6:  # after the bomb was looked at
-            robot.lcm.Publish("PILE_CAMERA", wrong_size)
+            robot.lcm.Publish("PILE_CAMERA", wrong_stride)
             injected.append(robot.time)
 
     robot = Robot(on_step=inject)

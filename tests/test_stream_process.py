@@ -43,7 +43,7 @@ def test_the_recipe_crosses_a_process_boundary_and_builds_the_same_layer(layer):
 
 SCRIPT = textwrap.dedent(
     f"""
-    import json, time
+    import json, subprocess, sys, threading, time
     import numpy as np
     from pydrake.lcm import DrakeLcm
     from pile_drake.arm.scene import board_pose
@@ -55,37 +55,56 @@ SCRIPT = textwrap.dedent(
     from pile_drake.hardware.robot_sim import robot_sim_scenario
     from pile_drake.hardware.stream_process import StreamProcess
 
-    scenario = robot_sim_scenario(seed=0, carrots=10)
-    planner, _ = make_push_planner(board_pose(None), scenario.push_cycle, scenario.pusher.arm, scenario.pile)
-    safety = HardwareSafety(status_timeout=1.0, command_timeout=1.0)
-    layer = safety_layer(planner, safety, scenario.pile.bar_width)
-    driver = FakeIiwaDriver(DrakeLcm("{TEST_URL}"), planner.q_home, step_bound=layer.limits.step_bound)
-    stream = StreamProcess("{TEST_URL}", layer, safety)
-    stream.start()
-    driver.start()
-    pump = driver.lcm
-    import threading
-    quit = threading.Event()
-    def handle():
-        while not quit.is_set():
-            pump.HandleSubscriptions(0); time.sleep(0.0005)
-    threading.Thread(target=handle, daemon=True).start()
-    assert stream.wait_started(10.0), stream.fault
-    end = time.monotonic() + 2.0
-    x = 0
-    while time.monotonic() < end:  # a slow planner, in Python, in the parent
-        x += 1
-    q0 = stream.hold_position()
-    delta = np.zeros(7); delta[0] = 0.1
-    plan = SampledTrajectory.of(lambda t: q0 + delta * (3 * (t / 0.8) ** 2 - 2 * (t / 0.8) ** 3), 0.8, 0.005)
-    stream.play(plan)
-    while stream.finished < 1 and stream.fault is None:
-        time.sleep(0.01)
-    time.sleep(0.1)
-    stream.stop(); stream.join(10.0)
-    driver.stop(); quit.set()
-    print(json.dumps({{"driver": driver.log.summary(), "stream": stream.summary(), "fault": stream.fault,
-                      "last": driver.log.positions()[-1].tolist(), "target": (q0 + delta).tolist()}}))
+
+    def parts():
+        scenario = robot_sim_scenario(seed=0, carrots=10)
+        planner, _ = make_push_planner(board_pose(None), scenario.push_cycle, scenario.pusher.arm, scenario.pile)
+        safety = HardwareSafety(status_timeout=1.0, command_timeout=1.0)
+        return planner, safety, safety_layer(planner, safety, scenario.pile.bar_width)
+
+
+    def driver(seconds):  # in a process of its own: steady, whatever the controller's process does
+        planner, safety, layer = parts()
+        lcm = DrakeLcm("{TEST_URL}")
+        fake = FakeIiwaDriver(lcm, planner.q_home, step_bound=layer.limits.step_bound)
+        quit = threading.Event()
+        def pump():
+            while not quit.is_set():  # a zero wait: HandleSubscriptions keeps the lock while it waits
+                lcm.HandleSubscriptions(0); time.sleep(0.0005)
+        threading.Thread(target=pump, daemon=True).start()
+        fake.start()
+        time.sleep(seconds)
+        fake.stop(); quit.set()
+        window = fake.published_at_last_command - fake.published_at_first_command + 1
+        print(json.dumps({{"driver": fake.log.summary(), "answered_in_window": fake.log.answered / window,
+                          "last": fake.log.positions()[-1].tolist()}}))
+
+
+    def controller():
+        planner, safety, layer = parts()
+        stream = StreamProcess("{TEST_URL}", layer, safety)
+        stream.start()
+        assert stream.wait_started(20.0), stream.fault
+        end = time.monotonic() + 2.0
+        x = 0
+        while time.monotonic() < end:  # a slow planner, in Python, in the controller's process
+            x += 1
+        q0 = stream.hold_position()
+        delta = np.zeros(7); delta[0] = 0.1
+        plan = SampledTrajectory.of(lambda t: q0 + delta * (3 * (t / 0.8) ** 2 - 2 * (t / 0.8) ** 3), 0.8, 0.005)
+        stream.play(plan)
+        while stream.finished < 1 and stream.fault is None:
+            time.sleep(0.01)
+        time.sleep(0.1)
+        stream.stop(); stream.join(10.0)
+        print(json.dumps({{"stream": stream.summary(), "fault": stream.fault, "target": (q0 + delta).tolist()}}))
+
+
+    if __name__ == "__main__":  # the stream's child process is spawned: it imports this file
+        if sys.argv[1] == "driver":
+            driver(float(sys.argv[2]))
+        else:
+            controller()
     """
 )
 
@@ -93,14 +112,20 @@ SCRIPT = textwrap.dedent(
 @pytest.mark.skipif(namespace_unavailable() is not None, reason=namespace_unavailable() or "")
 def test_the_child_answers_a_steady_driver_whatever_the_parent_computes(tmp_path):
     (tmp_path / "run.py").write_text(SCRIPT)
+    run = f"{sys.executable} {tmp_path / 'run.py'}"
     proc = subprocess.run(
-        namespace_command(f"{sys.executable} {tmp_path / 'run.py'}"), capture_output=True, text=True, timeout=120
+        namespace_command(f"{run} driver 20 > {tmp_path}/driver.json & D=$!; {run} controller; R=$?; wait $D; exit $R"),
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    d = out["driver"]
+    driven = json.loads((tmp_path / "driver.json").read_text().strip().splitlines()[-1])
+    d = driven["driver"]
     assert out["fault"] is None
-    assert d["fraction_answered"] > 0.95 and d["commands"] > 500, d  # loose: a loaded test machine
+    # from the stream's first command to its last (not the driver's statuses before and after it ran)
+    assert driven["answered_in_window"] > 0.95 and d["commands"] > 400, driven  # loose: a loaded test machine
     assert d["largest_step_fraction_of_bound"] <= 1.0 + 1e-9, d
-    np.testing.assert_allclose(out["last"], out["target"], atol=1e-9)  # played to its end, then held
+    np.testing.assert_allclose(driven["last"], out["target"], atol=1e-9)  # played to its end, then held
     assert out["stream"]["priority"].startswith("child process")

@@ -55,20 +55,14 @@ DRAIN = 1000
 
 
 def raise_thread_priority() -> str:
-    """Give the calling thread the scheduler's attention a driver's stream needs: real-time
-    (``SCHED_FIFO``) where the process may, else a nice of -10, else nothing. Returns what
-    it got, for the result. The stream sleeps between looks at the socket, so it can never
-    starve the machine."""
+    """Give the calling thread the scheduler's preference a driver's stream needs: a nice of
+    -10 where the process may (root), else nothing. Returns what it got, for the result.
+    Not a real-time policy: a thread that may run flat out (a lock-step simulation, a
+    flood of messages) must never be able to starve the machine."""
     import os
 
-    tid = threading.get_native_id()
     try:
-        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(10))
-        return "SCHED_FIFO 10"
-    except (AttributeError, OSError):
-        pass
-    try:
-        os.setpriority(os.PRIO_PROCESS, tid, -10)
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
         return "nice -10"
     except (AttributeError, OSError):
         return "normal (no permission to raise it)"

@@ -68,6 +68,8 @@ class FakeIiwaDriver:
         self.log = CommandLog(step_bound)
         self.bad_commands = 0
         self.published = 0
+        # statuses out when the first and the last command came: the window a controller ran in
+        self.published_at_first_command = self.published_at_last_command = 0
         self._lock = threading.Lock()
         self._thread = None
         self._quit = threading.Event()
@@ -84,6 +86,9 @@ class FakeIiwaDriver:
         if q.shape != self.q.shape or not np.all(np.isfinite(q)):
             self.bad_commands += 1
             return
+        if self.log.commands == 0:
+            self.published_at_first_command = self.published
+        self.published_at_last_command = self.published
         self.log.command(self.clock(), int(msg.utime), q)
         with self._lock:
             self.q_commanded = q

@@ -213,7 +213,7 @@ def run_robot_sim(
         if robot.camera is not None:
             robot.camera.restart()
             robot.camera.start()  # at normal priority: it renders when the statuses leave it time
-        # the statuses as steady as a driver's: real-time priority where allowed, and the
+        # the statuses as steady as a driver's: the scheduler's preference where allowed, and the
         # interpreter's lock back from the camera thread's Python within half a millisecond
         raise_thread_priority()
         sys.setswitchinterval(0.0005)
