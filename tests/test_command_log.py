@@ -49,3 +49,13 @@ def test_two_threads_may_record_at_once():
     for t in threads:
         t.join()
     assert log.commands == 5000 and len(log.recent) == 10
+
+
+def test_a_listener_that_missed_a_message_measures_only_across_consecutive_answers():
+    log = CommandLog(step_bound=[0.01], period_us=5000)
+    for utime, q in [(5000, 0.0), (10000, 0.005), (20000, 0.015), (25000, 0.02)]:  # the one of 15000 was missed
+        log.command(utime / 1e6, utime, [q])
+    s = log.summary()
+    assert s["unpaired_commands"] == 1
+    assert s["largest_step_rad"] == pytest.approx(0.005)  # not the 0.01 across the gap
+    assert s["longest_command_gap_s"] == pytest.approx(0.005)

@@ -23,8 +23,13 @@ class CommandLog:
     """Running figures of a command stream. ``step_bound`` (rad, per joint) is the per-cycle
     bound the steps are measured against; ``keep`` the number of recent commands kept."""
 
-    def __init__(self, step_bound=None, keep: int = 4000):
+    def __init__(self, step_bound=None, keep: int = 4000, period_us: int | None = None):
         self.step_bound = None if step_bound is None else np.asarray(step_bound, dtype=float)
+        # With period_us, steps and gaps count only between commands answering statuses one
+        # period apart: a listener that lost a message on the wire (the recorder) must not
+        # see the two steps around it as one.
+        self.period_us = period_us
+        self.unpaired = 0
         self.recent: deque = deque(maxlen=keep)  # (wall s, utime, q)
         self._lock = threading.Lock()
         self.commands = 0
@@ -60,8 +65,12 @@ class CommandLog:
                 self._answered_utimes.append(utime)
                 self.answered += 1
             step = None
-            if self._last is not None:
-                last_wall, _, last_q, last_step = self._last
+            last = self._last
+            if last is not None and self.period_us is not None and abs(utime - last[1] - self.period_us) > 2:
+                self.unpaired += 1
+                last = None
+            if last is not None:
+                last_wall, _, last_q, last_step = last
                 step = q - last_q
                 self.longest_gap = max(self.longest_gap, wall - last_wall)
                 size = float(np.max(np.abs(step)))
@@ -95,4 +104,5 @@ class CommandLog:
                 "largest_acceleration_rad_s2": self.largest_step_change / period**2,
                 "longest_command_gap_s": self.longest_gap,
                 "longest_status_gap_s": self.longest_status_gap,
+                **({"unpaired_commands": self.unpaired} if self.period_us is not None else {}),
             }

@@ -46,7 +46,9 @@ def main(argv=None) -> int:
         velocity_fraction=args.velocity_fraction,
         period=kIiwaLcmStatusPeriod,
     )
-    log = CommandLog(limits.step_bound)
+    # steps and gaps only between answers to consecutive statuses: a message this listener
+    # missed (its socket also takes the camera's images) must not look like a jump
+    log = CommandLog(limits.step_bound, period_us=round(kIiwaLcmStatusPeriod * 1e6))
     channels = LcmChannels()
     lcm = DrakeLcm(args.lcm_url)
 
