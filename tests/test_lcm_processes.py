@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(WHY is not None, reason=WHY or "")
 CLI = f"{sys.executable} -m pile_drake.cli"
 # On a loaded 2-core machine (the suite under xdist) the processes can starve each other past
 # the real robot's 100 ms; the watchdog itself is tested at its own limit below.
-TIMEOUT = "--status-timeout 0.5"
+TIMEOUT = "--status-timeout 0.5 --command-timeout 0.5"
 
 
 def in_namespace(tmp_path, script: str, timeout: float = 240):
@@ -54,7 +54,7 @@ def test_killing_the_robot_mid_push_stops_the_controller_with_a_message(tmp_path
             f"{CLI} robot-sim --lcm-url '{TEST_URL}' --seed 2 --carrots 50 > robot.log 2>&1 & R=$!; "
             f"{CLI} calibrate --from-lcm --lcm-url '{TEST_URL}' --out cal.json > cal.log 2>&1 || exit 9; "
             f"{CLI} run --hardware lcm --lcm-url '{TEST_URL}' --calibration cal.json --seed 2 --carrots 50 --pushes 3 "
-            f"--status-timeout 0.25 --no-progress > run.log 2>&1 & C=$!; "
+            f"--status-timeout 0.25 --command-timeout 0.5 --no-progress > run.log 2>&1 & C=$!; "
             "for i in $(seq 600); do grep -q 'push 1 started' run.log && break; sleep 0.05; done; "
             "sleep 1; kill -9 $R; T0=$(date +%s.%N); wait $C; RC=$?; T1=$(date +%s.%N); "
             'echo "$RC $T0 $T1" > exit.txt; exit 0'
@@ -68,6 +68,7 @@ def test_killing_the_robot_mid_push_stops_the_controller_with_a_message(tmp_path
     print(f"controller exit {float(t1) - float(t0):.3f} s after the kill")  # measured in benchmarks, not asserted
 
 
+@pytest.mark.slow  # Ctrl-C itself is tested in process (test_hardware_loop.py); this is its CLI path
 def test_ctrl_c_on_the_controller_holds_and_keeps_the_finished_pushes(tmp_path):
     proc, logs = in_namespace(
         tmp_path,

@@ -213,9 +213,11 @@ def run_robot_sim(
         if robot.camera is not None:
             robot.camera.restart()
             robot.camera.start()  # at normal priority: it renders when the statuses leave it time
-        # the statuses as steady as a driver's: the scheduler's preference where allowed, and the
-        # interpreter's lock back from the camera thread's Python within half a millisecond
-        raise_thread_priority()
+        # the statuses as steady as a driver's: the scheduler's preference where allowed (in
+        # real time only: lock-step runs flat out), and the interpreter's lock back from the
+        # camera thread's Python within half a millisecond
+        if not lock_step:
+            raise_thread_priority()
         sys.setswitchinterval(0.0005)
         simulator.Initialize()
         # in slices, so that Ctrl-C (raised between slices by the handler) is seen promptly
