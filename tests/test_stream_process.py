@@ -125,7 +125,10 @@ def test_the_child_answers_a_steady_driver_whatever_the_parent_computes(tmp_path
     d = driven["driver"]
     assert out["fault"] is None
     # from the stream's first command to its last (not the driver's statuses before and after it ran)
-    assert driven["answered_in_window"] > 0.95 and d["commands"] > 400, driven  # loose: a loaded test machine
+    # loose: the suite's other worker loads the machine; a stream stalled by the parent's 2 s
+    # would miss 400 of these ~600 statuses and leave a 2 s gap
+    assert driven["answered_in_window"] > 0.8 and d["commands"] > 400, driven
+    assert d["longest_command_gap_s"] < 0.25, d
     assert d["largest_step_fraction_of_bound"] <= 1.0 + 1e-9, d
     np.testing.assert_allclose(driven["last"], out["target"], atol=1e-9)  # played to its end, then held
     assert out["stream"]["priority"].startswith("child process")
