@@ -430,3 +430,14 @@ def test_the_lock_step_ignores_a_malformed_command_instead_of_raising_in_the_lcm
     assert step.answered is None
     on_command(command(utime=2_000_000).encode())
     assert step.answered == 2.0
+
+
+def test_another_logs_counts_add_to_these():
+    mine, theirs = RejectionLog(), RejectionLog()
+    mine.reject("camera", MessageRejected("oversized", "too big"))
+    theirs.reject("status", MessageRejected("truncated", "cut"))
+    theirs.reject("status", MessageRejected("truncated", "cut"))
+    theirs.reject("camera", MessageRejected("oversized", "too big"))
+    mine.add(theirs.as_dict())
+    assert mine.as_dict() == {"camera": {"oversized": 2}, "status": {"truncated": 2}}
+    assert mine.count() == 4

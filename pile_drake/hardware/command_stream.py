@@ -44,7 +44,7 @@ from drake import lcmt_iiwa_command
 from .command_log import CommandLog
 from .config import HardwareSafety, LcmChannels
 from .message_decoding import MessageRejected, RejectionLog, decode_status
-from .safety_layer import SafetyLayer
+from .safety_layer import SafetyLayer, sample_times
 
 log = logging.getLogger("pile_drake.hardware")
 
@@ -86,19 +86,51 @@ class SampledTrajectory:
     def __init__(self, samples, period: float):
         self.samples = np.asarray(samples, dtype=float)
         self.period = float(period)
+        self.taus = np.arange(len(self.samples)) * self.period  # plan times; of() keeps the real last one
         if self.samples.ndim != 2 or len(self.samples) < 1 or not np.all(np.isfinite(self.samples)):
             raise ValueError(f"a trajectory needs finite (K, joints) samples, got shape {self.samples.shape}")
 
     @classmethod
     def of(cls, q_of, end: float, period: float) -> SampledTrajectory:
-        taus = np.append(np.arange(0.0, end, period), end)
-        return cls(np.array([np.asarray(q_of(float(t)), dtype=float).ravel() for t in taus]), period)
+        taus = sample_times(end, period)
+        sampled = cls(np.array([np.asarray(q_of(float(t)), dtype=float).ravel() for t in taus]), period)
+        sampled.taus = taus
+        return sampled
 
     def end_time(self) -> float:
         return (len(self.samples) - 1) * self.period
 
     def q(self, tau: float) -> np.ndarray:
         return self.samples[min(max(round(tau / self.period), 0), len(self.samples) - 1)]
+
+
+class NewestMessages:
+    """The newest camera image and truth message on ``lcm``, kept as bytes as they arrive
+    (the controller decodes what it uses); a camera message larger than ``image_limit``
+    bytes, larger than any valid one, is rejected here, unread."""
+
+    def __init__(self, lcm, channels: LcmChannels, image_limit: int | None, rejections: RejectionLog, clock):
+        self.image_limit = image_limit
+        self.rejections = rejections
+        self.clock = clock
+        self.camera: Received | None = None
+        self.truth: Received | None = None
+        self._counts = {"camera": 0, "truth": 0}
+        lcm.Subscribe(channels.camera, lambda data: self._on("camera", data))
+        lcm.Subscribe(channels.truth, lambda data: self._on("truth", data))
+
+    def _on(self, channel: str, data: bytes) -> None:
+        self._counts[channel] += 1
+        if channel == "camera" and self.image_limit is not None and len(data) > self.image_limit:
+            self.rejections.reject(
+                "camera",
+                MessageRejected(
+                    "oversized",
+                    f"a camera message of {len(data)} bytes (at most {self.image_limit} for the calibration)",
+                ),
+            )
+            return
+        setattr(self, channel, Received(data, self._counts[channel], self.clock()))
 
 
 @dataclass
@@ -168,13 +200,16 @@ class CommandStream:
         self.max_tracking_error = 0.0
         self.tracking_samples = 0
         self.priority = "not started"
-        self.camera: Received | None = None
-        self.truth: Received | None = None
-        self._counts = {"camera": 0, "truth": 0}
         lcm.Subscribe(channels.status, self._on_status)
-        if inbox:
-            lcm.Subscribe(channels.camera, lambda data: self._on_bulk("camera", data))
-            lcm.Subscribe(channels.truth, lambda data: self._on_bulk("truth", data))
+        self.inbox = NewestMessages(lcm, channels, image_limit, self.rejections, clock) if inbox else None
+
+    @property
+    def camera(self) -> Received | None:
+        return self.inbox.camera
+
+    @property
+    def truth(self) -> Received | None:
+        return self.inbox.truth
 
     # -- what the controller calls -------------------------------------------------------
     def start(self) -> None:
@@ -288,21 +323,6 @@ class CommandStream:
             if np.isfinite(self._status_wall):
                 self.quiet_at_stop = self._stop_wall - self._status_wall
         self._playing = None
-
-    def _on_bulk(self, channel: str, data: bytes) -> None:
-        """Camera images and truth are kept as bytes, the newest only; the controller
-        decodes what it uses. A message larger than any valid one is dropped here."""
-        self._counts[channel] += 1
-        if channel == "camera" and self.image_limit is not None and len(data) > self.image_limit:
-            self.rejections.reject(
-                "camera",
-                MessageRejected(
-                    "oversized",
-                    f"a camera message of {len(data)} bytes (at most {self.image_limit} for the calibration)",
-                ),
-            )
-            return
-        setattr(self, channel, Received(data, self._counts[channel], self.clock()))
 
     def _on_status(self, data: bytes) -> None:
         now = self.clock()

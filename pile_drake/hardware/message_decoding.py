@@ -508,6 +508,12 @@ class RejectionLog:
         if n % self.every == 1 or self.every == 1:
             log.warning("rejected a message on %s (%s, %d so far): %s", channel, err.kind, n, err)
 
+    def add(self, counts: dict[str, dict[str, int]]) -> None:
+        """Add the counts of another log's :meth:`as_dict` (another process's) to these."""
+        with self._lock:
+            for channel, kinds in counts.items():
+                self._counts.setdefault(channel, Counter()).update(kinds)
+
     def count(self, channel: str | None = None) -> int:
         """The rejections on ``channel``, or on every channel."""
         with self._lock:

@@ -21,6 +21,12 @@ from pydrake.math import RigidTransform
 from .joint_limits import JointLimits
 
 
+def sample_times(duration: float, period: float) -> np.ndarray:
+    """The plan times a trajectory of ``duration`` s is played at: every ``period``, and its
+    end itself."""
+    return np.append(np.arange(0.0, duration, period), duration)
+
+
 class ToolWorkspace:
     """The box (``lower``, ``upper``: x, y, z in the board frame B, m) that the pusher
     bar's bottom edge must stay in. ``plant`` is the arm-and-tool model, ``pusher_frame``
@@ -45,6 +51,10 @@ class ToolWorkspace:
         self._plant.SetPositions(self._context, q)
         X_BP = self._X_BW @ self._frame.CalcPoseInWorld(self._context)
         return X_BP.multiply(self._ends)
+
+    def tool_point(self, q) -> np.ndarray:
+        """The middle of the bar's bottom edge in B (the point tracking is measured at)."""
+        return self.tool_points(q).mean(axis=1)
 
     def check(self, q) -> str | None:
         """None if the tool lies inside the box at ``q``, else why not."""
@@ -89,8 +99,15 @@ class SafetyLayer:
         it, starting at rest at ``q_start`` (the position the stream holds when it takes the
         trajectory over), else why not and when. The joint checks run on all samples at
         once; the first sample any check refuses is named, with that check's reason."""
-        taus = np.append(np.arange(0.0, duration, self.period), duration)
-        q = np.array([np.asarray(q_of(float(t)), dtype=float).ravel() for t in taus])
+        taus = sample_times(duration, self.period)
+        return self.check_samples(
+            np.array([np.asarray(q_of(float(t)), dtype=float).ravel() for t in taus]), taus, q_start
+        )
+
+    def check_samples(self, q: np.ndarray, taus, q_start=None) -> str | None:
+        """:meth:`check_trajectory` of the commands ``q`` (K, joints) already sampled at
+        ``taus`` (:func:`sample_times`): the very commands the stream will send."""
+        q = np.asarray(q, dtype=float)
         lim = self.limits
         if q.shape[1:] != lim.lower.shape or not np.all(np.isfinite(q)):
             first = 0 if q.shape[1:] != lim.lower.shape else int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])

@@ -26,10 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .command_stream import POLL, Received, SampledTrajectory
+from .command_log import CommandLog
+from .command_stream import POLL, NewestMessages, SampledTrajectory
 from .config import HardwareSafety, LcmChannels
 from .joint_limits import JointLimits
-from .message_decoding import MessageRejected, RejectionLog
+from .message_decoding import RejectionLog
 
 # The shared state's layout (floats): flags and counters, then the hold and measured positions.
 _STARTED, _ENDED, _PLAYING, _FAULT, _ROBOT_TIME, _ANSWERED, _FINISHED, _TRACK, _SAMPLES, _QUIET = range(10)
@@ -82,7 +83,7 @@ def _child(conn, state, fault, url: str, recipe: LayerRecipe, safety: HardwareSa
         layer,
         safety,
         channels,
-        tool_point=lambda q: workspace.tool_points(q).mean(axis=1),
+        tool_point=workspace.tool_point,
         inbox=False,
         wait_ms=1,  # this interpreter is the stream's: wait on the socket, answer on arrival
     )
@@ -126,37 +127,18 @@ def _child(conn, state, fault, url: str, recipe: LayerRecipe, safety: HardwareSa
             return
 
 
-class LcmInbox:
-    """The newest camera image and truth message on ``url``, as bytes, kept by a thread of
-    the controller's process (they come a few times a second; nothing waits on them)."""
+class LcmInbox(NewestMessages):
+    """:class:`~pile_drake.hardware.command_stream.NewestMessages` on a DrakeLcm of its own
+    on ``url``, handled by a thread of the controller's process (camera and truth come a
+    few times a second; nothing waits on them)."""
 
     def __init__(self, url: str, channels: LcmChannels, image_limit: int | None, rejections: RejectionLog, clock):
         from pydrake.lcm import DrakeLcm
 
         self.lcm = DrakeLcm(url)
-        self.image_limit = image_limit
-        self.rejections = rejections
-        self.clock = clock
-        self.camera: Received | None = None
-        self.truth: Received | None = None
-        self._counts = {"camera": 0, "truth": 0}
+        super().__init__(self.lcm, channels, image_limit, rejections, clock)
         self._quit = threading.Event()
-        self.lcm.Subscribe(channels.camera, lambda data: self._on("camera", data))
-        self.lcm.Subscribe(channels.truth, lambda data: self._on("truth", data))
         self._thread = threading.Thread(target=self._run, name="lcm-inbox", daemon=True)
-
-    def _on(self, channel: str, data: bytes) -> None:
-        self._counts[channel] += 1
-        if channel == "camera" and self.image_limit is not None and len(data) > self.image_limit:
-            self.rejections.reject(
-                "camera",
-                MessageRejected(
-                    "oversized",
-                    f"a camera message of {len(data)} bytes (at most {self.image_limit} for the calibration)",
-                ),
-            )
-            return
-        setattr(self, channel, Received(data, self._counts[channel], self.clock()))
 
     def _run(self) -> None:
         while not self._quit.is_set():
@@ -297,20 +279,20 @@ class StreamProcess:
         if kind == "error":
             error, _, message = value.partition(": ")
             raise (ValueError if error == "ValueError" else RuntimeError)(message)
-        if request == "play":  # the child marks it playing on its next state update
-            end = self.clock() + 1.0
-            while not self.playing and self.finished == self._finished_before and self.clock() < end:
-                time.sleep(0.0005)
 
     def _receive(self):
         kind, value = self._conn.recv()
         if kind == "report":
             self._report = value
+            self.rejections.add(value["rejections"])  # the child's (status) beside this process's
         return kind, value
 
     def play(self, plan: SampledTrajectory, contact=None) -> None:
-        self._finished_before = self.finished
+        finished = self.finished
         self._request("play", (plan.samples, plan.period, contact))
+        end = self.clock() + 1.0  # the child shows it playing on its next state update
+        while not self.playing and self.finished == finished and self.clock() < end:
+            time.sleep(0.0005)
 
     def stop(self, reason: str | None = None) -> None:
         try:
@@ -334,15 +316,10 @@ class StreamProcess:
         self._inbox.stop()
 
     def summary(self) -> dict:
+        """The child's figures once it has ended (an empty log's before)."""
         if self._report is None:
-            return {"priority": self.priority, "commands": 0, "statuses": 0, "fraction_answered": None,
-                    "largest_step_rad": 0.0, "largest_step_fraction_of_bound": None, "step_bound_rad": None,
-                    "largest_acceleration_rad_s2": 0.0, "longest_command_gap_s": 0.0, "longest_status_gap_s": 0.0}  # fmt: skip
+            return {**CommandLog(self.layer.limits.step_bound).summary(self.period), "priority": self.priority}
         return {**self._report["summary"], "priority": f"child process, {self._report['summary']['priority']}"}
-
-    def status_rejections(self) -> dict:
-        """The child's rejections by reason (once it has ended)."""
-        return {} if self._report is None else self._report["rejections"]
 
 
 class _Ended:

@@ -75,7 +75,7 @@ class HardwareLoop:
                 self.safety,
                 channels,
                 image_limit=limit,
-                tool_point=None if workspace is None else (lambda q: workspace.tool_points(q).mean(axis=1)),
+                tool_point=None if workspace is None else workspace.tool_point,
                 clock=clock,
             )
         self.rejections = self.stream.rejections
@@ -178,15 +178,20 @@ class HardwareLoop:
             previous = None  # the adaptation learns from the last push once
             action = validate_action(decision.action, board)
             q_hold = self.stream.hold_position()
+            checked = {}  # trajectory -> the commands the layer passed, which are what the stream plays
 
-            def passes(trajectory, q_hold=q_hold):
-                return self.c.layer.check_trajectory(
-                    lambda tau: trajectory.value(tau).ravel(), trajectory.end_time(), q_hold
+            def passes(trajectory, q_hold=q_hold, checked=checked):
+                samples = SampledTrajectory.of(
+                    lambda tau: trajectory.value(tau).ravel(), trajectory.end_time(), self.c.layer.period
                 )
+                reason = self.c.layer.check_samples(samples.samples, samples.taus, q_hold)
+                if reason is None:
+                    checked[id(trajectory)] = samples
+                return reason
 
             plan = planner.plan(action, q_hold, self._heading, accept=passes)
             if plan.reachable:
-                return decision, action, plan
+                return decision, action, plan, checked[id(plan.trajectory)]
             self.unreachable += 1
             log.warning("action %s not executed: %s; deciding again", np.round(action, 4).tolist(), plan.reason)
             self._allowed = without_action(self._allowed, self.c.actions, action)
@@ -194,11 +199,10 @@ class HardwareLoop:
                 raise HardwareFault("the arm can reach none of the pushes in the action grid within the safety layer")
             self._check()
 
-    def _push(self, plan, action, image_wall: float) -> None:
+    def _push(self, plan, commands: SampledTrajectory, action, image_wall: float) -> None:
         finished = self.stream.finished
         contact = (self.c.scenario.push_cycle.approach_time, self.c.planner.lift_end(action))
-        # the commands exactly as the safety layer checked them: one per status period
-        self.stream.play(SampledTrajectory.of(plan.q, plan.trajectory.end_time(), self.c.layer.period), contact)
+        self.stream.play(commands, contact)  # exactly as the safety layer checked them
         self.latencies.append(self.clock() - image_wall)
         if not np.isfinite(self.first_push_robot_time):
             self.first_push_robot_time = self.stream.robot_time
@@ -219,7 +223,7 @@ class HardwareLoop:
             if self.pushes_done >= self.c.scenario.pushes:
                 self.final = metrics
                 return
-            decision, action, plan = self._decide_and_plan(image, previous)
+            decision, action, plan, commands = self._decide_and_plan(image, previous)
             self.decisions.append(
                 {
                     "metrics": metrics,
@@ -228,7 +232,7 @@ class HardwareLoop:
                     "seconds": decision.seconds,
                 }
             )
-            self._push(plan, action, arrival)
+            self._push(plan, commands, action, arrival)
             previous = (image, action)
             self.pushes_done += 1
             bar.update(1)
@@ -324,7 +328,7 @@ class HardwareLoop:
                 "images": self._camera_seen / wall if wall > 0 else None,
             },
             "max_status_gap_s": max(stream["longest_status_gap_s"], self.stream.quiet_at_stop),
-            "rejected_messages": {**self.rejections.as_dict(), **getattr(self.stream, "status_rejections", dict)()},
+            "rejected_messages": self.rejections.as_dict(),
             "latency_image_to_push_s": {
                 "median": float(np.median(lat)) if len(lat) else None,
                 "max": float(np.max(lat)) if len(lat) else None,
