@@ -12,7 +12,8 @@ from pile_drake.cli import main
 from pile_drake.pile.board import Board
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.vision.calibration import BoardCalibration, calibrate, pile_image_converter
+from pile_drake.vision.calibration import BoardCalibration, calibrate
+from pile_drake.vision.pile_perception import pile_image_converter
 from pile_drake.vision.marker_detection import find_markers
 from pile_drake.vision.marker_layout import MarkerLayout, marker_corners
 from pile_drake.vision.marker_sheet import marker_sheet, sheet_homography
@@ -122,14 +123,14 @@ def test_sheet_is_white_with_the_markers_where_the_sheet_homography_says():
 
 def test_calibration_from_an_oblique_photo(scene):
     photo, H_true, poses, physics = scene
-    cal = calibrate(photo, LAYOUT, BOARD)
+    cal = calibrate(photo, LAYOUT, BOARD, carrot_height=0.0)
     assert cal.marker_ids == (0, 1, 2, 3) and cal.image_size == PHOTO
     err = board_error_mm(cal.homography, H_true)
     print(f"\noblique photo: board error {err:.3f} mm, reprojection {cal.rms_px:.3f} px RMS {cal.max_px:.3f} px max")
     assert err < 1.0
     assert cal.rms_px < 1.0 and cal.max_px >= cal.rms_px
 
-    convert = pile_image_converter(cal, 32, BOARD)
+    convert = pile_image_converter(cal, 32)
     image = convert(photo)
     truth = PileRasterizer(physics.shapes, BOARD, 32).render(poses)
     diff = float(np.abs(image - truth).mean())
@@ -146,7 +147,7 @@ def test_calibration_from_an_oblique_photo(scene):
 
 
 def test_calibration_round_trips_through_json(scene):
-    cal = calibrate(scene[0], LAYOUT, BOARD)
+    cal = calibrate(scene[0], LAYOUT, BOARD, carrot_height=0.0)
     back = BoardCalibration.from_dict(json.loads(json.dumps(cal.to_dict())))
     assert np.allclose(back.homography, cal.homography) and back.image_size == cal.image_size
     assert back.marker_ids == cal.marker_ids and back.layout == cal.layout and back.rms_px == cal.rms_px
@@ -207,10 +208,10 @@ CASES = {
 def test_calibration_survives_lighting_noise_and_blur(scene, case):
     photo, H_true, poses, physics = scene
     changed = np.clip(np.round(CASES[case](photo)), 0, 255).astype(np.uint8)
-    cal = calibrate(changed, LAYOUT, BOARD)
+    cal = calibrate(changed, LAYOUT, BOARD, carrot_height=0.0)
     err = board_error_mm(cal.homography, H_true)
     truth = PileRasterizer(physics.shapes, BOARD, 32).render(poses)
-    diff = float(np.abs(pile_image_converter(cal, 32, BOARD)(changed) - truth).mean())
+    diff = float(np.abs(pile_image_converter(cal, 32)(changed) - truth).mean())
     print(f"\n{case}: board error {err:.3f} mm, reprojection {cal.rms_px:.3f} px RMS, pile image MAD {diff:.4f}")
     assert cal.marker_ids == (0, 1, 2, 3)
     assert err < 1.0 and cal.rms_px < 1.0

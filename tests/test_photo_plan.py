@@ -29,7 +29,7 @@ def files(scene, tmp_path_factory):
 
 def test_the_chosen_push_is_the_greedy_one_in_board_and_photo_coordinates(scene):
     photo, H_true, _, _ = scene
-    cal = calibrate(photo, LAYOUT, BOARD)
+    cal = calibrate(photo, LAYOUT, BOARD, carrot_height=0.0)
     plan = plan_from_photo(photo, cal, "linear", "square")
     x, y, theta, length = plan.action
     assert abs(x) <= BOARD.half and abs(y) <= BOARD.half and length > 0
@@ -37,7 +37,7 @@ def test_the_chosen_push_is_the_greedy_one_in_board_and_photo_coordinates(scene)
     # the push rectangle in the photo is where the true camera sees it (within a pixel)
     p = np.column_stack([plan.rectangle_board, np.ones(4)]) @ H_true.T
     assert np.abs(p[:, :2] / p[:, 2:3] - plan.rectangle_pixels).max() < 1.0
-    drawn = overlay(photo, plan, cal, "square")
+    drawn = overlay(photo, plan, "square")
     assert drawn.shape == photo.shape and (drawn != photo).any()
 
 
@@ -74,6 +74,8 @@ def test_plan_writes_the_push_and_the_overlay(files, capsys):
         ("not_a_calibration", "is not a pile_drake.board_calibration|not a board calibration"),
         ("oracle", "invalid choice: 'oracle'"),
         ("no_carrots", "no carrot is seen in the photo"),
+        ("greyscale", "is a greyscale photo"),
+        ("truncated_jpeg", "the JPEG is truncated"),
     ],
 )
 def test_bad_inputs_are_one_line_errors(files, capsys, change, message):
@@ -94,9 +96,16 @@ def test_bad_inputs_are_one_line_errors(files, capsys, change, message):
     elif change == "no_carrots":
         photo = cv2.imread(str(files / "photo.png"))
         hsv = cv2.cvtColor(photo, cv2.COLOR_BGR2HSV)
-        hsv[..., 1] = 0  # no saturation: nothing is orange
-        image = files / "grey.png"
+        hsv[..., 0] = 110  # every colour turned blue: nothing is orange
+        image = files / "blue.png"
         cv2.imwrite(str(image), cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR))
+    elif change == "greyscale":
+        image = files / "grey.png"
+        cv2.imwrite(str(image), cv2.imread(str(files / "photo.png"), cv2.IMREAD_GRAYSCALE))
+    elif change == "truncated_jpeg":
+        ok, data = cv2.imencode(".jpg", cv2.imread(str(files / "photo.png")))
+        image = files / "cut.jpg"
+        image.write_bytes(data.tobytes()[: len(data) // 2])
     try:
         code = main(["plan", "--image", str(image), "--calibration", str(calibration), *extra])
     except SystemExit as stop:
@@ -105,25 +114,22 @@ def test_bad_inputs_are_one_line_errors(files, capsys, change, message):
     assert code == 2 and len(err) == 1 and re.search(message, err[0]), err
 
 
-def test_the_colour_range_is_part_of_the_calibration_and_its_overlay_shows_it(files, capsys):
+def test_the_calibration_overlay_tints_what_was_counted_as_carrot(files):
     photo = str(files / "photo.png")
     check = files / "check.png"
-    assert main(["calibrate", "--image", photo, "--out", str(files / "cal_check.json"), "--overlay", str(check)]) == 0
+    assert (
+        main(
+            ["calibrate", "--image", photo, "--out", str(files / "cal_check.json"), "--overlay", str(check)]
+            + ["--carrot-height", "0"]
+        )
+        == 0
+    )
     from pile_drake.vision.photo import carrot_mask
 
-    original = cv2.cvtColor(cv2.imread(photo), cv2.COLOR_BGR2RGB)
+    original = cv2.cvtColor(cv2.imread(photo), cv2.COLOR_BGR2RGB).astype(int)
     drawn = cv2.cvtColor(cv2.imread(str(check)), cv2.COLOR_BGR2RGB).astype(int)
-    seen = carrot_mask(original) > 0
-    tinted = np.abs(drawn[..., 2] - (0.4 * original[..., 2] + 0.6 * 230)) <= 2  # blue pulled towards magenta's
+    seen = carrot_mask(original.astype(np.uint8)) > 0  # the scene's flat carrots
+    magenta = (drawn[..., 2] - original[..., 2] > 40) & (drawn[..., 1] <= original[..., 1])
+    far = cv2.dilate(seen.astype(np.uint8), np.ones((9, 9), np.uint8)) == 0
     assert drawn.shape == (600, 800, 3) and seen.sum() > 500
-    assert tinted[seen].mean() > 0.95 and tinted[~seen].mean() < 0.01  # the carrots, and only they, tinted
-    # a range that excludes orange: saved with the calibration, so plan sees no carrot
-    blue = files / "cal_blue.json"
-    assert main(["calibrate", "--image", photo, "--out", str(blue), "--hue-min", "190", "--hue-max", "250"]) == 0
-    assert json.loads(blue.read_text())["carrot_color"]["hue_min"] == 190.0
-    assert main(["plan", "--image", photo, "--calibration", str(blue)]) == 2
-    assert "no carrot is seen" in capsys.readouterr().err
-    assert (
-        main(["calibrate", "--image", photo, "--out", str(files / "x.json"), "--hue-min", "50", "--hue-max", "10"]) == 2
-    )
-    assert "hue_min 50.0 is above hue_max 10.0" in capsys.readouterr().err
+    assert magenta[seen].mean() > 0.8 and magenta[far].mean() < 0.01  # the carrots, and only they, tinted

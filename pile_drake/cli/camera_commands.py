@@ -39,16 +39,12 @@ def cmd_markers(args) -> int:
     return 0
 
 
-def read_photo(path):
-    """An RGB uint8 photo (PNG, JPEG, ...), or a one-line error naming ``--image``."""
-    import cv2
+def read_photo(path, what: str = "--image"):
+    """An RGB uint8 photo (PNG, JPEG, ...), or a one-line error naming ``what``: a file
+    that is missing, truncated or corrupt, or not an image (:func:`pile_drake.vision.photo_file.read_photo_file`)."""
+    from ..vision.photo_file import read_photo_file
 
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"--image {str(path)!r} does not exist")
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise ValueError(f"--image: {str(path)!r} is not an image OpenCV can read")
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    return read_photo_file(path, what)
 
 
 def read_intrinsics(path):
@@ -69,15 +65,31 @@ def read_intrinsics(path):
     return doc["camera_matrix"]
 
 
-def cmd_calibrate(args) -> int:
+def _load_intrinsics(path):
+    """The camera's intrinsics file (:func:`pile_drake.vision.intrinsics.load_intrinsics`
+    where it exists, else the 3 x 3 ``camera_matrix`` of :func:`read_intrinsics`)."""
+    try:
+        from ..vision.intrinsics import load_intrinsics
+    except ImportError:
+        return read_intrinsics(path)
+    return load_intrinsics(path, "--intrinsics")
+
+
+def _write_rgb(path, rgb) -> None:
     import cv2
 
-    from ..vision.calibration import calibrate, segmentation_overlay
-    from ..vision.photo import CarrotColor
+    with atomic_path(path, suffix=Path(path).suffix or ".png") as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+            raise ValueError(f"OpenCV could not write {str(path)!r}")
 
-    color = CarrotColor(args.hue_min, args.hue_max, args.saturation_min, args.value_min)
+
+def cmd_calibrate(args) -> int:
+    from ..vision.calibration import CalibrationError, calibrate
+    from ..vision.overlays import calibration_overlay
+    from ..vision.pile_perception import PhotoPerception
+
     check_outputs(args, files=("out", "overlay"))
-    K = read_intrinsics(args.intrinsics) if args.intrinsics else None
+    intrinsics = _load_intrinsics(args.intrinsics) if args.intrinsics else None
     if bool(args.image) == bool(args.from_lcm):
         raise ValueError("calibrate needs exactly one of --image PHOTO and --from-lcm")
     if not args.from_lcm:
@@ -92,50 +104,101 @@ def cmd_calibrate(args) -> int:
         except TimeoutError as err:
             raise ValueError(f"--from-lcm: {err}; is the camera driver (or pile-drake robot-sim) running?") from None
         if args.save_frame:
-            with atomic_path(args.save_frame, suffix=".png") as tmp:
-                cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+            _write_rgb(args.save_frame, rgb)
     else:
         rgb = read_photo(args.image)
+    empty = read_photo(args.empty_board, "--empty-board") if args.empty_board else None
     layout, board = _layout_and_board(args)
-    calibration = calibrate(rgb, layout, board, color, camera_matrix=K)
+    try:
+        calibration = calibrate(
+            rgb,
+            layout,
+            board,
+            intrinsics=intrinsics,
+            carrot_height=args.carrot_height,
+            marker_height=args.marker_height,
+            robot_side=args.robot_side,
+            max_rms_px=args.max_rms_px,
+            turned_sheet=args.turned_sheet,
+        )
+    except CalibrationError as err:
+        if args.overlay:  # what was found, to see why
+            _write_rgb(args.overlay, calibration_overlay(rgb, None, err.found, lines=["calibration refused"]))
+        raise
+    if empty is not None:
+        from ..vision.background import with_background
+
+        calibration = with_background(calibration, empty)
+    perceived = PhotoPerception(calibration, follow=False).perceive(rgb)
     if args.overlay:
-        with atomic_path(args.overlay, suffix=Path(args.overlay).suffix or ".png") as tmp:
-            cv2.imwrite(str(tmp), cv2.cvtColor(segmentation_overlay(rgb, calibration), cv2.COLOR_RGB2BGR))
+        _write_rgb(
+            args.overlay,
+            calibration_overlay(
+                rgb,
+                found=calibration_markers(calibration, rgb),
+                perceived=perceived,
+                lines=[f"markers {calibration.rms_px:.2f} px RMS", f"carrot mass {perceived.image.sum():.1f} px"],
+            ),
+        )
     atomic_write_json(args.out, calibration.to_dict(), allow_nan=False)
     w, h = calibration.image_size
     print(
-        f"{args.out}: board homography of a {w}x{h} photo from markers {list(calibration.marker_ids)}; "
-        f"reprojection error {calibration.rms_px:.3f} px RMS, {calibration.max_px:.3f} px max"
+        f"{args.out}: board planes of a {w}x{h} photo from markers {list(calibration.marker_ids)}; "
+        f"reprojection error {calibration.rms_px:.3f} px RMS, {calibration.max_px:.3f} px max; "
+        f"{describe_intrinsics(calibration)}"
     )
     return 0
 
 
+def calibration_markers(calibration, rgb) -> dict:
+    from ..vision.marker_detection import find_markers
+
+    return find_markers(rgb, calibration.layout)
+
+
+def describe_intrinsics(calibration) -> str:
+    """One clause on where the focal length came from and what it costs in mm."""
+    f = calibration.camera_matrix[0, 0] if calibration.camera_matrix is not None else float("nan")
+    if calibration.intrinsics_source == "given":
+        return "intrinsics given"
+    how = (
+        "estimated from the markers" if calibration.intrinsics_source == "estimated" else "assumed (view too straight)"
+    )
+    return (
+        f"focal length {f:.0f} +- {calibration.focal_std_px:.0f} px {how}: board points uncertain by "
+        f"{calibration.height_uncertainty_mm:.1f} mm off the markers' plane (give --intrinsics to remove it)"
+    )
+
+
 def cmd_plan(args) -> int:
     """The best push for the pile in one photo, as JSON and as an overlay on the photo."""
-    import cv2
+    import time
 
     from ..loops.photo_plan import overlay, plan_from_photo
     from ..util.files import read_json
     from ..vision.calibration import BoardCalibration
 
+    started = time.perf_counter()
     check_outputs(args, files=("json", "overlay"))
     if args.overlay and Path(args.overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
         raise ValueError(f"--overlay: {args.overlay!r} must be a .png or .jpg file")
     calibration = BoardCalibration.from_dict(read_json(args.calibration, "--calibration"))
     rgb = read_photo(args.image)
     calibration.check_image(rgb.shape[1], rgb.shape[0])
-    plan = plan_from_photo(rgb, calibration, args.model, args.target, args.resolution)
-    result = plan.to_dict(args.model, args.target, calibration)
+    plan = plan_from_photo(
+        rgb, calibration, args.model, args.target, args.resolution, max_motion_mm=args.max_camera_motion
+    )
+    result = plan.to_dict(args.model, args.target)
+    if args.overlay:
+        _write_rgb(args.overlay, overlay(rgb, plan, args.target))
+    result["seconds"] = round(time.perf_counter() - started, 3)
     if args.json:
         atomic_write_json(args.json, result, allow_nan=False)
-    if args.overlay:
-        with atomic_path(args.overlay, suffix=Path(args.overlay).suffix) as tmp:
-            cv2.imwrite(str(tmp), cv2.cvtColor(overlay(rgb, plan, calibration, args.target), cv2.COLOR_RGB2BGR))
     a = result["action"]
     (u0, v0), (u1, v1) = result["push_start_pixel"], result["push_end_pixel"]
     print(
         f"push from ({a['x']:+.3f}, {a['y']:+.3f}) m along {a['theta']:.2f} rad for {a['l']:.2f} m "
         f"(pixels ({u0:.0f}, {v0:.0f}) -> ({u1:.0f}, {v1:.0f})); V {plan.value:.4f} m, predicted "
-        f"{plan.predicted_value:.4f} m"
+        f"{plan.predicted_value:.4f} m; {plan.perceived.camera.summary()}; {result['seconds']:.2f} s"
     )
     return 0

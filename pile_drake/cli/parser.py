@@ -46,6 +46,21 @@ def positive_float(text: str) -> float:
     return value
 
 
+def bounded_float(lo: float, hi: float):
+    """An argparse type: a finite number in [lo, hi]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} is not in [{lo:g}, {hi:g}]")
+        return value
+
+    return parse
+
+
 WORKERS = bounded_int(1, 512)
 
 
@@ -368,16 +383,46 @@ def _add_calibrate(sub) -> None:
     cal.add_argument("--overlay", help="write the photo with the board outline and the pixels seen as carrot (PNG)")
     cal.add_argument(
         "--intrinsics",
-        help="YAML/JSON with the camera's camera_matrix (3 x 3): the camera's pose is then "
-        "measured too, and the pile image read on the carrots' top faces",
+        help="the camera's intrinsics (pile-drake calibrate-camera, or any YAML/JSON with camera_matrix and "
+        "distortion coefficients): the lens is undistorted and the board's pose measured; without, the focal "
+        "length is estimated from the markers",
     )
-    for name, default, text in (
-        ("hue-min", 8.0, "lowest carrot hue (degrees)"),
-        ("hue-max", 45.0, "highest carrot hue"),
-        ("saturation-min", 0.75, "lowest carrot saturation (0-1)"),
-        ("value-min", 0.45, "lowest carrot brightness (0-1)"),
-    ):
-        cal.add_argument(f"--{name}", type=float, default=default, help=f"{text}; default {default:g}")
+    cal.add_argument(
+        "--marker-height",
+        type=bounded_float(-0.5, 0.5),
+        default=0.0,
+        help="height (m) of the markers' plane above the board's top: negative when the sheet lies under the "
+        "board (-0.03 under a 3 cm board), 0 for markers stuck on the board (default 0)",
+    )
+    cal.add_argument(
+        "--carrot-height",
+        type=bounded_float(0.0, 0.2),
+        default=0.015,
+        help="height (m) of the carrots' top faces above the board (default 0.015)",
+    )
+    cal.add_argument(
+        "--empty-board",
+        help="a photo of the empty board from the same camera: the board's own colour, so that no part of it "
+        "passes as carrot (recommended for dark or coloured boards)",
+    )
+    cal.add_argument(
+        "--robot-side",
+        choices=("bottom", "top", "left", "right", "any"),
+        default="bottom",
+        help="the image edge nearest to the robot (default bottom); a sheet whose ROBOT SIDE arrow points "
+        "elsewhere is refused (any: not checked)",
+    )
+    cal.add_argument(
+        "--turned-sheet",
+        choices=("refuse", "correct"),
+        default="refuse",
+        help="a sheet laid turned: refuse it (default), or correct the board frame to --robot-side",
+    )
+    cal.add_argument(
+        "--max-rms-px",
+        type=positive_float,
+        help="the markers' reprojection error refused (px RMS; default 0.001 x the image diagonal, at least 1)",
+    )
     _add_marker_args(cal)
     cal.set_defaults(func=cmd_calibrate)
 
@@ -423,6 +468,13 @@ def _add_plan(sub) -> None:
     plan.add_argument("--resolution", type=bounded_int(8, 256), default=32, help="pile image size N (default 32)")
     plan.add_argument("--json", help="write the push, the pile image and the prediction to this JSON file")
     plan.add_argument("--overlay", help="write the photo with the target and the push drawn on it (PNG/JPEG)")
+    plan.add_argument(
+        "--max-camera-motion",
+        type=positive_float,
+        default=5.0,
+        help="mm the camera may have moved since calibration when too few markers are visible to follow it "
+        "(default 5); with two or more markers in view the camera is followed",
+    )
     plan.set_defaults(func=cmd_plan)
 
 

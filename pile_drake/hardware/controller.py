@@ -26,7 +26,8 @@ from ..arm.scene import board_pose
 from ..arm.station import make_push_planner
 from ..control.decision import DecisionPolicy
 from ..scenario import ClosedLoopScenario
-from ..vision.calibration import BoardCalibration, pile_image_converter
+from ..vision.calibration import BoardCalibration
+from ..vision.pile_perception import pile_image_converter
 from .config import HardwareSafety
 from .joint_limits import JointLimits
 from .safety_layer import SafetyLayer, ToolWorkspace

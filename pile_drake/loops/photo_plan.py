@@ -20,7 +20,9 @@ from ..pile.actions import ActionGridSpec, push_rectangle
 from ..pile.params import PileParams
 from ..task.lyapunov import LyapunovFunction
 from ..task.targets import make_target
-from ..vision.calibration import BoardCalibration, pile_image_converter
+from ..vision.calibration import BoardCalibration
+from ..vision.overlays import calibration_overlay, pen
+from ..vision.pile_perception import PerceivedPhoto, PhotoPerception
 from .results import finite_or_none
 
 
@@ -35,15 +37,20 @@ class PhotoPlan:
     predicted_image: np.ndarray
     value: float  # V of the pile image
     predicted_value: float  # V of the prediction for the chosen push
+    perceived: PerceivedPhoto  # how the photo was read: the calibration used, the camera's check, the segmentation
+
+    @property
+    def calibration(self) -> BoardCalibration:
+        return self.perceived.calibration
 
     def push_ends(self) -> np.ndarray:
         """(2, 2) board points (m) where the bar's centre starts and ends the push."""
         x, y, theta, length = (float(v) for v in self.action)
         return np.array([[x, y], [x + length * np.cos(theta), y + length * np.sin(theta)]])
 
-    def to_dict(self, model: str, target: str, calibration: BoardCalibration) -> dict:
+    def to_dict(self, model: str, target: str) -> dict:
         x, y, theta, length = (float(v) for v in self.action)
-        start, end = calibration.project(self.push_ends())
+        start, end = self.calibration.project(self.push_ends())
         return {
             "model": model,
             "target": target,
@@ -57,6 +64,7 @@ class PhotoPlan:
             "predicted_V": finite_or_none(self.predicted_value),
             "pile_image": np.round(self.image, 5).tolist(),
             "predicted_image": np.round(self.predicted_image, 5).tolist(),
+            **self.perceived.to_dict(),
         }
 
 
@@ -68,6 +76,7 @@ def plan_from_photo(
     resolution: int = 32,
     bar_width: float | None = None,
     grid: ActionGridSpec = ActionGridSpec(),
+    max_motion_mm: float = 5.0,
 ) -> PhotoPlan:
     """The greedy push for the pile in ``rgb`` (an (H, W, 3) uint8 RGB photo of the
     calibration's size) over ``grid``, with a bar ``bar_width`` wide (default the
@@ -77,8 +86,8 @@ def plan_from_photo(
     if model_name == "oracle":
         raise ValueError("the oracle needs the true pile, which a photo does not give; choose a learned model")
     board = calibration.board
-    converter = pile_image_converter(calibration, resolution)
-    image = converter(rgb)
+    perceived = PhotoPerception(calibration, resolution, max_motion_mm=max_motion_mm).perceive(rgb)
+    image, calibration = perceived.image, perceived.calibration
     lyapunov = LyapunovFunction(make_target(target, board), resolution)
     value = lyapunov.value(image)
     if not np.isfinite(value):
@@ -96,22 +105,34 @@ def plan_from_photo(
         model.predict(image, choice.action[None])[0],
         value,
         choice.predicted_value,
+        perceived,
     )
 
 
-def overlay(rgb: np.ndarray, plan: PhotoPlan, calibration: BoardCalibration, target: str) -> np.ndarray:
-    """The photo with the target's outline (blue), the push rectangle (green) and an arrow
-    along the push drawn on it, as an RGB uint8 image."""
-    out = np.ascontiguousarray(np.asarray(rgb)[..., :3]).copy()
+def overlay(rgb: np.ndarray, plan: PhotoPlan, target: str) -> np.ndarray:
+    """The photo with what was counted as carrot (magenta), the board (green), the
+    target's outline (blue), the push rectangle (green) and an arrow along the push, as
+    an RGB uint8 image; lines and text scale with the photo."""
+    calibration = plan.calibration
+    camera = plan.perceived.camera
+    out = calibration_overlay(
+        rgb,
+        perceived=plan.perceived,
+        lines=[
+            f"V {plan.value:.4f} m -> predicted {plan.predicted_value:.4f} m",
+            f"carrot mass {plan.image.sum():.1f} px; {camera.summary()}",
+        ],
+    )
+    p = pen(out)
     mask = make_target(target, calibration.board).fine_mask.astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
     for contour in contours:
         board_pts = calibration.board.to_board(contour[:, 0, :].astype(float) + 0.5, mask.shape[0])
         pixels = np.round(calibration.project(board_pts)).astype(np.int32)
-        cv2.polylines(out, [pixels], True, (30, 90, 230), 2, cv2.LINE_AA)
-    cv2.polylines(out, [np.round(plan.rectangle_pixels).astype(np.int32)], True, (30, 200, 60), 2, cv2.LINE_AA)
-    start, end = (tuple(int(round(v)) for v in p) for p in calibration.project(plan.push_ends()))
-    cv2.arrowedLine(out, start, end, (30, 200, 60), 2, cv2.LINE_AA, tipLength=0.2)
-    text = f"V {plan.value:.4f} m -> predicted {plan.predicted_value:.4f} m"
-    cv2.putText(out, text, (10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (20, 20, 20), 2, cv2.LINE_AA)
+        cv2.polylines(out, [pixels], True, (30, 90, 230), p.thickness, cv2.LINE_AA)
+    cv2.polylines(
+        out, [np.round(plan.rectangle_pixels).astype(np.int32)], True, (30, 200, 60), p.thickness, cv2.LINE_AA
+    )
+    start, end = (tuple(int(round(v)) for v in q) for q in calibration.project(plan.push_ends()))
+    cv2.arrowedLine(out, start, end, (30, 200, 60), p.thickness, cv2.LINE_AA, tipLength=0.2)
     return out

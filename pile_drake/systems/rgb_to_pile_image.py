@@ -70,7 +70,7 @@ class RgbToPileImage(LeafSystem):
         """The conversion of a camera calibrated from its own image (ArUco markers,
         :func:`~pile_drake.vision.calibration.calibrate`): its homography, colour range and
         image size; photos of another size are refused."""
-        from ..vision.calibration import pile_image_converter
+        from ..vision.pile_perception import pile_image_converter
 
         width, height = calibration.image_size
         return cls(

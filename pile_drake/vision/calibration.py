@@ -1,27 +1,26 @@
 """Camera-to-board calibration from the image itself, with four ArUco markers (no Drake).
 
 A real camera's pose is not known to the millimetre, and a board that is nudged moves
-under a fixed camera. So instead of ``K`` and ``X_CB`` (:mod:`pile_drake.vision.photo`),
-the board-plane homography is measured from every photo that shows four printed markers:
+under a fixed camera. So the board's planes are measured from every photo that shows the
+printed markers (:mod:`pile_drake.vision.marker_layout`, :mod:`~pile_drake.vision.marker_sheet`):
 
-- **Layout** (:class:`MarkerLayout`): one marker diagonally beyond each corner of the
-  board's square, ``gap`` metres out from both edges, so a carrot on the board never
-  covers one and the pusher rarely does. Drawn upright (the marker's top edge faces +y of
-  board frame B), so the marker's own corner order (top-left, top-right, bottom-right,
-  bottom-left) is a fixed order of board points.
-- **Sheet** (:func:`marker_sheet`): the board area and the markers at true scale, to print
-  and lay under (or cut out and glue beside) the board.
-- **Calibration** (:func:`calibrate`): the 16 detected marker corners and their board
-  coordinates give the 3 x 3 board-to-pixel homography by least squares
-  (``cv2.findHomography``), with its reprojection error, in the convention of
-  :func:`pile_drake.vision.photo.board_to_pixel_homography` (pixel centres at integer
-  coordinates, ``[u, v, 1] ~ H [x, y, 1]`` for points of the plane z = 0 of B).
-- **Pile image** (:func:`pile_image_converter`): the colour-threshold-and-warp of
-  :class:`~pile_drake.vision.photo.PileImageFromRgb`, built from that homography.
+- **Three planes.** The markers lie at ``marker_height`` relative to the board's top
+  (negative for a sheet under a 2-3 cm board, 0 for markers stuck on the board), the
+  carrots' top faces at ``carrot_height``. :class:`~pile_drake.vision.board_camera.PlaneHomographies`
+  gives every plane's homography; images are read on the board's top and the carrots'.
+- **Intrinsics.** With the camera's intrinsics (``pile-drake calibrate-camera``), the
+  markers' corners are undistorted and give the board's pose by PnP. Without, the
+  markers' plane is measured by its homography and the focal length, which only the
+  height steps need, is estimated from it (``intrinsics_source`` "estimated", with its
+  spread ``focal_std_px`` and what that spread does to board points,
+  ``height_uncertainty_mm``), or assumed where the view does not determine it (straight
+  down: "assumed").
+- **Gates** (:mod:`pile_drake.vision.calibration_checks`): a reprojection error above a
+  limit scaled to the image, a marker glued back turned, a sheet laid turned (the robot's
+  side of the sheet not where the camera sees the robot) are refused with the number and
+  the likely cause, never silently used.
 
-The markers lie on the board plane, so the homography is exact for z = 0; the carrots'
-top faces (~15 mm up) are seen slightly displaced in an oblique view (parallax), which a
-homography of the board plane alone cannot correct.
+All pixels here are the photo's own (distorted) pixels unless named "ideal".
 """
 
 from __future__ import annotations
@@ -33,26 +32,50 @@ import cv2
 import numpy as np
 
 from ..pile.board import Board
+from .board_camera import (
+    FocalEstimate,
+    LensDistortion,
+    PlaneHomographies,
+    centred_camera_matrix,
+    estimate_focal_length,
+    solve_board_pose,
+)
+from .calibration_checks import (
+    CalibrationError,
+    check_reprojection,
+    default_rms_limit,
+    robot_side_turn,
+    turned_sheet_message,
+)
 from .marker_detection import as_gray, find_markers
 from .marker_layout import CORNER_SIGNS, MarkerLayout, marker_corners
-from .photo import CarrotColor, PileImageFromRgb, board_to_pixel_homography
+from .photo import CarrotColor
 
 CALIBRATION_FORMAT = "pile_drake.board_calibration"
+#: where the robot stands in the camera's image, by the image edge nearest to it
+ROBOT_SIDES = ("bottom", "top", "left", "right", "any")
+INTRINSICS_SOURCES = ("given", "estimated", "assumed", "none")
+#: a phone's main camera (26 mm equivalent): f = 26 / 43.27 of the image diagonal,
+#: the focal length assumed where a view straight down does not determine it
+ASSUMED_FOCAL_PER_DIAGONAL = 0.6
+ASSUMED_FOCAL_RELATIVE_STD = 0.4
+#: a focal estimate spread wider than this is no better than the assumption
+FOCAL_TRUSTED_RELATIVE_STD = 0.2
 
 
 @dataclass(frozen=True)
 class BoardCalibration:
-    """A measured board-to-pixel homography of one camera.
+    """A measured camera of the board: the homographies of its planes, the lens, and how
+    well the markers fit.
 
-    ``homography``: 3 x 3, ``[u, v, 1] ~ H [x, y, 1]`` for points (x, y) of the board plane
-    z = 0 of B (pixel centres at integer coordinates). ``image_size``: (width, height) of
-    the photo it was measured in. ``marker_ids``: the markers used. ``rms_px``,
-    ``max_px``: reprojection error of their corners (pixels).
-
-    With the camera's intrinsics (``camera_matrix``), the calibration also holds the
-    board's pose in the camera's optical frame (``board_pose``, 4 x 4 X_CB, from the
-    markers by PnP): the pile image is then read on the plane of the carrots' top faces
-    (``carrot_height`` above the board) instead of the board's, without parallax."""
+    ``homography``: 3 x 3 ``[u, v, 1] ~ H [x, y, 1]`` of the board's top (z = 0 of B) in
+    ideal pixels (the photo's own where there is no distortion); ``height_column`` the
+    step per metre of height (:class:`~pile_drake.vision.board_camera.PlaneHomographies`;
+    zeros: one plane known). ``image_size``: (width, height). ``marker_ids``: the markers
+    used. ``rms_px``, ``max_px``: reprojection error of their corners (photo pixels).
+    ``camera_matrix``, ``distortion``: the lens (given, or estimated with
+    ``intrinsics_source``); ``marker_height``, ``carrot_height``: the markers' and the
+    carrots' top planes relative to the board's top (m)."""
 
     homography: np.ndarray
     image_size: tuple[int, int]
@@ -61,10 +84,19 @@ class BoardCalibration:
     max_px: float
     board_side: float = 0.5
     layout: MarkerLayout = field(default_factory=MarkerLayout)
-    carrot_color: CarrotColor = CarrotColor()  # the segmentation's colour range for this camera
+    carrot_color: CarrotColor = CarrotColor()  # the fixed-range fallback of the segmentation
     camera_matrix: np.ndarray | None = None
-    board_pose: np.ndarray | None = None
+    board_pose: np.ndarray | None = None  # X_CB, with given intrinsics
     carrot_height: float = 0.015
+    height_column: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    distortion: np.ndarray | None = None
+    marker_height: float = 0.0
+    intrinsics_source: str = "none"
+    focal_std_px: float = 0.0
+    height_uncertainty_mm: float = 0.0
+    robot_side: str = "bottom"
+    background: dict | None = None  # the empty board's colour (vision.segmentation.BoardBackground.to_dict)
+    sheet_turn: int = 0  # quarter turns the sheet lies turned by, corrected (calibrate(turned_sheet="correct"))
 
     def __post_init__(self):
         H = np.asarray(self.homography, dtype=float)
@@ -75,9 +107,20 @@ class BoardCalibration:
         w, h = self.image_size
         if int(w) != w or int(h) != h or w < 1 or h < 1:
             raise ValueError(f"a board calibration's image size must be two positive integers, got {self.image_size!r}")
-        object.__setattr__(self, "homography", H / H[2, 2] if abs(H[2, 2]) > 1e-12 else H)
+        if self.intrinsics_source not in INTRINSICS_SOURCES:
+            raise ValueError(f"intrinsics_source must be one of {', '.join(INTRINSICS_SOURCES)}")
+        if self.robot_side not in ROBOT_SIDES:
+            raise ValueError(f"robot_side must be one of {', '.join(ROBOT_SIDES)}, got {self.robot_side!r}")
+        for name in ("marker_height", "carrot_height"):
+            if not (np.isfinite(getattr(self, name)) and abs(getattr(self, name)) < 1.0):
+                raise ValueError(f"{name} must be a finite height (m) under 1 m, got {getattr(self, name)!r}")
+        planes = PlaneHomographies(H, self.height_column)
+        object.__setattr__(self, "homography", planes.H0)
+        object.__setattr__(self, "height_column", planes.w)
         object.__setattr__(self, "image_size", (int(w), int(h)))
         object.__setattr__(self, "marker_ids", tuple(int(i) for i in self.marker_ids))
+        if self.distortion is not None and self.camera_matrix is None:
+            raise ValueError("a board calibration with lens distortion needs its camera matrix")
         Board(self.board_side)  # checks the side
 
     @property
@@ -85,18 +128,33 @@ class BoardCalibration:
         return Board(self.board_side)
 
     @property
-    def carrot_plane_homography(self) -> np.ndarray:
-        """Board-to-pixel homography of the plane the camera sees the carrots on: their top
-        faces with intrinsics and pose, else (parallax uncorrected) the board's plane."""
-        if self.camera_matrix is None or self.board_pose is None:
-            return self.homography
-        return board_to_pixel_homography(self.camera_matrix, self.board_pose, self.carrot_height)
+    def planes(self) -> PlaneHomographies:
+        return PlaneHomographies(self.homography, self.height_column)
 
-    def project(self, xy) -> np.ndarray:
-        """Pixel coordinates (u, v) of board points (..., 2)."""
-        xy = np.asarray(xy, dtype=float)
-        p = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1) @ self.homography.T
-        return p[..., :2] / p[..., 2:3]
+    @property
+    def lens(self) -> LensDistortion | None:
+        """The lens model, or None where the photo's pixels are ideal ones."""
+        if self.distortion is None or not np.any(self.distortion):
+            return None
+        return LensDistortion(self.camera_matrix, self.distortion)
+
+    @property
+    def carrot_plane_homography(self) -> np.ndarray:
+        """Ideal-pixel homography of the plane the camera sees the carrots on: their top faces."""
+        return self.planes.at(self.carrot_height)
+
+    def project(self, xy, z: float = 0.0) -> np.ndarray:
+        """Photo pixels (u, v) of board points (..., 2) on the plane ``z`` (default the
+        board's top), lens distortion included."""
+        ideal = self.planes.project(xy, z)
+        lens = self.lens
+        return ideal if lens is None else lens.distort(ideal)
+
+    def to_board(self, uv, z: float = 0.0) -> np.ndarray:
+        """Board points (..., 2) on the plane ``z`` seen at photo pixels (..., 2)."""
+        lens = self.lens
+        ideal = np.asarray(uv, dtype=float) if lens is None else lens.undistort(uv)
+        return self.planes.to_board(ideal, z)
 
     def check_image(self, width: int, height: int) -> None:
         """Raise ValueError unless a photo of ``width`` x ``height`` pixels is of the size
@@ -108,11 +166,20 @@ class BoardCalibration:
                 f"{self.image_size[0]}x{self.image_size[1]} photo; recalibrate for this camera mode"
             )
 
+    def with_planes(self, planes: PlaneHomographies, **changes) -> BoardCalibration:
+        """This calibration with other plane homographies (a camera that moved)."""
+        return dataclasses.replace(self, homography=planes.H0, height_column=planes.w, **changes)
+
     def to_dict(self) -> dict:
         """Plain lists and numbers (JSON / YAML)."""
+
+        def matrix(m):
+            return None if m is None else np.asarray(m, dtype=float).tolist()
+
         return {
             "format": CALIBRATION_FORMAT,
             "homography": self.homography.tolist(),
+            "height_column": self.height_column.tolist(),
             "image_size": list(self.image_size),
             "marker_ids": list(self.marker_ids),
             "rms_px": float(self.rms_px),
@@ -120,26 +187,37 @@ class BoardCalibration:
             "board_side": float(self.board_side),
             "layout": self.layout.to_dict(),
             "carrot_color": dataclasses.asdict(self.carrot_color),
-            "camera_matrix": None if self.camera_matrix is None else np.asarray(self.camera_matrix).tolist(),
-            "board_pose": None if self.board_pose is None else np.asarray(self.board_pose).tolist(),
+            "camera_matrix": matrix(self.camera_matrix),
+            "distortion": matrix(self.distortion),
+            "intrinsics_source": self.intrinsics_source,
+            "focal_std_px": float(self.focal_std_px),
+            "height_uncertainty_mm": float(self.height_uncertainty_mm),
+            "board_pose": matrix(self.board_pose),
+            "marker_height": float(self.marker_height),
             "carrot_height": float(self.carrot_height),
+            "robot_side": self.robot_side,
+            "background": self.background,
+            "sheet_turn": int(self.sheet_turn),
         }
+
+    def marker_points(self) -> dict[int, np.ndarray]:
+        """Where each marker's corners lie on its plane in B (id -> (4, 2)), the sheet's
+        corrected turn included."""
+        return turned_marker_corners(self.layout, self.board, self.sheet_turn)
 
     @classmethod
     def from_dict(cls, data: dict) -> BoardCalibration:
-        """Inverse of :meth:`to_dict`; ValueError naming what is missing or wrong."""
+        """Inverse of :meth:`to_dict` (older files, with one plane only, load too);
+        ValueError naming what is missing or wrong."""
         if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT:
             got = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise ValueError(f"not a board calibration (format {got!r}, expected {CALIBRATION_FORMAT!r})")
-        names = {f.name for f in dataclasses.fields(cls)}
-        missing = sorted(
-            n
-            for n in names - {"board_side", "layout", "carrot_color", "camera_matrix", "board_pose", "carrot_height"}
-            if n not in data
-        )
+        required = ("homography", "image_size", "marker_ids", "rms_px", "max_px")
+        missing = [n for n in required if n not in data]
         if missing:
             raise ValueError(f"the board calibration lacks {', '.join(missing)}")
-        kwargs = {k: v for k, v in data.items() if k in names}
+        names = {f.name for f in dataclasses.fields(cls)}
+        kwargs = {k: v for k, v in data.items() if k in names and v is not None}
         try:
             kwargs["homography"] = np.asarray(data["homography"], dtype=float)
             kwargs["image_size"] = tuple(data["image_size"])
@@ -151,9 +229,16 @@ class BoardCalibration:
             kwargs["layout"] = MarkerLayout.from_dict(data["layout"])
         if "carrot_color" in data:
             kwargs["carrot_color"] = CarrotColor.from_dict(data["carrot_color"])
-        for key, shape in (("camera_matrix", (3, 3)), ("board_pose", (4, 4))):
+        for key, shape in (("camera_matrix", (3, 3)), ("board_pose", (4, 4)), ("height_column", (3,))):
             if data.get(key) is not None:
                 kwargs[key] = _matrix(data[key], shape, f"the board calibration's {key}")
+        if data.get("distortion") is not None:
+            kwargs["distortion"] = _matrix(data["distortion"], None, "the board calibration's distortion")
+        if "height_column" not in data and kwargs.get("board_pose") is not None and "camera_matrix" in kwargs:
+            # a file of the single-plane format with a pose: its planes follow from it
+            planes = PlaneHomographies.from_pose(kwargs["camera_matrix"], kwargs["board_pose"])
+            kwargs["homography"], kwargs["height_column"] = planes.H0, planes.w
+            kwargs["intrinsics_source"] = "given"
         return cls(**kwargs)
 
 
@@ -162,23 +247,87 @@ def _matrix(value, shape, what: str) -> np.ndarray:
         m = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{what} is not a matrix of numbers") from None
-    if m.shape != shape or not np.all(np.isfinite(m)):
-        raise ValueError(f"{what} must be a finite {shape[0]} x {shape[1]} matrix, got shape {m.shape}")
+    if (shape is not None and m.shape != shape) or not np.all(np.isfinite(m)):
+        raise ValueError(f"{what} must be finite and of shape {shape}, got shape {m.shape}")
     return m
 
 
-def segmentation_overlay(rgb: np.ndarray, calibration: BoardCalibration) -> np.ndarray:
-    """The photo with what the calibration sees drawn on it, to check both by eye: the
-    board's outline (green) where the homography puts it, and every pixel the colour range
-    counts as carrot tinted magenta. RGB uint8, the photo's size."""
-    from .photo import carrot_mask
+def turned_marker_corners(layout: MarkerLayout, board: Board, turn: int) -> dict[int, np.ndarray]:
+    """The layout's marker corners (id -> (4, 2) in B) on a sheet laid ``turn`` quarter
+    turns counter-clockwise: every printed point p lies at R p."""
+    c, s = np.cos(turn * np.pi / 2), np.sin(turn * np.pi / 2)
+    R = np.array([[c, -s], [s, c]])
+    return {i: pts @ R.T for i, pts in marker_corners(layout, board).items()}
 
-    out = np.ascontiguousarray(np.asarray(rgb)[..., :3]).copy()
-    mask = carrot_mask(out, calibration.carrot_color) > 0
-    out[mask] = (0.4 * out[mask] + 0.6 * np.array([230, 20, 230])).astype(np.uint8)
-    corners = calibration.project(CORNER_SIGNS * calibration.board.half)
-    cv2.polylines(out, [np.round(corners).astype(np.int32)], True, (40, 220, 40), 2, cv2.LINE_AA)
-    return out
+
+def intrinsics_arrays(intrinsics, width: int, height: int):
+    """(K, distortion or None) of ``intrinsics``: a 3 x 3 camera matrix, or an object with
+    ``camera_matrix`` and ``distortion`` (:class:`pile_drake.vision.intrinsics.CameraIntrinsics`,
+    scaled to the photo's size by its ``for_image``)."""
+    if intrinsics is None:
+        return None, None
+    if hasattr(intrinsics, "camera_matrix"):
+        if hasattr(intrinsics, "for_image"):
+            intrinsics = intrinsics.for_image(width, height)
+        K = _matrix(intrinsics.camera_matrix, (3, 3), "the camera matrix")
+        d = getattr(intrinsics, "distortion", None)
+        d = None if d is None else _matrix(d, None, "the distortion coefficients").ravel()
+    else:
+        K, d = _matrix(intrinsics, (3, 3), "the camera matrix"), None
+    LensDistortion(K, np.zeros(5) if d is None else d)  # checks both
+    return K, d
+
+
+@dataclass(frozen=True)
+class PlaneFit:
+    """The board's planes fitted to detected marker corners, and how well they fit."""
+
+    planes: PlaneHomographies
+    rms_px: float
+    max_px: float
+    residuals_px: np.ndarray  # (n,) per corner, photo pixels
+    board_pose: np.ndarray | None
+
+
+def fit_planes(board_xy, pixels, marker_height: float, K, distortion, fixed_pose: bool) -> PlaneFit:
+    """Planes from marker corners ``board_xy`` (n, 2, on the plane ``marker_height``) seen
+    at photo ``pixels`` (n, 2). ``fixed_pose``: the 6-dof pose by PnP (intrinsics known);
+    else the marker plane's 8-dof homography, with ``K`` setting the height step."""
+    lens = None if distortion is None else LensDistortion(K, distortion)
+    ideal = pixels if lens is None else lens.undistort(pixels)
+    pose = None
+    if fixed_pose:
+        object_pts = np.column_stack([board_xy, np.full(len(board_xy), marker_height)])
+        pose = solve_board_pose(object_pts, ideal, K)
+        planes = PlaneHomographies.from_pose(K, pose)
+    else:
+        H, _ = cv2.findHomography(np.asarray(board_xy, np.float64), np.asarray(ideal, np.float64), 0)
+        if H is None or not np.all(np.isfinite(H)):
+            raise ValueError("the marker corners do not determine a board homography (are the markers in a line?)")
+        planes = PlaneHomographies.from_plane(H, marker_height, K)
+    projected = planes.project(board_xy, marker_height)
+    if lens is not None:
+        projected = lens.distort(projected)
+    err = np.linalg.norm(projected - pixels, axis=1)
+    return PlaneFit(planes, float(np.sqrt(np.mean(err**2))), float(err.max()), err, pose)
+
+
+def height_uncertainty_mm(fit: PlaneFit, board_xy, pixels, marker_height, K, focal_std_px, board: Board, heights):
+    """How far (mm, the largest over the board's corners and the planes ``heights``) board
+    points move when the focal length moves by one standard deviation: what an
+    estimated focal length costs on the planes the markers are not on."""
+    if focal_std_px == 0.0 or all(abs(z - marker_height) < 1e-12 for z in heights):
+        return 0.0
+    K2 = K.copy()
+    K2[0, 0] += focal_std_px
+    K2[1, 1] += focal_std_px
+    other = fit_planes(board_xy, pixels, marker_height, K2, None, False).planes
+    corners = CORNER_SIGNS * board.half
+    worst = 0.0
+    for z in heights:
+        moved = other.to_board(fit.planes.project(corners, z), z)
+        worst = max(worst, float(np.linalg.norm(moved - corners, axis=1).max()))
+    return 1000.0 * worst
 
 
 def calibrate(
@@ -188,103 +337,105 @@ def calibrate(
     color: CarrotColor = CarrotColor(),
     camera_matrix=None,
     carrot_height: float = 0.015,
+    marker_height: float = 0.0,
+    intrinsics=None,
+    robot_side: str = "bottom",
+    max_rms_px: float | None = None,
+    turned_sheet: str = "refuse",
 ) -> BoardCalibration:
-    """Measure the board-to-pixel homography from one photo showing the four markers.
+    """Measure the board's planes from one photo showing the four markers.
 
-    All 16 corners are fitted at once by least squares (``cv2.findHomography``, no
-    outlier rejection: with only four markers a wrongly detected one should fail loudly
-    through the reported error, not be silently dropped). Raises ValueError with one line
-    if the image is not a uint8 image, if a marker is not found (naming the missing ids),
-    or if the fit is degenerate."""
+    ``marker_height``: the markers' plane relative to the board's top (m; negative when
+    the sheet lies under the board). ``intrinsics`` (or, older, ``camera_matrix``): the
+    camera's K and lens distortion; without, the focal length is estimated from the
+    markers. ``robot_side``: the image edge nearest to the robot ("any" skips the check);
+    ``turned_sheet``: "refuse" a sheet laid turned, or "correct" its frame.
+    ``max_rms_px``: the reprojection error refused (default scaled to the image,
+    :func:`~pile_drake.vision.calibration_checks.default_rms_limit`).
+
+    All 16 corners are fitted at once (no outlier rejection: with only four markers a
+    wrongly detected one should fail loudly, not be silently dropped). Raises
+    :class:`CalibrationError` (a ValueError) with one line naming what is wrong."""
+    if robot_side not in ROBOT_SIDES:
+        raise ValueError(f"robot_side must be one of {', '.join(ROBOT_SIDES)}, got {robot_side!r}")
+    if turned_sheet not in ("refuse", "correct"):
+        raise ValueError(f"turned_sheet must be 'refuse' or 'correct', got {turned_sheet!r}")
     gray = as_gray(image)
+    height, width = gray.shape[:2]
+    K, distortion = intrinsics_arrays(intrinsics if intrinsics is not None else camera_matrix, width, height)
     found = find_markers(gray, layout)
     missing = [i for i in layout.ids if i not in found]
     if missing:
-        raise ValueError(
+        raise CalibrationError(
             f"found {len(found)} of the 4 board markers; missing id{'s' if len(missing) > 1 else ''} "
-            f"{', '.join(map(str, missing))} (a marker may be hidden, out of frame or too small in the image)"
+            f"{', '.join(map(str, missing))} (a marker may be hidden, out of frame, blurred or too small in the image)",
+            found,
         )
     truth = marker_corners(layout, board)
     ids = [int(i) for i in layout.ids]
-    board_pts = np.concatenate([truth[i] for i in ids])
-    pixel_pts = np.concatenate([found[i] for i in ids])
-    board_pose = None
-    if camera_matrix is not None:
-        # With intrinsics, the 6-dof pose (PnP) instead of the 8-dof homography: fewer
-        # unknowns from the same corners, and the carrots' plane follows from it.
-        K = _matrix(camera_matrix, (3, 3), "the camera matrix")
-        object_pts = np.column_stack([board_pts, np.zeros(len(board_pts))])
-        ok, rvec, tvec = cv2.solvePnP(object_pts, pixel_pts, K, None, flags=cv2.SOLVEPNP_IPPE)
-        if not ok:
-            raise ValueError("the marker corners do not determine the camera's pose (PnP failed)")
-        ok, rvec, tvec = cv2.solvePnP(object_pts, pixel_pts, K, None, rvec, tvec, True, cv2.SOLVEPNP_ITERATIVE)
-        board_pose = np.eye(4)
-        board_pose[:3, :3], board_pose[:3, 3] = cv2.Rodrigues(rvec)[0], np.ravel(tvec)
-        H = board_to_pixel_homography(K, board_pose, 0.0)
-    else:
-        H, _ = cv2.findHomography(board_pts, pixel_pts, 0)
-    if H is None or not np.all(np.isfinite(H)):
-        raise ValueError("the marker corners do not determine a board homography (are the markers in a line?)")
-    projected = cv2.perspectiveTransform(board_pts.reshape(-1, 1, 2), H).reshape(-1, 2)
-    err = np.linalg.norm(projected - pixel_pts, axis=1)
-    # The board's corners must be in front of the camera (positive depth w), else the
-    # markers were matched to the wrong corners (e.g. the sheet is upside down in a mirror).
-    w = (np.column_stack([CORNER_SIGNS * board.half, np.ones(4)]) @ H.T)[:, 2]
-    if not (np.all(w > 0) or np.all(w < 0)):
-        raise ValueError(
-            "the fitted board homography puts part of the board behind the camera; "
-            "check that the markers are the layout's, at the board's corners"
-        )
-    height, width = gray.shape[:2]
+    board_xy = np.concatenate([truth[i] for i in ids])
+    pixels = np.concatenate([found[i] for i in ids])
+    limit = default_rms_limit(width, height) if max_rms_px is None else float(max_rms_px)
+
+    def fit(xy):
+        if K is not None:
+            return fit_planes(xy, pixels, marker_height, K, distortion, True), "given", FocalEstimate(K[0, 0], 0.0)
+        H, _ = cv2.findHomography(xy, pixels, 0)
+        noise = 0.1
+        if H is not None:
+            residual = np.linalg.norm(cv2.perspectiveTransform(xy.reshape(-1, 1, 2), H).reshape(-1, 2) - pixels, axis=1)
+            noise = max(0.1, float(np.sqrt(np.mean(residual**2))))
+        estimate = estimate_focal_length(xy, pixels, ((width - 1) / 2, (height - 1) / 2), noise)
+        diagonal = float(np.hypot(width, height))
+        if np.isfinite(estimate.focal_px) and estimate.relative_std < FOCAL_TRUSTED_RELATIVE_STD:
+            source = "estimated"
+        else:
+            source = "assumed"
+            estimate = FocalEstimate(
+                ASSUMED_FOCAL_PER_DIAGONAL * diagonal,
+                ASSUMED_FOCAL_RELATIVE_STD * ASSUMED_FOCAL_PER_DIAGONAL * diagonal,
+            )
+        Kf = centred_camera_matrix(estimate.focal_px, width, height)
+        return fit_planes(xy, pixels, marker_height, Kf, None, False), source, estimate
+
+    result, source, focal = fit(board_xy)
+    check_reprojection(result, layout, board, found, limit, marker_height)
+    turn = robot_side_turn(result.planes, robot_side)
+    if turn and turned_sheet == "refuse":
+        raise CalibrationError(turned_sheet_message(result.planes, turn, robot_side), found)
+    sheet_turn = 0
+    if turn:
+        for k in (1, 2, 3):
+            turned = turned_marker_corners(layout, board, k)
+            turned_xy = np.concatenate([turned[i] for i in ids])
+            candidate = fit(turned_xy)
+            if robot_side_turn(candidate[0].planes, robot_side) == 0:
+                board_xy, (result, source, focal), sheet_turn = turned_xy, candidate, k
+                break
+    if K is None:
+        K = centred_camera_matrix(focal.focal_px, width, height)
+    uncertainty = height_uncertainty_mm(
+        result, board_xy, pixels, marker_height, K, focal.std_px, board, (0.0, carrot_height)
+    )
     return BoardCalibration(
-        H,
+        result.planes.H0,
         (width, height),
         tuple(ids),
-        float(np.sqrt(np.mean(err**2))),
-        float(err.max()),
+        result.rms_px,
+        result.max_px,
         board.side,
         layout,
         color,
-        None if board_pose is None else K,
-        board_pose,
+        K,
+        result.board_pose,
         carrot_height,
+        result.planes.w,
+        distortion,
+        marker_height,
+        source,
+        float(focal.std_px),
+        uncertainty,
+        robot_side,
+        None,
+        sheet_turn,
     )
-
-
-class _CalibratedPileImage:
-    """:class:`PileImageFromRgb` of a measured calibration, refusing photos of another size."""
-
-    def __init__(self, calibration: BoardCalibration, converter: PileImageFromRgb):
-        self.calibration = calibration
-        self.converter = converter
-
-    def __getattr__(self, name):  # resolution, board, project, sees_whole_board, ...
-        return getattr(self.converter, name)
-
-    def __call__(self, rgb: np.ndarray) -> np.ndarray:
-        rgb = np.asarray(rgb)
-        if rgb.ndim == 3:
-            self.calibration.check_image(rgb.shape[1], rgb.shape[0])
-        return self.converter(rgb)
-
-
-def pile_image_converter(
-    calibration: BoardCalibration,
-    resolution: int = 32,
-    board: Board | None = None,
-    color: CarrotColor | None = None,
-    supersample: int = 8,
-):
-    """A :class:`~pile_drake.vision.photo.PileImageFromRgb`-like converter, built from a
-    measured calibration: called on an (H, W, 3|4) uint8 RGB photo of the calibration's
-    size, it returns the (N, N) float32 pile image (fraction of each pixel's area seen as
-    carrot). A photo of another size is a ValueError naming both sizes. ``board``
-    defaults to the calibration's."""
-    board = calibration.board if board is None else board
-    color = calibration.carrot_color if color is None else color
-    if not (isinstance(supersample, (int, np.integer)) and 1 <= supersample <= 64):
-        raise ValueError(f"supersample must be an integer in [1, 64], got {supersample!r}")
-    converter = PileImageFromRgb.from_homography(
-        calibration.carrot_plane_homography, board, resolution, int(supersample), color
-    )
-    return _CalibratedPileImage(calibration, converter)

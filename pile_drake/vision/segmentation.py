@@ -1,0 +1,174 @@
+"""Which board samples are carrot: colour in a perceptual space, thresholds chosen per photo,
+and the carrots' top faces told from their lit sides by geometry (no Drake).
+
+- **Colour** (CIE L*a*b*): a carrot is orange, far more chromatic than any wood (chroma
+  C* = |(a*, b*)| ~ 60-80 against 15-30 for pale and dark woods alike, which the HSV
+  saturation of a dark walnut, ~0.8, does not tell apart), and chroma, unlike lightness,
+  keeps its order under half or one and a half times the light.
+- **Thresholds** are chosen per photo (:func:`chroma_threshold`): Otsu's split of the
+  board's chroma histogram, kept between the board's own level (from the empty-board photo,
+  :class:`BoardBackground`, or else the photo's majority) plus a margin and a ceiling
+  below any carrot's.
+- **Top faces, not sides** (:func:`segment`): an oblique camera sees the side of a piece
+  that faces it, which read on the carrots' top plane lies just outside the piece, on the
+  camera's side. Read on the board's plane, that same sample shows the bare board (the
+  ray reaches the board before the piece). So a sample is footprint when the top plane
+  sees carrot there and the board's plane does not see bare board: lit sides (orange)
+  are dropped, dark sides (which never passed as carrot) change nothing, and no model of
+  the light is needed.
+- **Plausibility** (:class:`SegmentationReport`): the mass seen, the threshold used, and a
+  refusal when the board itself passes as carrot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+#: hue angles (degrees in the a*b* plane) of carrot: red-orange to yellow-orange
+CARROT_HUE = (20.0, 88.0)
+#: the threshold is kept at least this far above the board's chroma (C* units) ...
+BOARD_MARGIN = 12.0
+#: ... and the spread of the board's chroma (MAD-based sigma) times this
+BOARD_SIGMAS = 5.0
+#: and never above this (a shaded carrot side at half light still reaches ~45)
+CHROMA_CEILING = 42.0
+#: a sample darker than this fraction of the board's lightness is not bare board (a
+#: carrot's unlit side), though a shadow on the board (~0.5) still is
+BOARD_MIN_LIGHTNESS = 0.35
+#: a board more than this fraction carrot is the board passing as carrot
+MAX_CARROT_FRACTION = 0.6
+
+
+def lab(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) float32 L* (0-100), a*, b* of uint8 RGB samples."""
+    return cv2.cvtColor(np.ascontiguousarray(rgb[..., :3], dtype=np.uint8), cv2.COLOR_RGB2Lab).astype(np.float32) * (
+        np.array([100.0 / 255.0, 1.0, 1.0], np.float32)
+    ) - np.array([0.0, 128.0, 128.0], np.float32)
+
+
+def chroma_and_hue(lab_samples: np.ndarray):
+    a, b = lab_samples[..., 1], lab_samples[..., 2]
+    return np.hypot(a, b), np.degrees(np.arctan2(b, a))
+
+
+@dataclass(frozen=True)
+class BoardBackground:
+    """The empty board's chroma on a coarse grid of the board's top (``grid`` x ``grid``),
+    and its spread: what "not carrot" looks like at each place, texture included."""
+
+    chroma: np.ndarray  # (g, g) mean C* per cell
+    spread: float  # MAD-based sigma of C* over the board
+
+    @classmethod
+    def from_samples(cls, top_rgb: np.ndarray, grid: int = 32) -> BoardBackground:
+        """The background of an empty board's (fine, fine, 3) top-plane samples."""
+        c, _ = chroma_and_hue(lab(top_rgb))
+        fine = c.shape[0]
+        k = fine // grid
+        means = c[: k * grid, : k * grid].reshape(grid, k, grid, k).mean(axis=(1, 3))
+        spread = 1.4826 * float(np.median(np.abs(c - np.median(c))))
+        return cls(means.astype(np.float32), spread)
+
+    def at(self, fine: int) -> np.ndarray:
+        """The background chroma at every fine sample."""
+        return cv2.resize(self.chroma, (fine, fine), interpolation=cv2.INTER_LINEAR)
+
+    def to_dict(self) -> dict:
+        return {"chroma": np.round(self.chroma, 2).tolist(), "spread": float(self.spread)}
+
+    @classmethod
+    def from_dict(cls, data) -> BoardBackground:
+        try:
+            chroma = np.asarray(data["chroma"], dtype=np.float32)
+            spread = float(data["spread"])
+        except (KeyError, TypeError, ValueError):
+            raise ValueError("the calibration's background is not a chroma grid and a spread") from None
+        if chroma.ndim != 2 or chroma.shape[0] != chroma.shape[1] or not np.all(np.isfinite(chroma)):
+            raise ValueError(f"the calibration's background chroma must be a square grid, got shape {chroma.shape}")
+        return cls(chroma, spread)
+
+
+def otsu_threshold(values: np.ndarray, lo: float, hi: float) -> float:
+    """Otsu's threshold of ``values`` over [lo, hi] (the split that maximises the
+    between-class variance), or ``hi`` when nothing lies above ``lo``."""
+    values = values[np.isfinite(values)]
+    hist, edges = np.histogram(values, bins=256, range=(0.0, 128.0))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    w0 = np.cumsum(hist).astype(float)
+    w1 = w0[-1] - w0
+    m = np.cumsum(hist * centres)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mu0, mu1 = m / w0, (m[-1] - m) / w1
+        between = w0 * w1 * (mu0 - mu1) ** 2
+    between[(centres < lo) | (centres > hi) | ~np.isfinite(between)] = -1.0
+    return float(centres[int(np.argmax(between))]) if between.max() > 0 else hi
+
+
+@dataclass(frozen=True)
+class SegmentationReport:
+    """What the segmentation counted: the threshold (C* above the board's level), the
+    board's level, the fraction of the board seen as carrot, and whether that is
+    plausible."""
+
+    threshold: float
+    board_chroma: float
+    carrot_fraction: float
+
+    @property
+    def plausible(self) -> bool:
+        return self.carrot_fraction <= MAX_CARROT_FRACTION
+
+    def to_dict(self) -> dict:
+        return {
+            "chroma_threshold": round(self.threshold, 2),
+            "board_chroma": round(self.board_chroma, 2),
+            "carrot_fraction": round(self.carrot_fraction, 4),
+        }
+
+
+def chroma_threshold(excess: np.ndarray, spread: float) -> float:
+    """The chroma excess over the board (C* units) above which a sample is carrot."""
+    lo = max(BOARD_MARGIN, BOARD_SIGMAS * spread)
+    return otsu_threshold(excess.ravel(), lo, max(lo, CHROMA_CEILING))
+
+
+def carrot_samples(rgb_samples: np.ndarray, background: np.ndarray, threshold: float) -> np.ndarray:
+    """Boolean mask of samples whose chroma exceeds ``background + threshold`` at a
+    carrot's hue."""
+    c, h = chroma_and_hue(lab(rgb_samples))
+    return ((c - background) > threshold) & (h >= CARROT_HUE[0]) & (h <= CARROT_HUE[1])
+
+
+def bare_board(rgb_samples: np.ndarray, background, threshold: float, lightness: float) -> np.ndarray:
+    """Boolean mask of samples that show the bare board: not more chromatic than the
+    board by ``threshold``, and not much darker than its ``lightness``."""
+    lab_samples = lab(rgb_samples)
+    c, _ = chroma_and_hue(lab_samples)
+    return ((c - background) <= threshold) & (lab_samples[..., 0] >= BOARD_MIN_LIGHTNESS * lightness)
+
+
+def segment(planes: dict, background: BoardBackground | None, top: float, bottom: float):
+    """The carrot footprint on the fine grid, from samples of the carrots' top plane
+    ``top`` and the board's plane ``bottom`` (``planes``: {z: (fine, fine, 3) uint8}),
+    and its :class:`SegmentationReport`."""
+    top_lab = lab(planes[top])
+    c, _ = chroma_and_hue(top_lab)
+    fine = c.shape[0]
+    if background is not None:
+        level, spread = background.at(fine), background.spread
+    else:
+        # The photo's own board: the lower half of the chroma (the pile covers well
+        # under half of it) gives its level and spread.
+        low = c[c <= np.median(c)]
+        level = float(np.median(low)) if low.size else 0.0
+        spread = 1.4826 * float(np.median(np.abs(low - level))) if low.size else 0.0
+    threshold = chroma_threshold(c - level, spread)
+    mask = carrot_samples(planes[top], level, threshold)
+    if bottom in planes and bottom != top:
+        lightness = float(np.median(top_lab[..., 0][~mask])) if (~mask).any() else 100.0
+        mask &= ~bare_board(planes[bottom], level, threshold, lightness)
+    report = SegmentationReport(threshold, float(np.mean(level)), float(mask.mean()))
+    return mask, report
