@@ -27,7 +27,7 @@ from ..arm.station import make_push_planner
 from ..control.decision import DecisionPolicy
 from ..scenario import ClosedLoopScenario
 from ..vision.calibration import BoardCalibration
-from ..vision.pile_perception import pile_image_converter
+from ..vision.pile_perception import DEFAULT_MAX_MASS_CHANGE, pile_image_converter
 from .config import HardwareSafety
 from .joint_limits import JointLimits
 from .safety_layer import SafetyLayer, ToolWorkspace
@@ -106,7 +106,7 @@ def build_hardware_controller(
     return HardwareController(
         scenario,
         calibration,
-        pile_image_converter(calibration, scenario.resolution),
+        pile_image_converter(calibration, scenario.resolution, max_mass_change=DEFAULT_MAX_MASS_CHANGE),
         policy,
         planner,
         layer,

@@ -84,6 +84,7 @@ class HardwareLoop:
         self.final: dict | None = None
         self.pushes_done = 0
         self.unreachable = 0
+        self.refused_frames: list[str] = []  # why the perception refused camera frames
         self.started_wall = float("nan")
         self.first_push_robot_time = float("nan")
         self.narrate = False  # one line on stderr per push started (run without a progress bar)
@@ -215,11 +216,26 @@ class HardwareLoop:
         self._wait(lambda: self.stream.finished > finished)
         self._heading = plan.heading
 
+    def _perceived_image(self, tries: int = 3):
+        """A settled image that the perception accepts, its arrival time, metrics and pile
+        image. A frame it refuses (the camera moved with the markers covered, the mass
+        jumped: :class:`~pile_drake.vision.pile_perception.PhotoPerception`) is skipped
+        for the next one; ``tries`` refused in a row stop the loop with the last reason."""
+        for attempt in range(tries):
+            rgb, arrival = self._settled_image()
+            try:
+                metrics, image = self._metrics(rgb)
+            except ValueError as err:
+                self.refused_frames.append(str(err))
+                log.warning("camera frame refused (%d of %d): %s", attempt + 1, tries, err)
+                continue
+            return rgb, arrival, metrics, image
+        raise HardwareFault(f"the camera's last {tries} frames were refused: {self.refused_frames[-1]}")
+
     def _cycle(self, bar) -> None:
         previous = None
         while True:
-            rgb, arrival = self._settled_image()
-            metrics, image = self._metrics(rgb)
+            rgb, arrival, metrics, image = self._perceived_image()
             if self.pushes_done >= self.c.scenario.pushes:
                 self.final = metrics
                 return
@@ -314,6 +330,7 @@ class HardwareLoop:
                 wall,
             ),
             "hardware": "lcm",
+            "refused_camera_frames": list(self.refused_frames),
             "wall_seconds_per_push": wall / len(steps) if steps else None,
             "robot_seconds_per_push": robot_seconds / len(steps) if steps else None,
             "arm_tracking": {

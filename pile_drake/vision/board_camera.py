@@ -68,8 +68,13 @@ class LensDistortion:
         uv = np.asarray(uv, dtype=float)
         if self.is_identity:
             return uv.copy()
-        out = cv2.undistortPointsIter(
-            uv.reshape(-1, 1, 2), self.camera_matrix, self.coefficients, None, self.camera_matrix, _UNDISTORT_CRITERIA
+        out = cv2.undistortPoints(
+            uv.reshape(-1, 1, 2),
+            self.camera_matrix,
+            self.coefficients,
+            R=None,
+            P=self.camera_matrix,
+            criteria=_UNDISTORT_CRITERIA,
         )
         return out.reshape(uv.shape)
 
