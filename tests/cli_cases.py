@@ -246,6 +246,24 @@ CASES = [
         "exactly one of --image PHOTO and --from-lcm",
     ),
     ("calibrate from nothing", "calibrate --out {new}.json", 2, "exactly one of --image PHOTO and --from-lcm"),
+    # printed sheets and the camera's intrinsics
+    ("a marker sheet as JPEG", "markers --out {new}.jpg", 2, "must be a .png or .pdf file"),
+    ("tiles of a PNG", "markers --out {new}.png --tiles a4", 2, "--tiles makes pages"),
+    ("a marker sheet at 5000 dpi", "markers --out {new}.pdf --dpi 5000", 2, r"5000 is not in \[50, 600\]"),
+    (
+        "intrinsics from a missing photo",
+        "calibrate-camera --images {missing}.jpg --out {new}.yaml",
+        2,
+        "--images .*missing.jpg' does not exist",
+    ),
+    ("intrinsics from a text file", "calibrate-camera --images {a_file} --out {new}.yaml", 2, "is not an image"),
+    ("intrinsics to a .txt", "calibrate-camera --images {wide_mask} --out {new}.txt", 2, "must end in .yaml"),
+    (
+        "intrinsics from one photo",
+        "calibrate-camera --images {wide_mask} --out {new}.yaml",
+        2,
+        "0 of 1 photos show the ChArUco board .* 3 are needed",
+    ),
 ]
 
 

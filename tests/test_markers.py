@@ -347,3 +347,144 @@ def test_calibrate_reads_the_intrinsics_file(rendered, tmp_path, capsys):
         == 2
     )
     assert "has no camera_matrix" in capsys.readouterr().err
+
+
+# The printed sheet: what it says, and its files at true size.
+
+SHEET_DPI = 200
+
+
+@pytest.fixture(scope="module")
+def printed_sheet():
+    return marker_sheet(LAYOUT, BOARD, SHEET_DPI / 0.0254)
+
+
+def test_the_words_and_marks_leave_every_markers_quiet_zone_white(printed_sheet):
+    ppm = SHEET_DPI / 0.0254
+    S = sheet_homography(LAYOUT, BOARD, ppm)
+    found = find_markers(printed_sheet)
+    assert sorted(found) == [0, 1, 2, 3]
+    cell = LAYOUT.marker_side / 6
+    for marker_id, xy in marker_corners(LAYOUT, BOARD).items():
+        assert np.abs(found[marker_id] - project(S, xy)).max() < 0.5
+        # The ring one cell wide around the marker's black square is untouched white.
+        (c0, r0), (c1, r1) = np.round(project(S, xy[[0, 2]]) + 0.5).astype(int)
+        pad = int(np.ceil(cell * ppm))
+        ring = printed_sheet[r0 - pad : r1 + pad, c0 - pad : c1 + pad].copy()
+        ring[pad:-pad, pad:-pad] = 255
+        assert ring.min() == 255, f"marker {marker_id}'s quiet zone is drawn on"
+
+
+def _ink(sheet, S, x0, y0, x1, y1):
+    """Fraction of dark pixels in the board rectangle [x0, x1] x [y0, y1] (m) of the sheet."""
+    (c0, r0), (c1, r1) = np.round(project(S, [[x0, y1], [x1, y0]])).astype(int)
+    return float((sheet[r0:r1, c0:c1] < 128).mean())
+
+
+def test_the_sheet_says_where_the_robot_is_and_carries_a_scale(printed_sheet):
+    S = sheet_homography(LAYOUT, BOARD, SHEET_DPI / 0.0254)
+    h, reach = BOARD.half, LAYOUT.gap + LAYOUT.marker_side
+    near = _ink(printed_sheet, S, -0.2, -h - reach, 0.2, -h - 0.005)  # ROBOT SIDE and its arrow
+    far = _ink(printed_sheet, S, -0.2, h + 0.005, 0.2, h + reach)  # the scale bar and the layout
+    centre = _ink(printed_sheet, S, -0.02, -0.02, 0.02, 0.02)
+    inside = _ink(printed_sheet, S, -0.2, -0.2, -0.05, 0.2)  # the rest of the board is blank
+    assert near > 0.02 and far > 0.02 and centre > 0.01 and inside == 0.0
+    assert printed_sheet[printed_sheet.shape[0] // 2, printed_sheet.shape[1] // 2] == 255  # an open cross
+    # The bar: 11 ticks, 10 mm apart, in a row of the far strip.
+    row = None
+    for y in np.arange(h + 0.005, h + reach, 0.0005):
+        (c0, r), (c1, _) = np.round(project(S, [[-0.2, y], [0.2, y]])).astype(int)
+        dark = np.flatnonzero(printed_sheet[r, c0:c1] < 128)
+        runs = np.split(dark, np.flatnonzero(np.diff(dark) > 1) + 1) if len(dark) else []
+        if len(runs) >= 11 and row is None:
+            centres = [c0 + r_.mean() for r_ in runs]
+            gaps = np.diff(centres[:11]) / (SHEET_DPI / 0.0254)
+            if np.allclose(gaps, 0.01, atol=0.0003):
+                row = y
+    assert row is not None, "no row of 11 ticks 10 mm apart"
+
+
+def test_cli_markers_png_carries_its_dpi(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "sheet.png"
+    assert main(["markers", "--out", str(out), "--dpi", "150"]) == 0
+    printed = capsys.readouterr().out
+    assert "740 x 740 mm" in printed and "print at 100 % / actual size" in printed and "150 dpi" in printed
+    with Image.open(out) as image:
+        # PNG keeps whole pixels per metre: 150 dpi is 5905.5 of them, stored as 5906.
+        assert image.info["dpi"] == pytest.approx((150, 150), abs=0.0254 / 2)
+        assert image.size == (round(0.74 * 150 / 0.0254),) * 2
+
+
+def test_cli_markers_pdf_page_is_the_sheets_true_size(tmp_path):
+    from pile_drake.vision.sheet_files import pdf_page_sizes
+
+    out = tmp_path / "sheet.pdf"
+    assert main(["markers", "--out", str(out), "--dpi", "100", "--board-side", "0.4"]) == 0
+    ((w, h),) = pdf_page_sizes(out)
+    side = 0.4 + 2 * (LAYOUT.gap + LAYOUT.marker_side + LAYOUT.gap)
+    assert w == pytest.approx(side, abs=0.0005) and h == pytest.approx(side, abs=0.0005)
+
+
+def test_cli_markers_charuco_pdf_fits_a4_landscape(tmp_path, capsys):
+    from pile_drake.vision.charuco import SHEET_MARGIN, CharucoSpec
+    from pile_drake.vision.sheet_files import pdf_page_sizes
+
+    out = tmp_path / "charuco.pdf"
+    assert main(["markers", "--charuco", "--out", str(out)]) == 0
+    assert "ChArUco sheet" in capsys.readouterr().out
+    spec = CharucoSpec()
+    ((w, h),) = pdf_page_sizes(out)
+    assert w == pytest.approx(spec.squares_x * spec.square_length + 2 * SHEET_MARGIN, abs=0.0005)
+    assert h == pytest.approx(spec.squares_y * spec.square_length + 2 * SHEET_MARGIN, abs=0.0005)
+    assert w <= 0.297 and h <= 0.210
+
+
+def test_tiles_are_a4_pages_that_put_back_together_make_the_sheet(tmp_path):
+    from pile_drake.vision.sheet_files import PAPERS, pdf_page_sizes, tile_sheet
+
+    dpi = 60
+    sheet = marker_sheet(LAYOUT, BOARD, dpi / 0.0254)
+    tiles = tile_sheet(sheet, dpi, "a4")
+    rows, cols = max(t.row for t in tiles) + 1, max(t.col for t in tiles) + 1
+    assert len(tiles) == rows * cols >= 9
+    glued, written = np.full(sheet.shape, 255, np.uint8), np.zeros(sheet.shape, bool)
+    for t in tiles:
+        assert sorted(t.page.shape) == sorted(round(s / 0.0254 * dpi) for s in PAPERS["a4"])
+        x, y, m = *t.origin, t.margin
+        part = t.page[m : t.page.shape[0] - m, m : t.page.shape[1] - m][: sheet.shape[0] - y, : sheet.shape[1] - x]
+        window = np.s_[y : y + part.shape[0], x : x + part.shape[1]]
+        # Where two pages overlap they print the same pixels.
+        assert np.array_equal(glued[window][written[window]], part[written[window]])
+        glued[window], written[window] = part, True
+    changed = glued != sheet
+    assert (sheet[changed] == 255).all(), "the alignment marks fall only on white"
+    assert 0 < changed.mean() < 0.01
+    found = find_markers(glued)
+    S = sheet_homography(LAYOUT, BOARD, dpi / 0.0254)
+    for marker_id, xy in marker_corners(LAYOUT, BOARD).items():
+        assert np.abs(found[marker_id] - project(S, xy)).max() < 0.5
+
+    out = tmp_path / "tiles.pdf"
+    assert main(["markers", "--out", str(out), "--dpi", str(dpi), "--tiles", "a4"]) == 0
+    sizes = pdf_page_sizes(out)
+    assert len(sizes) == len(tiles)
+    for w, h in sizes:
+        assert sorted((w, h)) == pytest.approx(sorted(PAPERS["a4"]), abs=0.0005)
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--out", "{tmp}/sheet.jpg"], "must be a .png or .pdf file"),
+        (["--out", "{tmp}/sheet.png", "--tiles", "a4"], "must be a .pdf file"),
+        (["--out", "{tmp}/sheet.pdf", "--squares-x", "9"], "--squares-x does not apply without --charuco"),
+        (["--out", "{tmp}/c.pdf", "--charuco", "--marker-length", "0.05"], "must be less than square_length"),
+    ],
+)
+def test_cli_markers_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, match):
+    assert main(["markers", *(a.format(tmp=tmp_path) for a in argv)]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
+    assert not list(tmp_path.iterdir())

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..util.files import atomic_path, atomic_write_json
 from .checks import check_outputs, reject
+from .intrinsics_commands import CHARUCO_FLAGS, charuco_spec
 
 
 def _layout_and_board(args):
@@ -19,22 +20,46 @@ def _layout_and_board(args):
 
 
 def cmd_markers(args) -> int:
-    import cv2
+    """The board markers' sheet, or the ChArUco sheet, as a PNG or a PDF at true size."""
+    from ..vision.sheet_files import save_sheet, save_tiles
 
-    from ..vision.marker_sheet import marker_sheet
-
-    if Path(args.out).suffix.lower() != ".png":
-        raise ValueError(f"--out: {args.out!r} must be a .png file")
+    suffix = Path(args.out).suffix.lower()
+    if suffix not in (".png", ".pdf"):
+        raise ValueError(f"--out: {args.out!r} must be a .png or .pdf file")
+    if args.tiles and suffix != ".pdf":
+        raise ValueError(f"--tiles makes pages: --out {args.out!r} must be a .pdf file")
+    if not args.charuco:
+        reject(args, CHARUCO_FLAGS, "without --charuco")
     check_outputs(args, files=("out",))
-    layout, board = _layout_and_board(args)
-    sheet = marker_sheet(layout, board, args.pixels_per_metre)
-    with atomic_path(args.out, suffix=".png") as tmp:
-        if not cv2.imwrite(str(tmp), sheet):
-            raise ValueError(f"--out: OpenCV could not write {args.out!r}")
-    side_m = sheet.shape[0] / args.pixels_per_metre
+    if args.pixels_per_metre is not None:
+        ppm = float(args.pixels_per_metre)
+        dpi = ppm * 0.0254
+    else:
+        dpi = 200.0 if args.dpi is None else args.dpi
+        ppm = dpi / 0.0254
+    if args.charuco:
+        from ..vision.charuco import charuco_sheet
+
+        spec = charuco_spec(args)
+        sheet, what = charuco_sheet(spec, dpi), f"ChArUco sheet ({spec.describe()})"
+        check = "a square"
+    else:
+        from ..vision.marker_sheet import marker_sheet
+
+        layout, board = _layout_and_board(args)
+        sheet = marker_sheet(layout, board, ppm)
+        what = f"marker sheet ({layout.marker_side * 1000:g} mm markers around a {board.side * 1000:g} mm board)"
+        check = "its 100 mm bar"
+    if args.tiles:
+        pages = save_tiles(sheet, args.out, dpi, args.tiles, title="pile-drake " + what.split(" (")[0])
+        form = f"in {pages} pages of {args.tiles.upper()}"
+    else:
+        save_sheet(sheet, args.out, dpi)
+        form = f"{sheet.shape[1]}x{sheet.shape[0]} px"
+    height_mm, width_mm = (1000 * n / ppm for n in sheet.shape)
     print(
-        f"{args.out}: {sheet.shape[1]}x{sheet.shape[0]} px marker sheet, {side_m:.3f} m square; print it at "
-        f"{args.pixels_per_metre * 0.0254:.1f} dpi (100 % scale) so a marker is {layout.marker_side * 1000:g} mm wide"
+        f"{args.out}: {what}, {width_mm:.0f} x {height_mm:.0f} mm {form} at {round(dpi, 1):g} dpi; "
+        f"print at 100 % / actual size, then check {check} with a ruler"
     )
     return 0
 

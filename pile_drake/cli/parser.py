@@ -12,6 +12,7 @@ from ..foresight.switched_linear.lstsq import METHODS
 from ..pile.params import PLANTS
 from ..scenario import CAMERAS, ClosedLoopScenario
 from .camera_commands import cmd_calibrate, cmd_markers, cmd_plan
+from .intrinsics_commands import cmd_calibrate_camera
 from .loop_commands import cmd_demo, cmd_report, cmd_run, cmd_sweep
 from .model_commands import cmd_collect, cmd_evaluate, cmd_fit, cmd_inspect, cmd_train
 from .robot_commands import cmd_robot_sim
@@ -31,6 +32,21 @@ def bounded_int(lo: int, hi: int):
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"{value} is not in [{lo}, {hi}]")
+        return value
+
+    return parse
+
+
+def bounded_float(lo: float, hi: float):
+    """An argparse type: a number in [lo, hi], else argparse's one-line error (exit 2)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value:g} is not in [{lo:g}, {hi:g}]")
         return value
 
     return parse
@@ -340,18 +356,79 @@ def _add_report(sub) -> None:
     rep.set_defaults(func=cmd_report)
 
 
+def _add_charuco_args(parser, defaults: bool = True) -> None:
+    """The ChArUco board's flags (``CharucoSpec``); without ``defaults`` they default to None,
+    so that a command can tell whether they were given."""
+    from ..vision.charuco import CharucoSpec
+    from ..vision.marker_layout import DICTIONARIES
+
+    spec = CharucoSpec()
+    for name, kind, text in (
+        ("squares-x", int, "chessboard squares along the board's long side"),
+        ("squares-y", int, "chessboard squares along its short side"),
+        ("square-length", positive_float, "a square's side (m)"),
+        ("marker-length", positive_float, "the side of the ArUco marker in each white square (m)"),
+    ):
+        default = getattr(spec, name.replace("-", "_"))
+        parser.add_argument(
+            f"--{name}", type=kind, default=default if defaults else None, help=f"ChArUco: {text}; default {default:g}"
+        )
+    parser.add_argument(
+        "--dictionary",
+        choices=DICTIONARIES,
+        default=spec.dictionary if defaults else None,
+        metavar="DICT",
+        help=f"ChArUco: the markers' ArUco dictionary (default {spec.dictionary}: not the board markers' DICT_4X4_50)",
+    )
+
+
 def _add_markers(sub) -> None:
     """``pile-drake markers``."""
-    mk = sub.add_parser("markers", help="write the printable sheet of the four ArUco board markers (PNG)")
-    mk.add_argument("--out", required=True, help="PNG path of the sheet")
+    from ..vision.sheet_files import PAPERS
+
+    mk = sub.add_parser(
+        "markers", help="write the printable sheet of the four ArUco board markers, or a ChArUco sheet (PNG or PDF)"
+    )
     mk.add_argument(
-        "--pixels-per-metre",
-        type=bounded_int(100, 20000),
-        default=2000,
-        help="sheet scale in pixels per metre (default 2000; the command prints the dpi to print it at)",
+        "--out", required=True, help="the sheet: .png (with its dpi) or .pdf (a page of the sheet's true size)"
+    )
+    scale = mk.add_mutually_exclusive_group()
+    scale.add_argument("--dpi", type=bounded_float(50, 600), help="printing resolution in dots per inch (default 200)")
+    scale.add_argument(
+        "--pixels-per-metre", type=bounded_int(100, 20000), help="sheet scale in pixels per metre, instead of --dpi"
+    )
+    mk.add_argument(
+        "--tiles",
+        choices=sorted(PAPERS),
+        help="with a .pdf --out: the sheet cut into pages of this paper, with overlaps and alignment marks",
+    )
+    mk.add_argument(
+        "--charuco",
+        action="store_true",
+        help="the ChArUco sheet for pile-drake calibrate-camera instead (A4 landscape at the defaults)",
     )
     _add_marker_args(mk)
+    _add_charuco_args(mk, defaults=False)
     mk.set_defaults(func=cmd_markers)
+
+
+def _add_calibrate_camera(sub) -> None:
+    """``pile-drake calibrate-camera``."""
+    cc = sub.add_parser(
+        "calibrate-camera",
+        help="measure the camera's intrinsics (focal lengths, centre, lens distortion) from photos of the ChArUco sheet",
+    )
+    cc.add_argument(
+        "--images",
+        nargs="+",
+        required=True,
+        metavar="PHOTO",
+        help="three or more photos of the printed ChArUco sheet (pile-drake markers --charuco), one camera, one size",
+    )
+    cc.add_argument("--out", required=True, help="the intrinsics: .yaml/.yml/.xml (OpenCV's layout) or .json")
+    cc.add_argument("--overlay-dir", help="write each photo with the corners found and reprojected here (PNG)")
+    _add_charuco_args(cc)
+    cc.set_defaults(func=cmd_calibrate_camera)
 
 
 def _add_calibrate(sub) -> None:
@@ -437,6 +514,7 @@ COMMANDS = (
     _add_demo,
     _add_report,
     _add_markers,
+    _add_calibrate_camera,
     _add_calibrate,
     _add_robot_sim,
     _add_plan,
