@@ -87,7 +87,9 @@ def test_the_focal_length_is_recovered_from_an_oblique_plane(tilt):
 def test_a_view_straight_down_does_not_determine_the_focal_length():
     K = centred_camera_matrix(1000.0, W, H)
     uv = project(K, look_at(0.0), np.column_stack([GRID, np.zeros(len(GRID))]))
-    est = estimate_focal_length(GRID, uv + 0.2 * np.random.default_rng(2).normal(size=uv.shape), (K[0, 2], K[1, 2]), 0.2)
+    est = estimate_focal_length(
+        GRID, uv + 0.2 * np.random.default_rng(2).normal(size=uv.shape), (K[0, 2], K[1, 2]), 0.2
+    )
     assert not est.relative_std < 0.2  # inf or very wide: the calibration then assumes one and says so
 
 

@@ -13,10 +13,10 @@ from pile_drake.pile.board import Board
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.pymunk_engine import PilePhysics
 from pile_drake.vision.calibration import BoardCalibration, calibrate
-from pile_drake.vision.pile_perception import pile_image_converter
 from pile_drake.vision.marker_detection import find_markers
 from pile_drake.vision.marker_layout import MarkerLayout, marker_corners
 from pile_drake.vision.marker_sheet import marker_sheet, sheet_homography
+from pile_drake.vision.pile_perception import pile_image_converter
 from pile_drake.vision.raster import PileRasterizer
 
 BOARD, LAYOUT = Board(), MarkerLayout()

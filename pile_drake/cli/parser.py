@@ -62,21 +62,6 @@ def positive_float(text: str) -> float:
     return value
 
 
-def bounded_float(lo: float, hi: float):
-    """An argparse type: a finite number in [lo, hi]."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{value} is not in [{lo:g}, {hi:g}]")
-        return value
-
-    return parse
-
-
 WORKERS = bounded_int(1, 512)
 
 
