@@ -72,34 +72,6 @@ def read_photo(path, what: str = "--image"):
     return read_photo_file(path, what)
 
 
-def read_intrinsics(path):
-    """The 3 x 3 camera matrix in a YAML or JSON file (``camera_matrix: [[fx, 0, cx],
-    [0, fy, cy], [0, 0, 1]]``), or a one-line error naming ``--intrinsics``."""
-    from pydrake.common.yaml import yaml_load
-
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"--intrinsics {str(path)!r} does not exist")
-    try:
-        doc = yaml_load(filename=str(path))
-    except Exception as err:
-        raise ValueError(
-            f"--intrinsics: {str(path)!r} is not YAML or JSON ({' '.join(str(err).split())[:120]})"
-        ) from None
-    if not isinstance(doc, dict) or "camera_matrix" not in doc:
-        raise ValueError(f"--intrinsics: {str(path)!r} has no camera_matrix (a 3 x 3 list)")
-    return doc["camera_matrix"]
-
-
-def _load_intrinsics(path):
-    """The camera's intrinsics file (:func:`pile_drake.vision.intrinsics.load_intrinsics`
-    where it exists, else the 3 x 3 ``camera_matrix`` of :func:`read_intrinsics`)."""
-    try:
-        from ..vision.intrinsics import load_intrinsics
-    except ImportError:
-        return read_intrinsics(path)
-    return load_intrinsics(path, "--intrinsics")
-
-
 def _write_rgb(path, rgb) -> None:
     import cv2
 
@@ -110,11 +82,12 @@ def _write_rgb(path, rgb) -> None:
 
 def cmd_calibrate(args) -> int:
     from ..vision.calibration import CalibrationError, calibrate
+    from ..vision.intrinsics import load_intrinsics
     from ..vision.overlays import calibration_overlay
     from ..vision.pile_perception import PhotoPerception
 
     check_outputs(args, files=("out", "overlay"))
-    intrinsics = _load_intrinsics(args.intrinsics) if args.intrinsics else None
+    intrinsics = load_intrinsics(args.intrinsics, "--intrinsics") if args.intrinsics else None
     if bool(args.image) == bool(args.from_lcm):
         raise ValueError("calibrate needs exactly one of --image PHOTO and --from-lcm")
     if not args.from_lcm:
