@@ -67,12 +67,12 @@ def make_scene():
     return photo, D @ W2 @ S, poses, physics
 
 
-def board_error_mm(H_fit, H_true):
-    """Largest distance (mm) on the board between grid points and where the fitted H puts
-    them, read back through the true H."""
+def board_error_mm(calibration, H_true):
+    """Largest distance (mm) on the board's top between grid points and where the
+    calibration puts them in the photo (its lens included), read back through the true H."""
     g = np.linspace(-BOARD.half, BOARD.half, 11)
     xy = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
-    back = project(np.linalg.inv(H_true), project(H_fit, xy))
+    back = project(np.linalg.inv(H_true), calibration.project(xy))
     return 1000 * np.linalg.norm(back - xy, axis=1).max()
 
 
@@ -125,7 +125,7 @@ def test_calibration_from_an_oblique_photo(scene):
     photo, H_true, poses, physics = scene
     cal = calibrate(photo, LAYOUT, BOARD, carrot_height=0.0)
     assert cal.marker_ids == (0, 1, 2, 3) and cal.image_size == PHOTO
-    err = board_error_mm(cal.homography, H_true)
+    err = board_error_mm(cal, H_true)
     print(f"\noblique photo: board error {err:.3f} mm, reprojection {cal.rms_px:.3f} px RMS {cal.max_px:.3f} px max")
     assert err < 1.0
     assert cal.rms_px < 1.0 and cal.max_px >= cal.rms_px
@@ -209,7 +209,7 @@ def test_calibration_survives_lighting_noise_and_blur(scene, case):
     photo, H_true, poses, physics = scene
     changed = np.clip(np.round(CASES[case](photo)), 0, 255).astype(np.uint8)
     cal = calibrate(changed, LAYOUT, BOARD, carrot_height=0.0)
-    err = board_error_mm(cal.homography, H_true)
+    err = board_error_mm(cal, H_true)
     truth = PileRasterizer(physics.shapes, BOARD, 32).render(poses)
     diff = float(np.abs(pile_image_converter(cal, 32)(changed) - truth).mean())
     print(f"\n{case}: board error {err:.3f} mm, reprojection {cal.rms_px:.3f} px RMS, pile image MAD {diff:.4f}")
@@ -233,7 +233,7 @@ def test_cli_calibrate_writes_a_calibration_that_loads_back(scene, tmp_path, cap
     assert main(["calibrate", "--image", str(frame), "--out", str(out)]) == 0
     assert "px RMS" in capsys.readouterr().out
     cal = BoardCalibration.from_dict(json.loads(out.read_text()))
-    assert cal.image_size == PHOTO and board_error_mm(cal.homography, H_true) < 1.0
+    assert cal.image_size == PHOTO and board_error_mm(cal, H_true) < 1.0
 
 
 @pytest.mark.parametrize(
@@ -295,7 +295,7 @@ def rendered():
 def test_rendered_calibration_holds_under_other_lighting(intensity, color):
     rgb, K, H_true, raster = render(intensity, color)
     calibration = calibrate(rgb, camera_matrix=K)
-    assert board_error_mm(calibration.homography, H_true) < 1.0
+    assert board_error_mm(calibration, H_true) < 1.0
     assert np.abs(pile_image_converter(calibration, 32)(rgb) - raster).mean() < 0.02
 
 
@@ -304,7 +304,7 @@ def test_a_rendered_frame_of_the_simulated_board_calibrates_like_a_photo(rendere
     plain = calibrate(rgb)  # the homography alone: the board's plane, carrot tops seen with parallax
     assert plain.marker_ids == (0, 1, 2, 3) and plain.rms_px < 1.5
     with_pose = calibrate(rgb, camera_matrix=K)  # PnP: the pose, and the carrots' own plane
-    assert board_error_mm(with_pose.homography, H_true) < 1.0
+    assert board_error_mm(with_pose, H_true) < 1.0
     pile = pile_image_converter(with_pose, 32)(rgb)
     assert np.abs(pile - raster).mean() < 0.02
     # without the pose the carrots' 15 mm height shows: the pose-corrected image is closer

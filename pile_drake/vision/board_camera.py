@@ -226,3 +226,51 @@ def solve_board_pose(object_points, pixels, K) -> np.ndarray:
     X = np.eye(4)
     X[:3, :3], X[:3, 3] = cv2.Rodrigues(rvec)[0], np.ravel(tvec)
     return X
+
+
+@dataclass(frozen=True)
+class SelfCalibration:
+    """A camera measured from one view of coplanar points: ``camera_matrix`` (focal length
+    fitted, square pixels, principal point at the centre), ``distortion`` (k1 fitted,
+    the rest 0), the pose ``X_CB`` and the corners' RMS error (px)."""
+
+    camera_matrix: np.ndarray
+    distortion: np.ndarray
+    X_CB: np.ndarray
+    rms_px: float
+
+
+def self_calibrate(board_xy, pixels, plane_height: float, image_size, focal_guess: float, radial: bool = True):
+    """The focal length, the first radial distortion coefficient and the pose from points
+    ``board_xy`` (n, 2) on the plane ``z = plane_height`` of B seen at photo ``pixels``
+    (n, 2), by ``cv2.calibrateCamera`` on this one view with everything else held (the
+    principal point at the centre, square pixels, no tangential or higher terms): 8
+    unknowns from 2 n numbers. A phone's barrel distortion (k1 ~ -0.1) costs 2-4 mm on
+    the board if left out, more than the aim; the markers alone measure it to a few
+    per cent. None when OpenCV's fit fails."""
+    width, height = (int(v) for v in image_size)
+    obj = np.column_stack([board_xy, np.zeros(len(board_xy))]).astype(np.float32)
+    img = np.asarray(pixels, np.float32)
+    K0 = centred_camera_matrix(focal_guess, width, height)
+    flags = (
+        cv2.CALIB_USE_INTRINSIC_GUESS
+        | cv2.CALIB_FIX_PRINCIPAL_POINT
+        | cv2.CALIB_FIX_ASPECT_RATIO
+        | cv2.CALIB_ZERO_TANGENT_DIST
+        | cv2.CALIB_FIX_K2
+        | cv2.CALIB_FIX_K3
+    )
+    if not radial:
+        flags |= cv2.CALIB_FIX_K1
+    try:
+        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera([obj], [img], (width, height), K0, np.zeros(5), flags=flags)
+    except cv2.error:
+        return None
+    K, dist = np.asarray(K, float), np.asarray(dist, float).ravel()[:5]
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist)) and K[0, 0] > 0):
+        return None
+    R = cv2.Rodrigues(rvecs[0])[0]
+    X = np.eye(4)
+    # the fit's plane is z = 0: B's point (x, y, plane_height) is the fit's (x, y, 0)
+    X[:3, :3], X[:3, 3] = R, np.ravel(tvecs[0]) - plane_height * R[:, 2]
+    return SelfCalibration(K, dist, X, float(rms))

@@ -28,18 +28,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from ..pile.board import Board
-from .board_camera import (
-    FocalEstimate,
-    LensDistortion,
-    PlaneHomographies,
-    centred_camera_matrix,
-    estimate_focal_length,
-    solve_board_pose,
-)
+from .board_camera import LensDistortion, PlaneHomographies
 from .calibration_checks import (
     CalibrationError,
     check_reprojection,
@@ -47,20 +39,15 @@ from .calibration_checks import (
     robot_side_turn,
     turned_sheet_message,
 )
+from .camera_fit import fit_board_camera
 from .marker_detection import as_gray, find_markers
-from .marker_layout import CORNER_SIGNS, MarkerLayout, marker_corners
+from .marker_layout import MarkerLayout, marker_corners
 from .photo import CarrotColor
 
 CALIBRATION_FORMAT = "pile_drake.board_calibration"
 #: where the robot stands in the camera's image, by the image edge nearest to it
 ROBOT_SIDES = ("bottom", "top", "left", "right", "any")
-INTRINSICS_SOURCES = ("given", "estimated", "assumed", "none")
-#: a phone's main camera (26 mm equivalent): f = 26 / 43.27 of the image diagonal,
-#: the focal length assumed where a view straight down does not determine it
-ASSUMED_FOCAL_PER_DIAGONAL = 0.6
-ASSUMED_FOCAL_RELATIVE_STD = 0.4
-#: a focal estimate spread wider than this is no better than the assumption
-FOCAL_TRUSTED_RELATIVE_STD = 0.2
+INTRINSICS_SOURCES = ("given", "estimated", "homography", "assumed", "none")
 
 
 @dataclass(frozen=True)
@@ -278,58 +265,6 @@ def intrinsics_arrays(intrinsics, width: int, height: int):
     return K, d
 
 
-@dataclass(frozen=True)
-class PlaneFit:
-    """The board's planes fitted to detected marker corners, and how well they fit."""
-
-    planes: PlaneHomographies
-    rms_px: float
-    max_px: float
-    residuals_px: np.ndarray  # (n,) per corner, photo pixels
-    board_pose: np.ndarray | None
-
-
-def fit_planes(board_xy, pixels, marker_height: float, K, distortion, fixed_pose: bool) -> PlaneFit:
-    """Planes from marker corners ``board_xy`` (n, 2, on the plane ``marker_height``) seen
-    at photo ``pixels`` (n, 2). ``fixed_pose``: the 6-dof pose by PnP (intrinsics known);
-    else the marker plane's 8-dof homography, with ``K`` setting the height step."""
-    lens = None if distortion is None else LensDistortion(K, distortion)
-    ideal = pixels if lens is None else lens.undistort(pixels)
-    pose = None
-    if fixed_pose:
-        object_pts = np.column_stack([board_xy, np.full(len(board_xy), marker_height)])
-        pose = solve_board_pose(object_pts, ideal, K)
-        planes = PlaneHomographies.from_pose(K, pose)
-    else:
-        H, _ = cv2.findHomography(np.asarray(board_xy, np.float64), np.asarray(ideal, np.float64), 0)
-        if H is None or not np.all(np.isfinite(H)):
-            raise ValueError("the marker corners do not determine a board homography (are the markers in a line?)")
-        planes = PlaneHomographies.from_plane(H, marker_height, K)
-    projected = planes.project(board_xy, marker_height)
-    if lens is not None:
-        projected = lens.distort(projected)
-    err = np.linalg.norm(projected - pixels, axis=1)
-    return PlaneFit(planes, float(np.sqrt(np.mean(err**2))), float(err.max()), err, pose)
-
-
-def height_uncertainty_mm(fit: PlaneFit, board_xy, pixels, marker_height, K, focal_std_px, board: Board, heights):
-    """How far (mm, the largest over the board's corners and the planes ``heights``) board
-    points move when the focal length moves by one standard deviation: what an
-    estimated focal length costs on the planes the markers are not on."""
-    if focal_std_px == 0.0 or all(abs(z - marker_height) < 1e-12 for z in heights):
-        return 0.0
-    K2 = K.copy()
-    K2[0, 0] += focal_std_px
-    K2[1, 1] += focal_std_px
-    other = fit_planes(board_xy, pixels, marker_height, K2, None, False).planes
-    corners = CORNER_SIGNS * board.half
-    worst = 0.0
-    for z in heights:
-        moved = other.to_board(fit.planes.project(corners, z), z)
-        worst = max(worst, float(np.linalg.norm(moved - corners, axis=1).max()))
-    return 1000.0 * worst
-
-
 def calibrate(
     image,
     layout: MarkerLayout = MarkerLayout(),
@@ -378,45 +313,23 @@ def calibrate(
     limit = default_rms_limit(width, height) if max_rms_px is None else float(max_rms_px)
 
     def fit(xy):
-        if K is not None:
-            return fit_planes(xy, pixels, marker_height, K, distortion, True), "given", FocalEstimate(K[0, 0], 0.0)
-        H, _ = cv2.findHomography(xy, pixels, 0)
-        noise = 0.1
-        if H is not None:
-            residual = np.linalg.norm(cv2.perspectiveTransform(xy.reshape(-1, 1, 2), H).reshape(-1, 2) - pixels, axis=1)
-            noise = max(0.1, float(np.sqrt(np.mean(residual**2))))
-        estimate = estimate_focal_length(xy, pixels, ((width - 1) / 2, (height - 1) / 2), noise)
-        diagonal = float(np.hypot(width, height))
-        if np.isfinite(estimate.focal_px) and estimate.relative_std < FOCAL_TRUSTED_RELATIVE_STD:
-            source = "estimated"
-        else:
-            source = "assumed"
-            estimate = FocalEstimate(
-                ASSUMED_FOCAL_PER_DIAGONAL * diagonal,
-                ASSUMED_FOCAL_RELATIVE_STD * ASSUMED_FOCAL_PER_DIAGONAL * diagonal,
-            )
-        Kf = centred_camera_matrix(estimate.focal_px, width, height)
-        return fit_planes(xy, pixels, marker_height, Kf, None, False), source, estimate
+        return fit_board_camera(xy, pixels, marker_height, (width, height), limit, K, distortion, carrot_height)
 
-    result, source, focal = fit(board_xy)
-    check_reprojection(result, layout, board, found, limit, marker_height)
-    turn = robot_side_turn(result.planes, robot_side)
+    camera = fit(board_xy)
+    check_reprojection(camera.fit, layout, board, found, limit, marker_height)
+    turn = robot_side_turn(camera.fit.planes, robot_side)
     if turn and turned_sheet == "refuse":
-        raise CalibrationError(turned_sheet_message(result.planes, turn, robot_side), found)
+        raise CalibrationError(turned_sheet_message(camera.fit.planes, turn, robot_side), found)
     sheet_turn = 0
     if turn:
         for k in (1, 2, 3):
             turned = turned_marker_corners(layout, board, k)
             turned_xy = np.concatenate([turned[i] for i in ids])
             candidate = fit(turned_xy)
-            if robot_side_turn(candidate[0].planes, robot_side) == 0:
-                board_xy, (result, source, focal), sheet_turn = turned_xy, candidate, k
+            if robot_side_turn(candidate.fit.planes, robot_side) == 0:
+                camera, sheet_turn = candidate, k
                 break
-    if K is None:
-        K = centred_camera_matrix(focal.focal_px, width, height)
-    uncertainty = height_uncertainty_mm(
-        result, board_xy, pixels, marker_height, K, focal.std_px, board, (0.0, carrot_height)
-    )
+    result = camera.fit
     return BoardCalibration(
         result.planes.H0,
         (width, height),
@@ -426,15 +339,15 @@ def calibrate(
         board.side,
         layout,
         color,
-        K,
+        camera.camera_matrix,
         result.board_pose,
         carrot_height,
         result.planes.w,
-        distortion,
+        camera.distortion,
         marker_height,
-        source,
-        float(focal.std_px),
-        uncertainty,
+        camera.source,
+        camera.focal_std_px,
+        camera.uncertainty_mm,
         robot_side,
         None,
         sheet_turn,

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .calibration import BoardCalibration, CalibrationError, fit_planes
+from .calibration import BoardCalibration, CalibrationError
 from .calibration_checks import default_rms_limit, robot_side_turn
+from .camera_fit import fit_planes
 from .marker_detection import as_gray, find_markers
 from .marker_layout import CORNER_SIGNS
 
@@ -88,7 +89,8 @@ def follow_markers(
     K = calibration.camera_matrix
     if K is None:
         raise ValueError("this calibration has no camera matrix to follow the camera with; recalibrate")
-    fit = fit_planes(board_xy, pixels, m, K, calibration.distortion, calibration.intrinsics_source == "given")
+    pose_known = calibration.intrinsics_source in ("given", "estimated")
+    fit = fit_planes(board_xy, pixels, m, K, calibration.distortion, pose_known)
     width, height = calibration.image_size
     if fit.rms_px > default_rms_limit(width, height):
         # a marker half under the arm is detected off: keep the stored calibration

@@ -114,7 +114,7 @@ class PhotoPerception:
         return self._sampler.sees_whole_board(width, height)
 
     def _sampler_for(self, calibration: BoardCalibration) -> BoardSampler:
-        heights = (calibration.carrot_height, 0.0)
+        heights = (calibration.carrot_height,)
         return BoardSampler(calibration, self.resolution, self.supersample, heights)
 
     def __call__(self, rgb) -> np.ndarray:
@@ -132,7 +132,7 @@ class PhotoPerception:
                 sampler = self._sampler_for(calibration)
         planes = sampler.sample(rgb)
         top = calibration.carrot_height
-        mask, report = segment(planes, self.background, top, 0.0)
+        mask, report = segment(planes, self.background, top, split_sides=top > 0)
         if not report.plausible:
             raise ValueError(
                 f"{100 * report.carrot_fraction:.0f}% of the board is seen as carrot (more than "

@@ -9,13 +9,14 @@ and the carrots' top faces told from their lit sides by geometry (no Drake).
   board's chroma histogram, kept between the board's own level (from the empty-board photo,
   :class:`BoardBackground`, or else the photo's majority) plus a margin and a ceiling
   below any carrot's.
-- **Top faces, not sides** (:func:`segment`): an oblique camera sees the side of a piece
+- **Top faces, not sides** (:func:`lit_tops`): an oblique camera sees the side of a piece
   that faces it, which read on the carrots' top plane lies just outside the piece, on the
-  camera's side. Read on the board's plane, that same sample shows the bare board (the
-  ray reaches the board before the piece). So a sample is footprint when the top plane
-  sees carrot there and the board's plane does not see bare board: lit sides (orange)
-  are dropped, dark sides (which never passed as carrot) change nothing, and no model of
-  the light is needed.
+  camera's side, and in a pile fills the gaps narrower than the parallax (a centimetre
+  at 40 degrees): no geometry recovers what the sides hide. Their light does: tops face
+  the room's lights, sides face sideways, so among the carrot samples the tops are the
+  brighter of two lightness classes (relative to the board's own lightness nearby, so
+  the light's falloff divides out). Where the classes are not distinct (a light
+  straight down leaves the sides black, never carrot), every carrot sample is a top.
 - **Plausibility** (:class:`SegmentationReport`): the mass seen, the threshold used, and a
   refusal when the board itself passes as carrot.
 """
@@ -38,6 +39,13 @@ CHROMA_CEILING = 42.0
 #: a sample darker than this fraction of the board's lightness is not bare board (a
 #: carrot's unlit side), though a shadow on the board (~0.5) still is
 BOARD_MIN_LIGHTNESS = 0.35
+#: the lightness split of the carrot samples (tops against sides) is taken only when the
+#: two classes' mean relative lightness differ by more than this: one class of tops
+#: alone (a light straight down leaves the sides black) splits by less
+SIDE_SPLIT_MIN_GAP = 0.2
+#: ... and each class holds at least this share of them (a tail of mixed edge samples
+#: is not a class of sides)
+SIDE_SPLIT_MIN_SHARE = 0.12
 #: a board more than this fraction carrot is the board passing as carrot
 MAX_CARROT_FRACTION = 0.6
 
@@ -142,18 +150,43 @@ def carrot_samples(rgb_samples: np.ndarray, background: np.ndarray, threshold: f
     return ((c - background) > threshold) & (h >= CARROT_HUE[0]) & (h <= CARROT_HUE[1])
 
 
-def bare_board(rgb_samples: np.ndarray, background, threshold: float, lightness: float) -> np.ndarray:
-    """Boolean mask of samples that show the bare board: not more chromatic than the
-    board by ``threshold``, and not much darker than its ``lightness``."""
-    lab_samples = lab(rgb_samples)
-    c, _ = chroma_and_hue(lab_samples)
-    return ((c - background) <= threshold) & (lab_samples[..., 0] >= BOARD_MIN_LIGHTNESS * lightness)
+def relative_lightness(lab_samples: np.ndarray, board: np.ndarray, window: int = 31) -> np.ndarray:
+    """Each sample's L* over the board's own L* around it (the board's samples, ``board``
+    mask, averaged over a ``window``-sample box with the carrots left out): the light's
+    falloff across the board divides out."""
+    L = lab_samples[..., 0]
+    weight = cv2.boxFilter(board.astype(np.float32), -1, (window, window), normalize=True)
+    total = cv2.boxFilter((L * board).astype(np.float32), -1, (window, window), normalize=True)
+    level = np.where(weight > 0.05, total / np.maximum(weight, 1e-6), float(np.median(L[board])) if board.any() else 50.0)
+    return L / np.maximum(level, 1.0)
 
 
-def segment(planes: dict, background: BoardBackground | None, top: float, bottom: float):
+def lit_tops(relative: np.ndarray, carrot: np.ndarray) -> np.ndarray:
+    """The carrot samples that are top faces: the brighter of the two lightness classes
+    of ``carrot``'s samples (Otsu), where the classes are far enough apart and both large
+    enough to be tops and sides; all of them otherwise."""
+    values = relative[carrot]
+    if values.size < 50:
+        return carrot
+    hist, edges = np.histogram(values, bins=128, range=(0.0, 2.0))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    w0 = np.cumsum(hist).astype(float)
+    w1 = w0[-1] - w0
+    m = np.cumsum(hist * centres)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mu0, mu1 = m / w0, (m[-1] - m) / w1
+        between = np.where((w0 > 0) & (w1 > 0), w0 * w1 * (mu0 - mu1) ** 2, -1.0)
+    k = int(np.argmax(between))
+    smaller = min(w0[k], w1[k]) / max(w0[-1], 1.0)
+    if between[k] <= 0 or mu1[k] - mu0[k] < SIDE_SPLIT_MIN_GAP or smaller < SIDE_SPLIT_MIN_SHARE:
+        return carrot
+    return carrot & (relative > centres[k])
+
+
+def segment(planes: dict, background: BoardBackground | None, top: float, split_sides: bool = True):
     """The carrot footprint on the fine grid, from samples of the carrots' top plane
-    ``top`` and the board's plane ``bottom`` (``planes``: {z: (fine, fine, 3) uint8}),
-    and its :class:`SegmentationReport`."""
+    ``top`` (``planes``: {z: (fine, fine, 3) uint8}), and its :class:`SegmentationReport`.
+    ``split_sides``: tell top faces from sides by lightness (off for flat carrots)."""
     top_lab = lab(planes[top])
     c, _ = chroma_and_hue(top_lab)
     fine = c.shape[0]
@@ -167,8 +200,9 @@ def segment(planes: dict, background: BoardBackground | None, top: float, bottom
         spread = 1.4826 * float(np.median(np.abs(low - level))) if low.size else 0.0
     threshold = chroma_threshold(c - level, spread)
     mask = carrot_samples(planes[top], level, threshold)
-    if bottom in planes and bottom != top:
-        lightness = float(np.median(top_lab[..., 0][~mask])) if (~mask).any() else 100.0
-        mask &= ~bare_board(planes[bottom], level, threshold, lightness)
+    if split_sides:
+        board = ((c - level) <= threshold) & ~mask
+        board &= top_lab[..., 0] >= BOARD_MIN_LIGHTNESS * float(np.median(top_lab[..., 0][board]))
+        mask = lit_tops(relative_lightness(top_lab, board), mask)
     report = SegmentationReport(threshold, float(np.mean(level)), float(mask.mean()))
     return mask, report
