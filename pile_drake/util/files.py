@@ -11,18 +11,22 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import secrets
 from pathlib import Path
 
 
 @contextlib.contextmanager
-def atomic_path(path, suffix: str = ""):
+def atomic_path(path, suffix: str = "", private: bool = False):
     """Yield a temporary path beside ``path`` to write to; on success it replaces
     ``path`` (creating the folder), on an exception it is removed. ``suffix`` is appended
     to the temporary name for writers that insist on an extension (``np.savez`` adds
-    ``.npz`` to any name without it)."""
+    ``.npz`` to any name without it). ``private`` gives the temporary file a name of this
+    process's own, for files that several processes may write at once (a shared cache):
+    the fixed name would let one writer truncate or rename another's half-written file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.tmp{suffix}")
+    own = f".{os.getpid()}.{secrets.token_hex(4)}" if private else ""
+    tmp = path.with_name(f"{path.name}{own}.tmp{suffix}")
     try:
         yield tmp
         os.replace(tmp, path)

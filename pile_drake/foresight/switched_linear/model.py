@@ -41,6 +41,7 @@ from ...task.lyapunov import ratio_values
 from ...util.files import atomic_path, atomic_write_json, read_json
 from ..base import ForesightModel
 from ..push_frame import PushFrame, push_frames
+from . import scorer_cache
 
 try:  # scipy's own kernel of a CSR matrix times dense vectors, without building the matrix
     from scipy.sparse._sparsetools import csr_matvecs
@@ -63,6 +64,11 @@ class CompiledScorer:
     ``updatable`` keeps each action's back-projected weights (``u_d``, ``u_1``), so that
     :meth:`update_rows` follows a change of some rows of one bin's matrix (online
     adaptation) at the cost of one product per action of that bin, not a recompile."""
+
+    #: the version of the weights' layout and of the way they are computed: part of the
+    #: key of a scorer kept on disk (:mod:`~pile_drake.foresight.switched_linear.scorer_cache`),
+    #: so bump it with any change that changes a weight's bits
+    VERSION = 1
 
     def __init__(self, model: SwitchedLinearModel, actions: np.ndarray, lyapunov, updatable: bool = False):
         actions = np.asarray(actions, dtype=float)
@@ -100,6 +106,18 @@ class CompiledScorer:
                 self._projections[int(b)] = (idx, Ud, Um)
         self.count = A
         self.updatable = updatable
+
+    @classmethod
+    def from_weights(cls, weights: np.ndarray, count: int) -> CompiledScorer:
+        """A scorer of ``count`` actions from weights compiled before (P x 2 count,
+        float32); not updatable."""
+        weights = np.ascontiguousarray(weights, dtype=np.float32)
+        if weights.ndim != 2 or weights.shape[1] != 2 * count:
+            raise ValueError(f"weights of {count} actions must be (P, {2 * count}), got {weights.shape}")
+        scorer = cls.__new__(cls)
+        scorer.weights, scorer.count, scorer.updatable = weights, int(count), False
+        scorer._frames, scorer._projections = None, {}
+        return scorer
 
     def update_rows(self, length_bin: int, rows: np.ndarray, delta) -> None:
         """Follow ``A_b[rows] += delta`` (``delta``: len(rows) x P) for bin ``b``: every
@@ -187,6 +205,9 @@ class SwitchedLinearModel(ForesightModel):
         self.board = board
         self.metadata = dict(metadata or {})
         self._scorers: OrderedDict = OrderedDict()
+        # The model file's sha256 and the matrices read from it (set by load): a scorer
+        # compiled from exactly those is kept on disk between runs.
+        self._source: tuple[str, list] | None = None
         #: True once :class:`~pile_drake.foresight.switched_linear.adaptation.OnlineAdaptation` owns the
         #: model: its scorers then keep what :meth:`CompiledScorer.update_rows` needs
         self.adapting = False
@@ -222,18 +243,34 @@ class SwitchedLinearModel(ForesightModel):
         return out
 
     def compile(self, actions, lyapunov) -> CompiledScorer:
-        """The compiled scorer for this grid and Lyapunov function (cached; updatable
-        when the model adapts online, :mod:`pile_drake.foresight.switched_linear.adaptation`)."""
+        """The compiled scorer for this grid and Lyapunov function (cached in memory and,
+        for a model loaded from a file, on disk:
+        :mod:`~pile_drake.foresight.switched_linear.scorer_cache`; updatable when the model
+        adapts online, :mod:`pile_drake.foresight.switched_linear.adaptation`)."""
         actions = np.ascontiguousarray(actions, dtype=float)
         key = (
             hashlib.sha1(actions.tobytes()).hexdigest(),
             hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest(),
         )
         if key not in self._scorers:
-            self._scorers[key] = CompiledScorer(self, actions, lyapunov, updatable=self.adapting)
+            self._scorers[key] = self._compiled(actions, lyapunov)
             while len(self._scorers) > 4:
                 self._scorers.popitem(last=False)
         return self._scorers[key]
+
+    def _compiled(self, actions: np.ndarray, lyapunov) -> CompiledScorer:
+        """A new scorer; for the unchanged matrices of a model file, loaded from the
+        scorer cache when it holds one and stored there when not. A model fitted in
+        memory or adapting online compiles as before."""
+        if self.adapting or self._source is None or self._source[1] is not self.matrices:
+            return CompiledScorer(self, actions, lyapunov, updatable=self.adapting)
+        key = scorer_cache.scorer_key(self._source[0], self.blend, actions, lyapunov.d, CompiledScorer.VERSION)
+        weights = scorer_cache.load_weights(key, (lyapunov.d.size, 2 * len(actions)))
+        if weights is not None:
+            return CompiledScorer.from_weights(weights, len(actions))
+        scorer = CompiledScorer(self, actions, lyapunov)
+        scorer_cache.store_weights(key, scorer.weights)
+        return scorer
 
     def prepare(self, actions, lyapunov) -> None:
         self.compile(actions, lyapunov)
@@ -314,6 +351,8 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
         if board is not None and abs(side - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
-        return SwitchedLinearModel(
+        model = SwitchedLinearModel(
             mats, lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual")
         )
+        model._source = (digest, model.matrices)
+        return model
