@@ -118,8 +118,8 @@ def store_weights(key: str, weights: np.ndarray) -> None:
         _warn_once(f"compiled scorers are not cached: {folder} cannot be written ({err.strerror or err})")
 
 
-def _prune(folder: Path, max_bytes: int = MAX_BYTES) -> None:
-    """Remove the least recently used entries beyond ``max_bytes``."""
+def _prune(folder: Path) -> None:
+    """Remove the least recently used entries beyond :data:`MAX_BYTES`."""
     entries = []
     for path in folder.glob("*.npy"):
         try:
@@ -129,7 +129,7 @@ def _prune(folder: Path, max_bytes: int = MAX_BYTES) -> None:
         entries.append((st.st_mtime, st.st_size, path))
     total = sum(size for _, size, _ in entries)
     for _, size, path in sorted(entries, key=lambda e: e[0]):
-        if total <= max_bytes:
+        if total <= MAX_BYTES:
             break
         for p in (path, path.with_suffix(".json")):
             p.unlink(missing_ok=True)
