@@ -24,7 +24,6 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from scipy.optimize import nnls as scipy_nnls
 from tqdm import tqdm
 
 from ...util.executor import map_unordered
@@ -99,6 +98,10 @@ def _nnls_rows(job):
 def _nnls_row(X, y, maxiter: int, row: int) -> np.ndarray:
     """scipy's active-set NNLS of one row; at its iteration cap, once more with ten times
     the cap (said in the log), then a ValueError naming the row rather than a traceback."""
+    # Imported here, not with the module: the CLI's parser reads METHODS, and scipy.optimize
+    # is a quarter of a second that every command but fit would pay.
+    from scipy.optimize import nnls as scipy_nnls
+
     for cap in (maxiter, 10 * maxiter):
         try:
             return scipy_nnls(X, y, maxiter=cap)[0]
