@@ -51,59 +51,98 @@ def bilinear_splat(colrow: np.ndarray, n: int) -> sp.csr_matrix:
     (P, 2) onto an N x N image, as a sparse (N^2, P) matrix: each point spreads weight 1
     bilinearly around its position, clamped onto the board (a point past the rim lands
     on the edge pixels, as the rim walls keep carrots on the board)."""
-    clamped = np.clip(colrow, 0.5, n - 0.5)
-    src = np.arange(len(colrow))
-    rows, cols, vals = [], [], []
-    for rr, cc, w in _bilinear_weights(clamped, n):
-        ok = w > 0
-        rows.append(np.clip(rr[ok], 0, n - 1) * n + np.clip(cc[ok], 0, n - 1))
-        cols.append(src[ok])
-        vals.append(w[ok])
-    return sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n, len(colrow))
-    )
+    colrow = np.asarray(colrow, dtype=float)
+    (points_to_pixels,) = _blocks(*_splat_entries(colrow, n), len(colrow), n * n)
+    return points_to_pixels.T.tocsr()
 
 
 def _bilinear(colrow: np.ndarray, n: int) -> sp.csr_matrix:
     """Rows: output pixels; columns: source pixels; bilinear weights at continuous pixel
     coordinates ``colrow`` (P, 2) (pixel (r, c) has its centre at (c + 0.5, r + 0.5))."""
-    rows, cols, vals = [], [], []
-    out = np.arange(len(colrow))
+    colrow = np.asarray(colrow, dtype=float)
+    (matrix,) = _blocks(*_sampling_entries(colrow, n), len(colrow), n * n)
+    return matrix
+
+
+# The operators are built from their entries straight into CSR arrays, for many actions
+# at once: scipy's COO conversion and numpy's per-call overhead on 1,024-pixel arrays were
+# most of the cost of a grid's 3,240 operators (4.6 s of plan's 5 s compile). A point's
+# four neighbours come in increasing pixel order and none twice (a clamped neighbour past
+# the edge has weight 0), so these are the arrays scipy's conversion made, bit for bit.
+
+
+def _sampling_entries(colrow: np.ndarray, n: int):
+    """Bilinear sampling of an N x N image at ``colrow`` (M, 2), zero outside: each
+    point's (M, 4) neighbour pixels, weights, and which of them are kept."""
+    cols, vals, keep = [], [], []
     for rr, cc, w in _bilinear_weights(colrow, n):
-        ok = (rr >= 0) & (rr < n) & (cc >= 0) & (cc < n) & (w > 0)
-        rows.append(out[ok])
-        cols.append(rr[ok] * n + cc[ok])
-        vals.append(w[ok])
-    return sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(len(colrow), n * n)
-    )
+        keep.append((rr >= 0) & (rr < n) & (cc >= 0) & (cc < n) & (w > 0))
+        cols.append(rr * n + cc)
+        vals.append(w)
+    return np.stack(cols, axis=1), np.stack(vals, axis=1), np.stack(keep, axis=1)
+
+
+def _splat_entries(colrow: np.ndarray, n: int):
+    """The same for splatting points at ``colrow`` (M, 2), clamped onto the board."""
+    cols, vals, keep = [], [], []
+    for rr, cc, w in _bilinear_weights(np.clip(colrow, 0.5, n - 0.5), n):
+        keep.append(w > 0)
+        cols.append(np.clip(rr, 0, n - 1) * n + np.clip(cc, 0, n - 1))
+        vals.append(w)
+    return np.stack(cols, axis=1), np.stack(vals, axis=1), np.stack(keep, axis=1)
+
+
+def _blocks(cols, vals, keep, rows: int, width: int) -> list[sp.csr_matrix]:
+    """Consecutive blocks of ``rows`` points as (rows, width) CSR matrices (one row per
+    point), from each point's neighbour entries (M, 4); the blocks share the arrays."""
+    data, indices = vals[keep], cols[keep].astype(np.int32)
+    ends = np.zeros(len(keep) + 1, np.int64)
+    np.cumsum(keep.sum(axis=1), out=ends[1:])
+    blocks = []
+    for start in range(0, len(keep), rows):
+        lo, hi = ends[start], ends[start + rows]
+        indptr = (ends[start : start + rows + 1] - lo).astype(np.int32)
+        blocks.append(sp.csr_matrix((data[lo:hi], indices[lo:hi], indptr), shape=(rows, width)))
+    return blocks
 
 
 class PushFrame:
     """T, T^-1 and M for one action at one resolution."""
 
     def __init__(self, action, board: Board, resolution: int):
-        n = check_resolution(resolution)
-        self.n = n
-        c, theta = push_frame_origin(action)
-        R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
-        x, y = board.pixel_centers(n)
-        grid = np.stack([x.ravel(), y.ravel()], axis=1)
-        # T: push-frame pixel q samples the board image at c + R q.
-        sources = board.to_pixel(grid @ R.T + c, n)
-        self.forward = _bilinear(sources, n)
-        # The way back for mass: push-frame pixel q splats onto the board around c + R q.
-        self.splat = bilinear_splat(sources, n)
-        # T^-1: board pixel p samples the push-frame image at R^T (p - c).
-        self.inverse = _bilinear(board.to_pixel((grid - c) @ R, n), n)
-        ones = np.ones(n * n)
-        self.mask = self.inverse @ (self.forward @ ones)
+        (frame,) = _frames(np.asarray(action, dtype=float).reshape(1, 4), board, check_resolution(resolution))
+        self.__dict__.update(frame.__dict__)
+
+    @classmethod
+    def _of(cls, n: int, forward: sp.csr_matrix, splat: sp.csr_matrix, inverse: sp.csr_matrix) -> PushFrame:
+        frame = cls.__new__(cls)
+        frame.n, frame.forward, frame.splat, frame.inverse = n, forward, splat, inverse
+        frame.mask = inverse @ (forward @ np.ones(n * n))
+        return frame
 
     def to_push_frame(self, image: np.ndarray) -> np.ndarray:
         return (self.forward @ np.asarray(image, dtype=float).ravel()).reshape(self.n, self.n)
 
     def from_push_frame(self, image: np.ndarray) -> np.ndarray:
         return (self.inverse @ np.asarray(image, dtype=float).ravel()).reshape(self.n, self.n)
+
+
+def _frames(actions: np.ndarray, board: Board, n: int) -> list[PushFrame]:
+    """The operators of every action of ``actions`` (A, 4), built together."""
+    x, y = board.pixel_centers(n)
+    grid = np.stack([x.ravel(), y.ravel()], axis=1)
+    samples, back = np.empty((len(actions), n * n, 2)), np.empty((len(actions), n * n, 2))
+    for k, action in enumerate(actions):
+        c, theta = push_frame_origin(action)
+        R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+        samples[k] = grid @ R.T + c  # T: push-frame pixel q samples the board image at c + R q
+        back[k] = (grid - c) @ R  # T^-1: board pixel p samples the push-frame image at R^T (p - c)
+    sources = board.to_pixel(samples, n).reshape(-1, 2)
+    forward = _blocks(*_sampling_entries(sources, n), n * n, n * n)
+    # The way back for mass: push-frame pixel q splats onto the board around c + R q.
+    splat = _blocks(*_splat_entries(sources, n), n * n, n * n)
+    inverse = _blocks(*_sampling_entries(board.to_pixel(back, n).reshape(-1, 2), n), n * n, n * n)
+    return [PushFrame._of(n, f, s.T.tocsr(), i) for f, s, i in zip(forward, splat, inverse)]
 
 
 def push_frame_batch(images: np.ndarray, actions: np.ndarray, board: Board) -> np.ndarray:
@@ -116,6 +155,8 @@ def push_frame_batch(images: np.ndarray, actions: np.ndarray, board: Board) -> n
     return out
 
 
+#: actions whose operators are built at once (their temporaries: ~40 MB at 32 x 32)
+_CHUNK = 128
 _FRAMES: OrderedDict = OrderedDict()
 
 
@@ -125,7 +166,8 @@ def push_frames(actions, board: Board, resolution: int) -> list[PushFrame]:
     actions = np.ascontiguousarray(actions, dtype=float).reshape(-1, 4)
     key = (hashlib.sha1(actions.tobytes()).hexdigest(), board.side, int(resolution))
     if key not in _FRAMES:
-        _FRAMES[key] = [PushFrame(a, board, resolution) for a in actions]
+        n = check_resolution(resolution)
+        _FRAMES[key] = [f for lo in range(0, len(actions), _CHUNK) for f in _frames(actions[lo : lo + _CHUNK], board, n)]
         while len(_FRAMES) > 4:
             _FRAMES.popitem(last=False)
     return _FRAMES[key]
