@@ -77,6 +77,23 @@ def test_the_scorers_two_products_agree_and_a_wrong_size_image_is_refused(image,
         scorer.scores(np.ones((2 * N, 2 * N)))
 
 
+@pytest.mark.parametrize("blend", ["residual", "paper"])
+def test_the_compile_kernel_gives_the_weights_of_the_public_transpose_bit_for_bit(blend, monkeypatch):
+    """The compile multiplies by each operator's transpose with scipy's kernel on the
+    operator's own arrays; without it (``A.T @ v``) every weight has the same bits."""
+    from pile_drake.foresight.switched_linear import model as switched_linear
+
+    rng = np.random.default_rng(5)
+    mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.01)
+    model = SwitchedLinearModel(mats + np.eye(N * N), LENGTHS, BOARD, blend=blend)
+    lyap = LyapunovFunction(make_target("L", BOARD), N)
+    actions = ActionGridSpec(positions=3, headings=5, lengths=LENGTHS).build(BOARD)
+    kernel = switched_linear.CompiledScorer(model, actions, lyap).weights
+    assert switched_linear.csc_matvec is not None  # this scipy has the kernel: the fast path ran
+    monkeypatch.setattr(switched_linear, "csc_matvec", None)
+    np.testing.assert_array_equal(switched_linear.CompiledScorer(model, actions, lyap).weights, kernel)
+
+
 def test_save_and_load(tmp_path, image):
     rng = np.random.default_rng(2)
     mats = np.abs(rng.normal(size=(2, N * N, N * N))) * (rng.uniform(size=(2, N * N, N * N)) < 0.02)

@@ -47,9 +47,25 @@ try:  # scipy's own kernel of a CSR matrix times dense vectors, without building
     from scipy.sparse._sparsetools import csr_matvecs
 except ImportError:  # a scipy that moved it: the public product, ~40 us a step slower
     csr_matvecs = None
+try:  # the kernel that ``A.T @ v`` runs for a CSR matrix A
+    from scipy.sparse._sparsetools import csc_matvec
+except ImportError:  # a scipy that moved it: ``A.T @ v`` itself
+    csc_matvec = None
 
 FORMAT = "pile_drake.switched_linear/1"
 BLENDS = ("residual", "paper")
+
+
+def _transposed_times(matrix: sp.csr_matrix, vector) -> np.ndarray:
+    """``matrix.T @ vector`` (float64) for a float64 CSR ``matrix``, by the kernel scipy runs
+    for it, without building the transposed matrix: the same sums in the same order, and
+    building 13,000 transposes was half of compiling the 3,240-action grid."""
+    vector = np.ascontiguousarray(vector, dtype=np.float64)
+    if csc_matvec is None or matrix.dtype != np.float64:
+        return np.asarray(matrix.T @ vector)
+    out = np.zeros(matrix.shape[1])
+    csc_matvec(matrix.shape[1], matrix.shape[0], matrix.indptr, matrix.indices, matrix.data, vector, out)
+    return out
 
 
 class CompiledScorer:
@@ -85,22 +101,25 @@ class CompiledScorer:
             # Back-projected weights u_d and u_1 of every action in this bin, as columns;
             # then one dense product with A_b^T for the whole bin.
             if model.blend == "paper":
-                Ud = np.column_stack([frames[i].inverse.T @ (d * frames[i].mask) for i in idx])
-                Um = np.column_stack([frames[i].inverse.T @ frames[i].mask for i in idx])
+                Ud = np.column_stack([_transposed_times(frames[i].inverse, d * frames[i].mask) for i in idx])
+                Um = np.column_stack([_transposed_times(frames[i].inverse, frames[i].mask) for i in idx])
             else:
-                Ud = np.column_stack([frames[i].splat.T @ d for i in idx])
-                Um = np.column_stack([np.asarray(frames[i].splat.sum(axis=0)).ravel() for i in idx])
+                # S^T 1 as a product, not splat.sum(axis=0): the same sums in the same
+                # order (scipy sums by that product), at a fraction of the cost
+                ones = np.ones(P)
+                Ud = np.column_stack([_transposed_times(frames[i].splat, d) for i in idx])
+                Um = np.column_stack([_transposed_times(frames[i].splat, ones) for i in idx])
             At = model.matrices[b].T.astype(float).tocsr()
             Vd, Vm = At @ Ud, At @ Um
             G, H = np.empty((P, len(idx))), np.empty((P, len(idx)))
             for k, i in enumerate(idx):
                 f = frames[i]
                 if model.blend == "paper":
-                    G[:, k] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
-                    H[:, k] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
+                    G[:, k] = _transposed_times(f.forward, Vd[:, k]) + d * (1.0 - f.mask)
+                    H[:, k] = _transposed_times(f.forward, Vm[:, k]) + (1.0 - f.mask)
                 else:
-                    G[:, k] = d + f.forward.T @ (Vd[:, k] - Ud[:, k])
-                    H[:, k] = 1.0 + f.forward.T @ (Vm[:, k] - Um[:, k])
+                    G[:, k] = d + _transposed_times(f.forward, Vd[:, k] - Ud[:, k])
+                    H[:, k] = 1.0 + _transposed_times(f.forward, Vm[:, k] - Um[:, k])
             self.weights[:, idx], self.weights[:, A + idx] = G, H
             if updatable:
                 self._projections[int(b)] = (idx, Ud, Um)
