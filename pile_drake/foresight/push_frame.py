@@ -167,7 +167,9 @@ def push_frames(actions, board: Board, resolution: int) -> list[PushFrame]:
     key = (hashlib.sha1(actions.tobytes()).hexdigest(), board.side, int(resolution))
     if key not in _FRAMES:
         n = check_resolution(resolution)
-        _FRAMES[key] = [f for lo in range(0, len(actions), _CHUNK) for f in _frames(actions[lo : lo + _CHUNK], board, n)]
+        _FRAMES[key] = [
+            f for lo in range(0, len(actions), _CHUNK) for f in _frames(actions[lo : lo + _CHUNK], board, n)
+        ]
         while len(_FRAMES) > 4:
             _FRAMES.popitem(last=False)
     return _FRAMES[key]

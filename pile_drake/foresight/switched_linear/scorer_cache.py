@@ -141,4 +141,3 @@ def _warn_once(message: str) -> None:
     if not _warned:
         _warned = True
         _log.warning(message)
-
