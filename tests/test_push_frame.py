@@ -127,3 +127,13 @@ def test_a_grid_built_at_once_has_the_operators_of_its_actions_bit_for_bit():
         assert same_arrays(frame.inverse, coo_bilinear(BOARD.to_pixel((centres - c) @ R, N), N, splat=False))
     points = rng.uniform(-3, N + 3, (500, 2))  # past the rim too: clamped
     assert same_arrays(bilinear_splat(points, N), coo_bilinear(points, N, splat=True))
+
+
+def test_operators_built_without_keeping_are_not_memoised(monkeypatch):
+    monkeypatch.setattr(push_frame, "_FRAMES", type(push_frame._FRAMES)())
+    actions = ActionGridSpec(positions=2, headings=2, lengths=[0.1]).build(BOARD)
+    once = push_frames(actions, BOARD, N, keep=False)
+    assert len(once) == len(actions) and len(push_frame._FRAMES) == 0
+    kept = push_frames(actions, BOARD, N)
+    assert len(push_frame._FRAMES) == 1 and kept is not once
+    assert push_frames(actions, BOARD, N, keep=False) is kept  # memoised already: no second build

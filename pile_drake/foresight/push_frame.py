@@ -160,16 +160,19 @@ _CHUNK = 128
 _FRAMES: OrderedDict = OrderedDict()
 
 
-def push_frames(actions, board: Board, resolution: int) -> list[PushFrame]:
+def push_frames(actions, board: Board, resolution: int, keep: bool = True) -> list[PushFrame]:
     """Operators of every action of a grid, memoised for the last few grids (a pure
-    function of its arguments, so the memo is safe to share between models)."""
+    function of its arguments, so the memo is safe to share between models). With
+    ``keep=False`` operators not memoised already are built and not kept: one pass over
+    a grid need not hold them after (about 100 kB an action at 32 x 32)."""
     actions = np.ascontiguousarray(actions, dtype=float).reshape(-1, 4)
     key = (hashlib.sha1(actions.tobytes()).hexdigest(), board.side, int(resolution))
-    if key not in _FRAMES:
-        n = check_resolution(resolution)
-        _FRAMES[key] = [
-            f for lo in range(0, len(actions), _CHUNK) for f in _frames(actions[lo : lo + _CHUNK], board, n)
-        ]
+    if key in _FRAMES:
+        return _FRAMES[key]
+    n = check_resolution(resolution)
+    frames = [f for lo in range(0, len(actions), _CHUNK) for f in _frames(actions[lo : lo + _CHUNK], board, n)]
+    if keep:
+        _FRAMES[key] = frames
         while len(_FRAMES) > 4:
             _FRAMES.popitem(last=False)
-    return _FRAMES[key]
+    return frames

@@ -88,32 +88,34 @@ class CompiledScorer:
 
     def __init__(self, model: SwitchedLinearModel, actions: np.ndarray, lyapunov, updatable: bool = False):
         actions = np.asarray(actions, dtype=float)
-        frames = model.push_frames(actions)
         d = lyapunov.d
         P = d.size
         A = len(actions)
         self.weights = np.empty((P, 2 * A), np.float32)
         bins = model.length_bin(actions[:, 3])
-        # what update_rows needs: each action's operators and, per bin, its back-projections
-        self._frames, self._projections = (frames if updatable else None), {}
+        # What update_rows needs: each action's operators and, per bin, its back-projections.
+        # Otherwise one bin's operators at a time, let go after it: a 3,240-action grid's
+        # are 325 MB at 32 x 32, twelve times its weights.
+        frames = model.push_frames(actions) if updatable else None
+        self._frames, self._projections = frames, {}
         for b in np.unique(bins):
             idx = np.flatnonzero(bins == b)
+            fs = [frames[i] for i in idx] if updatable else model.push_frames(actions[idx], keep=False)
             # Back-projected weights u_d and u_1 of every action in this bin, as columns;
             # then one dense product with A_b^T for the whole bin.
             if model.blend == "paper":
-                Ud = np.column_stack([_transposed_times(frames[i].inverse, d * frames[i].mask) for i in idx])
-                Um = np.column_stack([_transposed_times(frames[i].inverse, frames[i].mask) for i in idx])
+                Ud = np.column_stack([_transposed_times(f.inverse, d * f.mask) for f in fs])
+                Um = np.column_stack([_transposed_times(f.inverse, f.mask) for f in fs])
             else:
                 # S^T 1 as a product, not splat.sum(axis=0): the same sums in the same
                 # order (scipy sums by that product), at a fraction of the cost
                 ones = np.ones(P)
-                Ud = np.column_stack([_transposed_times(frames[i].splat, d) for i in idx])
-                Um = np.column_stack([_transposed_times(frames[i].splat, ones) for i in idx])
+                Ud = np.column_stack([_transposed_times(f.splat, d) for f in fs])
+                Um = np.column_stack([_transposed_times(f.splat, ones) for f in fs])
             At = model.matrices[b].T.astype(float).tocsr()
             Vd, Vm = At @ Ud, At @ Um
             G, H = np.empty((P, len(idx))), np.empty((P, len(idx)))
-            for k, i in enumerate(idx):
-                f = frames[i]
+            for k, f in enumerate(fs):
                 if model.blend == "paper":
                     G[:, k] = _transposed_times(f.forward, Vd[:, k]) + d * (1.0 - f.mask)
                     H[:, k] = _transposed_times(f.forward, Vm[:, k]) + (1.0 - f.mask)
@@ -123,6 +125,7 @@ class CompiledScorer:
             self.weights[:, idx], self.weights[:, A + idx] = G, H
             if updatable:
                 self._projections[int(b)] = (idx, Ud, Um)
+            del fs  # before the next bin's are built
         self.count = A
         self.updatable = updatable
 
@@ -235,9 +238,10 @@ class SwitchedLinearModel(ForesightModel):
     def length_bin(self, lengths) -> np.ndarray:
         return nearest_length_bin(lengths, self.lengths)
 
-    def push_frames(self, actions) -> list[PushFrame]:
-        """Push-frame operators of every action, cached per action grid."""
-        return push_frames(actions, self.board, self.resolution)
+    def push_frames(self, actions, keep: bool = True) -> list[PushFrame]:
+        """Push-frame operators of every action, memoised per action grid (``keep``,
+        :func:`~pile_drake.foresight.push_frame.push_frames`)."""
+        return push_frames(actions, self.board, self.resolution, keep)
 
     def kernel(self, length_bin: int, row: int, col: int) -> np.ndarray:
         """The paper's kernel of push-frame pixel (row, col): A[i, j, :, :] as an image."""
