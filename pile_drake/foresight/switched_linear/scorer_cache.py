@@ -3,7 +3,7 @@ already compiled for the same action grid and target loads the scorer's weights 
 of compiling them (seconds for the 3,240-action grid; ``benchmarks/scorer_cache.py``).
 
 An entry is ``scorers/<key>.npy`` (the weights) and ``scorers/<key>.json`` (their sha256,
-shape and what the key was made of) under :func:`cache_dir`. The key hashes everything
+shape and dtype) under :func:`cache_dir`. The key hashes everything
 the weights depend on: the model file's sha256 (from its sidecar), the blend, the bytes
 of the action grid and of the Lyapunov distance map, and the scorer's format version.
 
@@ -42,7 +42,10 @@ def cache_dir() -> Path | None:
     if root.strip().lower() == "off":
         return None
     if not root:
-        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        try:
+            base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        except RuntimeError:  # no home folder to be found: nowhere to keep them
+            return None
         root = Path(base) / "pile_drake"
     return Path(root) / "scorers"
 
