@@ -20,6 +20,7 @@ model would then look as if it could push carrots off the board to lower ``V``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections import OrderedDict
 
@@ -107,18 +108,29 @@ def _blocks(cols, vals, keep, rows: int, width: int) -> list[sp.csr_matrix]:
 
 
 class PushFrame:
-    """T, T^-1 and M for one action at one resolution."""
+    """T, T^-1 and M for one action at one resolution. T^-1 and M are built when first
+    read: only the paper's blend uses them, and they were a third of the cost of the
+    operators of a grid."""
 
     def __init__(self, action, board: Board, resolution: int):
         (frame,) = _frames(np.asarray(action, dtype=float).reshape(1, 4), board, check_resolution(resolution))
         self.__dict__.update(frame.__dict__)
 
     @classmethod
-    def _of(cls, n: int, forward: sp.csr_matrix, splat: sp.csr_matrix, inverse: sp.csr_matrix) -> PushFrame:
+    def _of(cls, n: int, forward: sp.csr_matrix, splat: sp.csr_matrix, back: np.ndarray) -> PushFrame:
         frame = cls.__new__(cls)
-        frame.n, frame.forward, frame.splat, frame.inverse = n, forward, splat, inverse
-        frame.mask = inverse @ (forward @ np.ones(n * n))
+        frame.n, frame.forward, frame.splat, frame._back = n, forward, splat, back
         return frame
+
+    @functools.cached_property
+    def inverse(self) -> sp.csr_matrix:
+        """T^-1: board pixel p samples the push-frame image at R^T (p - c)."""
+        return _bilinear(self._back, self.n)
+
+    @functools.cached_property
+    def mask(self) -> np.ndarray:
+        """The paper's blend mask ``M = T^-1 T 1`` (N^2,)."""
+        return self.inverse @ (self.forward @ np.ones(self.n * self.n))
 
     def to_push_frame(self, image: np.ndarray) -> np.ndarray:
         return (self.forward @ np.asarray(image, dtype=float).ravel()).reshape(self.n, self.n)
@@ -141,8 +153,8 @@ def _frames(actions: np.ndarray, board: Board, n: int) -> list[PushFrame]:
     forward = _blocks(*_sampling_entries(sources, n), n * n, n * n)
     # The way back for mass: push-frame pixel q splats onto the board around c + R q.
     splat = _blocks(*_splat_entries(sources, n), n * n, n * n)
-    inverse = _blocks(*_sampling_entries(board.to_pixel(back, n).reshape(-1, 2), n), n * n, n * n)
-    return [PushFrame._of(n, f, s.T.tocsr(), i) for f, s, i in zip(forward, splat, inverse)]
+    back = board.to_pixel(back, n)
+    return [PushFrame._of(n, f, s.T.tocsr(), b) for f, s, b in zip(forward, splat, back)]
 
 
 def push_frame_batch(images: np.ndarray, actions: np.ndarray, board: Board) -> np.ndarray:
