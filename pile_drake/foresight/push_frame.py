@@ -176,7 +176,7 @@ def push_frames(actions, board: Board, resolution: int, keep: bool = True) -> li
     """Operators of every action of a grid, memoised for the last few grids (a pure
     function of its arguments, so the memo is safe to share between models). With
     ``keep=False`` operators not memoised already are built and not kept: one pass over
-    a grid need not hold them after (about 100 kB an action at 32 x 32)."""
+    a grid need not hold them after (about 85 kB an action at 32 x 32)."""
     actions = np.ascontiguousarray(actions, dtype=float).reshape(-1, 4)
     key = (hashlib.sha1(actions.tobytes()).hexdigest(), board.side, int(resolution))
     if key in _FRAMES:

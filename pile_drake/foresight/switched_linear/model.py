@@ -95,7 +95,7 @@ class CompiledScorer:
         bins = model.length_bin(actions[:, 3])
         # What update_rows needs: each action's operators and, per bin, its back-projections.
         # Otherwise one bin's operators at a time, let go after it: a 3,240-action grid's
-        # are 325 MB at 32 x 32, twelve times its weights.
+        # are 260 MB at 32 x 32, ten times its weights.
         frames = model.push_frames(actions) if updatable else None
         self._frames, self._projections = frames, {}
         for b in np.unique(bins):
