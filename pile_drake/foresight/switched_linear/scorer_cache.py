@@ -5,7 +5,8 @@ of compiling them (seconds for the 3,240-action grid; ``benchmarks/scorer_cache.
 An entry is ``scorers/<key>.npy`` (the weights) and ``scorers/<key>.json`` (their sha256,
 shape and dtype) under :func:`cache_dir`. The key hashes everything
 the weights depend on: the model file's sha256 (from its sidecar), the blend, the bytes
-of the action grid and of the Lyapunov distance map, and the scorer's format version.
+of the action grid and of the Lyapunov distance map, the scorer's format version, and
+numpy's and scipy's versions.
 
 The cache only ever costs or saves time, never changes a result: both files are written
 atomically under names of the writer's own, so two processes may fill one entry at once;
@@ -23,6 +24,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import scipy
 
 from ...util.files import atomic_path
 
@@ -60,13 +62,17 @@ def _array_digest(array) -> str:
 def scorer_key(model_sha256: str, blend: str, actions, distances, version: int) -> str:
     """The cache key of the scorer of the model file with sha256 ``model_sha256`` under
     ``blend``, for ``actions`` (A, 4) (m, rad) and the Lyapunov distance map
-    ``distances`` (N, N) (m), at scorer format ``version``."""
+    ``distances`` (N, N) (m), at scorer format ``version``. numpy's and scipy's versions
+    are part of it too: another version may round a compile's sums differently, and a
+    cached scorer must equal a fresh one bit for bit."""
     parts = {
         "model_sha256": model_sha256,
         "blend": blend,
         "actions": _array_digest(actions),
         "distances": _array_digest(distances),
         "version": int(version),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
     }
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:40]
 
