@@ -41,14 +41,31 @@ from ...task.lyapunov import ratio_values
 from ...util.files import atomic_path, atomic_write_json, read_json
 from ..base import ForesightModel
 from ..push_frame import PushFrame, push_frames
+from . import scorer_cache
 
 try:  # scipy's own kernel of a CSR matrix times dense vectors, without building the matrix
     from scipy.sparse._sparsetools import csr_matvecs
 except ImportError:  # a scipy that moved it: the public product, ~40 us a step slower
     csr_matvecs = None
+try:  # the kernel that ``A.T @ v`` runs for a CSR matrix A
+    from scipy.sparse._sparsetools import csc_matvec
+except ImportError:  # a scipy that moved it: ``A.T @ v`` itself
+    csc_matvec = None
 
 FORMAT = "pile_drake.switched_linear/1"
 BLENDS = ("residual", "paper")
+
+
+def _transposed_times(matrix: sp.csr_matrix, vector) -> np.ndarray:
+    """``matrix.T @ vector`` (float64) for a float64 CSR ``matrix``, by the kernel scipy runs
+    for it, without building the transposed matrix: the same sums in the same order, and
+    building 13,000 transposes was half of compiling the 3,240-action grid."""
+    vector = np.ascontiguousarray(vector, dtype=np.float64)
+    if csc_matvec is None or matrix.dtype != np.float64:
+        return np.asarray(matrix.T @ vector)
+    out = np.zeros(matrix.shape[1])
+    csc_matvec(matrix.shape[1], matrix.shape[0], matrix.indptr, matrix.indices, matrix.data, vector, out)
+    return out
 
 
 class CompiledScorer:
@@ -64,42 +81,65 @@ class CompiledScorer:
     :meth:`update_rows` follows a change of some rows of one bin's matrix (online
     adaptation) at the cost of one product per action of that bin, not a recompile."""
 
+    #: the version of the weights' layout and of the way they are computed: part of the
+    #: key of a scorer kept on disk (:mod:`~pile_drake.foresight.switched_linear.scorer_cache`),
+    #: so bump it with any change that changes a weight's bits
+    VERSION = 1
+
     def __init__(self, model: SwitchedLinearModel, actions: np.ndarray, lyapunov, updatable: bool = False):
         actions = np.asarray(actions, dtype=float)
-        frames = model.push_frames(actions)
         d = lyapunov.d
         P = d.size
         A = len(actions)
         self.weights = np.empty((P, 2 * A), np.float32)
         bins = model.length_bin(actions[:, 3])
-        # what update_rows needs: each action's operators and, per bin, its back-projections
-        self._frames, self._projections = (frames if updatable else None), {}
+        # What update_rows needs: each action's operators and, per bin, its back-projections.
+        # Otherwise one bin's operators at a time, let go after it: a 3,240-action grid's
+        # are 260 MB at 32 x 32, ten times its weights.
+        frames = model.push_frames(actions) if updatable else None
+        self._frames, self._projections = frames, {}
         for b in np.unique(bins):
             idx = np.flatnonzero(bins == b)
+            fs = [frames[i] for i in idx] if updatable else model.push_frames(actions[idx], keep=False)
             # Back-projected weights u_d and u_1 of every action in this bin, as columns;
             # then one dense product with A_b^T for the whole bin.
             if model.blend == "paper":
-                Ud = np.column_stack([frames[i].inverse.T @ (d * frames[i].mask) for i in idx])
-                Um = np.column_stack([frames[i].inverse.T @ frames[i].mask for i in idx])
+                Ud = np.column_stack([_transposed_times(f.inverse, d * f.mask) for f in fs])
+                Um = np.column_stack([_transposed_times(f.inverse, f.mask) for f in fs])
             else:
-                Ud = np.column_stack([frames[i].splat.T @ d for i in idx])
-                Um = np.column_stack([np.asarray(frames[i].splat.sum(axis=0)).ravel() for i in idx])
+                # S^T 1 as a product, not splat.sum(axis=0): the same sums in the same
+                # order (scipy sums by that product), at a fraction of the cost
+                ones = np.ones(P)
+                Ud = np.column_stack([_transposed_times(f.splat, d) for f in fs])
+                Um = np.column_stack([_transposed_times(f.splat, ones) for f in fs])
             At = model.matrices[b].T.astype(float).tocsr()
             Vd, Vm = At @ Ud, At @ Um
             G, H = np.empty((P, len(idx))), np.empty((P, len(idx)))
-            for k, i in enumerate(idx):
-                f = frames[i]
+            for k, f in enumerate(fs):
                 if model.blend == "paper":
-                    G[:, k] = f.forward.T @ Vd[:, k] + d * (1.0 - f.mask)
-                    H[:, k] = f.forward.T @ Vm[:, k] + (1.0 - f.mask)
+                    G[:, k] = _transposed_times(f.forward, Vd[:, k]) + d * (1.0 - f.mask)
+                    H[:, k] = _transposed_times(f.forward, Vm[:, k]) + (1.0 - f.mask)
                 else:
-                    G[:, k] = d + f.forward.T @ (Vd[:, k] - Ud[:, k])
-                    H[:, k] = 1.0 + f.forward.T @ (Vm[:, k] - Um[:, k])
+                    G[:, k] = d + _transposed_times(f.forward, Vd[:, k] - Ud[:, k])
+                    H[:, k] = 1.0 + _transposed_times(f.forward, Vm[:, k] - Um[:, k])
             self.weights[:, idx], self.weights[:, A + idx] = G, H
             if updatable:
                 self._projections[int(b)] = (idx, Ud, Um)
+            del fs  # before the next bin's are built
         self.count = A
         self.updatable = updatable
+
+    @classmethod
+    def from_weights(cls, weights: np.ndarray, count: int) -> CompiledScorer:
+        """A scorer of ``count`` actions from weights compiled before (P x 2 count,
+        float32); not updatable."""
+        weights = np.ascontiguousarray(weights, dtype=np.float32)
+        if weights.ndim != 2 or weights.shape[1] != 2 * count:
+            raise ValueError(f"weights of {count} actions must be (P, {2 * count}), got {weights.shape}")
+        scorer = cls.__new__(cls)
+        scorer.weights, scorer.count, scorer.updatable = weights, int(count), False
+        scorer._frames, scorer._projections = None, {}
+        return scorer
 
     def update_rows(self, length_bin: int, rows: np.ndarray, delta) -> None:
         """Follow ``A_b[rows] += delta`` (``delta``: len(rows) x P) for bin ``b``: every
@@ -187,6 +227,9 @@ class SwitchedLinearModel(ForesightModel):
         self.board = board
         self.metadata = dict(metadata or {})
         self._scorers: OrderedDict = OrderedDict()
+        # The model file's sha256 and the matrices read from it (set by load): a scorer
+        # compiled from exactly those is kept on disk between runs.
+        self._source: tuple[str, list] | None = None
         #: True once :class:`~pile_drake.foresight.switched_linear.adaptation.OnlineAdaptation` owns the
         #: model: its scorers then keep what :meth:`CompiledScorer.update_rows` needs
         self.adapting = False
@@ -195,9 +238,10 @@ class SwitchedLinearModel(ForesightModel):
     def length_bin(self, lengths) -> np.ndarray:
         return nearest_length_bin(lengths, self.lengths)
 
-    def push_frames(self, actions) -> list[PushFrame]:
-        """Push-frame operators of every action, cached per action grid."""
-        return push_frames(actions, self.board, self.resolution)
+    def push_frames(self, actions, keep: bool = True) -> list[PushFrame]:
+        """Push-frame operators of every action, memoised per action grid (``keep``,
+        :func:`~pile_drake.foresight.push_frame.push_frames`)."""
+        return push_frames(actions, self.board, self.resolution, keep)
 
     def kernel(self, length_bin: int, row: int, col: int) -> np.ndarray:
         """The paper's kernel of push-frame pixel (row, col): A[i, j, :, :] as an image."""
@@ -222,18 +266,34 @@ class SwitchedLinearModel(ForesightModel):
         return out
 
     def compile(self, actions, lyapunov) -> CompiledScorer:
-        """The compiled scorer for this grid and Lyapunov function (cached; updatable
-        when the model adapts online, :mod:`pile_drake.foresight.switched_linear.adaptation`)."""
+        """The compiled scorer for this grid and Lyapunov function (cached in memory and,
+        for a model loaded from a file, on disk:
+        :mod:`~pile_drake.foresight.switched_linear.scorer_cache`; updatable when the model
+        adapts online, :mod:`pile_drake.foresight.switched_linear.adaptation`)."""
         actions = np.ascontiguousarray(actions, dtype=float)
         key = (
             hashlib.sha1(actions.tobytes()).hexdigest(),
             hashlib.sha1(np.ascontiguousarray(lyapunov.d).tobytes()).hexdigest(),
         )
         if key not in self._scorers:
-            self._scorers[key] = CompiledScorer(self, actions, lyapunov, updatable=self.adapting)
+            self._scorers[key] = self._compiled(actions, lyapunov)
             while len(self._scorers) > 4:
                 self._scorers.popitem(last=False)
         return self._scorers[key]
+
+    def _compiled(self, actions: np.ndarray, lyapunov) -> CompiledScorer:
+        """A new scorer; for the unchanged matrices of a model file, loaded from the
+        scorer cache when it holds one and stored there when not. A model fitted in
+        memory or adapting online compiles as before."""
+        if self.adapting or self._source is None or self._source[1] is not self.matrices:
+            return CompiledScorer(self, actions, lyapunov, updatable=self.adapting)
+        key = scorer_cache.scorer_key(self._source[0], self.blend, actions, lyapunov.d, CompiledScorer.VERSION)
+        weights = scorer_cache.load_weights(key, (lyapunov.d.size, 2 * len(actions)))
+        if weights is not None:
+            return CompiledScorer.from_weights(weights, len(actions))
+        scorer = CompiledScorer(self, actions, lyapunov)
+        scorer_cache.store_weights(key, scorer.weights)
+        return scorer
 
     def prepare(self, actions, lyapunov) -> None:
         self.compile(actions, lyapunov)
@@ -314,6 +374,8 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
         if board is not None and abs(side - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
-        return SwitchedLinearModel(
+        model = SwitchedLinearModel(
             mats, lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual")
         )
+        model._source = (digest, model.matrices)
+        return model
