@@ -215,16 +215,26 @@ def centred_camera_matrix(focal_px: float, width: int, height: int) -> np.ndarra
 
 def solve_board_pose(object_points, pixels, K) -> np.ndarray:
     """4 x 4 X_CB of coplanar board points (n, 3) seen at ideal ``pixels`` (n, 2) by a
-    camera ``K``: IPPE's planar solution, refined by Levenberg-Marquardt. ValueError when
-    the points do not determine it."""
+    camera ``K``: both of IPPE's planar solutions refined by Levenberg-Marquardt, the one
+    that fits better kept (taking IPPE's first alone chose a pose 300 px off for a sheet
+    laid a quarter turn). ValueError when the points do not determine it."""
     obj = np.ascontiguousarray(object_points, dtype=np.float64)
     img = np.ascontiguousarray(pixels, dtype=np.float64)
-    ok, rvec, tvec = cv2.solvePnP(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE)
-    if not ok:
+    try:
+        count, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE)
+    except cv2.error:
+        count = 0
+    best = None
+    for rvec, tvec in zip(rvecs, tvecs) if count else ():
+        rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, None, rvec.copy(), tvec.copy())
+        projected, _ = cv2.projectPoints(obj, rvec, tvec, K, None)
+        err = float(np.sum((projected.reshape(-1, 2) - img) ** 2))
+        if best is None or err < best[0]:
+            best = (err, rvec, tvec)
+    if best is None:
         raise ValueError("the marker corners do not determine the camera's pose (PnP failed)")
-    ok, rvec, tvec = cv2.solvePnP(obj, img, K, None, rvec, tvec, True, cv2.SOLVEPNP_ITERATIVE)
     X = np.eye(4)
-    X[:3, :3], X[:3, 3] = cv2.Rodrigues(rvec)[0], np.ravel(tvec)
+    X[:3, :3], X[:3, 3] = cv2.Rodrigues(best[1])[0], np.ravel(best[2])
     return X
 
 

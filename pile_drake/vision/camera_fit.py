@@ -79,7 +79,8 @@ def fit_planes(board_xy, pixels, marker_height: float, K, distortion, fixed_pose
         H, _ = cv2.findHomography(np.asarray(board_xy, np.float64), np.asarray(ideal, np.float64), 0)
         if H is None or not np.all(np.isfinite(H)):
             raise ValueError("the marker corners do not determine a board homography (are the markers in a line?)")
-        planes = PlaneHomographies.from_plane(H, marker_height, K)
+        # without a camera matrix (a calibration of the single-plane format) one plane only
+        planes = PlaneHomographies(H, np.zeros(3)) if K is None else PlaneHomographies.from_plane(H, marker_height, K)
     projected = planes.project(board_xy, marker_height)
     if lens is not None:
         projected = lens.distort(projected)

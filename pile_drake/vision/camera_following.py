@@ -87,8 +87,6 @@ def follow_markers(
             )
         return calibration, CameraCheck(ids, False, moved, None)
     K = calibration.camera_matrix
-    if K is None:
-        raise ValueError("this calibration has no camera matrix to follow the camera with; recalibrate")
     pose_known = calibration.intrinsics_source in ("given", "estimated")
     fit = fit_planes(board_xy, pixels, m, K, calibration.distortion, pose_known)
     width, height = calibration.image_size
