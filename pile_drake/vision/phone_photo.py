@@ -67,16 +67,18 @@ def render_phone_photo(scene: PhoneScene) -> PhonePhoto:
     light = Lighting.towards(scene.light.direction)
     near = np.array([[-scene.board.half, -scene.board.half, 0.0], [scene.board.half, -scene.board.half, 0.0]])
     density = float(canvas.density(near).max())  # canvas pixels per metre, the most on the board
+    detail = density / supersample  # the photo's pixels per metre there: textures need ~that
+    grain = 1.2 * detail if supersample > 1 else 0.85 * detail  # texels of wood per metre (12 MP: soft)
 
     image = np.empty((canvas.size[1], canvas.size[0], 3), np.float32)
-    sheet, S, drawn = _marker_sheet(scene, density, rng["sheet"])
+    sheet, S, drawn = _marker_sheet(scene, density, rng["sheet"])  # the canvas's: edges to measure
     _draw_table(image, canvas, scene, light, rng["table"])
     if scene.markers.placement == "sheet_under":
         _draw_sheet(image, canvas, scene, light, sheet, S)
-    _shade_ground(image, canvas, scene, light, 0.5 * density)
-    shading = _BoardShading.of(scene, polygons, heights, light, 0.5 * density)
-    _draw_board(image, canvas, scene, light, shading, density, sheet, S, rng["wood"])
-    _draw_carrots(image, canvas, light, polygons, heights, shading, 1.2 * density, rng["carrots"])
+    _shade_ground(image, canvas, scene, light)
+    shading = _BoardShading.of(scene, polygons, heights, light, 0.7 * detail)
+    _draw_board(image, canvas, scene, light, shading, grain, sheet, S, rng["wood"])
+    _draw_carrots(image, canvas, light, polygons, heights, shading, 1.4 * detail, rng["carrots"])
     corners = scene_marker_corners(scene, drawn)
     for marker_id in scene.markers.hidden_markers:
         _draw_hand(image, canvas, light, corners[marker_id], scene.marker_plane_height, rng["hands"])
@@ -173,21 +175,32 @@ def _draw_sheet(image, canvas: Canvas, scene: PhoneScene, light: Lighting, sheet
     composite(image, patch, H, looks.PAPER_TINT * light.shade(Z_AXIS))
 
 
-def _shade_ground(image, canvas: Canvas, scene: PhoneScene, light: Lighting, density: float) -> None:
+def _shade_ground(image, canvas: Canvas, scene: PhoneScene, light: Lighting) -> None:
     """The board's shadow and contact darkening on what it stands on (z = -thickness)."""
     t, half = scene.board_thickness, physical_half(scene)
     if t <= 0:
         return
     sweep = light.L[:2] / light.L[2]
-    top = TopView(half + 2 * t * np.linalg.norm(sweep) + 0.03, density)  # both end within this
+    penumbra, contact = 2 * MM + 0.1 * t, 3 * MM + 0.2 * t  # blur (m) of the shadow's edge, of the darkening
+    top = TopView(half + 2 * t * np.linalg.norm(sweep) + 0.03, 3.0 / penumbra)  # both end within; smooth
     square = CORNER_SIGNS * half
     foot, shadow = np.zeros((top.n, top.n), np.uint8), np.zeros((top.n, top.n), np.uint8)
     top.fill(foot, [square])
     top.fill(shadow, [cv2.convexHull(np.vstack([square, square - t * sweep]).astype(np.float32))[:, 0]])
-    vis = 1.0 - blur(shadow.astype(np.float32) / 255.0, (2 * MM + 0.1 * t) * top.D)
-    ao = 1.0 - 0.5 * blur(foot.astype(np.float32) / 255.0, (3 * MM + 0.2 * t) * top.D)
+    vis = 1.0 - blur(shadow.astype(np.float32) / 255.0, penumbra * top.D)
+    ao = 1.0 - 0.5 * blur(foot.astype(np.float32) / 255.0, contact * top.D)
     ratio = (light.ambient * ao[..., None] + light.key * light.L[2] * vis[..., None]) / light.shade(Z_AXIS)
-    multiply(image, ratio, top.homography(canvas, -t))
+    # only the ring round the board: inside it the board hides the ground, outside it is lit
+    H, inner = top.homography(canvas, -t), int(np.clip(top.texels([-half + 0.01, 0.0])[0], 1, top.n // 2))
+    for rows in (slice(0, inner), slice(top.n - inner, top.n)):
+        multiply(image, ratio[rows], H @ _shift(0, rows.start))
+    for cols in (slice(0, inner), slice(top.n - inner, top.n)):
+        multiply(image, ratio[inner : top.n - inner, cols], H @ _shift(cols.start, inner))
+
+
+def _shift(cols: int, rows: int) -> np.ndarray:
+    """3 x 3 map from a sub-texture's texels to the texture's, the sub-texture starting there."""
+    return np.array([[1.0, 0.0, cols], [0.0, 1.0, rows], [0.0, 0.0, 1.0]])
 
 
 # ----------------------------------------------------------------------------- board
@@ -230,11 +243,11 @@ def _draw_board(image, canvas: Canvas, scene, light: Lighting, shading: _BoardSh
     glued on it, for ``on_board``), lit and shaded by the pieces."""
     t, half = scene.board_thickness, physical_half(scene)
     r = min(3 * MM, t / 3)  # the top edge's round-over, drawn as a chamfer
-    strips = looks.wood_strips(half, rng)
+    strips = looks.WoodStrips.random(scene.wood, half, rng)
     if t > 0:
         _draw_board_sides(image, canvas, scene, light, half, r, strips, density, rng)
     top = TopView(half, density)
-    albedo, _ = looks.wood_top(scene.wood, half, top.D, strips, rng)
+    albedo, _ = looks.wood_top(scene.wood, strips, half, top.D, rng)
     if scene.markers.placement == "on_board":
         _glue_stickers(albedo, top, scene, sheet, S)
     albedo *= cv2.resize(shading.irradiance(light).astype(np.float32), (top.n, top.n), interpolation=cv2.INTER_LINEAR)
@@ -248,18 +261,13 @@ def _glue_stickers(albedo, top: TopView, scene: PhoneScene, sheet, S) -> None:
     layout, board = scene.markers.layout, scene.board
     cell = layout.marker_side / (int(layout.dictionary.split("_")[1].split("X")[0]) + 2)
     near, far = board.half + layout.gap - cell, board.half + layout.gap + layout.marker_side + cell
-    paper = np.zeros(sheet.shape, np.float32)
+    to_texels = top.to_texels() @ np.linalg.inv(S)
     for sx, sy in CORNER_SIGNS:  # the squares are where the markers are, whatever the sheet's turn
         xs, ys = sorted((sx * near, sx * far)), sorted((sy * near, sy * far))
-        square = np.array([[[xs[0], ys[0]], [xs[1], ys[0]], [xs[1], ys[1]], [xs[0], ys[1]]]])
-        cv2.fillConvexPoly(
-            paper, np.round(cv2.perspectiveTransform(square, S)[0] * 16).astype(np.int32), 1.0, cv2.LINE_8, 4
-        )
-    warped = cv2.warpPerspective(
-        np.dstack([sheet * paper, paper]), top.to_texels() @ np.linalg.inv(S), (top.n, top.n), flags=cv2.INTER_LINEAR
-    )
-    albedo *= 1.0 - warped[..., 1:2]
-    albedo += warped[..., :1] * looks.PAPER_TINT
+        edges = cv2.perspectiveTransform(np.array([[[xs[0], ys[1]], [xs[1], ys[0]]]]), S)[0] + 0.5
+        (c0, r0), (c1, r1) = np.round(edges).astype(int)  # the paper square, cut along sheet pixels
+        paper = sheet[r0:r1, c0:c1]
+        composite(albedo, np.dstack([paper, np.ones_like(paper)]), to_texels @ _shift(c0, r0), looks.PAPER_TINT)
 
 
 def _draw_board_sides(image, canvas: Canvas, scene, light: Lighting, half, r, strips, density, rng) -> None:
@@ -377,7 +385,7 @@ def _draw_hand(image, canvas: Canvas, light: Lighting, corners_xy, z, rng) -> No
         )
 
     dist, _, _ = capsule(*(centre + 0.7 * radius * away))
-    region *= (1.0 - 0.45 * blur(np.clip(radius - dist, 0.0, 1.0), 0.4 * radius))[..., None]
+    region *= (1.0 - 0.45 * np.clip(0.5 + (radius - dist) / (0.8 * radius), 0.0, 1.0))[..., None]  # soft-edged
     dist, along, across = capsule(*centre)
     alpha = np.clip(radius - dist + 0.5, 0.0, 1.0)[..., None]
     sideways = np.clip(across / radius, -1.0, 1.0)

@@ -214,14 +214,22 @@ def antialias(texture: np.ndarray, H: np.ndarray, levels: int = 4) -> np.ndarray
     level = np.interp(np.arange(h), r, levels * np.max(sigma / np.maximum(top, 1e-9)[:, None], axis=0))
     lo = np.minimum(level.astype(int), levels - 1)
     weight = (level - lo).astype(np.float32).reshape((h,) + (1,) * (texture.ndim - 1))
-    blurred = [texture] + [
-        cv2.GaussianBlur(texture, (0, 0), sigmaX=max(k / levels * top[0], 0.01), sigmaY=max(k / levels * top[1], 0.01))
-        for k in range(1, levels + 1)
-    ]
-    out = np.empty_like(texture)
+    out = texture.copy()
     for k in range(levels):
-        rows = lo == k
-        out[rows] = blurred[k][rows] * (1.0 - weight[rows]) + blurred[k + 1][rows] * weight[rows]
+        rows = np.nonzero(lo == k)[0]
+        if len(rows) == 0:
+            continue
+        sx, sy = (k + 1) / levels * top[0], (k + 1) / levels * top[1]
+        # blur only the band these rows need (3 sigma beyond them)
+        a, b = max(rows[0] - int(3 * sy) - 2, 0), min(rows[-1] + int(3 * sy) + 3, h)
+        above = cv2.GaussianBlur(texture[a:b], (0, 0), sigmaX=max(sx, 0.01), sigmaY=max(sy, 0.01))
+        below = texture[a:b]  # level k - 1
+        if k > 0:
+            below = cv2.GaussianBlur(
+                below, (0, 0), sigmaX=max(k / levels * top[0], 0.01), sigmaY=max(k / levels * top[1], 0.01)
+            )
+        w = weight[rows]
+        out[rows] = below[rows - a] * (1.0 - w) + above[rows - a] * w
     return out
 
 

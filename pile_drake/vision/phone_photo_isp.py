@@ -22,16 +22,19 @@ WHITE_BALANCE_GAINS = {
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
 
 
-def lens_map(camera_matrix, distortion, image_size, step: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def lens_map(camera_matrix, distortion, image_size, step: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For every pixel (u, v) of the distorted photo, where it lies in the undistorted
     pinhole image of the same ``camera_matrix``: (map_x, map_y), each (H, W) float32, so
     that ``cv2.remap(undistorted, map_x, map_y)`` is the photo and a point that
     ``cv2.projectPoints`` puts at (u, v) was drawn at the map's value there.
 
     The inverse of the distortion is ``cv2.undistortPoints`` with tight criteria, on a
-    grid every ``step`` pixels, interpolated (bicubic) to every pixel: the map is smooth,
-    so this costs ~1e-4 px and is 60 times faster than inverting every pixel."""
+    grid every ``step`` pixels (default: 8 up to 2000 pixels wide, 16 at 4032: the map
+    curves less per pixel there), interpolated bilinearly to every pixel: smooth, it costs
+    ~0.005 px and is 60 times faster than inverting every pixel. (OpenCV's bicubic
+    resize does not reproduce even a linear ramp: 0.6 px off.)"""
     w, h = (int(v) for v in image_size)
+    step = max(8, w // 250) if step is None else int(step)
     K = np.asarray(camera_matrix, dtype=float)
     nw, nh = -(-w // step) + 4, -(-h // step) + 4
     # grid node i sits at the centre of block i of `step` pixels, two blocks outside the
@@ -84,12 +87,18 @@ def decode_jpeg(data: bytes) -> np.ndarray:
 
 
 def _vignetting(camera: PhoneCamera) -> np.ndarray:
+    # smooth: computed every 16 px and interpolated (the power law on 12 MP takes ~1 s)
     w, h = camera.image_size
-    K = camera.camera_matrix
-    x = (np.arange(w, dtype=np.float32) - K[0, 2]) / (0.5 * w)
-    y = (np.arange(h, dtype=np.float32) - K[1, 2]) / (0.5 * w)
+    K, step = camera.camera_matrix, 16
+    x = (np.arange(0, w + 2 * step, step) - K[0, 2]) / (0.5 * w)
+    y = (np.arange(0, h + 2 * step, step) - K[1, 2]) / (0.5 * w)
     r2 = (x[None, :] ** 2 + y[:, None] ** 2) / (1.0 + (h / w) ** 2)  # 1 at the corners
-    return (1.0 - camera.vignetting * r2**1.25).astype(np.float32)
+    coarse = (1.0 - camera.vignetting * r2**1.25).astype(np.float32)
+    # node i at pixel i * step: a resize by `step` puts it at i * step + (step - 1) / 2
+    M = np.array([[1.0 / step, 0.0, 0.0], [0.0, 1.0 / step, 0.0]])
+    return cv2.warpAffine(
+        coarse, M, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE
+    )
 
 
 def motion_kernel(length_px: float, angle_deg: float) -> np.ndarray:
@@ -114,10 +123,16 @@ def motion_kernel(length_px: float, angle_deg: float) -> np.ndarray:
 def _add_sensor_noise(img: np.ndarray, scale: float, rng: np.random.Generator) -> np.ndarray:
     # Poisson-Gaussian: variance a x + b in linear light; demosaicing and the phone's
     # denoiser correlate it over ~1 px (the blur's loss of spread is given back).
+    # (in place: a 12 MP photo's temporaries otherwise cost seconds)
     a, b = 1.5e-4 * scale**2, (2e-3 * scale) ** 2
-    sigma = np.sqrt(a * np.clip(img, 0.0, None) + b)
-    shared = rng.standard_normal(img.shape[:2], dtype=np.float32)
-    own = rng.standard_normal(img.shape, dtype=np.float32)
-    noise = 0.8 * shared[..., None] + 0.6 * own
-    noise = cv2.GaussianBlur(noise, (0, 0), 0.7) * (2.0 * np.sqrt(np.pi) * 0.7)
-    return img + sigma * noise
+    sigma = np.maximum(img, 0.0)
+    sigma *= a
+    sigma += b
+    np.sqrt(sigma, out=sigma)
+    noise = rng.standard_normal(img.shape, dtype=np.float32)  # each colour's own
+    noise *= 0.6
+    noise += 0.8 * rng.standard_normal(img.shape[:2], dtype=np.float32)[..., None]  # shared by the three
+    noise = cv2.GaussianBlur(noise, (0, 0), 0.7)
+    noise *= sigma * np.float32(2.0 * np.sqrt(np.pi) * 0.7)
+    img += noise
+    return img

@@ -93,30 +93,43 @@ WOOD = {
 }
 
 
-def wood_strips(half: float, rng: np.random.Generator) -> np.ndarray:
-    """x (m) of the glue lines of an edge-grain board of half side ``half``: strips 3 to
-    6 cm wide along y, from -half to +half (both ends included)."""
-    edges = [-half]
-    while edges[-1] < half:
-        edges.append(edges[-1] + rng.uniform(0.03, 0.06))
-    edges[-1] = half
-    return np.asarray(edges)
+@dataclass(frozen=True)
+class WoodStrips:
+    """An edge-grain board's glued strips, each 3 to 6 cm wide along y: ``edges`` (x, m,
+    from -half to +half), and per strip its ``tone`` (a factor), growth-ring ``spacing``
+    (m) and ``phase`` (0..1), the grain's ``slope`` (dx/dy) and whether it is ``sapwood``."""
 
+    edges: np.ndarray
+    tone: np.ndarray
+    spacing: np.ndarray
+    phase: np.ndarray
+    slope: np.ndarray
+    sapwood: np.ndarray
 
-def _strip_params(strips: np.ndarray, colours: WoodColours, rng: np.random.Generator) -> dict:
-    n = len(strips) - 1
-    sap = rng.random(n) < colours.sapwood_chance
-    return {
-        "tone": rng.normal(1.0, colours.tone_spread, n).clip(0.7, 1.3),
-        "spacing": rng.uniform(1.2, 5.0, n) * MM,
-        "phase": rng.uniform(0.0, 1.0, n),
-        "slope": rng.normal(0.0, 0.01, n),
-        "sapwood": sap,
-    }
+    @staticmethod
+    def random(wood: str, half: float, rng: np.random.Generator) -> WoodStrips:
+        colours = WOOD[wood]
+        edges = [-half]
+        while edges[-1] < half:
+            edges.append(edges[-1] + rng.uniform(0.03, 0.06))
+        edges[-1] = half
+        n = len(edges) - 1
+        return WoodStrips(
+            np.asarray(edges),
+            rng.normal(1.0, colours.tone_spread, n).clip(0.7, 1.3),
+            rng.uniform(1.2, 5.0, n) * MM,
+            rng.uniform(0.0, 1.0, n),
+            rng.normal(0.0, 0.01, n),
+            rng.random(n) < colours.sapwood_chance,
+        )
+
+    def of(self, x: np.ndarray) -> np.ndarray:
+        """The strip index at each x (m)."""
+        return np.clip(np.searchsorted(self.edges, x) - 1, 0, len(self.edges) - 2)
 
 
 def wood_top(
-    wood: str, half: float, density: float, strips: np.ndarray, rng: np.random.Generator
+    wood: str, strips: WoodStrips, half: float, density: float, rng: np.random.Generator
 ) -> tuple[np.ndarray, float]:
     """(albedo, density): the (n, n, 3) linear albedo of a board top, the square of half
     side ``half`` (m) around B's origin, row 0 at +y, ``density`` pixels per metre
@@ -126,31 +139,30 @@ def wood_top(
     colours = WOOD[wood]
     n = max(int(np.ceil(2 * half * density)), 8)
     D = n / (2 * half)
-    params = _strip_params(strips, colours, rng)
     x = -half + (np.arange(n) + 0.5) / D
     y = (half - (np.arange(n) + 0.5) / D).astype(np.float32)
-    strip = np.clip(np.searchsorted(strips, x) - 1, 0, len(strips) - 2)
+    strip = strips.of(x)
     # per column: ring phase at y = 0, its change with y (the grain's slant), rings per metre
-    per_m = (1.0 / params["spacing"][strip]).astype(np.float32)
-    at_0 = ((x - strips[strip]) * per_m + params["phase"][strip]).astype(np.float32)
-    slant = (params["slope"][strip] * per_m).astype(np.float32)
+    per_m = (1.0 / strips.spacing[strip]).astype(np.float32)
+    at_0 = ((x - strips.edges[strip]) * per_m + strips.phase[strip]).astype(np.float32)
+    slant = (strips.slope[strip] * per_m).astype(np.float32)
     wander = (1.0 * MM) * smooth_noise(rng, (n, n), 0.08 * D, 0.01 * D)
     late = (at_0 + y[:, None] * slant + wander * per_m) % 1.0
     late **= colours.ring_power  # early wood darkens slowly into the late wood, then the next ring starts
     early_rgb = srgb_to_linear(colours.early).astype(np.float32)
     late_rgb = srgb_to_linear(colours.late).astype(np.float32)
     albedo = early_rgb + (late_rgb - early_rgb) * (colours.ring_depth * late)[..., None]
-    sap = params["sapwood"][strip]
+    sap = strips.sapwood[strip]
     if np.any(sap):  # walnut's pale sapwood, fading into the heartwood across its strip
-        across = (x - strips[strip]) / (strips[strip + 1] - strips[strip])
+        across = (x - strips.edges[strip]) / (strips.edges[strip + 1] - strips.edges[strip])
         fade = np.where(sap, np.clip(1.5 - 2.0 * across, 0.0, 1.0), 0.0).astype(np.float32)[None, :, None]
         sap_rgb = srgb_to_linear(colours.sapwood).astype(np.float32)
         albedo += (sap_rgb + (albedo - early_rgb) * 0.6 - albedo) * fade
     grain = 1.0 + 0.05 * smooth_noise(rng, (n, n), 0.02 * D, 1.0)  # fibres: long along y, one pixel across
     grain += 0.07 * photo_detail("grass", (n, n), (0.5 * D, 0.08 * D))
     grain += 0.04 * smooth_noise(rng, (n, n), 0.15 * D, 0.15 * D)  # oil and wear, board-wide
-    glue = np.min(np.abs(x[:, None] - strips[None, :]), axis=1) < 0.3 * MM
-    grain *= (params["tone"][strip] * np.where(glue, 0.85, 1.0)).astype(np.float32)
+    glue = np.min(np.abs(x[:, None] - strips.edges[None, :]), axis=1) < 0.3 * MM
+    grain *= (strips.tone[strip] * np.where(glue, 0.85, 1.0)).astype(np.float32)
     grain *= 1.0 + 0.12 * _knife_marks(rng, n, D)  # cut fibres catch the light
     albedo *= grain[..., None]
     pores = cv2.resize(
@@ -176,21 +188,21 @@ def _knife_marks(rng: np.random.Generator, n: int, D: float) -> np.ndarray:
 
 
 def wood_end_grain(
-    wood: str, strips: np.ndarray, x: np.ndarray, depth: np.ndarray, rng: np.random.Generator
+    wood: str, strips: WoodStrips, x: np.ndarray, depth: np.ndarray, rng: np.random.Generator
 ) -> np.ndarray:
     """Linear albedo (h, w, 3) of a board's side where the strips end: x (w,) along the
-    side and depth (h,) below the top (m); rings as arcs, darker than the top (end grain
-    drinks light)."""
+    side and depth (h,) below the top (m); each strip's rings as arcs round its tree's
+    heart, in its tone, darker than the top (end grain drinks light)."""
     colours = WOOD[wood]
-    params = _strip_params(strips, colours, np.random.default_rng(rng.integers(2**32)))
-    strip = np.clip(np.searchsorted(strips, x) - 1, 0, len(strips) - 2)
-    centre_x = 0.5 * (strips[strip] + strips[strip + 1]) + (params["phase"][strip] - 0.5) * 0.05
-    r = np.hypot(x - centre_x, depth[:, None] + 0.02 + 0.05 * params["phase"][strip])
-    late = ((r / params["spacing"][strip] + params["phase"][strip]) % 1.0) ** 3
+    strip = strips.of(x)
+    phase = strips.phase[strip]
+    centre_x = 0.5 * (strips.edges[strip] + strips.edges[strip + 1]) + (phase - 0.5) * 0.05
+    r = np.hypot(x - centre_x, depth[:, None] + 0.02 + 0.05 * phase)
+    late = ((r / strips.spacing[strip] + phase) % 1.0) ** 3
     early_rgb = srgb_to_linear(colours.early).astype(np.float32)
     late_rgb = srgb_to_linear(colours.late).astype(np.float32)
     albedo = early_rgb + (late_rgb - early_rgb) * (0.8 * late)[..., None].astype(np.float32)
-    tone = params["tone"][strip] * 0.7
+    tone = strips.tone[strip] * 0.7
     speckle = 1.0 + 0.08 * rng.standard_normal(albedo.shape[:2]).astype(np.float32)
     return np.clip(albedo * (tone * speckle)[..., None], 0.0, 1.0).astype(np.float32)
 
