@@ -34,9 +34,10 @@ def sharp():
 @pytest.fixture(scope="module")
 def turned():
     """An empty walnut board; the sheet laid a quarter turn round, marker 1 glued back
-    turned, marker 2 under a hand."""
+    turned, marker 2 under a hand; the phone turned a little since it was calibrated."""
     markers = MarkerSetup(sheet_turn_deg=90, turned_markers={1: 90}, hidden_markers=[2])
-    return render_phone_photo(PhoneScene(wood="dark", carrots=CarrotPile(n_carrots=0), markers=markers, camera=SHARP))
+    camera = dataclasses.replace(SHARP, moved_deg=(2.0, -1.5))
+    return render_phone_photo(PhoneScene(wood="dark", carrots=CarrotPile(n_carrots=0), markers=markers, camera=camera))
 
 
 @pytest.fixture(scope="module")
@@ -149,6 +150,22 @@ def test_a_marker_glued_back_turned_shows_its_corners_turned(turned):
     # square's top-left first
     unturned = turned.project(turned.marker_corners[1][[3, 0, 1, 2]])
     assert np.linalg.norm(found[1] - unturned, axis=1).min() > 20
+
+
+def test_a_moved_phone_sees_the_markers_where_its_new_pose_puts_them(turned):
+    found = find_markers(turned.rgb)
+    for marker_id in found:
+        now = turned.project(turned.marker_corners[marker_id])
+        rvec = cv2.Rodrigues(turned.X_CB_before_move[:3, :3])[0]
+        before = cv2.projectPoints(
+            turned.marker_corners[marker_id],
+            rvec,
+            turned.X_CB_before_move[:3, 3],
+            turned.camera_matrix,
+            turned.distortion,
+        )[0].reshape(-1, 2)
+        assert np.linalg.norm(found[marker_id].mean(axis=0) - now.mean(axis=0)) < 0.15
+        assert np.linalg.norm(now - before, axis=1).min() > 20  # the calibration's pose is stale by that much
 
 
 def test_a_hidden_marker_is_not_detected(turned):

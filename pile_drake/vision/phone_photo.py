@@ -161,11 +161,11 @@ def _marker_sheet(scene: PhoneScene, density: float, rng):
         side = c1 - c0
         box = np.array([[c0, r0], [c0 + side, r0], [c0 + side, r0 + side], [c0, r0 + side]], float) - 0.5
         drawn[int(marker_id)] = cv2.perspectiveTransform(box.reshape(1, -1, 2), np.linalg.inv(S))[0]
-        turn = scene.markers.turned_markers.get(int(marker_id), 0)
+        turn = int(scene.markers.turned_markers.get(int(marker_id), 0))
         if turn:
             block = sheet[r0 : r0 + side, c0 : c0 + side]
             block[:] = np.rot90(block, turn // 90)  # counterclockwise seen from above (row 0 is +y)
-    sheet = np.ascontiguousarray(np.rot90(sheet, scene.markers.sheet_turn_deg // 90))
+    sheet = np.ascontiguousarray(np.rot90(sheet, int(scene.markers.sheet_turn_deg) // 90))
     return looks.paper_albedo(sheet, rng), S, drawn
 
 

@@ -215,11 +215,14 @@ class PhoneScene(_Frozen):
         super().validate()
         self._check_choice("wood", WOODS)
         self._check_choice("table", TABLES)
-        for name in ("markers", "carrots", "light", "camera"):
-            if not isinstance(getattr(self, name), type(PhoneScene.__dataclass_fields__[name].default_factory())):
-                raise ValueError(
-                    f"PhoneScene.{name} must be a {name.title()} configuration, got {getattr(self, name)!r}"
-                )
+        for name, kind in (
+            ("markers", MarkerSetup),
+            ("carrots", CarrotPile),
+            ("light", Light),
+            ("camera", PhoneCamera),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"PhoneScene.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
 
     @property
     def board(self) -> Board:
