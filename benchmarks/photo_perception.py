@@ -105,7 +105,13 @@ def cases(quick: bool) -> list[Case]:
             refused="the sheet lies turned half a turn",
             refused_at="calibrate",
         ),
-        Case("wrong --marker-side", scene(23), calibrate=["--marker-side", "0.05"], refused="--marker-side", refused_at="calibrate"),
+        Case(
+            "wrong --marker-side",
+            scene(23),
+            calibrate=["--marker-side", "0.05"],
+            refused="--marker-side",
+            refused_at="calibrate",
+        ),
         Case("truncated JPEG", scene(24), spoil="truncate", refused="the JPEG is truncated"),
         Case("greyscale photo", scene(25), spoil="grey", refused="greyscale"),
         Case("photo of another size", scene(26), spoil="resize", refused="recalibrate for this camera mode"),
@@ -118,14 +124,18 @@ def cases(quick: bool) -> list[Case]:
     if not quick:
         out += [
             Case("4032x3024 pale", scene(30, BIG)),
-            Case("4032x3024 dark, blur 15 px", scene(31, BIG, wood="dark", camera={"motion_blur_px": 15.0, "motion_blur_deg": 30.0})),
+            Case(
+                "4032x3024 dark, blur 15 px",
+                scene(31, BIG, wood="dark", camera={"motion_blur_px": 15.0, "motion_blur_deg": 30.0}),
+            ),
         ]
     return out
 
 
 def run_cli(argv) -> tuple[int, str, float, float]:
-    """Exit code, last stderr line, wall seconds and this process's own peak RSS (MB,
-    from ``wait4``'s resource usage of exactly this child)."""
+    """Exit code, last stderr line, wall seconds and the child's peak RSS by ``wait4``
+    (MB; an upper bound: Linux counts what this process held when it forked the child,
+    so the plan's own peak is read from its JSON, ``peak_memory_mb``)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryFile("w+") as err:
         proc = subprocess.Popen([*CLI, *argv], stdout=subprocess.DEVNULL, stderr=err, text=True)
@@ -163,7 +173,9 @@ def spoil(path: Path, how: str) -> Path:
     if how == "grey":
         cv2.imwrite(str(out), cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
     else:
-        cv2.imwrite(str(out), cv2.resize(image, (image.shape[1] // 2, image.shape[0] // 2), interpolation=cv2.INTER_AREA))
+        cv2.imwrite(
+            str(out), cv2.resize(image, (image.shape[1] // 2, image.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        )
     return out
 
 
@@ -219,7 +231,15 @@ def run_case(case: Case, folder: Path) -> dict:
     )
     flags = [f.replace("{intrinsics}", str(intrinsics)) for f in case.calibrate]
     cal = folder / "calibration.json"
-    argv = ["calibrate", "--image", str(empty_path), "--out", str(cal), "--marker-height", f"{empty.marker_plane_height}"]
+    argv = [
+        "calibrate",
+        "--image",
+        str(empty_path),
+        "--out",
+        str(cal),
+        "--marker-height",
+        f"{empty.marker_plane_height}",
+    ]
     if case.empty_board:
         argv += ["--empty-board", str(empty_path)]
     code, line, _, _ = run_cli(argv + flags)
@@ -249,6 +269,7 @@ def run_case(case: Case, folder: Path) -> dict:
         mass_ratio=round(float(image.sum() / truth.sum()), 3),
         same_push=bool(np.allclose(chosen, true_push(truth), atol=1e-9)),
         plan_s=result["seconds"],
+        peak_mb=result["peak_memory_mb"],
         moved_mm=result["camera"]["moved_mm"],
         intrinsics=used.intrinsics_source,
     )
@@ -299,7 +320,10 @@ def main() -> int:
             t0 = time.perf_counter()
             row = run_case(case, folder)
             rows.append(row)
-            print(f"[{k + 1}/{len(selected)}] {case.name}: {json.dumps(row)} ({time.perf_counter() - t0:.0f} s)", flush=True)
+            print(
+                f"[{k + 1}/{len(selected)}] {case.name}: {json.dumps(row)} ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
     planned = [r for r in rows if r.get("stage") == "plan" and r["exit"] == 0]
     summary = {
         "cases": len(rows),
@@ -308,7 +332,10 @@ def main() -> int:
         "worst_board_mean_mm": max((r["board_mean_mm"] for r in planned), default=None),
         "worst_board_max_mm": max((r["board_max_mm"] for r in planned), default=None),
         "worst_mad": max((r["mad"] for r in planned), default=None),
-        "mass_ratio_range": [min((r["mass_ratio"] for r in planned), default=None), max((r["mass_ratio"] for r in planned), default=None)],
+        "mass_ratio_range": [
+            min((r["mass_ratio"] for r in planned), default=None),
+            max((r["mass_ratio"] for r in planned), default=None),
+        ],
     }
     table = markdown(rows)
     print(table)

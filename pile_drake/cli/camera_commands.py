@@ -189,7 +189,11 @@ def cmd_plan(args) -> int:
     result = plan.to_dict(args.model, args.target)
     if args.overlay:
         _write_rgb(args.overlay, overlay(rgb, plan, args.target))
+    from ..util.resources import peak_memory_mb
+
     result["seconds"] = round(time.perf_counter() - started, 3)
+    peak = peak_memory_mb()
+    result["peak_memory_mb"] = None if peak is None else round(peak, 1)
     if args.json:
         atomic_write_json(args.json, result, allow_nan=False)
     a = result["action"]

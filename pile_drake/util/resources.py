@@ -101,3 +101,17 @@ def check_memory(parts: dict[str, int], what: str, hint: str, available: int | N
             f"{what} needs about {need / GB:.1f} GB of memory ({detail}) but {available / GB:.1f} GB "
             f"is available; {hint}"
         )
+
+
+def peak_memory_mb() -> float | None:
+    """This process's peak resident memory (MB) since it started its program: Linux's
+    VmHWM, which an exec resets (``getrusage``'s maxrss also counts what the parent held
+    when it forked this process). None where /proc does not say."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None

@@ -39,10 +39,10 @@ CHROMA_CEILING = 42.0
 #: a sample darker than this fraction of the board's lightness is not bare board (a
 #: carrot's unlit side), though a shadow on the board (~0.5) still is
 BOARD_MIN_LIGHTNESS = 0.35
-#: the lightness split of the carrot samples (tops against sides) is taken only when the
-#: two classes' mean relative lightness differ by more than this: one class of tops
-#: alone (a light straight down leaves the sides black) splits by less
-SIDE_SPLIT_MIN_GAP = 0.2
+#: the luminance split of the carrot samples (tops against sides) is taken only when the
+#: two classes' mean log2 luminance differ by more than this (a factor 1.5): one class
+#: of tops alone (a light straight down leaves the sides black) splits by less
+SIDE_SPLIT_MIN_GAP = 0.6
 #: ... and each class holds at least this share of them (a tail of mixed edge samples
 #: is not a class of sides)
 SIDE_SPLIT_MIN_SHARE = 0.12
@@ -150,25 +150,28 @@ def carrot_samples(rgb_samples: np.ndarray, background: np.ndarray, threshold: f
     return ((c - background) > threshold) & (h >= CARROT_HUE[0]) & (h <= CARROT_HUE[1])
 
 
-def relative_lightness(lab_samples: np.ndarray, board: np.ndarray, window: int = 31) -> np.ndarray:
-    """Each sample's L* over the board's own L* around it (the board's samples, ``board``
-    mask, averaged over a ``window``-sample box with the carrots left out): the light's
-    falloff across the board divides out."""
+def relative_luminance(lab_samples: np.ndarray, board: np.ndarray, window: int = 31) -> np.ndarray:
+    """log2 of each sample's linear luminance over the board's own around it (the board's
+    samples, ``board`` mask, averaged over a ``window``-sample box with the carrots left
+    out): the light's falloff across the board divides out, and a face's shading is a
+    plain factor (L* would compress it by a cube root)."""
     L = lab_samples[..., 0]
+    Y = np.where(L > 8.0, ((L + 16.0) / 116.0) ** 3, L / 903.3).astype(np.float32)
     weight = cv2.boxFilter(board.astype(np.float32), -1, (window, window), normalize=True)
-    total = cv2.boxFilter((L * board).astype(np.float32), -1, (window, window), normalize=True)
-    level = np.where(weight > 0.05, total / np.maximum(weight, 1e-6), float(np.median(L[board])) if board.any() else 50.0)
-    return L / np.maximum(level, 1.0)
+    total = cv2.boxFilter((Y * board).astype(np.float32), -1, (window, window), normalize=True)
+    fallback = float(np.median(Y[board])) if board.any() else 0.2
+    level = np.where(weight > 0.05, total / np.maximum(weight, 1e-6), fallback)
+    return np.log2(np.maximum(Y, 1e-4) / np.maximum(level, 1e-4))
 
 
 def lit_tops(relative: np.ndarray, carrot: np.ndarray) -> np.ndarray:
-    """The carrot samples that are top faces: the brighter of the two lightness classes
-    of ``carrot``'s samples (Otsu), where the classes are far enough apart and both large
-    enough to be tops and sides; all of them otherwise."""
+    """The carrot samples that are top faces: the brighter of the two luminance classes
+    of ``carrot``'s samples (Otsu on ``relative``, log2 luminance), where the classes are
+    far enough apart and both large enough to be tops and sides; all of them otherwise."""
     values = relative[carrot]
     if values.size < 50:
         return carrot
-    hist, edges = np.histogram(values, bins=128, range=(0.0, 2.0))
+    hist, edges = np.histogram(values, bins=160, range=(-5.0, 5.0))
     centres = 0.5 * (edges[1:] + edges[:-1])
     w0 = np.cumsum(hist).astype(float)
     w1 = w0[-1] - w0
@@ -180,7 +183,7 @@ def lit_tops(relative: np.ndarray, carrot: np.ndarray) -> np.ndarray:
     smaller = min(w0[k], w1[k]) / max(w0[-1], 1.0)
     if between[k] <= 0 or mu1[k] - mu0[k] < SIDE_SPLIT_MIN_GAP or smaller < SIDE_SPLIT_MIN_SHARE:
         return carrot
-    return carrot & (relative > centres[k])
+    return carrot & (relative > edges[k + 1])
 
 
 def segment(planes: dict, background: BoardBackground | None, top: float, split_sides: bool = True):
@@ -203,6 +206,6 @@ def segment(planes: dict, background: BoardBackground | None, top: float, split_
     if split_sides:
         board = ((c - level) <= threshold) & ~mask
         board &= top_lab[..., 0] >= BOARD_MIN_LIGHTNESS * float(np.median(top_lab[..., 0][board]))
-        mask = lit_tops(relative_lightness(top_lab, board), mask)
+        mask = lit_tops(relative_luminance(top_lab, board), mask)
     report = SegmentationReport(threshold, float(np.mean(level)), float(mask.mean()))
     return mask, report
