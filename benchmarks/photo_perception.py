@@ -192,8 +192,8 @@ def board_error_mm(calibration: BoardCalibration, photo) -> tuple[float, float]:
 _DECIDER = {}
 
 
-def true_push(image: np.ndarray) -> np.ndarray:
-    """The push ``plan`` would choose on the true pile image (the same model, grid, target)."""
+def decider() -> dict:
+    """The model, Lyapunov function and action grid ``plan`` uses by default."""
     if not _DECIDER:
         board = Board()
         lyapunov = LyapunovFunction(make_target("square", board), 32)
@@ -201,8 +201,22 @@ def true_push(image: np.ndarray) -> np.ndarray:
         actions = ActionGridSpec().build(board)
         model.prepare(actions, lyapunov)
         _DECIDER.update(model=model, lyapunov=lyapunov, actions=actions)
-    d = _DECIDER
+    return _DECIDER
+
+
+def true_push(image: np.ndarray) -> np.ndarray:
+    """The push ``plan`` would choose on the true pile image (the same model, grid, target)."""
+    d = decider()
     return greedy_action(d["model"], image, d["actions"], d["lyapunov"]).action
+
+
+def regret_percent(truth: np.ndarray, chosen: np.ndarray) -> float:
+    """How much higher (%) the model's predicted V of the chosen push is than the best
+    push's, both predicted from the true pile image: 0 when the same push is chosen."""
+    d = decider()
+    scores = d["model"].lyapunov_values(truth, d["actions"], d["lyapunov"])
+    k = int(np.argmin(np.abs(d["actions"] - chosen).sum(axis=1)))
+    return float(100.0 * (scores[k] / scores.min() - 1.0))
 
 
 def run_case(case: Case, folder: Path) -> dict:
@@ -268,6 +282,7 @@ def run_case(case: Case, folder: Path) -> dict:
         mad=round(float(np.abs(image - truth).mean()), 4),
         mass_ratio=round(float(image.sum() / truth.sum()), 3),
         same_push=bool(np.allclose(chosen, true_push(truth), atol=1e-9)),
+        regret_pct=round(regret_percent(truth, chosen), 2),
         plan_s=result["seconds"],
         peak_mb=result["peak_memory_mb"],
         moved_mm=result["camera"]["moved_mm"],
@@ -287,13 +302,14 @@ def followed_calibration(calibration: BoardCalibration, photo) -> BoardCalibrati
 
 
 def markdown(rows: list[dict]) -> str:
-    head = "| case | size | board error mean / max (mm) | pile MAD | mass seen / true | same push | plan (s, in command) | `plan` wall (s) | peak RSS (MB) | result |"
+    head = "| case | size | board error mean / max (mm) | pile MAD | mass seen / true | same push (regret %) | plan (s, in command) | `plan` wall (s) | peak RSS (MB) | result |"
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         if r.get("stage") == "plan" and r["exit"] == 0:
+            same = "yes" if r["same_push"] else f"no ({r['regret_pct']:.2f})"
             lines.append(
                 f"| {r['case']} | {r['size']} | {r['board_mean_mm']:.2f} / {r['board_max_mm']:.2f} | {r['mad']:.4f} | "
-                f"{r['mass_ratio']:.2f} | {'yes' if r['same_push'] else 'no'} | {r['plan_s']:.2f} | {r['wall_s']:.2f} | "
+                f"{r['mass_ratio']:.2f} | {same} | {r['plan_s']:.2f} | {r['wall_s']:.2f} | "
                 f"{r['peak_mb']} | {'ok' if r['ok'] else 'NOT OK'} |"
             )
         else:
@@ -329,6 +345,7 @@ def main() -> int:
         "cases": len(rows),
         "as_expected": sum(r["ok"] for r in rows),
         "same_push_fraction": round(np.mean([r["same_push"] for r in planned]), 3) if planned else None,
+        "worst_regret_pct": max((r["regret_pct"] for r in planned), default=None),
         "worst_board_mean_mm": max((r["board_mean_mm"] for r in planned), default=None),
         "worst_board_max_mm": max((r["board_max_mm"] for r in planned), default=None),
         "worst_mad": max((r["mad"] for r in planned), default=None),

@@ -215,7 +215,7 @@ def centred_camera_matrix(focal_px: float, width: int, height: int) -> np.ndarra
 
 def solve_board_pose(object_points, pixels, K) -> np.ndarray:
     """4 x 4 X_CB of coplanar board points (n, 3) seen at ideal ``pixels`` (n, 2) by a
-    camera ``K``: both of IPPE's planar solutions refined by Levenberg-Marquardt, the one
+    camera ``K`` (the points on their own plane, z = 0): both of IPPE's planar solutions refined by Levenberg-Marquardt, the one
     that fits better kept (taking IPPE's first alone chose a pose 300 px off for a sheet
     laid a quarter turn). ValueError when the points do not determine it."""
     obj = np.ascontiguousarray(object_points, dtype=np.float64)

@@ -72,8 +72,9 @@ def fit_planes(board_xy, pixels, marker_height: float, K, distortion, fixed_pose
     ideal = pixels if lens is None else lens.undistort(pixels)
     pose = None
     if fixed_pose:
-        object_pts = np.column_stack([board_xy, np.full(len(board_xy), marker_height)])
-        pose = solve_board_pose(object_pts, ideal, K)
+        # solved on the markers' own plane (z = 0 there, as IPPE wants), then moved to B
+        pose = solve_board_pose(np.column_stack([board_xy, np.zeros(len(board_xy))]), ideal, K)
+        pose[:3, 3] -= marker_height * pose[:3, 2]
         planes = PlaneHomographies.from_pose(K, pose)
     else:
         H, _ = cv2.findHomography(np.asarray(board_xy, np.float64), np.asarray(ideal, np.float64), 0)
