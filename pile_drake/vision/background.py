@@ -16,7 +16,7 @@ from .board_sampling import BoardSampler
 from .calibration import BoardCalibration
 from .camera_following import follow_markers
 from .marker_detection import as_gray
-from .segmentation import BoardBackground, carrot_samples, chroma_threshold
+from .segmentation import BoardBackground, carrot_samples, chroma_and_hue, chroma_threshold, lab
 
 #: an empty-board photo with more than this fraction of orange samples has carrots on it
 MAX_EMPTY_BOARD_CARROT = 0.02
@@ -32,12 +32,12 @@ def with_background(calibration: BoardCalibration, empty_rgb) -> BoardCalibratio
     seen, _ = follow_markers(calibration, as_gray(empty_rgb), max_motion_mm=np.inf)
     samples = BoardSampler(seen, 32, 8, (0.0,)).sample(empty_rgb)[0.0]
     background = BoardBackground.from_samples(samples)
-    fine = samples.shape[0]
-    level = background.at(fine)
-    c_excess = carrot_samples(samples, level, chroma_threshold(np.zeros(1), background.spread))
-    if c_excess.mean() > MAX_EMPTY_BOARD_CARROT:
+    # against the board's median, not the per-place background the carrots would be part of
+    c, _ = chroma_and_hue(lab(samples))
+    orange = carrot_samples(samples, float(np.median(c)), chroma_threshold(np.zeros(1), background.spread))
+    if orange.mean() > MAX_EMPTY_BOARD_CARROT:
         raise ValueError(
-            f"--empty-board: {100 * c_excess.mean():.1f}% of the board looks like carrot in the empty-board photo; "
+            f"--empty-board: {100 * orange.mean():.1f}% of the board looks like carrot in the empty-board photo; "
             f"take it with the board empty"
         )
     return dataclasses.replace(calibration, background=background.to_dict())

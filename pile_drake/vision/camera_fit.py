@@ -152,6 +152,7 @@ def fit_board_camera(
     if camera is not None:
         fit = fit_planes(board_xy, pixels, marker_height, camera.camera_matrix, camera.distortion, True)
         if fit.rms_px <= limit_px and fit.rms_px <= CAMERA_MODEL_GAIN * np.sqrt(2.0) * noise:
+            noise = max(0.1, fit.rms_px / np.sqrt(2.0))  # the camera model's own residual, per coordinate
             rng = np.random.default_rng(0)
             models, focals = [], []
             for _ in range(UNCERTAINTY_SAMPLES):

@@ -1,10 +1,10 @@
 """Every frame checked against the markers: a camera that moved is followed, or refused
 (no Drake).
 
-The markers are in every photo, so each one re-measures the board's planes: with two or
+The markers are in every photo, so each one re-measures the board's planes: with three or
 more markers visible the calibration is refitted from them (the lens and the focal length
 stay the stored ones; only the pose changes), and the result says how far the board
-would have been misread with the stored calibration. With one marker the motion is only
+would have been misread with the stored calibration. With one or two the motion is only
 measured, and refused above a limit; with none (the arm over them) the stored calibration
 is the fallback. A sheet turned since the calibration is refused, never followed.
 """
@@ -23,6 +23,9 @@ from .marker_layout import CORNER_SIGNS
 
 #: the camera motion (mm on the board) refused when too few markers are seen to follow it
 DEFAULT_MAX_MOTION_MM = 5.0
+#: markers a camera is followed on: two (both on one side of the board) leave the far
+#: side's points a centimetre off, three span the board
+MIN_MARKERS_TO_FOLLOW = 3
 
 
 @dataclass(frozen=True)
@@ -76,30 +79,27 @@ def follow_markers(
     board_xy = np.concatenate([truth[i] for i in ids])
     pixels = np.concatenate([found[i] for i in ids])
     m = calibration.marker_height
-    if len(ids) == 1:
-        seen = calibration.to_board(pixels, m)
-        moved = 1000.0 * float(np.linalg.norm(seen - board_xy, axis=1).max())
+    seen = calibration.to_board(pixels, m)
+    moved = 1000.0 * float(np.linalg.norm(seen - board_xy, axis=1).max())
+
+    def stored(why: str, rms=None):
         if moved > max_motion_mm:
             raise ValueError(
-                f"the camera moved: marker {ids[0]} is {moved:.1f} mm from where the calibration sees it, and "
-                f"only 1 of the 4 markers is visible to follow it (limit {max_motion_mm:g} mm); uncover the markers "
-                f"or recalibrate"
+                f"the camera moved: marker{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))} "
+                f"{'are' if len(ids) > 1 else 'is'} {moved:.1f} mm from where the calibration sees "
+                f"{'them' if len(ids) > 1 else 'it'}, and {why} (limit {max_motion_mm:g} mm); uncover the "
+                f"markers or recalibrate"
             )
-        return calibration, CameraCheck(ids, False, moved, None)
-    K = calibration.camera_matrix
+        return calibration, CameraCheck(ids, False, moved, rms)
+
+    if len(ids) < MIN_MARKERS_TO_FOLLOW:
+        return stored(f"only {len(ids)} of the 4 markers {'is' if len(ids) == 1 else 'are'} visible to follow it")
     pose_known = calibration.intrinsics_source in ("given", "estimated")
-    fit = fit_planes(board_xy, pixels, m, K, calibration.distortion, pose_known)
+    fit = fit_planes(board_xy, pixels, m, calibration.camera_matrix, calibration.distortion, pose_known)
     width, height = calibration.image_size
     if fit.rms_px > default_rms_limit(width, height):
-        # a marker half under the arm is detected off: keep the stored calibration
-        seen = calibration.to_board(pixels, m)
-        moved = 1000.0 * float(np.linalg.norm(seen - board_xy, axis=1).max())
-        if moved > max_motion_mm:
-            raise ValueError(
-                f"the camera moved by about {moved:.1f} mm and the visible markers do not fit one board "
-                f"({fit.rms_px:.1f} px RMS); uncover the markers or recalibrate"
-            )
-        return calibration, CameraCheck(ids, False, moved, fit.rms_px)
+        # a marker half under the arm is detected off: the visible ones do not fit one board
+        return stored(f"the visible markers do not fit one board ({fit.rms_px:.1f} px RMS)", fit.rms_px)
     if robot_side_turn(fit.planes, calibration.robot_side) != robot_side_turn(
         calibration.planes, calibration.robot_side
     ):

@@ -205,7 +205,8 @@ def segment(planes: dict, background: BoardBackground | None, top: float, split_
     mask = carrot_samples(planes[top], level, threshold)
     if split_sides:
         board = ((c - level) <= threshold) & ~mask
-        board &= top_lab[..., 0] >= BOARD_MIN_LIGHTNESS * float(np.median(top_lab[..., 0][board]))
+        if board.any():
+            board &= top_lab[..., 0] >= BOARD_MIN_LIGHTNESS * float(np.median(top_lab[..., 0][board]))
         mask = lit_tops(relative_luminance(top_lab, board), mask)
     report = SegmentationReport(threshold, float(np.mean(level)), float(mask.mean()))
     return mask, report
