@@ -42,7 +42,9 @@ from pile_drake.pile.board import Board
 from pile_drake.task.lyapunov import LyapunovFunction
 from pile_drake.task.targets import make_target
 from pile_drake.vision.calibration import BoardCalibration
+from pile_drake.vision.charuco import CharucoSpec
 from pile_drake.vision.phone_photo import render_phone_photo
+from pile_drake.vision.phone_photo_charuco import CHARUCO_VIEWS, render_charuco_photo
 from pile_drake.vision.phone_photo_scene import CarrotPile, Light, MarkerSetup, PhoneCamera, PhoneScene
 
 CLI = [sys.executable, "-m", "pile_drake.cli"]
@@ -87,6 +89,7 @@ def cases(quick: bool) -> list[Case]:
         Case("no empty-board photo", scene(13), empty_board=False),
         Case("pile off centre", scene(14, carrots=CarrotPile(center=(0.1, -0.08), spread=0.08))),
         Case("intrinsics given", scene(15), calibrate=["--intrinsics", "{intrinsics}"]),
+        Case("intrinsics from calibrate-camera", scene(16), calibrate=["--intrinsics", "{charuco_intrinsics}"]),
         Case(
             "marker turned 90 deg",
             scene(20, markers=MarkerSetup(turned_markers={2: 90})),
@@ -127,6 +130,11 @@ def cases(quick: bool) -> list[Case]:
             Case(
                 "4032x3024 dark, blur 15 px",
                 scene(31, BIG, wood="dark", camera={"motion_blur_px": 15.0, "motion_blur_deg": 30.0}),
+            ),
+            Case(
+                "4032x3024 intrinsics from calibrate-camera",
+                scene(32, BIG),
+                calibrate=["--intrinsics", "{charuco_intrinsics}"],
             ),
         ]
     return out
@@ -177,6 +185,18 @@ def spoil(path: Path, how: str) -> Path:
             str(out), cv2.resize(image, (image.shape[1] // 2, image.shape[0] // 2), interpolation=cv2.INTER_AREA)
         )
     return out
+
+
+def charuco_intrinsics(camera: PhoneCamera, seed: int, folder: Path) -> tuple[Path, int, str]:
+    """(camera.yaml, exit code, last stderr line) of ``pile-drake calibrate-camera`` on the
+    phone's JPEGs of the ChArUco sheet, one from each of ``CHARUCO_VIEWS``."""
+    paths = [
+        photo_file(folder, f"charuco_{view:02d}", render_charuco_photo(camera, CharucoSpec(), view, seed))
+        for view in range(len(CHARUCO_VIEWS))
+    ]
+    out = folder / "camera.yaml"
+    code, line, _, _ = run_cli(["calibrate-camera", "--images", *map(str, paths), "--out", str(out)])
+    return out, code, line
 
 
 def board_error_mm(calibration: BoardCalibration, photo) -> tuple[float, float]:
@@ -230,6 +250,12 @@ def run_case(case: Case, folder: Path) -> dict:
         )
     )
     flags = [f.replace("{intrinsics}", str(intrinsics)) for f in case.calibrate]
+    row = {"case": case.name, "size": "x".join(map(str, case.scene.camera.image_size))}
+    if any("{charuco_intrinsics}" in f for f in flags):
+        measured, code, line = charuco_intrinsics(case.scene.camera, case.scene.seed, folder)
+        if code != 0:
+            return row | {"exit": code, "message": line, "stage": "calibrate-camera", "ok": False}
+        flags = [f.replace("{charuco_intrinsics}", str(measured)) for f in flags]
     cal = folder / "calibration.json"
     argv = [
         "calibrate",
@@ -243,7 +269,6 @@ def run_case(case: Case, folder: Path) -> dict:
     if case.empty_board:
         argv += ["--empty-board", str(empty_path)]
     code, line, _, _ = run_cli(argv + flags)
-    row = {"case": case.name, "size": "x".join(map(str, case.scene.camera.image_size))}
     if code != 0:
         row.update(exit=code, message=line, stage="calibrate")
         row["ok"] = case.refused is not None and case.refused_at == "calibrate" and code == 2 and case.refused in line
