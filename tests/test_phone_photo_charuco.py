@@ -10,8 +10,8 @@ from pile_drake.vision.charuco import CharucoSpec, calibrate_intrinsics, detect_
 from pile_drake.vision.phone_photo_charuco import (
     CHARUCO_VIEWS,
     TABLE_TILT_DEG,
-    _paper_corners,
     board_pose,
+    paper_corners,
     render_charuco_photo,
     table_pose,
 )
@@ -75,7 +75,7 @@ def test_the_sheet_lies_on_the_table_or_stands_on_its_edge():
     for view in CHARUCO_VIEWS:
         X_CB = board_pose(CAMERA, SPEC, view)
         X_CT, propped = table_pose(X_CB, SPEC, view)
-        paper_z = _paper_corners(SPEC, np.linalg.inv(X_CT) @ X_CB)[:, 2]
+        paper_z = paper_corners(SPEC, np.linalg.inv(X_CT) @ X_CB)[:, 2]
         assert propped == (view.tilt_deg > TABLE_TILT_DEG)
         assert paper_z.min() > -1e-9 and paper_z.min() < 1e-3  # on the table, never under it
         assert (np.ptp(paper_z) > 0.01) == propped  # a lying sheet is flat on it

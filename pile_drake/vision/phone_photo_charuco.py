@@ -129,7 +129,7 @@ def render_charuco_photo(camera: PhoneCamera, spec: CharucoSpec, view: int, seed
 
     supersample = 2 if np.prod(camera.image_size) <= 3_000_000 else 1  # as the board's photos
     canvas = Canvas.around(K, X_CT, *lens_map(K, distortion, camera.image_size), supersample)
-    paper = _paper_corners(spec, X_TB)
+    paper = paper_corners(spec, X_TB)
     image = np.empty((canvas.size[1], canvas.size[0], 3), np.float32)
     _draw_table(image, canvas, lighting, rng["table"])
     if propped:
@@ -206,7 +206,7 @@ def table_pose(X_CB: np.ndarray, spec: CharucoSpec, view: CharucoView) -> tuple[
     tilt about the same axis and the sheet's lowest paper corner touches it."""
     propped = view.tilt_deg > TABLE_TILT_DEG
     up = axis_rotation(_tilt_axis(view), min(view.tilt_deg, TABLE_TILT_DEG)) @ [0.0, 0.0, -1.0]
-    paper = _paper_corners(spec, X_CB)
+    paper = paper_corners(spec, X_CB)
     d = float((paper @ up).min()) - (0.0 if propped else 0.1 * MM)  # a lying sheet: under it
     centre = X_CB[:3, :3] @ [0.5 * spec.squares_x * spec.square_length, 0.5 * spec.squares_y * spec.square_length, 0]
     centre += X_CB[:3, 3]
@@ -218,7 +218,7 @@ def table_pose(X_CB: np.ndarray, spec: CharucoSpec, view: CharucoView) -> tuple[
     return X, propped
 
 
-def _paper_corners(spec: CharucoSpec, X_FB: np.ndarray) -> np.ndarray:
+def paper_corners(spec: CharucoSpec, X_FB: np.ndarray) -> np.ndarray:
     """(4, 3) corners of the paper in frame F (m), the board at X_FB."""
     m = SHEET_MARGIN
     w, h = spec.squares_x * spec.square_length + m, spec.squares_y * spec.square_length + m
