@@ -30,7 +30,7 @@ def test_without_intrinsics_the_markers_measure_focal_length_and_barrel_distorti
     assert abs(cal.distortion[0] - board.distortion[0]) < 0.02  # k1, the barrel
     mean, worst = board_error_mm(cal, board)
     assert mean < 1.0 and worst < 2.0  # the aims: 2 mm mean, 4 mm max
-    assert 0 < cal.height_uncertainty_mm < 2.0 and 0 < cal.focal_std_px < 0.05 * cal.camera_matrix[0, 0]
+    assert 0 < cal.board_uncertainty_mm < 2.0 and 0 < cal.focal_std_px < 0.05 * cal.camera_matrix[0, 0]
 
 
 def test_the_markers_plane_is_not_the_boards_top(board):

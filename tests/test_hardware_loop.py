@@ -179,7 +179,9 @@ def test_hostile_messages_are_rejected_by_their_reasons_and_the_run_goes_on(clos
 def test_no_image_for_longer_than_the_timeout_stops(controller):
     robot = Robot(camera_period=60.0)  # a camera that dies after the frame the loop starts on
     safety = dataclasses.replace(WIDE, image_timeout=1.0)
-    with pytest.raises(HardwareFault, match=r"no valid camera image on PILE_CAMERA for \d+\.\d+ s \(limit 1\.0 s\)") as caught:
+    with pytest.raises(
+        HardwareFault, match=r"no valid camera image on PILE_CAMERA for \d+\.\d+ s \(limit 1\.0 s\)"
+    ) as caught:
         run(controller, robot, safety=safety)
     assert caught.value.result["partial"] is True and caught.value.result["steps"] == []
     assert caught.value.result["wall_seconds_per_push"] is None

@@ -155,16 +155,23 @@ def calibration_markers(calibration, rgb) -> dict:
 
 
 def describe_intrinsics(calibration) -> str:
-    """One clause on where the focal length came from and what it costs in mm."""
-    f = calibration.camera_matrix[0, 0] if calibration.camera_matrix is not None else float("nan")
-    if calibration.intrinsics_source == "given":
+    """One clause on where the lens came from and what its uncertainty costs in mm."""
+    source = calibration.intrinsics_source
+    if source == "given":
         return "intrinsics given"
-    how = (
-        "estimated from the markers" if calibration.intrinsics_source == "estimated" else "assumed (view too straight)"
-    )
+    if source == "none" or calibration.camera_matrix is None:
+        return "one plane only (an older calibration)"
+    f, std = calibration.camera_matrix[0, 0], calibration.focal_std_px
+    if source == "estimated":
+        k1 = 0.0 if calibration.distortion is None else calibration.distortion[0]
+        how = f"focal length {f:.0f} +- {std:.0f} px and lens distortion k1 {k1:+.3f} measured on the markers"
+    elif source == "homography":
+        how = f"focal length {f:.0f} +- {std:.0f} px from the markers' plane (no lens distortion seen)"
+    else:
+        how = f"focal length {f:.0f} px assumed (the view is too straight to measure it)"
     return (
-        f"focal length {f:.0f} +- {calibration.focal_std_px:.0f} px {how}: board points uncertain by "
-        f"{calibration.height_uncertainty_mm:.1f} mm off the markers' plane (give --intrinsics to remove it)"
+        f"{how}; board points uncertain by {calibration.board_uncertainty_mm:.1f} mm "
+        f"(pass --intrinsics from pile-drake calibrate-camera to remove it)"
     )
 
 

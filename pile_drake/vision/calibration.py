@@ -8,13 +8,14 @@ printed markers (:mod:`pile_drake.vision.marker_layout`, :mod:`~pile_drake.visio
   (negative for a sheet under a 2-3 cm board, 0 for markers stuck on the board), the
   carrots' top faces at ``carrot_height``. :class:`~pile_drake.vision.board_camera.PlaneHomographies`
   gives every plane's homography; images are read on the board's top and the carrots'.
-- **Intrinsics.** With the camera's intrinsics (``pile-drake calibrate-camera``), the
-  markers' corners are undistorted and give the board's pose by PnP. Without, the
-  markers' plane is measured by its homography and the focal length, which only the
-  height steps need, is estimated from it (``intrinsics_source`` "estimated", with its
-  spread ``focal_std_px`` and what that spread does to board points,
-  ``height_uncertainty_mm``), or assumed where the view does not determine it (straight
-  down: "assumed").
+- **Intrinsics** (:mod:`pile_drake.vision.camera_fit`). With the camera's intrinsics
+  (``pile-drake calibrate-camera``), the markers' corners are undistorted and give the
+  board's pose by PnP ("given"). Without, the 16 corners measure the focal length and
+  the first radial distortion coefficient with the pose ("estimated"), or, where that
+  explains no more than the markers' plane homography does (a distortion-free camera),
+  the homography and a focal length from it ("homography", "assumed" when the view is
+  too straight to give one). How sure: ``focal_std_px`` and ``board_uncertainty_mm``
+  (1 sigma of the board's top points from the corners' own noise).
 - **Gates** (:mod:`pile_drake.vision.calibration_checks`): a reprojection error above a
   limit scaled to the image, a marker glued back turned, a sheet laid turned (the robot's
   side of the sheet not where the camera sees the robot) are refused with the number and
@@ -42,7 +43,6 @@ from .calibration_checks import (
 from .camera_fit import fit_board_camera
 from .marker_detection import as_gray, find_markers
 from .marker_layout import MarkerLayout, marker_corners
-from .photo import CarrotColor
 
 CALIBRATION_FORMAT = "pile_drake.board_calibration"
 #: where the robot stands in the camera's image, by the image edge nearest to it
@@ -60,9 +60,12 @@ class BoardCalibration:
     step per metre of height (:class:`~pile_drake.vision.board_camera.PlaneHomographies`;
     zeros: one plane known). ``image_size``: (width, height). ``marker_ids``: the markers
     used. ``rms_px``, ``max_px``: reprojection error of their corners (photo pixels).
-    ``camera_matrix``, ``distortion``: the lens (given, or estimated with
-    ``intrinsics_source``); ``marker_height``, ``carrot_height``: the markers' and the
-    carrots' top planes relative to the board's top (m)."""
+    ``camera_matrix``, ``distortion``: the lens (how it was found: ``intrinsics_source``,
+    how sure: ``focal_std_px``, ``board_uncertainty_mm``); ``marker_height``,
+    ``carrot_height``: the markers' and the carrots' top planes relative to the board's
+    top (m); ``robot_side``: the image edge nearest to the robot; ``background``: the
+    empty board's colour; ``sheet_turn``: quarter turns of a sheet laid turned and
+    corrected."""
 
     homography: np.ndarray
     image_size: tuple[int, int]
@@ -71,16 +74,15 @@ class BoardCalibration:
     max_px: float
     board_side: float = 0.5
     layout: MarkerLayout = field(default_factory=MarkerLayout)
-    carrot_color: CarrotColor = CarrotColor()  # the fixed-range fallback of the segmentation
     camera_matrix: np.ndarray | None = None
-    board_pose: np.ndarray | None = None  # X_CB, with given intrinsics
+    board_pose: np.ndarray | None = None  # X_CB, where the pose is known (intrinsics given or estimated)
     carrot_height: float = 0.015
     height_column: np.ndarray = field(default_factory=lambda: np.zeros(3))
     distortion: np.ndarray | None = None
     marker_height: float = 0.0
     intrinsics_source: str = "none"
     focal_std_px: float = 0.0
-    height_uncertainty_mm: float = 0.0
+    board_uncertainty_mm: float = 0.0
     robot_side: str = "bottom"
     background: dict | None = None  # the empty board's colour (vision.segmentation.BoardBackground.to_dict)
     sheet_turn: int = 0  # quarter turns the sheet lies turned by, corrected (calibrate(turned_sheet="correct"))
@@ -173,12 +175,11 @@ class BoardCalibration:
             "max_px": float(self.max_px),
             "board_side": float(self.board_side),
             "layout": self.layout.to_dict(),
-            "carrot_color": dataclasses.asdict(self.carrot_color),
             "camera_matrix": matrix(self.camera_matrix),
             "distortion": matrix(self.distortion),
             "intrinsics_source": self.intrinsics_source,
             "focal_std_px": float(self.focal_std_px),
-            "height_uncertainty_mm": float(self.height_uncertainty_mm),
+            "board_uncertainty_mm": float(self.board_uncertainty_mm),
             "board_pose": matrix(self.board_pose),
             "marker_height": float(self.marker_height),
             "carrot_height": float(self.carrot_height),
@@ -214,8 +215,6 @@ class BoardCalibration:
             raise ValueError(f"the board calibration's image_size must be [width, height], got {data['image_size']!r}")
         if "layout" in data:
             kwargs["layout"] = MarkerLayout.from_dict(data["layout"])
-        if "carrot_color" in data:
-            kwargs["carrot_color"] = CarrotColor.from_dict(data["carrot_color"])
         for key, shape in (("camera_matrix", (3, 3)), ("board_pose", (4, 4)), ("height_column", (3,))):
             if data.get(key) is not None:
                 kwargs[key] = _matrix(data[key], shape, f"the board calibration's {key}")
@@ -269,7 +268,6 @@ def calibrate(
     image,
     layout: MarkerLayout = MarkerLayout(),
     board: Board = Board(),
-    color: CarrotColor = CarrotColor(),
     camera_matrix=None,
     carrot_height: float = 0.015,
     marker_height: float = 0.0,
@@ -336,19 +334,17 @@ def calibrate(
         tuple(ids),
         result.rms_px,
         result.max_px,
-        board.side,
-        layout,
-        color,
-        camera.camera_matrix,
-        result.board_pose,
-        carrot_height,
-        result.planes.w,
-        camera.distortion,
-        marker_height,
-        camera.source,
-        camera.focal_std_px,
-        camera.uncertainty_mm,
-        robot_side,
-        None,
-        sheet_turn,
+        board_side=board.side,
+        layout=layout,
+        camera_matrix=camera.camera_matrix,
+        board_pose=result.board_pose,
+        carrot_height=carrot_height,
+        height_column=result.planes.w,
+        distortion=camera.distortion,
+        marker_height=marker_height,
+        intrinsics_source=camera.source,
+        focal_std_px=camera.focal_std_px,
+        board_uncertainty_mm=camera.uncertainty_mm,
+        robot_side=robot_side,
+        sheet_turn=sheet_turn,
     )
