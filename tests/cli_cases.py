@@ -246,6 +246,24 @@ CASES = [
         "exactly one of --image PHOTO and --from-lcm",
     ),
     ("calibrate from nothing", "calibrate --out {new}.json", 2, "exactly one of --image PHOTO and --from-lcm"),
+    (
+        "markers 2 m under the board",
+        "calibrate --image {wide_mask} --marker-height -2 --out {new}.json",
+        2,
+        r"argument --marker-height: -2 is not in \[-0.5, 0.5\]",
+    ),
+    (
+        "a robot in front of the camera",
+        "calibrate --image {wide_mask} --robot-side front --out {new}.json",
+        2,
+        "argument --robot-side: invalid choice: 'front'",
+    ),
+    (
+        "calibrate on a greyscale photo",
+        "calibrate --image {wide_mask} --out {new}.json",
+        2,
+        "is a greyscale photo; carrots are found by their colour",
+    ),
     # printed sheets and the camera's intrinsics
     ("a marker sheet as JPEG", "markers --out {new}.jpg", 2, "must be a .png or .pdf file"),
     ("tiles of a PNG", "markers --out {new}.png --tiles a4", 2, "--tiles makes pages"),
