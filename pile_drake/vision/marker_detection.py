@@ -5,7 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .marker_corners_refine import MarkerEdges, black_growth, fit_edges, marker_bits
 from .marker_layout import MarkerLayout
+from .motion_deblur import measure_blur, wiener_deblur
 
 
 def as_gray(image) -> np.ndarray:
@@ -33,11 +35,13 @@ def as_gray(image) -> np.ndarray:
 #: the longest side (px) markers are first looked for at: ArUco's cost grows with the
 #: pixels, and a photo reduced by area averaging loses its blur along with its size
 DETECTION_SIDE = 1600
+#: the shortest blur (px) worth undoing: below it ArUco reads the cells as they are
+MIN_BLUR = 2.0
 
 
 def detector_parameters(tolerant: bool = False):
-    """OpenCV's ArUco detector with sub-pixel corners (without, ~0.5 px of corner noise,
-    ~1 mm on the board in an 800 x 600 view). ``tolerant``, for markers the default
+    """OpenCV's ArUco detector with sub-pixel corners (the start the edges are fitted
+    from, and what is kept where they cannot be). ``tolerant``, for markers the default
     misses in a blurred photo: more and larger adaptive-threshold windows (motion blur
     widens edges), a looser polygon fit and border (blurred corners round off). Only a
     second try: on sharp photos its larger windows can pick a marker's outer contour."""
@@ -95,38 +99,71 @@ def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.n
     that are not the layout's are ignored; one of the layout's seen twice is an error.
 
     Looked for at up to three scales (the photo reduced to :data:`DETECTION_SIDE`, half of
-    that for blurred photos, and the full photo for small markers) until all are found;
-    corners found in a reduced photo are refined in the full one."""
+    that for blurred photos, and the full photo for small markers) until all are found.
+    Where some are still missing and others were found, the photo may be shaken: the
+    blur is measured on the found ones and undone, and the missing ones are looked for
+    again (:mod:`~pile_drake.vision.motion_deblur`). Every marker's corners are then
+    where its edges cross, in the full photo (:mod:`~pile_drake.vision.marker_corners_refine`)."""
     gray = as_gray(image)
     height, width = gray.shape
     wanted = set(int(i) for i in layout.ids)
-    found: dict[int, np.ndarray] = {}
+    dictionary = layout.aruco_dictionary()
+    bits = {i: marker_bits(dictionary, i) for i in wanted}
+    found: dict[int, np.ndarray] = {}  # corners, not yet moved by the photo's black growth
+    edges: dict[int, MarkerEdges] = {}
+
+    def add(seen: dict, to_full) -> None:
+        for i, c in seen.items():
+            rough = to_full(c)
+            fitted = fit_edges(gray, rough, bits[i])
+            found[i] = rough if fitted is None else fitted.corners()
+            if fitted is not None:
+                edges[i] = fitted
+
+    views = []
     for scale in _scales(width, height):
-        if scale == 1.0:
-            seen = _detect(gray, layout, wanted - set(found))
-        else:
-            size = (max(16, round(width * scale)), max(16, round(height * scale)))
-            small = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
-            sx, sy = size[0] / width, size[1] / height
-            seen = _detect(small, layout, wanted - set(found))
-            if seen and scale < 1.0:
-                seen = _refine(gray, seen, sx, sy)
-        found.update(seen)
+        view, to_full = _view(gray, scale)
+        views.append((view, to_full))
+        add(_detect(view, layout, wanted - set(found)), to_full)
         if set(found) == wanted:
             break
-    return found
+    if found and set(found) != wanted:
+        view, to_full = views[0]
+        in_view = {i: to_full(c, back=True) for i, c in found.items()}
+        add(_detect_unblurred(view, layout, wanted - set(found), in_view), to_full)
+    growth = black_growth(edges.values())
+    return {i: edges[i].corners(growth) if i in edges else c for i, c in found.items()}
 
 
-def _refine(gray, seen: dict, sx: float, sy: float) -> dict[int, np.ndarray]:
-    """Corners found in a photo reduced by (sx, sy), moved to the full photo and refined
-    there (a window of about one reduced pixel's footprint, at least 3 px)."""
-    window = max(3, int(round(1.5 / min(sx, sy))))
-    criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 40, 0.01)
-    out = {}
-    for i, c in seen.items():
-        full = np.column_stack([(c[:, 0] + 0.5) / sx - 0.5, (c[:, 1] + 0.5) / sy - 0.5]).astype(np.float32)
-        side = float(np.min(np.linalg.norm(full - np.roll(full, 1, axis=0), axis=1)))
-        w = max(2, min(window, int(side / 6)))  # the window must stay inside the marker's black border
-        refined = cv2.cornerSubPix(gray, full.reshape(-1, 1, 2).copy(), (w, w), (-1, -1), criteria)
-        out[i] = refined.reshape(4, 2).astype(float)
-    return out
+def _view(gray, scale: float):
+    """(the photo reduced by ``scale``, the map of its pixels to the full photo's or,
+    with ``back=True``, the other way)."""
+    height, width = gray.shape
+    if scale == 1.0:
+        return gray, lambda c, back=False: np.asarray(c, float)
+    size = (max(16, round(width * scale)), max(16, round(height * scale)))
+    small = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
+    s = np.array([size[0] / width, size[1] / height])
+
+    def to_full(c, back=False):
+        return (np.asarray(c, float) + 0.5) * (s if back else 1 / s) - 0.5
+
+    return small, to_full
+
+
+def _detect_unblurred(view, layout: MarkerLayout, missing: set, found: dict) -> dict[int, np.ndarray]:
+    """The ``missing`` markers in ``view`` with its motion blur, as the ``found`` ones
+    (corners in ``view``) show it, undone; none where the found ones show no blur."""
+    if not missing:
+        return {}
+    length, angle = measure_blur(view, found, layout.aruco_dictionary())
+    seen: dict[int, np.ndarray] = {}
+    if length < MIN_BLUR:
+        return seen
+    # the phone's sharpening makes edges look less blurred than they are (~0.5 px), and a
+    # kernel too short leaves the cells mixed, one too long only rings: longer tries next
+    for longer in (0.0, 0.5, 1.0):
+        seen.update(_detect(wiener_deblur(view, length + longer, angle), layout, missing - set(seen)))
+        if set(seen) == missing:
+            break
+    return seen
