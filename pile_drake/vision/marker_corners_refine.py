@@ -168,9 +168,13 @@ def _profiles(gray: np.ndarray, corners: np.ndarray, cell: float):
     centre = corners.mean(axis=0)
     step = min(0.25, cell / 8)
     t = np.arange(-_OUT * cell, _IN * cell + 1e-9, step)
-    frames, coords = [], []
+    frames, map_x, map_y = [], [], []
     lengths = np.linalg.norm(np.roll(corners, -1, axis=0) - corners, axis=1)
     n = int(np.clip(lengths.min() - 2 * cell, 4, 64))
+    reach = max(_OUT, _IN) * cell
+    lo = np.floor(corners.min(axis=0) - reach).astype(int) - 1  # every sample's patch
+    hi = np.ceil(corners.max(axis=0) + reach).astype(int) + 2
+    h, w = gray.shape
     for k in range(4):
         p0, p1 = corners[k], corners[(k + 1) % 4]
         d = (p1 - p0) / lengths[k]
@@ -178,17 +182,14 @@ def _profiles(gray: np.ndarray, corners: np.ndarray, cell: float):
         if np.dot(centre - p0, n_in) < 0:
             n_in = -n_in
         s = np.linspace(cell, lengths[k] - cell, n)
-        coords.append(p0 + s[:, None, None] * d + t[None, :, None] * n_in)
+        base = p0 - lo + s[:, None] * d
+        map_x.append((base[:, 0:1] + t * n_in[0]).astype(np.float32))
+        map_y.append((base[:, 1:2] + t * n_in[1]).astype(np.float32))
         frames.append((p0, d, n_in, s))
-    coords = np.stack(coords)  # (4, N, M, 2)
-    lo = np.floor(coords.reshape(-1, 2).min(axis=0)).astype(int) - 1
-    hi = np.ceil(coords.reshape(-1, 2).max(axis=0)).astype(int) + 2
-    h, w = gray.shape
     if lo[0] < 0 or lo[1] < 0 or hi[0] > w or hi[1] > h:
         return None, t, frames
     patch = linear_light(gray[lo[1] : hi[1], lo[0] : hi[0]])
-    local = (coords - lo).astype(np.float32).reshape(-1, len(t), 2)
-    values = cv2.remap(patch, local[..., 0], local[..., 1], cv2.INTER_LINEAR)
+    values = cv2.remap(patch, np.concatenate(map_x), np.concatenate(map_y), cv2.INTER_LINEAR)
     return values.reshape(4, n, len(t)), t, frames
 
 

@@ -85,25 +85,17 @@ def _detect_with(gray, layout: MarkerLayout, wanted: set, params) -> dict[int, n
     return found
 
 
-def _scales(width: int, height: int) -> list[float]:
-    first = min(1.0, DETECTION_SIDE / max(width, height))
-    scales = [first, 0.5 * first]
-    if first < 1.0:
-        scales.append(1.0)
-    return scales
-
-
 def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.ndarray]:
     """Detect the layout's markers in a uint8 grey, RGB or BGR image: id -> (4, 2) pixel
     corners (u, v; pixel centres at integers) in ArUco's order. Markers of the dictionary
     that are not the layout's are ignored; one of the layout's seen twice is an error.
 
-    Looked for at up to three scales (the photo reduced to :data:`DETECTION_SIDE`, half of
-    that for blurred photos, and the full photo for small markers) until all are found.
-    Where some are still missing and others were found, the photo may be shaken: the
-    blur is measured on the found ones and undone, and the missing ones are looked for
-    again (:mod:`~pile_drake.vision.motion_deblur`). Every marker's corners are then
-    where its edges cross, in the full photo (:mod:`~pile_drake.vision.marker_corners_refine`)."""
+    Looked for in the photo reduced to :data:`DETECTION_SIDE`, then in half of that (a
+    blur halves with it). Where some are still missing and others were found, the photo
+    may be shaken: the blur is measured on the found ones and undone, and the missing
+    ones are looked for again (:mod:`~pile_drake.vision.motion_deblur`). Then, for small
+    markers, in the full photo. Every marker's corners are then where its edges cross,
+    in the full photo (:mod:`~pile_drake.vision.marker_corners_refine`)."""
     gray = as_gray(image)
     height, width = gray.shape
     wanted = set(int(i) for i in layout.ids)
@@ -120,17 +112,20 @@ def find_markers(image, layout: MarkerLayout = MarkerLayout()) -> dict[int, np.n
             if fitted is not None:
                 edges[i] = fitted
 
-    views = []
-    for scale in _scales(width, height):
-        view, to_full = _view(gray, scale)
-        views.append((view, to_full))
-        add(_detect(view, layout, wanted - set(found)), to_full)
-        if set(found) == wanted:
-            break
-    if found and set(found) != wanted:
-        view, to_full = views[0]
+    def missing() -> set:
+        return wanted - set(found)
+
+    first = min(1.0, DETECTION_SIDE / max(width, height))
+    view, to_full = _view(gray, first)
+    add(_detect(view, layout, missing()), to_full)
+    if missing():
+        half, half_to_full = _view(gray, 0.5 * first)
+        add(_detect(half, layout, missing()), half_to_full)
+    if missing() and found:
         in_view = {i: to_full(c, back=True) for i, c in found.items()}
-        add(_detect_unblurred(view, layout, wanted - set(found), in_view), to_full)
+        add(_detect_unblurred(view, layout, missing(), in_view), to_full)
+    if missing() and first < 1.0:
+        add(_detect(gray, layout, missing()), lambda c: np.asarray(c, float))
     growth = black_growth(edges.values())
     return {i: edges[i].corners(growth) if i in edges else c for i, c in found.items()}
 
@@ -160,8 +155,8 @@ def _detect_unblurred(view, layout: MarkerLayout, missing: set, found: dict) -> 
     seen: dict[int, np.ndarray] = {}
     if length < MIN_BLUR:
         return seen
-    # the phone's sharpening makes edges look less blurred than they are (~0.5 px), and a
-    # kernel too short leaves the cells mixed, one too long only rings: longer tries next
+    # the length is measured in half pixels; a kernel too short leaves the cells mixed,
+    # one a little too long only rings: longer ones are tried next
     for longer in (0.0, 0.5, 1.0):
         seen.update(_detect(wiener_deblur(view, length + longer, angle), layout, missing - set(seen)))
         if set(seen) == missing:

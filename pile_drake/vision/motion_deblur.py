@@ -93,7 +93,9 @@ class _MarkerView:
         h, w = gray.shape
         if lo.min() < 0 or hi[0] > w or hi[1] > h:
             return None
-        ppc = 8  # drawn at 8 px a cell, then warped down to the photo's scale
+        # drawn finer than the canvas it is warped onto (twice the photo's): a coarser
+        # drawing's bilinear ramps would blur it before the kernel does
+        ppc = 4 * int(np.ceil(cell))
         bits = cv2.aruco.generateImageMarker(dictionary, int(marker_id), cells * ppc, borderBits=1)
         sheet = cv2.copyMakeBorder(bits, 2 * ppc, 2 * ppc, 2 * ppc, 2 * ppc, cv2.BORDER_CONSTANT, value=255)
         a, b = 2 * ppc - 0.5, (2 + cells) * ppc - 0.5
