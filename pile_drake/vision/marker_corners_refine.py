@@ -142,11 +142,16 @@ def _sides(gray: np.ndarray, corners: np.ndarray, cells: int):
         if ok.sum() < 6:
             return None
         inner = _crossings(profiles[k], t, level, cell, falling=False)
-        ramp = _crossings(profiles[k], t, black + 0.1 * (white - black), cross, True) - _crossings(
-            profiles[k], t, black + 0.9 * (white - black), cross, True
-        )
-        sides.append((p0, d, n_in, _robust_line(s[ok], cross[ok]), (s, inner), float(np.nanmedian(ramp[ok]))))
+        ramp = _ramp(profiles[k][ok], t, black, white, cross[ok])
+        sides.append((p0, d, n_in, _robust_line(s[ok], cross[ok]), (s, inner), ramp))
     return sides
+
+
+def _ramp(profiles: np.ndarray, t: np.ndarray, black: float, white: float, cross: np.ndarray) -> float:
+    """The median distance (px) the ``profiles`` take from 90 % to 10 % of the way from
+    ``white`` to ``black``, about their halfway crossings ``cross``."""
+    at = [_crossings(profiles, t, black + f * (white - black), cross, falling=True) for f in (0.1, 0.9)]
+    return float(np.nanmedian(at[0] - at[1]))
 
 
 def _robust_line(s: np.ndarray, t: np.ndarray) -> np.ndarray:

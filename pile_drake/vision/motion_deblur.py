@@ -21,6 +21,11 @@ MAX_BLUR = 14.0
 #: enough not to amplify the sensor's noise and JPEG's blocks into false edges
 NOISE_TO_SIGNAL = 0.005
 
+#: 8-bit sRGB of linear light in 4096 steps (the restored photo goes back to ArUco's grey)
+_L = np.arange(4096) / 4095.0
+_LINEAR_TO_SRGB = np.round(255 * np.where(_L <= 0.0031308, 12.92 * _L, 1.055 * _L ** (1 / 2.4) - 0.055))
+_LINEAR_TO_SRGB = _LINEAR_TO_SRGB.astype(np.uint8)
+
 
 def line_kernel(length_px: float, angle_rad: float) -> np.ndarray:
     """A normalised line kernel ``length_px`` long at ``angle_rad`` (image x towards image
@@ -95,7 +100,7 @@ class _MarkerView:
             return None
         # drawn finer than the canvas it is warped onto (twice the photo's): a coarser
         # drawing's bilinear ramps would blur it before the kernel does
-        ppc = 4 * int(np.ceil(cell))
+        ppc = min(4 * int(np.ceil(cell)), 128)
         bits = cv2.aruco.generateImageMarker(dictionary, int(marker_id), cells * ppc, borderBits=1)
         sheet = cv2.copyMakeBorder(bits, 2 * ppc, 2 * ppc, 2 * ppc, 2 * ppc, cv2.BORDER_CONSTANT, value=255)
         a, b = 2 * ppc - 0.5, (2 + cells) * ppc - 0.5
@@ -136,9 +141,3 @@ def wiener_deblur(gray: np.ndarray, length_px: float, angle_rad: float) -> np.nd
     restored = np.fft.irfft2(np.fft.rfft2(padded) * np.conj(K) / (np.abs(K) ** 2 + NOISE_TO_SIGNAL), s=size)
     restored = np.clip(restored[pad : pad + h, pad : pad + w], 0.0, 1.0)
     return _LINEAR_TO_SRGB[np.round(restored * 4095).astype(np.int32)]
-
-
-_L = np.arange(4096) / 4095.0
-_LINEAR_TO_SRGB = np.round(255 * np.where(_L <= 0.0031308, 12.92 * _L, 1.055 * _L ** (1 / 2.4) - 0.055)).astype(
-    np.uint8
-)
