@@ -15,8 +15,8 @@ with one line and no traceback.
 
     python benchmarks/photo_perception.py [--quick] [--only NAME ...] [--json out.json] [--markdown table.md]
 
-Takes about 5 minutes (24 cases, two of them at 4032 x 3024); ``--quick`` skips the
-4032 x 3024 ones.
+Takes about 5 minutes (27 cases, three of them at 4032 x 3024); ``--quick`` skips the
+4032 x 3024 ones. ``--table-from results.json`` only prints the table of an earlier run.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import argparse
 import dataclasses
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -327,7 +328,7 @@ def followed_calibration(calibration: BoardCalibration, photo) -> BoardCalibrati
 
 
 def markdown(rows: list[dict]) -> str:
-    head = "| case | size | board error mean / max (mm) | pile MAD | mass seen / true | same push (regret %) | plan (s, in command) | `plan` wall (s) | peak RSS (MB) | result |"
+    head = "| case | size | board error mean / max (mm) | pile MAD | mass seen / true | same push (regret %) | plan (s, in command) | `plan` wall (s) | peak memory (MB) | result |"
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         if r.get("stage") == "plan" and r["exit"] == 0:
@@ -338,9 +339,13 @@ def markdown(rows: list[dict]) -> str:
                 f"{r['peak_mb']} | {'ok' if r['ok'] else 'NOT OK'} |"
             )
         else:
+            message = r["message"].replace("|", "/").removeprefix("pile-drake: error: ")
+            message = re.sub(r"'/tmp/[^']*/", "'", message)
+            if len(message) > 230:
+                message = message[:227] + "..."
             lines.append(
                 f"| {r['case']} | {r['size']} | - | - | - | - | - | - | - | exit {r['exit']} at {r['stage']}: "
-                f"{r['message'].replace('|', '/')} {'(ok)' if r['ok'] else '(NOT OK)'} |"
+                f"{message} {'(ok)' if r['ok'] else '(NOT OK)'} |"
             )
     return "\n".join(lines)
 
@@ -351,7 +356,11 @@ def main() -> int:
     parser.add_argument("--only", nargs="+", help="run only the cases whose name contains one of these")
     parser.add_argument("--json", help="write the rows to this JSON file")
     parser.add_argument("--markdown", help="write the table to this file")
+    parser.add_argument("--table-from", help="print the table of an earlier run's --json file and stop")
     args = parser.parse_args()
+    if args.table_from:
+        print(markdown(json.loads(Path(args.table_from).read_text())["rows"]))
+        return 0
     rows = []
     selected = [c for c in cases(args.quick) if not args.only or any(o in c.name for o in args.only)]
     with tempfile.TemporaryDirectory() as tmp:
