@@ -1,4 +1,5 @@
 import os
+from pathlib import Path
 
 import pytest
 
@@ -17,6 +18,16 @@ def scorer_cache_of_the_session(tmp_path_factory):
         del os.environ["PILE_DRAKE_CACHE"]
     else:
         os.environ["PILE_DRAKE_CACHE"] = before
+
+
+@pytest.fixture(scope="session", autouse=True)
+def phone_photos_of_the_session(tmp_path_factory):
+    """One folder for the rendered phone photos (tests/phone_photos.py) that every test
+    process of this session shares: under xdist, the session's folder above the workers'."""
+    base = tmp_path_factory.getbasetemp()
+    session = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    os.environ["PILE_DRAKE_TEST_PHOTOS"] = str(session / "phone_photos")
+    Path(os.environ["PILE_DRAKE_TEST_PHOTOS"]).mkdir(parents=True, exist_ok=True)
 
 
 @pytest.fixture(scope="session")

@@ -1,8 +1,12 @@
-"""Phone photos shared by the perception tests: rendered once per test process
-(pile_drake.vision.phone_photo), each with its empty-board twin taken before any move."""
+"""Phone photos shared by the perception tests, each with its empty-board twin taken
+before any move: rendered once per test session (pile_drake.vision.phone_photo, about a
+second each) and kept in the session's folder, so that the test processes share them."""
 
 import dataclasses
+import os
+import pickle
 from functools import cache
+from pathlib import Path
 
 from pile_drake.vision.phone_photo import render_phone_photo
 from pile_drake.vision.phone_photo_scene import CarrotPile, Light, MarkerSetup, PhoneCamera, PhoneScene
@@ -30,24 +34,40 @@ def scene(name: str, seed: int = 3) -> PhoneScene:
     return PhoneScene(seed=seed, camera=camera, **changes)
 
 
+def _kept(key: str, make):
+    """``make()``, kept in ``$PILE_DRAKE_TEST_PHOTOS`` (set by conftest.py) for the other
+    test processes of the session: a pickle this session wrote itself."""
+    folder = os.environ.get("PILE_DRAKE_TEST_PHOTOS")
+    path = Path(folder) / f"{key}.pickle" if folder else None
+    if path is not None and path.is_file():
+        with open(path, "rb") as f:
+            return pickle.load(f)
+    value = make()
+    if path is not None:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        with open(tmp, "wb") as f:
+            pickle.dump(value, f)
+        os.replace(tmp, path)
+    return value
+
+
 @cache
 def photo(name: str, seed: int = 3):
     """The photo of the named scene, with carrots."""
-    return render_phone_photo(scene(name, seed))
+    return _kept(f"photo-{name}-{seed}", lambda: render_phone_photo(scene(name, seed)))
 
 
 @cache
 def empty(name: str, seed: int = 3):
     """Its empty board, the camera where it was before it moved, no hand over the markers."""
     s = scene(name, seed)
-    return render_phone_photo(
-        dataclasses.replace(
-            s,
-            carrots=CarrotPile(n_carrots=0),
-            camera=dataclasses.replace(s.camera, moved_deg=(0.0, 0.0)),
-            markers=dataclasses.replace(s.markers, hidden_markers=()),
-        )
+    board = dataclasses.replace(
+        s,
+        carrots=CarrotPile(n_carrots=0),
+        camera=dataclasses.replace(s.camera, moved_deg=(0.0, 0.0)),
+        markers=dataclasses.replace(s.markers, hidden_markers=()),
     )
+    return _kept(f"empty-{name}-{seed}", lambda: render_phone_photo(board))
 
 
 def board_error_mm(calibration, truth, z: float = 0.0):
