@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is n
 W, H = 1400, 900
 
 
-def screenshot(url, out, profile):
+def screenshot(url, out, profile, virtual_time=True):
     base = [
         CHROMIUM,
         "--headless",
@@ -35,6 +35,8 @@ def screenshot(url, out, profile):
         f"--screenshot={out}",
     ]
     try:
+        if not virtual_time:
+            raise subprocess.TimeoutExpired(url, 0)
         # Virtual time lets the page finish loading and drawing however slow the machine.
         subprocess.run(base + ["--virtual-time-budget=10000", url], capture_output=True, timeout=20, check=True)
     except subprocess.TimeoutExpired:
@@ -68,7 +70,8 @@ def pages(tmp_path_factory):
     # Replay: a recorded run's self-contained page, opened from disk.
     html = tmp / "replay.html"
     run_closed_loop(sc, progress=False, meshcat=StartMeshcat(), record_html=html)
-    replay = screenshot(html.as_uri(), tmp / "replay.png", tmp / "profile_replay")
+    # the replay's animation starves virtual time (20 s lost each run): wall clock at once
+    replay = screenshot(html.as_uri(), tmp / "replay.png", tmp / "profile_replay", virtual_time=False)
     return {"live": live, "replay": replay}
 
 

@@ -1,5 +1,6 @@
-"""The report: its bookkeeping, figures and markdown (fast), and one tiny end-to-end run
-(slow; `python -m pytest -m slow tests/test_report.py`)."""
+"""The report: its bookkeeping, figures and markdown (fast), the transfer section end to
+end, and the slow end-to-end runs (the whole tiny report, the planning and adaptation
+sections, trained models inside the run: `python -m pytest -m slow tests/test_report.py`)."""
 
 import json
 from pathlib import Path
@@ -261,6 +262,7 @@ def test_train_spec_is_parsed_and_checked():
         training.parse_train("linear,oracle")
 
 
+@pytest.mark.slow  # 25 s end to end: the suite's 4 minutes; run with -m slow
 def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkeypatch):
     from pile_drake.foresight import make_model
     from pile_drake.report.studies.data import collect_data
@@ -381,6 +383,7 @@ def test_the_adaptation_section_reads_its_own_table():
     assert _adaptation_reading({}) == []
 
 
+@pytest.mark.slow  # 40 s end to end: the suite's 4 minutes; run with -m slow
 def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp_path, monkeypatch):
     import shutil
 
