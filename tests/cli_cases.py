@@ -7,6 +7,7 @@ must give (one line, before any work, nothing written). Shared by tests/test_cli
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -264,6 +265,31 @@ CASES = [
         2,
         "is a greyscale photo; carrots are found by their colour",
     ),
+    # an output that names an input (or another output) of the same command
+    (
+        "a result over its own scenario",
+        "run --scenario {scenario} --json {scenario}",
+        2,
+        "--json .*scenario.yaml' is also --scenario .*: writing it would overwrite an input",
+    ),
+    (
+        "a result over a hard link of its scenario",
+        "run --scenario {scenario} --json {scenario_link}",
+        2,
+        "--json .*scenario_link.yaml' is also --scenario",
+    ),
+    (
+        "an overlay over its own photo",
+        "plan --image {wide_mask} --calibration {a_file} --overlay {wide_mask}",
+        2,
+        "--overlay .*wide.png' is also --image",
+    ),
+    (
+        "two outputs in one file",
+        "calibrate --image {wide_mask} --out {new}.png --overlay {new}.png",
+        2,
+        "--overlay and --out name the same file",
+    ),
     # printed sheets and the camera's intrinsics
     ("a marker sheet as JPEG", "markers --out {new}.jpg", 2, "must be a .png or .pdf file"),
     ("tiles of a PNG", "markers --out {new}.png --tiles a4", 2, "--tiles makes pages"),
@@ -304,9 +330,13 @@ def make_files(folder: Path) -> dict[str, str]:
         "model8": folder / "linear8.npz",
         "corrupt_model": folder / "corrupt.npz",
         "wide_mask": folder / "wide.png",
+        "scenario": folder / "scenario.yaml",
+        "scenario_link": folder / "scenario_link.yaml",
     }
     files["folder"].mkdir()
     files["a_file"].write_text("not a dataset\n")
+    files["scenario"].write_text("pushes: 1\n")
+    os.link(files["scenario"], files["scenario_link"])  # a hard link: another name, the same file
     collect = ["collect", "--samples", "20", "--chunk", "10", "--carrots", "30-50", "--no-progress"]
     assert main([*collect, "--kind", "push-frame", "--resolution", "8", "--out", str(files["push"])]) == 0
     assert main([*collect, "--kind", "random", "--resolution", "8", "--seed", "1", "--out", str(files["random"])]) == 0

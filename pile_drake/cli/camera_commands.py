@@ -86,13 +86,12 @@ def cmd_calibrate(args) -> int:
     from ..vision.overlays import calibration_overlay
     from ..vision.pile_perception import PhotoPerception
 
-    check_outputs(args, files=("out", "overlay"))
-    intrinsics = load_intrinsics(args.intrinsics, "--intrinsics") if args.intrinsics else None
     if bool(args.image) == bool(args.from_lcm):
         raise ValueError("calibrate needs exactly one of --image PHOTO and --from-lcm")
     if not args.from_lcm:
         reject(args, ("lcm_url", "save_frame"), "without --from-lcm")
-    check_outputs(args, files=("save_frame",))
+    check_outputs(args, files=("out", "overlay", "save_frame"))
+    intrinsics = load_intrinsics(args.intrinsics, "--intrinsics") if args.intrinsics else None
     if args.from_lcm:
         from ..hardware.messages import grab_color_image
         from .robot_commands import make_lcm

@@ -7,6 +7,8 @@ wrong (exit 2); Ctrl-C or SIGTERM stops cleanly with one line saying what was ke
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..foresight.registry import SHIPPED
 from ..util.files import atomic_write_json, check_output
 
@@ -32,13 +34,56 @@ def reject(args, names, reason: str) -> None:
 
 
 def check_outputs(args, files=(), folders=()) -> None:
-    """Every output flag that was given can be written (:func:`check_output`)."""
+    """Every output flag that was given can be written (:func:`check_output`), and none
+    names an input of the same command or another output (:func:`check_no_overwrite`)."""
     for name in files:
         if getattr(args, name, None):
             check_output(getattr(args, name), flag(name))
     for name in folders:
         if getattr(args, name, None):
             check_output(getattr(args, name), flag(name), folder=True)
+    check_no_overwrite(args, tuple(files) + tuple(folders))
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """The same file or folder: one resolved path, or one inode (a hard link)."""
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        sa, sb = a.stat(), b.stat()
+    except OSError:
+        return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def _paths_of(value) -> list[str]:
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, (list, tuple)):
+        return [v for v in value if isinstance(v, str)]
+    return []
+
+
+def check_no_overwrite(args, outputs) -> None:
+    """ValueError, before any work, when an output flag names the file of an input flag
+    (an existing file named by any other flag) or of another output: writing it would
+    destroy what the command reads, or one result would replace the other."""
+    given = [(name, getattr(args, name)) for name in outputs if getattr(args, name, None)]
+    for i, (name, value) in enumerate(given):
+        out = Path(value)
+        for other, other_value in given[:i]:
+            if _same_file(out, Path(other_value)):
+                raise ValueError(f"{flag(name)} and {flag(other)} name the same file {value!r}; give each its own")
+        for key, field in vars(args).items():
+            if key in outputs or key == "func":
+                continue
+            for text in _paths_of(field):
+                path = Path(text)
+                if path.exists() and _same_file(out, path):
+                    raise ValueError(
+                        f"{flag(name)} {value!r} is also {flag(key)} {text!r}: writing it would overwrite an "
+                        f"input of this command; choose another output path"
+                    )
 
 
 def check_model_path(model_names, model_path) -> None:
