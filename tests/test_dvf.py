@@ -36,6 +36,15 @@ def test_save_load_and_batched_scores(tmp_path):
         load_dvf_net(tmp_path / "nothing", **ARCH)
 
 
+def test_the_bins_of_a_dotted_name_are_files_of_their_own(tmp_path):
+    """``train dvf-affine --out t_lr0.01`` names its bins t_lr0.01_bin<k>: each its own file
+    (Path.with_suffix made all of them t_lr0.safetensors)."""
+    names = [save_dvf(DVFNet(16, 5, **ARCH), tmp_path / f"t_lr0.01_bin{k}", {}) for k in range(3)]
+    assert [p.name for p in names] == [f"t_lr0.01_bin{k}.safetensors" for k in range(3)]
+    assert all((tmp_path / f"t_lr0.01_bin{k}.json").is_file() for k in range(3))
+    assert load_dvf_net(tmp_path / "t_lr0.01_bin2", **ARCH)[0].resolution == 16
+
+
 def test_dvf_affine_batched_scores_and_identity_start():
     from pile_drake.foresight.dvf import DVFAffineModel, load_dvf_model
 

@@ -23,7 +23,7 @@ import torch
 from ..pile.actions import nearest_length_bin
 from ..pile.board import Board
 from ..task.lyapunov import ratio_values
-from ..util.files import atomic_path, atomic_write_json, read_json
+from ..util.files import atomic_path, atomic_write_json, format_path, missing_file_message, read_json, sibling_path
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
 from .push_frame import push_frames
@@ -125,7 +125,7 @@ def save_dvf(net: DVFNet, path, metadata: dict, half: bool = False) -> Path:
     ``half`` stores them as float16 (half the size; loading casts them back)."""
     from safetensors.torch import save_file
 
-    path = Path(path).with_suffix(".safetensors")
+    path = format_path(path, ".safetensors")
     dtype = torch.float16 if half else torch.float32
     with atomic_path(path) as tmp:
         save_file({k: v.detach().cpu().to(dtype).contiguous() for k, v in net.state_dict().items()}, str(tmp))
@@ -137,7 +137,7 @@ def save_dvf(net: DVFNet, path, metadata: dict, half: bool = False) -> Path:
         "parameters": parameter_count(net),
         "stored_as": str(dtype).replace("torch.", ""),
     }
-    atomic_write_json(path.with_suffix(".json"), meta)
+    atomic_write_json(sibling_path(path, ".safetensors", ".json"), meta)
     return path
 
 
@@ -145,10 +145,12 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
-    path = Path(path).with_suffix(".safetensors")
+    given, path = path, format_path(path, ".safetensors")
     if not path.is_file():
-        raise FileNotFoundError(f"DVF weights {str(path)!r} do not exist (train them with pile-drake train)")
-    meta = read_json(path.with_suffix(".json"), "DVF metadata sidecar", FORMAT)
+        raise FileNotFoundError(
+            missing_file_message("DVF weights", given, path) + " (train them with pile-drake train)"
+        )
+    meta = read_json(sibling_path(path, ".safetensors", ".json"), "DVF metadata sidecar", FORMAT)
     net = DVFNet(meta["resolution"], meta["action_dim"], **arch)
     try:
         net.load_state_dict(load_file(str(path)))
@@ -240,7 +242,7 @@ def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board 
         net, meta = load_dvf_net(path)
         model = DVFOriginalModel(net, Board(meta["board_side"]), meta["max_length"], meta)
     else:
-        meta = read_json(path.with_suffix(".json"), "DVF-Affine index (train it with pile-drake train dvf-affine)")
+        meta = read_json(format_path(path, ".json"), "DVF-Affine index (train it with pile-drake train dvf-affine)")
         nets = [load_dvf_net(path.parent / name)[0] for name in meta["bins"]]
         model = DVFAffineModel(nets, meta["push_lengths"], Board(meta["board_side"]), meta)
     if resolution is not None and model.resolution != resolution:

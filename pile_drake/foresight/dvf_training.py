@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from ..pile.actions import nearest_length_bin
 from ..pile.board import Board
-from ..util.files import atomic_path, atomic_write_json, read_json
+from ..util.files import atomic_path, atomic_write_json, format_path, read_json
 from .dvf import FORMAT, device, encode_actions, save_dvf
 from .dvf_nets import DVFNet
 from .registry import DVF_MODELS as KINDS
@@ -117,7 +117,7 @@ _STATE_FILES = ("weights", "adam")
 
 
 def _state_path(checkpoint: Path) -> Path:
-    return checkpoint.with_suffix(".json")
+    return format_path(checkpoint, ".json")
 
 
 def _epoch_file(checkpoint: Path, epochs_done: int, what: str) -> Path:
@@ -216,7 +216,7 @@ def _read_legacy_checkpoint(
     from safetensors.torch import load
 
     state_path = _state_path(checkpoint)
-    weights, adam = checkpoint.with_suffix(".safetensors"), checkpoint.parent / f"{checkpoint.name}.adam.safetensors"
+    weights, adam = format_path(checkpoint, ".safetensors"), checkpoint.parent / f"{checkpoint.name}.adam.safetensors"
     if not weights.is_file():  # what older versions did: no weights, no checkpoint
         return None
     stamp = state_path.stat().st_mtime_ns
@@ -381,5 +381,5 @@ def train_dvf(
         "format": FORMAT,
         "resolution": n,
     }
-    atomic_write_json(out.with_suffix(".json"), {**meta, "histories": histories})
+    atomic_write_json(format_path(out, ".json"), {**meta, "histories": histories})
     return {**meta, "histories": histories}

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..pile.actions import nearest_length_bin, points_in_push_rectangles
 from ..pile.board import Board
-from ..util.files import atomic_write_json, read_json
+from ..util.files import atomic_write_json, format_path, read_json
 from .base import ForesightModel
 from .push_frame import bilinear_splat, push_frame_batch
 
@@ -153,7 +153,7 @@ class ObjectCentricModel(ForesightModel):
         return ObjectCentricModel(lengths, depths, board, n, bar_width, metadata=meta, **kwargs)
 
     def save(self, path) -> Path:
-        path = Path(path).with_suffix(".json")
+        path = format_path(path, ".json")
         doc = {
             **self.metadata,
             "format": FORMAT,
@@ -169,7 +169,7 @@ class ObjectCentricModel(ForesightModel):
 
     @staticmethod
     def load(path, resolution: int | None = None, board: Board | None = None) -> ObjectCentricModel:
-        path = Path(path).with_suffix(".json")
+        path = format_path(path, ".json")
         doc = read_json(path, "object-centric model", FORMAT)
         if board is not None and abs(doc["board_side"] - board.side) > 1e-9:
             raise ValueError(

@@ -106,3 +106,26 @@ def check_output(path, what: str, folder: bool = False) -> Path:
         except OSError as err:
             raise ValueError(f"{what}: cannot write {str(path)!r} ({err.strerror or err})") from None
     return path
+
+
+def format_path(path, suffix: str) -> Path:
+    """The file of ``path`` in a format whose files end in ``suffix``: ``path`` itself
+    when its name ends so, else ``path`` with ``suffix`` appended. A suffix the user
+    wrote is never cut or replaced (``model_v1.5`` is ``model_v1.5.npz``, not
+    ``model_v1.npz``, which ``Path.with_suffix`` would make of it)."""
+    p = Path(path)
+    return p if p.name.endswith(suffix) else p.with_name(p.name + suffix)
+
+
+def sibling_path(path, suffix: str, other: str) -> Path:
+    """The companion of a file of a format ending in ``suffix``: its name with that
+    suffix replaced by ``other`` (``model_v1.5.npz`` -> ``model_v1.5.json``)."""
+    p = format_path(path, suffix)
+    return p.with_name(p.name[: -len(suffix)] + other)
+
+
+def missing_file_message(what: str, given, path: Path) -> str:
+    """``what 'given' does not exist``, naming the file looked for too when it differs."""
+    given = str(given)
+    also = f" (nor {str(path)!r})" if str(path) != given else ""
+    return f"{what} {given!r} does not exist{also}"

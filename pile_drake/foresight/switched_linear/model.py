@@ -38,7 +38,7 @@ import scipy.sparse as sp
 from ...pile.actions import nearest_length_bin
 from ...pile.board import Board, check_resolution
 from ...task.lyapunov import ratio_values
-from ...util.files import atomic_path, atomic_write_json, read_json
+from ...util.files import atomic_path, atomic_write_json, format_path, missing_file_message, read_json, sibling_path
 from ..base import ForesightModel
 from ..push_frame import PushFrame, push_frames
 from . import scorer_cache
@@ -307,7 +307,7 @@ class SwitchedLinearModel(ForesightModel):
     def save(self, path) -> tuple[Path, Path]:
         """Write ``path`` (.npz, no pickles) and its metadata sidecar ``path`` .json.
         Each bin is stored sparse (CSR) when that is smaller than dense."""
-        path = Path(path).with_suffix(".npz")
+        path = format_path(path, ".npz")
         arrays = {"lengths": self.lengths, "board_side": np.array(self.board.side)}
         storage = []
         for b, S in enumerate(self.matrices):
@@ -335,7 +335,7 @@ class SwitchedLinearModel(ForesightModel):
             "storage": storage,
             "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         }
-        sidecar = atomic_write_json(path.with_suffix(".json"), meta)
+        sidecar = atomic_write_json(sibling_path(path, ".npz", ".json"), meta)
         return path, sidecar
 
     @staticmethod
@@ -345,10 +345,10 @@ class SwitchedLinearModel(ForesightModel):
         """Load a model; a missing, truncated or corrupt file, or one of another
         resolution or board size than asked for, raises with the reason. ``blend``
         overrides the blend recorded in the metadata."""
-        path = Path(path).with_suffix(".npz")
-        sidecar = path.with_suffix(".json")
+        given, path = path, format_path(path, ".npz")
+        sidecar = sibling_path(path, ".npz", ".json")
         if not path.is_file():
-            raise FileNotFoundError(f"switched-linear model {str(path)!r} does not exist")
+            raise FileNotFoundError(missing_file_message("switched-linear model", given, path))
         meta = read_json(sidecar, "metadata sidecar of the model", FORMAT)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
         if digest != meta.get("sha256"):

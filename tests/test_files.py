@@ -1,0 +1,53 @@
+"""Files the user names (pile_drake.util.files): a suffix the user wrote is never cut or
+replaced; models with dots in their names save and load as themselves."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from pile_drake.foresight.object_centric import ObjectCentricModel
+from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
+from pile_drake.pile.board import Board
+from pile_drake.util.files import format_path, missing_file_message, sibling_path
+
+
+def test_a_suffix_is_appended_never_replaced():
+    assert format_path("model_v1.5", ".npz") == Path("model_v1.5.npz")
+    assert format_path("dir.v2/model", ".npz") == Path("dir.v2/model.npz")
+    assert format_path("model.npz", ".npz") == Path("model.npz")
+    assert sibling_path("model_v1.5", ".npz", ".json") == Path("model_v1.5.json")
+    assert sibling_path("t_lr0.01_bin3.safetensors", ".safetensors", ".json") == Path("t_lr0.01_bin3.json")
+
+
+def test_a_missing_file_is_named_as_given():
+    message = missing_file_message("model", "/etc/passwd", format_path("/etc/passwd", ".npz"))
+    assert message == "model '/etc/passwd' does not exist (nor '/etc/passwd.npz')"
+
+
+def identity_model(n=8):
+    eye = sp.identity(n * n, format="csr", dtype=np.float32)
+    return SwitchedLinearModel([eye, eye], [0.1, 0.2], Board(), n)
+
+
+def test_a_dotted_model_name_does_not_overwrite_its_neighbour(tmp_path):
+    first, _ = identity_model().save(tmp_path / "model_v1")
+    before = first.read_bytes()
+    second, sidecar = identity_model().save(tmp_path / "model_v1.5")
+    assert second.name == "model_v1.5.npz" and sidecar.name == "model_v1.5.json"
+    assert first.read_bytes() == before  # model_v1.npz untouched
+    assert SwitchedLinearModel.load(tmp_path / "model_v1.5").resolution == 8
+
+
+def test_loading_a_dotted_name_that_does_not_exist_never_loads_another(tmp_path):
+    identity_model().save(tmp_path / "model_v1")
+    with pytest.raises(FileNotFoundError, match=r"'.*model_v1\.5' does not exist \(nor '.*model_v1\.5\.npz'\)"):
+        SwitchedLinearModel.load(tmp_path / "model_v1.5")
+
+
+def test_an_object_centric_model_keeps_its_dotted_name(tmp_path):
+    model = ObjectCentricModel([0.1, 0.2], [0.02, 0.03], Board(), 8, 0.08)
+    path = model.save(tmp_path / "oc_0.5")
+    assert path.name == "oc_0.5.json"
+    assert ObjectCentricModel.load(tmp_path / "oc_0.5").resolution == 8
