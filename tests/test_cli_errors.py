@@ -37,12 +37,18 @@ def test_bad_input_stops_before_any_work_with_one_line(case, files, capsys):
     folder = files["folder"].rsplit("/", 1)[0]
     before = listing(folder)
     code, err = run(command(case, files), capsys)
-    lines = [
-        line
-        for line in err.splitlines()
-        if line.strip() and not line.startswith("usage:") and not line.startswith("  ") and "WARNING" not in line
-    ]
+    lines = [line for line in err.splitlines() if line.strip() and "WARNING" not in line]
     assert code == case[2], err
     assert "Traceback" not in err
     assert len(lines) == 1 and re.search(case[3], lines[0]), err
     assert listing(folder) == before, "a failed command left files behind"
+
+
+def test_a_parser_error_is_one_line_and_the_version_is_printed(capsys):
+    code, err = run(["run", "--pushes", "x"], capsys)
+    assert code == 2 and err.strip().splitlines() == [
+        "pile-drake run: error: argument --pushes: invalid int value: 'x' (see pile-drake run --help)"
+    ]
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0 and capsys.readouterr().out.startswith("pile-drake ")

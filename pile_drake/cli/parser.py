@@ -558,10 +558,25 @@ COMMANDS = (
 )  # the order of ``pile-drake --help``
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser with its errors on one line (the usage block only with
+    ``--help``), still exit 2: a user reads the one thing that was wrong."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``pile-drake`` parser: one sub-command per function of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(prog="pile-drake", description=DESCRIPTION)
-    sub = parser.add_subparsers(dest="command", required=True)
+    from importlib.metadata import PackageNotFoundError, version
+
+    parser = OneLineParser(prog="pile-drake", description=DESCRIPTION)
+    try:
+        release = version("pile-drake")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        release = "unknown (not installed)"
+    parser.add_argument("--version", action="version", version=f"pile-drake {release}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for add in COMMANDS:
         add(sub)
     return parser
