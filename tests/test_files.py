@@ -51,3 +51,17 @@ def test_an_object_centric_model_keeps_its_dotted_name(tmp_path):
     path = model.save(tmp_path / "oc_0.5")
     assert path.name == "oc_0.5.json"
     assert ObjectCentricModel.load(tmp_path / "oc_0.5").resolution == 8
+
+
+def test_a_model_of_nan_weights_with_a_valid_checksum_is_refused(tmp_path):
+    nan = sp.csr_matrix(np.full((64, 64), np.nan, np.float32))
+    SwitchedLinearModel([nan, nan], [0.1, 0.2], Board(), 8).save(tmp_path / "nan")
+    with pytest.raises(ValueError, match="non-finite weights .* length bin 0"):
+        SwitchedLinearModel.load(tmp_path / "nan")
+
+
+def test_a_target_that_covers_the_whole_board_is_refused():
+    from pile_drake.task.targets import TargetSet
+
+    with pytest.raises(ValueError, match="covers the whole board"):
+        TargetSet.from_mask(np.ones((64, 64)), Board(), "all")

@@ -153,11 +153,17 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
     meta = read_json(sibling_path(path, ".safetensors", ".json"), "DVF metadata sidecar", FORMAT)
     net = DVFNet(meta["resolution"], meta["action_dim"], **arch)
     try:
-        net.load_state_dict(load_file(str(path)))
+        state = load_file(str(path))
+        net.load_state_dict(state)
     except (SafetensorError, RuntimeError, OSError) as err:
         raise ValueError(
             f"DVF weights {str(path)!r} are truncated, corrupt or of another architecture: {err}"
         ) from None
+    bad = [name for name, tensor in state.items() if not bool(torch.isfinite(tensor).all())]
+    if bad:
+        raise ValueError(
+            f"DVF weights {str(path)!r} hold non-finite values (NaN or infinity) in {bad[0]}; retrain them"
+        )
     return net.eval(), meta
 
 

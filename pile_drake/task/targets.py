@@ -100,7 +100,13 @@ class TargetSet:
     @staticmethod
     def from_mask(mask: np.ndarray, board: Board = Board(), name: str = "mask") -> TargetSet:
         """Target from a boolean (or 0/1) square array stretched over the whole board."""
-        return TargetSet(np.asarray(mask) > 0, board, name)
+        mask = np.asarray(mask) > 0
+        if mask.ndim == 2 and mask.shape[0] == mask.shape[1] and mask.all():
+            raise ValueError(
+                f"target '{name}' covers the whole board: every pile is already inside it (V is 0 everywhere), "
+                f"nothing to push"
+            )
+        return TargetSet(mask, board, name)
 
     @staticmethod
     def from_image_file(path, board: Board = Board()) -> TargetSet:

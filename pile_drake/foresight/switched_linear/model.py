@@ -374,6 +374,16 @@ class SwitchedLinearModel(ForesightModel):
             raise ValueError(f"model {str(path)!r} is for {n}x{n} images, but the loop uses {resolution}x{resolution}")
         if board is not None and abs(side - board.side) > 1e-9:
             raise ValueError(f"model {str(path)!r} was trained on a {side} m board, but the board is {board.side} m")
+        # a valid checksum says the file is whole, not that its numbers mean anything
+        for b, A in enumerate(mats):
+            values = A.data if sp.issparse(A) else np.asarray(A)
+            if not np.all(np.isfinite(values)):
+                raise ValueError(
+                    f"model file {str(path)!r} holds non-finite weights (NaN or infinity) in length bin {b}; "
+                    f"refit it (pile-drake fit)"
+                )
+        if not (np.all(np.isfinite(lengths)) and np.isfinite(side)):
+            raise ValueError(f"model file {str(path)!r} holds a non-finite push length or board side")
         model = SwitchedLinearModel(
             mats, lengths, Board(side), n, metadata=meta, blend=blend or meta.get("blend", "residual")
         )
