@@ -221,6 +221,12 @@ CASES = [
     ("robot-sim at negative real time", "robot-sim --realtime -1", 2, "--realtime must be 0"),
     ("robot-sim for no time", "robot-sim --duration 0", 2, "--duration must be positive"),
     ("robot-sim on a URL that is not LCM's", "robot-sim --lcm-url http://x --duration 1", 2, "--lcm-url must be udpm"),
+    (
+        "robot-sim on an address that is not one",
+        "robot-sim --lcm-url udpm://999.1.1.1:7667 --duration 1",
+        2,
+        "'999.1.1.1' is not an IPv4 address",
+    ),
     ("hardware run without a calibration", "run --hardware lcm --pushes 1", 2, "--hardware lcm needs --calibration"),
     (
         "hardware run with Meshcat",

@@ -15,8 +15,9 @@ def make_lcm(url: str | None):
 
     if url is None:
         return DrakeLcm()
-    if not (url.startswith("udpm://") or url.startswith("memq://")):
-        raise ValueError(f"--lcm-url must be udpm://ADDRESS:PORT?ttl=N or memq://, got {url!r}")
+    from ..hardware.lcm_url import check_lcm_url
+
+    check_lcm_url(url)
     try:
         return DrakeLcm(url)
     except RuntimeError as err:
