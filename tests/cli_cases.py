@@ -247,6 +247,12 @@ CASES = [
         "does not exist",
     ),
     (
+        "a simulated pile's physics for the real one",
+        "run --hardware lcm --plant multibody --calibration {missing}.json --lcm-url memq://",
+        2,
+        "--plant does not apply with --hardware lcm",
+    ),
+    (
         "calibrate from a photo and from LCM",
         "calibrate --image {missing}.png --from-lcm --out {new}.json",
         2,

@@ -100,6 +100,7 @@ def cmd_run_hardware(args, scenario) -> int:
         ("meshcat", "record", "interactive", "images", "camera", "keep_open"),
         "with --hardware lcm (the camera is the real one; watch the robot)",
     )
+    reject(args, ("plant",), "with --hardware lcm (the pile is the real one, not simulated)")
     if not args.calibration:
         raise ValueError("--hardware lcm needs --calibration (pile-drake calibrate --out)")
     check_outputs(args, files=("json", "plot"))
