@@ -54,6 +54,15 @@ from pile_drake.scenario import (
         ("planner: !BeamSearch {depth: 2}\n", "unknown key 'planner.depth'"),
         ("planner: !BeamSearch {horizon: 0}\n", r"'planner.horizon' must be in \[1, 10\]"),
         ("model: oracle\nplanner: !BeamSearch {}\n", "the oracle plans one push ahead only"),
+        ("pushes: 1\npushes: 7\n", "key 'pushes' is given twice, at lines 1 and 2; keep one"),
+        ("pile:\n  count: 5\n  count: 6\n", "key 'count' is given twice, at lines 2 and 3"),
+        ("a: &x [1, 2]\nb: *x\n", r"anchors and aliases \(&name, \*name\) are not allowed"),
+        # a billion laughs in 450 bytes: refused from the node graph, never expanded
+        (
+            "pushes: 1\nl0: &l0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n"
+            + "".join(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9)}]\n" for i in range(1, 9)),
+            "anchors and aliases",
+        ),
     ],
 )
 def test_a_bad_scenario_file_is_one_line_naming_the_file_and_the_key(tmp_path, text, message):

@@ -47,6 +47,49 @@ def check_old_keys(document) -> None:
             )
 
 
+def check_yaml_structure(data: str, where: str) -> None:
+    """ValueError, before anything is built or formatted, for a document whose meaning is
+    not one: a key given twice in one mapping (YAML would keep the last), or anchors and
+    aliases (``&a`` / ``*a``: a scenario needs none, and nested ones expand a few hundred
+    bytes into gigabytes). Composes PyYAML's node graph only; syntax errors are left to
+    the loader, which names them."""
+    import yaml
+
+    try:
+        root = yaml.compose(data, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return
+    stack, seen = [root], set()
+    while stack:
+        node = stack.pop()
+        if node is None or id(node) in seen:
+            if node is not None:
+                raise ValueError(
+                    f"{where}: anchors and aliases (&name, *name) are not allowed in a scenario "
+                    f"(line {node.start_mark.line + 1})"
+                )
+            continue
+        seen.add(id(node))
+        if getattr(node, "anchor", None):
+            raise ValueError(
+                f"{where}: anchors and aliases (&name, *name) are not allowed in a scenario "
+                f"(line {node.start_mark.line + 1})"
+            )
+        if isinstance(node, yaml.MappingNode):
+            lines = {}
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    if key.value in lines:
+                        raise ValueError(
+                            f"{where}: key {key.value!r} is given twice, at lines {lines[key.value]} and "
+                            f"{key.start_mark.line + 1}; keep one"
+                        )
+                    lines[key.value] = key.start_mark.line + 1
+                stack.extend((key, value))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+
+
 def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
     """Load a scenario from a YAML file (or string); unspecified fields keep defaults.
 
@@ -71,6 +114,7 @@ def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
             raise ValueError(f"{where}: cannot be read as text ({err})") from None
     if not data.strip():
         raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
+    check_yaml_structure(data, where)
     try:
         document = yaml_load(data=data)
     except Exception as err:  # PyYAML's parser and scanner errors, under Drake's loader
