@@ -125,10 +125,13 @@ def test_the_child_answers_a_steady_driver_whatever_the_parent_computes(tmp_path
     d = driven["driver"]
     assert out["fault"] is None
     # from the stream's first command to its last (not the driver's statuses before and after it ran)
-    # loose: the suite's other worker loads the machine; a stream stalled by the parent's 2 s
-    # would miss 400 of these ~600 statuses and leave a 2 s gap
-    assert driven["answered_in_window"] > 0.8 and d["commands"] > 400, driven
-    assert d["longest_command_gap_s"] < 0.25, d
+    # loose, because this asserts real time on a shared machine: with the suite's other
+    # worker, the driver, the parent's busy loop and the child on 2 cores, a clean-clone CI
+    # run answered 69 % of the window. What it guards against is a stream stalled by the
+    # parent's 2 s of work: it would miss 400 of these ~600 statuses (answer a third of the
+    # window) and leave a 2 s gap. benchmarks/command_stream.py measures the quiet numbers.
+    assert driven["answered_in_window"] > 0.5 and d["commands"] > 250, driven
+    assert d["longest_command_gap_s"] < 1.0, d
     assert d["largest_step_fraction_of_bound"] <= 1.0 + 1e-9, d
     np.testing.assert_allclose(driven["last"], out["target"], atol=1e-9)  # played to its end, then held
     assert out["stream"]["priority"].startswith("child process")
