@@ -1,6 +1,6 @@
-"""The report: its bookkeeping, figures and markdown (fast), the transfer section end to
-end, and the slow end-to-end runs (the whole tiny report, the planning and adaptation
-sections, trained models inside the run: `python -m pytest -m slow tests/test_report.py`)."""
+"""The report: its bookkeeping, figures and markdown (fast), and the slow end-to-end runs
+(the whole tiny report, the transfer, planning and adaptation sections, trained models
+inside the run: `python -m pytest -m slow tests/test_report.py`)."""
 
 import json
 from pathlib import Path
@@ -161,6 +161,7 @@ TINY_BEYOND = dict(
 )
 
 
+@pytest.mark.slow  # 20 s end to end: the suite's 4 minutes on a loaded machine; run with -m slow
 def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     import shutil
 
