@@ -99,18 +99,25 @@ class BoardBackground:
         return cls(chroma, spread)
 
 
-def otsu_threshold(values: np.ndarray, lo: float, hi: float) -> float:
-    """Otsu's threshold of ``values`` over [lo, hi] (the split that maximises the
-    between-class variance), or ``hi`` when nothing lies above ``lo``."""
-    values = values[np.isfinite(values)]
-    hist, edges = np.histogram(values, bins=256, range=(0.0, 128.0))
+def otsu_classes(values: np.ndarray, bins: int, value_range: tuple[float, float]):
+    """Otsu's two classes at every split of ``values``' histogram: (edges, centres, the
+    lower and upper classes' counts and means, and the between-class variance, -1 where
+    a class is empty), one entry per split after each bin."""
+    hist, edges = np.histogram(values, bins=bins, range=value_range)
     centres = 0.5 * (edges[1:] + edges[:-1])
     w0 = np.cumsum(hist).astype(float)
     w1 = w0[-1] - w0
     m = np.cumsum(hist * centres)
     with np.errstate(invalid="ignore", divide="ignore"):
         mu0, mu1 = m / w0, (m[-1] - m) / w1
-        between = w0 * w1 * (mu0 - mu1) ** 2
+        between = np.where((w0 > 0) & (w1 > 0), w0 * w1 * (mu0 - mu1) ** 2, -1.0)
+    return edges, centres, w0, w1, mu0, mu1, between
+
+
+def otsu_threshold(values: np.ndarray, lo: float, hi: float) -> float:
+    """Otsu's threshold of ``values`` over [lo, hi] (the split that maximises the
+    between-class variance), or ``hi`` when nothing lies above ``lo``."""
+    _, centres, _, _, _, _, between = otsu_classes(values[np.isfinite(values)], 256, (0.0, 128.0))
     between[(centres < lo) | (centres > hi) | ~np.isfinite(between)] = -1.0
     return float(centres[int(np.argmax(between))]) if between.max() > 0 else hi
 
@@ -171,14 +178,7 @@ def lit_tops(relative: np.ndarray, carrot: np.ndarray) -> np.ndarray:
     values = relative[carrot]
     if values.size < 50:
         return carrot
-    hist, edges = np.histogram(values, bins=160, range=(-5.0, 5.0))
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    w0 = np.cumsum(hist).astype(float)
-    w1 = w0[-1] - w0
-    m = np.cumsum(hist * centres)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mu0, mu1 = m / w0, (m[-1] - m) / w1
-        between = np.where((w0 > 0) & (w1 > 0), w0 * w1 * (mu0 - mu1) ** 2, -1.0)
+    edges, _, w0, w1, mu0, mu1, between = otsu_classes(values, 160, (-5.0, 5.0))
     k = int(np.argmax(between))
     smaller = min(w0[k], w1[k]) / max(w0[-1], 1.0)
     if between[k] <= 0 or mu1[k] - mu0[k] < SIDE_SPLIT_MIN_GAP or smaller < SIDE_SPLIT_MIN_SHARE:
