@@ -4,11 +4,13 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 
 from ..util import interrupts
 from ..util.faults import HardwareFault, PileFault
+from ..util.files import FULL_DISK
 from .checks import Interrupted
 from .loop_commands import parse_seeds
 from .parser import build_parser
@@ -53,4 +55,22 @@ def main(argv=None) -> int:
             if isinstance(err, (ValueError, FileNotFoundError)):
                 print(f"pile-drake: error: {err}", file=sys.stderr)
                 return 2
+            if isinstance(err, OSError) and err.errno in RESOURCE_ERRORS:
+                print(f"pile-drake: error: {resource_message(err)}", file=sys.stderr)
+                return 2
             raise
+
+
+# A full disk, a quota or a read-only file system met mid-work: the user's to fix, not a
+# bug. Every writer writes whole files or nothing (util/files.atomic_path), so what is on
+# disk is still good and a rerun after freeing space carries on.
+RESOURCE_ERRORS = (*FULL_DISK, errno.EROFS)
+
+
+def resource_message(err: OSError) -> str:
+    """One line for a write that the file system refused: what and where."""
+    where = f" writing {err.filename!r}" if err.filename else ""
+    cause = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "the disk quota is exceeded"}.get(
+        err.errno, os.strerror(err.errno).lower()
+    )
+    return f"{cause}{where}; nothing half-written was left: free space and run the same command again"

@@ -9,10 +9,14 @@ a good one was expected, and a failed write leaves no temporary file behind.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import secrets
 from pathlib import Path
+
+#: The errors of a write the file system refused for want of room (ENOSPC, EDQUOT, EFBIG).
+FULL_DISK = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 
 @contextlib.contextmanager
@@ -30,6 +34,11 @@ def atomic_path(path, suffix: str = "", private: bool = False):
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as err:
+        if err.errno in FULL_DISK and err.filename != str(path):
+            # Name the file the user asked for, not the temporary one that failed.
+            raise OSError(err.errno, os.strerror(err.errno), str(path)) from err
+        raise
     finally:
         if tmp.exists():
             tmp.unlink()
