@@ -161,3 +161,36 @@ def test_the_same_seed_gives_the_same_weights_in_any_process(tmp_path):
         )
         weights.append(load_dvf_net(tmp_path / f"run{k}", **ARCH)[0])
     assert same_weights(*weights)
+
+
+def test_a_resume_with_other_settings_is_refused_naming_them_before_anything_is_loaded(tmp_path):
+    x, y, u, _ = data()
+    ckpt = tmp_path / "ckpt"
+    args = dict(epochs=2, restarts=1, step=2, batch_size=8, progress=False)
+    train(DVFNet(16, 5, **ARCH), x, y, u, ckpt, **args)
+    state = (tmp_path / "ckpt.json").read_bytes()
+    with pytest.raises(dvf_training.SettingsMismatch) as err:
+        train(DVFNet(16, 5, **ARCH), x, y, u, ckpt, **{**args, "batch_size": 3}, lr=0.5, seed=7)
+    assert sorted(d[0] for d in err.value.differences) == ["batch_size", "lr", "seed"]
+    assert ("lr", 0.01, 0.5) in err.value.differences
+    with pytest.raises(dvf_training.SettingsMismatch) as err:
+        train(DVFNet(16, 5, **ARCH), x[::-1], y[::-1], u[::-1], ckpt, **args)  # the same pairs in another order
+    assert [d[0] for d in err.value.differences] == ["data_sha256"]
+    with pytest.raises(dvf_training.SettingsMismatch) as err:
+        train(DVFNet(16, 5, **{**ARCH, "hidden": 2 * ARCH["hidden"]}), x, y, u, ckpt, **args)
+    assert "network_sha256" in [d[0] for d in err.value.differences]
+    assert (tmp_path / "ckpt.json").read_bytes() == state  # nothing was trained or rewritten
+
+
+def test_more_epochs_or_rounds_resume_while_the_finished_ones_start_the_new_schedule(tmp_path):
+    x, y, u, _ = data()
+    ckpt = tmp_path / "ckpt"
+    args = dict(step=2, batch_size=8, progress=False)
+    train(DVFNet(16, 5, **ARCH), x, y, u, ckpt, epochs=2, restarts=1, **args)
+    assert len(train(DVFNet(16, 5, **ARCH), x, y, u, ckpt, epochs=2, restarts=2, **args)["train"]) == 4
+    # 4 epochs done in rounds of 2: rounds of 3 would have run epoch 2 at another rate
+    with pytest.raises(dvf_training.SettingsMismatch) as err:
+        train(DVFNet(16, 5, **ARCH), x, y, u, ckpt, epochs=3, restarts=2, **args)
+    assert [d[0] for d in err.value.differences] == ["epochs"]
+    with pytest.raises(dvf_training.SettingsMismatch):  # fewer epochs than are done
+        train(DVFNet(16, 5, **ARCH), x, y, u, ckpt, epochs=2, restarts=1, **args)

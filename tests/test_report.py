@@ -476,3 +476,22 @@ def test_an_interrupted_report_keeps_the_studies_that_finished(tmp_path, monkeyp
     kept = json.loads(path.read_text())
     assert kept["partial"] is True and kept["data"] == {"pairs": 12}
     assert json.loads(complete.read_text()) == {"kept": True}
+
+
+def test_a_work_folder_of_another_configuration_is_refused_before_any_work(tmp_path, capsys):
+    from pile_drake.cli import main
+    from pile_drake.report.build import WORK_CONFIG, claim_work
+
+    work = tmp_path / "work"
+    claim_work(work, ReportConfig.quick())
+    claim_work(work, ReportConfig.quick())  # the same configuration resumes
+    (work / "push-frame_400_s100.zarr").mkdir()  # what the quick run had collected
+    before = sorted(p.name for p in work.iterdir())
+    code = main(["report", "--work", str(work), "--out", str(tmp_path / "docs"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "holds the work of a 'quick' report, not of this 'full' one" in err and "push_pairs" in err
+    assert sorted(p.name for p in work.iterdir()) == before and not (tmp_path / "docs").exists()
+    (work / WORK_CONFIG).write_text("{not json")
+    with pytest.raises(ValueError, match="damaged"):
+        claim_work(work, ReportConfig.quick())

@@ -3,9 +3,11 @@ make datasets and foresight models and measure them."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..util import interrupts
+from ..util.files import format_path, sibling_path
 from ..util.resources import check_memory, collection_memory, least_squares_memory
 from .checks import Interrupted, check_outputs, reject, write_result_json
 from .loop_commands import executor_from_args
@@ -223,6 +225,40 @@ def cmd_inspect(args) -> int:
     return 0
 
 
+# What a training checkpoint's settings are called on the command line.
+TRAIN_FLAGS = {
+    "epochs": "--epochs",
+    "restarts": "--restarts",
+    "lr": "--lr",
+    "step": "--step",
+    "batch_size": "--batch-size",
+    "seed": "--seed",
+    "data_sha256": "the data (--data, --max-samples)",
+    "network_sha256": "the network (another resolution or architecture)",
+}
+
+
+@contextlib.contextmanager
+def settings_named_by_flags():
+    """A resumed ``train`` whose checkpoint has other settings: one line naming the flags
+    that differ, their values then and now, and how to start afresh."""
+    from ..foresight.dvf_training import SettingsMismatch
+
+    try:
+        yield
+    except SettingsMismatch as err:
+        told = []
+        for name, old, new in err.differences:
+            if name.endswith("_sha256"):
+                told.append(f"{TRAIN_FLAGS[name]} differs")
+            elif name in TRAIN_FLAGS:
+                told.append(f"{TRAIN_FLAGS[name]} was {old}, now {new}")
+        raise ValueError(
+            f"{str(err.checkpoint)!r} holds a training run with other settings ({'; '.join(told)}): "
+            f"give the same flags to resume it, or another --out (or delete {str(err.checkpoint)!r}) to train afresh"
+        ) from None
+
+
 def cmd_train(args) -> int:
     from ..data.dataset import PushDataset
     from ..foresight.dvf_training import train_dvf
@@ -241,8 +277,11 @@ def cmd_train(args) -> int:
         import torch
 
         torch.set_num_threads(args.threads)
-    with interrupts.keep_finished(
-        lambda: Interrupted(f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume")
+    with (
+        interrupts.keep_finished(
+            lambda: Interrupted(f"the finished epochs are kept in {args.out}.ckpt/; rerun the same command to resume")
+        ),
+        settings_named_by_flags(),
     ):
         meta = train_dvf(
             args.kind,
@@ -262,5 +301,12 @@ def cmd_train(args) -> int:
     curves = Path(args.out).parent / f"{Path(args.out).name}_training.png"
     histories = meta.get("histories") or [meta["history"]]
     save_training_curves(histories, curves, title=f"{args.kind}: {meta['training_pairs']} pairs")
-    print(f"wrote {args.out} and {curves}")
+    out = Path(args.out)
+    if args.kind == "dvf-affine":
+        files = (
+            f"{format_path(out, '.json')} and its {len(meta['bins'])} networks {out.name}_bin0..{len(meta['bins']) - 1}"
+        )
+    else:
+        files = f"{format_path(out, '.safetensors')} and {sibling_path(out, '.safetensors', '.json')}"
+    print(f"wrote {files} and {curves}")
     return 0

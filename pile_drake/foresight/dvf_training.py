@@ -46,6 +46,7 @@ def train(
     validation: float = 0.1,
     seed: int = 0,
     progress: bool = True,
+    recorded: dict | None = None,
 ) -> dict:
     """Train ``net`` to map ``inputs`` (and ``actions``) to ``targets``; resumable.
 
@@ -53,7 +54,10 @@ def train(
     ``lr`` (the paper: 2 x 500). State is checkpointed after every epoch (see
     :func:`_write_checkpoint`: the JSON state ``checkpoint`` .json naming that epoch's
     weights and Adam state); calling again with the same arguments resumes from the last
-    finished epoch, to the weights an uninterrupted run ends with. A kill or Ctrl-C at any
+    finished epoch, to the weights an uninterrupted run ends with. The checkpoint records
+    every setting and a digest of the data and the network's layout (``recorded``
+    overrides entries with what the caller's user gave, e.g. the seed of the whole run):
+    calling with other ones raises :class:`SettingsMismatch` before anything is loaded. A kill or Ctrl-C at any
     point leaves the last finished epoch's checkpoint whole (KeyboardInterrupt propagates);
     a checkpoint whose files are missing or corrupt raises ValueError, never resumes.
     Returns the history (train / validation loss per epoch)."""
@@ -65,14 +69,27 @@ def train(
     val, tr = order[:n_val], order[n_val:]
     dev = device()
     net.to(dev)
-    X = torch.as_tensor(np.asarray(inputs, np.float32))
-    Y = torch.as_tensor(np.asarray(targets, np.float32))
-    U = None if actions is None else torch.as_tensor(np.asarray(actions, np.float32))
+    X = torch.as_tensor(np.ascontiguousarray(inputs, np.float32))
+    Y = torch.as_tensor(np.ascontiguousarray(targets, np.float32))
+    U = None if actions is None else torch.as_tensor(np.ascontiguousarray(actions, np.float32))
     history = {"train": [], "validation": [], "epoch_seconds": []}
+    settings = {
+        "epochs": epochs,
+        "restarts": restarts,
+        "lr": lr,
+        "step": step,
+        "gamma": gamma,
+        "batch_size": batch_size,
+        "validation": validation,
+        "seed": seed,
+        "data_sha256": _data_digest(inputs, targets, actions),
+        "network_sha256": _network_digest(net),
+        **(recorded or {}),
+    }
     # One Adam for the whole run: its moment estimates carry from epoch to epoch (and,
     # through the checkpoint, across an interruption); StepLR only sets its rate.
     opt = torch.optim.Adam(net.parameters(), lr=lr)
-    done, state = 0, _read_checkpoint(checkpoint, net, opt)
+    done, state = 0, _read_checkpoint(checkpoint, net, opt, settings)
     if state is not None:
         history, done = state["history"], state["epochs_done"]
     total = epochs * restarts
@@ -102,7 +119,7 @@ def train(
             history["train"].append(float(np.mean(losses)))
             history["validation"].append(vloss)
             history["epoch_seconds"].append(time.perf_counter() - t)
-            _write_checkpoint(checkpoint, epoch + 1, history, net, opt)
+            _write_checkpoint(checkpoint, epoch + 1, history, net, opt, settings)
             bar.update(1)
             bar.set_postfix(train=f"{history['train'][-1]:.3f}", val=f"{vloss:.3f}")
     net.cpu().eval()
@@ -125,7 +142,61 @@ def _epoch_file(checkpoint: Path, epochs_done: int, what: str) -> Path:
     return checkpoint.parent / f"{checkpoint.name}.e{epochs_done}{infix}.safetensors"
 
 
-def _write_checkpoint(checkpoint: Path, epochs_done: int, history: dict, net: DVFNet, opt: torch.optim.Adam) -> None:
+class SettingsMismatch(ValueError):
+    """A checkpoint made with other settings than a resumed run's: resuming would mix
+    the weights of one run with the record of another. ``differences`` lists
+    ``(setting, checkpoint's value, this run's value)``; ``checkpoint`` is its folder."""
+
+    def __init__(self, checkpoint: Path, differences: list[tuple]):
+        self.checkpoint, self.differences = Path(checkpoint), differences
+        told = ", ".join(f"{name} {old!r} -> {new!r}" for name, old, new in differences)
+        super().__init__(
+            f"the training checkpoint in {str(self.checkpoint)!r} was made with other settings ({told}); "
+            f"train with the first run's settings to resume it, or delete {str(self.checkpoint)!r} to start afresh"
+        )
+
+
+def _data_digest(*arrays) -> str:
+    """SHA-256 over the training arrays (None skipped) as float32: other data, another run."""
+    h = hashlib.sha256()
+    for a in arrays:
+        if a is not None:
+            a = np.ascontiguousarray(a, np.float32)
+            h.update(repr(a.shape).encode())
+            h.update(a)
+    return h.hexdigest()
+
+
+def _network_digest(net: DVFNet) -> str:
+    """SHA-256 of the network's parameter names and shapes: its architecture."""
+    layout = [(k, tuple(v.shape)) for k, v in net.state_dict().items()]
+    return hashlib.sha256(repr(layout).encode()).hexdigest()
+
+
+def _check_settings(checkpoint: Path, state: dict, settings: dict) -> None:
+    """SettingsMismatch unless resuming the checkpoint (``state``) gives what a run of
+    ``settings`` from the start gives: every setting the same, except that the rounds
+    and epochs may change while the finished epochs are still the start of the new
+    schedule (more rounds after the paper's first 500 epochs; a longer first round). A
+    checkpoint of an older version records no settings and is taken as it is."""
+    found = state.get("settings")
+    if found is None:
+        return
+    if not isinstance(found, dict):
+        raise ValueError(f"training checkpoint {str(checkpoint)!r} has damaged settings; delete its folder to start")
+    done = state.get("epochs_done", 0)
+    schedule = ("epochs", "restarts")
+    differences = [(k, found.get(k), v) for k, v in settings.items() if k not in schedule and found.get(k) != v]
+    same_start = found.get("epochs") == settings["epochs"] or done <= min(found.get("epochs", 0), settings["epochs"])
+    if not same_start or done > settings["epochs"] * settings["restarts"]:
+        differences += [(k, found.get(k), settings[k]) for k in schedule if found.get(k) != settings[k]]
+    if differences:
+        raise SettingsMismatch(checkpoint.parent, differences)
+
+
+def _write_checkpoint(
+    checkpoint: Path, epochs_done: int, history: dict, net: DVFNet, opt: torch.optim.Adam, settings: dict
+) -> None:
     """Checkpoint as one unit. The epoch's two files are written under new names (each
     atomically), then the JSON state naming them replaces the previous one atomically,
     and only then are the previous epoch's files deleted. The state is the commit point:
@@ -145,7 +216,9 @@ def _write_checkpoint(checkpoint: Path, epochs_done: int, history: dict, net: DV
             tmp.write_bytes(blob)
         files[what] = {"file": path.name, "sha256": hashlib.sha256(blob).hexdigest()}
     atomic_write_json(
-        _state_path(checkpoint), {"epochs_done": epochs_done, "history": history, "files": files}, indent=None
+        _state_path(checkpoint),
+        {"epochs_done": epochs_done, "history": history, "files": files, "settings": settings},
+        indent=None,
     )
     _remove_orphans(checkpoint, {f["file"] for f in files.values()})
 
@@ -161,10 +234,11 @@ def _remove_orphans(checkpoint: Path, keep: set) -> None:
     _state_path(checkpoint).with_name(_state_path(checkpoint).name + ".tmp").unlink(missing_ok=True)
 
 
-def _read_checkpoint(checkpoint: Path, net: DVFNet, opt: torch.optim.Adam) -> dict | None:
+def _read_checkpoint(checkpoint: Path, net: DVFNet, opt: torch.optim.Adam, settings: dict) -> dict | None:
     """Load the checkpoint's weights into ``net`` and Adam state into ``opt``; return its
     state (None, after removing any orphaned files, when there is no checkpoint yet).
-    Missing, corrupt or mismatched files raise ValueError naming the file."""
+    Missing, corrupt or mismatched files raise ValueError naming the file; a checkpoint
+    of other ``settings`` raises :class:`SettingsMismatch` before anything is loaded."""
     from safetensors.torch import load
 
     state_path = _state_path(checkpoint)
@@ -176,6 +250,7 @@ def _read_checkpoint(checkpoint: Path, net: DVFNet, opt: torch.optim.Adam) -> di
         state = read_json(state_path, "training checkpoint state")
     except ValueError as err:
         raise ValueError(f"{err}: {start_again}") from None
+    _check_settings(checkpoint, state, settings)
     if "files" not in state:
         return _read_legacy_checkpoint(checkpoint, state, net, opt, start_again)
     try:
@@ -356,6 +431,7 @@ def train_dvf(
             batch_size=batch_size,
             seed=seed + b,
             progress=progress,
+            recorded={"seed": seed, "bin": b},
         )
         save_dvf(
             net,

@@ -49,9 +49,9 @@ def build_report(
     from ..util.executor import make_executor
 
     out_dir, work_dir = Path(out_dir), Path(work_dir)
+    claim_work(work_dir, cfg)
     fig_dir = out_dir / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    work_dir.mkdir(parents=True, exist_ok=True)
     ctx = Context(cfg, work_dir, fig_dir, make_executor(workers), workers, progress, tuple(train))
     timer = _Timer()
     started = time.perf_counter()
@@ -74,6 +74,34 @@ def build_report(
     results = {**head(), **results}
     atomic_write_json(fig_dir / "results.json", results, indent=1, default=str)
     return _write_markdown(out_dir, markdown(cfg, results))
+
+
+WORK_CONFIG = "report_config.json"
+
+
+def claim_work(work_dir: Path, cfg: ReportConfig) -> None:
+    """Make ``work_dir`` the work folder of reports of ``cfg``, or refuse it, before any
+    work, when it holds the work of a report of another configuration: its datasets,
+    fits and training checkpoints would be resumed as if they were this run's."""
+    path = Path(work_dir) / WORK_CONFIG
+    wanted = json.loads(json.dumps(dataclasses.asdict(cfg)))
+    if path.is_file():
+        try:
+            found = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            found = None
+        if not isinstance(found, dict):
+            raise ValueError(f"--work {str(work_dir)!r} has a damaged {WORK_CONFIG}; delete the folder to start afresh")
+        differ = [k for k in {**wanted, **found} if k != "name" and found.get(k) != wanted.get(k)]  # field order
+        if differ or found.get("name") != cfg.name:
+            shown = ", ".join(differ[:4]) + (f" and {len(differ) - 4} more" if len(differ) > 4 else "") or "name"
+            raise ValueError(
+                f"--work {str(work_dir)!r} holds the work of a {found.get('name')!r} report, not of this "
+                f"{cfg.name!r} one ({shown} differ): run that report to resume it, or give another --work "
+                f"(or delete {str(work_dir)!r}) to start afresh"
+            )
+        return
+    atomic_write_json(path, wanted)
 
 
 def _run_studies(ctx: Context, timer: _Timer, done: dict) -> dict:
@@ -122,7 +150,7 @@ def build_section(
         raise ValueError(
             f"--section needs a complete report's {str(path)!r} to add to ({err}); run 'pile-drake report' first"
         ) from None
-    work_dir.mkdir(parents=True, exist_ok=True)
+    claim_work(work_dir, cfg)
     timer = _Timer()
     ctx = Context(cfg, work_dir, path.parent, make_executor(workers), workers, progress)
     results[name] = timer.run(study.title, study.run, ctx)
