@@ -58,7 +58,7 @@ def test_dvf_affine_batched_scores_and_identity_start():
         torch_init(net)
     scores = model.lyapunov_values(x[0], acts, lyap)
     np.testing.assert_allclose(scores, lyap.values(model.predict(x[0], acts)), rtol=1e-4)
-    with pytest.raises(FileNotFoundError, match="train it with"):
+    with pytest.raises(FileNotFoundError, match="train one with"):
         load_dvf_model("dvf-affine", "missing")
 
 

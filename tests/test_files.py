@@ -21,9 +21,34 @@ def test_a_suffix_is_appended_never_replaced():
     assert sibling_path("t_lr0.01_bin3.safetensors", ".safetensors", ".json") == Path("t_lr0.01_bin3.json")
 
 
-def test_a_missing_file_is_named_as_given():
-    message = missing_file_message("model", "/etc/passwd", format_path("/etc/passwd", ".npz"))
-    assert message == "model '/etc/passwd' does not exist (nor '/etc/passwd.npz')"
+def test_a_missing_file_is_named_as_given_with_the_true_cause(tmp_path):
+    missing = str(tmp_path / "model_v1.5")
+    message = missing_file_message("model", missing, format_path(missing, ".npz"))
+    assert message == f"model {missing!r} does not exist (nor {missing + '.npz'!r})"
+    # a file that exists but is of another format, and a folder, are not "missing"
+    message = missing_file_message("object-centric model", "/etc/passwd", format_path("/etc/passwd", ".json"))
+    assert (
+        message
+        == "'/etc/passwd' is not an object-centric model file: one ends in .json (and '/etc/passwd.json' does not exist)"
+    )
+    assert (
+        missing_file_message("target mask", str(tmp_path), tmp_path)
+        == f"target mask {str(tmp_path)!r} is a folder, not a file"
+    )
+
+
+def test_a_model_file_of_another_kind_is_named_for_what_it_is(tmp_path):
+    from pile_drake.foresight.dvf import load_dvf_model
+
+    identity_model().save(tmp_path / "model_v1.5")
+    with pytest.raises(
+        FileNotFoundError, match=r"'.*model_v1.5.npz' is not a DVF-Affine index file: one ends in .json"
+    ):
+        load_dvf_model("dvf-affine", tmp_path / "model_v1.5.npz")
+    with pytest.raises(ValueError, match="is not a DVF-Affine index .*it is the sidecar of a switched-linear model"):
+        load_dvf_model("dvf-affine", tmp_path / "model_v1.5")
+    with pytest.raises(FileNotFoundError, match="is not an object-centric model file"):
+        ObjectCentricModel.load(tmp_path / "model_v1.5.npz")
 
 
 def identity_model(n=8):

@@ -23,7 +23,15 @@ import torch
 from ..pile.actions import nearest_length_bin
 from ..pile.board import Board
 from ..task.lyapunov import ratio_values
-from ..util.files import atomic_path, atomic_write_json, format_path, missing_file_message, read_json, sibling_path
+from ..util.files import (
+    atomic_path,
+    atomic_write_json,
+    format_file,
+    format_path,
+    missing_file_message,
+    read_json,
+    sibling_path,
+)
 from .base import ForesightModel
 from .dvf_nets import DVFNet, parameter_count
 from .push_frame import push_frames
@@ -241,6 +249,16 @@ class DVFAffineModel(ForesightModel):
         return ratio_values(num, den)
 
 
+def _what_file(meta: dict) -> str:
+    """What a JSON sidecar describes, in a user's words."""
+    model, fmt = meta.get("model"), meta.get("format")
+    if model == "dvf-affine" and "bin" in meta:
+        return f"the sidecar of bin {meta['bin']} of a DVF-Affine model"
+    if model:
+        return f"the sidecar of a {model} model"
+    return f"a file of format {fmt!r}" if fmt else "not a model file"
+
+
 def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board | None = None):
     """A trained DVF-Original or DVF-Affine model from its files."""
     path = Path(path)
@@ -248,7 +266,13 @@ def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board 
         net, meta = load_dvf_net(path)
         model = DVFOriginalModel(net, Board(meta["board_side"]), meta["max_length"], meta)
     else:
-        meta = read_json(format_path(path, ".json"), "DVF-Affine index (train it with pile-drake train dvf-affine)")
+        index = format_file(path, ".json", "DVF-Affine index", "train one with pile-drake train dvf-affine")
+        meta = read_json(index, "DVF-Affine index")
+        if meta.get("model") != "dvf-affine" or not isinstance(meta.get("bins"), list):
+            raise ValueError(
+                f"{str(path)!r} is not a DVF-Affine index (the .json pile-drake train dvf-affine writes beside "
+                f"its networks): it is {_what_file(meta)}"
+            )
         nets = [load_dvf_net(path.parent / name)[0] for name in meta["bins"]]
         model = DVFAffineModel(nets, meta["push_lengths"], Board(meta["board_side"]), meta)
     if resolution is not None and model.resolution != resolution:

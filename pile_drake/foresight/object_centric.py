@@ -27,7 +27,7 @@ import numpy as np
 
 from ..pile.actions import nearest_length_bin, points_in_push_rectangles
 from ..pile.board import Board
-from ..util.files import atomic_write_json, format_path, read_json
+from ..util.files import atomic_write_json, format_file, format_path, read_json
 from .base import ForesightModel
 from .push_frame import bilinear_splat, push_frame_batch
 
@@ -169,7 +169,7 @@ class ObjectCentricModel(ForesightModel):
 
     @staticmethod
     def load(path, resolution: int | None = None, board: Board | None = None) -> ObjectCentricModel:
-        path = format_path(path, ".json")
+        path = format_file(path, ".json", "object-centric model")
         doc = read_json(path, "object-centric model", FORMAT)
         if board is not None and abs(doc["board_side"] - board.side) > 1e-9:
             raise ValueError(

@@ -33,6 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..pile.board import Board, check_resolution
+from ..util.files import missing_file_message
 
 FINE = 1000
 SHAPES = ("square", "circle", "pentagon", "L", "ring")
@@ -112,7 +113,7 @@ class TargetSet:
     def from_image_file(path, board: Board = Board()) -> TargetSet:
         path = Path(path)
         if not path.is_file():
-            raise FileNotFoundError(f"target mask image {str(path)!r} does not exist")
+            raise FileNotFoundError(missing_file_message("target mask image", path, path))
         img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
         if img is None:
             raise ValueError(f"target mask {str(path)!r} is not a readable image")

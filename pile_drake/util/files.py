@@ -134,7 +134,25 @@ def sibling_path(path, suffix: str, other: str) -> Path:
 
 
 def missing_file_message(what: str, given, path: Path) -> str:
-    """``what 'given' does not exist``, naming the file looked for too when it differs."""
-    given = str(given)
+    """Why the file of a ``what`` is not at ``path`` (``given`` with its format's suffix
+    appended, or ``given`` itself), quoting the path as the user gave it: it does not
+    exist, it is a folder, or ``given`` is a file of another format."""
+    given, path = str(given), Path(path)
+    suffix = str(path)[len(given) :] if str(path).startswith(given) else ""
+    if Path(given).is_dir():
+        return f"{what} {given!r} is a folder, not a file"
+    if suffix and Path(given).is_file():
+        article = "an" if what[:1].lower() in "aeiou" else "a"
+        return f"{given!r} is not {article} {what} file: one ends in {suffix} (and {str(path)!r} does not exist)"
     also = f" (nor {str(path)!r})" if str(path) != given else ""
     return f"{what} {given!r} does not exist{also}"
+
+
+def format_file(given, suffix: str, what: str, hint: str = "") -> Path:
+    """The existing file of a ``what`` named ``given`` (:func:`format_path` with
+    ``suffix``); FileNotFoundError with :func:`missing_file_message` (then ``hint``, e.g.
+    how to make one) when there is none."""
+    path = format_path(given, suffix)
+    if not path.is_file():
+        raise FileNotFoundError(missing_file_message(what, given, path) + (f" ({hint})" if hint else ""))
+    return path
