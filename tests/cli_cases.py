@@ -17,7 +17,7 @@ import numpy as np
 CASES = [
     # closed loop: values
     ("unknown target", "run --target hexagon --pushes 1", 2, "unknown target 'hexagon'"),
-    ("no carrots", "run --carrots 0 --pushes 1", 2, r"PileParams.count must be in \[1, 2000\], got 0"),
+    ("no carrots", "run --carrots 0 --pushes 1", 2, r"--carrots must be in \[1, 2000\], got 0"),
     ("norm 3", "run --norm 3 --pushes 1", 2, "norm must be 1, 2 or inf"),
     (
         "resolution beyond memory",
@@ -129,12 +129,12 @@ CASES = [
         2,
         "--carrots: cannot read '30-x'",
     ),
-    ("no samples", "collect --kind random --samples 0 --out {new}", 2, "CollectConfig.samples must be in"),
+    ("no samples", "collect --kind random --samples 0 --out {new}", 2, "--samples must be in"),
     (
         "resolution 3",
         "collect --kind random --samples 5 --resolution 3 --out {new}",
         2,
-        r"CollectConfig.resolution must be in \[4, 1024\]",
+        r"--resolution must be in \[4, 1024\]",
     ),
     (
         "resume with other arguments",
@@ -214,7 +214,7 @@ CASES = [
     ("unknown target in a sweep", "sweep --targets hexagon --seeds 0 --pushes 1", 2, "unknown target 'hexagon'"),
     ("unknown model in a sweep", "sweep --models hexagon --seeds 0 --pushes 1", 2, "unknown foresight model 'hexagon'"),
     ("demo --out is a file", "demo --out {a_file}", 2, "--out: .* is a file, not a folder"),
-    ("demo without carrots", "demo --carrots 0 --out {new}", 2, "PileParams.count must be in"),
+    ("demo without carrots", "demo --carrots 0 --out {new}", 2, "--carrots must be in"),
     ("render a missing run", "report --render {missing}.json", 2, "not a report's results.json"),
     ("--quick with --render", "report --render {missing}.json --quick", 2, "--quick does not apply with --render"),
     # hardware over LCM
@@ -320,6 +320,141 @@ CASES = [
         2,
         "0 of 1 photos show the ChArUco board .* 3 are needed",
     ),
+    # the user's own paths (issue 30, part 1): quoted as given, with the true cause
+    (
+        "a dotted model name that is not there",
+        "run --model-path {model_v1_5} --pushes 1",
+        2,
+        r"switched-linear model '.*model_v1\.5' does not exist \(nor '.*model_v1\.5\.npz'\)",
+    ),
+    (
+        "a system file as the model",
+        "run --model-path /etc/passwd --pushes 1",
+        2,
+        "'/etc/passwd' is not a switched-linear model file",
+    ),
+    (
+        "a linear model file for DVF-Affine",
+        "run --model dvf-affine --model-path {model8} --resolution 8 --pushes 1",
+        2,
+        r"linear8\.npz' is not a DVF-Affine index file: one ends in \.json",
+    ),
+    (
+        "a linear model's sidecar for DVF-Affine",
+        "run --model dvf-affine --model-path {model8_stem} --resolution 8 --pushes 1",
+        2,
+        "is not a DVF-Affine index .*it is the sidecar of a switched-linear model",
+    ),
+    ("a folder as the target", "run --target {folder} --pushes 1", 2, "target mask image .* is a folder, not a file"),
+    # resumes that check their settings (part 3)
+    (
+        "a resumed training with other settings",
+        "train dvf-affine --data {push} --out {trained} --epochs 1 --restarts 1 --lr 0.5 --batch-size 3 --seed 7",
+        2,
+        r"holds a training run with other settings \(--lr was 0.01, now 0.5; --batch-size was 64, now 3; --seed was 0, now 7\)",
+    ),
+    (
+        "a resumed training on other data",
+        "train dvf-affine --data {push} --out {trained} --epochs 1 --restarts 1 --max-samples 12",
+        2,
+        r"other settings \(the data \(--data, --max-samples\) differs\)",
+    ),
+    (
+        "a report in another report's work folder",
+        "report --quick --work {full_work} --out {new}",
+        2,
+        "holds the work of a 'full' report, not of this 'quick' one",
+    ),
+    # YAML that means one thing (part 5)
+    ("a key given twice", "run --scenario {yaml_twice}", 2, "key 'pushes' is given twice, at lines 1 and 3; keep one"),
+    ("a billion laughs", "run --scenario {yaml_laughs}", 2, "anchors and aliases .* are not allowed"),
+    (
+        "an integer in exponent form",
+        "run --scenario {yaml_int_exponent}",
+        2,
+        "'seed' must be an integer written in digits, got '1e3'",
+    ),
+    (
+        "a number in exponent form, out of range",
+        "run --scenario {yaml_exponent}",
+        2,
+        r"'pile.friction' must be in \[0, 10\], got 1000000000000.0",
+    ),
+    # one line, not a traceback (part 7)
+    (
+        "a multibody density of 1e-30",
+        "run --scenario {yaml_density}",
+        2,
+        r"'plant.density' must be in \[10, 20000\], got 1e-30",
+    ),
+    (
+        "an overlay as text",
+        "calibrate --image {wide_mask} --overlay {new}.txt --out {new}.json",
+        2,
+        "--overlay: .*txt' must be a .png, .jpg",
+    ),
+    ("an image sequence as text", "run --images {new}.txt --pushes 1", 2, "--images: .*txt' must be a .png, .pdf"),
+    (
+        "a 0.1 mm marker",
+        "markers --out {new}.png --marker-side 0.0001",
+        2,
+        r"--marker-side: 0.0001 is not in \[0.005, 0.5\]",
+    ),
+    (
+        "a marker too small at 50 dpi",
+        "markers --out {new}.png --marker-side 0.005 --dpi 50",
+        2,
+        "its 6 cells need at least 12 px",
+    ),
+    ("a 100 m board's sheet", "markers --out {new}.png --board-side 100", 2, r"--board-side: 100 is not in \[0.1, 2\]"),
+    (
+        "a sheet of 13.9 GB",
+        "markers --out {new}.png --board-side 2 --marker-side 0.5 --gap 0.5 --dpi 600",
+        2,
+        r"118110 x 118110 px \(13.9 GB\).* over 20000 px a side",
+    ),
+    (
+        "a 0.5 mm ChArUco marker",
+        "markers --charuco --out {new}.png --square-length 0.001 --marker-length 0.0005",
+        2,
+        "0.5 mm ChArUco marker is 3.9 px at 200 dpi",
+    ),
+    (
+        "a reversed piece range",
+        "collect --kind random --samples 5 --carrots 50-30 --out {new}",
+        2,
+        "the smaller piece count comes first",
+    ),
+    # nonsense refused at load (part 9)
+    ("a model of NaN weights", "run --model-path {nan_model} --resolution 8 --pushes 1", 2, "holds non-finite weights"),
+    ("an all-white target mask", "run --target {white_mask} --pushes 1", 2, "covers the whole board"),
+    # messages that name the flag the user wrote (part 10)
+    (
+        "a seed out of range, by its flag",
+        "run --seed -1 --pushes 1",
+        2,
+        r"^pile-drake: error: --seed must be in \[0, 9223372036854775807\], got -1$",
+    ),
+    (
+        "a target fill of 5, by its flag",
+        "run --target-fill 5 --pushes 1",
+        2,
+        r"--target-fill must be in \[0, 1\], got 5.0",
+    ),
+    ("a marker side, by its flag", "markers --out {new}.pdf --marker-side 0.6", 2, r"--marker-side: 0.6 is not in"),
+    # hardware (part 8)
+    (
+        "an LCM port of 99999",
+        "robot-sim --lcm-url udpm://239.255.76.67:99999 --duration 1",
+        2,
+        "port 99999 is not in 1-65535",
+    ),
+    (
+        "an LCM ttl of 5",
+        "robot-sim --lcm-url udpm://239.255.76.67:7667?ttl=5 --duration 1",
+        2,
+        "ttl must be one integer in 0-",
+    ),
 ]
 
 
@@ -344,6 +479,12 @@ def make_files(folder: Path) -> dict[str, str]:
         "wide_mask": folder / "wide.png",
         "scenario": folder / "scenario.yaml",
         "scenario_link": folder / "scenario_link.yaml",
+        "model_v1_5": folder / "model_v1.5",  # beside model_v1.npz, which it must not be taken for
+        "model8_stem": folder / "linear8",
+        "trained": folder / "trained_lr0.01",
+        "full_work": folder / "full_report_work",
+        "nan_model": folder / "nan8.npz",
+        "white_mask": folder / "white.png",
     }
     files["folder"].mkdir()
     files["a_file"].write_text("not a dataset\n")
@@ -360,6 +501,20 @@ def make_files(folder: Path) -> dict[str, str]:
     chunk = next(p for p in sorted((files["damaged"] / "before").rglob("*")) if p.is_file() and p.name != "zarr.json")
     chunk.unlink()  # the first chunk of 'before'
     assert main(["fit", "--data", str(files["push"]), "--out", str(folder / "linear8"), "--no-progress"]) == 0
+    for suffix in (".npz", ".json"):
+        shutil.copy(files["model8"].with_suffix(suffix), folder / f"model_v1{suffix}")
+    train = ["train", "dvf-affine", "--data", str(files["push"]), "--out", str(files["trained"]), "--no-progress"]
+    assert main([*train, "--epochs", "1", "--restarts", "1"]) == 0
+    from pile_drake.foresight.switched_linear.model import SwitchedLinearModel
+    from pile_drake.report.build import claim_work
+    from pile_drake.report.config import ReportConfig
+
+    claim_work(files["full_work"], ReportConfig.full())
+    model = SwitchedLinearModel.load(files["model8"])
+    for m in model.matrices:
+        m.data[:] = np.nan
+    model.save(files["nan_model"])  # a valid checksum over NaN weights
+    cv2.imwrite(str(files["white_mask"]), np.full((64, 64), 255, np.uint8))
     shutil.copy(files["model8"], files["corrupt_model"])
     shutil.copy(files["model8"].with_suffix(".json"), files["corrupt_model"].with_suffix(".json"))
     files["corrupt_model"].write_bytes(files["corrupt_model"].read_bytes()[:200])
@@ -381,6 +536,12 @@ def make_files(folder: Path) -> dict[str, str]:
         "substeps": "plant: !MultibodyPile {substeps: 0}\n",
         "old_arm": "arm: true\n",
         "old_camera": "camera: rendered\n",
+        "twice": "pushes: 1\nseed: 2\npushes: 7\n",
+        "laughs": "a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"
+        "c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]\nmodel: [*c, *c, *c, *c, *c, *c, *c, *c, *c]\n",
+        "int_exponent": "seed: 1e3\n",
+        "exponent": "pile: {friction: 1e12}\n",
+        "density": "plant: !MultibodyPile {density: 1e-30}\n",
     }
     for name, text in yamls.items():
         files[f"yaml_{name}"] = folder / f"{name}.yaml"

@@ -11,7 +11,7 @@ import sys
 from ..util import interrupts
 from ..util.faults import HardwareFault, PileFault
 from ..util.files import FULL_DISK
-from .checks import Interrupted
+from .checks import Interrupted, name_flags
 from .loop_commands import parse_seeds
 from .parser import build_parser
 
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
                 print("pile-drake: interrupted before anything was finished; nothing was written", file=sys.stderr)
                 return 130
             if isinstance(err, (ValueError, FileNotFoundError)):
-                print(f"pile-drake: error: {err}", file=sys.stderr)
+                print(f"pile-drake: error: {name_flags(str(err), args)}", file=sys.stderr)
                 return 2
             if isinstance(err, OSError) and err.errno in RESOURCE_ERRORS:
                 print(f"pile-drake: error: {resource_message(err)}", file=sys.stderr)

@@ -7,6 +7,7 @@ wrong (exit 2); Ctrl-C or SIGTERM stops cleanly with one line saying what was ke
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from ..foresight.registry import SHIPPED
@@ -24,6 +25,30 @@ def flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
+# Configuration fields whose flag has another name; any other field is named by the flag
+# of the same name where the command has one (ClosedLoopScenario.seed -> --seed).
+FIELD_FLAGS = {
+    "PileParams.count": "carrots",
+    "CollectConfig.carrots_min": "carrots",
+    "CollectConfig.carrots_max": "carrots",
+    "ClosedLoopScenario.oracle_max_simulated": "oracle_subset",
+    "Board.side": "board_side",
+}
+_QUALIFIED = re.compile(r"\b([A-Z][A-Za-z0-9]*)\.([a-z_][a-z0-9_]*)\b")
+
+
+def name_flags(message: str, args) -> str:
+    """``message`` with the configuration fields it names (``PileParams.count``) replaced
+    by the flags of ``args``'s command that set them (``--carrots``): the user wrote the
+    flag, not the field. A field no flag of the command sets stays as it is."""
+
+    def flag_of(match: re.Match) -> str:
+        dest = FIELD_FLAGS.get(match.group(0), match.group(2))
+        return flag(dest) if hasattr(args, dest) and dest != "func" else match.group(0)
+
+    return _QUALIFIED.sub(flag_of, message)
+
+
 def reject(args, names, reason: str) -> None:
     """A ValueError for the first of the flags ``names`` that was given: it does not
     apply (``reason`` says why)."""
@@ -33,11 +58,29 @@ def reject(args, names, reason: str) -> None:
             raise ValueError(f"{flag(name)} does not apply {reason}")
 
 
+# The formats of output flags whose writer picks the format from the name (a name without
+# a suffix gets the first). A name it cannot write stops before any work, not after the run it would hold.
+_FIGURE = (".png", ".pdf", ".svg", ".jpg", ".jpeg")  # matplotlib
+_PHOTO = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")  # OpenCV
+OUTPUT_FORMATS = {"images": _FIGURE, "plot": _FIGURE, "overlay": _PHOTO, "save_frame": _PHOTO, "record": (".html",)}
+
+
+def check_format(name: str, value: str) -> None:
+    """ValueError unless output flag ``name``'s file ``value`` is of a format its writer
+    writes (:data:`OUTPUT_FORMATS`)."""
+    formats = OUTPUT_FORMATS.get(name)
+    suffix = Path(value).suffix.lower()
+    if formats and suffix and suffix not in formats:
+        raise ValueError(f"{flag(name)}: {value!r} must be a {', '.join(formats)} file")
+
+
 def check_outputs(args, files=(), folders=()) -> None:
-    """Every output flag that was given can be written (:func:`check_output`), and none
-    names an input of the same command or another output (:func:`check_no_overwrite`)."""
+    """Every output flag that was given can be written (:func:`check_output`), in a format
+    its writer knows (:func:`check_format`), and none names an input of the same command
+    or another output (:func:`check_no_overwrite`)."""
     for name in files:
         if getattr(args, name, None):
+            check_format(name, getattr(args, name))
             check_output(getattr(args, name), flag(name))
     for name in folders:
         if getattr(args, name, None):

@@ -35,6 +35,8 @@ def cmd_collect(args) -> int:
             raise ValueError(
                 f"--carrots: cannot read {args.carrots!r}; write a piece count range such as 30-200"
             ) from None
+        if config.carrots_min > config.carrots_max:
+            raise ValueError(f"--carrots {args.carrots}: the smaller piece count comes first, e.g. 30-200")
         config.validate()
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise ValueError(f"--out: {args.out!r} is a file, not a dataset (a zarr store is a folder)")

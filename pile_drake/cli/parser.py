@@ -76,16 +76,18 @@ def _add_marker_args(parser) -> None:
     from ..vision.marker_layout import MarkerLayout
 
     layout = MarkerLayout()
-    parser.add_argument("--board-side", type=positive_float, default=0.5, help="board side (m; default 0.5)")
+    # Bounds of real cutting boards and printable markers: a 100 m board's sheet at 200 dpi
+    # was a 580 GB array, a 0.1 mm marker an OpenCV assertion.
+    parser.add_argument("--board-side", type=bounded_float(0.1, 2.0), default=0.5, help="board side (m; default 0.5)")
     parser.add_argument(
         "--marker-side",
-        type=positive_float,
+        type=bounded_float(0.005, 0.5),
         default=layout.marker_side,
         help=f"edge of a marker's black square (m; default {layout.marker_side:g})",
     )
     parser.add_argument(
         "--gap",
-        type=positive_float,
+        type=bounded_float(0.0, 0.5),
         default=layout.gap,
         help=f"gap between the board's edge and each marker (m; default {layout.gap:g}, clear of a 2 cm rim)",
     )

@@ -14,6 +14,7 @@ import copy
 import dataclasses
 import math
 import numbers
+import re
 import typing
 
 
@@ -33,10 +34,16 @@ class Range:
 
     def __str__(self) -> str:
         if self.hi is None:
-            return f"{'>' if self.lo_open else '>='} {self.lo:g}"
+            return f"{'>' if self.lo_open else '>='} {_bound(self.lo)}"
         if self.lo is None:
-            return f"<= {self.hi:g}"
-        return f"in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}]"
+            return f"<= {_bound(self.hi)}"
+        return f"in {'(' if self.lo_open else '['}{_bound(self.lo)}, {_bound(self.hi)}]"
+
+
+def _bound(x) -> str:
+    """A range's end as a user writes it: an integer in full (a seed's 2**63 - 1, not
+    9.22337e+18), a number in its shortest form."""
+    return str(x) if isinstance(x, int) else f"{x:g}"
 
 
 POSITIVE = Range(0.0, lo_open=True)
@@ -172,6 +179,22 @@ def check_value(where: str, value, kind, allowed: "Range | None" = None, infinit
             check_value(f"{where}[{i}]", v, item, allowed, infinite_ok)
 
 
+# A number as people write it that YAML 1.1 (PyYAML) reads as a string: 1e12, 1E-3, +2e5
+# (without a dot or a signed exponent); YAML 1.2 and Drake's typed loader read it as a float.
+_EXPONENT_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def yaml_number(value, kind):
+    """``value`` of a parsed YAML document, read as the number it is where a float field
+    holds one: PyYAML's string ``'1e12'`` is the float 1e12. An integer field is written
+    in digits (the typed loader reads ``1e3`` as no integer): ValueError saying so."""
+    if kind in (int, float) and isinstance(value, str) and _EXPONENT_NUMBER.fullmatch(value.strip()):
+        if kind is int:
+            raise ValueError(f"must be an integer written in digits, got {value!r}")
+        return float(value)
+    return value
+
+
 def check_mapping(cls, data, where: str = "") -> None:
     """Check plain data (e.g. a parsed YAML document) against the fields of dataclass
     ``cls`` before building one: it must be a mapping; every key a field (nested ones
@@ -204,6 +227,10 @@ def check_mapping(cls, data, where: str = "") -> None:
         elif dataclasses.is_dataclass(kind):
             check_mapping(kind, value, f"{where}{key}.")
         else:
+            try:
+                value = yaml_number(value, kind)
+            except ValueError as err:
+                raise ValueError(f"'{where}{key}' {err}") from None
             check_value(
                 f"'{where}{key}'",
                 value,

@@ -105,6 +105,9 @@ def charuco_board(spec: CharucoSpec = CharucoSpec()):
     return cv2.aruco.CharucoBoard((spec.squares_x, spec.squares_y), spec.square_length, spec.marker_length, dictionary)
 
 
+MAX_SHEET_PX = 20_000  # as a marker sheet's: 400 MB of grey
+
+
 def charuco_sheet(spec: CharucoSpec = CharucoSpec(), dpi: float = 200.0) -> np.ndarray:
     """The printable sheet at ``dpi`` (pixels per inch), an (H, W) uint8 grey image: the
     board in a white margin of :data:`SHEET_MARGIN` with its squares' size and the
@@ -118,6 +121,18 @@ def charuco_sheet(spec: CharucoSpec = CharucoSpec(), dpi: float = 200.0) -> np.n
         raise ValueError(f"dpi must be in [50, 1200], got {dpi!r}")
     ppm = dpi / 0.0254
     square = int(round(spec.square_length * ppm))
+    marker_px, bits = spec.marker_length * ppm, int(spec.dictionary.split("_")[1].split("X")[0])
+    if marker_px < 2 * (bits + 2):
+        raise ValueError(
+            f"a {spec.marker_length * 1000:g} mm ChArUco marker is {marker_px:.1f} px at {dpi:g} dpi: its {bits + 2} "
+            f"cells need at least {2 * (bits + 2)} px to be drawn and found; print larger markers or at a higher dpi"
+        )
+    width, height = spec.squares_x * square, spec.squares_y * square
+    if max(width, height) > MAX_SHEET_PX:
+        raise ValueError(
+            f"the ChArUco board would be {width} x {height} px at {dpi:g} dpi, over {MAX_SHEET_PX} px a side: "
+            "print fewer or smaller squares, or at a lower dpi"
+        )
     board = charuco_board(spec).generateImage((spec.squares_x * square, spec.squares_y * square), marginSize=0)
     margin = int(round(SHEET_MARGIN * ppm))
     sheet = cv2.copyMakeBorder(board, margin, margin, margin, margin, cv2.BORDER_CONSTANT, value=255)

@@ -29,6 +29,10 @@ def _sheet_half(layout: MarkerLayout, board: Board) -> float:
     return layout.extent(board) + max(layout.gap, layout.marker_side / (bits + 2))
 
 
+# The largest sheet drawn, a side in pixels: 400 MB of grey, a 2.5 m sheet at 200 dpi.
+MAX_SHEET_PX = 20_000
+
+
 def marker_sheet(
     layout: MarkerLayout = MarkerLayout(), board: Board = Board(), pixels_per_metre: float = 2000.0
 ) -> np.ndarray:
@@ -46,6 +50,18 @@ def marker_sheet(
         raise ValueError(f"pixels_per_metre must be in [50, 25000], got {pixels_per_metre!r}")
     p = float(pixels_per_metre)
     size = int(round(2 * _sheet_half(layout, board) * p))
+    scale = f"at {p * 0.0254:.0f} dpi ({p:.0f} px/m)"
+    if size > MAX_SHEET_PX:
+        raise ValueError(
+            f"the sheet would be {size} x {size} px ({size * size / 1e9:.1f} GB) {scale}, over {MAX_SHEET_PX} px a side: "
+            "print a smaller board or markers, or at a lower resolution"
+        )
+    bits = int(layout.dictionary.split("_")[1].split("X")[0])
+    if layout.marker_side * p < 2 * (bits + 2):
+        raise ValueError(
+            f"a {layout.marker_side * 1000:g} mm marker is {layout.marker_side * p:.1f} px {scale}: its {bits + 2} "
+            f"cells need at least {2 * (bits + 2)} px to be drawn and found; print larger markers or at a higher resolution"
+        )
     sheet = np.full((size, size), 255, np.uint8)
     to_px = _board_to_pixel_edges(layout, board, p)
     # Board outline: about 1 mm wide (at least one pixel), grey so it is not mistaken for
