@@ -1,6 +1,9 @@
+import errno
+import json
 import logging
 import os
 import shutil
+from datetime import UTC, datetime, timedelta
 
 import numpy as np
 import pytest
@@ -11,6 +14,7 @@ from pile_drake.data import dataset as dataset_module
 from pile_drake.data import store as store_format
 from pile_drake.data.collect import CollectConfig, make_sample, sample_pile_seed
 from pile_drake.data.dataset import PushDataset, collect
+from pile_drake.data.store_lock import lock_file
 
 
 def config(**kw):
@@ -269,13 +273,14 @@ def test_a_repair_killed_part_way_resumes(store, damaged):
         collect(config(), damaged, progress=False, on_chunk=stop)
     partial = PushDataset(damaged)
     assert partial.verify() == []  # the chunks still to repair are flagged not done
+    assert store_format.FINISHED not in partial.group.attrs  # taken back before the first flag was cleared
     assert not partial.complete and len(partial) == 10
     with pytest.raises(ValueError, match="not collected yet"):
         partial.arrays(indices=range(20))
     redone = []
     collect(config(), damaged, progress=False, on_chunk=redone.append)
     assert len(redone) == 2 and set(redone) < {1, 2, 3}
-    assert PushDataset(damaged).digest() == PushDataset(store).digest()
+    assert PushDataset(damaged).digest() == PushDataset(store).digest() and PushDataset(damaged).finished
 
 
 def test_cli_reader_gives_one_line_error(damaged, capsys):
@@ -356,3 +361,120 @@ def test_a_multibody_chunk_leaves_no_drake_pile_behind():
         assert plants() == before
     finally:
         gc.enable()
+
+
+# --- a dataset knows it is whole: readers refuse a partial one unless told ---
+
+TINY = ["--samples", "20", "--chunk", "10", "--carrots", "30-50", "--resolution", "8", "--no-progress"]
+
+
+def tiny_collect(out):
+    return ["collect", "--kind", "push-frame", *TINY, "--out", str(out)]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A whole 20-pair store of two chunks, collected by the command."""
+    path = tmp_path_factory.mktemp("tiny") / "tiny.zarr"
+    assert cli_main(tiny_collect(path)) == 0
+    return path
+
+
+def clear_flag(path, k):
+    zarr.open_group(str(path), mode="a")["chunk_done"].with_config({"write_empty_chunks": True})[k] = False
+
+
+@pytest.fixture
+def half(tiny, tmp_path):
+    """The tiny store as if its chunk 0 were never written: only samples 10-19 are there."""
+    path = tmp_path / "half.zarr"
+    shutil.copytree(tiny, path)
+    clear_flag(path, 0)
+    return path
+
+
+def test_a_finished_collection_says_when(tiny, half):
+    when = datetime.fromisoformat(PushDataset(tiny).finished)
+    assert when.tzinfo == UTC and abs(datetime.now(UTC) - when) < timedelta(hours=1)
+    assert PushDataset(half).finished is None and not PushDataset(half).complete  # the flags are the truth
+    assert dataset_module.open_dataset(tiny).complete
+    with pytest.raises(ValueError, match="is partial: 1 of 2 chunks \\(10 of 20 pairs\\) are collected"):
+        dataset_module.open_dataset(half)
+    assert len(dataset_module.open_dataset(half, partial=True)) == 10
+
+
+def test_a_store_from_before_the_time_was_recorded_is_whole(tiny, tmp_path):
+    old = tmp_path / "old.zarr"
+    shutil.copytree(tiny, old)
+    del zarr.open_group(str(old), mode="a").attrs[store_format.FINISHED]
+    data = dataset_module.open_dataset(old)  # every flag set: whole
+    assert data.complete and data.finished is None
+    collect(CollectConfig.from_dict(data.config.to_dict()), old, progress=False)  # a rerun records it
+    assert PushDataset(old).finished is not None
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["fit", "--data", "{s}", "--out", "{out}"],
+        ["fit", "--data", "{whole}", "--test", "{s}", "--out", "{out}"],
+        ["evaluate", "prediction", "--models", "identity", "--test", "{s}"],
+        ["evaluate", "lstsq", "--data", "{s}", "--train", "5", "--test-pairs", "2"],
+        ["train", "dvf-affine", "--data", "{s}", "--out", "{out}", "--epochs", "1"],
+    ],
+)
+def test_readers_refuse_a_partial_store(half, tiny, tmp_path, capsys, argv):
+    argv = [a.format(s=half, whole=tiny, out=tmp_path / "out") for a in argv]
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"pile-drake: error: dataset '{half}' is partial: 1 of 2 chunks (10 of 20 pairs) are collected; rerun the "
+        "same `pile-drake collect` command (same --out and arguments) to finish it, or pass --partial to use what "
+        "is there"
+    ]
+    assert list(tmp_path.iterdir()) == [half]  # nothing written
+
+
+def test_partial_reads_exactly_the_written_chunks(half, tiny, tmp_path, capsys):
+    result = tmp_path / "r.json"
+    argv = ["evaluate", "prediction", "--models", "identity", "--test", str(half), "--json", str(result)]
+    assert cli_main([*argv, "--partial"]) == 0
+    err = capsys.readouterr().err
+    assert err.strip() == f"pile-drake: --test {half} is partial: using 10 of 20 pairs: 1 of 2 chunks"
+    expect = PushDataset(tiny).arrays(indices=range(10, 20))  # chunk 1 only
+    frobenius = np.linalg.norm(expect["after"] - expect["before"], axis=(1, 2))
+    got = json.loads(result.read_text())
+    assert got["n"] == 10 and np.isclose(got["models"]["identity"]["mean_frobenius"], frobenius.mean())
+    assert cli_main(["fit", "--data", str(half), "--out", str(tmp_path / "m"), "--partial", "--no-progress"]) == 0
+    assert "on 10 pairs of" in capsys.readouterr().out
+    assert cli_main(["evaluate", "prediction", "--models", "identity", "--test", str(tiny), "--partial"]) == 0
+    assert "partial" not in capsys.readouterr().err  # a whole store: no note
+
+
+def test_a_full_disk_mid_collection_leaves_it_resumable(tiny, tmp_path, capsys, monkeypatch):
+    from zarr.storage import LocalStore
+
+    out = tmp_path / "full.zarr"
+    real, writes = LocalStore.set, []
+
+    async def full_disk(self, key, value):
+        if key.startswith(("before/c", "after/c", "action/c", "bin/c", "pile_seed/c", "carrots/c")):
+            writes.append(key)
+            if len(writes) == 9:  # chunk 1's third field: its first two are on disk, its flag is not
+                raise OSError(errno.ENOSPC, "No space left on device", str(self.root / key))
+        return await real(self, key, value)
+
+    monkeypatch.setattr(LocalStore, "set", full_disk)
+    assert cli_main(tiny_collect(out)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"pile-drake: error: no space left on the device writing '{out}'; nothing half-written was left: free "
+        "space and run the same command again"
+    ]
+    partial = PushDataset(out)
+    assert list(partial._done) == [True, False] and partial.verify() == [] and partial.finished is None
+    assert chunk_file(out, "after", 1).exists()  # chunk 1 was part-way on disk, unflagged
+    assert not lock_file(out).exists()
+    monkeypatch.setattr(LocalStore, "set", real)
+    assert cli_main(tiny_collect(out)) == 0
+    assert PushDataset(out).digest() == PushDataset(tiny).digest() and PushDataset(out).finished

@@ -3,6 +3,7 @@ make datasets and foresight models and measure them."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..util import interrupts
@@ -74,8 +75,19 @@ def _written_chunks(path) -> int:
         return 0
 
 
+def _read_store(args, name: str):
+    """The dataset of flag ``--name``, to read whole (:func:`~pile_drake.data.dataset.open_dataset`);
+    with ``--partial``, one line saying how much of a partial one is used."""
+    from ..data.dataset import open_dataset
+
+    path = getattr(args, name)
+    data = open_dataset(path, partial=args.partial)
+    if not data.complete:
+        print(f"pile-drake: --{name} {path} is partial: using {data.extent()}", file=sys.stderr)
+    return data
+
+
 def cmd_fit(args) -> int:
-    from ..data.dataset import PushDataset
     from ..foresight.switched_linear.fit import fit_switched_linear
 
     if args.support == "local" and args.method != "nnls":
@@ -86,8 +98,8 @@ def cmd_fit(args) -> int:
             f"{args.method} (only the nnls fit splits its rows over workers)"
         )
     check_outputs(args, files=("out",))
-    data = PushDataset(args.data)
-    test = PushDataset(args.test) if args.test else None
+    data = _read_store(args, "data")
+    test = _read_store(args, "test") if args.test else None
     if test is not None and test.resolution != data.resolution:
         raise ValueError(f"--test is {test.resolution}x{test.resolution}, --data {data.resolution}x{data.resolution}")
     n = data.resolution
@@ -137,7 +149,6 @@ def _load_models(names, resolution, board):
 
 
 def cmd_evaluate(args) -> int:
-    from ..data.dataset import PushDataset
     from ..foresight.evaluation import lstsq_comparison, prediction_errors, summarize
 
     if args.what == "prediction":
@@ -147,7 +158,7 @@ def cmd_evaluate(args) -> int:
         if not args.test:
             raise ValueError("evaluate prediction needs --test (a random-action dataset)")
         check_outputs(args, files=("json",))
-        test = PushDataset(args.test)
+        test = _read_store(args, "test")
         arrays = test.arrays()
         models = _load_models(
             [m.strip() for m in (args.models or "identity,linear").split(",") if m.strip()],
@@ -169,7 +180,7 @@ def cmd_evaluate(args) -> int:
             raise ValueError("evaluate lstsq needs --data (a push-frame dataset)")
         check_outputs(args, files=("json", "plot"))
         train, test_pairs, seed = args.train or 800, args.test_pairs or 200, args.seed or 0
-        data = PushDataset(args.data)
+        data = _read_store(args, "data")
         lengths = data.config.action_grid.lengths
         length = lengths[len(lengths) // 2] if args.length is None else args.length
         n = data.resolution
@@ -224,16 +235,16 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from ..data.dataset import PushDataset
-    from ..foresight.dvf_training import train_dvf
-    from ..visualization.figures import save_training_curves
-
     check_outputs(args, files=("out",))
-    data = PushDataset(args.data)
+    data = _read_store(args, "data")
     if data.resolution % 8:
         raise ValueError(
             f"--data is {data.resolution}x{data.resolution}; the DVF networks need a resolution divisible by 8"
         )
+    # torch only once the input is known good: bad input is refused at once
+    from ..foresight.dvf_training import train_dvf
+    from ..visualization.figures import save_training_curves
+
     arrays = data.arrays()
     if args.max_samples:
         arrays = {k: v[: args.max_samples] for k, v in arrays.items()}

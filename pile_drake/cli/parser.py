@@ -72,6 +72,14 @@ def _add_executor_args(parser, what: str) -> None:
     )
 
 
+def _add_partial_arg(parser) -> None:
+    parser.add_argument(
+        "--partial",
+        action="store_true",
+        help="read a dataset whose collection has not finished: use the chunks written so far",
+    )
+
+
 def _add_marker_args(parser) -> None:
     from ..vision.marker_layout import MarkerLayout
 
@@ -223,6 +231,7 @@ def _add_fit(sub) -> None:
         "can come from) or full (every entry, as in the paper; the only choice for other methods)",
     )
     _add_executor_args(fit, "fit the rows")
+    _add_partial_arg(fit)
     fit.add_argument("--no-progress", action="store_true")
     fit.set_defaults(func=cmd_fit)
 
@@ -245,6 +254,7 @@ def _add_evaluate(sub) -> None:
     ev.add_argument("--workers", type=WORKERS, default=1)
     ev.add_argument("--plot", help="bar chart PNG (lstsq)")
     ev.add_argument("--json")
+    _add_partial_arg(ev)
     ev.add_argument("--no-progress", action="store_true")
     ev.set_defaults(func=cmd_evaluate)
 
@@ -284,6 +294,7 @@ def _add_train(sub) -> None:
     tr.add_argument("--max-samples", type=bounded_int(2, 10**8), help="use only the first N pairs")
     tr.add_argument("--threads", type=bounded_int(1, 1024), help="torch CPU threads")
     tr.add_argument("--half", action="store_true", help="store the final weights as float16 (half the size)")
+    _add_partial_arg(tr)
     tr.add_argument("--no-progress", action="store_true")
     tr.set_defaults(func=cmd_train)
 

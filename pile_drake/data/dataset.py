@@ -4,13 +4,17 @@ resumes, and verified chunk by chunk when read.
 Reading (:class:`PushDataset`) checks the layout up front and every chunk it returns
 against its checksums, so a missing, truncated or garbled chunk file is an error naming
 the chunk, never zeros or a codec traceback; :func:`collect` on an existing store
-re-collects exactly the chunks that fail.
+re-collects exactly the chunks that fail. Commands read through :func:`open_dataset`: a
+store another process is collecting into is refused, and a partial one is read only when
+asked for.
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import logging
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,18 +23,23 @@ import zarr
 from tqdm import tqdm
 
 from ..util.executor import map_unordered
+from ..util.files import FULL_DISK
 from .collect import CollectConfig, make_chunk
 from .store import (
     DETAILED,
     FIELDS,
+    FINISHED,
     array_layout,
     check_format,
     chunk_checksums,
     chunk_label,
     error_text,
+    mark_finished,
+    mark_unfinished,
     open_for_writing,
     open_group,
 )
+from .store_lock import check_not_written, writing
 
 log = logging.getLogger(__name__)
 
@@ -54,13 +63,32 @@ def collect(
     (:mod:`pile_drake.util.executor`, e.g. Ray) overrides the local pool of ``workers``.
     ``physics_class`` is the engine of a ``plant: multibody`` collection, stepping with the
     settings ``config.engine`` records (:func:`pile_drake.scenario.collection_engine`
-    gives both)."""
+    gives both).
+
+    Holds the store's writer lock throughout (:class:`~.store_lock.StoreBusy` if another
+    process holds it), and records the store as ``finished`` once every chunk is flagged
+    done. A full disk (or a read-only one) is an OSError naming the store: the chunk in
+    flight is not flagged done, so rerunning after freeing space collects it again."""
     config.validate()
     if config.plant != "pymunk" and (physics_class is None or not config.engine):
         raise ValueError(
             f"a {config.plant} collection needs its physics class and its engine's settings in "
             "CollectConfig.engine (pile_drake.scenario.collection_engine gives both)"
         )
+    path = Path(path)
+    with writing(path):
+        try:
+            _collect_held(config, path, workers, progress, on_chunk, executor, physics_class)
+        except OSError as err:
+            if err.errno not in (*FULL_DISK, errno.EROFS) or err.filename == str(path):
+                raise
+            # Name the store the user asked for, not the chunk file zarr was writing.
+            raise OSError(err.errno, os.strerror(err.errno), str(path)) from err
+    return path
+
+
+def _collect_held(config, path: Path, workers, progress, on_chunk, executor, physics_class) -> None:
+    """:func:`collect`'s work, with the store's writer lock held."""
     group = open_for_writing(path, config)
     existing = PushDataset(path)  # checks the layout (ValueError on damaged metadata)
     bad = existing.verify()
@@ -73,6 +101,7 @@ def collect(
             "" if len(bad) == 1 else "s",
             ", ".join(chunk_label(k, config) for k in bad),
         )
+        mark_unfinished(group)  # before any flag is cleared: the attribute never says whole wrongly
         flags = group["chunk_done"].with_config({"write_empty_chunks": True})
         for k in bad:
             flags[k] = False  # before any rewrite: a kill during the repair leaves it not done
@@ -95,7 +124,7 @@ def collect(
             bar.update(hi - lo)
             if on_chunk is not None:
                 on_chunk(k)
-    return Path(path)
+    mark_finished(group)  # every flag is set: those done before, and every chunk just written
 
 
 class PushDataset:
@@ -173,6 +202,16 @@ class PushDataset:
     @property
     def complete(self) -> bool:
         return bool(self._done.all())
+
+    @property
+    def finished(self) -> str | None:
+        """When the collection finished (UTC, ISO 8601), or None: for a partial store,
+        and for a whole one collected before the time was recorded."""
+        return self.group.attrs.get(FINISHED) if self.complete else None
+
+    def extent(self) -> str:
+        """How much of the collection is written: '90 of 300 pairs: 9 of 30 chunks'."""
+        return f"{len(self)} of {self.config.samples} pairs: {self.chunks_written} of {self.config.chunks} chunks"
 
     @property
     def chunks_written(self) -> int:
@@ -280,3 +319,25 @@ class PushDataset:
             h.update(name.encode())
             h.update(np.ascontiguousarray(arr).tobytes())
         return h.hexdigest()
+
+
+def open_dataset(path, partial: bool = False) -> PushDataset:
+    """The dataset at ``path``, to be read whole: :class:`~.store_lock.StoreBusy` while
+    another process collects into it (even with ``partial``), and a ValueError saying how
+    much is there when its collection has not finished, unless ``partial`` (its written
+    chunks are then the dataset: :meth:`PushDataset.arrays`; a store with none is refused
+    either way)."""
+    check_not_written(path)
+    data = PushDataset(path)
+    if data.complete:
+        return data
+    rerun = "rerun the same `pile-drake collect` command (same --out and arguments)"
+    if not data.chunks_written:
+        raise ValueError(f"dataset {str(data.path)!r} has no written chunk yet; {rerun} to collect it")
+    if not partial:
+        raise ValueError(
+            f"dataset {str(data.path)!r} is partial: {data.chunks_written} of {data.config.chunks} chunks "
+            f"({len(data)} of {data.config.samples} pairs) are collected; {rerun} to finish it, or pass "
+            "--partial to use what is there"
+        )
+    return data

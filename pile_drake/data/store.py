@@ -16,13 +16,20 @@ Layout of a store (one zarr group):
   flag is written out (as False) when the store is created, so a missing flag file is
   damage, not "not done".
 - attributes: ``config`` (the :class:`~pile_drake.data.collect.CollectConfig`),
-  ``format`` (this layout's version)"""
+  ``format`` (this layout's version), and ``finished`` (when the collection finished, UTC
+  ISO 8601, written once every done flag is set). The flags are the truth: a store with
+  every flag set is whole, with or without ``finished`` (stores collected before it was
+  recorded have none), and one with a flag unset is partial.
+
+A collection holds the store's writer lock (:mod:`.store_lock`) while it creates or
+writes it."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import shutil
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +48,7 @@ FIELDS = {
     "carrots": np.int32,
 }
 DETAILED = 8  # bad chunks described in full in an error; the rest are only named
+FINISHED = "finished"  # the attribute saying when the collection finished
 
 
 def _shape(name: str, config: CollectConfig) -> tuple[tuple, tuple]:
@@ -141,3 +149,15 @@ def open_for_writing(path, config: CollectConfig) -> zarr.Group:
     group.attrs["config"] = wanted
     building.rename(path)
     return zarr.open_group(str(path), mode="a")
+
+
+def mark_finished(group: zarr.Group) -> None:
+    """Record that every chunk of ``group`` is written (kept if already recorded)."""
+    if FINISHED not in group.attrs:
+        group.attrs[FINISHED] = datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def mark_unfinished(group: zarr.Group) -> None:
+    """Take back :func:`mark_finished`, before a done flag is cleared (a repair)."""
+    if FINISHED in group.attrs:
+        del group.attrs[FINISHED]
