@@ -136,6 +136,92 @@ def fault_rows(folder: Path) -> list[tuple]:
             proc.returncode == 0 and "400 random pairs" in proc.stdout,
         )
     )
+    return rows + store_being_written_rows(folder)
+
+
+def done_chunks(store: Path) -> int:
+    """How many chunks of ``store`` are flagged done, read directly (0 while it has none)."""
+    import zarr
+
+    try:
+        return int(zarr.open_group(str(store), mode="r")["chunk_done"][:].sum())
+    except Exception:  # not created yet
+        return 0
+
+
+def store_being_written_rows(folder: Path) -> list[tuple]:
+    """Datasets that are not whole (issue 30, part 4): a store another process is still
+    collecting is refused by readers and by a second writer, naming that process; once it
+    stopped, the partial store is refused unless --partial."""
+    store = folder / "w.zarr"
+    collect = ["collect", "--kind", "push-frame", "--samples", "400", "--chunk", "10", "--resolution", "16"]
+    collect += ["--no-progress", "--out", str(store)]
+    # Two collections into one new --out, started together: one holds the store, the other is refused.
+    first, second = (
+        subprocess.Popen([*CLI, *collect], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    )
+    deadline = time.monotonic() + 60
+    while first.poll() is None and second.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    refused, running = (first, second) if first.poll() is not None else (second, first)
+    while done_chunks(store) < 2 and running.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)  # some chunks written, so that the store is partial once stopped
+    line = last_line(refused.communicate(timeout=60)[1]) if refused.poll() is not None else "(still running)"
+    rows = [
+        (
+            "two collects on one new --out",
+            "pile-drake collect --out w.zarr, twice at once",
+            refused.returncode,
+            line,
+            refused.returncode == 2 and f"(pid {running.pid})" in line and running.poll() is None,
+        )
+    ]
+    holder = running.pid
+    for what, argv in (
+        ("fit on a store being collected", ["fit", "--data", str(store), "--out", str(folder / "m")]),
+        (
+            "fit --partial on a store being collected",
+            ["fit", "--data", str(store), "--out", str(folder / "m"), "--partial"],
+        ),
+        (
+            "evaluate on a store being collected",
+            ["evaluate", "prediction", "--models", "identity", "--test", str(store)],
+        ),
+    ):
+        proc = subprocess.run([*CLI, *argv], capture_output=True, text=True)
+        line = last_line(proc.stderr)
+        ok = proc.returncode == 2 and f"is being written by another process (pid {holder})" in line
+        rows.append(
+            (what, f"pile-drake {' '.join(argv[:2])} ... while collect --out w.zarr runs", proc.returncode, line, ok)
+        )
+    for proc in (running, refused):
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=120)
+    fit = ["fit", "--data", str(store), "--out", str(folder / "m"), "--no-progress"]
+    proc = subprocess.run([*CLI, *fit], capture_output=True, text=True)
+    line = last_line(proc.stderr)
+    rows.append(
+        (
+            "fit on the stopped, partial store",
+            "pile-drake fit --data w.zarr, after SIGTERM to the collect",
+            proc.returncode,
+            line,
+            proc.returncode == 2 and re.search(r"is partial: \d+ of 40 chunks .* pass --partial", line) is not None,
+        )
+    )
+    proc = subprocess.run([*CLI, *fit, "--partial"], capture_output=True, text=True)
+    line = last_line(proc.stderr)
+    rows.append(
+        (
+            "fit --partial on it",
+            "pile-drake fit --data w.zarr --partial",
+            proc.returncode,
+            line,
+            proc.returncode == 0 and re.search(r"using \d+ of 400 pairs: \d+ of 40 chunks", line) is not None,
+        )
+    )
     return rows
 
 

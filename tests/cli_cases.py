@@ -320,6 +320,29 @@ CASES = [
         2,
         "0 of 1 photos show the ChArUco board .* 3 are needed",
     ),
+    # datasets that are not whole (issue 30, part 4)
+    (
+        "partial dataset (fit)",
+        "fit --data {partial} --out {new}",
+        2,
+        r"dataset .*partial8.zarr' is partial: 1 of 2 chunks \(10 of 20 pairs\) are collected; rerun the same "
+        r"`pile-drake collect` command \(same --out and arguments\) to finish it, or pass --partial to use what is there",
+    ),
+    ("partial test set (fit --test)", "fit --data {push} --test {partial} --out {new}", 2, "partial8.zarr' is partial"),
+    (
+        "partial test set (evaluate)",
+        "evaluate prediction --models identity --test {partial}",
+        2,
+        r"partial8.zarr' is partial: 1 of 2 chunks \(10 of 20 pairs\)",
+    ),
+    ("partial dataset (evaluate lstsq)", "evaluate lstsq --data {partial}", 2, "partial8.zarr' is partial: 1 of 2"),
+    ("partial dataset (train)", "train dvf-affine --data {partial} --out {new}", 2, "partial8.zarr' is partial"),
+    (
+        "--partial on a dataset with no chunk yet",
+        "fit --data {unstarted} --out {new} --partial",
+        2,
+        r"unstarted8.zarr' has no written chunk yet; rerun the same `pile-drake collect` command",
+    ),
 ]
 
 
@@ -339,6 +362,8 @@ def make_files(folder: Path) -> dict[str, str]:
         "random": folder / "random8.zarr",
         "push12": folder / "push12.zarr",
         "damaged": folder / "damaged8.zarr",
+        "partial": folder / "partial8.zarr",
+        "unstarted": folder / "unstarted8.zarr",
         "model8": folder / "linear8.npz",
         "corrupt_model": folder / "corrupt.npz",
         "wide_mask": folder / "wide.png",
@@ -359,6 +384,9 @@ def make_files(folder: Path) -> dict[str, str]:
     shutil.copytree(files["random"], files["damaged"])
     chunk = next(p for p in sorted((files["damaged"] / "before").rglob("*")) if p.is_file() and p.name != "zarr.json")
     chunk.unlink()  # the first chunk of 'before'
+    for name, undone in (("partial", [0]), ("unstarted", [0, 1])):
+        shutil.copytree(files["push"], files[name])
+        unfinish(files[name], undone)  # as a collection stopped before these chunks were written
     assert main(["fit", "--data", str(files["push"]), "--out", str(folder / "linear8"), "--no-progress"]) == 0
     shutil.copy(files["model8"], files["corrupt_model"])
     shutil.copy(files["model8"].with_suffix(".json"), files["corrupt_model"].with_suffix(".json"))
@@ -386,6 +414,17 @@ def make_files(folder: Path) -> dict[str, str]:
         files[f"yaml_{name}"] = folder / f"{name}.yaml"
         files[f"yaml_{name}"].write_text(text)
     return {k: str(v) for k, v in files.items()}
+
+
+def unfinish(path: Path, chunks) -> None:
+    """Clear the done flags of ``chunks`` of the store at ``path``, and its finished time."""
+    import zarr
+
+    group = zarr.open_group(str(path), mode="a")
+    del group.attrs["finished"]
+    flags = group["chunk_done"].with_config({"write_empty_chunks": True})
+    for k in chunks:
+        flags[k] = False
 
 
 def command(case, files: dict[str, str]) -> list[str]:
