@@ -3,11 +3,8 @@ make datasets and foresight models and measure them."""
 
 from __future__ import annotations
 
-<<<<<<< HEAD
 import contextlib
-=======
 import sys
->>>>>>> wt-data
 from pathlib import Path
 
 from ..util import interrupts
