@@ -187,6 +187,30 @@ def test_no_image_for_longer_than_the_timeout_stops(controller):
     assert caught.value.result["wall_seconds_per_push"] is None
 
 
+def test_a_camera_that_never_gives_a_usable_image_stops_through_its_watchdog_with_the_last_reason(controller):
+    """Frames keep coming, none usable (an empty image array, then 0 x 0 images): the
+    camera watchdog stops the run (exit 3 under pile-drake), naming the last rejection,
+    not a size error of the first frame looked at."""
+    empty = lcmt_image_array()
+    empty.num_images, empty.images = 0, []
+    zero = edited(image_bytes(640, 480, compress=False)[0], width=0, height=0, row_stride=0, size=0, data=b"")
+    sent = []
+
+    def broken_camera(robot):
+        if not sent or robot.time > sent[-1] + 0.1:
+            robot.lcm.Publish("PILE_CAMERA", empty.encode() if len(sent) < 3 else zero)
+            sent.append(robot.time)
+
+    safety = dataclasses.replace(WIDE, image_timeout=1.0)
+    with pytest.raises(
+        HardwareFault, match=r"no valid camera image on PILE_CAMERA .* rejected, the last being"
+    ) as caught:
+        run(controller, Robot(camera_period=60.0, on_step=broken_camera), safety=safety)
+    assert len(sent) > 3 and "0x0" in str(caught.value)
+    assert caught.value.result["partial"] is True and caught.value.result["steps"] == []
+    assert sum(caught.value.result["rejected_messages"]["camera"].values()) >= 3
+
+
 def test_a_calibration_for_another_image_size_stops_the_run_naming_both_sizes(controller):
     c = dataclasses.replace(controller, calibration=dataclasses.replace(controller.calibration, image_size=(1280, 960)))
     with pytest.raises(
