@@ -207,15 +207,17 @@ def _add_collect(sub) -> None:
         required=True,
         help="push-frame: per push-length bin, aimed at the pile; random: uniform over the grid",
     )
-    col.add_argument("--samples", type=int, required=True)
-    col.add_argument("--seed", type=int, default=0)
+    col.add_argument("--samples", type=int, required=True, help="pairs to collect (the paper: 1,000 per push length)")
+    col.add_argument(
+        "--seed", type=int, default=0, help="collection seed: sample i depends on (seed, i) only (default 0)"
+    )
     col.add_argument("--out", required=True, help="zarr store path (resumed if it exists with the same arguments)")
     _add_executor_args(col, "collect")
-    col.add_argument("--resolution", type=int, default=32)
+    col.add_argument("--resolution", type=int, default=32, help="image resolution N (default 32)")
     col.add_argument("--chunk", type=int, default=50, help="samples per chunk (the unit of writing and resuming)")
     col.add_argument("--carrots", help="piece count range, e.g. 30-200 (the default)")
     col.add_argument("--plant", choices=PLANTS, default="pymunk", help="the pile's physics (default pymunk)")
-    col.add_argument("--no-progress", action="store_true")
+    col.add_argument("--no-progress", action="store_true", help="no progress bar")
     col.set_defaults(func=cmd_collect)
 
 
@@ -234,14 +236,18 @@ def _add_fit(sub) -> None:
     )
     _add_executor_args(fit, "fit the rows")
     _add_partial_arg(fit)
-    fit.add_argument("--no-progress", action="store_true")
+    fit.add_argument("--no-progress", action="store_true", help="no progress bar")
     fit.set_defaults(func=cmd_fit)
 
 
 def _add_evaluate(sub) -> None:
     """``pile-drake evaluate``."""
     ev = sub.add_parser("evaluate", help="prediction error of models, or the least-squares comparison")
-    ev.add_argument("what", choices=["prediction", "lstsq"])
+    ev.add_argument(
+        "what",
+        choices=["prediction", "lstsq"],
+        help="prediction: each model's one-step error on --test; lstsq: the paper's four least-squares fits",
+    )
     ev.add_argument(
         "--models",
         help="comma-separated model names (prediction; default identity,linear): any of "
@@ -253,18 +259,20 @@ def _add_evaluate(sub) -> None:
     ev.add_argument("--train", type=bounded_int(1, 10**7), help="training pairs (lstsq; default 800)")
     ev.add_argument("--test-pairs", type=bounded_int(1, 10**7), help="test pairs (lstsq; default 200)")
     ev.add_argument("--seed", type=bounded_int(0, 2**63 - 1), help="seed of the train/test split (lstsq; default 0)")
-    ev.add_argument("--workers", type=WORKERS, default=1)
+    ev.add_argument("--workers", type=WORKERS, default=1, help="local worker processes for the fits (lstsq)")
     ev.add_argument("--plot", help="bar chart PNG (lstsq)")
-    ev.add_argument("--json")
+    ev.add_argument("--json", help="write the errors to this JSON file")
     _add_partial_arg(ev)
-    ev.add_argument("--no-progress", action="store_true")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 
 
 def _add_inspect(sub) -> None:
     """``pile-drake inspect``."""
     ins = sub.add_parser("inspect", help="figures of a model's internals")
-    ins.add_argument("what", choices=["kernels"])
+    ins.add_argument(
+        "what", choices=["kernels"], help="kernels: the switched-linear model's kernels, one figure per push length"
+    )
     ins.add_argument("--model-path", help="switched-linear .npz (default: the shipped model)")
     ins.add_argument("--bin", type=bounded_int(0, 99), help="push-length bin (default: all)")
     ins.add_argument("--out", default="kernels", help="output folder")
@@ -274,7 +282,7 @@ def _add_inspect(sub) -> None:
 def _add_train(sub) -> None:
     """``pile-drake train``."""
     tr = sub.add_parser("train", help="train DVF-Original or DVF-Affine (resumable)")
-    tr.add_argument("kind", choices=DVF_MODELS)
+    tr.add_argument("kind", choices=DVF_MODELS, help="the network to train")
     tr.add_argument("--data", required=True, help="random-action store (dvf-original) or push-frame store (dvf-affine)")
     tr.add_argument("--out", required=True, help="model path (no suffix); checkpoints go to <out>.ckpt/")
     tr.add_argument("--epochs", type=bounded_int(1, 100_000), default=500, help="epochs per round (the paper: 500)")
@@ -284,20 +292,22 @@ def _add_train(sub) -> None:
         default=2,
         help="rounds, each restarting the StepLR schedule (the paper: 2)",
     )
-    tr.add_argument("--lr", type=positive_float, default=0.01)
+    tr.add_argument("--lr", type=positive_float, default=0.01, help="Adam's learning rate (the paper: 0.01)")
     tr.add_argument(
         "--step",
         type=bounded_int(1, 100_000),
         default=100,
         help="StepLR: multiply the rate by 0.1 every this many epochs",
     )
-    tr.add_argument("--batch-size", type=bounded_int(1, 65536), default=64)
-    tr.add_argument("--seed", type=bounded_int(0, 2**63 - 1), default=0)
+    tr.add_argument("--batch-size", type=bounded_int(1, 65536), default=64, help="pairs per step (default 64)")
+    tr.add_argument(
+        "--seed", type=bounded_int(0, 2**63 - 1), default=0, help="initial weights, split and batch order (default 0)"
+    )
     tr.add_argument("--max-samples", type=bounded_int(2, 10**8), help="use only the first N pairs")
     tr.add_argument("--threads", type=bounded_int(1, 1024), help="torch CPU threads")
     tr.add_argument("--half", action="store_true", help="store the final weights as float16 (half the size)")
     _add_partial_arg(tr)
-    tr.add_argument("--no-progress", action="store_true")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=cmd_train)
 
 
@@ -327,16 +337,16 @@ def _add_demo(sub) -> None:
     """``pile-drake demo``."""
     demo = sub.add_parser("demo", help="the main job: the closed loop in Meshcat, demo.html and figures in --out")
     demo.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
-    demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--carrots", type=int, default=100)
-    demo.add_argument("--pushes", type=int, default=30)
+    demo.add_argument("--seed", type=int, default=0, help="pile seed (default 0)")
+    demo.add_argument("--carrots", type=int, default=100, help="number of carrot pieces (default 100)")
+    demo.add_argument("--pushes", type=int, default=30, help="pushes per run (default 30)")
     demo.add_argument(
         "--model",
         default="linear",
         choices=MODEL_NAMES,
         help=f"foresight model: {', '.join(MODEL_NAMES)} (default linear, the shipped switched-linear one)",
     )
-    demo.add_argument("--target", default="square")
+    demo.add_argument("--target", default="square", help="square (default), circle, pentagon, L, ring, or a mask image")
     demo.add_argument("--interactive", action="store_true", help="pause before every push for the Meshcat controls")
     demo.add_argument("--keep-open", action="store_true", help="keep Meshcat serving after the run, until Ctrl+C")
     demo.set_defaults(func=cmd_demo)
@@ -346,7 +356,10 @@ def _add_report(sub) -> None:
     """``pile-drake report``."""
     rep = sub.add_parser("report", help="regenerate docs/results.md: the paper's tables and figures, and more")
     rep.add_argument("--quick", action="store_true", help="the reduced run (under 30 minutes on 2 cores)")
-    rep.add_argument("--out", help="folder of results.md and results/ (default docs)")
+    rep.add_argument(
+        "--out",
+        help="folder of results.md and results/ (default docs; with --render, the folder above the given results/)",
+    )
     rep.add_argument("--work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default 2)")
     rep.add_argument(
@@ -365,7 +378,7 @@ def _add_report(sub) -> None:
         metavar="RESULTS_JSON",
         help="only rewrite results.md from a run's results/results.json (no experiment is rerun)",
     )
-    rep.add_argument("--no-progress", action="store_true")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.set_defaults(func=cmd_report)
 
 
