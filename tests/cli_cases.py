@@ -346,6 +346,18 @@ CASES = [
         "is not a DVF-Affine index .*it is the sidecar of a switched-linear model",
     ),
     ("a folder as the target", "run --target {folder} --pushes 1", 2, "target mask image .* is a folder, not a file"),
+    (
+        "a DVF-Affine model over a linear one of the same name",
+        "train dvf-affine --data {push} --out {model8_stem} --epochs 1",
+        2,
+        "linear8.json' is the sidecar of a switched-linear model, which this dvf-affine model would overwrite",
+    ),
+    (
+        "a linear fit over a DVF-Affine index of the same name",
+        "fit --data {push} --out {trained}",
+        2,
+        "trained_lr0.01.json' is the sidecar of a dvf-affine model, which this switched-linear model would overwrite",
+    ),
     # resumes that check their settings (part 3)
     (
         "a resumed training with other settings",

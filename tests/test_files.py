@@ -90,3 +90,36 @@ def test_a_target_that_covers_the_whole_board_is_refused():
 
     with pytest.raises(ValueError, match="covers the whole board"):
         TargetSet.from_mask(np.ones((64, 64)), Board(), "all")
+
+
+def test_a_full_disk_names_the_file_asked_for_and_leaves_no_temporary(tmp_path):
+    import errno
+
+    from pile_drake.util.files import atomic_path
+
+    target = tmp_path / "result.json"
+    with pytest.raises(OSError) as err:
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
+    assert err.value.errno == errno.ENOSPC and err.value.filename == str(target)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_mid_run_is_exit_2_with_one_line(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from pile_drake.cli import main
+    from pile_drake.visualization import figures
+
+    def full(images, path, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(figures, "save_image_sequence", full)
+    out = tmp_path / "seq.png"
+    code = main(["run", "--model", "identity", "--pushes", "1", "--no-progress", "--images", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err == [
+        f"pile-drake: error: no space left on the device writing {str(out)!r}; nothing half-written was left: "
+        "free space and run the same command again"
+    ]

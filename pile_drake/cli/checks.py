@@ -129,6 +129,27 @@ def check_no_overwrite(args, outputs) -> None:
                     )
 
 
+def check_model_sidecar(sidecar, model: str, what: str = "--out") -> None:
+    """ValueError, before any work, when writing a ``model`` model would replace the JSON
+    ``sidecar`` of a model of another kind: a switched-linear model ``m`` (``m.npz``,
+    ``m.json``) and a DVF-Affine model ``m`` (index ``m.json``) share a name, and the
+    second would leave the first unloadable."""
+    import json
+
+    sidecar = Path(sidecar)
+    if not sidecar.is_file():
+        return
+    try:
+        found = json.loads(sidecar.read_text()).get("model")
+    except (OSError, ValueError, AttributeError):
+        found = None
+    if found != model:
+        kind = f"the sidecar of a {found} model" if found else "a file that is not a model's sidecar"
+        raise ValueError(
+            f"{what}: {str(sidecar)!r} is {kind}, which this {model} model would overwrite; choose another {what}"
+        )
+
+
 def check_model_path(model_names, model_path) -> None:
     """``--model-path`` names one learned model's file."""
     if not model_path:

@@ -10,7 +10,7 @@ from pathlib import Path
 from ..util import interrupts
 from ..util.files import format_path, sibling_path
 from ..util.resources import check_memory, collection_memory, least_squares_memory
-from .checks import Interrupted, check_outputs, reject, write_result_json
+from .checks import Interrupted, check_model_sidecar, check_outputs, reject, write_result_json
 from .loop_commands import executor_from_args
 
 
@@ -102,6 +102,7 @@ def cmd_fit(args) -> int:
             f"{args.method} (only the nnls fit splits its rows over workers)"
         )
     check_outputs(args, files=("out",))
+    check_model_sidecar(sibling_path(args.out, ".npz", ".json"), "switched-linear")
     data = _read_store(args, "data")
     test = _read_store(args, "test") if args.test else None
     if test is not None and test.resolution != data.resolution:
@@ -274,6 +275,10 @@ def settings_named_by_flags():
 
 def cmd_train(args) -> int:
     check_outputs(args, files=("out",))
+    if args.kind == "dvf-affine":
+        check_model_sidecar(format_path(args.out, ".json"), args.kind)
+    else:
+        check_model_sidecar(sibling_path(args.out, ".safetensors", ".json"), args.kind)
     data = _read_store(args, "data")
     if data.resolution % 8:
         raise ValueError(
