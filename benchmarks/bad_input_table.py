@@ -225,6 +225,91 @@ def store_being_written_rows(folder: Path) -> list[tuple]:
     return rows
 
 
+def _sha(path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def path_rows(files) -> list[tuple]:
+    """The user's own paths, kept as given (issue 30, part 1): commands that succeed."""
+    folder = Path(files["folder"]).parent
+    rows = []
+    neighbour = folder / "model_v1.npz"
+    before = _sha(neighbour)
+    out = folder / "model_v1.5"
+    proc = subprocess.run([*CLI, "fit", "--data", files["push"], "--out", str(out), "--no-progress"], **QUIET)
+    line = last_line(proc.stdout).replace(str(folder) + "/", "")
+    ok = proc.returncode == 0 and _sha(neighbour) == before and (folder / "model_v1.5.npz").is_file()
+    rows.append(
+        ("a dotted model name beside model_v1.npz", "pile-drake fit --out model_v1.5", proc.returncode, line, ok)
+    )
+    net = folder / "t_lr0.01"
+    train = [*CLI, "train", "dvf-affine", "--data", files["push"], "--out", str(net), "--epochs", "1"]
+    proc = subprocess.run([*train, "--restarts", "1", "--no-progress"], **QUIET)
+    bins = sorted(p.name for p in folder.glob("t_lr0.01_bin*.safetensors"))
+    line = last_line(proc.stdout).replace(str(folder) + "/", "")
+    run = [*CLI, "run", "--model", "dvf-affine", "--model-path", str(net), "--resolution", "8", "--pushes", "1"]
+    loads = subprocess.run([*run, "--no-progress"], **QUIET).returncode == 0
+    rows.append(
+        (
+            "DVF-Affine bins of a dotted name, then run on it",
+            "pile-drake train dvf-affine --out t_lr0.01; pile-drake run --model-path t_lr0.01",
+            proc.returncode,
+            f"{line}; {len(bins)} bin files; the run {'loads it' if loads else 'FAILED'}",
+            proc.returncode == 0 and len(bins) == 5 and loads,
+        )
+    )
+    return rows
+
+
+def full_disk_rows(files) -> list[tuple]:
+    """A full disk mid-work (ENOSPC), on a small tmpfs in a mount namespace of its own:
+    exit 2, one line naming the path. Needs root and unshare; skipped (no rows) without."""
+    import os
+    import shutil
+
+    if os.geteuid() != 0 or shutil.which("unshare") is None:
+        return []
+    rows = []
+    cases = [
+        (
+            "collect",
+            "256k",
+            False,
+            ["collect", "--kind", "random", "--samples", "300", "--chunk", "10"]
+            + ["--resolution", "16", "--no-progress", "--out", "{d}/c.zarr"],
+        ),
+        ("fit", "64k", True, ["fit", "--data", files["push"], "--out", "{d}/model", "--no-progress"]),
+        ("run --images", "64k", True, ["run", "--pushes", "2", "--no-progress", "--images", "{d}/seq.png"]),
+    ]
+    for what, size, fill, argv in cases:
+        with tempfile.TemporaryDirectory() as d:
+            filled = f"dd if=/dev/zero of={d}/fill bs=4k count=100000 2>/dev/null; " if fill else ""
+            command = " ".join(f"'{a.format(d=d)}'" for a in [*CLI, *argv])
+            script = f"mount -t tmpfs -o size={size} tmpfs {d} && {filled}exec {command}"
+            proc = subprocess.run(["unshare", "-m", "sh", "-c", script], **QUIET)
+            line = last_line(proc.stderr).replace(d + "/", "")
+            ok = (
+                proc.returncode == 2
+                and "no space left on the device writing" in line
+                and "Traceback" not in proc.stderr
+            )
+            rows.append(
+                (
+                    f"a full disk during {what}",
+                    f"pile-drake {' '.join(argv).format(d='FULL')}",
+                    proc.returncode,
+                    line,
+                    ok,
+                )
+            )
+    return rows
+
+
+QUIET = {"capture_output": True, "text": True}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--only-faults", action="store_true", help="skip the bad-input cases")
@@ -233,7 +318,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "cases"
         folder.mkdir()
-        rows = [] if args.only_faults else bad_input_rows(make_files(folder))
+        files = make_files(folder)
+        rows = [] if args.only_faults else bad_input_rows(files) + path_rows(files) + full_disk_rows(files)
         rows += fault_rows(Path(tmp))
     table = ["| # | case | command | exit | message | as expected |", "|---|---|---|---|---|---|"]
     for i, (what, cmd, code, line, ok) in enumerate(rows, 1):
