@@ -40,7 +40,7 @@ def test_bad_input_is_a_clear_error(tmp_path, capsys):
     assert main(["run", "--target", "hexagon", "--pushes", "1", "--no-progress"]) == 2
     assert "unknown target 'hexagon'" in capsys.readouterr().err
     assert main(["run", "--carrots", "0", "--pushes", "1", "--no-progress"]) == 2
-    assert "count" in capsys.readouterr().err
+    assert "--carrots must be in [1, 2000], got 0" in capsys.readouterr().err  # the flag, not PileParams.count
     assert main(["run", "--norm", "3", "--pushes", "1", "--no-progress"]) == 2
     assert "norm" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
