@@ -63,6 +63,18 @@ from pile_drake.scenario import (
             + "".join(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 9)}]\n" for i in range(1, 9)),
             "anchors and aliases",
         ),
+        # found by tests/test_cli_properties.py: a newline in a key kept the message from being
+        # one line; a key that is not a string was "not valid YAML: 'int' object has no attribute
+        # 'startswith'"; a top-level '_key' or tag was dropped unseen; deep nesting raised
+        # RecursionError (a traceback); a variant of no fields was "has the fields )"
+        ('"pu\\nshes": 1\n', r"unknown key 'pu\\nshes'"),
+        ('pile: {"fr\\niction": 0.5}\n', r"unknown key 'pile.fr\\niction'"),
+        ("1: 2\n", r"unknown key '1' \(ClosedLoopScenario has the fields"),
+        ("~: 1\n", "unknown key 'None'"),
+        ("_pushes: 3\n", "unknown key '_pushes'"),
+        ("!Iiwa {seed: 3}\n", "a scenario is an untagged mapping of ClosedLoopScenario fields, not !Iiwa"),
+        ("pile: " + "[" * 2000 + "]" * 2000 + "\n", "nested too deeply to read"),
+        ("adaptation: {forgetting: 0.5}\n", r"unknown key 'adaptation.forgetting' \(NoAdaptation has no fields\)"),
     ],
 )
 def test_a_bad_scenario_file_is_one_line_naming_the_file_and_the_key(tmp_path, text, message):

@@ -59,6 +59,10 @@ def check_yaml_structure(data: str, where: str) -> None:
         root = yaml.compose(data, Loader=yaml.SafeLoader)
     except yaml.YAMLError:
         return
+    except RecursionError:  # PyYAML composes nested collections recursively
+        raise ValueError(
+            f"{where}: nested too deeply to read (a scenario's values are mappings and lists a few levels deep)"
+        ) from None
     stack, seen = [root], set()
     while stack:
         node = stack.pop()
@@ -116,7 +120,9 @@ def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
         raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
     check_yaml_structure(data, where)
     try:
-        document = yaml_load(data=data)
+        # private: a top-level '_key' is refused as unknown below, not dropped unseen (and a
+        # key that is not a string, '1: 2', is not taken for one by the dropping)
+        document = yaml_load(data=data, private=True)
     except Exception as err:  # PyYAML's parser and scanner errors, under Drake's loader
         mark = getattr(err, "problem_mark", None)
         problem = getattr(err, "problem", None) or " ".join(str(err).split())
@@ -124,6 +130,10 @@ def load_scenario(path=None, data: str | None = None) -> ClosedLoopScenario:
         raise ValueError(f"{where}: not valid YAML: {problem}{at}") from None
     if document is None:
         raise ValueError(f"{where}: the file is empty; a scenario holds ClosedLoopScenario fields, e.g. 'seed: 3'")
+    if isinstance(document, dict) and "_tag" in document:
+        raise ValueError(
+            f"{where}: a scenario is an untagged mapping of ClosedLoopScenario fields, not {document['_tag']} {{...}}"
+        )
     try:
         check_old_keys(document)
         check_mapping(ClosedLoopScenario, document)

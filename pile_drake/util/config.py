@@ -186,7 +186,10 @@ def check_mapping(cls, data, where: str = "") -> None:
     hints = typing.get_type_hints(cls)
     for key, value in data.items():
         if key not in fields:
-            raise ValueError(f"unknown key '{where}{key}' ({cls.__name__} has the fields {', '.join(sorted(fields))})")
+            # repr: a key is the user's text, and a newline in it would break the one-line message
+            path = f"{where}{key}"
+            has = f"has the fields {', '.join(sorted(fields))}" if fields else "has no fields"
+            raise ValueError(f"unknown key {path!r} ({cls.__name__} {has})")
         kind = hints[key]
         options = variant_options(kind)
         if options:
