@@ -124,7 +124,8 @@ def test_collect_fit_evaluate_inspect_and_run_linear(tmp_path, capsys):
         assert "8x8 images, but the loop uses 32x32" in capsys.readouterr().err
         # and without a 32x32 file in $PILE_DRAKE_MODELS the error says what is missing
         assert main(["run", "--model", "linear", "--pushes", "1", "--no-progress"]) == 2
-        assert "linear_nnls_32.npz' does not exist" in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert f"no linear model for 32x32 images in {str(tmp_path)!r} (there: 8x8; expected linear_nnls_32.npz)" in err
     finally:
         del os.environ["PILE_DRAKE_MODELS"]
     assert main(["evaluate", "prediction", "--models", "oracle", "--test", str(test)]) == 2

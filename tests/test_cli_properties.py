@@ -145,8 +145,8 @@ class Mapping:
 
 def yaml_float(x: float) -> str:
     """``x`` as a YAML 1.1 float that PyYAML reads as one: a '.' in the mantissa and a
-    signed exponent (``1.0e+12``). Known, handled elsewhere (issue 30): ``1e12``, which
-    YAML 1.1 reads as a string, is refused as "must be a number"; it is not generated."""
+    signed exponent (``1.0e+12``). The spelling YAML 1.1 reads as a string (``1e12``) is
+    generated as a raw scalar of its own (:data:`scalars`)."""
     if math.isnan(x):
         return ".nan"
     if math.isinf(x):
@@ -221,9 +221,24 @@ scalars = st.one_of(
     st.sampled_from(["", "three", "linear", "square", "!Iiwa", "-", "1e12x"]).map(lambda s: (s, 1)),
     st.booleans(),
     st.none(),
-    st.sampled_from(["~", "yes", "off", "0x1f", "0o17", "1_000", "12:30", ".NaN", "-.Inf", "2.5e+3", "!!str 3"]).map(
-        Raw
-    ),
+    st.sampled_from(
+        [
+            "~",
+            "yes",
+            "off",
+            "0x1f",
+            "0o17",
+            "1_000",
+            "12:30",
+            ".NaN",
+            "-.Inf",
+            "2.5e+3",
+            "!!str 3",
+            "1e12",
+            "5e-1",
+            "1E3",
+        ]
+    ).map(Raw),
 )
 TAGS = st.sampled_from(
     ["!Iiwa", "!ScriptedBar", "!MultibodyPile", "!PymunkPile", "!RenderedCamera", "!BeamSearch", "!Bogus", "!!map"]
@@ -715,18 +730,10 @@ def check_result(command: str, flags: dict, result: str, what: str) -> None:
 
 def known_finding(argv: list[str], outcome: Outcome, broken: Broken) -> str | None:
     """What is known of a broken contract that these properties found and that is not
-    fixed yet (the causes lie outside the scenario's modules; the benchmark reports them),
-    else None."""
-    flags = parsed(argv[1:])
-    if broken.kind == "exit 2 with files written" and "is not supported (supported formats:" in outcome.err:
-        return (
-            "an --images or --plot name in a format matplotlib does not write (r.txt) is refused after the "
-            "run, once --json is written, and the message does not name the flag"
-        )
-    if broken.kind == "exit 2 without one error line" and "--record" in flags and "Meshcat listening" in outcome.err:
-        return "--record starts Meshcat before the model's file is checked: Meshcat's log line precedes the error"
-    if broken.kind == "raised ZeroDivisionError at results.py:117" and argv[0] == "sweep":
-        return "a sweep run whose pile starts inside the target (V_true 0, a few carrots) divides by zero in summarize_runs"
+    fixed yet, else None. None is open now: the three found while they were built (an
+    --images name matplotlib cannot write refused after the run, --record starting Meshcat
+    before the model's file was checked, a sweep whose pile started inside the target
+    dividing by zero) are fixed; a new one is listed here, with its cause, while it is."""
     return None
 
 

@@ -123,3 +123,21 @@ def test_a_full_disk_mid_run_is_exit_2_with_one_line(tmp_path, monkeypatch, caps
         f"pile-drake: error: no space left on the device writing {str(out)!r}; nothing half-written was left: "
         "free space and run the same command again"
     ]
+
+
+def test_a_pipe_or_device_is_written_to_not_replaced(tmp_path):
+    import os
+    import stat
+    import threading
+
+    from pile_drake.util.files import atomic_write_json
+
+    fifo = tmp_path / "result.fifo"  # as --json /dev/stdout is: renaming over it would replace it
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()))
+    reader.start()
+    atomic_write_json(fifo, {"pushes": 2})
+    reader.join(timeout=10)
+    assert got == ['{\n  "pushes": 2\n}'] and stat.S_ISFIFO(fifo.stat().st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.fifo"]

@@ -80,3 +80,25 @@ def test_runs_group_by_model_and_target_in_first_seen_order():
     assert list(groups) == [("linear", "square"), ("oracle", "square")]
     assert [r["seed"] for r in groups[("linear", "square")]] == [0, 1]
     assert longest_stuck_streak(runs[0]) == 0
+
+
+def test_a_pile_that_starts_inside_the_target_has_no_ratio_to_divide_by():
+    from pile_drake.loops.results import final_ratio, summarize_runs, summary_line
+
+    def run(v0, v1):
+        return {
+            "model": "linear",
+            "seed": 0,
+            "initial": {"V_true": v0, "coverage": 1.0},
+            "final": {"V_true": v1, "coverage": 1.0},
+            "steps": [],
+            "wall_seconds": 0.1,
+        }
+
+    inside, pushed_out, normal = run(0.0, 0.0), run(0.0, 0.01), run(0.04, 0.01)
+    assert [final_ratio(r) for r in (inside, pushed_out, normal)] == [0.0, None, 0.25]
+    s = summarize_runs([inside, pushed_out, normal])
+    assert s["ratios"] == [0.0, None, 0.25] and s["mean"] == 0.125 and s["converged"] == 1
+    assert summarize_runs([pushed_out])["mean"] is None
+    assert "inside the target from the start" in summary_line(inside)
+    assert "started inside the target" in summary_line(pushed_out)

@@ -57,9 +57,19 @@ def cmd_run(args) -> int:
     scenario = scenario_from_args(args)
     check_outputs(args, files=("json", "images", "plot", "record"))
     target = make_target(scenario)  # an unknown target or a bad mask image stops here, before Drake starts
+    model = None
+    if args.meshcat or args.record or args.interactive:
+        # Meshcat's server starts (and logs) only once what could refuse the run has not:
+        # the memory it needs, and the model's file (the oracle's model is the run's pile).
+        scenario.check_memory()
+        if scenario.model != "oracle":
+            from ..scenario_parts import make_model
+
+            model = make_model(scenario, None)
     meshcat = start_meshcat() if (args.meshcat or args.record or args.interactive) else None
     run = run_closed_loop(
         scenario,
+        model=model,
         progress=not args.no_progress,
         record_images=bool(args.images),
         meshcat=meshcat,
@@ -233,7 +243,7 @@ def cmd_sweep(args) -> int:
     for (model, target), runs in group_runs(results, "model", "target").items():
         s = summarize_runs(runs)
         print(
-            f"{model:>9} {target:>8} {s['runs']:>4} {s['mean']:>12.3f} +- {s['std']:.3f} "
+            f"{model:>9} {target:>8} {s['runs']:>4} {'n/a' if s['mean'] is None else format(s['mean'], '.3f'):>12} +- {s['std']:.3f} "
             f"{s['converged']:>4}/{s['runs']} {1e3 * s['median_control_seconds']:>12.2f}"
         )
         summary.append({"model": model, "target": target, **s})

@@ -69,6 +69,8 @@ def make_model(
         return OracleModel(physics, cycle, resolution, max_simulated=oracle_max_simulated, seed=seed, proposal=proposal)
     if name == "identity":
         return IdentityModel(resolution)
+    if not model_path and name in SHIPPED:
+        _check_shipped(name, resolution)
     if name == "linear":
         from .switched_linear.model import SwitchedLinearModel
 
@@ -85,6 +87,24 @@ def make_model(
         path = Path(model_path) if model_path else shipped_model_path(name, resolution)
         return load_dvf_model(name, path, resolution=resolution, board=board)
     raise ValueError(f"unknown foresight model {name!r}; available: {', '.join(MODEL_NAMES)}")
+
+
+def _check_shipped(name: str, resolution: int) -> None:
+    """FileNotFoundError saying what to do when no shipped ``name`` model is made for
+    ``resolution`` (the shipped ones are 32 x 32, the linear one 64 x 64 too)."""
+    path = shipped_model_path(name, resolution)
+    if not path.exists():
+        made = sorted(
+            int(p.stem.rsplit("_", 1)[1])
+            for p in models_dir().glob(f"{SHIPPED[name].format(resolution='*')}{path.suffix}")
+            if p.stem.rsplit("_", 1)[1].isdigit()
+        )
+        at = ", ".join(f"{n}x{n}" for n in made) or "none"
+        raise FileNotFoundError(
+            f"no {name} model for {resolution}x{resolution} images in {str(models_dir())!r} (there: {at}; "
+            f"expected {path.name}); "
+            f"choose one of those --resolution values, or give your own with --model-path"
+        )
 
 
 def _auto_proposal(board, resolution: int):

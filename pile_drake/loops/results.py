@@ -94,8 +94,11 @@ def summary_line(result: dict) -> str:
     image's V instead where the true pile is unknown (a real robot)."""
     key = "V_true" if result["initial"]["V_true"] is not None else "V"
     v0, v1 = result["initial"][key], result["final"][key]
-    ratio = v1 / v0 if v0 and v1 is not None else float("nan")
-    line = f"{result['model']} seed {result['seed']}: {key} {v0:.4f} -> {v1:.4f} m ({100 * ratio:.1f}% of initial)"
+    if v0 == 0:  # the pile started inside the target: there is no ratio to give
+        of_initial = "inside the target from the start" if v1 == 0 else "started inside the target"
+    else:
+        of_initial = f"{100 * v1 / v0:.1f}% of initial" if v0 is not None and v1 is not None else "nan% of initial"
+    line = f"{result['model']} seed {result['seed']}: {key} {v0:.4f} -> {v1:.4f} m ({of_initial})"
     if result["initial"]["coverage"] is not None:
         line += f", coverage {result['initial']['coverage']:.2f} -> {result['final']['coverage']:.2f}"
     line += f", {len(result['steps'])} pushes in {result['wall_seconds']:.1f} s"
@@ -110,19 +113,31 @@ def summary_line(result: dict) -> str:
     return line
 
 
+def final_ratio(result: dict) -> float | None:
+    """Final over initial ``V_true`` of a run: 0 for a pile inside the target from start
+    to end (nothing to do, done), None for one that started inside and was pushed out
+    (no ratio says how far)."""
+    v0, v1 = result["initial"]["V_true"], result["final"]["V_true"]
+    if v0 == 0:
+        return 0.0 if v1 == 0 else None
+    return v1 / v0
+
+
 def summarize_runs(runs: list[dict], converge_at: float = CONVERGED) -> dict:
     """Statistics over runs of one model and condition: the final / initial ``V_true``
     ratios, their mean and spread, how many converged (ratio <= ``converge_at``), the
-    median control step and the longest stuck streak (:func:`longest_stuck_streak`)."""
-    ratios = [r["final"]["V_true"] / r["initial"]["V_true"] for r in runs]
+    median control step and the longest stuck streak (:func:`longest_stuck_streak`). A run
+    without a ratio (:func:`final_ratio`) is left out of the mean and did not converge."""
+    ratios = [final_ratio(r) for r in runs]
+    known = [x for x in ratios if x is not None]
     ctrl = [s["control_seconds"] for r in runs for s in r["steps"]]
     stuck = [longest_stuck_streak(r) for r in runs]
     return {
         "runs": len(runs),
         "ratios": ratios,
-        "mean": statistics.mean(ratios),
-        "std": statistics.pstdev(ratios) if len(ratios) > 1 else 0.0,
-        "converged": sum(x <= converge_at for x in ratios),
+        "mean": statistics.mean(known) if known else None,
+        "std": statistics.pstdev(known) if len(known) > 1 else 0.0,
+        "converged": sum(x is not None and x <= converge_at for x in ratios),
         "median_control_seconds": statistics.median(ctrl) if ctrl else 0.0,
         "max_repeats": max(stuck) if stuck else 0,
     }

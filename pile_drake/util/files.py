@@ -28,6 +28,11 @@ def atomic_path(path, suffix: str = "", private: bool = False):
     process's own, for files that several processes may write at once (a shared cache):
     the fixed name would let one writer truncate or rename another's half-written file."""
     path = Path(path)
+    if path.exists() and not path.is_file() and not path.is_dir():
+        # A device or a pipe (--json /dev/stdout): written to as it is; a rename would
+        # replace /dev/null with a regular file.
+        yield path
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     own = f".{os.getpid()}.{secrets.token_hex(4)}" if private else ""
     tmp = path.with_name(f"{path.name}{own}.tmp{suffix}")
