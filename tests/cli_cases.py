@@ -358,6 +358,12 @@ CASES = [
         2,
         "trained_lr0.01.json' is the sidecar of a dvf-affine model, which this switched-linear model would overwrite",
     ),
+    (
+        "a model named like another's bin",
+        "train dvf-affine --data {push} --out {trained}_bin0 --epochs 1",
+        2,
+        "trained_lr0.01_bin0.json' is the sidecar of bin 0 of a DVF-Affine model, which this dvf-affine",
+    ),
     # resumes that check their settings (part 3)
     (
         "a resumed training with other settings",

@@ -129,25 +129,33 @@ def check_no_overwrite(args, outputs) -> None:
                     )
 
 
-def check_model_sidecar(sidecar, model: str, what: str = "--out") -> None:
+def check_model_sidecar(sidecar, model: str, what: str = "--out", network_of_bin: bool = False) -> None:
     """ValueError, before any work, when writing a ``model`` model would replace the JSON
-    ``sidecar`` of a model of another kind: a switched-linear model ``m`` (``m.npz``,
-    ``m.json``) and a DVF-Affine model ``m`` (index ``m.json``) share a name, and the
-    second would leave the first unloadable."""
+    ``sidecar`` of another model: a switched-linear model ``m`` (``m.npz``, ``m.json``)
+    and a DVF-Affine model ``m`` (index ``m.json``) share a name, and so do DVF-Affine
+    ``m``'s bin 0 (``m_bin0.json``) and a model ``m_bin0``; the second would leave the
+    first unloadable. ``network_of_bin``: ``sidecar`` is that of one of the model's bins."""
     import json
 
     sidecar = Path(sidecar)
     if not sidecar.is_file():
         return
     try:
-        found = json.loads(sidecar.read_text()).get("model")
+        doc = json.loads(sidecar.read_text())
+        found, is_bin = doc.get("model"), "bin" in doc and doc.get("model") == "dvf-affine"
     except (OSError, ValueError, AttributeError):
-        found = None
-    if found != model:
-        kind = f"the sidecar of a {found} model" if found else "a file that is not a model's sidecar"
-        raise ValueError(
-            f"{what}: {str(sidecar)!r} is {kind}, which this {model} model would overwrite; choose another {what}"
-        )
+        found, is_bin = None, False
+    if found == model and is_bin == network_of_bin:
+        return
+    if found is None:
+        kind = "a file that is not a model's sidecar"
+    elif is_bin:
+        kind = f"the sidecar of bin {doc['bin']} of a DVF-Affine model"
+    else:
+        kind = f"the sidecar of a {found} model"
+    raise ValueError(
+        f"{what}: {str(sidecar)!r} is {kind}, which this {model} model would overwrite; choose another {what}"
+    )
 
 
 def check_model_path(model_names, model_path) -> None:

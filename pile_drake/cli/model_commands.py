@@ -275,11 +275,14 @@ def settings_named_by_flags():
 
 def cmd_train(args) -> int:
     check_outputs(args, files=("out",))
+    data = _read_store(args, "data")
     if args.kind == "dvf-affine":
         check_model_sidecar(format_path(args.out, ".json"), args.kind)
+        out = Path(args.out)
+        for b in range(len(data.config.action_grid.lengths)):
+            check_model_sidecar(out.parent / f"{out.name}_bin{b}.json", args.kind, network_of_bin=True)
     else:
         check_model_sidecar(sibling_path(args.out, ".safetensors", ".json"), args.kind)
-    data = _read_store(args, "data")
     if data.resolution % 8:
         raise ValueError(
             f"--data is {data.resolution}x{data.resolution}; the DVF networks need a resolution divisible by 8"
