@@ -136,6 +136,26 @@ def fault_rows(folder: Path) -> list[tuple]:
             proc.returncode == 0 and "400 random pairs" in proc.stdout,
         )
     )
+    # Last: Ray starts slowly (10 s here). ray.init had replaced the SIGTERM handler (exit 134
+    # or 1, nothing written); the finished runs must be kept as on the local pool.
+    ray_sweep = folder / "ray_sweep.json"
+    code, line = interrupt(
+        ["sweep", "--ray-address", "local", "--seeds", "0-40", "--pushes", "30", "--carrots", "30"]
+        + ["--no-progress", "--json", str(ray_sweep)],
+        signal.SIGTERM,
+        25.0,
+        folder,
+    )
+    partial = ray_sweep.exists() and json.loads(ray_sweep.read_text()).get("partial") is True
+    rows.append(
+        (
+            "SIGTERM during a Ray sweep",
+            "pile-drake sweep --ray-address local --seeds 0-40 --json ray_sweep.json, SIGTERM after 25 s",
+            code,
+            line,
+            code == 130 and partial and "marked partial" in line,
+        )
+    )
     return rows
 
 

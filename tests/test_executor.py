@@ -145,3 +145,35 @@ def test_stopping_a_map_part_way_drops_the_queued_items_and_ends_the_workers():
     results.close()  # what an interrupted consumer does (KeyboardInterrupt unwinds through it)
     assert time.monotonic() - started < 5, "the queued items ran for nobody"
     assert sorted(x * x for x, _ in first) == sorted(r for _, r in first)
+
+
+def test_ray_addresses_are_read_as_host_and_port():
+    from pile_drake.util.executor import _host_port
+
+    assert _host_port("10.0.0.5:6380") == ("10.0.0.5", 6380)
+    assert _host_port("head.example.org") == ("head.example.org", 6379)  # ray start's GCS port
+    assert _host_port("[::1]:7000") == ("::1", 7000)
+    assert _host_port("ray://head:10002") == ("head", 10002)
+    assert _host_port("ray://head") == ("head", 10001)  # the Ray client's port
+    for bad in ("http://head:80", ":6379", "head:port"):
+        with pytest.raises(ValueError, match="not an address"):
+            _host_port(bad)
+
+
+def test_a_ray_address_is_probed_before_ray_starts():
+    import socket
+
+    from pile_drake.util.executor import probe_ray_address
+
+    with socket.socket() as server:  # something listening: the probe lets ray.init try it
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        probe_ray_address(f"127.0.0.1:{port}")
+    # the same port, closed now: refused at once, naming the address
+    started = time.monotonic()
+    with pytest.raises(ValueError, match=rf"--ray-address '127.0.0.1:{port}': no Ray cluster answers there"):
+        probe_ray_address(f"127.0.0.1:{port}")
+    assert time.monotonic() - started < 5
+    with pytest.raises(ValueError, match="'no-such-host.invalid' does not resolve"):
+        probe_ray_address("no-such-host.invalid:6379")

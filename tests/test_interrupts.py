@@ -71,3 +71,17 @@ def test_keep_finished_raises_what_then_returns_counted_at_the_interrupt():
         assert err.value.__cause__ is None and err.value.__suppress_context__
         with pytest.raises(ValueError), interrupts.keep_finished(lambda: Kept("never")):
             raise ValueError("not an interrupt")
+
+
+def test_a_handler_a_library_installs_in_c_is_undone():
+    import ctypes
+
+    libc = ctypes.CDLL(None)
+    libc.signal.restype = ctypes.c_void_p
+    libc.signal.argtypes = (ctypes.c_int, ctypes.c_void_p)
+    with interrupts.handling():
+        with interrupts.handlers_kept():
+            libc.signal(int(signal.SIGTERM), 1)  # SIG_IGN, set behind Python's back (as Ray's core does)
+        with pytest.raises(KeyboardInterrupt):  # ignored, had the handler not come back
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(2)

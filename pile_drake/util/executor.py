@@ -14,7 +14,9 @@ same results for the same seeds.
   nobody (:func:`_die_with_parent`).
 - ``RayExecutor(address)``: Ray tasks. ``address="auto"`` joins a running cluster,
   ``"local"`` starts a local Ray instance (``num_cpus`` of them), anything else is passed
-  to ``ray.init(address=...)``. Ray is imported only here, only when asked for.
+  to ``ray.init(address=...)`` once :func:`probe_ray_address` found something there (an
+  absent cluster is refused in seconds, not retried for minutes). Ctrl-C and SIGTERM
+  stop a map as on the local pool. Ray is imported only here, only when asked for.
 """
 
 from __future__ import annotations
@@ -145,30 +147,117 @@ class LocalExecutor:
         return f"LocalExecutor(workers={self.workers})"
 
 
+# How long a Ray address may take to accept a TCP connection before it is refused: a GCS
+# on a reachable host answers in milliseconds; an address that drops packets would
+# otherwise keep ray.init retrying for minutes.
+RAY_PROBE_SECONDS = 3.0
+# Ray's defaults: the GCS port of ``ray start --head`` and the port of a ``ray://`` client server.
+_RAY_PORTS = {"": 6379, "ray": 10001}
+
+
+def _host_port(address: str) -> tuple[str, int]:
+    """``(host, port)`` of ``host:port``, ``[v6]:port`` or ``ray://host:port`` (Ray's default
+    port when none is given); ValueError naming the address when it is neither."""
+    from urllib.parse import urlsplit
+
+    scheme = address.split("://", 1)[0] if "://" in address else ""
+    try:
+        parts = urlsplit(address if scheme else f"//{address}")
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if not host or scheme not in _RAY_PORTS:
+        raise ValueError(
+            f"--ray-address {address!r}: not an address; give 'auto', 'local', host:port or ray://host:port"
+        )
+    return host, port or _RAY_PORTS[scheme]
+
+
+def probe_ray_address(address: str, timeout: float = RAY_PROBE_SECONDS) -> None:
+    """Raise ValueError, within about ``timeout`` seconds (s), unless a Ray cluster may answer at
+    ``address``: for ``auto``, Ray's own lookup of a cluster running on this machine (or
+    ``$RAY_ADDRESS``) finds one; for ``host:port``, the host resolves and its port accepts
+    a TCP connection. Without it ``ray.init`` retried an unreachable address for minutes,
+    and ``auto`` with no cluster ended in a traceback."""
+    import socket
+
+    def refuse(why: str):
+        return ValueError(f"--ray-address {address!r}: no Ray cluster answers there ({why})")
+
+    target = address
+    if address == "auto":
+        from ray._private.services import canonicalize_bootstrap_address_or_die
+
+        try:
+            target = canonicalize_bootstrap_address_or_die("auto")
+        except ConnectionError:
+            raise refuse("none runs on this machine: start one with 'ray start --head', or use 'local'") from None
+    host, port = _host_port(target)
+    try:
+        socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except OSError:
+        raise refuse(f"the host name {host!r} does not resolve") from None
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except TimeoutError:
+        raise refuse(f"{host}:{port} did not answer in {timeout:g} s") from None
+    except OSError as err:
+        raise refuse(f"{host}:{port}: {(err.strerror or str(err)).lower()}") from None
+
+
 class RayExecutor:
     def __init__(self, address: str = "auto", num_cpus: int | None = None):
+        from . import interrupts
+
+        if address not in ("local", "auto"):
+            probe_ray_address(address)  # first: a wrong address is refused with or without Ray
         try:
             import ray
         except ImportError:  # pragma: no cover - depends on the environment
             raise ValueError("--ray-address needs Ray: pip install 'pile-drake[ray]'") from None
         self.ray = ray
         if not ray.is_initialized():
-            if address == "local":
-                # Loopback only: a local instance needs no other interface.
-                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
-            else:
-                ray.init(address=address, log_to_driver=False)
+            if address == "auto":
+                probe_ray_address(address)
+            # ray.init replaces this process's SIGTERM handler twice: in Python with one
+            # that exits at once, and in its C++ core with Abseil's failure handler, which
+            # aborts (exit 134, nothing written). Ctrl-C and SIGTERM stay this program's.
+            with interrupts.handlers_kept():
+                try:
+                    if address == "local":
+                        # Loopback only: a local instance needs no other interface.
+                        ray.init(
+                            num_cpus=num_cpus,
+                            include_dashboard=False,
+                            log_to_driver=False,
+                            _node_ip_address="127.0.0.1",
+                        )
+                    else:
+                        ray.init(address=address, log_to_driver=False)
+                except ConnectionError as err:  # something answered the probe, but not Ray's GCS
+                    raise ValueError(f"--ray-address {address!r}: no Ray cluster answers there ({err})") from None
+                except SystemExit as stop:
+                    # A SIGTERM while ray.init ran met Ray's handler, sys.exit(SIGTERM).
+                    if stop.code != signal.SIGTERM:
+                        raise
+                    raise interrupts.signalled() from None
         self.address = address
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         ray = self.ray
         remote = ray.remote(fn)
         pending = {remote.remote(item): item for item in items}
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            ref = done[0]
-            item = pending.pop(ref)
-            yield item, ray.get(ref)
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                ref = done[0]
+                item = pending.pop(ref)
+                yield item, ray.get(ref)
+        finally:
+            # Interrupted, an error, or the caller stopped iterating: the queued and
+            # running tasks would run on for nobody (on a cluster, after this program ends).
+            for ref in pending:
+                ray.cancel(ref)
 
     @property
     def workers(self) -> int:

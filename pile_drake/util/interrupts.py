@@ -24,6 +24,14 @@ def _on_signal(signum, frame):
     raise KeyboardInterrupt
 
 
+def signalled() -> KeyboardInterrupt:
+    """The exception for a SIGINT or SIGTERM that another handler than this module's
+    caught (a library's, installed for a while): remembered as :func:`handling`'s are."""
+    global _requested
+    _requested = True
+    return KeyboardInterrupt()
+
+
 def is_interrupt(err: BaseException) -> bool:
     """Whether ``err`` is, or was caused by, Ctrl-C or SIGTERM."""
     return isinstance(err, KeyboardInterrupt) or _requested
@@ -48,6 +56,26 @@ def handling():
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         _requested = False
+
+
+@contextlib.contextmanager
+def handlers_kept():
+    """The SIGINT and SIGTERM handlers in force before the block are in force after it,
+    whatever a library installed meanwhile (in Python or, with ``sigaction``, in C: setting
+    a Python handler again replaces a C one). Outside the main thread nothing changes."""
+    try:
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # pragma: no cover - not the main thread
+        previous = {}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            if handler is not None:  # None: set outside Python, nothing to restore it with
+                try:
+                    signal.signal(sig, handler)
+                except ValueError:  # pragma: no cover - not the main thread
+                    pass
 
 
 class Interruption:
