@@ -320,6 +320,41 @@ CASES = [
         2,
         "0 of 1 photos show the ChArUco board .* 3 are needed",
     ),
+    # remote engines, costs and flags without effect (issue 30, parts 6, 7, 9)
+    (
+        "Ray at a closed port",
+        "sweep --ray-address 127.0.0.1:1 --seeds 0 --pushes 1",
+        2,
+        r"--ray-address '127.0.0.1:1': no Ray cluster answers there \(127.0.0.1:1: connection refused\)",
+    ),
+    (
+        "Ray at a host that does not resolve",
+        "collect --kind random --samples 10 --out {new}.zarr --ray-address no-such-host.invalid:6379",
+        2,
+        r"--ray-address 'no-such-host.invalid:6379': no Ray cluster answers there \(the host name .* does not resolve\)",
+    ),
+    ("Ray at a URL", "sweep --ray-address http://head:80 --seeds 0 --pushes 1", 2, "'http://head:80': not an address"),
+    (
+        "a sweep of 100,000 seeds",
+        "sweep --seeds 0-99999",
+        2,
+        r"= 100,000 runs of 30 pushes .*; about .* on 1 worker: more than the 1 h .*; give --accept-cost to run",
+    ),
+    (
+        "a plan 10 deep with a beam of 1000",
+        "run --horizon 10 --beam 1000 --pushes 1",
+        2,
+        r"29,163,240 candidate pushes scored per decision; about .*: more than the 10,000,000 .* --accept-cost",
+    ),
+    (
+        "a beam for a greedy run",
+        "run --beam 8 --pushes 1",
+        2,
+        "--beam does not apply with --horizon 1: a beam search needs a plan of two pushes or more",
+    ),
+    ("a beam for a greedy sweep", "sweep --beam 8 --seeds 0 --pushes 1", 2, "--beam does not apply with --horizon 1"),
+    ("a sweep of no model", "sweep --models , --seeds 0 --pushes 1", 2, "--models ',' names no model"),
+    ("a sweep of no target", "sweep --targets ,, --seeds 0 --pushes 1", 2, "--targets ',,' names no target"),
 ]
 
 

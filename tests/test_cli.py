@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from pile_drake.cli import main
 
 
@@ -235,3 +237,62 @@ def test_a_pile_fault_exits_4_naming_the_push_and_keeps_what_finished(tmp_path, 
     k = r["fault"]["push"]
     assert r["partial"] and len(r["steps"]) == k >= 1
     assert len(err) == 1 and f"failed during push {k + 1} of 3" in err[0] and "carrot 2 has a non-finite" in err[0]
+
+
+def absent_cluster_addresses():
+    """Addresses where no Ray cluster runs: a closed port, a name that does not resolve,
+    and 'auto' when Ray's lookup finds no cluster on this machine."""
+    addresses = ["127.0.0.1:1", "no-such-host.invalid:6379"]
+    try:
+        from ray._private.services import find_bootstrap_address, find_gcs_addresses
+
+        if not find_gcs_addresses() and not find_bootstrap_address(None):
+            addresses.append("auto")
+    except ImportError:
+        pass
+    return addresses
+
+
+@pytest.mark.parametrize("address", absent_cluster_addresses())
+def test_an_absent_ray_cluster_is_refused_in_seconds(tmp_path, capsys, monkeypatch, address):
+    import time
+
+    pytest.importorskip("ray")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    out = tmp_path / "s.json"
+    started = time.monotonic()
+    code = main(
+        ["sweep", "--ray-address", address, "--seeds", "0", "--pushes", "1", "--json", str(out), "--no-progress"]
+    )
+    assert time.monotonic() - started < 15  # a hang guard: ray.init retried such an address for minutes
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and f"--ray-address '{address}': no Ray cluster answers there" in err[0]
+    assert not out.exists()
+
+
+def test_work_beyond_the_bound_is_refused_with_its_estimate(tmp_path, capsys):
+    from pile_drake.control.planning import candidates_per_decision
+
+    out = tmp_path / "s.json"
+    assert main(["sweep", "--seeds", "0-99999", "--json", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "100,000 runs of 30 pushes" in err and "about " in err and "--accept-cost" in err
+    assert main(["run", "--horizon", "10", "--beam", "1000", "--pushes", "1", "--json", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{candidates_per_decision(10, 1000, 3240):,} candidate pushes scored per decision" in err
+    assert "--accept-cost" in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_accept_cost_lets_the_work_start(tmp_path, capsys, monkeypatch):
+    from pile_drake.cli import costs
+
+    monkeypatch.setattr(costs, "BOUND_SECONDS", 0.0)  # any sweep is beyond it now
+    monkeypatch.setattr(costs, "ANNOUNCE_SECONDS", 0.0)
+    out = tmp_path / "s.json"
+    argv = ["sweep", "--seeds", "0", "--pushes", "1", "--carrots", "20", "--json", str(out), "--no-progress"]
+    assert main(argv) == 2 and "give --accept-cost" in capsys.readouterr().err and not out.exists()
+    assert main([*argv, "--accept-cost"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("sweep: 1 model x 1 target x 1 seed = 1 run of 1 push (1 push); about ")
+    assert len(json.loads(out.read_text())["runs"]) == 1

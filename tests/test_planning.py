@@ -107,3 +107,22 @@ def test_the_switched_linear_plan_looks_further_than_its_first_push():
     after = model.predict(image, actions[greedy.index][None])[0]
     greedy_pair = greedy_action(model, after, actions, lyap).predicted_value
     assert len(plan.sequence) == 2 and plan.sequence_value <= greedy_pair + 1e-9
+
+
+class CountingModel(GraphModel):
+    """GraphModel that counts the candidate pushes it is asked to score."""
+
+    scored = 0
+
+    def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
+        self.scored += len(actions)
+        return super().lyapunov_values(image, actions, lyapunov, pile_state)
+
+
+@pytest.mark.parametrize(("horizon", "beam"), [(1, 1), (2, 1), (2, 2), (3, 2), (3, 5), (4, 100)])
+def test_the_candidate_count_is_what_the_planner_scores(horizon, beam):
+    from pile_drake.control.planning import candidates_per_decision
+
+    model = CountingModel(N)
+    plan_action(model, start(), ACTIONS, PixelValue(), horizon, beam)
+    assert model.scored == candidates_per_decision(horizon, beam, len(ACTIONS))

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..util import interrupts
 from .checks import Interrupted, check_model_path, check_outputs, reject, write_result_json
+from .costs import announce, check_cost, run_cost, sweep_cost, sweep_workers
 from .scenario_flags import SCENARIO_FLAGS, scenario_with_flags
 
 
@@ -20,6 +21,7 @@ def scenario_from_args(args):
         reject(args, ("oracle_subset", "oracle_proposal"), f"to model {scenario.model!r} (only to the oracle)")
     if not (args.meshcat or args.record or args.interactive):
         reject(args, ("keep_open",), "without --meshcat, --record or --interactive")
+    check_beam(args.beam, scenario.planner.horizon)
     return scenario
 
 
@@ -52,11 +54,15 @@ def cmd_run(args) -> int:
         from .robot_commands import cmd_run_hardware
 
         args.arm = True  # the arm's push cycle, unless the YAML set one up
-        return cmd_run_hardware(args, scenario_from_args(args))
+        scenario = scenario_from_args(args)
+        announce(check_cost(run_cost(scenario), args.accept_cost))  # a plan's size: no time is measured
+        return cmd_run_hardware(args, scenario)
     reject(args, ("lcm_url", "calibration"), "without --hardware lcm")
     scenario = scenario_from_args(args)
     check_outputs(args, files=("json", "images", "plot", "record"))
+    cost_line = check_cost(run_cost(scenario), args.accept_cost)
     target = make_target(scenario)  # an unknown target or a bad mask image stops here, before Drake starts
+    announce(cost_line)
     meshcat = start_meshcat() if (args.meshcat or args.record or args.interactive) else None
     run = run_closed_loop(
         scenario,
@@ -174,6 +180,34 @@ def parse_seeds(text: str) -> list[int]:
     return out
 
 
+# The flags of ``sweep`` that set each run's scenario as they set ``run``'s.
+SWEEP_FLAGS = (
+    "pushes",
+    "resolution",
+    "plant",
+    "camera",
+    "target_fill",
+    "horizon",
+    "beam",
+    "adapt",
+    "carrots",
+)
+
+
+def names_of(text: str, flag_name: str, what: str) -> list[str]:
+    """The comma-separated names of ``--flag_name``; ValueError when it names none."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ValueError(f"--{flag_name} {text!r} names no {what}; give one or more, separated by commas")
+    return names
+
+
+def check_beam(beam, horizon) -> None:
+    """ValueError when ``--beam`` was given for a plan of one push, where it changes nothing."""
+    if beam is not None and horizon == 1:
+        raise ValueError("--beam does not apply with --horizon 1: a beam search needs a plan of two pushes or more")
+
+
 def executor_from_args(args):
     from ..util.executor import make_executor
 
@@ -188,43 +222,36 @@ def cmd_sweep(args) -> int:
     from ..scenario_parts import make_model, make_pile, make_target
     from ..util.executor import map_with_progress
 
-    models = [m.strip() for m in args.models.split(",") if m.strip()]
-    targets = [t.strip() for t in args.targets.split(",") if t.strip()]
-    if not models or not targets:
-        raise ValueError(f"--{'models' if not models else 'targets'} names none")
+    models, targets = names_of(args.models, "models", "model"), names_of(args.targets, "targets", "target")
     check_model_path(models, args.model_path)
     check_outputs(args, files=("json",))
     seeds = parse_seeds(args.seeds)
+    check_beam(args.beam, args.horizon)
+
+    def scenario(model, target, seed):
+        flags = {name: getattr(args, name) for name in SWEEP_FLAGS}
+        flags.update(model=model, target=target, seed=seed, model_path=args.model_path or "")
+        return scenario_with_flags(ClosedLoopScenario(), flags)
+
+    first = {model: scenario(model, targets[0], seeds[0]) for model in models}
+    workers = sweep_workers(args.workers, args.ray_address, len(models) * len(targets) * len(seeds))
+    cost_line = check_cost(sweep_cost(first, len(targets), len(seeds), workers), args.accept_cost)
     jobs = []
     for model in models:
         for target in targets:
             for seed in seeds:
-                sc = scenario_with_flags(
-                    ClosedLoopScenario(),
-                    {
-                        "model": model,
-                        "target": target,
-                        "seed": seed,
-                        "pushes": args.pushes,
-                        "resolution": args.resolution,
-                        "model_path": args.model_path or "",
-                        "plant": args.plant,
-                        "camera": args.camera,
-                        "target_fill": args.target_fill,
-                        "horizon": args.horizon,
-                        "beam": args.beam,
-                        "adapt": args.adapt,
-                        "carrots": args.carrots,
-                    },
-                )
-                jobs.append(sc.to_dict())  # the flat form a worker rebuilds
+                jobs.append(scenario(model, target, seed).to_dict())  # the flat form a worker rebuilds
+        sc = first[model]
         sc.check_memory()
         make_model(sc, make_pile(sc)[0])  # a missing or mismatched model file stops here, not in a worker
     for target in targets:
         make_target(sc.replace(target=target))
+    # Started before the work, outside it: an interrupt while Ray starts has kept nothing.
+    executor = executor_from_args(args)
+    announce(cost_line)
     results = []
     with interrupts.keep_finished():  # the runs that finished are summarised and written, marked partial
-        for _, r in map_with_progress(run_scenario_job, jobs, executor_from_args(args), "sweep", not args.no_progress):
+        for _, r in map_with_progress(run_scenario_job, jobs, executor, "sweep", not args.no_progress):
             results.append(r)
     partial = len(results) < len(jobs)
     results.sort(key=lambda r: (r["model"], r["target"], r["seed"]))

@@ -96,7 +96,11 @@ TARGET_FILL_HELP = (
     "e.g. 0.6: 200 carrots do not fit in the default square"
 )
 HORIZON_HELP = "pushes the controller plans ahead (default 1: the paper's greedy step)"
-BEAM_HELP = "with --horizon above 1, the plans kept at each depth (default 4)"
+BEAM_HELP = "with --horizon above 1, the plans kept at each depth (default 4; refused with horizon 1)"
+ACCEPT_COST_HELP = (
+    "run work that is refused otherwise: an estimate above an hour, or a plan scoring more than "
+    "10 million candidate pushes per decision (the estimate is printed either way)"
+)
 ADAPT_HELP = "the switched-linear model learns from every push it executes (online adaptation)"
 
 
@@ -117,6 +121,7 @@ def _add_run(sub) -> None:
     run.add_argument("--horizon", type=int, help=HORIZON_HELP)
     run.add_argument("--beam", type=int, help=BEAM_HELP)
     run.add_argument("--adapt", action="store_const", const=True, help=ADAPT_HELP)
+    run.add_argument("--accept-cost", action="store_true", help=ACCEPT_COST_HELP)
     run.add_argument("--pushes", type=int, help="number of pushes (default 30)")
     run.add_argument("--seed", type=int, help="pile seed (default 0)")
     run.add_argument("--resolution", type=int, help="image resolution N (default 32)")
@@ -298,13 +303,14 @@ def _add_sweep(sub) -> None:
     sw.add_argument("--carrots", type=int, default=100)
     sw.add_argument("--target-fill", type=float, default=0.0, help=TARGET_FILL_HELP)
     sw.add_argument("--horizon", type=int, default=1, help=HORIZON_HELP)
-    sw.add_argument("--beam", type=int, default=4, help=BEAM_HELP)
+    sw.add_argument("--beam", type=int, help=BEAM_HELP)  # None: not given, BeamSearch's default
     sw.add_argument("--adapt", action="store_true", help=ADAPT_HELP)
     sw.add_argument("--resolution", type=int, default=32)
     sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
     sw.add_argument("--plant", choices=PLANTS, default="pymunk", help="the pile's physics (default pymunk)")
     sw.add_argument("--camera", choices=CAMERAS, default="raster", help="the pile image's camera (default raster)")
     _add_executor_args(sw, "run")
+    sw.add_argument("--accept-cost", action="store_true", help=ACCEPT_COST_HELP)
     sw.add_argument("--json")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(func=cmd_sweep)

@@ -25,6 +25,19 @@ def check_plan(horizon: int, beam: int) -> None:
             raise ValueError(f"planning {name} must be a whole number >= 1, got {value!r}")
 
 
+def candidates_per_decision(horizon: int, beam: int, actions: int) -> int:
+    """The candidate pushes :func:`plan_action` scores for one decision over a grid of
+    ``actions`` pushes: the whole grid on the image, then the whole grid again on each
+    image the beam keeps at every further depth (``min(beam, candidates)`` of them). The
+    greedy step (horizon 1) scores the grid once."""
+    check_plan(horizon, beam)
+    total, kept = actions, min(beam, actions)
+    for _depth in range(1, horizon):
+        total += kept * actions
+        kept = min(beam, kept * actions)
+    return total
+
+
 def plan_action(
     model, image, actions, lyapunov, horizon: int = 1, beam: int = 1, pile_state=None, allowed=None
 ) -> GreedyChoice:
