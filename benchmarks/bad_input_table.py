@@ -140,7 +140,7 @@ def fault_rows(folder: Path) -> list[tuple]:
     # or 1, nothing written); the finished runs must be kept as on the local pool.
     ray_sweep = folder / "ray_sweep.json"
     code, line = interrupt(
-        ["sweep", "--ray-address", "local", "--seeds", "0-40", "--pushes", "30", "--carrots", "30"]
+        ["sweep", "--ray-address", "local", "--seeds", "0-200", "--pushes", "30", "--carrots", "30"]
         + ["--no-progress", "--json", str(ray_sweep)],
         signal.SIGTERM,
         25.0,
@@ -150,7 +150,7 @@ def fault_rows(folder: Path) -> list[tuple]:
     rows.append(
         (
             "SIGTERM during a Ray sweep",
-            "pile-drake sweep --ray-address local --seeds 0-40 --json ray_sweep.json, SIGTERM after 25 s",
+            "pile-drake sweep --ray-address local --seeds 0-200 --json ray_sweep.json, SIGTERM after 25 s",
             code,
             line,
             code == 130 and partial and "marked partial" in line,

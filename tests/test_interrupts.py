@@ -80,8 +80,21 @@ def test_a_handler_a_library_installs_in_c_is_undone():
     libc.signal.restype = ctypes.c_void_p
     libc.signal.argtypes = (ctypes.c_int, ctypes.c_void_p)
     with interrupts.handling():
-        with interrupts.handlers_kept():
+        with interrupts.deferred():
             libc.signal(int(signal.SIGTERM), 1)  # SIG_IGN, set behind Python's back (as Ray's core does)
         with pytest.raises(KeyboardInterrupt):  # ignored, had the handler not come back
             os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(2)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_deferred_signal_is_raised_when_the_block_ends(sig):
+    finished = False
+    with interrupts.handling():
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts.deferred():
+                os.kill(os.getpid(), sig)
+                time.sleep(0.2)  # a handler would raise here
+                finished = True
+        assert finished and interrupts.is_interrupt(TypeError("surfaced as another exception"))
+        assert signal.getsignal(sig) is interrupts._on_signal

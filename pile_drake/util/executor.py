@@ -21,6 +21,7 @@ same results for the same seeds.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import signal
@@ -205,6 +206,34 @@ def probe_ray_address(address: str, timeout: float = RAY_PROBE_SECONDS) -> None:
         raise refuse(f"{host}:{port}: {(err.strerror or str(err)).lower()}") from None
 
 
+def _no_failure_signal_handler() -> None:
+    """Ray's switch for the Abseil failure-signal handler of the process that calls
+    ray.init, read when its core worker starts (``$RAY_DISABLE_FAILURE_SIGNAL_HANDLER`` sets
+    it at import, for every process Ray starts; set here, it is this process's alone)."""
+    try:
+        from ray._private import ray_constants
+    except ImportError:  # pragma: no cover - another Ray layout: interrupts.deferred undoes it after ray.init
+        return
+    ray_constants.RAY_DISABLE_FAILURE_SIGNAL_HANDLER = True
+
+
+@contextlib.contextmanager
+def _ray_keeps_the_sigterm_handler():
+    """Within the block, ``ray.init`` leaves SIGTERM's handler as it is: it sets one that
+    calls ``sys.exit`` at its start, through this function of Ray's."""
+    try:
+        from ray._private import utils
+    except ImportError:  # pragma: no cover - another Ray layout
+        yield
+        return
+    original = utils.set_sigterm_handler
+    utils.set_sigterm_handler = lambda handler: None
+    try:
+        yield
+    finally:
+        utils.set_sigterm_handler = original
+
+
 class RayExecutor:
     def __init__(self, address: str = "auto", num_cpus: int | None = None):
         from . import interrupts
@@ -219,10 +248,14 @@ class RayExecutor:
         if not ray.is_initialized():
             if address == "auto":
                 probe_ray_address(address)
-            # ray.init replaces this process's SIGTERM handler twice: in Python with one
-            # that exits at once, and in its C++ core with Abseil's failure handler, which
-            # aborts (exit 134, nothing written). Ctrl-C and SIGTERM stay this program's.
-            with interrupts.handlers_kept():
+            # An interrupt waits for ray.init to finish (a few seconds): cut in its middle,
+            # it left Ray's half-started processes running. And ray.init replaces this
+            # process's SIGTERM handler twice: in Python, at its start, with one that
+            # exits at once (kept from doing so here), and near its end, in its C++ core,
+            # with Abseil's failure handler, which aborts (exit 134, nothing written; not
+            # installed in this process, Ray's workers keep theirs).
+            _no_failure_signal_handler()
+            with interrupts.deferred(), _ray_keeps_the_sigterm_handler():
                 try:
                     if address == "local":
                         # Loopback only: a local instance needs no other interface.
@@ -236,28 +269,21 @@ class RayExecutor:
                         ray.init(address=address, log_to_driver=False)
                 except ConnectionError as err:  # something answered the probe, but not Ray's GCS
                     raise ValueError(f"--ray-address {address!r}: no Ray cluster answers there ({err})") from None
-                except SystemExit as stop:
-                    # A SIGTERM while ray.init ran met Ray's handler, sys.exit(SIGTERM).
-                    if stop.code != signal.SIGTERM:
-                        raise
-                    raise interrupts.signalled() from None
         self.address = address
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         ray = self.ray
         remote = ray.remote(fn)
         pending = {remote.remote(item): item for item in items}
-        try:
-            while pending:
-                done, _ = ray.wait(list(pending), num_returns=1)
-                ref = done[0]
-                item = pending.pop(ref)
-                yield item, ray.get(ref)
-        finally:
-            # Interrupted, an error, or the caller stopped iterating: the queued and
-            # running tasks would run on for nobody (on a cluster, after this program ends).
-            for ref in pending:
-                ray.cancel(ref)
+        # Stopped part-way (an interrupt, an error), the tasks left are not cancelled one by
+        # one: ray.cancel of a task finishing that moment failed a check in Ray's core and
+        # ended the program (exit 1, nothing written); they end with this driver, whose
+        # job Ray ends when it disconnects.
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            ref = done[0]
+            item = pending.pop(ref)
+            yield item, ray.get(ref)
 
     @property
     def workers(self) -> int:

@@ -59,23 +59,28 @@ def handling():
 
 
 @contextlib.contextmanager
-def handlers_kept():
-    """The SIGINT and SIGTERM handlers in force before the block are in force after it,
-    whatever a library installed meanwhile (in Python or, with ``sigaction``, in C: setting
-    a Python handler again replaces a C one). Outside the main thread nothing changes."""
+def deferred():
+    """Within the block, SIGINT and SIGTERM are noted, not raised: for a library call that
+    a cut would leave half done (``ray.init`` starts processes that an interrupt in its
+    middle left running, orphaned). At its end the handlers in force before it come back,
+    whatever was installed meanwhile (in Python or, with ``sigaction``, in C: setting a
+    Python handler again replaces a C one), and a noted signal raises KeyboardInterrupt,
+    remembered as :func:`handling`'s are. Outside the main thread nothing changes."""
+    noted = []
+    previous = {}
     try:
-        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # pragma: no cover - not the main thread
-        previous = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda signum, frame: noted.append(signum))
+    except ValueError:  # not the main thread
+        pass
     try:
         yield
     finally:
         for sig, handler in previous.items():
-            if handler is not None:  # None: set outside Python, nothing to restore it with
-                try:
-                    signal.signal(sig, handler)
-                except ValueError:  # pragma: no cover - not the main thread
-                    pass
+            # None: a handler set outside Python, which cannot be set again from here
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+    if noted:
+        raise signalled()
 
 
 class Interruption:
