@@ -248,14 +248,17 @@ class RayExecutor:
         if not ray.is_initialized():
             if address == "auto":
                 probe_ray_address(address)
-            # An interrupt waits for ray.init to finish (a few seconds): cut in its middle,
-            # it left Ray's half-started processes running. And ray.init replaces this
+            # With "local", an interrupt waits for ray.init to finish (a few seconds): cut in
+            # its middle, it left Ray's half-started processes running (joining a cluster
+            # starts none here, and may wait long on a slow one: it stays interruptible).
+            # And ray.init replaces this
             # process's SIGTERM handler twice: in Python, at its start, with one that
             # exits at once (kept from doing so here), and near its end, in its C++ core,
             # with Abseil's failure handler, which aborts (exit 134, nothing written; not
             # installed in this process, Ray's workers keep theirs).
             _no_failure_signal_handler()
-            with interrupts.deferred(), _ray_keeps_the_sigterm_handler():
+            starting = interrupts.deferred() if address == "local" else contextlib.nullcontext()
+            with starting, _ray_keeps_the_sigterm_handler():
                 try:
                     if address == "local":
                         # Loopback only: a local instance needs no other interface.
