@@ -24,6 +24,14 @@ def _on_signal(signum, frame):
     raise KeyboardInterrupt
 
 
+def signalled() -> KeyboardInterrupt:
+    """The exception for a SIGINT or SIGTERM that another handler than this module's
+    caught (a library's, installed for a while): remembered as :func:`handling`'s are."""
+    global _requested
+    _requested = True
+    return KeyboardInterrupt()
+
+
 def is_interrupt(err: BaseException) -> bool:
     """Whether ``err`` is, or was caused by, Ctrl-C or SIGTERM."""
     return isinstance(err, KeyboardInterrupt) or _requested
@@ -48,6 +56,31 @@ def handling():
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         _requested = False
+
+
+@contextlib.contextmanager
+def deferred():
+    """Within the block, SIGINT and SIGTERM are noted, not raised: for a library call that
+    a cut would leave half done (``ray.init`` starts processes that an interrupt in its
+    middle left running, orphaned). At its end the handlers in force before it come back,
+    whatever was installed meanwhile (in Python or, with ``sigaction``, in C: setting a
+    Python handler again replaces a C one), and a noted signal raises KeyboardInterrupt,
+    remembered as :func:`handling`'s are. Outside the main thread nothing changes."""
+    noted = []
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda signum, frame: noted.append(signum))
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            # None: a handler set outside Python, which cannot be set again from here
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+    if noted:
+        raise signalled()
 
 
 class Interruption:
