@@ -62,12 +62,13 @@ def fault_rows(folder: Path) -> list[tuple]:
     rows = []
     out = folder / "run.json"
     for sig in (signal.SIGINT, signal.SIGTERM):
-        code, line = interrupt(["run", "--pushes", "300", "--no-progress", "--json", str(out)], sig, 9.0, folder)
+        # 3,000 pushes: minutes, so that the signal comes mid-run on a fast machine too
+        code, line = interrupt(["run", "--pushes", "3000", "--no-progress", "--json", str(out)], sig, 9.0, folder)
         partial = out.exists() and json.loads(out.read_text()).get("partial") is True
         rows.append(
             (
                 f"{sig.name} during run",
-                f"pile-drake run --pushes 300 --json run.json, {sig.name} after 9 s",
+                f"pile-drake run --pushes 3000 --json run.json, {sig.name} after 9 s",
                 code,
                 line,
                 code == 130 and partial and "marked partial" in line,
@@ -75,35 +76,20 @@ def fault_rows(folder: Path) -> list[tuple]:
         )
         out.unlink(missing_ok=True)
     sweep = folder / "sweep.json"
-    code, line = interrupt(
-        [
-            "sweep",
-            "--seeds",
-            "0-40",
-            "--pushes",
-            "5",
-            "--carrots",
-            "40",
-            "--workers",
-            "2",
-            "--no-progress",
-            "--json",
-            str(sweep),
-        ],
-        signal.SIGINT,
-        25.0,
-        folder,
-    )
-    partial = sweep.exists() and json.loads(sweep.read_text()).get("partial") is True
-    rows.append(
-        (
-            "SIGINT during sweep",
-            "pile-drake sweep --seeds 0-40 --workers 2 --json sweep.json, SIGINT after 25 s",
-            code,
-            line,
-            code == 130 and partial,
+    for sig in (signal.SIGINT, signal.SIGTERM):  # the local pool: both the same
+        argv = ["sweep", "--seeds", "0-400", "--pushes", "10", "--carrots", "40", "--workers", "2"]
+        code, line = interrupt([*argv, "--no-progress", "--json", str(sweep)], sig, 25.0, folder)
+        partial = sweep.exists() and json.loads(sweep.read_text()).get("partial") is True
+        rows.append(
+            (
+                f"{sig.name} during sweep",
+                f"pile-drake sweep --seeds 0-400 --workers 2 --json sweep.json, {sig.name} after 25 s",
+                code,
+                line,
+                code == 130 and partial,
+            )
         )
-    )
+        sweep.unlink(missing_ok=True)
     store = folder / "c.zarr"
     collect = ["collect", "--kind", "random", "--samples", "400", "--chunk", "10", "--resolution", "16"]
     collect += ["--no-progress", "--out", str(store)]
