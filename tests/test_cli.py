@@ -297,3 +297,22 @@ def test_accept_cost_lets_the_work_start(tmp_path, capsys, monkeypatch):
     printed = capsys.readouterr().out.splitlines()
     assert printed[0].startswith("sweep: 1 model x 1 target x 1 seed = 1 run of 1 push (1 push); about ")
     assert len(json.loads(out.read_text())["runs"]) == 1
+
+
+def test_every_option_of_every_command_says_what_it_does():
+    import argparse
+
+    from pile_drake.cli import build_parser
+
+    def options(parser, name):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub, subparser in action.choices.items():
+                    yield from options(subparser, f"{name} {sub}")
+            elif not isinstance(action, argparse._HelpAction):
+                yield name, action
+
+    found = list(options(build_parser(), "pile-drake"))
+    assert len(found) > 150
+    silent = [f"{name} {'/'.join(a.option_strings) or a.dest}" for name, a in found if not (a.help or "").strip()]
+    assert silent == []

@@ -530,13 +530,11 @@ def flag_sets(draw, command: str, scenario: bool = False) -> list[str]:
 
 
 def is_cheap(argv: list[str]) -> bool:
-    """Whether a flag set stays cheap and needs no person: (known, handled elsewhere: a
-    --beam with horizon 1, an unbounded beam search) --beam only with --horizon 2;
-    --keep-open never with Meshcat; --arm, --plant multibody, --camera rendered and the
-    oracle rarely together; --hardware only where it must be refused."""
+    """Whether a flag set stays cheap and needs no person: --keep-open never with Meshcat;
+    --arm, --plant multibody, --camera rendered and the oracle rarely together; --hardware
+    only where it must be refused. (A beam search is at most 2 deep and 3 wide in
+    :data:`FLAG_VALUES`, a beam with horizon 1 is refused.)"""
     flags = parsed(argv)
-    if "--beam" in flags and flags.get("--horizon") != "2":
-        return False
     if "--keep-open" in flags and "--record" in flags:
         return False
     slow = ("--arm" in flags) + (flags.get("--plant") == "multibody") + (flags.get("--camera") == "rendered")
@@ -761,9 +759,12 @@ def run_examples(draw) -> tuple[list[str], str | None]:
 
 
 SWEEP_FLAGS = {
-    "--models": st.lists(
-        st.sampled_from(["linear", "identity", "oracle", "object-centric", "x"]), min_size=1, max_size=2
-    ).map(",".join),
+    "--models": st.one_of(
+        st.lists(st.sampled_from(["linear", "identity", "oracle", "object-centric", "x"]), min_size=1, max_size=2).map(
+            ",".join
+        ),
+        st.sampled_from(["", ",", " , "]),  # names no model: refused
+    ),
     "--targets": st.lists(st.sampled_from([*SHAPES, "mask.png", "hexagon", ""]), min_size=1, max_size=2).map(",".join),
     "--seeds": st.sampled_from(["0", "1", "0-1", "3,5", "x", "", "2-1", "-1", "0-99999999"]),
 }
@@ -771,8 +772,8 @@ SWEEP_FLAGS = {
 
 @st.composite
 def sweep_examples(draw) -> tuple[list[str], None]:
-    """argv of ``pile-drake sweep``: at most two models, targets and seeds (known,
-    handled elsewhere: the cost of a large sweep is not bounded, an empty --models)."""
+    """argv of ``pile-drake sweep``: at most two models, targets and seeds, or a hundred
+    million seeds, which the cost bound refuses (so never with --accept-cost)."""
     argv = draw(flag_sets("sweep").filter(is_cheap))
     flags = parsed(argv)
     for flag, values in SWEEP_FLAGS.items():
@@ -781,6 +782,8 @@ def sweep_examples(draw) -> tuple[list[str], None]:
             argv += [f"{flag}={draw(values)}"]
     if "--seeds" not in parsed(argv):
         argv.append("--seeds=0")  # the default, 0-9, is ten runs
+    if parsed(argv)["--seeds"] == "0-99999999":
+        argv = [a for a in argv if a != "--accept-cost"]
     if "--json" not in parsed(argv):
         argv += ["--json", "out/result.json"]
     return ["sweep", *argv, "--no-progress"], None

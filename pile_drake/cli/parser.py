@@ -320,22 +320,22 @@ def _add_sweep(sub) -> None:
     """``pile-drake sweep``."""
     sw = sub.add_parser("sweep", help="closed loops over models x targets x seeds, in parallel (local pool or Ray)")
     sw.add_argument("--models", default="linear", help=f"comma-separated, of {', '.join(MODEL_NAMES)} (default linear)")
-    sw.add_argument("--targets", default="square")
+    sw.add_argument("--targets", default="square", help="comma-separated shapes or mask images (default square)")
     sw.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,3,5")
-    sw.add_argument("--pushes", type=int, default=30)
-    sw.add_argument("--carrots", type=int, default=100)
+    sw.add_argument("--pushes", type=int, default=30, help="pushes per run (default 30)")
+    sw.add_argument("--carrots", type=int, default=100, help="number of carrot pieces (default 100)")
     sw.add_argument("--target-fill", type=float, default=0.0, help=TARGET_FILL_HELP)
     sw.add_argument("--horizon", type=int, default=1, help=HORIZON_HELP)
     sw.add_argument("--beam", type=int, help=BEAM_HELP)  # None: not given, BeamSearch's default
     sw.add_argument("--adapt", action="store_true", help=ADAPT_HELP)
-    sw.add_argument("--resolution", type=int, default=32)
+    sw.add_argument("--resolution", type=int, default=32, help="image resolution N (default 32)")
     sw.add_argument("--model-path", help="a learned model's file (default: the shipped one)")
     sw.add_argument("--plant", choices=PLANTS, default="pymunk", help="the pile's physics (default pymunk)")
     sw.add_argument("--camera", choices=CAMERAS, default="raster", help="the pile image's camera (default raster)")
     _add_executor_args(sw, "run")
     sw.add_argument("--accept-cost", action="store_true", help=ACCEPT_COST_HELP)
-    sw.add_argument("--json")
-    sw.add_argument("--no-progress", action="store_true")
+    sw.add_argument("--json", help="write the summary and every run to this JSON file")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     sw.set_defaults(func=cmd_sweep)
 
 
