@@ -446,6 +446,7 @@ CASES = [
     # nonsense refused at load (part 9)
     ("a model of NaN weights", "run --model-path {nan_model} --resolution 8 --pushes 1", 2, "holds non-finite weights"),
     ("an all-white target mask", "run --target {white_mask} --pushes 1", 2, "covers the whole board"),
+    ("an all-black target mask", "run --target {black_mask} --pushes 1", 2, "has no target pixel: nothing to push"),
     # messages that name the flag the user wrote (part 10)
     (
         "a seed out of range, by its flag",
@@ -563,6 +564,7 @@ def make_files(folder: Path) -> dict[str, str]:
         "full_work": folder / "full_report_work",
         "nan_model": folder / "nan8.npz",
         "white_mask": folder / "white.png",
+        "black_mask": folder / "black.png",
     }
     files["folder"].mkdir()
     files["a_file"].write_text("not a dataset\n")
@@ -596,6 +598,7 @@ def make_files(folder: Path) -> dict[str, str]:
         m.data[:] = np.nan
     model.save(files["nan_model"])  # a valid checksum over NaN weights
     cv2.imwrite(str(files["white_mask"]), np.full((64, 64), 255, np.uint8))
+    cv2.imwrite(str(files["black_mask"]), np.zeros((64, 64), np.uint8))
     shutil.copy(files["model8"], files["corrupt_model"])
     shutil.copy(files["model8"].with_suffix(".json"), files["corrupt_model"].with_suffix(".json"))
     files["corrupt_model"].write_bytes(files["corrupt_model"].read_bytes()[:200])
