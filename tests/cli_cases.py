@@ -510,6 +510,12 @@ CASES = [
         2,
         r"--ray-address 'no-such-host.invalid:6379': no Ray cluster answers there \(the host name .* does not resolve\)",
     ),
+    (
+        "Ray 'auto' with no cluster running",
+        "sweep --ray-address auto --seeds 0 --pushes 1",
+        2,
+        "--ray-address 'auto': no Ray cluster answers there \\(none runs on this machine",
+    ),
     ("Ray at a URL", "sweep --ray-address http://head:80 --seeds 0 --pushes 1", 2, "'http://head:80': not an address"),
     (
         "a sweep of 100,000 seeds",
