@@ -290,7 +290,9 @@ def cmd_report(args) -> int:
     from ..report.training import parse_train
 
     if args.render:
-        reject(args, ("quick", "train", "work", "workers", "section"), "with --render (it reruns nothing)")
+        reject(
+            args, ("quick", "train", "work", "workers", "ray_address", "section"), "with --render (it reruns nothing)"
+        )
         check_outputs(args, folders=("out",))
         print(f"wrote {render_report(args.render, args.out)}")
         return 0
@@ -303,6 +305,7 @@ def cmd_report(args) -> int:
         "pile-drake report"
         + (" --quick" if args.quick else "")
         + f" --workers {workers}"
+        + (f" --ray-address {args.ray_address}" if args.ray_address else "")
         + (f" --train {','.join(train)}" if train else "")
     )
     if args.section:
@@ -317,11 +320,19 @@ def cmd_report(args) -> int:
             workers=workers,
             progress=not args.no_progress,
             command=f"{command} --section {args.section}",
+            ray_address=args.ray_address,
         )
         print(f"wrote {path}")
         return 0
     path = build_report(
-        cfg, args.out, args.work, workers=workers, progress=not args.no_progress, command=command, train=train
+        cfg,
+        args.out,
+        args.work,
+        workers=workers,
+        progress=not args.no_progress,
+        command=command,
+        train=train,
+        ray_address=args.ray_address,
     )
     if path.suffix == ".json":  # interrupted: the sections that finished, marked partial
         raise Interrupted(f"wrote the finished sections, marked partial, to {path}; results.md was not changed")

@@ -369,6 +369,11 @@ def _add_report(sub) -> None:
     rep.add_argument("--work", help="datasets and refitted models (default report_work)")
     rep.add_argument("--workers", type=WORKERS, help="local worker processes (default 2)")
     rep.add_argument(
+        "--ray-address",
+        help="run every closed loop on Ray: 'auto' (running cluster), 'local' (start one) or an address; "
+        "the workers need no disk of this machine (docs/cluster.md)",
+    )
+    rep.add_argument(
         "--section",
         help="run only this section (transfer, planning, adaptation) and add it to the "
         "last complete report's results/results.json and results.md",

@@ -37,6 +37,40 @@ def shipped_model_path(name: str, resolution: int = 32) -> Path:
     return models_dir() / f"{SHIPPED[name].format(resolution=resolution)}{suffix}"
 
 
+def model_files(name: str, path) -> list[Path]:
+    """Every file the learned model ``name`` at ``path`` (as ``--model-path`` names it)
+    loads, all in one folder: what a worker that does not share this disk must be sent."""
+    from ..util.files import format_path, read_json, sibling_path
+
+    if name == "linear":
+        npz = format_path(path, ".npz")
+        return [npz, sibling_path(npz, ".npz", ".json")]
+    if name == "object-centric":
+        return [format_path(path, ".json")]
+    if name == "dvf-original":
+        weights = format_path(path, ".safetensors")
+        return [weights, sibling_path(weights, ".safetensors", ".json")]
+    if name == "dvf-affine":
+        index = format_path(path, ".json")
+        bins = read_json(index, "DVF-Affine index").get("bins", [])
+        return [index] + [index.parent / f"{b}{suffix}" for b in bins for suffix in (".safetensors", ".json")]
+    return []
+
+
+def models_a_run_loads(name: str, resolution: int, oracle_proposal: str = "auto") -> list[Path]:
+    """The files of :func:`models_dir` that a run of model ``name`` loads by their shipped
+    names: its own, or the oracle's proposal model's (``auto``: the linear model, where
+    one is made for ``resolution``)."""
+    if name == "oracle":
+        proposal = "linear" if oracle_proposal == "auto" else oracle_proposal
+        if proposal not in SHIPPED or not shipped_model_path(proposal, resolution).exists():
+            return []
+        name = proposal
+    if name not in SHIPPED:
+        return []
+    return model_files(name, shipped_model_path(name, resolution))
+
+
 def make_model(
     name: str,
     *,

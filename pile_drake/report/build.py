@@ -37,11 +37,14 @@ def build_report(
     progress: bool = True,
     command: str = "pile-drake report",
     train: tuple[str, ...] = (),
+    ray_address: str | None = None,
 ) -> Path:
     """Run the report's experiments with ``cfg`` (datasets in ``work_dir``) and write
     ``out_dir/results.md`` and ``out_dir/results/*.png``; returns the markdown's path.
     ``train`` names models (of :data:`.training.TRAINABLE`) to fit on this run's data and
-    evaluate instead of the shipped ones.
+    evaluate instead of the shipped ones. ``ray_address`` runs the closed loops on Ray
+    (:func:`~pile_drake.util.executor.make_executor`) instead of ``workers`` local ones;
+    only this process reads and writes ``work_dir`` and ``out_dir``.
 
     Interrupted (Ctrl-C, SIGTERM), it writes the sections that finished, marked
     ``"partial": true``, to ``results/results.partial.json`` and returns that path; the
@@ -52,7 +55,7 @@ def build_report(
     claim_work(work_dir, cfg)
     fig_dir = out_dir / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    ctx = Context(cfg, work_dir, fig_dir, make_executor(workers), workers, progress, tuple(train))
+    ctx = Context(cfg, work_dir, fig_dir, make_executor(workers, ray_address), workers, progress, tuple(train))
     timer = _Timer()
     started = time.perf_counter()
     done = {}
@@ -132,6 +135,7 @@ def build_section(
     workers: int = 2,
     progress: bool = True,
     command: str = "pile-drake report",
+    ray_address: str | None = None,
 ) -> Path:
     """Run one section (of :data:`SECTIONS`) and put its numbers into the last complete
     run's ``results/results.json`` (the other sections stay as they were), then write
@@ -152,7 +156,7 @@ def build_section(
         ) from None
     claim_work(work_dir, cfg)
     timer = _Timer()
-    ctx = Context(cfg, work_dir, path.parent, make_executor(workers), workers, progress)
+    ctx = Context(cfg, work_dir, path.parent, make_executor(workers, ray_address), workers, progress)
     results[name] = timer.run(study.title, study.run, ctx)
     results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
     results.setdefault("sections_run_later", {})[name] = {

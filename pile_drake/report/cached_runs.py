@@ -33,44 +33,135 @@ def run_key(scenario: dict) -> dict:
     return key
 
 
-def cached_run_job(job) -> dict:
-    """One closed loop (worker item ``(scenario dict, cache path)``): the cached result if
-    that run finished before, else run it and keep it."""
-    from ..loops.core_loop import run_scenario_job
-
-    scenario, cache = job
-    cache = Path(cache)
-    key = run_key(scenario)
+def kept_run(cache: Path, key: dict) -> dict | None:
+    """The result kept at ``cache`` for a run of ``key``, or None (none kept, another
+    run's, or a damaged file: run again)."""
     if cache.is_file():
         try:
             result = json.loads(cache.read_text())
             if result.get("run_key") == key:
                 return result
         except (OSError, json.JSONDecodeError):
-            pass  # a damaged file is run again
-    result = run_scenario_job(scenario)
+            pass
+    return None
+
+
+def keep_run(cache: Path, result: dict, scenario: dict, key: dict) -> dict:
+    """``result`` with its scenario and key, written to ``cache`` unless it was interrupted
+    (a run stopped by a pile fault is a result too)."""
     result["scenario"], result["run_key"] = scenario, key
-    if result.get("fault") or not result.get("partial"):  # a run stopped by a pile fault is a result too
+    if result.get("fault") or not result.get("partial"):
         atomic_write_json(cache, result)
     return result
 
 
+def cached_run_job(job) -> dict:
+    """One closed loop (``(scenario dict, cache path)``) on a disk that holds the cache
+    and the model files: the kept result if that run finished before, else run and keep."""
+    from ..loops.core_loop import run_scenario_job
+
+    scenario, cache = job
+    cache, key = Path(cache), run_key(scenario)
+    return kept_run(cache, key) or keep_run(cache, run_scenario_job(scenario), scenario, key)
+
+
+def shipped_loop(scenario: dict, executor) -> tuple:
+    """The task of one closed loop for a worker that may not share this disk: the scenario
+    and the files it reads, shared through ``executor`` (:mod:`pile_drake.util.shared_files`):
+    the files its fields name (a model, an adaptation's reference, a target mask), and the models it loads by their shipped names when
+    ``PILE_DRAKE_MODELS`` points this process at another folder (the models ``--train``
+    made), which a worker elsewhere would not see."""
+    import os
+
+    from ..foresight.registry import model_files, models_a_run_loads
+
+    files = {}
+    if scenario.get("model_path"):
+        files["model_path"] = tuple(executor.share(p) for p in model_files(scenario["model"], scenario["model_path"]))
+    if scenario.get("adapt_reference"):
+        files["adapt_reference"] = (executor.share(scenario["adapt_reference"]),)
+    if scenario.get("target") and Path(scenario["target"]).is_file():  # a mask image, not a shape's name
+        files["target"] = (executor.share(scenario["target"]),)
+    models = ()
+    if os.environ.get("PILE_DRAKE_MODELS"):
+        loads = models_a_run_loads(scenario["model"], scenario["resolution"], scenario.get("oracle_proposal", "auto"))
+        models = tuple(executor.share(p) for p in loads)
+    return scenario, files, models
+
+
+def run_shipped_loop(task) -> dict:
+    """Worker: one closed loop of a :func:`shipped_loop` task, its files first put on this
+    node (:func:`~pile_drake.util.shared_files.materialize`) and the scenario pointed at
+    them. Its result comes back as a value: the head keeps it."""
+    import os
+
+    from ..loops.core_loop import run_scenario_job
+    from ..util.shared_files import materialize
+
+    given, files, models = task
+    scenario = dict(given)
+    for field, shared in files.items():  # the name as the scenario gives it: a loader adds the suffix
+        scenario[field] = str(materialize(shared) / Path(given[field]).name)
+    before = os.environ.get("PILE_DRAKE_MODELS")
+    if models:
+        os.environ["PILE_DRAKE_MODELS"] = str(materialize(models))
+    try:
+        result = run_scenario_job(scenario)
+        for field in files:  # the result names the files as the head's scenario does, wherever they lay here
+            if result.get(field) == scenario[field]:
+                result[field] = given[field]
+        return result
+    finally:
+        if models:
+            if before is None:
+                os.environ.pop("PILE_DRAKE_MODELS", None)
+            else:
+                os.environ["PILE_DRAKE_MODELS"] = before
+
+
+def run_shipped_loops(scenarios: list[dict], executor, what: str, progress: bool) -> list[dict]:
+    """The closed loops of ``scenarios`` on ``executor`` (not kept), each with the files it
+    reads (:func:`shipped_loop`), their results in the scenarios' order."""
+    from ..util.executor import map_with_progress
+
+    tasks = [shipped_loop(scenario, executor) for scenario in scenarios]
+    where = {id(task): i for i, task in enumerate(tasks)}
+    results = [None] * len(tasks)
+    for task, result in map_with_progress(run_shipped_loop, tasks, executor, what, progress):
+        results[where[id(task)]] = result
+    return results
+
+
 def run_cached_loops(jobs: list[tuple], folder: Path, executor, what: str, progress: bool) -> dict:
     """Run ``jobs`` (``(key, name, scenario dict)``; ``name`` names the run's file in
-    ``folder``) on ``executor``, each kept as it finishes; the results grouped by key, in
-    the jobs' order."""
+    ``folder``) on ``executor``, the results grouped by key, in the jobs' order. Only this
+    process reads and writes ``folder``: a kept run is taken from it here, the others go
+    to the executor with the files they read (:func:`shipped_loop`) and are kept here as
+    each result comes back, so the workers need no disk of this machine."""
     from ..util.executor import map_with_progress
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    items, index = [], {}
-    for key, name, scenario in jobs:
-        path = str(folder / f"{slug(name)}.json")
-        items.append((scenario, path))
-        index[path] = key
+    results, todo = {}, []
+    for i, (_, name, scenario) in enumerate(jobs):
+        cache = folder / f"{slug(name)}.json"
+        key = run_key(scenario)
+        kept = kept_run(cache, key)
+        if kept is not None:
+            results[i] = kept
+        else:
+            todo.append((i, cache, key, scenario))
+    pending = {}
+    for i, cache, key, scenario in todo:
+        task = shipped_loop(scenario, executor)
+        pending[id(task)] = (i, cache, key, scenario, task)
+    items = [entry[-1] for entry in pending.values()]
+    for task, result in map_with_progress(run_shipped_loop, items, executor, what, progress):
+        i, cache, key, scenario, _ = pending[id(task)]
+        results[i] = keep_run(cache, result, scenario, key)
     runs: dict = {}
-    for job, result in map_with_progress(cached_run_job, items, executor, what, progress):
-        runs.setdefault(index[job[1]], []).append(result)
+    for i, (key, _, _) in enumerate(jobs):
+        runs.setdefault(key, []).append(results[i])
     return runs
 
 

@@ -57,10 +57,9 @@ def scenario(pile: PileParams | None = None, carrots: int | None = None, **field
 
 def run_loops(jobs, executor, progress: bool, desc: str) -> list[dict]:
     """Closed loops of scenario dicts ``jobs`` on ``executor`` (not kept), sorted."""
-    from ..loops.core_loop import run_scenario_job
-    from ..util.executor import map_with_progress
+    from .cached_runs import run_shipped_loops
 
-    results = [r for _, r in map_with_progress(run_scenario_job, jobs, executor, desc, progress)]
+    results = run_shipped_loops(list(jobs), executor, desc, progress)
     return sorted(results, key=lambda r: (r["model"], r["target"], r["carrots"], r["seed"]))
 
 

@@ -30,6 +30,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 
 # Thread pools that torch, OpenMP and BLAS size to the whole machine in each process.
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
@@ -143,6 +144,13 @@ class LocalExecutor:
                     process.terminate()
                 for process in workers:
                     process.join(timeout=5)
+
+    def share(self, path):
+        """A :class:`~.shared_files.SharedFile` of ``path`` for this pool's tasks: its path
+        (the workers share this disk)."""
+        from .shared_files import on_disk
+
+        return on_disk(path)
 
     def __repr__(self) -> str:
         return f"LocalExecutor(workers={self.workers})"
@@ -273,6 +281,7 @@ class RayExecutor:
                 except ConnectionError as err:  # something answered the probe, but not Ray's GCS
                     raise ValueError(f"--ray-address {address!r}: no Ray cluster answers there ({err})") from None
         self.address = address
+        self._shared: dict = {}
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         ray = self.ray
@@ -287,6 +296,20 @@ class RayExecutor:
             ref = done[0]
             item = pending.pop(ref)
             yield item, ray.get(ref)
+
+    def share(self, path):
+        """A :class:`~.shared_files.SharedFile` of ``path`` for this executor's tasks: its
+        bytes, put once in Ray's object store (a worker on another node does not see this
+        disk); the same file shared again is the same object."""
+        from .shared_files import SharedFile, file_digest
+
+        path = Path(path).resolve()
+        digest = file_digest(path)
+        shared = self._shared.get((str(path), digest))
+        if shared is None:
+            shared = SharedFile(path.name, digest, data=self.ray.put(path.read_bytes()))
+            self._shared[(str(path), digest)] = shared
+        return shared
 
     @property
     def workers(self) -> int:

@@ -11,7 +11,7 @@ from ..study import Context, Study
 
 def run(ctx: Context) -> dict:
     """The shipped linear model's closed loops on each pile outside its training range."""
-    from ...util.executor import map_with_progress
+    from ..cached_runs import run_shipped_loops
 
     cfg = ctx.cfg
     conditions = {
@@ -40,16 +40,10 @@ def run(ctx: Context) -> dict:
         for s in range(cfg.generalisation_seeds)
     ]
     by_name = {name: [] for name in conditions}
-    for (name, _), r in map_with_progress(_named_job, items, ctx.executor, "generalisation", ctx.progress):
+    results = run_shipped_loops([job for _, job in items], ctx.executor, "generalisation", ctx.progress)
+    for (name, _), r in zip(items, results, strict=True):
         by_name[name].append(r)
     return {name: summarize_runs(runs) for name, runs in by_name.items()}
-
-
-def _named_job(item):
-    """A worker item ``(condition, scenario dict)``: its closed loop (module level: pickled)."""
-    from ...loops.core_loop import run_scenario_job
-
-    return run_scenario_job(item[1])
 
 
 def render(g: dict, cfg) -> str:
