@@ -177,3 +177,30 @@ def test_a_ray_address_is_probed_before_ray_starts():
     assert time.monotonic() - started < 5
     with pytest.raises(ValueError, match="'no-such-host.invalid' does not resolve"):
         probe_ray_address("no-such-host.invalid:6379")
+
+
+@pytest.mark.slow  # Ray starts in ~10 s: run with -m slow
+def test_a_ray_worker_that_dies_mid_task_loses_only_that_task_which_runs_again(tmp_path):
+    import ray
+
+    from pile_drake.util.executor import RayExecutor
+
+    def dies_once(item):  # by value to Ray's workers (a test module is not importable there)
+        """A task whose worker process dies the first time it runs it (as a node lost mid-task)."""
+        import os
+        from pathlib import Path
+
+        marker, value = item
+        if not Path(marker).exists():
+            Path(marker).write_text("died")
+            os._exit(1)
+        return value * 2
+
+    executor = RayExecutor("local", num_cpus=2)
+    try:
+        items = [(str(tmp_path / f"died_{i}"), i) for i in range(4)]
+        results = dict(executor.map_unordered(dies_once, items))
+    finally:
+        ray.shutdown()
+    assert {item[1]: r for item, r in results.items()} == {0: 0, 1: 2, 2: 4, 3: 6}
+    assert all((tmp_path / f"died_{i}").read_text() == "died" for i in range(4))  # each died once, then ran

@@ -156,6 +156,8 @@ class LocalExecutor:
         return f"LocalExecutor(workers={self.workers})"
 
 
+#: How often Ray runs a task again whose worker died before it finished.
+RAY_TASK_RETRIES = 3
 # How long a Ray address may take to accept a TCP connection before it is refused: a GCS
 # on a reachable host answers in milliseconds; an address that drops packets would
 # otherwise keep ray.init retrying for minutes.
@@ -285,7 +287,9 @@ class RayExecutor:
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         ray = self.ray
-        remote = ray.remote(fn)
+        # A worker that dies (a node lost, a process killed) loses only its task, which Ray
+        # runs again, a bounded number of times; a task's own exception is not retried.
+        remote = ray.remote(max_retries=RAY_TASK_RETRIES)(fn)
         pending = {remote.remote(item): item for item in items}
         # Stopped part-way (an interrupt, an error), the tasks left are not cancelled one by
         # one: ray.cancel of a task finishing that moment failed a check in Ray's core and
