@@ -158,3 +158,56 @@ def test_report_loops_on_ray_equal_the_local_pools_and_need_no_head_disk(tmp_pat
     assert untimed(on_ray) == untimed(local)
     a = sorted(p.name for p in (tmp_path / "local").iterdir())
     assert a == sorted(p.name for p in (tmp_path / "ray").iterdir()) == ["run_0.json", "run_1.json", "run_2.json"]
+
+
+@pytest.fixture
+def two_node_cluster(tmp_path):
+    """A Ray cluster of two "nodes" on this machine, started as a lab starts its own
+    (``ray start``), each with a temporary directory of its own; its address."""
+    import subprocess
+    import sys
+    import tempfile
+
+    ray = [str(Path(sys.executable).parent / "ray")]
+    port = 6391
+    short = Path(tempfile.mkdtemp(prefix="ray", dir="/tmp"))  # Ray's sockets need a path under 108 bytes
+    common = ["--num-cpus", "1", "--node-ip-address", "127.0.0.1", "--disable-usage-stats"]
+    head = [*ray, "start", "--head", "--port", str(port), "--include-dashboard=false", *common]
+    subprocess.run([*head, "--temp-dir", str(short / "head")], check=True, capture_output=True, timeout=120)
+    try:
+        node = [*ray, "start", "--address", f"127.0.0.1:{port}", *common, "--temp-dir", str(short / "node")]
+        subprocess.run(node, check=True, capture_output=True, timeout=120)
+        yield f"127.0.0.1:{port}"
+    finally:
+        subprocess.run([*ray, "stop", "--force"], capture_output=True, timeout=120)
+        shutil.rmtree(short, ignore_errors=True)
+
+
+@pytest.mark.slow  # a two-node Ray cluster starts in ~10 s: run with -m slow
+def test_report_loops_finish_on_a_cluster_of_two_nodes_from_a_head_folder_the_workers_never_see(
+    tmp_path, two_node_cluster, monkeypatch
+):
+    import ray
+
+    from pile_drake.foresight.registry import shipped_model_path
+    from pile_drake.report.cached_runs import run_cached_loops
+    from pile_drake.report.common import scenario
+    from pile_drake.util.executor import LocalExecutor, RayExecutor
+
+    head = tmp_path / "head"  # the head's working directory, with the work folder's relative paths in it
+    head.mkdir()
+    monkeypatch.chdir(head)
+    for suffix in (".npz", ".json"):
+        shutil.copy(shipped_model_path("linear").with_suffix(suffix), head / f"linear_refit{suffix}")
+    jobs = [
+        (s, f"run_{s}", scenario(model="linear", model_path="linear_refit.npz", seed=s, pushes=3)) for s in range(4)
+    ]
+    local = run_cached_loops(jobs, "local_runs", LocalExecutor(1), "loops", False)
+    executor = RayExecutor(two_node_cluster)
+    try:
+        assert len(ray.nodes()) == 2 and executor.workers == 2
+        on_cluster = run_cached_loops(jobs, "cluster_runs", executor, "loops", False)
+    finally:
+        ray.shutdown()
+    assert untimed(on_cluster) == untimed(local)
+    assert sorted(p.name for p in (head / "cluster_runs").iterdir()) == [f"run_{s}.json" for s in range(4)]
