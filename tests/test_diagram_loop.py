@@ -30,7 +30,17 @@ def test_result_has_the_documented_fields(oracle_run):
     assert len(r["steps"]) == 3
     for k, step in enumerate(r["steps"]):
         assert step["k"] == k and len(step["action"]) == 4
-        assert set(step) == {"k", "action", "V", "V_true", "coverage", "predicted_V", "control_seconds"}
+        assert set(step) == {
+            "k",
+            "action",
+            "V",
+            "V_true",
+            "coverage",
+            "predicted_V",
+            "control_seconds",
+            "max_piece_displacement",
+        }
+        assert step["max_piece_displacement"] >= 0.0
     json.dumps(r, allow_nan=False)
     assert "oracle seed 2" in summary_line(r)
 

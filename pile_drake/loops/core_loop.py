@@ -18,7 +18,7 @@ from ..scenario import ClosedLoopScenario
 from ..util import interrupts
 from ..util.faults import PileFault
 from ..vision.raster import PileRasterizer
-from .results import fault_record, metrics_record, run_result, step_record
+from .results import fault_record, max_piece_displacement, metrics_record, run_result, step_record
 
 
 def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
@@ -48,7 +48,10 @@ def run_core_loop(scenario: ClosedLoopScenario, model=None) -> dict:
             except PileFault as err:
                 fault = fault_record(k, decision.action, err)
                 break
-            steps.append(step_record(k, decision.action, metrics(after), decision.predicted_value, decision.seconds))
+            moved = max_piece_displacement(physics.layout.carrot_poses(state), physics.layout.carrot_poses(after))
+            steps.append(
+                step_record(k, decision.action, metrics(after), decision.predicted_value, decision.seconds, moved)
+            )
             previous = (image, decision.action)
             state = after
     result = run_result(

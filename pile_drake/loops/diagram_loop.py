@@ -14,7 +14,7 @@ from ..scenario import ClosedLoopScenario
 from ..util import interrupts
 from ..util.faults import PileFault
 from ..util.files import atomic_write_text
-from .results import fault_record, metrics_record, run_result, step_record
+from .results import fault_record, max_piece_displacement, metrics_record, run_result, step_record
 
 
 @dataclass
@@ -25,11 +25,12 @@ class ClosedLoopRun:
     images: list = field(default_factory=list)
 
 
-def _metrics(loop: ClosedLoop, context) -> tuple[dict, object]:
+def _metrics(loop: ClosedLoop, context) -> tuple[dict, object, object]:
+    """The state's metrics, its image and its piece poses ((n, 3), a copy)."""
     diagram = loop.diagram
     image = diagram.GetOutputPort("image").Eval(context)
-    poses = diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3)
-    return metrics_record(loop.lyapunov.metrics(image, poses)), image
+    poses = diagram.GetOutputPort("carrot_poses").Eval(context).reshape(-1, 3).copy()
+    return metrics_record(loop.lyapunov.metrics(image, poses)), image, poses
 
 
 def run_closed_loop(
@@ -73,7 +74,7 @@ def run_closed_loop(
     period = scenario.push_cycle.period
     decided = 0.5 * scenario.push_cycle.latch_delay or 1e-6
 
-    initial, image = _metrics(loop, context)
+    initial, image, poses = _metrics(loop, context)
     images = [image.copy()] if record_images else []
     steps = []
     started = time.perf_counter()
@@ -97,9 +98,10 @@ def run_closed_loop(
             except PileFault as err:
                 fault = fault_record(k, action, err)
                 break
-            metrics, image = _metrics(loop, context)
+            before = poses
+            metrics, image, poses = _metrics(loop, context)
             step = {
-                **step_record(k, action, metrics, predicted, seconds),
+                **step_record(k, action, metrics, predicted, seconds, max_piece_displacement(before, poses)),
                 **_arm_and_camera_figures(loop, context, image),
             }
             # a push counts once it has settled and been measured, never half of one

@@ -5,6 +5,12 @@ report tabulate. Drake-free, so sweep workers and the report share it.
 A result (``pile-drake run --json``) is :func:`result_header` (what was run) plus
 ``initial`` and ``final`` (``{V, V_true, coverage}``, final also ``carrots_off_board``),
 ``steps`` (:func:`step_record` per push) and ``wall_seconds``.
+
+*Stuck* (the paper's failure mode of DVF-Original: a push that changes nothing feeds the
+model the same image, so it chooses the same push again): a *stuck streak* is a run of
+consecutive pushes of one action (to ``SAME_ACTION``), each of which moved no piece by
+``STUCK_MOVE`` or more (``max_piece_displacement`` of its step), made before the pile
+converged. A run *ends stuck* when its last ``STUCK_END`` pushes are one such streak.
 """
 
 from __future__ import annotations
@@ -18,6 +24,19 @@ from ..scenario_parts import effective_target_scale
 
 # A run has converged when its final V_true is at most this fraction of the initial one.
 CONVERGED = 0.2
+
+#: A push moved the pile when some piece's centroid moved at least this far during it (m).
+#: 1 mm is a tenth of a piece's radius and a sixteenth of a pixel of the 32 x 32 image of
+#: the 0.5 m board: below it the model is fed the same image again (the paper's loop).
+#: Measured: pushes that touch the pile move a piece 70-190 mm; pushes that miss it leave
+#: the pieces still to 0.03 mm on pymunk (settling creep) and to 0 on the multibody pile.
+STUCK_MOVE = 1e-3
+#: A run ends stuck when its last this many pushes are one stuck streak: the same idle
+#: push three times running is a loop the model does not leave, not one wasted push.
+STUCK_END = 3
+#: Two pushes are one action when their parameters agree to this (m, rad): the models
+#: choose from a grid, so a repeated push is the same grid action up to JSON round-off.
+SAME_ACTION = 1e-6
 
 
 def finite_or_none(x: float):
@@ -49,16 +68,37 @@ def result_header(scenario, model_name: str, actions) -> dict:
     }
 
 
-def step_record(k: int, action, metrics: dict, predicted_value: float, control_seconds: float) -> dict:
+def step_record(
+    k: int,
+    action,
+    metrics: dict,
+    predicted_value: float,
+    control_seconds: float,
+    max_piece_displacement: float | None = None,
+) -> dict:
     """One push: the action chosen, ``metrics`` (:func:`metrics_record` of the state once
-    it settled), the ``V`` the model predicted for it and the decision's wall time."""
+    it settled), the ``V`` the model predicted for it, the decision's wall time and how far
+    the push moved the pile (:func:`max_piece_displacement`, m; None where nobody knows
+    the true pile, a real robot)."""
     return {
         "k": int(k),
         "action": [float(v) for v in action],
         **metrics,
         "predicted_V": finite_or_none(predicted_value),
         "control_seconds": float(control_seconds),
+        "max_piece_displacement": None if max_piece_displacement is None else float(max_piece_displacement),
     }
+
+
+def max_piece_displacement(before, after) -> float:
+    """The farthest any piece's centroid moved from pose array ``before`` to ``after``
+    (each (n, 3): x, y, theta of every piece, m and rad), in m; 0 for no pieces."""
+    before, after = np.asarray(before, float), np.asarray(after, float)
+    if before.shape != after.shape:
+        raise ValueError(f"piece poses of shapes {before.shape} and {after.shape}: not the same pieces")
+    if not len(before):
+        return 0.0
+    return float(np.linalg.norm(after[:, :2] - before[:, :2], axis=1).max())
 
 
 def fault_record(k: int, action, fault: Exception) -> dict:
@@ -126,12 +166,15 @@ def final_ratio(result: dict) -> float | None:
 def summarize_runs(runs: list[dict], converge_at: float = CONVERGED) -> dict:
     """Statistics over runs of one model and condition: the final / initial ``V_true``
     ratios, their mean and spread, how many converged (ratio <= ``converge_at``), the
-    median control step and the longest stuck streak (:func:`longest_stuck_streak`). A run
-    without a ratio (:func:`final_ratio`) is left out of the mean and did not converge."""
+    median control step, and per run its longest stuck streak and whether it ends stuck
+    (``stuck_streaks``, ``ends_stuck``: None for a run whose steps do not record how far
+    each push moved the pile) with their statistics ``stuck`` (:func:`stuck_statistics`).
+    A run without a ratio (:func:`final_ratio`) is left out of the mean and did not converge."""
     ratios = [final_ratio(r) for r in runs]
     known = [x for x in ratios if x is not None]
     ctrl = [s["control_seconds"] for r in runs for s in r["steps"]]
-    stuck = [longest_stuck_streak(r) for r in runs]
+    streaks = [longest_stuck_streak(r) for r in runs]
+    ends = [ends_stuck(r) for r in runs]
     return {
         "runs": len(runs),
         "ratios": ratios,
@@ -139,28 +182,71 @@ def summarize_runs(runs: list[dict], converge_at: float = CONVERGED) -> dict:
         "std": statistics.pstdev(known) if len(known) > 1 else 0.0,
         "converged": sum(x is not None and x <= converge_at for x in ratios),
         "median_control_seconds": statistics.median(ctrl) if ctrl else 0.0,
-        "max_repeats": max(stuck) if stuck else 0,
+        "stuck_streaks": streaks,
+        "ends_stuck": ends,
+        "stuck": stuck_statistics(streaks, ends, ratios),
     }
 
 
-def longest_stuck_streak(run: dict, converged: float = CONVERGED) -> int:
-    """The longest streak of one action repeated while V_true does not change, before the
-    pile has converged (V_true > ``converged`` x initial): once it is in the target, pushes
-    that touch nothing are harmless, and every model makes them."""
-    best = cur = 0
+def stuck_streaks(run: dict, move: float = STUCK_MOVE, converged: float = CONVERGED) -> list[int] | None:
+    """Per push of ``run``, the length of the stuck streak it ends (0 where it is not
+    stuck): a push is stuck when it moved no piece by ``move`` (m) or more and the pile
+    before it had not converged (V_true > ``converged`` x initial: once the pile is in the
+    target, pushes that touch nothing are harmless, and every model makes them); a stuck
+    push of the previous push's action extends that push's streak. None where a step does
+    not record ``max_piece_displacement`` (runs kept from before it was recorded, a real
+    robot)."""
+    moved = [s.get("max_piece_displacement") for s in run["steps"]]
+    if any(m is None for m in moved):
+        return None
     v0 = run["initial"]["V_true"]
-    prev_a, prev_v = None, v0
-    for s in run["steps"]:
-        same = (
-            prev_a is not None
-            and np.allclose(s["action"], prev_a)
-            and abs(s["V_true"] - prev_v) < 1e-5
-            and prev_v > converged * v0
-        )
-        cur = cur + 1 if same else 0
-        best = max(best, cur)
+    out, prev_a, prev_v = [], None, v0
+    for s, m in zip(run["steps"], moved):
+        stuck = m < move and prev_v > converged * v0
+        repeat = prev_a is not None and np.allclose(s["action"], prev_a, rtol=0.0, atol=SAME_ACTION)
+        if not stuck:
+            out.append(0)
+        else:
+            out.append(out[-1] + 1 if repeat and out[-1] else 1)
         prev_a, prev_v = s["action"], s["V_true"]
-    return best
+    return out
+
+
+def longest_stuck_streak(run: dict, move: float = STUCK_MOVE) -> int | None:
+    """The most pushes of one stuck streak in ``run`` (:func:`stuck_streaks`; 0 for none,
+    None where the steps do not record how far each push moved the pile)."""
+    streaks = stuck_streaks(run, move)
+    return None if streaks is None else max(streaks, default=0)
+
+
+def ends_stuck(run: dict, end: int = STUCK_END, move: float = STUCK_MOVE) -> bool | None:
+    """Whether ``run``'s last ``end`` pushes are one stuck streak (None where the steps do
+    not record how far each push moved the pile)."""
+    streaks = stuck_streaks(run, move)
+    return None if streaks is None else bool(streaks) and streaks[-1] >= end
+
+
+def stuck_statistics(streaks: list, ends: list, ratios: list) -> dict:
+    """Stuck streaks over runs, from per-run lists aligned with each other (None: not
+    known): ``known`` runs, their ``longest`` streak, how many ``end_stuck``, and the mean
+    final / initial ``V_true`` of the runs that end stuck (``ratio_stuck``) and of the
+    others (``ratio_rest``); None for a statistic of no runs. Lists of several summaries
+    joined give the statistics of them all."""
+    if not len(streaks) == len(ends) == len(ratios):
+        raise ValueError(f"{len(streaks)} streaks, {len(ends)} endings and {len(ratios)} ratios: not the same runs")
+    known = [(s, e, r) for s, e, r in zip(streaks, ends, ratios) if s is not None and e is not None]
+
+    def mean(group):
+        values = [r for _, e, r in known if e == group and r is not None]
+        return statistics.mean(values) if values else None
+
+    return {
+        "known": len(known),
+        "longest": max((s for s, _, _ in known), default=None),
+        "end_stuck": sum(e for _, e, _ in known),
+        "ratio_stuck": mean(True),
+        "ratio_rest": mean(False),
+    }
 
 
 def group_runs(runs: list[dict], *keys: str) -> dict[tuple, list[dict]]:
