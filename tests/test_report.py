@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_results import fake_run
 
-from pile_drake.loops.results import summarize_runs
+from pile_drake.loops.results import STUCK_MOVE, summarize_runs
 from pile_drake.pile.params import PileParams
 from pile_drake.report import common, figures, training
 from pile_drake.report.build import build_report, render_report
@@ -107,6 +107,91 @@ def test_markdown_states_how_every_table_was_made():
     assert "The paper's claims, checked by this run" in md and "the linear model's control step is the cheapest" in md
     bound = next(line for line in md.splitlines() if "the oracle is the upper bound" in line)
     assert "oracle 0.400, best model linear 0.200 | no |" in bound  # it ended higher here: reported, not hidden
+
+
+def stuck_runs(model, n_stuck, n_good):
+    """Runs of ``model``: ``n_stuck`` ending in a stuck streak at 0.8 of the initial
+    V_true, ``n_good`` converging to 0.1 with every push moving the pile."""
+    idle, push = 0.1 * STUCK_MOVE, [0.1, 0.0, 0.0, 0.2]
+    stuck = [
+        fake_run(
+            model,
+            s,
+            [0.05, 0.04, 0.04, 0.04, 0.04],
+            actions=[[0.0, 0.0, 0.0, 0.04]] + [push] * 3,
+            moved=[0.02] + [idle] * 3,
+        )
+        for s in range(n_stuck)
+    ]
+    return stuck + [fake_run(model, n_stuck + s, [0.05, 0.02, 0.005]) for s in range(n_good)]
+
+
+def test_the_stuck_claim_reads_every_studys_loops_per_setup():
+    from pile_drake.report import stuck
+    from pile_drake.report.markdown import stuck_rows
+    from pile_drake.report.studies import loops, transfer
+
+    r = fake_results()
+    r["loops"] = {
+        "50": {
+            "dvf-original": summarize_runs(stuck_runs("dvf-original", 0, 2)),
+            "linear": summarize_runs(stuck_runs("linear", 0, 2)),
+        }
+    }
+    row = lambda runs: common.summary_row(runs)  # noqa: E731
+    r["transfer"] = {
+        "loops": {
+            "dvf-original": {
+                "pymunk": row(stuck_runs("dvf-original", 0, 1)),
+                "multibody": row(stuck_runs("dvf-original", 1, 1)),
+            },
+            "identity": {"pymunk": row(stuck_runs("identity", 1, 0)), "multibody": row(stuck_runs("identity", 1, 0))},
+        }
+    }
+    ((what, claim, verdict),) = stuck.claim(stuck_rows(r))
+    assert what == "DVF-Original gets stuck repeating actions that do not change the scene" and verdict == "yes"
+    assert "pymunk: 0/2 runs end stuck, longest streak 0 (other learned models: 0)" in claim
+    assert "pymunk, rendered camera: 0/1 runs end stuck, longest streak 0;" in claim  # identity is no learned model
+    assert (
+        "multibody, rendered camera: 1/2 runs end stuck (final / initial V_true 0.800 against 0.100 for the "
+        "rest), longest streak 3"
+    ) in claim
+    assert "| dvf-original | 0.100 +- 0.000 | 2/2 | 0 (0/2 end stuck) |" in loops.render(
+        r["loops"], ReportConfig.quick()
+    )
+    # a run's own section: the transfer study's stuck table per engine
+    table = transfer._stuck_table(r["transfer"]["loops"], ["pymunk", "multibody"])
+    assert "| dvf-original | 0 (0/1 end stuck) | 3 (1/2 end stuck: 0.800 against 0.100) |" in table
+
+
+def test_the_stuck_claim_of_results_kept_before_streaks_were_recorded_is_not_measured():
+    r = fake_results()
+    old = {
+        k: v
+        for k, v in summarize_runs(stuck_runs("dvf-original", 1, 1)).items()
+        if k not in ("stuck_streaks", "ends_stuck", "stuck")
+    }
+    r["loops"] = {"50": {"dvf-original": {**old, "max_repeats": 0}}}  # a summary as the report wrote it before
+    md = markdown(ReportConfig.quick(), r)
+    assert "| DVF-Original gets stuck repeating actions that do not change the scene | not measured" in md
+    assert "| dvf-original | 0.450 +- 0.350 | 1/2 | n/a |" in md
+    r["loops"] = {"50": {"dvf-original": summarize_runs(stuck_runs("dvf-original", 0, 2))}}
+    md = markdown(ReportConfig.quick(), r)
+    assert "| pymunk: 0/2 runs end stuck, longest streak 0 (other learned models: 0) | no |" in md
+    r["loops"] = {"50": {"linear": summarize_runs(stuck_runs("linear", 0, 1))}}  # no DVF-Original run: no row
+    assert "DVF-Original gets stuck" not in markdown(ReportConfig.quick(), r)
+
+
+def test_every_closed_loop_study_names_the_setup_and_model_of_its_streaks():
+    from pile_drake.report.studies import adaptation, arm, planning
+
+    a, b = common.summary_row(stuck_runs("linear", 1, 0)), common.summary_row(stuck_runs("linear", 0, 1))
+    table = {"c": {"linear, H=2": a, "dvf-original (H=1)": b}}
+    assert planning.stuck({"table": table}) == [("pymunk", "linear", a), ("pymunk", "dvf-original", b)]
+    assert planning.stuck(None) == []
+    piles = {"multibody pile": {"closed_loop": {"fixed": a, "adapted": b}}, "a pile no longer studied": {}}
+    assert adaptation.stuck({"table": piles}) == [("multibody", "linear", a), ("multibody", "linear (adapted)", b)]
+    assert arm.stuck({"linear": a}) == [("pymunk, arm and rendered camera", "linear", a)]
 
 
 def test_every_study_with_text_is_on_the_page_once():

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..loops.results import summarize_runs
+from ..loops.results import STUCK_END, STUCK_MOVE, summarize_runs
 from ..pile.params import PileParams
 from ..scenario import scenario_from_flat_dict
 
@@ -76,7 +76,9 @@ def pushes_to(run: dict, fraction: float = CONVERGED_AT) -> int | None:
 
 def summary_row(runs: list[dict]) -> dict:
     """A table row: final / initial ``V_true`` (mean, spread), converged count, median
-    pushes to 20% (over the runs that got there) and the median decision time."""
+    pushes to 20% (over the runs that got there), the median decision time and the stuck
+    streaks (:func:`~pile_drake.loops.results.summarize_runs`' ``stuck_streaks``,
+    ``ends_stuck`` and ``stuck``)."""
     s = summarize_runs(runs, converge_at=CONVERGED_AT)
     reached = [p for p in (pushes_to(r) for r in runs) if p is not None]
     return {
@@ -88,7 +90,28 @@ def summary_row(runs: list[dict]) -> dict:
         "pushes_to_20": float(np.median(reached)) if reached else None,
         "reached": len(reached),
         "ms_per_step": 1e3 * s["median_control_seconds"],
+        **{k: s[k] for k in ("stuck_streaks", "ends_stuck", "stuck")},
     }
+
+
+#: what a table's stuck column means, for a section's text
+STUCK_METHOD = (
+    f"*Stuck*: the longest streak of one push repeated while no piece moved {1000 * STUCK_MOVE:.0f} mm, before "
+    f"the pile converged, and how many runs end in one (their last {STUCK_END} pushes), with the final / initial "
+    "`V_true` of those runs against the rest."
+)
+
+
+def stuck_cell(s: dict) -> str:
+    """A table cell of a summary's stuck streaks (:data:`STUCK_METHOD`): ``n/a`` for runs
+    that do not record how far a push moved the pile (kept from before it was)."""
+    st = s.get("stuck")
+    if not st or not st["known"]:
+        return "n/a"
+    cell = f"{st['longest']} ({st['end_stuck']}/{st['known']} end stuck"
+    if st["end_stuck"]:
+        cell += f": {fmt(st['ratio_stuck'])} against {fmt(st['ratio_rest'])}"
+    return cell + ")"
 
 
 def collect_pairs(

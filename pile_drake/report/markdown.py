@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import platform
 
+from . import stuck
 from .studies import PAGE
 
 
@@ -44,8 +45,15 @@ def _header(cfg, r) -> list[str]:
 
 def _claims(r) -> list[tuple[str, str, str]]:
     """(claim, what this run measured, reproduced?) for the paper's main claims, each
-    study's in page order."""
-    return [row for s in PAGE if s.claims for row in s.claims(_numbers(s, r))]
+    study's in page order, then the stuck claim over every study's closed loops."""
+    rows = [row for s in PAGE if s.claims for row in s.claims(_numbers(s, r))]
+    return rows + stuck.claim(stuck_rows(r))
+
+
+def stuck_rows(r) -> list[tuple[str, str, dict]]:
+    """Every study's stuck streaks ``(setup, model, summary)``, in page order (none of a
+    study the run has no numbers of)."""
+    return [row for s in PAGE if s.stuck and _numbers(s, r) is not None for row in s.stuck(_numbers(s, r))]
 
 
 def markdown(cfg, r) -> str:

@@ -46,7 +46,10 @@ class Study:
     its numbers (JSON-ready: what goes into ``results.json`` under ``key``);
     ``render(numbers, cfg)`` is its text in ``results.md``, from those numbers and the run's
     sizes alone (so ``--render`` rewrites it without rerunning anything); ``claims(numbers)``
-    its rows of the page's claims table, ``(claim, what this run measured, reproduced?)``.
+    its rows of the page's claims table, ``(claim, what this run measured, reproduced?)``;
+    ``stuck(numbers)`` the stuck streaks of its closed loops, ``(setup, model, summary)``
+    with the setup the pile's engine (and camera, arm) and the summary one of
+    :func:`~pile_drake.loops.results.summarize_runs` (the page's stuck claim pools them).
 
     ``key`` None: a step that keeps no numbers and has no text (the refit the later studies
     use). ``optional``: a run's results may lack its numbers (runs older than the study, a
@@ -61,6 +64,7 @@ class Study:
     run: Callable[[Context], dict | None]
     render: Callable[[dict | None, ReportConfig], str] | None = None
     claims: Callable[[dict | None], list[tuple[str, str, str]]] | None = None
+    stuck: Callable[[dict | None], list[tuple[str, str, dict]]] | None = None
     optional: bool = False
     alone: bool = False
     wanted: Callable[[Context], bool] = _always

@@ -20,7 +20,7 @@ from ...pile.params import PileParams
 from ...scenario import RlsAdaptation
 from .. import figures
 from ..cached_runs import loop_seconds, run_cached_loops, slug
-from ..common import FLOOR, collect_pairs, fitted_model, fmt, scenario, summary_row
+from ..common import FLOOR, STUCK_METHOD, collect_pairs, fitted_model, fmt, scenario, stuck_cell, summary_row
 from ..study import Context, Study
 from .transfer import engine_pairs
 
@@ -146,7 +146,8 @@ def render(t: dict | None, cfg) -> str:
         "10 mm, friction 0.6, pymunk): the next push's prediction error `||f(I, u) - I'||_F`, before the model "
         "learns from that push, of the adapted and the fixed model on the same pushes of the adapting loops; and the "
         f"closed loops with and without adaptation. {t['pushes']} pushes, seeds 0-{t['seeds'] - 1} "
-        f"(the multibody pile: 0-{t['multibody_seeds'] - 1})."
+        f"(the multibody pile: 0-{t['multibody_seeds'] - 1}). "
+        + STUCK_METHOD
         + (
             " *Reference*: the same fit made on the pile's own push-frame pairs (how many: in brackets; the multibody "
             "pile's is the transfer study's fit), scored on the same pushes and learning nothing: what a "
@@ -157,8 +158,8 @@ def render(t: dict | None, cfg) -> str:
         "",
         "| pile | error, pushes 1-10: fixed / adapted | error, last 10 pushes: fixed / adapted (change) | "
         + ("reference, last 10 pushes (change) | " if referenced else "")
-        + "fixed loop: final / initial V_true, converged | adapted loop |",
-        "|---|---|---|---|---|" + ("---|" if referenced else ""),
+        + "fixed loop: final / initial V_true, converged | adapted loop | stuck: fixed / adapted loop |",
+        "|---|---|---|---|---|---|" + ("---|" if referenced else ""),
     ]
     for name, c in t["table"].items():
         a, b = c["early"]
@@ -170,7 +171,8 @@ def render(t: dict | None, cfg) -> str:
         L.append(
             f"| {name} | {fmt(fe)} / {fmt(ae)} | {fmt(fl)} / {fmt(al)} ({_change(al, fl)}) | "
             + (f"{reference} | " if referenced else "")
-            + f"{fmt(f['mean'])}, {f['converged']}/{f['runs']} | {fmt(d['mean'])}, {d['converged']}/{d['runs']} |"
+            + f"{fmt(f['mean'])}, {f['converged']}/{f['runs']} | {fmt(d['mean'])}, {d['converged']}/{d['runs']} | "
+            f"{stuck_cell(f)} / {stuck_cell(d)} |"
         )
     L += ["", *_adaptation_reading(t["table"]), "![adaptation](results/adaptation.png)", ""]
     return "\n".join(L)
@@ -214,4 +216,19 @@ def _adaptation_reading(table: dict) -> list[str]:
     return [out, ""]
 
 
-STUDY = Study("adaptation", "adaptation", run, render, optional=True, alone=True)
+def stuck(t: dict | None) -> list[tuple[str, str, dict]]:
+    """The linear model's stuck streaks, fixed and adapting, on each pile's engine (the
+    raster camera)."""
+    out = []
+    for name, c in (t or {}).get("table", {}).items():
+        if name not in PILES:  # a pile of an older study: its engine is not known
+            continue
+        engine = PILES[name][1]
+        out += [
+            (engine, "linear", c["closed_loop"]["fixed"]),
+            (engine, "linear (adapted)", c["closed_loop"]["adapted"]),
+        ]
+    return out
+
+
+STUDY = Study("adaptation", "adaptation", run, render, stuck=stuck, optional=True, alone=True)

@@ -7,7 +7,7 @@ import statistics
 
 from ...loops.results import summarize_runs
 from ...scenario import ClosedLoopScenario
-from ..common import fmt, yes
+from ..common import STUCK_METHOD, fmt, stuck_cell, yes
 from ..study import Context, Study
 
 
@@ -43,16 +43,17 @@ def render(arm: dict, cfg) -> str:
         "",
         f"The iiwa executes the pushes, a rendered RGB camera and `RgbToPileImage` give the image; the models "
         f"were trained on raster images only (docs/arm.md). {cfg.arm_pushes} pushes, seeds 0-{cfg.arm_seeds - 1}; "
-        "*converged*: final `V_true` <= 30% of initial.",
+        "*converged*: final `V_true` <= 30% of initial. " + STUCK_METHOD,
         "",
         "| model | final / initial V_true | converged | max tracking (mm) | max joint speed / limit | unreachable "
-        "| camera vs raster | s / push |",
-        "|---|---|---|---|---|---|---|---|",
+        "| camera vs raster | s / push | stuck |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for m, a in arm.items():
         L.append(
             f"| {m} | {fmt(a['mean'])} +- {fmt(a['std'])} | {a['converged']}/{a['runs']} | {a['max_tracking_mm']:.2f} "
-            f"| {a['max_speed_ratio']:.2f} | {a['unreachable']} | {a['camera_diff']:.4f} | {a['seconds_per_push']:.1f} |"
+            f"| {a['max_speed_ratio']:.2f} | {a['unreachable']} | {a['camera_diff']:.4f} | {a['seconds_per_push']:.1f} "
+            f"| {stuck_cell(a)} |"
         )
     L += [""]
     return "\n".join(L)
@@ -72,4 +73,9 @@ def claims(arm: dict) -> list[tuple[str, str, str]]:
     ]
 
 
-STUDY = Study("arm", "arm", run, render, claims)
+def stuck(arm: dict) -> list[tuple[str, str, dict]]:
+    """Every model's stuck streaks with the arm and the rendered camera (pymunk)."""
+    return [("pymunk, arm and rendered camera", m, a) for m, a in arm.items()]
+
+
+STUDY = Study("arm", "arm", run, render, claims, stuck=stuck)

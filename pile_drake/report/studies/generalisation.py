@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from ...loops.results import summarize_runs
 from ...pile.params import PileParams
-from ..common import CARROT_AREA, SQUARE_AREA, fmt, scenario, too_small
+from ..common import CARROT_AREA, SQUARE_AREA, STUCK_METHOD, fmt, scenario, stuck_cell, too_small
 from ..study import Context, Study
 
 
@@ -58,17 +58,23 @@ def render(g: dict, cfg) -> str:
         "## Generalisation",
         "",
         f"The shipped linear model (trained on 30-200 pieces of radius 10 mm, friction "
-        f"0.6) on piles outside that range; square target, {cfg.pushes} pushes, seeds 0-{cfg.generalisation_seeds - 1}.",
+        f"0.6) on piles outside that range; square target, {cfg.pushes} pushes, seeds 0-{cfg.generalisation_seeds - 1}. "
+        + STUCK_METHOD,
         "",
-        "| pile | final / initial V_true | converged (<= 20%) |",
-        "|---|---|---|",
+        "| pile | final / initial V_true | converged (<= 20%) | stuck |",
+        "|---|---|---|---|",
     ]
     for name, s in g.items():
-        L.append(f"| {name} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} |")
+        L.append(f"| {name} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} | {stuck_cell(s)} |")
     L += [""]
     if any(name.endswith("pieces") and int(name.split()[0]) * CARROT_AREA > SQUARE_AREA for name in g):
         L += [too_small(300, "its row measures the target, not the model"), ""]
     return "\n".join(L)
 
 
-STUDY = Study("generalisation", "generalisation", run, render)
+def stuck(g: dict) -> list[tuple[str, str, dict]]:
+    """The linear model's stuck streaks on every pile (pymunk, the raster camera)."""
+    return [("pymunk", "linear", s) for s in g.values()]
+
+
+STUDY = Study("generalisation", "generalisation", run, render, stuck=stuck)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from ...loops.results import summarize_runs
 from .. import figures
-from ..common import CARROT_AREA, SQUARE_AREA, fmt, run_loops, scenario, too_small, yes
+from ..common import CARROT_AREA, SQUARE_AREA, STUCK_METHOD, fmt, run_loops, scenario, stuck_cell, too_small, yes
 from ..study import Context, Study
 
 
@@ -57,20 +57,20 @@ def render(loops: dict, cfg) -> str:
         "",
         f"Square target, {cfg.pushes} pushes, seeds 0-{cfg.seeds - 1} (the pile's initial condition), the core loop "
         f"of `pile-drake sweep` (identical to the Drake diagram); the oracle simulates "
-        f"{_oracle_subset(cfg)} at each step. *Converged*: final `V_true` <= 20% of initial. "
-        "*Stuck*: the longest run of one action repeated with `V_true` unchanged before the pile converged.",
+        f"{_oracle_subset(cfg)} at each step. *Converged*: final `V_true` <= 20% of initial. " + STUCK_METHOD,
         "",
     ]
     for count, summary in loops.items():
         L += [
             f"### {count} carrots",
             "",
-            "| model | final / initial V_true (mean +- std) | converged | stuck (pushes) | control step (median) |",
+            "| model | final / initial V_true (mean +- std) | converged | stuck: longest streak (runs ending stuck: "
+            "final / initial V_true against the rest) | control step (median) |",
             "|---|---|---|---|---|",
         ]
         for m, s in summary.items():
             L.append(
-                f"| {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} | {s['max_repeats']} "
+                f"| {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} | {stuck_cell(s)} "
                 f"| {1000 * s['median_control_seconds']:.0f} ms |"
             )
         L += ["", f"![descent {count}](results/descent_{count}.png)", ""]
@@ -81,7 +81,8 @@ def render(loops: dict, cfg) -> str:
 
 
 def claims(loops: dict) -> list[tuple[str, str, str]]:
-    """Convergence on the largest pile, the oracle as the upper bound, DVF-Original's streaks."""
+    """Convergence on the largest pile and the oracle as the upper bound (DVF-Original's
+    stuck streaks are the page's claim over every study, :mod:`pile_drake.report.stuck`)."""
     out = []
     largest = max(loops, key=int)
     big = loops[largest]
@@ -108,15 +109,12 @@ def claims(loops: dict) -> list[tuple[str, str, str]]:
                 yes(all(o <= v for _, o, _, v in rows)),
             )
         )
-    if "dvf-original" in big:
-        out.append(
-            (
-                "DVF-Original gets stuck repeating actions that do not change the scene",
-                f"longest streak {big['dvf-original']['max_repeats']} pushes",
-                yes(big["dvf-original"]["max_repeats"] >= 3),
-            )
-        )
     return out
 
 
-STUDY = Study("loops", "closed loops", run, render, claims)
+def stuck(loops: dict) -> list[tuple[str, str, dict]]:
+    """Every model's stuck streaks on every pile size (pymunk, the raster camera)."""
+    return [("pymunk", m, s) for summary in loops.values() for m, s in summary.items()]
+
+
+STUDY = Study("loops", "closed loops", run, render, claims, stuck=stuck)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .. import figures
 from ..cached_runs import loop_seconds, run_cached_loops
-from ..common import FLOOR, fmt, letter_mask, scenario, summary_row
+from ..common import FLOOR, STUCK_METHOD, fmt, letter_mask, scenario, stuck_cell, summary_row
 from ..study import Context, Study
 
 
@@ -88,7 +88,7 @@ def _row(label: str, c: dict) -> str:
     p20 = "-" if c["pushes_to_20"] is None else f"{c['pushes_to_20']:.0f} ({c['reached']}/{c['runs']})"
     return (
         f"| {label} | {fmt(c['mean'])} +- {fmt(c['std'])} | {c['converged']}/{c['runs']} | {p20} | "
-        f"{c['ms_per_step']:.1f} |"
+        f"{c['ms_per_step']:.1f} | {stuck_cell(c)} |"
     )
 
 
@@ -146,15 +146,15 @@ def render(t: dict | None, cfg) -> str:
         )
         + "); *converged*: final "
         "`V_true` <= 20% of initial; *pushes to 20%*: median over the runs that got there (how many); *ms per "
-        "step*: median wall time of one decision.",
+        "step*: median wall time of one decision. " + STUCK_METHOD,
         "",
     ]
     for i, (name, rows) in enumerate(t["table"].items()):
         L += [
             f"**{name}**",
             "",
-            "| controller | final / initial V_true | converged | pushes to 20% | ms per step |",
-            "|---|---|---|---|---|",
+            "| controller | final / initial V_true | converged | pushes to 20% | ms per step | stuck |",
+            "|---|---|---|---|---|---|",
         ]
         L += [_row(label, c) for label, c in rows.items()]
         best = min((lab for lab in rows if lab.startswith("linear")), key=lambda lab: rows[lab]["mean"], default=None)
@@ -191,4 +191,15 @@ def _planning_reading(table: dict) -> list[str]:
     ]
 
 
-STUDY = Study("planning", "planning", run, render, optional=True, alone=True)
+def model_of(label: str) -> str:
+    """The model of a row's label: ``linear, H=2`` and ``object-centric (H=1)`` by model."""
+    return label.split(",")[0].split(" (")[0]
+
+
+def stuck(t: dict | None) -> list[tuple[str, str, dict]]:
+    """Every controller's stuck streaks on every condition (pymunk, the raster camera),
+    by model."""
+    return [("pymunk", model_of(label), c) for rows in (t or {}).get("table", {}).values() for label, c in rows.items()]
+
+
+STUDY = Study("planning", "planning", run, render, stuck=stuck, optional=True, alone=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from ...loops.results import summarize_runs
 from .. import figures
-from ..common import fmt, letter_mask, run_loops, scenario
+from ..common import STUCK_METHOD, fmt, letter_mask, run_loops, scenario, stuck_cell
 from ..study import Context, Study
 
 
@@ -42,16 +42,24 @@ def render(targets: dict, cfg) -> str:
         "## Non-convex targets",
         "",
         f"{cfg.target_pushes} pushes, seeds 0-{cfg.target_seeds - 1}, 100 carrots; "
-        "`letter` is an `S` mask image written by the report (any square mask image works as a target).",
+        "`letter` is an `S` mask image written by the report (any square mask image works as a target). "
+        + STUCK_METHOD,
         "",
-        "| target | model | final / initial V_true | converged (<= 20%) |",
-        "|---|---|---|---|",
+        "| target | model | final / initial V_true | converged (<= 20%) | stuck |",
+        "|---|---|---|---|---|",
     ]
     for t, by_model in targets.items():
         for m, s in by_model.items():
-            L.append(f"| {t} | {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} |")
+            L.append(
+                f"| {t} | {m} | {fmt(s['mean'])} +- {fmt(s['std'])} | {s['converged']}/{s['runs']} | {stuck_cell(s)} |"
+            )
     L += [""] + [f"![{t}](results/target_{t}.png)" for t in targets] + [""]
     return "\n".join(L)
 
 
-STUDY = Study("targets", "targets", run, render)
+def stuck(targets: dict) -> list[tuple[str, str, dict]]:
+    """Every model's stuck streaks on every target (pymunk, the raster camera)."""
+    return [("pymunk", m, s) for by_model in targets.values() for m, s in by_model.items()]
+
+
+STUDY = Study("targets", "targets", run, render, stuck=stuck)

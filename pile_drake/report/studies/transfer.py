@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import figures
 from ..cached_runs import loop_seconds, run_cached_loops
-from ..common import BOARD, collect_pairs, fitted_model, fmt, scenario, summary_row, yes
+from ..common import BOARD, STUCK_METHOD, collect_pairs, fitted_model, fmt, scenario, stuck_cell, summary_row, yes
 from ..study import Context, Study
 
 ENGINES = ("pymunk", "multibody")
@@ -175,6 +175,15 @@ def _paper_question(loops: dict, engines: list) -> list[str]:
     return [f"**The paper's question, on the {other} pile:** {said('linear')}; {said('dvf-affine')}: {verdict}.", ""]
 
 
+def _stuck_table(loops: dict, engines: list) -> list[str]:
+    """Every model's stuck streaks per engine (rows of runs kept from before the pushes'
+    displacement was recorded: n/a)."""
+    L = [STUCK_METHOD, "", "| model | " + " | ".join(f"{e}: stuck" for e in engines) + " |"]
+    L.append("|---|" + "---|" * len(engines))
+    L += [f"| {label} | " + " | ".join(stuck_cell(per[e]) for e in engines) + " |" for label, per in loops.items()]
+    return L + [""]
+
+
 def render(t: dict | None, cfg) -> str:
     """The study's section (none in runs older than the study)."""
     if t is None:
@@ -210,6 +219,7 @@ def render(t: dict | None, cfg) -> str:
     L += [
         "",
         *_paper_question(t["loops"], engines),
+        *_stuck_table(t["loops"], engines),
         *[f"![{e} descent](results/transfer_descent_{e}.png)" for e in engines],
         "",
     ]
@@ -261,4 +271,13 @@ def claims(t: dict | None) -> list[tuple[str, str, str]]:
     ]
 
 
-STUDY = Study("transfer", "transfer", run, render, claims, optional=True, alone=True)
+def stuck(t: dict | None) -> list[tuple[str, str, dict]]:
+    """Every model's stuck streaks on each engine's pile, seen by the rendered camera."""
+    return [
+        (f"{engine}, rendered camera", label, cell)
+        for label, per in (t or {}).get("loops", {}).items()
+        for engine, cell in per.items()
+    ]
+
+
+STUDY = Study("transfer", "transfer", run, render, claims, stuck=stuck, optional=True, alone=True)
