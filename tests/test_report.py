@@ -580,3 +580,44 @@ def test_a_work_folder_of_another_configuration_is_refused_before_any_work(tmp_p
     (work / WORK_CONFIG).write_text("{not json")
     with pytest.raises(ValueError, match="damaged"):
         claim_work(work, ReportConfig.quick())
+
+
+@pytest.mark.slow  # two runs of two sections, one on a local Ray: minutes
+def test_sections_on_ray_give_the_local_pools_numbers(tmp_path, monkeypatch):
+    """The planning and adaptation sections (closed loops with a fitted reference model
+    each, collections and NNLS fits) on a local Ray and on the local pool: the same
+    numbers, all but the wall-clock times."""
+    import shutil
+
+    import ray
+
+    from pile_drake.report.build import build_section
+    from pile_drake.report.studies import adaptation
+
+    monkeypatch.setattr(adaptation, "PILES", {"friction 0.2": (PileParams(count=40, friction=0.2), "pymunk", 0.0)})
+    cfg = ReportConfig(name="tiny", **TINY_BEYOND)
+
+    def numbers(where, **executor):
+        docs = tmp_path / where / "docs"
+        (docs / "results").mkdir(parents=True)
+        shutil.copy(Path(__file__).resolve().parents[1] / "docs" / "results" / "results.json", docs / "results")
+        for section in ("planning", "adaptation"):
+            build_section(cfg, section, docs, tmp_path / where / "work", progress=False, **executor)
+        after = json.loads((docs / "results" / "results.json").read_text())
+        return untimed({k: after[k] for k in ("planning", "adaptation")})
+
+    local = numbers("local", workers=1)
+    try:
+        on_ray = numbers("ray", workers=2, ray_address="local")
+    finally:
+        ray.shutdown()
+    assert on_ray == local
+
+
+def untimed(x):
+    """``x`` without its wall-clock figures, the only numbers a rerun changes."""
+    if isinstance(x, dict):
+        return {k: untimed(v) for k, v in x.items() if "seconds" not in k}
+    if isinstance(x, list):
+        return [untimed(v) for v in x]
+    return x

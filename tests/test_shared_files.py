@@ -90,17 +90,23 @@ def test_report_loops_run_on_workers_without_the_heads_disk_give_the_same_result
     jobs = [
         ("fitted", "fitted_0", scenario(model="linear", model_path=str(files / "linear_refit.npz"), seed=0, pushes=3)),
         ("letter", "letter_1", scenario(model="linear", target=str(mask), seed=1, pushes=3, carrots=60)),
+        (
+            "adapting",
+            "adapting_2",
+            scenario(model="linear", seed=2, pushes=3, adapt=True, adapt_reference=str(files / "linear_refit.npz")),
+        ),
     ]
     local = run_cached_loops(jobs, tmp_path / "local_runs", LocalExecutor(1), "loops", False)
     remote_executor = NoSharedDisk(hide=[files])
     remote = run_cached_loops(jobs, tmp_path / "remote_runs", remote_executor, "loops", False)
-    assert sorted(p.name for p in remote_executor.shared) == ["letter.png", "linear_refit.json", "linear_refit.npz"]
-    for key in ("fitted", "letter"):
+    shared = sorted(p.name for p in remote_executor.shared)
+    assert shared == ["letter.png", *["linear_refit.json"] * 2, *["linear_refit.npz"] * 2]  # the model, the reference
+    for key in ("fitted", "letter", "adapting"):
         assert untimed(remote[key]) == untimed(local[key])
         assert remote[key][0]["target"] == local[key][0]["target"]  # named as the head's scenario names it
     # kept by the head as they came back: a second run reads them and runs nothing
     kept = sorted((tmp_path / "remote_runs").glob("*.json"))
-    assert [p.name for p in kept] == ["fitted_0.json", "letter_1.json"]
+    assert [p.name for p in kept] == ["adapting_2.json", "fitted_0.json", "letter_1.json"]
     again = NoSharedDisk(hide=[])
     assert untimed(run_cached_loops(jobs, tmp_path / "remote_runs", again, "loops", False)) == untimed(remote)
     assert again.shared == []

@@ -78,8 +78,8 @@ def shipped_loop(scenario: dict, executor) -> tuple:
     files = {}
     if scenario.get("model_path"):
         files["model_path"] = tuple(executor.share(p) for p in model_files(scenario["model"], scenario["model_path"]))
-    if scenario.get("adapt_reference"):
-        files["adapt_reference"] = (executor.share(scenario["adapt_reference"]),)
+    if scenario.get("adapt_reference"):  # a switched-linear model, scored beside the adapting one
+        files["adapt_reference"] = tuple(executor.share(p) for p in model_files("linear", scenario["adapt_reference"]))
     if scenario.get("target") and Path(scenario["target"]).is_file():  # a mask image, not a shape's name
         files["target"] = (executor.share(scenario["target"]),)
     models = ()
