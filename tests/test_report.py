@@ -615,9 +615,20 @@ def test_sections_on_ray_give_the_local_pools_numbers(tmp_path, monkeypatch):
 
 
 def untimed(x):
-    """``x`` without its wall-clock figures, the only numbers a rerun changes."""
+    """``x`` (a result, as its JSON reads) without its wall-clock figures, the only numbers
+    a rerun changes."""
+    x = json.loads(json.dumps(x))
+    return _untimed(x)
+
+
+def _untimed(x):
     if isinstance(x, dict):
-        return {k: untimed(v) for k, v in x.items() if "seconds" not in k}
+        return {k: _untimed(v) for k, v in x.items() if not timed(k)}
     if isinstance(x, list):
-        return [untimed(v) for v in x]
+        return [_untimed(v) for v in x]
     return x
+
+
+def timed(key: str) -> bool:
+    """A wall-clock figure's key: ``seconds`` or milliseconds (``ms_per_step``)."""
+    return "seconds" in key or key.startswith("ms_") or key.endswith("_ms")

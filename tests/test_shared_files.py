@@ -2,11 +2,11 @@
 by workers that share no disk with the head (pile_drake.report.cached_runs)."""
 
 import hashlib
-import json
 import shutil
 from pathlib import Path
 
 import pytest
+from test_report import untimed
 
 from pile_drake.util.shared_files import SharedFile, materialize, on_disk
 
@@ -59,21 +59,6 @@ class NoSharedDisk:
         finally:
             for folder in self.hide:
                 shutil.move(str(folder) + ".hidden", str(folder))
-
-
-def untimed(result):
-    """A run's result without its wall-clock figures (the only part a rerun changes)."""
-    text = json.dumps(result, sort_keys=True)
-    data = json.loads(text)
-
-    def strip(x):
-        if isinstance(x, dict):
-            return {k: strip(v) for k, v in x.items() if "seconds" not in k}
-        if isinstance(x, list):
-            return [strip(v) for v in x]
-        return x
-
-    return strip(data)
 
 
 def test_report_loops_run_on_workers_without_the_heads_disk_give_the_same_results(tmp_path):
