@@ -12,3 +12,25 @@ def median_seconds(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return statistics.median(times)
+
+
+SIMD_FLAGS = ("avx2", "fma", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16")  # what decides a GEMM's speed
+
+
+def machine() -> dict:
+    """The CPU the timings ran on (lscpu's model name, its core count and the SIMD flags of
+    ``SIMD_FLAGS`` it has), from /proc/cpuinfo; empty fields where that cannot be read."""
+    import os
+
+    name, flags = "", set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and not name:
+                    name = value.strip()
+                elif key.strip() == "flags" and not flags:
+                    flags = set(value.split())
+    except OSError:
+        pass
+    return {"cpu": name, "cores": os.cpu_count(), "flags": [f for f in SIMD_FLAGS if f in flags]}
