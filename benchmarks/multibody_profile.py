@@ -10,7 +10,8 @@ seconds per push of each and their ratio; then the multibody pushes played again
 cProfile: the ``--top`` entries by own time (Drake's C++ shows as the pydrake calls that
 enter it: ``ExecuteForcedEvents`` is the SAP steps, ``ComputePointPairPenetration`` the
 contact query) with their share of the profiled time, and the calls per update of the
-update's parts.
+update's parts; and one simulated update in which every piece sleeps (the bar lowered
+at a corner it reaches no piece from): what the plant's size alone costs an update.
 """
 
 import argparse
@@ -19,13 +20,15 @@ import json
 import pstats
 import time
 
-from timing import machine
+from timing import machine, median_seconds
 
 from pile_drake.loops.core_loop import run_core_loop
+from pile_drake.multibody.layout import BAR_DOF
 from pile_drake.multibody.physics import MultibodyPilePhysics
 from pile_drake.pile.params import PileParams
 from pile_drake.pile.push_cycle import PushCycle, simulate_cycle
 from pile_drake.pile.pymunk_engine import PilePhysics
+from pile_drake.pile.state import PUSHER_DOF, PusherPose
 from pile_drake.scenario import ClosedLoopScenario
 
 
@@ -40,6 +43,24 @@ def side_by_side(actions, params: PileParams, cycle: PushCycle) -> dict:
             states[name] = simulate_cycle(physics, states[name], a, cycle)
             seconds[name] += time.perf_counter() - t
     return {f"{name}_seconds_per_push": s / len(actions) for name, s in seconds.items()}
+
+
+def idle_update_seconds(params: PileParams, repeats: int = 10) -> float | None:
+    """Median wall seconds of one simulated update of the settled pile of seed 0 in which
+    every piece sleeps (parked out of contact): the bar lowered, and already standing, at
+    a board corner it reaches no piece from. What the plant's size costs with nothing to
+    solve; None if no corner is clear of the pile."""
+    physics, state = MultibodyPilePhysics.random(params, 0)
+    inside = physics.params.board.half - 0.03
+    for x, y in ((inside, inside), (-inside, inside), (inside, -inside), (-inside, -inside)):
+        pusher = PusherPose(x, y, 0.0, 0.0)
+        idle = state.copy()
+        idle[:PUSHER_DOF] = pusher.as_array()
+        physics.layout.bar(idle)[:] = 0.0
+        physics.layout.bar(idle)[:BAR_DOF] = pusher.as_array()
+        if not physics.awake(idle, pusher).any():
+            return median_seconds(lambda: physics.step(idle, pusher), repeats)  # noqa: B023 (called here)
+    return None
 
 
 def entry_name(key: tuple) -> str:
@@ -98,10 +119,18 @@ def main():
         f"multibody {out['multibody_seconds_per_push']:.2f} s/push, ratio {out['ratio']:.0f}"
     )
     out.update(profiled(actions, params, cycle, args.top))
+    out["simulated_update_s"] = out["multibody_seconds_per_push"] / out["updates_simulated_per_push"]
+    out["idle_update_s"] = idle_update_seconds(params)
     print(
         f"under cProfile: {out['profiled_seconds_per_push']:.2f} s/push, "
-        f"{out['updates_simulated_per_push']:.0f} updates simulated a push"
+        f"{out['updates_simulated_per_push']:.0f} updates simulated a push, "
+        f"{1000 * out['simulated_update_s']:.1f} ms each"
     )
+    if out["idle_update_s"] is not None:
+        print(
+            f"an update with every piece asleep: {1000 * out['idle_update_s']:.1f} ms, "
+            f"{out['idle_update_s'] / out['simulated_update_s']:.0%} of a simulated push update"
+        )
     print(f"{'own s/push':>10} {'share':>6} {'cumul.':>6} {'calls/update':>12}  entry")
     for row in out["top"]:
         print(
