@@ -316,3 +316,15 @@ def test_every_option_of_every_command_says_what_it_does():
     assert len(found) > 150
     silent = [f"{name} {'/'.join(a.option_strings) or a.dest}" for name, a in found if not (a.help or "").strip()]
     assert silent == []
+
+
+def test_a_field_is_named_by_the_flag_that_set_it_and_only_then():
+    import argparse
+
+    from pile_drake.cli.checks import name_flags
+
+    given = argparse.Namespace(carrots=0, horizon=None, seed=3, func=None)
+    assert name_flags("PileParams.count must be in [1, 2000], got 0", given) == "--carrots must be in [1, 2000], got 0"
+    # the horizon came from the scenario file, not a flag: its field stays named as it is
+    assert name_flags("BeamSearch.horizon must be in [1, 10]", given) == "BeamSearch.horizon must be in [1, 10]"
+    assert name_flags("ClosedLoopScenario.seed and model_v1.5.npz", given) == "--seed and model_v1.5.npz"

@@ -40,11 +40,13 @@ _QUALIFIED = re.compile(r"\b([A-Z][A-Za-z0-9]*)\.([a-z_][a-z0-9_]*)\b")
 def name_flags(message: str, args) -> str:
     """``message`` with the configuration fields it names (``PileParams.count``) replaced
     by the flags of ``args``'s command that set them (``--carrots``): the user wrote the
-    flag, not the field. A field no flag of the command sets stays as it is."""
+    flag, not the field. A field no flag of the command set (one the scenario file gave)
+    stays as it is."""
 
     def flag_of(match: re.Match) -> str:
         dest = FIELD_FLAGS.get(match.group(0), match.group(2))
-        return flag(dest) if hasattr(args, dest) and dest != "func" else match.group(0)
+        given = dest != "func" and getattr(args, dest, None) is not None  # not a value from the YAML
+        return flag(dest) if given else match.group(0)
 
     return _QUALIFIED.sub(flag_of, message)
 
