@@ -441,3 +441,38 @@ def test_another_logs_counts_add_to_these():
     mine.add(theirs.as_dict())
     assert mine.as_dict() == {"camera": {"oversized": 2}, "status": {"truncated": 2}}
     assert mine.count() == 4
+
+
+def test_the_lock_step_never_resends_a_status_older_than_one_it_sent_since():
+    """Under load its own newest status comes back through the bus after the resend
+    delay: resending the one it still held (older) made the controller see time go back
+    and stop the run (test_lcm_processes' flake). It resends only the status waited on."""
+    from pile_drake.hardware.config import LcmChannels
+    from pile_drake.hardware.lock_step import LockStep
+
+    class Bus:
+        def __init__(self):
+            self.handlers, self.sent = {}, []
+
+        def Subscribe(self, channel, handler):  # noqa: N802 (DrakeLcm's name)
+            self.handlers[channel] = handler
+
+        def Publish(self, channel, data):  # noqa: N802
+            self.sent.append(decode_status(data).utime)
+
+        def HandleSubscriptions(self, timeout_ms):  # noqa: N802 (nothing arrives but what the test hands in)
+            pass
+
+    bus, channels = Bus(), LcmChannels()
+    step = LockStep(bus, channels, timeout=0.2, resend=0.01)
+    on_status, on_command = bus.handlers[channels.status], bus.handlers[channels.command]
+    on_status(status(utime=1_000_000).encode())  # t = 1.000 s came back
+    on_command(command(utime=1_000_000).encode())  # answered: in step
+    step.wait_for_answer(1.0)
+    # the status of t = 1.005 s went out, its copy not back yet, and no answer comes
+    step.wait_for_answer(1.0055)
+    assert 1_000_000 not in bus.sent  # never the older status again
+    on_status(status(utime=1_005_000).encode())  # now it is back
+    on_status(status(utime=1_000_000).encode())  # a late duplicate of the older one
+    step.wait_for_answer(1.0055)
+    assert bus.sent and set(bus.sent) == {1_005_000}  # resent, the newest only

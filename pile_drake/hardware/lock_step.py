@@ -8,7 +8,7 @@ import time
 from pydrake.manipulation import kIiwaArmNumJoints, kIiwaLcmStatusPeriod
 
 from .config import LcmChannels
-from .message_decoding import MessageRejected, decode_command
+from .message_decoding import MessageRejected, decode_command, decode_status
 
 
 class LockStep:
@@ -27,7 +27,8 @@ class LockStep:
         self.resend = resend
         self.answered = None  # robot time (s) of the newest command
         self.engaged = False
-        self.last_status = None  # our own last status, as it went out
+        self.last_status = None  # our own newest status, as it went out
+        self.last_status_time = -math.inf  # its robot time (s)
         lcm.Subscribe(channels.command, self._on_command)
         lcm.Subscribe(channels.status, self._on_status)
 
@@ -38,7 +39,15 @@ class LockStep:
             pass
 
     def _on_status(self, data: bytes) -> None:
-        self.last_status = data
+        # Our own statuses come back through the bus, late under load: only a newer one
+        # replaces the one kept, so that a resend is never of an older status than one sent
+        # since (which the controller takes for a second robot: "went back in time").
+        try:
+            t = decode_status(data, kIiwaArmNumJoints).utime * 1e-6
+        except MessageRejected:
+            return
+        if t >= self.last_status_time:
+            self.last_status, self.last_status_time = data, t
 
     def wait_for_answer(self, t: float) -> None:
         """Return once the status before the one of time ``t`` has been answered (or at once
@@ -60,7 +69,10 @@ class LockStep:
             now = time.monotonic()
             if now - start > self.timeout:
                 return
-            if now - sent > self.resend and self.last_status is not None:
+            # Resend only the status waited on, once it has come back through the bus: an older
+            # one would go out after the newer one the controller already has.
+            waited_on = self.last_status_time >= newest - 0.5 * kIiwaLcmStatusPeriod
+            if now - sent > self.resend and self.last_status is not None and waited_on:
                 self.lcm.Publish(self.channels.status, self.last_status)
                 sent = now
             self.lcm.HandleSubscriptions(1)
