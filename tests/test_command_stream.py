@@ -208,6 +208,29 @@ def test_a_hostile_status_stops_the_run_and_the_hold_stays_inside_the_limits(rig
     assert_safe(rig)
 
 
+def test_an_earlier_status_sent_again_is_passed_over_not_taken_for_a_second_robot(rig):
+    """A lock-step robot whose own newest status had not come back resends an earlier one:
+    the same bytes as a status the stream has seen. It is neither a stop nor answered
+    again; an earlier time with other positions still stops the run."""
+    rig.tick(2)
+    rig.stream.play(Plan(Q0, 0.2, 1.0))
+    rig.tick(10)
+    commands = rig.driver.log.commands
+    rig.clock.t += 0.005
+    sent = rig.driver.step()  # a status as it went out, kept
+    wait_for(lambda: rig.driver.log.commands > commands)
+    rig.tick(2)
+    commands = rig.driver.log.commands
+    rig.lcm.Publish("IIWA_STATUS", sent.encode())  # (the log counts a status once: wait on the stream's count)
+    wait_for(lambda: rig.stream.replayed_statuses == 1 or rig.stream.fault)
+    rig.tick(5)
+    assert rig.stream.fault is None and rig.stream.replayed_statuses == 1
+    assert rig.driver.log.commands == commands + 5  # the replay was not answered
+    rig.publish(status_message(sent.utime, moved(sent.joint_position_measured, 1, 1e-4)))
+    rig.tick(2)
+    assert rig.stream.fault and "went back in time" in rig.stream.fault
+
+
 def test_a_flood_of_statuses_stops_the_run(rig):
     rig.tick(2)
     t = round(rig.driver.t * 1e6)

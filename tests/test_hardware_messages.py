@@ -443,10 +443,11 @@ def test_another_logs_counts_add_to_these():
     assert mine.count() == 4
 
 
-def test_the_lock_step_never_resends_a_status_older_than_one_it_sent_since():
-    """Under load its own newest status comes back through the bus after the resend
-    delay: resending the one it still held (older) made the controller see time go back
-    and stop the run (test_lcm_processes' flake). It resends only the status waited on."""
+def test_the_lock_step_resends_the_robots_newest_status_never_a_late_copy_of_an_older_one():
+    """Under load its own newest status came back through the bus late (or not at all):
+    resending the older copy it held made the controller see time go back and stop the run
+    (test_lcm_processes' flake). With a publisher of its own it publishes the status anew;
+    without, it resends the newest copy, never replaced by a late older one."""
     from pile_drake.hardware.config import LcmChannels
     from pile_drake.hardware.lock_step import LockStep
 
@@ -463,16 +464,17 @@ def test_the_lock_step_never_resends_a_status_older_than_one_it_sent_since():
         def HandleSubscriptions(self, timeout_ms):  # noqa: N802 (nothing arrives but what the test hands in)
             pass
 
+    republished = []
     bus, channels = Bus(), LcmChannels()
-    step = LockStep(bus, channels, timeout=0.2, resend=0.01)
+    step = LockStep(bus, channels, timeout=0.1, resend=0.01, republish=lambda: republished.append(1))
     on_status, on_command = bus.handlers[channels.status], bus.handlers[channels.command]
     on_status(status(utime=1_000_000).encode())  # t = 1.000 s came back
     on_command(command(utime=1_000_000).encode())  # answered: in step
     step.wait_for_answer(1.0)
-    # the status of t = 1.005 s went out, its copy not back yet, and no answer comes
-    step.wait_for_answer(1.0055)
-    assert 1_000_000 not in bus.sent  # never the older status again
-    on_status(status(utime=1_005_000).encode())  # now it is back
-    on_status(status(utime=1_000_000).encode())  # a late duplicate of the older one
-    step.wait_for_answer(1.0055)
-    assert bus.sent and set(bus.sent) == {1_005_000}  # resent, the newest only
+    step.wait_for_answer(1.0055)  # the status of t = 1.005 s went out, its copy not back, no answer
+    assert republished and bus.sent == []  # published anew, the older copy never resent
+    plain = LockStep(Bus(), channels, timeout=0.05, resend=0.01)
+    on_status = plain.lcm.handlers[channels.status]
+    on_status(status(utime=1_005_000).encode())
+    on_status(status(utime=1_000_000).encode())  # a late copy of the older one
+    assert plain.last_status_time == 1.005

@@ -187,6 +187,12 @@ class CommandStream:
         self._status_wall = float("nan")
         self._pending = None
         self._recent_utimes: deque = deque()
+        # The statuses seen in the last second of robot time, exactly: a status that goes
+        # back in time but repeats one of them byte for byte is the robot sending an earlier
+        # status again (a lock-step robot whose own newest one had not come back), not a
+        # second source; it is passed over, neither a stop nor answered again.
+        self._recent_statuses: deque = deque()
+        self.replayed_statuses = 0
         self._answered_utime = None
         # the commands
         self._q1 = self._q2 = None
@@ -336,6 +342,9 @@ class CommandStream:
         if self._answered_first.is_set():  # what queued before the stream began is not a status missed
             self.log.status(now, utime)
         with self._lock:
+            if self._is_replay(utime, q):
+                self.replayed_statuses += 1
+                return
             if self.fault is None:
                 reason = self._judge_status(utime, q)
                 if reason:
@@ -344,6 +353,18 @@ class CommandStream:
                 self._status = (utime, q)
             self._status_wall = now
             self._pending = self._status
+
+    def _is_replay(self, utime: int, q: np.ndarray) -> bool:
+        """(with the lock) Whether the status of ``utime`` measuring ``q`` is older than the
+        newest and equal to one seen in the last second (:attr:`_recent_statuses`); else it
+        is remembered as seen."""
+        if self._status is not None and utime < self._status[0]:
+            return any(u == utime and np.array_equal(v, q) for u, v in self._recent_statuses)
+        recent = self._recent_statuses
+        recent.append((utime, q.copy()))
+        while recent and recent[0][0] <= utime - 1_000_000:
+            recent.popleft()
+        return False
 
     def _judge_status(self, utime: int, q: np.ndarray) -> str | None:
         """(with the lock) Why the status of ``utime`` measuring ``q`` stops the run, or None."""

@@ -20,11 +20,15 @@ class LockStep:
     status again (the controller answers every status it gets), and after ``timeout`` s it
     goes on regardless. A real robot does not wait: this is what makes fast tests exact."""
 
-    def __init__(self, lcm, channels: LcmChannels, timeout: float = 1.0, resend: float = 0.02):
+    def __init__(self, lcm, channels: LcmChannels, timeout: float = 1.0, resend: float = 0.02, republish=None):
         self.lcm = lcm
         self.channels = channels
         self.timeout = timeout
         self.resend = resend
+        # Publishes the robot's status now (the status publisher's forced publish): a resend
+        # of its newest state with the time it has, where the copy that came back through
+        # the bus may be an older status (or none: a camera frame filled the socket's buffer).
+        self.republish = republish
         self.answered = None  # robot time (s) of the newest command
         self.engaged = False
         self.last_status = None  # our own newest status, as it went out
@@ -39,9 +43,8 @@ class LockStep:
             pass
 
     def _on_status(self, data: bytes) -> None:
-        # Our own statuses come back through the bus, late under load: only a newer one
-        # replaces the one kept, so that a resend is never of an older status than one sent
-        # since (which the controller takes for a second robot: "went back in time").
+        # Our own statuses come back through the bus, late or not at all under load: only a
+        # newer one replaces the one kept, so that a late copy is never what is resent.
         try:
             t = decode_status(data, kIiwaArmNumJoints).utime * 1e-6
         except MessageRejected:
@@ -69,10 +72,13 @@ class LockStep:
             now = time.monotonic()
             if now - start > self.timeout:
                 return
-            # Resend only the status waited on, once it has come back through the bus: an older
-            # one would go out after the newer one the controller already has.
-            waited_on = self.last_status_time >= newest - 0.5 * kIiwaLcmStatusPeriod
-            if now - sent > self.resend and self.last_status is not None and waited_on:
+            if now - sent > self.resend and self.republish is not None:
+                self.republish()
+                sent = now
+            elif now - sent > self.resend and self.last_status is not None:
+                # Without a publisher of our own: the newest status that came back through the
+                # bus, which under load may be older than the one waited on (the controller
+                # passes over a status it has seen before).
                 self.lcm.Publish(self.channels.status, self.last_status)
                 sent = now
             self.lcm.HandleSubscriptions(1)

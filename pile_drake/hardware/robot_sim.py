@@ -207,7 +207,14 @@ def run_robot_sim(
     (:class:`LockStep`). The camera thread renders beside it: started first (its diagram
     is built in it, and the real-time clock starts after that), stopped on the way out,
     however the run ends (``end``, Ctrl-C, an error)."""
-    step = LockStep(lcm, channels) if lock_step else None
+    step = None
+    if lock_step:
+        publisher = robot.diagram.GetSubsystemByName("status_publisher")
+
+        def republish():
+            publisher.ForcedPublish(publisher.GetMyContextFromRoot(simulator.get_context()))
+
+        step = LockStep(lcm, channels, republish=republish)
     T = kIiwaLcmStatusPeriod
     try:
         if robot.camera is not None:
