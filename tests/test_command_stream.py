@@ -225,6 +225,7 @@ def test_an_earlier_status_sent_again_is_passed_over_not_taken_for_a_second_robo
     wait_for(lambda: rig.stream.replayed_statuses == 1 or rig.stream.fault)
     rig.tick(5)
     assert rig.stream.fault is None and rig.stream.replayed_statuses == 1
+    assert rig.stream.summary()["replayed_statuses"] == 1  # the run's figures say so
     assert rig.driver.log.commands == commands + 5  # the replay was not answered
     rig.publish(status_message(sent.utime, moved(sent.joint_position_measured, 1, 1e-4)))
     rig.tick(2)

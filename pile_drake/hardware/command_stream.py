@@ -290,7 +290,7 @@ class CommandStream:
 
     def summary(self) -> dict:
         """The command stream's figures (:meth:`CommandLog.summary`) and the thread's priority."""
-        return {**self.log.summary(self.period), "priority": self.priority}
+        return {**self.log.summary(self.period), "priority": self.priority, "replayed_statuses": self.replayed_statuses}
 
     # -- the thread ------------------------------------------------------------------------
     def _run(self) -> None:
