@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from ..foresight.base import describe_sidecar
 from ..foresight.registry import SHIPPED
 from ..util.files import atomic_write_json, check_output
 
@@ -144,19 +145,14 @@ def check_model_sidecar(sidecar, model: str, what: str = "--out", network_of_bin
         return
     try:
         doc = json.loads(sidecar.read_text())
-        found, is_bin = doc.get("model"), "bin" in doc and doc.get("model") == "dvf-affine"
-    except (OSError, ValueError, AttributeError):
-        found, is_bin = None, False
-    if found == model and is_bin == network_of_bin:
+    except (OSError, ValueError):
+        doc = None
+    is_bin = isinstance(doc, dict) and doc.get("model") == "dvf-affine" and "bin" in doc
+    if isinstance(doc, dict) and doc.get("model") == model and is_bin == network_of_bin:
         return
-    if found is None:
-        kind = "a file that is not a model's sidecar"
-    elif is_bin:
-        kind = f"the sidecar of bin {doc['bin']} of a DVF-Affine model"
-    else:
-        kind = f"the sidecar of a {found} model"
     raise ValueError(
-        f"{what}: {str(sidecar)!r} is {kind}, which this {model} model would overwrite; choose another {what}"
+        f"{what}: {str(sidecar)!r} is {describe_sidecar(doc)}, which this {model} model would overwrite; "
+        f"choose another {what}"
     )
 
 

@@ -84,3 +84,15 @@ class IdentityModel(ForesightModel):
 
     def lyapunov_values(self, image, actions, lyapunov, pile_state=None):
         return np.full(len(np.asarray(actions).reshape(-1, 4)), lyapunov.value(image))
+
+
+def describe_sidecar(meta) -> str:
+    """What a model's JSON sidecar ``meta`` (its parsed document) describes, in a user's
+    words: a DVF-Affine model's bin, another model, or a file that is not a sidecar."""
+    meta = meta if isinstance(meta, dict) else {}
+    model, fmt = meta.get("model"), meta.get("format")
+    if model == "dvf-affine" and "bin" in meta:
+        return f"the sidecar of bin {meta['bin']} of a DVF-Affine model"
+    if model:
+        return f"the sidecar of a {model} model"
+    return f"a file of format {fmt!r}" if fmt else "not a model's sidecar"

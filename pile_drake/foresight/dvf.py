@@ -28,11 +28,10 @@ from ..util.files import (
     atomic_write_json,
     format_file,
     format_path,
-    missing_file_message,
     read_json,
     sibling_path,
 )
-from .base import ForesightModel
+from .base import ForesightModel, describe_sidecar
 from .dvf_nets import DVFNet, parameter_count
 from .push_frame import push_frames
 
@@ -153,11 +152,7 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
-    given, path = path, format_path(path, ".safetensors")
-    if not path.is_file():
-        raise FileNotFoundError(
-            missing_file_message("DVF weights", given, path) + " (train them with pile-drake train)"
-        )
+    path = format_file(path, ".safetensors", "DVF weights", "train them with pile-drake train")
     meta = read_json(sibling_path(path, ".safetensors", ".json"), "DVF metadata sidecar", FORMAT)
     net = DVFNet(meta["resolution"], meta["action_dim"], **arch)
     try:
@@ -249,16 +244,6 @@ class DVFAffineModel(ForesightModel):
         return ratio_values(num, den)
 
 
-def _what_file(meta: dict) -> str:
-    """What a JSON sidecar describes, in a user's words."""
-    model, fmt = meta.get("model"), meta.get("format")
-    if model == "dvf-affine" and "bin" in meta:
-        return f"the sidecar of bin {meta['bin']} of a DVF-Affine model"
-    if model:
-        return f"the sidecar of a {model} model"
-    return f"a file of format {fmt!r}" if fmt else "not a model file"
-
-
 def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board | None = None):
     """A trained DVF-Original or DVF-Affine model from its files."""
     path = Path(path)
@@ -271,7 +256,7 @@ def load_dvf_model(kind: str, path, resolution: int | None = None, board: Board 
         if meta.get("model") != "dvf-affine" or not isinstance(meta.get("bins"), list):
             raise ValueError(
                 f"{str(path)!r} is not a DVF-Affine index (the .json pile-drake train dvf-affine writes beside "
-                f"its networks): it is {_what_file(meta)}"
+                f"its networks): it is {describe_sidecar(meta)}"
             )
         nets = [load_dvf_net(path.parent / name)[0] for name in meta["bins"]]
         model = DVFAffineModel(nets, meta["push_lengths"], Board(meta["board_side"]), meta)

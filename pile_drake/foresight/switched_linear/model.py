@@ -38,7 +38,7 @@ import scipy.sparse as sp
 from ...pile.actions import nearest_length_bin
 from ...pile.board import Board, check_resolution
 from ...task.lyapunov import ratio_values
-from ...util.files import atomic_path, atomic_write_json, format_path, missing_file_message, read_json, sibling_path
+from ...util.files import atomic_path, atomic_write_json, format_file, format_path, read_json, sibling_path
 from ..base import ForesightModel
 from ..push_frame import PushFrame, push_frames
 from . import scorer_cache
@@ -345,10 +345,8 @@ class SwitchedLinearModel(ForesightModel):
         """Load a model; a missing, truncated or corrupt file, or one of another
         resolution or board size than asked for, raises with the reason. ``blend``
         overrides the blend recorded in the metadata."""
-        given, path = path, format_path(path, ".npz")
+        path = format_file(path, ".npz", "switched-linear model")
         sidecar = sibling_path(path, ".npz", ".json")
-        if not path.is_file():
-            raise FileNotFoundError(missing_file_message("switched-linear model", given, path))
         meta = read_json(sidecar, "metadata sidecar of the model", FORMAT)
         digest = hashlib.sha256(path.read_bytes()).hexdigest()
         if digest != meta.get("sha256"):
