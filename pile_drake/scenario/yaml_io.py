@@ -66,19 +66,14 @@ def check_yaml_structure(data: str, where: str) -> None:
     stack, seen = [root], set()
     while stack:
         node = stack.pop()
-        if node is None or id(node) in seen:
-            if node is not None:
-                raise ValueError(
-                    f"{where}: anchors and aliases (&name, *name) are not allowed in a scenario "
-                    f"(line {node.start_mark.line + 1})"
-                )
+        if node is None:
             continue
-        seen.add(id(node))
-        if getattr(node, "anchor", None):
+        if id(node) in seen or getattr(node, "anchor", None):  # an alias is a node met twice
             raise ValueError(
                 f"{where}: anchors and aliases (&name, *name) are not allowed in a scenario "
                 f"(line {node.start_mark.line + 1})"
             )
+        seen.add(id(node))
         if isinstance(node, yaml.MappingNode):
             lines = {}
             for key, value in node.value:

@@ -38,23 +38,36 @@ def is_interrupt(err: BaseException) -> bool:
 
 
 @contextlib.contextmanager
+def _answered_by(handler):
+    """Within the block ``handler`` answers SIGINT and SIGTERM; after it the handlers in
+    force before come back, whatever was installed meanwhile (in Python or, with
+    ``sigaction``, in C: setting a Python handler again replaces a C one; one set outside
+    Python, which cannot be set again from here, comes back as the default). Outside the
+    main thread, where handlers cannot be set, nothing changes."""
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, signal.SIG_DFL if old is None else old)
+
+
+@contextlib.contextmanager
 def handling():
     """Within the block, SIGINT and SIGTERM raise KeyboardInterrupt and are remembered
     (:func:`is_interrupt`); the previous handlers come back after it. Outside the main
     thread, where handlers cannot be set, nothing changes."""
     global _requested
     _requested = False
-    previous = {}
     try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, _on_signal)
-    except ValueError:  # not the main thread
-        pass
-    try:
-        yield
+        with _answered_by(_on_signal):
+            yield
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         _requested = False
 
 
@@ -62,23 +75,12 @@ def handling():
 def deferred():
     """Within the block, SIGINT and SIGTERM are noted, not raised: for a library call that
     a cut would leave half done (``ray.init`` starts processes that an interrupt in its
-    middle left running, orphaned). At its end the handlers in force before it come back,
-    whatever was installed meanwhile (in Python or, with ``sigaction``, in C: setting a
-    Python handler again replaces a C one), and a noted signal raises KeyboardInterrupt,
-    remembered as :func:`handling`'s are. Outside the main thread nothing changes."""
+    middle left running, orphaned). At its end the handlers in force before it come back
+    (:func:`_answered_by`), and a noted signal raises KeyboardInterrupt, remembered as
+    :func:`handling`'s are. Outside the main thread nothing changes."""
     noted = []
-    previous = {}
-    try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, lambda signum, frame: noted.append(signum))
-    except ValueError:  # not the main thread
-        pass
-    try:
+    with _answered_by(lambda signum, frame: noted.append(signum)):
         yield
-    finally:
-        for sig, handler in previous.items():
-            # None: a handler set outside Python, which cannot be set again from here
-            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
     if noted:
         raise signalled()
 
