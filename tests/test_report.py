@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from test_results import fake_run
 
+from pile_drake.foresight.registry import using_models
 from pile_drake.loops.results import STUCK_MOVE, summarize_runs
 from pile_drake.pile.params import PileParams
 from pile_drake.report import common, figures, training
@@ -278,12 +279,16 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False)
     assert [p.stat().st_mtime_ns for p in runs] == stamps
     # a multibody setting changed: the multibody runs are run again, the pymunk ones kept
-    from pile_drake.report.cached_runs import cached_run_job
+    from pile_drake.report.cached_runs import run_cached_loops
+    from pile_drake.util.executor import LocalExecutor
+
+    def again(job, path):
+        return run_cached_loops([(0, path.stem, job)], path.parent, LocalExecutor(1), "again", False)[0][0]
 
     for path in runs:
         job = json.loads(path.read_text())["scenario"]
         job["multibody"]["substeps"] += 1
-        result = cached_run_job((job, str(path)))
+        result = again(job, path)
         assert (path.stat().st_mtime_ns == stamps[runs.index(path)]) == (job["plant"] == "pymunk")
         assert result["scenario"]["multibody"]["substeps"] == job["multibody"]["substeps"] or job["plant"] == "pymunk"
     # the multibody fit made again at the same path: the runs of the old fit are run again
@@ -296,7 +301,7 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
             model.with_suffix(suffix).write_bytes(pymunk_fit.with_suffix(suffix).read_bytes())
     stamps = [p.stat().st_mtime_ns for p in fitted]
     for path in fitted:
-        cached_run_job((json.loads(path.read_text())["scenario"], str(path)))
+        again(json.loads(path.read_text())["scenario"], path)
     assert all(p.stat().st_mtime_ns != s for p, s in zip(fitted, stamps))
     with pytest.raises(ValueError, match="unknown section"):
         build_section(cfg, "arm", docs, tmp_path / "work")
@@ -369,7 +374,7 @@ def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkey
         "dvf-original": 12,
     }
     shipped = {name: make_model(name) for name in ("linear", "object-centric", "dvf-affine")}
-    with training.using_models(out["dir"]):
+    with using_models(out["dir"]):
         linear = make_model("linear")
         assert linear.metadata["training_set"] == "push-frame_30_s100.zarr"
         assert make_model("object-centric").metadata["fitted_from"] == 30
@@ -401,7 +406,8 @@ def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):
 
 def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_is_not(tmp_path, monkeypatch):
     from pile_drake.loops import core_loop
-    from pile_drake.report.cached_runs import cached_run_job
+    from pile_drake.report.cached_runs import run_cached_loops
+    from pile_drake.util.executor import LocalExecutor
 
     scenario = ClosedLoopScenario(pushes=1).to_dict()
     for result, kept in (
@@ -411,7 +417,7 @@ def test_a_transfer_run_stopped_by_a_pile_fault_is_kept_and_an_interrupted_one_i
     ):
         monkeypatch.setattr(core_loop, "run_scenario_job", lambda job, r=result: dict(r))
         path = tmp_path / f"run_{len(result)}_{kept}.json"
-        cached_run_job((scenario, str(path)))
+        run_cached_loops([(0, path.stem, scenario)], tmp_path, LocalExecutor(1), "loops", False)
         assert path.exists() == kept
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 from pathlib import Path
@@ -30,6 +31,24 @@ def models_dir() -> Path:
     if os.environ.get("PILE_DRAKE_MODELS"):
         return Path(os.environ["PILE_DRAKE_MODELS"])
     return shipped_models_dir() / "foresight"
+
+
+@contextlib.contextmanager
+def using_models(model_dir: str | None):
+    """Point :func:`make_model` (here and in workers spawned meanwhile) at ``model_dir``;
+    restore the previous setting afterwards. ``None``: change nothing."""
+    if model_dir is None:
+        yield
+        return
+    before = os.environ.get("PILE_DRAKE_MODELS")
+    os.environ["PILE_DRAKE_MODELS"] = str(model_dir)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("PILE_DRAKE_MODELS", None)
+        else:
+            os.environ["PILE_DRAKE_MODELS"] = before
 
 
 def shipped_model_path(name: str, resolution: int = 32) -> Path:

@@ -55,16 +55,6 @@ def keep_run(cache: Path, result: dict, scenario: dict, key: dict) -> dict:
     return result
 
 
-def cached_run_job(job) -> dict:
-    """One closed loop (``(scenario dict, cache path)``) on a disk that holds the cache
-    and the model files: the kept result if that run finished before, else run and keep."""
-    from ..loops.core_loop import run_scenario_job
-
-    scenario, cache = job
-    cache, key = Path(cache), run_key(scenario)
-    return kept_run(cache, key) or keep_run(cache, run_scenario_job(scenario), scenario, key)
-
-
 def shipped_loop(scenario: dict, executor) -> tuple:
     """The task of one closed loop for a worker that may not share this disk: the scenario
     and the files it reads, shared through ``executor`` (:mod:`pile_drake.util.shared_files`):
@@ -93,8 +83,7 @@ def run_shipped_loop(task) -> dict:
     """Worker: one closed loop of a :func:`shipped_loop` task, its files first put on this
     node (:func:`~pile_drake.util.shared_files.materialize`) and the scenario pointed at
     them. Its result comes back as a value: the head keeps it."""
-    import os
-
+    from ..foresight.registry import using_models
     from ..loops.core_loop import run_scenario_job
     from ..util.shared_files import materialize
 
@@ -102,33 +91,31 @@ def run_shipped_loop(task) -> dict:
     scenario = dict(given)
     for field, shared in files.items():  # the name as the scenario gives it: a loader adds the suffix
         scenario[field] = str(materialize(shared) / Path(given[field]).name)
-    before = os.environ.get("PILE_DRAKE_MODELS")
-    if models:
-        os.environ["PILE_DRAKE_MODELS"] = str(materialize(models))
-    try:
+    with using_models(str(materialize(models)) if models else None):
         result = run_scenario_job(scenario)
-        for field in files:  # the result names the files as the head's scenario does, wherever they lay here
-            if result.get(field) == scenario[field]:
-                result[field] = given[field]
-        return result
-    finally:
-        if models:
-            if before is None:
-                os.environ.pop("PILE_DRAKE_MODELS", None)
-            else:
-                os.environ["PILE_DRAKE_MODELS"] = before
+    for field in files:  # the result names the files as the head's scenario does, wherever they lay here
+        if result.get(field) == scenario[field]:
+            result[field] = given[field]
+    return result
+
+
+def _shipped_results(scenarios: list[dict], executor, what: str, progress: bool):
+    """``(index, result)`` of each of ``scenarios``' closed loops as it finishes on
+    ``executor``, each sent with the files it reads (:func:`shipped_loop`)."""
+    from ..util.executor import map_with_progress
+
+    tasks = [shipped_loop(scenario, executor) for scenario in scenarios]
+    where = {id(task): i for i, task in enumerate(tasks)}
+    for task, result in map_with_progress(run_shipped_loop, tasks, executor, what, progress):
+        yield where[id(task)], result
 
 
 def run_shipped_loops(scenarios: list[dict], executor, what: str, progress: bool) -> list[dict]:
     """The closed loops of ``scenarios`` on ``executor`` (not kept), each with the files it
     reads (:func:`shipped_loop`), their results in the scenarios' order."""
-    from ..util.executor import map_with_progress
-
-    tasks = [shipped_loop(scenario, executor) for scenario in scenarios]
-    where = {id(task): i for i, task in enumerate(tasks)}
-    results = [None] * len(tasks)
-    for task, result in map_with_progress(run_shipped_loop, tasks, executor, what, progress):
-        results[where[id(task)]] = result
+    results = [None] * len(scenarios)
+    for i, result in _shipped_results(scenarios, executor, what, progress):
+        results[i] = result
     return results
 
 
@@ -138,8 +125,6 @@ def run_cached_loops(jobs: list[tuple], folder: Path, executor, what: str, progr
     process reads and writes ``folder``: a kept run is taken from it here, the others go
     to the executor with the files they read (:func:`shipped_loop`) and are kept here as
     each result comes back, so the workers need no disk of this machine."""
-    from ..util.executor import map_with_progress
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     results, todo = {}, []
@@ -151,13 +136,8 @@ def run_cached_loops(jobs: list[tuple], folder: Path, executor, what: str, progr
             results[i] = kept
         else:
             todo.append((i, cache, key, scenario))
-    pending = {}
-    for i, cache, key, scenario in todo:
-        task = shipped_loop(scenario, executor)
-        pending[id(task)] = (i, cache, key, scenario, task)
-    items = [entry[-1] for entry in pending.values()]
-    for task, result in map_with_progress(run_shipped_loop, items, executor, what, progress):
-        i, cache, key, scenario, _ = pending[id(task)]
+    for t, result in _shipped_results([scenario for *_, scenario in todo], executor, what, progress):
+        i, cache, key, scenario = todo[t]
         results[i] = keep_run(cache, result, scenario, key)
     runs: dict = {}
     for i, (key, _, _) in enumerate(jobs):

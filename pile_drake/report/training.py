@@ -24,8 +24,6 @@ paper's 2 x 500 epochs take hours a model on 2 CPU cores.
 
 from __future__ import annotations
 
-import contextlib
-import os
 import shutil
 import time
 from pathlib import Path
@@ -98,21 +96,3 @@ def train_models(names, cfg, data: dict, refit: dict, work: Path, executor, prog
             info = {"pairs": int(len(arrays["action"])), "epochs": cfg.train_epochs}
         trained[name] = {**info, "seconds": time.perf_counter() - t}
     return {"dir": str(model_dir), "trained": trained}
-
-
-@contextlib.contextmanager
-def using_models(model_dir: str | None):
-    """Point :func:`make_model` (here and in workers spawned meanwhile) at ``model_dir``;
-    restore the previous setting afterwards. ``None``: change nothing."""
-    if model_dir is None:
-        yield
-        return
-    before = os.environ.get("PILE_DRAKE_MODELS")
-    os.environ["PILE_DRAKE_MODELS"] = str(model_dir)
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop("PILE_DRAKE_MODELS", None)
-        else:
-            os.environ["PILE_DRAKE_MODELS"] = before

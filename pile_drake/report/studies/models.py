@@ -3,6 +3,7 @@ this run's data (:mod:`pile_drake.report.training`), then used by every later st
 
 from __future__ import annotations
 
+from ...foresight.registry import using_models
 from .. import training
 from ..study import Context, Study
 
@@ -10,7 +11,7 @@ from ..study import Context, Study
 def run(ctx: Context) -> dict:
     """Train ``ctx.train`` and point the rest of the run at the trained models' folder."""
     trained = training.train_models(ctx.train, ctx.cfg, ctx.data, ctx.refit, ctx.work, ctx.executor, ctx.progress)
-    ctx.models.enter_context(training.using_models(trained["dir"]))
+    ctx.models.enter_context(using_models(trained["dir"]))
     return trained
 
 
