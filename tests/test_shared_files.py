@@ -8,12 +8,23 @@ from pathlib import Path
 import pytest
 from test_report import untimed
 
-from pile_drake.util.shared_files import SharedFile, materialize, on_disk
+from pile_drake.util.shared_files import SharedFile, by_value, materialize, on_disk
 
 
-def by_bytes(path):
-    data = path.read_bytes()
-    return SharedFile(path.name, hashlib.sha256(data).hexdigest(), data=data)
+def test_a_file_shared_for_many_tasks_is_read_once_per_version(tmp_path):
+    from pile_drake.util.shared_files import shared_once
+
+    model, cache, made = tmp_path / "m.npz", {}, []
+    model.write_bytes(b"weights")
+
+    def share(path):
+        made.append(path)
+        return by_value(path)
+
+    first = shared_once(cache, model, share)
+    assert shared_once(cache, tmp_path / "." / "m.npz", share) is first and len(made) == 1
+    model.write_bytes(b"refitted weights")  # another version of the file: shared anew
+    assert shared_once(cache, model, share).sha256 != first.sha256 and len(made) == 2
 
 
 def test_files_on_a_shared_disk_are_used_where_they_lie(tmp_path):
@@ -25,7 +36,7 @@ def test_files_on_a_shared_disk_are_used_where_they_lie(tmp_path):
 
 def test_files_sent_by_value_are_written_once_per_node_and_checked(tmp_path):
     (tmp_path / "m.npz").write_bytes(b"weights")
-    shared = [by_bytes(tmp_path / "m.npz")]
+    shared = [by_value(tmp_path / "m.npz")]
     (tmp_path / "m.npz").unlink()  # the worker's node never had it
     folder = materialize(shared)
     assert folder != tmp_path and (folder / "m.npz").read_bytes() == b"weights"
@@ -47,7 +58,7 @@ class NoSharedDisk:
 
     def share(self, path):
         self.shared.append(Path(path))
-        return by_bytes(Path(path))
+        return by_value(Path(path))
 
     def map_unordered(self, fn, items):
         items = list(items)

@@ -30,7 +30,6 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
 
 # Thread pools that torch, OpenMP and BLAS size to the whole machine in each process.
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
@@ -104,6 +103,7 @@ class LocalExecutor:
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = int(workers)
+        self._shared: dict = {}  # shared_files.shared_once's cache
 
     @property
     def threads_per_worker(self) -> int:
@@ -148,9 +148,9 @@ class LocalExecutor:
     def share(self, path):
         """A :class:`~.shared_files.SharedFile` of ``path`` for this pool's tasks: its path
         (the workers share this disk)."""
-        from .shared_files import on_disk
+        from .shared_files import on_disk, shared_once
 
-        return on_disk(path)
+        return shared_once(self._shared, path, on_disk)
 
     def __repr__(self) -> str:
         return f"LocalExecutor(workers={self.workers})"
@@ -305,15 +305,9 @@ class RayExecutor:
         """A :class:`~.shared_files.SharedFile` of ``path`` for this executor's tasks: its
         bytes, put once in Ray's object store (a worker on another node does not see this
         disk); the same file shared again is the same object."""
-        from .shared_files import SharedFile, file_digest
+        from .shared_files import by_value, shared_once
 
-        path = Path(path).resolve()
-        digest = file_digest(path)
-        shared = self._shared.get((str(path), digest))
-        if shared is None:
-            shared = SharedFile(path.name, digest, data=self.ray.put(path.read_bytes()))
-            self._shared[(str(path), digest)] = shared
-        return shared
+        return shared_once(self._shared, path, lambda p: by_value(p, self.ray.put))
 
     @property
     def workers(self) -> int:

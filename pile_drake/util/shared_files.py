@@ -46,6 +46,26 @@ def on_disk(path) -> SharedFile:
     return SharedFile(path.name, file_digest(path), path=str(path.resolve()))
 
 
+def by_value(path, put=lambda data: data) -> SharedFile:
+    """``path`` shared by its bytes, read once; ``put`` stores them where the workers
+    fetch them (Ray's ``ray.put``: an ObjectRef in the SharedFile)."""
+    path = Path(path)
+    data = path.read_bytes()
+    return SharedFile(path.name, hashlib.sha256(data).hexdigest(), data=put(data))
+
+
+def shared_once(cache: dict, path, share) -> SharedFile:
+    """``share(path)`` (:func:`on_disk`, :func:`by_value`), made once per version of the
+    file: ``cache`` maps its resolved path, size and modification time to what was made,
+    so that the many tasks of one model read and hash its file once."""
+    path = Path(path).resolve()
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in cache:
+        cache[key] = share(path)
+    return cache[key]
+
+
 def _bytes_of(shared: SharedFile) -> bytes:
     data = shared.data
     if not isinstance(data, bytes):
