@@ -69,9 +69,10 @@ def train(
     val, tr = order[:n_val], order[n_val:]
     dev = device()
     net.to(dev)
-    X = torch.as_tensor(np.ascontiguousarray(inputs, np.float32))
-    Y = torch.as_tensor(np.ascontiguousarray(targets, np.float32))
-    U = None if actions is None else torch.as_tensor(np.ascontiguousarray(actions, np.float32))
+    inputs, targets = np.ascontiguousarray(inputs, np.float32), np.ascontiguousarray(targets, np.float32)
+    actions = None if actions is None else np.ascontiguousarray(actions, np.float32)
+    X, Y = torch.as_tensor(inputs), torch.as_tensor(targets)
+    U = None if actions is None else torch.as_tensor(actions)
     history = {"train": [], "validation": [], "epoch_seconds": []}
     settings = {
         "epochs": epochs,
@@ -157,11 +158,11 @@ class SettingsMismatch(ValueError):
 
 
 def _data_digest(*arrays) -> str:
-    """SHA-256 over the training arrays (None skipped) as float32: other data, another run."""
+    """SHA-256 over the training arrays (float32, C-contiguous; None skipped): other data,
+    another run."""
     h = hashlib.sha256()
     for a in arrays:
         if a is not None:
-            a = np.ascontiguousarray(a, np.float32)
             h.update(repr(a.shape).encode())
             h.update(a)
     return h.hexdigest()

@@ -173,8 +173,9 @@ def summarize_runs(runs: list[dict], converge_at: float = CONVERGED) -> dict:
     ratios = [final_ratio(r) for r in runs]
     known = [x for x in ratios if x is not None]
     ctrl = [s["control_seconds"] for r in runs for s in r["steps"]]
-    streaks = [longest_stuck_streak(r) for r in runs]
-    ends = [ends_stuck(r) for r in runs]
+    per_push = [stuck_streaks(r) for r in runs]
+    streaks = [_longest(s) for s in per_push]
+    ends = [_ends(s) for s in per_push]
     return {
         "runs": len(runs),
         "ratios": ratios,
@@ -215,14 +216,20 @@ def stuck_streaks(run: dict, move: float = STUCK_MOVE, converged: float = CONVER
 def longest_stuck_streak(run: dict, move: float = STUCK_MOVE) -> int | None:
     """The most pushes of one stuck streak in ``run`` (:func:`stuck_streaks`; 0 for none,
     None where the steps do not record how far each push moved the pile)."""
-    streaks = stuck_streaks(run, move)
+    return _longest(stuck_streaks(run, move))
+
+
+def _longest(streaks: list[int] | None) -> int | None:
     return None if streaks is None else max(streaks, default=0)
 
 
 def ends_stuck(run: dict, end: int = STUCK_END, move: float = STUCK_MOVE) -> bool | None:
     """Whether ``run``'s last ``end`` pushes are one stuck streak (None where the steps do
     not record how far each push moved the pile)."""
-    streaks = stuck_streaks(run, move)
+    return _ends(stuck_streaks(run, move), end)
+
+
+def _ends(streaks: list[int] | None, end: int = STUCK_END) -> bool | None:
     return None if streaks is None else bool(streaks) and streaks[-1] >= end
 
 
