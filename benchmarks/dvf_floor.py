@@ -33,17 +33,11 @@ import time
 from collections import Counter
 
 import torch
-from timing import machine, median_seconds
+from timing import control_step_inputs, machine, median_seconds
 from torch import nn
 
 from pile_drake.foresight.dvf import load_dvf_model
 from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.task.targets import make_target
-from pile_drake.vision.raster import PileRasterizer
 
 TILE_ROWS = 16384  # rows of a timed GEMM: taller ones are scaled from this many
 PEAK_SIZE = 2048  # the square GEMM that gives the machine's peak
@@ -231,11 +225,7 @@ def main():
     if args.precision:
         os.environ["PILE_DRAKE_DVF_PRECISION"] = args.precision
     torch.set_num_threads(args.threads)
-    physics, state = PilePhysics.random(PileParams(), 0)
-    board = physics.params.board
-    image = PileRasterizer(physics.shapes, board, 32).render(physics.layout.carrot_poses(state))
-    grid = ActionGridSpec().build(board)
-    lyap = LyapunovFunction(make_target("square", board), 32)
+    image, grid, lyap = control_step_inputs()
     out = {**machine(), "torch_threads": torch.get_num_threads(), "rows": []}
     print(f"{out['cpu']}, {out['cores']} cores, flags {' '.join(out['flags'])}; torch threads {out['torch_threads']}")
     print(

@@ -13,15 +13,10 @@ import time
 
 import numpy as np
 import torch
+from timing import control_step_inputs
 
 from pile_drake.foresight.dvf import load_dvf_model
 from pile_drake.foresight.registry import shipped_model_path
-from pile_drake.pile.actions import ActionGridSpec
-from pile_drake.pile.params import PileParams
-from pile_drake.pile.pymunk_engine import PilePhysics
-from pile_drake.task.lyapunov import LyapunovFunction
-from pile_drake.task.targets import make_target
-from pile_drake.vision.raster import PileRasterizer
 
 
 def main():
@@ -30,11 +25,7 @@ def main():
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    physics, state = PilePhysics.random(PileParams(), 0)
-    board = physics.params.board
-    image = PileRasterizer(physics.shapes, board, 32).render(physics.layout.carrot_poses(state))
-    grid = ActionGridSpec().build(board)
-    lyap = LyapunovFunction(make_target("square", board), 32)
+    image, grid, lyap = control_step_inputs()
     print(
         f"{'model':>13} {'float32 (s)':>11} {'bfloat16 (s)':>12} {'speed-up':>8} {'max |dV| (m)':>12} {'same push':>9}"
     )

@@ -1,4 +1,5 @@
-"""Timing helper shared by the benchmark scripts (run them from the repository root)."""
+"""Helpers shared by the benchmark scripts (run them from the repository root): timing,
+the machine timed on, and the inputs of one control step."""
 
 import statistics
 import time
@@ -34,3 +35,19 @@ def machine() -> dict:
     except OSError:
         pass
     return {"cpu": name, "cores": os.cpu_count(), "flags": [f for f in SIMD_FLAGS if f in flags]}
+
+
+def control_step_inputs(resolution: int = 32):
+    """``(image, grid, lyapunov)`` of one control step on the default pile (seed 0): its
+    raster image, the default action grid and the square target's Lyapunov function."""
+    from pile_drake.pile.actions import ActionGridSpec
+    from pile_drake.pile.params import PileParams
+    from pile_drake.pile.pymunk_engine import PilePhysics
+    from pile_drake.task.lyapunov import LyapunovFunction
+    from pile_drake.task.targets import make_target
+    from pile_drake.vision.raster import PileRasterizer
+
+    physics, state = PilePhysics.random(PileParams(), 0)
+    board = physics.params.board
+    image = PileRasterizer(physics.shapes, board, resolution).render(physics.layout.carrot_poses(state))
+    return image, ActionGridSpec().build(board), LyapunovFunction(make_target("square", board), resolution)
