@@ -260,9 +260,9 @@ def test_the_transfer_section_runs_alone_into_the_last_report(tmp_path):
     cfg = ReportConfig(name="tiny", **TINY_TRANSFER)
     md = build_section(cfg, "transfer", docs, tmp_path / "work", workers=1, progress=False).read_text()
     after = json.loads((docs / "results" / "results.json").read_text())
-    assert {k: v for k, v in after.items() if k not in ("transfer", "seconds", "sections_run_later")} == {
-        k: v for k, v in before.items() if k not in ("transfer", "seconds", "sections_run_later")
-    }
+    redone = ("transfer", "seconds", "sections_run_later", "plan", "measured")
+    assert {k: v for k, v in after.items() if k not in redone} == {k: v for k, v in before.items() if k not in redone}
+    assert after["measured"]["sections"]["transfer"]["tasks"] > 0 and "transfer" in after["plan"]["sections"]
     t = after["transfer"]
     assert set(t["loops"]) == {"identity", "linear (fit on multibody)"}
     assert set(t["loops"]["identity"]) == {"pymunk", "multibody"} and t["loops"]["identity"]["multibody"]["runs"] == 1
@@ -343,6 +343,14 @@ def test_tiny_report_end_to_end(tmp_path):
     data = json.loads((tmp_path / "docs" / "results" / "results.json").read_text())
     assert set(data["prediction"]["table"]) >= {"identity", "linear", "linear (refit)"}
     assert data["prediction"]["table"]["object-centric"]["training_pairs"] == "100"  # the run's fit was evaluated
+    # the header records the cost model's plan and what the run measurably took, per section
+    plan, measured = data["plan"], data["measured"]
+    assert plan["workers"] == 1 and set(measured["sections"]) <= set(plan["sections"]) | {"training"}
+    loops = measured["sections"]["closed loops"]
+    assert loops["tasks"] == plan["sections"]["closed loops"]["tasks"] == 3  # one loop a model
+    assert 0 < loops["task_seconds"] <= loops["wall_seconds"] and loops["cpu_seconds"] > 0
+    assert measured["tasks"] == sum(m["tasks"] for m in measured["sections"].values())
+    assert "The cost model projected" in md
 
 
 def test_train_spec_is_parsed_and_checked():
@@ -384,6 +392,39 @@ def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkey
     # and outside the run the shipped models are back
     assert make_model("object-centric").front_depths.tolist() == shipped["object-centric"].front_depths.tolist()
     assert make_model("dvf-affine").metadata["training_pairs"] == shipped["dvf-affine"].metadata["training_pairs"] != 30
+
+
+def test_a_training_on_workers_without_the_heads_disk_gives_the_same_weights(tmp_path, monkeypatch):
+    """A DVF training is a task: on the local pool the worker trains in the head's model
+    folder; where it cannot see that disk (Ray), it trains in its own folder and its files
+    come back to the head, checkpoints included, bit for bit the same."""
+    from pile_drake.report.studies.data import collect_data
+    from pile_drake.util.executor import LocalExecutor
+    from pile_drake.util.shared_files import by_value, shared_once
+
+    class NoSharedDisk(LocalExecutor):
+        shares_disk = False
+
+        def share(self, path):
+            return shared_once(self._shared, path, by_value)
+
+    monkeypatch.delenv("PILE_DRAKE_MODELS", raising=False)
+    cfg = ReportConfig(name="tiny", push_pairs=20, test_pairs=4, train_epochs=1, train_step=1)
+    data = collect_data(cfg, tmp_path / "data", LocalExecutor(1), False)
+    files = {}
+    for where, executor in (("shared", LocalExecutor(1)), ("elsewhere", NoSharedDisk(1))):
+        out = training.train_models(("dvf-affine",), cfg, data, None, tmp_path / where, executor, False)
+        assert out["trained"]["dvf-affine"]["pairs"] == 20 and out["trained"]["dvf-affine"]["seconds"] > 0
+        folder = Path(out["dir"])
+        files[where] = {  # the weights byte for byte, the sidecars but for their epochs' seconds
+            p.relative_to(folder): untimed(json.loads(p.read_text())) if p.suffix == ".json" else p.read_bytes()
+            for p in folder.rglob("*")
+            if p.is_file() and "dvf_affine" in str(p.relative_to(folder))
+        }
+    assert files["elsewhere"] == files["shared"] and len(files["shared"]) > 5
+    assert any(".ckpt" in str(p) for p in files["elsewhere"])  # its checkpoints came back for a resume
+    with pytest.raises(ValueError, match="outside the model folder"):
+        training.write_returned_files(tmp_path / "m", {"../escape": b"x"})
 
 
 def test_markdown_is_rendered_again_from_results_json(tmp_path, capsys):

@@ -291,7 +291,9 @@ def cmd_report(args) -> int:
 
     if args.render:
         reject(
-            args, ("quick", "train", "work", "workers", "ray_address", "section"), "with --render (it reruns nothing)"
+            args,
+            ("quick", "train", "work", "workers", "ray_address", "section", "plan"),
+            "with --render (it reruns nothing)",
         )
         check_outputs(args, folders=("out",))
         print(f"wrote {render_report(args.render, args.out)}")
@@ -301,6 +303,12 @@ def cmd_report(args) -> int:
     workers = args.workers or 2
     args.out, args.work = args.out or "docs", args.work or "report_work"
     check_outputs(args, folders=("out", "work"))
+    if args.plan:
+        from ..report.build import print_plan
+
+        reject(args, ("no_progress",), "with --plan (it runs nothing)")
+        print_plan(cfg, args.work, workers, args.ray_address, args.section, train)
+        return 0
     command = (
         "pile-drake report"
         + (" --quick" if args.quick else "")

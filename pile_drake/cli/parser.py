@@ -389,6 +389,12 @@ def _add_report(sub) -> None:
         metavar="RESULTS_JSON",
         help="only rewrite results.md from a run's results/results.json (no experiment is rerun)",
     )
+    rep.add_argument(
+        "--plan",
+        action="store_true",
+        help="only print the cost model's plan: each section's tasks, CPU time and wall time on these workers "
+        "and on 8 and 64 CPUs (nothing is run or written)",
+    )
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.set_defaults(func=cmd_report)
 

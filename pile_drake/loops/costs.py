@@ -6,19 +6,33 @@ which no kept run says better."""
 
 from __future__ import annotations
 
-# Measured once (December 2026) on the project's machine (2 shared x86 cores, load average 3 to 5 while
-# measuring, so on the slow side of a quiet machine), one process, the default scenario:
-# the pymunk pile of 100 carrots, the 32 x 32 raster camera, the 3,240-push grid, greedy.
-# Seconds per push of the whole loop (simulation, camera, decision): the mean of 10 pushes
-# (the DVF models: 3 and 1). The oracle simulates its candidates, so its push is slow.
+# Measured (December 2026) on the project's machine (2 x86 cores, AVX2, no BF16), one
+# process, with benchmarks/unit_costs.py: the default scenario, the pymunk pile of 100
+# carrots, the 32 x 32 raster camera, the 3,240-push grid, greedy. Seconds per push of the
+# whole loop (decision, simulation, camera): a run of 8 pushes (the DVF models: 3) less a
+# run of none. A model's pushes move more or less of the pile, so the simulation's share
+# is the model's own: the identity model's pushes hardly touch it. (The object-centric
+# model's: from the quick report's target loops, 20 s for 12 runs of 25 pushes; its first
+# 8 pushes in the benchmark hardly touched the pile.)
 PUSH_SECONDS = {
-    "identity": 0.036,
-    "linear": 0.10,
-    "object-centric": 0.15,
-    "oracle": 3.2,
-    "dvf-affine": 29.0,
-    "dvf-original": 29.0,
+    "identity": 0.005,
+    "linear": 0.054,
+    "object-centric": 0.06,
+    "dvf-affine": 7.6,
+    "dvf-original": 4.5,
 }
+# Of which the decision (the compute study's greedy step over the grid); the rest is the
+# simulation, which grows with the pieces (0.020 s at 30 pieces, 0.176 s at 300 for linear)
+DECISION_SECONDS = {
+    "identity": 0.0,
+    "linear": 0.0014,
+    "object-centric": 0.03,
+    "dvf-affine": 7.5,
+    "dvf-original": 4.4,
+}
+# The oracle simulates its ``oracle_max_simulated`` candidates on pymunk: seconds per
+# candidate at 100 pieces (2.36 s a push at 48, 1.16 s at 24; 6.6 s at 300 pieces)
+ORACLE_CANDIDATE_SECONDS = 0.049
 # Seconds to score one candidate push on one image (the model's lyapunov_values over the
 # whole grid, divided by 3,240; 5 repeats, DVF 1): what each further depth of a beam
 # search pays per kept image and grid push. The compiled switched-linear scorer makes it a
@@ -35,18 +49,41 @@ CANDIDATE_SECONDS = {
 # horizon 3, beam 100 (651,240 candidates, 1.29 s) and 1.83 us at horizon 4, beam 300
 # (2.9 million, 5.3 s), against the 0.43 us of the scorer alone.
 PLAN_SECONDS_PER_CANDIDATE = 1.5e-6
-# The other physics and camera, as a factor of a push's seconds (the linear model, 4 pushes
-# each): Drake's multibody contact steps the pile far more finely; the rendered camera
-# draws and thresholds a colour image through the Drake diagram.
-PLANT_FACTOR = {"pymunk": 1.0, "multibody": 39.0}  # 5.4 s against 0.14 s
-CAMERA_FACTOR = {"raster": 1.0, "rendered": 1.8}  # 0.25 s against 0.14 s
+# Drake's multibody pile steps the pile far more finely: its push costs this many times
+# the pymunk one of the same model (2.68 s a push against 0.054 s, linear, 100 pieces);
+# the rendered camera draws and thresholds a colour image through the Drake diagram
+# (+0.007 s); the arm's diagram steps the iiwa at 2 ms through the push cycle (+1.05 s)
+MULTIBODY_FACTOR = 50.0
+RENDERED_SECONDS = 0.007
+ARM_PUSH_SECONDS = 1.05
+# A run's start (a run of no push): the pile dropped and settled and the model made, the
+# Drake diagram built for a rendered camera or the arm, the multibody pile's plant
+START_SECONDS = {"core": 0.15, "diagram": 0.7, "multibody": 6.7}
 
 
-def push_seconds(model: str, candidates: int, actions: int, plant: str = "pymunk", camera: str = "raster") -> float:
-    """Estimated seconds (s) of one push of ``model``: the measured greedy push, plus the
-    scoring of the ``candidates - actions`` pushes a deeper plan adds."""
+def push_seconds(
+    model: str,
+    candidates: int,
+    actions: int,
+    plant: str = "pymunk",
+    camera: str = "raster",
+    pieces: int = 100,
+    arm: bool = False,
+    oracle_simulated: int = 48,
+) -> float:
+    """Estimated seconds (s) of one push of ``model``: its decision, the simulation of its
+    push scaled to ``pieces`` (on ``plant``: the multibody pile's is slower), the rendered
+    camera's and the arm's seconds, and the scoring of the ``candidates - actions`` pushes
+    a deeper plan adds. The oracle's decision is the simulation of ``oracle_simulated``
+    candidates."""
     extra = max(0, candidates - actions) * (CANDIDATE_SECONDS.get(model, 0.0) + PLAN_SECONDS_PER_CANDIDATE)
-    return PUSH_SECONDS[model] * PLANT_FACTOR[plant] * CAMERA_FACTOR[camera] + extra
+    if model == "oracle":
+        decision, simulation = ORACLE_CANDIDATE_SECONDS * oracle_simulated * pieces / 100, PUSH_SECONDS["linear"]
+    else:
+        decision, simulation = DECISION_SECONDS[model], PUSH_SECONDS[model] - DECISION_SECONDS[model]
+    simulation *= pieces / 100 * (MULTIBODY_FACTOR if plant == "multibody" else 1.0)
+    seconds = decision + simulation + (RENDERED_SECONDS if camera == "rendered" else 0.0)
+    return seconds + (ARM_PUSH_SECONDS if arm else 0.0) + extra
 
 
 def duration(seconds: float) -> str:
@@ -73,10 +110,46 @@ def decision_candidates(scenario) -> int:
     return candidates_per_decision(scenario.planner.horizon, scenario.planner.beam, grid_size(scenario))
 
 
-def run_seconds(scenario) -> float | None:
-    """Estimated seconds (s) of one run of ``scenario``; None with the arm (not measured)."""
-    if scenario.uses_arm:
-        return None
-    candidates = decision_candidates(scenario)
-    per_push = push_seconds(scenario.model, candidates, grid_size(scenario), scenario.plant.kind, scenario.camera.kind)
-    return scenario.pushes * per_push
+def run_seconds(scenario) -> float:
+    """Estimated seconds (s) of one run of ``scenario`` (a
+    :class:`~pile_drake.scenario.ClosedLoopScenario`): its start and its pushes."""
+    g = scenario.action_grid
+    return flat_run_seconds(
+        {
+            "model": scenario.model,
+            "pushes": scenario.pushes,
+            "plant": scenario.plant.kind,
+            "camera": scenario.camera.kind,
+            "arm": scenario.uses_arm,
+            "pile": {"count": scenario.pile.count},
+            "horizon": scenario.planner.horizon,
+            "beam": scenario.planner.beam,
+            "action_grid": {"positions": g.positions, "headings": g.headings, "lengths": g.lengths},
+            "oracle_max_simulated": scenario.oracle_max_simulated,
+        }
+    )
+
+
+def flat_run_seconds(scenario: dict, per_push: float | None = None) -> float:
+    """:func:`run_seconds` of a scenario in its flat form (a worker's job: the report's
+    cost model prices hundreds without building them); ``per_push`` (s), when known,
+    instead of :func:`push_seconds`."""
+    from ..control.planning import candidates_per_decision
+
+    diagram = bool(scenario["arm"]) or scenario["camera"] != "raster"
+    if per_push is None:
+        g = scenario["action_grid"]
+        actions = g["positions"] ** 2 * g["headings"] * len(g["lengths"])
+        candidates = candidates_per_decision(int(scenario["horizon"]), int(scenario["beam"]), actions)
+        per_push = push_seconds(
+            scenario["model"],
+            candidates,
+            actions,
+            scenario["plant"],
+            scenario["camera"],
+            int(scenario["pile"]["count"]),
+            bool(scenario["arm"]),
+            int(scenario.get("oracle_max_simulated", 48)),
+        )
+    start = START_SECONDS["multibody" if scenario["plant"] == "multibody" else "diagram" if diagram else "core"]
+    return start + int(scenario["pushes"]) * per_push

@@ -18,15 +18,44 @@ from .study import Context
 
 
 class _Timer:
-    def __init__(self):
-        self.seconds = {}
+    """Each study's wall seconds (``seconds``) and what it measurably cost (``measured``):
+    the tasks it ran on the executor, their seconds and CPU seconds where they ran, and
+    the head's own CPU seconds (less those of tasks that ran on the head)."""
+
+    def __init__(self, executor=None):
+        self.seconds, self.measured = {}, {}
+        self.clock = getattr(executor, "clock", None)
 
     def run(self, name, fn, *args, **kwargs):
-        t = time.perf_counter()
-        out = fn(*args, **kwargs)
-        self.seconds[name] = time.perf_counter() - t
+        before = self.clock.snapshot() if self.clock else None
+        t, cpu = time.perf_counter(), time.process_time()
+        try:
+            out = fn(*args, **kwargs)
+        finally:  # an interrupted study's cost too: what the partial results record
+            self.seconds[name] = time.perf_counter() - t
+            head = time.process_time() - cpu
+            if before is not None:
+                after = self.clock.snapshot()
+                took = {k: after[k] - before[k] for k in after}
+                self.measured[name] = {
+                    "wall_seconds": self.seconds[name],
+                    "tasks": took["tasks"],
+                    "task_seconds": took["seconds"],
+                    "cpu_seconds": took["cpu_seconds"] + head - took["cpu_here"],
+                }
         print(f"report: {name} done in {self.seconds[name]:.0f} s", flush=True)
         return out
+
+    def totals(self) -> dict:
+        """The run's measured totals, and per study."""
+        m = self.measured.values()
+        return {
+            "tasks": sum(x["tasks"] for x in m),
+            "task_seconds": sum(x["task_seconds"] for x in m),
+            "cpu_seconds": sum(x["cpu_seconds"] for x in m),
+            "wall_seconds": sum(x["wall_seconds"] for x in m),
+            "sections": dict(self.measured),
+        }
 
 
 def build_report(
@@ -55,8 +84,10 @@ def build_report(
     claim_work(work_dir, cfg)
     fig_dir = out_dir / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    ctx = Context(cfg, work_dir, fig_dir, make_executor(workers, ray_address), workers, progress, tuple(train))
-    timer = _Timer()
+    executor = make_executor(workers, ray_address)
+    ctx = Context(cfg, work_dir, fig_dir, executor, workers, progress, tuple(train))
+    plan = announce_plan(cfg, work_dir, executor, train=train)
+    timer = _Timer(executor)
     started = time.perf_counter()
     done = {}
 
@@ -66,6 +97,8 @@ def build_report(
             "seconds": timer.seconds,
             "total_seconds": time.perf_counter() - started,
             "run": {"command": command, "workers": workers, "generated": _now()},
+            "plan": plan,
+            "measured": timer.totals(),
         }
 
     with interrupts.keep_finished() as stop:
@@ -79,13 +112,62 @@ def build_report(
     return _write_markdown(out_dir, markdown(cfg, results))
 
 
+def executor_workers(executor) -> int:
+    """The workers ``executor`` runs tasks on at once (a Ray cluster's CPUs)."""
+    return max(1, int(executor.workers))
+
+
+def announce_plan(cfg, work_dir, executor, keys=None, train=()) -> dict:
+    """The cost model's plan of this run (:mod:`.plan`), printed before any work, and its
+    record for ``results.json``."""
+    from .plan import plan_record, plan_report, render_plan
+
+    n = executor_workers(executor)
+    plans = plan_report(cfg, work_dir, n, keys=keys, train=train)
+    print(
+        f"report: the cost model's plan, {work_where(executor)}:\n{render_plan(plans, n, work_where(executor))}",
+        flush=True,
+    )
+    return plan_record(plans, n)
+
+
+def print_plan(cfg, work_dir, workers: int = 2, ray_address=None, section=None, train=()) -> None:
+    """``pile-drake report --plan``: the plan of a report (or of ``section``) of ``cfg`` in
+    ``work_dir`` on ``workers`` local workers or the Ray cluster at ``ray_address``, and
+    the most CPUs it can use; nothing is run or written."""
+    from ..util.executor import make_executor
+    from .plan import plan_report, render_plan, speedup_bound
+
+    if section is not None and section not in SECTIONS:
+        raise ValueError(f"--section: unknown section {section!r}; sections that run alone: {', '.join(SECTIONS)}")
+    claim_work(work_dir, cfg, write=False)
+    executor = make_executor(workers, ray_address)
+    n = executor_workers(executor)
+    plans = plan_report(cfg, work_dir, n, keys=None if section is None else (section,), train=train)
+    print(f"{cfg.name} report{f', section {section}' if section else ''} in {str(work_dir)!r}:")
+    print(render_plan(plans, n, work_where(executor)))
+    bound = speedup_bound(plans)
+    print(
+        f"CPU time is the tasks' expected seconds; a kept task (a closed loop, a collected chunk, a fit the work "
+        f"folder holds) costs none. Its longest chains of tasks keep at most {bound:.0f} CPUs busy on average: "
+        "a larger cluster shortens little."
+    )
+
+
+def work_where(executor) -> str:
+    """The workers of ``executor`` in words: ``2 workers``, ``Ray, 64 CPUs``."""
+    n = executor_workers(executor)
+    return f"Ray, {n} CPUs" if hasattr(executor, "ray") else f"{n} worker{'s' if n > 1 else ''}"
+
+
 WORK_CONFIG = "report_config.json"
 
 
-def claim_work(work_dir: Path, cfg: ReportConfig) -> None:
+def claim_work(work_dir: Path, cfg: ReportConfig, write: bool = True) -> None:
     """Make ``work_dir`` the work folder of reports of ``cfg``, or refuse it, before any
     work, when it holds the work of a report of another configuration: its datasets,
-    fits and training checkpoints would be resumed as if they were this run's."""
+    fits and training checkpoints would be resumed as if they were this run's. Without
+    ``write``, only the refusal."""
     path = Path(work_dir) / WORK_CONFIG
     wanted = json.loads(json.dumps(dataclasses.asdict(cfg)))
     if path.is_file():
@@ -104,7 +186,8 @@ def claim_work(work_dir: Path, cfg: ReportConfig) -> None:
                 f"(or delete {str(work_dir)!r}) to start afresh"
             )
         return
-    atomic_write_json(path, wanted)
+    if write:
+        atomic_write_json(path, wanted)
 
 
 def _run_studies(ctx: Context, timer: _Timer, done: dict) -> dict:
@@ -155,10 +238,14 @@ def build_section(
             f"--section needs a complete report's {str(path)!r} to add to ({err}); run 'pile-drake report' first"
         ) from None
     claim_work(work_dir, cfg)
-    timer = _Timer()
-    ctx = Context(cfg, work_dir, path.parent, make_executor(workers, ray_address), workers, progress)
+    executor = make_executor(workers, ray_address)
+    plan = announce_plan(cfg, work_dir, executor, keys=(name,))
+    timer = _Timer(executor)
+    ctx = Context(cfg, work_dir, path.parent, executor, workers, progress)
     results[name] = timer.run(study.title, study.run, ctx)
     results["seconds"] = {**results.get("seconds", {}), **timer.seconds}
+    results.setdefault("plan", {}).setdefault("sections", {}).update(plan["sections"])
+    results.setdefault("measured", {}).setdefault("sections", {}).update(timer.measured)
     results.setdefault("sections_run_later", {})[name] = {
         "command": command,
         "workers": workers,

@@ -113,6 +113,34 @@ def stuck_cell(s: dict) -> str:
     return cell + ")"
 
 
+def pairs_store(
+    kind: str,
+    n: int,
+    seed: int,
+    work: Path,
+    plant: str = "pymunk",
+    carrots: tuple | None = None,
+    pile=None,
+    pile_name: str = "",
+):
+    """The collection :func:`collect_pairs` makes of these arguments, before any work:
+    its :class:`~pile_drake.data.collect.CollectConfig` and the path of its store (what
+    the report's cost model counts)."""
+    from ..data.collect import CollectConfig
+
+    config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
+    if pile is not None:
+        if not pile_name:
+            raise ValueError("a collection of another pile needs its name")
+        config.pile = pile
+    name = f"{pile_name}_{kind}_{n}_s{seed}" if pile_name else f"{kind}_{n}_s{seed}"
+    if carrots is not None:
+        config.carrots_min, config.carrots_max = (int(c) for c in carrots)
+        config.validate()
+        name = f"{plant}_{name}_c{config.carrots_min}-{config.carrots_max}"
+    return config, Path(work) / f"{name}.zarr"
+
+
 def collect_pairs(
     kind: str,
     n: int,
@@ -130,25 +158,13 @@ def collect_pairs(
     ``pile`` (:class:`~pile_drake.pile.params.PileParams`, default the default pile; then
     ``pile_name`` names it in the store's name): the dataset (``data``), its path, size,
     seed and the seconds the collection took."""
-    from ..data.collect import CollectConfig
     from ..data.dataset import PushDataset, collect
     from ..scenario import collection_engine
 
-    config = CollectConfig(kind=kind, samples=n, seed=seed, plant=plant)
-    if pile is not None:
-        if not pile_name:
-            raise ValueError("a collection of another pile needs its name")
-        config.pile = pile
+    config, path = pairs_store(kind, n, seed, work, plant, carrots, pile, pile_name)
     physics_class = collection_engine(config)
-    name = f"{pile_name}_{kind}_{n}_s{seed}" if pile_name else f"{kind}_{n}_s{seed}"
-    if carrots is not None:
-        config.carrots_min, config.carrots_max = (int(c) for c in carrots)
-        config.validate()
-        name = f"{plant}_{name}_c{config.carrots_min}-{config.carrots_max}"
     t = time.perf_counter()
-    path = collect(
-        config, Path(work) / f"{name}.zarr", executor=executor, progress=progress, physics_class=physics_class
-    )
+    path = collect(config, path, executor=executor, progress=progress, physics_class=physics_class)
     return {"path": str(path), "pairs": n, "seed": seed, "seconds": time.perf_counter() - t, "data": PushDataset(path)}
 
 
@@ -174,16 +190,20 @@ def refit_models(push_data, work: Path, workers: int, progress: bool, executor, 
     return {"linear_refit": str(path), "seconds": time.perf_counter() - t}
 
 
+def fitted_path(store) -> Path:
+    """Where :func:`fitted_model` keeps the linear model fitted on the pairs of ``store``."""
+    store = Path(store)
+    return store.parent / f"linear_{store.stem}.npz"
+
+
 def fitted_model(data: dict, workers: int, progress: bool, executor) -> str:
     """The path of the linear model fitted on the push-frame pairs ``data`` (a
     :func:`collect_pairs` result), kept beside them: fitted once, and named after its data
     (other data, another fit)."""
-    store = Path(data["path"])
-    name = f"linear_{store.stem}"
-    path = store.parent / f"{name}.npz"
+    path = fitted_path(data["path"])
     if path.is_file():
         return str(path)
-    return refit_models(data, store.parent, workers, progress, executor, name=name)["linear_refit"]
+    return refit_models(data, path.parent, workers, progress, executor, name=path.stem)["linear_refit"]
 
 
 def letter_mask(path: Path, letter: str = "S", size: int = 256) -> Path:

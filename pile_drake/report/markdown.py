@@ -29,6 +29,7 @@ def _header(cfg, r) -> list[str]:
         "`results/results.json`.",
         "",
     ]
+    L += _cost_lines(r)
     later = [name for name in r.get("sections_run_later", {}) if "loop_seconds" in r.get(name, {})]
     if later:
         L += [
@@ -41,6 +42,26 @@ def _header(cfg, r) -> list[str]:
             "",
         ]
     return L
+
+
+def _cost_lines(r) -> list[str]:
+    """The cost model's projection of the run against what it took (runs older than the
+    cost model have neither)."""
+    plan, measured = r.get("plan"), r.get("measured")
+    if not plan or not measured or not measured.get("sections"):
+        return []
+    sections = measured["sections"]
+    projected = sum(plan["sections"][s]["wall_seconds"] for s in sections if s in plan["sections"])
+    return [
+        f"The cost model projected {projected / 60:.1f} min of wall time on {plan['workers']} workers for the "
+        f"sections measured here ({plan['cpu_seconds'] / 60:.1f} CPU-min for the whole run, in "
+        f"{sum(p['tasks'] for p in plan['sections'].values())} tasks); they took "
+        f"{sum(m['wall_seconds'] for m in sections.values()) / 60:.1f} min and "
+        f"{sum(m['cpu_seconds'] for m in sections.values()) / 60:.1f} CPU-min, in "
+        f"{sum(m['tasks'] for m in sections.values())} tasks (`pile-drake report --plan` prints the plan alone; "
+        "docs/cluster.md).",
+        "",
+    ]
 
 
 def _claims(r) -> list[tuple[str, str, str]]:

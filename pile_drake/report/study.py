@@ -57,7 +57,9 @@ class Study:
     ``pile-drake report --section KEY`` reruns it alone into the last report. ``wanted``
     false: the study has nothing to do in this run; it is neither run nor timed, and its
     numbers are ``idle`` (kept from its start on, so a run stopped while it works records
-    them too)."""
+    them too). ``plan(context, costs)``: its work before it runs, as the report's cost
+    model counts it (:mod:`pile_drake.report.plan`): :class:`~.plan.Batch` es in the order
+    it runs them, priced by ``costs`` (a :class:`~.plan.Costs`)."""
 
     key: str | None
     title: str  # its name in the run's timings ("least squares")
@@ -69,3 +71,4 @@ class Study:
     alone: bool = False
     wanted: Callable[[Context], bool] = _always
     idle: dict | None = None
+    plan: Callable[[Context, Any], list] | None = None

@@ -17,6 +17,9 @@ same results for the same seeds.
   to ``ray.init(address=...)`` once :func:`probe_ray_address` found something there (an
   absent cluster is refused in seconds, not retried for minutes). Ctrl-C and SIGTERM
   stop a map as on the local pool. Ray is imported only here, only when asked for.
+
+Each executor's :class:`TaskClock` adds up what its tasks took, measured where they ran:
+the report's header records it per section beside its cost model's projection.
 """
 
 from __future__ import annotations
@@ -98,12 +101,50 @@ def _init_worker(threads: int, parent_pid: int, deathsig: bool) -> None:
     _die_with_parent(parent_pid, deathsig)
 
 
+class TaskClock:
+    """What an executor's finished tasks took, added up: how many (``tasks``), their wall
+    seconds and CPU seconds where they ran (``seconds``, ``cpu_seconds``), and the CPU
+    seconds of those that ran in this process (``cpu_here``: a caller that measures its
+    own CPU time takes them out, not to count them twice)."""
+
+    def __init__(self):
+        self.tasks, self.seconds, self.cpu_seconds, self.cpu_here = 0, 0.0, 0.0, 0.0
+
+    def add(self, wall: float, cpu: float, pid: int) -> None:
+        self.tasks += 1
+        self.seconds += wall
+        self.cpu_seconds += cpu
+        if pid == os.getpid():
+            self.cpu_here += cpu
+
+    def snapshot(self) -> dict:
+        return {
+            "tasks": self.tasks,
+            "seconds": self.seconds,
+            "cpu_seconds": self.cpu_seconds,
+            "cpu_here": self.cpu_here,
+        }
+
+
+def _timed_call(job):
+    """Worker: ``fn(item)`` of ``job = (fn, item)``, with what it took where it ran: its
+    result, wall seconds, CPU seconds (this process's, its threads included) and pid."""
+    fn, item = job
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = fn(item)
+    return result, time.perf_counter() - wall, time.process_time() - cpu, os.getpid()
+
+
 class LocalExecutor:
     def __init__(self, workers: int = 1):
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = int(workers)
         self._shared: dict = {}  # shared_files.shared_once's cache
+        self.clock = TaskClock()
+
+    #: the workers see this process's disk: a task may read and write the head's files
+    shares_disk = True
 
     @property
     def threads_per_worker(self) -> int:
@@ -114,7 +155,9 @@ class LocalExecutor:
         items = list(items)
         if self.workers == 1 or len(items) <= 1:
             for item in items:
-                yield item, fn(item)
+                result, *took = _timed_call((fn, item))
+                self.clock.add(*took)
+                yield item, result
             return
         # 'spawn' keeps workers free of whatever the parent imported (Drake, torch threads).
         # The workers are spawned by submit() below, from this thread: see _die_with_parent.
@@ -127,9 +170,11 @@ class LocalExecutor:
         )
         finished = False
         try:
-            futures = {pool.submit(fn, item): item for item in items}
+            futures = {pool.submit(_timed_call, (fn, item)): item for item in items}
             for future in as_completed(futures):
-                yield futures[future], future.result()
+                result, *took = future.result()
+                self.clock.add(*took)
+                yield futures[future], result
             finished = True
         finally:
             if finished:
@@ -284,13 +329,17 @@ class RayExecutor:
                     raise ValueError(f"--ray-address {address!r}: no Ray cluster answers there ({err})") from None
         self.address = address
         self._shared: dict = {}
+        self.clock = TaskClock()
+
+    #: a worker may be on another node: what a task reads goes with it, what it makes comes back
+    shares_disk = False
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         ray = self.ray
         # A worker that dies (a node lost, a process killed) loses only its task, which Ray
         # runs again, a bounded number of times; a task's own exception is not retried.
-        remote = ray.remote(max_retries=RAY_TASK_RETRIES)(fn)
-        pending = {remote.remote(item): item for item in items}
+        remote = ray.remote(max_retries=RAY_TASK_RETRIES)(_timed_call)
+        pending = {remote.remote((fn, item)): item for item in items}
         # Stopped part-way (an interrupt, an error), the tasks left are not cancelled one by
         # one: ray.cancel of a task finishing that moment failed a check in Ray's core and
         # ended the program (exit 1, nothing written); they end with this driver, whose
@@ -299,7 +348,9 @@ class RayExecutor:
             done, _ = ray.wait(list(pending), num_returns=1)
             ref = done[0]
             item = pending.pop(ref)
-            yield item, ray.get(ref)
+            result, *took = ray.get(ref)
+            self.clock.add(*took)
+            yield item, result
 
     def share(self, path):
         """A :class:`~.shared_files.SharedFile` of ``path`` for this executor's tasks: its

@@ -56,6 +56,13 @@ def atomic_write_text(path, text: str) -> Path:
     return Path(path)
 
 
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
 def atomic_write_json(path, data, indent: int = 2, **kwargs) -> Path:
     """``data`` as JSON at ``path``, atomically; ``kwargs`` go to :func:`json.dumps`
     (``allow_nan=False`` for result files, so a NaN is an error, not invalid JSON)."""

@@ -20,9 +20,20 @@ from ...pile.params import PileParams
 from ...scenario import RlsAdaptation
 from .. import figures
 from ..cached_runs import loop_seconds, run_cached_loops, slug
-from ..common import FLOOR, STUCK_METHOD, collect_pairs, fitted_model, fmt, scenario, stuck_cell, summary_row
+from ..common import (
+    FLOOR,
+    STUCK_METHOD,
+    collect_pairs,
+    fitted_model,
+    fitted_path,
+    fmt,
+    pairs_store,
+    scenario,
+    stuck_cell,
+    summary_row,
+)
 from ..study import Context, Study
-from .transfer import engine_pairs
+from .transfer import engine_collection
 
 #: the piles, by name: (pile parameters, plant, target fill)
 PILES = {
@@ -45,34 +56,50 @@ def window(runs: list[dict], key: str, first: int, last: int) -> float | None:
     return float(np.mean(values)) if values else None
 
 
-def reference_fits(cfg, work, workers: int, executor, progress: bool) -> dict:
-    """Per pile: (the reference model's path, the pairs it was fitted on)."""
+def reference_collections(cfg, work) -> dict:
+    """Per pile: :func:`~..common.collect_pairs`' arguments (after the executor's) of the
+    pairs of its reference fit (the multibody pile: the transfer study's)."""
     folder = Path(work) / "adaptation"
-    fits = {}
+    out = {}
     for i, (name, (pile, plant, _)) in enumerate(PILES.items()):
         if plant == "multibody":
-            data = engine_pairs("multibody", "push-frame", cfg, work, executor, progress)
+            out[name] = engine_collection("multibody", "push-frame", cfg, work)
         else:
             count = (pile.count, pile.count) if pile.count > 200 else None  # the collection's own range holds the rest
-            data = collect_pairs(
-                "push-frame",
-                cfg.adaptation_reference_pairs,
-                REFERENCE_SEED + i,
-                folder,
-                executor,
-                progress,
-                carrots=count,
-                pile=pile,
-                pile_name=slug(name),
-            )
+            args = ("push-frame", cfg.adaptation_reference_pairs, REFERENCE_SEED + i, folder)
+            out[name] = (*args, "pymunk", count, pile, slug(name))
+    return out
+
+
+def reference_fits(cfg, work, workers: int, executor, progress: bool) -> dict:
+    """Per pile: (the reference model's path, the pairs it was fitted on)."""
+    fits = {}
+    for name, (kind, n, seed, folder, *rest) in reference_collections(cfg, work).items():
+        data = collect_pairs(kind, n, seed, folder, executor, progress, *rest)
         fits[name] = (fitted_model(data, workers, progress, executor), data["pairs"])
     return fits
 
 
-def run(ctx: Context) -> dict:
-    """The reference fits, the fixed and adapting loops, their table and the error curves."""
-    cfg, work, executor, progress, workers = ctx.cfg, ctx.work, ctx.executor, ctx.progress, ctx.workers
-    references = reference_fits(cfg, work, workers, executor, progress)
+def plan(ctx: Context, costs) -> list:
+    """Each pile's reference collection and fit (what the work folder holds is kept),
+    then one map of closed loops."""
+    cfg, out, references = ctx.cfg, [], {}
+    for name, (kind, n, seed, folder, *rest) in reference_collections(cfg, ctx.work).items():
+        config, store = pairs_store(kind, n, seed, folder, *rest)
+        out.append(costs.collection(f"collect {name}", config, store))
+        out += costs.fit(f"fit on {name}", n, path=fitted_path(store))
+        fit = fitted_path(store)  # not fitted yet: its loops cost the same without it, and none is kept
+        references[name] = (str(fit) if fit.is_file() else "", n)
+    todo = jobs(cfg, references)
+    return out + [
+        costs.loops(
+            "adaptation loops", [s for *_, s in todo], Path(ctx.work) / "adaptation" / "runs", [n for _, n, _ in todo]
+        )
+    ]
+
+
+def jobs(cfg, references: dict) -> list[tuple]:
+    """``((pile, adapting?), run name, scenario)`` of every closed loop, seed by seed."""
     jobs = []
     for seed in range(cfg.adaptation_seeds):
         for name, (pile, plant, fill) in PILES.items():
@@ -94,7 +121,15 @@ def run(ctx: Context) -> dict:
                         ),
                     )
                 )
-    runs = run_cached_loops(jobs, Path(work) / "adaptation" / "runs", executor, "adaptation loops", progress)
+    return jobs
+
+
+def run(ctx: Context) -> dict:
+    """The reference fits, the fixed and adapting loops, their table and the error curves."""
+    cfg, work, executor, progress, workers = ctx.cfg, ctx.work, ctx.executor, ctx.progress, ctx.workers
+    references = reference_fits(cfg, work, workers, executor, progress)
+    todo = jobs(cfg, references)
+    runs = run_cached_loops(todo, Path(work) / "adaptation" / "runs", executor, "adaptation loops", progress)
     table = {}
     n = cfg.adaptation_pushes
     early, late = (1, min(10, n)), (max(n - 9, 1), n)
@@ -231,4 +266,4 @@ def stuck(t: dict | None) -> list[tuple[str, str, dict]]:
     return out
 
 
-STUDY = Study("adaptation", "adaptation", run, render, stuck=stuck, optional=True, alone=True)
+STUDY = Study("adaptation", "adaptation", run, render, stuck=stuck, optional=True, alone=True, plan=plan)

@@ -11,20 +11,33 @@ from ..common import STUCK_METHOD, fmt, stuck_cell, yes
 from ..study import Context, Study
 
 
-def run(ctx: Context) -> dict:
-    """Per model: the closed loops through the arm and the rendered camera, their tracking and speed."""
-    from ...loops.diagram_loop import run_closed_loop
+def jobs(cfg) -> list[dict]:
+    """The closed loops through the arm and the rendered camera: each model, each seed."""
     from ...scenario import arm_scenario
 
+    return [
+        arm_scenario(ClosedLoopScenario(model=model, seed=s, pushes=cfg.arm_pushes)).to_dict()
+        for model in cfg.arm_models
+        for s in range(cfg.arm_seeds)
+    ]
+
+
+def plan(ctx: Context, costs) -> list:
+    """One map of closed loops."""
+    return [costs.loops("arm loops", jobs(ctx.cfg))]
+
+
+def run(ctx: Context) -> dict:
+    """Per model: the closed loops through the arm and the rendered camera (each one a
+    worker's task, as every study's loops), their tracking and speed."""
+    from ..cached_runs import run_shipped_loops
+
     cfg = ctx.cfg
+    scenarios = jobs(cfg)
+    results = run_shipped_loops(scenarios, ctx.executor, "arm loops", ctx.progress)
     out = {}
     for model in cfg.arm_models:
-        runs = [
-            run_closed_loop(
-                arm_scenario(ClosedLoopScenario(model=model, seed=s, pushes=cfg.arm_pushes)), progress=ctx.progress
-            ).result
-            for s in range(cfg.arm_seeds)
-        ]
+        runs = [r for s, r in zip(scenarios, results, strict=True) if s["model"] == model]
         out[model] = {
             **summarize_runs(runs, converge_at=0.3),
             "max_tracking_mm": max(1000 * r["arm_tracking"]["max_contact_tracking_error_m"] for r in runs),
@@ -78,4 +91,4 @@ def stuck(arm: dict) -> list[tuple[str, str, dict]]:
     return [("pymunk, arm and rendered camera", m, a) for m, a in arm.items()]
 
 
-STUDY = Study("arm", "arm", run, render, claims, stuck=stuck)
+STUDY = Study("arm", "arm", run, render, claims, stuck=stuck, plan=plan)

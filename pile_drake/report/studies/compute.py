@@ -56,6 +56,15 @@ def run(ctx: Context) -> dict:
     return out
 
 
+def plan(ctx: Context, costs) -> list:
+    """Every model's timed control steps (and a warm-up), on the head."""
+    from ..plan import UNIT_SECONDS
+
+    return [
+        costs.head("compute", UNIT_SECONDS["compute"] + UNIT_SECONDS["compute repeat"] * (ctx.cfg.timing_repeats + 1))
+    ]
+
+
 def render(compute: dict, cfg) -> str:
     """The section's table, beside the paper's figures."""
     L = [
@@ -87,4 +96,4 @@ def claims(compute: dict) -> list[tuple[str, str, str]]:
     ]
 
 
-STUDY = Study("compute", "compute", run, render, claims)
+STUDY = Study("compute", "compute", run, render, claims, plan=plan)

@@ -5,16 +5,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..common import collect_pairs
+from ..common import collect_pairs, pairs_store
 from ..study import Context, Study
+
+
+def collections(cfg) -> tuple:
+    """``(kind, pairs, seed)`` of each dataset."""
+    return (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101))
 
 
 def collect_data(cfg, work: Path, executor, progress: bool) -> dict:
     """Push-frame pairs (seed 100) and random-action test pairs (seed 101), at 32 x 32."""
-    return {
-        kind: collect_pairs(kind, n, seed, work, executor, progress)
-        for kind, n, seed in (("push-frame", cfg.push_pairs, 100), ("random", cfg.test_pairs, 101))
-    }
+    return {kind: collect_pairs(kind, n, seed, work, executor, progress) for kind, n, seed in collections(cfg)}
+
+
+def plan(ctx: Context, costs) -> list:
+    """A collection per dataset (the chunks its store holds are kept)."""
+    return [
+        costs.collection(f"collect {kind}", *pairs_store(kind, n, seed, ctx.work))
+        for kind, n, seed in collections(ctx.cfg)
+    ]
 
 
 def run(ctx: Context) -> dict:
@@ -38,4 +48,4 @@ def render(d: dict, cfg) -> str:
     )
 
 
-STUDY = Study("datasets", "datasets", run, render)
+STUDY = Study("datasets", "datasets", run, render, plan=plan)

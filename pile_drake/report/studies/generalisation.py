@@ -8,22 +8,20 @@ from ...pile.params import PileParams
 from ..common import CARROT_AREA, SQUARE_AREA, STUCK_METHOD, fmt, scenario, stuck_cell, too_small
 from ..study import Context, Study
 
+CONDITIONS = {
+    "training range (100 pieces)": PileParams(),
+    "300 pieces": PileParams(count=300),
+    "15 pieces": PileParams(count=15),
+    "radius 14 mm": PileParams(carrot_radius=0.014),
+    "radius 7 mm": PileParams(carrot_radius=0.007),
+    "friction 0.2": PileParams(friction=0.2),
+    "friction 1.2": PileParams(friction=1.2),
+}
 
-def run(ctx: Context) -> dict:
-    """The shipped linear model's closed loops on each pile outside its training range."""
-    from ..cached_runs import run_shipped_loops
 
-    cfg = ctx.cfg
-    conditions = {
-        "training range (100 pieces)": PileParams(),
-        "300 pieces": PileParams(count=300),
-        "15 pieces": PileParams(count=15),
-        "radius 14 mm": PileParams(carrot_radius=0.014),
-        "radius 7 mm": PileParams(carrot_radius=0.007),
-        "friction 0.2": PileParams(friction=0.2),
-        "friction 1.2": PileParams(friction=1.2),
-    }
-    items = [
+def jobs(cfg) -> list[tuple[str, dict]]:
+    """``(condition, scenario)`` of every closed loop: each pile, each seed."""
+    return [
         (
             name,
             scenario(
@@ -36,9 +34,22 @@ def run(ctx: Context) -> dict:
                 oracle_proposal="auto",
             ),
         )
-        for name, pile in conditions.items()
+        for name, pile in CONDITIONS.items()
         for s in range(cfg.generalisation_seeds)
     ]
+
+
+def plan(ctx: Context, costs) -> list:
+    """One map of closed loops."""
+    return [costs.loops("generalisation", [job for _, job in jobs(ctx.cfg)])]
+
+
+def run(ctx: Context) -> dict:
+    """The shipped linear model's closed loops on each pile outside its training range."""
+    from ..cached_runs import run_shipped_loops
+
+    conditions = CONDITIONS
+    items = jobs(ctx.cfg)
     by_name = {name: [] for name in conditions}
     results = run_shipped_loops([job for _, job in items], ctx.executor, "generalisation", ctx.progress)
     for (name, _), r in zip(items, results, strict=True):
@@ -71,4 +82,4 @@ def stuck(g: dict) -> list[tuple[str, str, dict]]:
     return [("pymunk", "linear", s) for s in g.values()]
 
 
-STUDY = Study("generalisation", "generalisation", run, render, stuck=stuck)
+STUDY = Study("generalisation", "generalisation", run, render, stuck=stuck, plan=plan)

@@ -29,6 +29,13 @@ def run(ctx: Context) -> dict:
     return {"mass_after": {k: float(v.sum()) for k, v in preds.items()}, "mass_before": float(image.sum())}
 
 
+def plan(ctx: Context, costs) -> list:
+    """Figures, on the head."""
+    from ..plan import UNIT_SECONDS
+
+    return [costs.head("kernels", UNIT_SECONDS["kernels"])]
+
+
 def render(k: dict, cfg) -> str:
     """The section's text and figures."""
     return "\n".join(
@@ -49,4 +56,4 @@ def render(k: dict, cfg) -> str:
     )
 
 
-STUDY = Study("kernels", "kernels", run, render)
+STUDY = Study("kernels", "kernels", run, render, plan=plan)

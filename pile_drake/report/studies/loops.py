@@ -10,26 +10,35 @@ from ..common import CARROT_AREA, SQUARE_AREA, STUCK_METHOD, fmt, run_loops, sce
 from ..study import Context, Study
 
 
+def jobs(cfg, count: int) -> list[dict]:
+    """The closed loops of one pile size: every model, every seed."""
+    return [
+        scenario(
+            carrots=count,
+            model=m,
+            seed=s,
+            pushes=cfg.pushes,
+            target="square",
+            oracle_max_simulated=cfg.oracle_max_simulated,
+            oracle_proposal=cfg.oracle_proposal,
+        )
+        for m in cfg.loop_models
+        for s in range(cfg.seeds)
+    ]
+
+
+def plan(ctx: Context, costs) -> list:
+    """A map of closed loops per pile size."""
+    return [costs.loops(f"closed loops, {n} carrots", jobs(ctx.cfg, n)) for n in ctx.cfg.pile_sizes]
+
+
 def run(ctx: Context) -> dict:
     """Per pile size: each model's run statistics; the descent figures and the ``dV``
     scatter of the largest pile."""
     cfg = ctx.cfg
     out = {}
     for count in cfg.pile_sizes:
-        jobs = [
-            scenario(
-                carrots=count,
-                model=m,
-                seed=s,
-                pushes=cfg.pushes,
-                target="square",
-                oracle_max_simulated=cfg.oracle_max_simulated,
-                oracle_proposal=cfg.oracle_proposal,
-            )
-            for m in cfg.loop_models
-            for s in range(cfg.seeds)
-        ]
-        runs = run_loops(jobs, ctx.executor, ctx.progress, f"closed loops, {count} carrots")
+        runs = run_loops(jobs(cfg, count), ctx.executor, ctx.progress, f"closed loops, {count} carrots")
         by_model = {m: [r for r in runs if r["model"] == m] for m in cfg.loop_models}
         figures.descent_curves(
             by_model,
@@ -117,4 +126,4 @@ def stuck(loops: dict) -> list[tuple[str, str, dict]]:
     return [("pymunk", m, s) for summary in loops.values() for m, s in summary.items()]
 
 
-STUDY = Study("loops", "closed loops", run, render, claims, stuck=stuck)
+STUDY = Study("loops", "closed loops", run, render, claims, stuck=stuck, plan=plan)

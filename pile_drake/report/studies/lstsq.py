@@ -39,6 +39,19 @@ def run(ctx: Context) -> dict:
     }
 
 
+def plan(ctx: Context, costs) -> list:
+    """The four fits, on the head."""
+    from ..plan import UNIT_SECONDS
+
+    cfg = ctx.cfg
+    return [
+        costs.head(
+            "least squares",
+            UNIT_SECONDS["lstsq start"] + UNIT_SECONDS["lstsq"] * cfg.lstsq_train * (cfg.lstsq_resolution / 32) ** 4,
+        )
+    ]
+
+
 def render(ls: dict, cfg) -> str:
     """The section's table and figure."""
     L = [
@@ -74,4 +87,4 @@ def claims(ls: dict) -> list[tuple[str, str, str]]:
     ]
 
 
-STUDY = Study("lstsq", "least squares", run, render, claims)
+STUDY = Study("lstsq", "least squares", run, render, claims, plan=plan)

@@ -15,6 +15,25 @@ def run(ctx: Context) -> dict:
     return trained
 
 
+def plan(ctx: Context, costs) -> list:
+    """DVF-Original's triples collected, the object-centric fit on the head, then the DVF
+    trainings, a task each."""
+    from ..common import pairs_store
+    from ..plan import UNIT_SECONDS, Batch
+
+    cfg, out, dvf = ctx.cfg, [], []
+    for name in ctx.train:
+        if name == "dvf-original":
+            store = pairs_store("random", cfg.train_random_pairs, 102, ctx.work)
+            out.append(costs.collection("collect random", *store))
+        if name == "object-centric":
+            out.append(costs.head("fit object-centric", UNIT_SECONDS["object-centric pair"] * cfg.push_pairs))
+        if name.startswith("dvf"):
+            pairs = cfg.train_random_pairs if name == "dvf-original" else cfg.push_pairs
+            dvf.append(UNIT_SECONDS["train pair epoch"] * pairs * cfg.train_epochs)
+    return out + ([Batch("DVF trainings", tuple(dvf))] if dvf else [])
+
+
 def render(t: dict | None, cfg) -> str:
     """The Data section's line on the models (runs older than ``--train`` have no numbers)."""
     trained = (t or {}).get("trained", {})
@@ -59,4 +78,5 @@ STUDY = Study(
     optional=True,
     wanted=lambda ctx: bool(ctx.train),
     idle={"dir": None, "trained": {}},
+    plan=plan,
 )

@@ -15,24 +15,23 @@ from ..common import FLOOR, STUCK_METHOD, fmt, letter_mask, scenario, stuck_cell
 from ..study import Context, Study
 
 
-def settings(cfg, work: Path) -> dict[str, dict]:
-    """Each condition of the study by name: its piece count, target and fill."""
+def settings(cfg, work: Path, write: bool = True) -> dict[str, dict]:
+    """Each condition of the study by name: its piece count, target and fill (the
+    letter's mask image written into ``work`` unless ``write`` is false)."""
     out = {
         f"{n} carrots, sized square": {"carrots": n, "target": "square", "fill": cfg.planning_fill}
         for n in cfg.planning_sizes
     }
     for t in cfg.planning_targets:
-        spec = str(letter_mask(work / "letter_S.png")) if t == "letter" else t
+        letter = work / "letter_S.png"
+        spec = str(letter_mask(letter) if write else letter) if t == "letter" else t
         out[f"target {t}, 100 carrots"] = {"carrots": 100, "target": spec, "fill": 0.0}
     return out
 
 
-def run(ctx: Context) -> dict:
-    """The planning table (condition x horizon, and the oracle) and a descent figure per
-    condition."""
-    cfg = ctx.cfg
-    work = Path(ctx.work) / "planning"
-    conditions = settings(cfg, work)
+def jobs(cfg, conditions: dict) -> list[tuple]:
+    """``((condition, row label), run name, scenario)`` of every closed loop, seed by
+    seed."""
     jobs = []
     # seed by seed: a study stopped part way has whole seeds of every row
     compare = [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
@@ -65,7 +64,24 @@ def run(ctx: Context) -> dict:
                         ),
                     )
                 )
-    runs = run_cached_loops(jobs, work / "runs", ctx.executor, "planning loops", ctx.progress)
+    return jobs
+
+
+def plan(ctx: Context, costs) -> list:
+    """One map of closed loops (those kept in the work folder are not run again)."""
+    work = Path(ctx.work) / "planning"
+    todo = jobs(ctx.cfg, settings(ctx.cfg, work, write=False))
+    return [costs.loops("planning loops", [s for *_, s in todo], work / "runs", [n for _, n, _ in todo])]
+
+
+def run(ctx: Context) -> dict:
+    """The planning table (condition x horizon, and the oracle) and a descent figure per
+    condition."""
+    cfg = ctx.cfg
+    work = Path(ctx.work) / "planning"
+    conditions = settings(cfg, work)
+    compare = [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
+    runs = run_cached_loops(jobs(cfg, conditions), work / "runs", ctx.executor, "planning loops", ctx.progress)
     table = {}
     for i, name in enumerate(conditions):
         by_label = {label: sorted(rs, key=lambda r: r["seed"]) for (n, label), rs in sorted(runs.items()) if n == name}
@@ -202,4 +218,4 @@ def stuck(t: dict | None) -> list[tuple[str, str, dict]]:
     return [("pymunk", model_of(label), c) for rows in (t or {}).get("table", {}).values() for label, c in rows.items()]
 
 
-STUDY = Study("planning", "planning", run, render, stuck=stuck, optional=True, alone=True)
+STUDY = Study("planning", "planning", run, render, stuck=stuck, optional=True, alone=True, plan=plan)

@@ -62,6 +62,17 @@ def run(ctx: Context) -> dict:
     return {"pairs": int(len(arrays["action"])), "table": table}
 
 
+def plan(ctx: Context, costs) -> list:
+    """Every model's predictions of the test pairs, on the head."""
+    from ..plan import UNIT_SECONDS
+
+    return [
+        costs.head(
+            "prediction table", UNIT_SECONDS["prediction"] + UNIT_SECONDS["prediction pair"] * ctx.cfg.test_pairs
+        )
+    ]
+
+
 def render(p: dict, cfg) -> str:
     """Table 1 as the page shows it."""
     L = [
@@ -98,4 +109,4 @@ def claims(p: dict) -> list[tuple[str, str, str]]:
     ]
 
 
-STUDY = Study("prediction", "prediction table", run, render, claims)
+STUDY = Study("prediction", "prediction table", run, render, claims, plan=plan)

@@ -62,6 +62,18 @@ def run(ctx: Context) -> dict:
     return out
 
 
+def plan(ctx: Context, costs) -> list:
+    """The simulated pushes and their scores, on the head."""
+    from ..plan import UNIT_SECONDS
+
+    cfg = ctx.cfg
+    return [
+        costs.head(
+            "ranking", UNIT_SECONDS["ranking"] + UNIT_SECONDS["ranking push"] * cfg.ranking_states * cfg.ranking_actions
+        )
+    ]
+
+
 def render(ranking: dict, cfg) -> str:
     """The section's table and figure."""
     L = [
@@ -80,4 +92,4 @@ def render(ranking: dict, cfg) -> str:
     return "\n".join(L)
 
 
-STUDY = Study("ranking", "ranking", run, render)
+STUDY = Study("ranking", "ranking", run, render, plan=plan)

@@ -13,4 +13,9 @@ def run(ctx: Context) -> None:
     ctx.refit = refit_models(ctx.data["push-frame"], ctx.work, ctx.workers, ctx.progress, ctx.executor)
 
 
-STUDY = Study(None, "refit", run)
+def plan(ctx: Context, costs) -> list:
+    """The fit's row blocks (fitted again every run)."""
+    return costs.fit("refit", ctx.cfg.push_pairs)
+
+
+STUDY = Study(None, "refit", run, plan=plan)

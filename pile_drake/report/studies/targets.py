@@ -3,17 +3,24 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ...loops.results import summarize_runs
 from .. import figures
 from ..common import STUCK_METHOD, fmt, letter_mask, run_loops, scenario, stuck_cell
 from ..study import Context, Study
 
 
-def run(ctx: Context) -> dict:
-    """Each target model's closed loops on each non-convex target, and their figures."""
-    cfg = ctx.cfg
-    specs = {t: (str(letter_mask(ctx.work / "letter_S.png")) if t == "letter" else t) for t in cfg.targets}
-    jobs = [
+def target_specs(cfg, work: Path, write: bool = True) -> dict[str, str]:
+    """Each target's name and its ``--target`` (the letter: its mask image in ``work``,
+    written unless ``write`` is false)."""
+    letter = work / "letter_S.png"
+    return {t: (str(letter_mask(letter) if write else letter) if t == "letter" else t) for t in cfg.targets}
+
+
+def jobs(cfg, specs: dict) -> list[dict]:
+    """The closed loops: every target, model and seed."""
+    return [
         scenario(
             carrots=100,
             model=m,
@@ -27,7 +34,18 @@ def run(ctx: Context) -> dict:
         for m in cfg.target_models
         for s in range(cfg.target_seeds)
     ]
-    runs = run_loops(jobs, ctx.executor, ctx.progress, "non-convex targets")
+
+
+def plan(ctx: Context, costs) -> list:
+    """One map of closed loops."""
+    return [costs.loops("non-convex targets", jobs(ctx.cfg, target_specs(ctx.cfg, ctx.work, write=False)))]
+
+
+def run(ctx: Context) -> dict:
+    """Each target model's closed loops on each non-convex target, and their figures."""
+    cfg = ctx.cfg
+    specs = target_specs(cfg, ctx.work)
+    runs = run_loops(jobs(cfg, specs), ctx.executor, ctx.progress, "non-convex targets")
     out = {}
     for name, spec in specs.items():
         by_model = {m: [r for r in runs if r["model"] == m and r["target"] == spec] for m in cfg.target_models}
@@ -62,4 +80,4 @@ def stuck(targets: dict) -> list[tuple[str, str, dict]]:
     return [("pymunk", m, s) for by_model in targets.values() for m, s in by_model.items()]
 
 
-STUDY = Study("targets", "targets", run, render, stuck=stuck)
+STUDY = Study("targets", "targets", run, render, stuck=stuck, plan=plan)

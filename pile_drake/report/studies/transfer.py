@@ -24,16 +24,96 @@ ENGINES = ("pymunk", "multibody")
 SEEDS = {"pymunk": (200, 201), "multibody": (300, 301)}
 
 
-def engine_pairs(engine: str, kind: str, cfg, work, executor, progress: bool) -> dict:
-    """The study's pairs of ``kind`` (push-frame or random) on ``engine``'s pile, in the
-    transfer study's folder of ``work`` (collected once, resumed if interrupted)."""
+def engine_collection(engine: str, kind: str, cfg, work) -> tuple:
+    """:func:`~..common.collect_pairs`' arguments (after the executor's) of the study's
+    pairs of ``kind`` (push-frame or random) on ``engine``'s pile."""
     n, seed = {
         "push-frame": (cfg.transfer_pairs, SEEDS[engine][0]),
         "random": (cfg.transfer_test_pairs, SEEDS[engine][1]),
     }[kind]
-    return collect_pairs(
-        kind, n, seed, Path(work) / "transfer", executor, progress, engine, cfg.transfer_collect_carrots
-    )
+    return kind, n, seed, Path(work) / "transfer", engine, cfg.transfer_collect_carrots
+
+
+def engine_pairs(engine: str, kind: str, cfg, work, executor, progress: bool) -> dict:
+    """The study's pairs of ``kind`` (push-frame or random) on ``engine``'s pile, in the
+    transfer study's folder of ``work`` (collected once, resumed if interrupted)."""
+    kind, n, seed, folder, plant, carrots = engine_collection(engine, kind, cfg, work)
+    return collect_pairs(kind, n, seed, folder, executor, progress, plant, carrots)
+
+
+def loop_jobs(cfg, labels: dict) -> list[tuple]:
+    """``((engine, label), run name, scenario)`` of the closed loops of ``labels``
+    (label: (model, model file or "")) on both engines, seed by seed (a study stopped part
+    way has whole seeds of every model and engine)."""
+    jobs = []
+    seeds = {
+        label: cfg.transfer_dvf_seeds
+        if model.startswith("dvf")
+        else cfg.transfer_refit_seeds
+        if path
+        else cfg.transfer_seeds
+        for label, (model, path) in labels.items()
+    }
+    for seed in range(max(seeds.values(), default=0)):
+        for label, (model, path) in labels.items():
+            for engine in ENGINES:
+                if seed < seeds[label]:
+                    jobs.append(
+                        (
+                            (engine, label),
+                            f"{engine}_{label}_{seed}",
+                            scenario(
+                                carrots=cfg.transfer_carrots,
+                                model=model,
+                                seed=seed,
+                                pushes=cfg.transfer_pushes,
+                                plant=engine,
+                                camera="rendered",
+                                model_path=path,
+                            ),
+                        )
+                    )
+    return jobs
+
+
+def label_groups(cfg, multibody_fit: str) -> list[dict]:
+    """The study's closed loops in the order it runs them, as groups of labels: the
+    cheapest first, the DVF models (a decision costs seconds) after the datasets, and the
+    loops of the linear model fitted on multibody pairs (at ``multibody_fit``), which the
+    issue did not ask for, last: an interrupted study keeps the most."""
+    labels = {m: (m, "") for m in cfg.transfer_models}
+    return [
+        {k: v for k, v in labels.items() if not v[0].startswith("dvf")},
+        {k: v for k, v in labels.items() if v[0].startswith("dvf")},
+        {"linear (fit on multibody)": ("linear", multibody_fit)} if cfg.transfer_refit_seeds else {},
+    ]
+
+
+def plan(ctx: Context, costs) -> list:
+    """The loops of the shipped models, the datasets and fits per engine, the DVF loops,
+    the multibody fit's loops (the runs, chunks and fits the work folder holds are kept),
+    and the prediction table on the head."""
+    from ..common import fitted_path, pairs_store
+    from ..plan import UNIT_SECONDS
+
+    cfg, folder = ctx.cfg, Path(ctx.work) / "transfer" / "runs"
+
+    def loops(labels):
+        todo = loop_jobs(cfg, labels)
+        return costs.loops("transfer loops", [s for *_, s in todo], folder, [n for _, n, _ in todo])
+
+    stores = {
+        (e, kind): pairs_store(*engine_collection(e, kind, cfg, ctx.work))
+        for e in ENGINES
+        for kind in ("push-frame", "random")
+    }
+    cheap, dvf, refit = label_groups(cfg, str(fitted_path(stores["multibody", "push-frame"][1])))
+    out = [loops(cheap)]
+    out += [costs.collection(f"collect {kind}, {e}", *store) for (e, kind), store in stores.items()]
+    for e in ENGINES:
+        out += costs.fit(f"fit on {e}", cfg.transfer_pairs, path=fitted_path(stores[e, "push-frame"][1]))
+    out += [loops(dvf), loops(refit)]
+    return out + [costs.head("transfer predictions", 4 * 2 * cfg.transfer_test_pairs * UNIT_SECONDS["prediction pair"])]
 
 
 def run(ctx: Context) -> dict:
@@ -46,51 +126,20 @@ def run(ctx: Context) -> dict:
     root, work = Path(ctx.work), Path(ctx.work) / "transfer"
 
     def loops(labels: dict) -> dict:
-        jobs = []
-        seeds = {
-            label: cfg.transfer_dvf_seeds
-            if model.startswith("dvf")
-            else cfg.transfer_refit_seeds
-            if path
-            else cfg.transfer_seeds
-            for label, (model, path) in labels.items()
-        }
-        # seed by seed: a study stopped part way has whole seeds of every model and engine
-        for seed in range(max(seeds.values(), default=0)):
-            for label, (model, path) in labels.items():
-                for engine in ENGINES:
-                    if seed < seeds[label]:
-                        jobs.append(
-                            (
-                                (engine, label),
-                                f"{engine}_{label}_{seed}",
-                                scenario(
-                                    carrots=cfg.transfer_carrots,
-                                    model=model,
-                                    seed=seed,
-                                    pushes=cfg.transfer_pushes,
-                                    plant=engine,
-                                    camera="rendered",
-                                    model_path=path,
-                                ),
-                            )
-                        )
-        return run_cached_loops(jobs, work / "runs", executor, "transfer loops", progress)
+        return run_cached_loops(loop_jobs(cfg, labels), work / "runs", executor, "transfer loops", progress)
 
-    # Cheapest first, the DVF models (a decision costs seconds) after the datasets, and
-    # the multibody fit's loops, which the issue does not ask for, last: an interrupted
-    # study keeps the most. The shipped models were trained on pymunk data only.
-    labels = {m: (m, "") for m in cfg.transfer_models}
-    runs = loops({k: v for k, v in labels.items() if not v[0].startswith("dvf")})
+    # The shipped models were trained on pymunk data only.
+    cheap, dvf, _ = label_groups(cfg, "")
+    runs = loops(cheap)
     data = {
         engine: {kind: engine_pairs(engine, kind, cfg, root, executor, progress) for kind in ("push-frame", "random")}
         for engine in ENGINES
     }
     fits = {engine: fitted_model(data[engine]["push-frame"], workers, progress, executor) for engine in ENGINES}
-    runs.update(loops({k: v for k, v in labels.items() if v[0].startswith("dvf")}))
-    refit = {"linear (fit on multibody)": ("linear", fits["multibody"])} if cfg.transfer_refit_seeds else {}
+    runs.update(loops(dvf))
+    refit = label_groups(cfg, fits["multibody"])[2]
     runs.update(loops(refit))
-    labels.update(refit)
+    labels = {**{m: (m, "") for m in cfg.transfer_models}, **refit}
 
     predictors = {
         "identity": make_model("identity", board=BOARD),
@@ -280,4 +329,4 @@ def stuck(t: dict | None) -> list[tuple[str, str, dict]]:
     ]
 
 
-STUDY = Study("transfer", "transfer", run, render, claims, stuck=stuck, optional=True, alone=True)
+STUDY = Study("transfer", "transfer", run, render, claims, stuck=stuck, optional=True, alone=True, plan=plan)
