@@ -11,7 +11,8 @@ quick report's results.
 
     python benchmarks/report_scaling.py                 # ~1.5 h on 2 cores: everything
     python benchmarks/report_scaling.py --runs w2,ray   # some of the runs (w1, w2, ray, heavy-w2, heavy-ray)
-    python benchmarks/report_scaling.py --keep DIR      # keep every run's folder in DIR (and reuse none)
+    python benchmarks/report_scaling.py --keep DIR      # keep every run's folder in DIR
+    python benchmarks/report_scaling.py --keep DIR --reuse   # read the runs DIR holds whole, run the rest
 
 It prints a table and writes it as markdown to benchmarks/results/report_scaling.md.
 The aim: every projection within 25% of the measured wall time.
@@ -93,14 +94,23 @@ def run_heavy(folder: Path, flags: list[str], base: Path) -> dict:
     return _timed([sys.executable, "-c", script], folder, section="planning")
 
 
+REUSE = False
+
+
 def _timed(cmd: list[str], folder: Path, section: str | None = None) -> dict:
-    folder.mkdir(parents=True, exist_ok=True)
-    t = time.perf_counter()
-    with open(folder / "log.txt", "w") as log:
-        proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=folder)
-    wall = time.perf_counter() - t
-    if proc.returncode:
-        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): see {folder / 'log.txt'}")
+    done = folder / "finished"
+    if REUSE and done.is_file():
+        wall = float(done.read_text())
+    else:
+        folder.mkdir(parents=True, exist_ok=True)
+        done.unlink(missing_ok=True)
+        t = time.perf_counter()
+        with open(folder / "log.txt", "w") as log:
+            proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, cwd=folder)
+        wall = time.perf_counter() - t
+        if proc.returncode:
+            raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): see {folder / 'log.txt'}")
+        done.write_text(str(wall))
     r = json.loads((folder / "out" / "results" / "results.json").read_text())
     plan, measured = r["plan"]["sections"], r["measured"]["sections"]
     names = [section] if section else list(measured)
@@ -131,11 +141,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", default=",".join(RUNS), help=f"a comma list of {', '.join(RUNS)}")
     p.add_argument("--keep", help="a folder to keep every run's out and work folders in")
+    p.add_argument("--reuse", action="store_true", help="with --keep: a run that finished there is read, not run")
     a = p.parse_args(argv)
     wanted = [r.strip() for r in a.runs.split(",") if r.strip()]
     unknown = [r for r in wanted if r not in RUNS]
     if unknown:
         p.error(f"unknown runs {', '.join(unknown)}; runs: {', '.join(RUNS)}")
+    global REUSE
+    REUSE = a.reuse and bool(a.keep)
     root = Path(a.keep) if a.keep else Path(tempfile.mkdtemp(prefix="report_scaling_"))
     print(f"runs in {root} ({os.cpu_count()} cores)", flush=True)
     rows = {}

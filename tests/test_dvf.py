@@ -24,6 +24,10 @@ def test_save_load_and_batched_scores(tmp_path):
     path = save_dvf(net, tmp_path / "dvf", {"trained_on": "test"})
     loaded, meta = load_dvf_net(path, **ARCH)
     assert meta["parameters"] > 0 and meta["trained_on"] == "test"
+    # a loaded network scores where the machine is fastest: the GPU where there is one
+    from pile_drake.foresight.dvf import device
+
+    assert {p.device for p in loaded.parameters()} == {device()}
     model = DVFOriginalModel(loaded, Board(), 0.2, meta, batch_size=7, precision="float32")
     lyap = LyapunovFunction(make_target("square"), 16)
     scores = model.lyapunov_values(x[0], acts, lyap)
@@ -106,3 +110,24 @@ def test_scoring_precision_is_chosen_and_bfloat16_scores_agree(monkeypatch):
     full = DVFAffineModel(nets, [0.1, 0.2], Board(), precision="float32").lyapunov_values(x[0], acts, lyap)
     half = DVFAffineModel(nets, [0.1, 0.2], Board(), precision="bfloat16").lyapunov_values(x[0], acts, lyap)
     np.testing.assert_allclose(half, full, rtol=2e-2)
+
+
+def test_one_image_under_many_actions_is_the_batched_network_to_rounding():
+    """DVF-Original's control step convolves the image's skip features once for all its
+    actions: the same predictions as the image repeated once an action."""
+    import torch
+
+    x, _, u, _ = data(n=9)
+    torch.manual_seed(0)
+    net = DVFNet(16, 5, **ARCH).eval()
+    for p in net.out.parameters():  # the output layer starts at zero: make the decoder count
+        torch.nn.init.normal_(p, std=0.5)
+    with torch.no_grad():
+        image = torch.as_tensor(x[:1])
+        actions = torch.as_tensor(u)
+        z, skips = net.encode(image)  # as the control step scores one image
+        shared = net.decode(z.expand(len(u), -1, -1, -1), skips, actions, image)
+        repeated = net(image.expand(len(u), -1, -1).contiguous(), actions)
+    assert shared.shape == repeated.shape == (9, 16, 16)
+    assert float((repeated - image).abs().max()) > 1e-3  # the decoder changes the image
+    torch.testing.assert_close(shared, repeated, rtol=1e-5, atol=1e-6)

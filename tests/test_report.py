@@ -590,6 +590,23 @@ def test_a_cached_run_keeps_its_key_while_new_features_are_off():
     assert "adapt_reference" not in run_key(adapting)  # the runs adapting before it existed keep their keys
 
 
+def test_a_run_kept_before_its_pushes_recorded_what_the_page_reads_is_run_again(tmp_path):
+    from pile_drake.report.cached_runs import keep_run, kept_run, run_key
+
+    scenario = ClosedLoopScenario(pushes=2).to_dict()
+    key = run_key(scenario)
+    step = {"k": 0, "V_true": 1.0, "max_piece_displacement": 0.004}
+    keep_run(tmp_path / "now.json", {"steps": [step, {**step, "k": 1}]}, scenario, key)
+    assert kept_run(tmp_path / "now.json", key)["steps"][1]["k"] == 1
+    # kept before the stuck streaks were measured: its stuck cell would read n/a
+    old = {k: v for k, v in step.items() if k != "max_piece_displacement"}
+    keep_run(tmp_path / "old.json", {"steps": [old]}, scenario, key)
+    assert kept_run(tmp_path / "old.json", key) is None
+    keep_run(tmp_path / "odd.json", {"steps": "garbled"}, scenario, key)
+    assert kept_run(tmp_path / "odd.json", key) is None
+    assert kept_run(tmp_path / "now.json", {**key, "seed": 1}) is None  # another run's
+
+
 def test_an_interrupted_report_keeps_the_studies_that_finished(tmp_path, monkeypatch):
     """Ctrl-C after one study: its numbers go to results.partial.json, marked partial, and
     the last complete results.json is left as it was."""

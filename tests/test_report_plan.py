@@ -79,7 +79,7 @@ def test_a_kept_run_is_not_run_again_and_prices_the_others_of_its_kind(tmp_path)
     folder = work / "planning" / "runs"
     folder.mkdir(parents=True)
     # a kept run of that kind took 100 s a push here: the other seed is priced by it
-    kept = {"steps": [{}] * 10, "wall_seconds": 1000.0, "model": "linear"}
+    kept = {"steps": [{"max_piece_displacement": 0.01}] * 10, "wall_seconds": 1000.0, "model": "linear"}
     keep_run(folder / f"{slug(name)}.json", kept, scenario, run_key(scenario))
     after = by_title(plan_report(cfg, work, 2, keys=("planning",)))["planning"]
     assert (after.tasks, after.kept) == (1, 1)

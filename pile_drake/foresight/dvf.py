@@ -167,7 +167,8 @@ def load_dvf_net(path, **arch) -> tuple[DVFNet, dict]:
         raise ValueError(
             f"DVF weights {str(path)!r} hold non-finite values (NaN or infinity) in {bad[0]}; retrain them"
         )
-    return net.eval(), meta
+    # On the GPU where there is one (the control step's 7 s on 2 CPU cores is its network)
+    return net.to(device()).eval(), meta
 
 
 class DVFAffineModel(ForesightModel):

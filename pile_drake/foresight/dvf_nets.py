@@ -17,6 +17,7 @@ This module holds the architectures only: the foresight models that score with t
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -71,9 +72,9 @@ class DVFNet(nn.Module):
         if self.action_dim:
             flat = torch.cat([flat, actions], dim=1)
         h = self.mlp(flat).view(-1, *self.latent_shape)
-        h = self.dec3(torch.cat([self.up3(h), s3.expand(len(h), -1, -1, -1)], 1))
-        h = self.dec2(torch.cat([self.up2(h), s2.expand(len(h), -1, -1, -1)], 1))
-        h = self.dec1(torch.cat([self.up1(h), s1.expand(len(h), -1, -1, -1)], 1))
+        h = _skip_level(self.dec3, self.up3(h), s3)
+        h = _skip_level(self.dec2, self.up2(h), s2)
+        h = _skip_level(self.dec1, self.up1(h), s1)
         # The top-level skip: the network predicts the change to the input image, and
         # coverage stays non-negative.
         return torch.relu(images.expand(len(h), -1, -1) + self.out(h)[:, 0])
@@ -81,6 +82,20 @@ class DVFNet(nn.Module):
     def forward(self, images: torch.Tensor, actions: torch.Tensor | None = None) -> torch.Tensor:
         z, skips = self.encode(images)
         return self.decode(z, skips, actions, images)
+
+
+def _skip_level(dec: nn.Sequential, up: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+    """A decoder level: ``dec`` (a 3 x 3 convolution and ReLU) of the upsampled features
+    ``up`` beside the encoder's ``skip``. The convolution is linear in its input channels,
+    so for one image scored under many actions (``skip`` of batch 1, DVF-Original's
+    control step) the skip's half is convolved once, not once an action: a third of the
+    step's multiply-adds. The sum is the same convolution to rounding."""
+    if len(skip) == len(up):
+        return dec(torch.cat([up, skip], 1))
+    conv, c = dec[0], up.shape[1]
+    pad = conv.padding
+    shared = F.conv2d(skip, conv.weight[:, c:], None, conv.stride, pad)
+    return F.relu(F.conv2d(up, conv.weight[:, :c], conv.bias, conv.stride, pad) + shared)
 
 
 def parameter_count(module: nn.Module) -> int:

@@ -33,15 +33,27 @@ def run_key(scenario: dict) -> dict:
     return key
 
 
+#: what every push of a kept run records now: a run kept before one of these was recorded
+#: lacks a number the page reads (the stuck streaks need how far each push moved the
+#: pile), so it is run again rather than shown as n/a
+STEP_FIELDS = ("max_piece_displacement",)
+
+
 def kept_run(cache: Path, key: dict) -> dict | None:
     """The result kept at ``cache`` for a run of ``key``, or None (none kept, another
-    run's, or a damaged file: run again)."""
+    run's, one kept before its pushes recorded :data:`STEP_FIELDS`, or a damaged file:
+    run again)."""
     if cache.is_file():
         try:
             result = json.loads(cache.read_text())
-            if result.get("run_key") == key:
+            steps = result.get("steps")
+            if (
+                result.get("run_key") == key
+                and isinstance(steps, list)
+                and all(isinstance(s, dict) and all(f in s for f in STEP_FIELDS) for s in steps)
+            ):
                 return result
-        except (OSError, json.JSONDecodeError):
+        except (OSError, json.JSONDecodeError, AttributeError):
             pass
     return None
 
