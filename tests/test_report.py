@@ -678,6 +678,67 @@ def test_sections_on_ray_give_the_local_pools_numbers(tmp_path, monkeypatch):
     assert on_ray == local
 
 
+@pytest.mark.slow  # a minute: Ray's start and two small sections
+def test_a_section_on_ray_finishes_with_the_same_numbers_when_a_worker_is_killed(tmp_path, monkeypatch):
+    """SIGKILL a Ray worker in the middle of a closed loop of the planning section: Ray
+    runs the lost task again and the section's numbers are the local pool's."""
+    import os
+    import shutil
+    import signal
+    import threading
+    import time
+
+    import ray
+
+    from pile_drake.report.build import build_section
+
+    cfg = ReportConfig(name="tiny", **TINY_BEYOND)
+    killed = []
+
+    def section(where, **executor):
+        docs = tmp_path / where / "docs"
+        (docs / "results").mkdir(parents=True)
+        shutil.copy(Path(__file__).resolve().parents[1] / "docs" / "results" / "results.json", docs / "results")
+        build_section(cfg, "planning", docs, tmp_path / where / "work", progress=False, **executor)
+        return untimed(json.loads((docs / "results" / "results.json").read_text())["planning"])
+
+    def busy_workers():
+        """Ray's workers running a task (its process title names the task's function)."""
+        pids = []
+        for proc in Path("/proc").iterdir():
+            try:
+                if proc.name.isdigit() and b"ray::_timed_call" in (proc / "cmdline").read_bytes():
+                    pids.append(int(proc.name))
+            except OSError:
+                continue
+        return pids
+
+    def kill_one(stop):
+        while not stop.is_set():
+            pids = busy_workers()
+            if pids:
+                time.sleep(0.5)  # mid-task
+                try:
+                    os.kill(pids[0], signal.SIGKILL)
+                    killed.append(pids[0])
+                    return
+                except ProcessLookupError:
+                    continue
+            time.sleep(0.05)
+
+    local = section("local", workers=1)
+    stop = threading.Event()
+    killer = threading.Thread(target=kill_one, args=(stop,), daemon=True)
+    killer.start()
+    try:
+        on_ray = section("ray", workers=2, ray_address="local")
+    finally:
+        stop.set()
+        ray.shutdown()
+    assert killed, "no Ray worker was seen running a task"
+    assert on_ray == local
+
+
 def untimed(x):
     """``x`` (a result, as its JSON reads) without its wall-clock figures, the only numbers
     a rerun changes."""

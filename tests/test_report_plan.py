@@ -5,8 +5,6 @@ others of their kind, and the wall time of a map on N workers."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -33,6 +31,7 @@ def test_a_plan_counts_every_sections_tasks_before_any_work(tmp_path):
     assert plans["generalisation"].tasks == 7 * cfg.generalisation_seeds
     assert plans["datasets"].tasks == -(-cfg.push_pairs // 50) + -(-cfg.test_pairs // 50)  # chunks of 50 pairs
     assert plans["refit"].tasks == 5 * 8 * 2  # per length bin, 8 row blocks a worker
+    assert plans["compute"].tasks == 0 and plans["compute"].cpu_seconds > 0  # the head's own work
     assert "training" not in plans  # nothing to train
     assert all(p.cpu_seconds > 0 for p in plans.values())
     # the oracle simulates its candidates: its loops cost the most of the section's
@@ -136,28 +135,20 @@ def test_the_plan_reads_as_a_table_with_the_whole_report(tmp_path):
     assert 1 < speedup_bound(plans) < 64  # the oracle's loops and the head's work bound it
 
 
-def test_report_plan_prints_and_writes_nothing(tmp_path):
+def test_report_plan_prints_and_writes_nothing(tmp_path, capsys):
+    from pile_drake.cli import main
+
     work = tmp_path / "work"
-    out = subprocess.run(
-        [sys.executable, "-m", "pile_drake.cli", "report", "--quick", "--plan", "--work", str(work)],
-        capture_output=True,
-        text=True,
-    )
-    assert out.returncode == 0, out.stderr
-    assert "quick report" in out.stdout and "whole report" in out.stdout and "closed loops" in out.stdout
+    assert main(["report", "--quick", "--plan", "--work", str(work)]) == 0
+    out = capsys.readouterr().out
+    assert "quick report" in out and "whole report" in out and "closed loops" in out
     assert not work.exists()
-    section = subprocess.run(
-        [sys.executable, "-m", "pile_drake.cli", "report", "--plan", "--section", "nope", "--work", str(work)],
-        capture_output=True,
-        text=True,
-    )
-    assert section.returncode == 2 and "unknown section 'nope'" in section.stderr and "Traceback" not in section.stderr
+    assert main(["report", "--plan", "--render", "x.json"]) == 2
+    assert "--plan does not apply with --render" in capsys.readouterr().err
+    assert main(["report", "--plan", "--section", "nope", "--work", str(work)]) == 2
+    assert "unknown section 'nope'" in capsys.readouterr().err
     # a work folder of another configuration is refused as the report itself would
     work.mkdir()
     (work / "report_config.json").write_text(json.dumps({"name": "full"}))
-    other = subprocess.run(
-        [sys.executable, "-m", "pile_drake.cli", "report", "--quick", "--plan", "--work", str(work)],
-        capture_output=True,
-        text=True,
-    )
-    assert other.returncode == 2 and "holds the work of a 'full' report" in other.stderr
+    assert main(["report", "--quick", "--plan", "--work", str(work)]) == 2
+    assert "holds the work of a 'full' report" in capsys.readouterr().err

@@ -19,7 +19,7 @@ PUSH_SECONDS = {
     "linear": 0.054,
     "object-centric": 0.06,
     "dvf-affine": 7.6,
-    "dvf-original": 4.5,
+    "dvf-original": 4.25,  # its skip features convolved once a decision (4.5 s before)
 }
 # Of which the decision (the compute study's greedy step over the grid); the rest is the
 # simulation, which grows with the pieces (0.020 s at 30 pieces, 0.176 s at 300 for linear)
@@ -28,8 +28,13 @@ DECISION_SECONDS = {
     "linear": 0.0014,
     "object-centric": 0.03,
     "dvf-affine": 7.5,
-    "dvf-original": 4.4,
+    "dvf-original": 4.2,
 }
+# A DVF decision is its networks' convolutions: measured above on both cores (2 threads);
+# a worker of a pool as large as the machine has one core (one thread, the other core
+# busy with the other worker's), and takes this many times as long (DVF-Original 6.9-7.9 s
+# against 4.2 s, DVF-Affine 12.7-13.9 s against 7.6 s: two such workers side by side)
+DVF_ONE_THREAD_FACTOR = 1.75
 # The oracle simulates its ``oracle_max_simulated`` candidates on pymunk: seconds per
 # candidate at 100 pieces (2.36 s a push at 48, 1.16 s at 24; 6.6 s at 300 pieces)
 ORACLE_CANDIDATE_SECONDS = 0.049
@@ -70,17 +75,20 @@ def push_seconds(
     pieces: int = 100,
     arm: bool = False,
     oracle_simulated: int = 48,
+    threads: int = 2,
 ) -> float:
     """Estimated seconds (s) of one push of ``model``: its decision, the simulation of its
     push scaled to ``pieces`` (on ``plant``: the multibody pile's is slower), the rendered
     camera's and the arm's seconds, and the scoring of the ``candidates - actions`` pushes
     a deeper plan adds. The oracle's decision is the simulation of ``oracle_simulated``
-    candidates."""
+    candidates; a DVF decision on one thread (``threads``) is slower."""
     extra = max(0, candidates - actions) * (CANDIDATE_SECONDS.get(model, 0.0) + PLAN_SECONDS_PER_CANDIDATE)
     if model == "oracle":
         decision, simulation = ORACLE_CANDIDATE_SECONDS * oracle_simulated * pieces / 100, PUSH_SECONDS["linear"]
     else:
         decision, simulation = DECISION_SECONDS[model], PUSH_SECONDS[model] - DECISION_SECONDS[model]
+        if model.startswith("dvf") and threads < 2:
+            decision *= DVF_ONE_THREAD_FACTOR
     simulation *= pieces / 100 * (MULTIBODY_FACTOR if plant == "multibody" else 1.0)
     seconds = decision + simulation + (RENDERED_SECONDS if camera == "rendered" else 0.0)
     return seconds + (ARM_PUSH_SECONDS if arm else 0.0) + extra
@@ -130,10 +138,10 @@ def run_seconds(scenario) -> float:
     )
 
 
-def flat_run_seconds(scenario: dict, per_push: float | None = None) -> float:
+def flat_run_seconds(scenario: dict, per_push: float | None = None, threads: int = 2) -> float:
     """:func:`run_seconds` of a scenario in its flat form (a worker's job: the report's
     cost model prices hundreds without building them); ``per_push`` (s), when known,
-    instead of :func:`push_seconds`."""
+    instead of :func:`push_seconds`; ``threads``, the threads its worker computes on."""
     from ..control.planning import candidates_per_decision
 
     diagram = bool(scenario["arm"]) or scenario["camera"] != "raster"
@@ -150,6 +158,7 @@ def flat_run_seconds(scenario: dict, per_push: float | None = None) -> float:
             int(scenario["pile"]["count"]),
             bool(scenario["arm"]),
             int(scenario.get("oracle_max_simulated", 48)),
+            threads,
         )
     start = START_SECONDS["multibody" if scenario["plant"] == "multibody" else "diagram" if diagram else "core"]
     return start + int(scenario["pushes"]) * per_push

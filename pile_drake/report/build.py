@@ -123,7 +123,7 @@ def announce_plan(cfg, work_dir, executor, keys=None, train=()) -> dict:
     from .plan import plan_record, plan_report, render_plan
 
     n = executor_workers(executor)
-    plans = plan_report(cfg, work_dir, n, keys=keys, train=train)
+    plans = plan_report(cfg, work_dir, n, keys=keys, train=train, threads=executor.threads_per_worker)
     print(
         f"report: the cost model's plan, {work_where(executor)}:\n{render_plan(plans, n, work_where(executor))}",
         flush=True,
@@ -143,7 +143,9 @@ def print_plan(cfg, work_dir, workers: int = 2, ray_address=None, section=None, 
     claim_work(work_dir, cfg, write=False)
     executor = make_executor(workers, ray_address)
     n = executor_workers(executor)
-    plans = plan_report(cfg, work_dir, n, keys=None if section is None else (section,), train=train)
+    plans = plan_report(
+        cfg, work_dir, n, keys=None if section is None else (section,), train=train, threads=executor.threads_per_worker
+    )
     print(f"{cfg.name} report{f', section {section}' if section else ''} in {str(work_dir)!r}:")
     print(render_plan(plans, n, work_where(executor)))
     bound = speedup_bound(plans)

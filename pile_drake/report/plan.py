@@ -82,7 +82,8 @@ class SectionPlan:
 
     @property
     def tasks(self) -> int:
-        return sum(len(b.seconds) for b in self.batches)
+        """The executor's tasks still to run (the head's own work is none)."""
+        return sum(len(b.seconds) for b in self.batches if not b.head)
 
     @property
     def kept(self) -> int:
@@ -137,15 +138,16 @@ class Costs:
     """Expected seconds of the report's units of work, for the studies' plans: measured
     here (the kept loops of ``work``) where it can, else :data:`UNIT_SECONDS`."""
 
-    def __init__(self, work: Path, workers: int = 2):
+    def __init__(self, work: Path, workers: int = 2, threads: int = 2):
         self.work = Path(work)
         self.workers = max(1, int(workers))
+        self.threads = max(1, int(threads))  # each worker's (a DVF decision on one is slower)
         self.measured = kept_push_seconds(self.work)
         self.planned: set[Path] = set()  # the stores and fits an earlier step makes: a later one finds them
 
     def loop(self, scenario: dict) -> float:
         """Expected seconds of one closed loop of ``scenario`` (a flat scenario dict)."""
-        return flat_run_seconds(scenario, self.measured.get(loop_kind(scenario)))
+        return flat_run_seconds(scenario, self.measured.get(loop_kind(scenario)), self.threads)
 
     def loops(self, what: str, scenarios, folder: Path | None = None, names=None) -> Batch:
         """A map of closed loops; with ``folder`` and ``names`` (as
@@ -214,13 +216,18 @@ def _collected_chunks(path: Path, config) -> set[int]:
         return set()
 
 
-def plan_report(cfg, work, workers: int = 2, keys=None, train=()) -> list[SectionPlan]:
+def plan_report(cfg, work, workers: int = 2, keys=None, train=(), threads: int | None = None) -> list[SectionPlan]:
     """Every study's plan (those of ``keys`` only, when given) for a report of ``cfg``
-    in ``work``, on ``workers`` workers (the fits' blocks depend on it)."""
+    in ``work``, on ``workers`` workers (the fits' blocks depend on it) of ``threads``
+    threads each (default: the local pool's, this machine's cores shared among them)."""
+    import os
+
     from .studies import STUDIES
     from .study import Context
 
-    costs = Costs(work, workers)
+    if threads is None:
+        threads = max(1, (os.cpu_count() or 1) // max(1, int(workers)))
+    costs = Costs(work, workers, threads)
     ctx = Context(cfg, Path(work), Path(work), None, workers, False, tuple(train))
     plans = []
     for study in STUDIES:
@@ -243,26 +250,31 @@ def plan_record(plans: list[SectionPlan], workers: int) -> dict:
 
 def render_plan(plans: list[SectionPlan], workers: int, where: str, cluster: tuple[int, ...] = (8, 64)) -> str:
     """The plan as a table: per section, its tasks (and kept ones), CPU time and wall time
-    on ``workers`` workers (``where`` names them) and on each size of ``cluster``."""
+    on ``workers`` workers (``where`` names them) and on each size of ``cluster``; then
+    the whole report's, when there are several sections."""
     sizes = [workers, *[n for n in cluster if n != workers]]
-    head = f"{'section':<20} {'tasks':>7} {'kept':>6} {'CPU':>9} " + " ".join(
-        f"{(f'wall, {where}' if n == workers else f'wall, {n} CPUs'):>{max(12, len(where) + 7)}}" for n in sizes
-    )
-    lines = [head, "-" * len(head)]
-    for p in [*plans, None]:
-        if p is None:
-            tasks, kept, cpu = (sum(getattr(q, a) for q in plans) for a in ("tasks", "kept", "cpu_seconds"))
-            walls = [sum(q.wall(n) for q in plans) for n in sizes]
-            name = "whole report" if len(plans) > 1 else None
-            if name is None:
-                break
-            lines.append("-" * len(head))
-        else:
-            name, tasks, kept, cpu, walls = p.title, p.tasks, p.kept, p.cpu_seconds, [p.wall(n) for n in sizes]
-        lines.append(
-            f"{name:<20} {tasks:>7} {kept:>6} {duration(cpu):>9} "
-            + " ".join(f"{duration(w):>{max(12, len(where) + 7)}}" for w in walls)
+    width = max(12, len(where) + 7)
+    titles = [f"wall, {where}" if n == workers else f"wall, {n} CPUs" for n in sizes]
+    head = f"{'section':<20} {'tasks':>7} {'kept':>6} {'CPU':>9} " + " ".join(f"{t:>{width}}" for t in titles)
+
+    def row(name, tasks, kept, cpu, walls):
+        return f"{name:<20} {tasks:>7} {kept:>6} {duration(cpu):>9} " + " ".join(
+            f"{duration(w):>{width}}" for w in walls
         )
+
+    lines = [head, "-" * len(head)]
+    lines += [row(p.title, p.tasks, p.kept, p.cpu_seconds, [p.wall(n) for n in sizes]) for p in plans]
+    if len(plans) > 1:
+        lines += [
+            "-" * len(head),
+            row(
+                "whole report",
+                sum(p.tasks for p in plans),
+                sum(p.kept for p in plans),
+                sum(p.cpu_seconds for p in plans),
+                [sum(p.wall(n) for p in plans) for n in sizes],
+            ),
+        ]
     return "\n".join(lines)
 
 

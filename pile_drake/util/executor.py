@@ -333,6 +333,8 @@ class RayExecutor:
 
     #: a worker may be on another node: what a task reads goes with it, what it makes comes back
     shares_disk = False
+    #: a task of one CPU computes on one thread (Ray sets OMP_NUM_THREADS=1 in its workers)
+    threads_per_worker = 1
 
     def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[object, object]]:
         ray = self.ray
