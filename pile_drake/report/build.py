@@ -151,8 +151,8 @@ def print_plan(cfg, work_dir, workers: int = 2, ray_address=None, section=None, 
     bound = speedup_bound(plans)
     print(
         f"CPU time is the tasks' expected seconds; a kept task (a closed loop, a collected chunk, a fit the work "
-        f"folder holds) costs none. Its longest chains of tasks keep at most {bound:.0f} CPUs busy on average: "
-        "a larger cluster shortens little."
+        f"folder holds) costs none. It keeps at most {bound:.0f} CPUs busy on average (its CPU time over its "
+        "longest chain of tasks, one after another): more CPUs than that shorten it little."
     )
 
 
