@@ -86,8 +86,9 @@ def run_quick(folder: Path, flags: list[str]) -> dict:
 
 def run_heavy(folder: Path, flags: list[str], base: Path) -> dict:
     out = folder / "out"
-    (out / "results").mkdir(parents=True, exist_ok=True)
-    (out / "results" / "results.json").write_bytes((base / "results" / "results.json").read_bytes())
+    if not (REUSE and (folder / "finished").is_file()):  # a finished run's results are its own
+        (out / "results").mkdir(parents=True, exist_ok=True)
+        (out / "results" / "results.json").write_bytes((base / "results" / "results.json").read_bytes())
     workers = int(flags[flags.index("--workers") + 1])
     ray = flags[flags.index("--ray-address") + 1] if "--ray-address" in flags else None
     script = HEAVY_SCRIPT.format(root=str(ROOT), out=str(out), work=str(folder / "work"), workers=workers, ray=ray)

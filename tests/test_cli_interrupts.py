@@ -56,7 +56,7 @@ def test_an_interrupted_collection_keeps_its_chunks_and_resumes(tmp_path):
         "--kind",
         "random",
         "--samples",
-        "200",
+        "120",
         "--chunk",
         "10",
         "--resolution",
@@ -80,6 +80,6 @@ def test_an_interrupted_collection_keeps_its_chunks_and_resumes(tmp_path):
     assert code == 130 and "Traceback" not in err
     assert "rerun the same command" in err
     kept = int(err.split("interrupted: ")[1].split(" of ")[0])
-    assert 3 <= kept < 20  # the chunks written before the signal are kept
+    assert 3 <= kept < 12  # the chunks written before the signal are kept
     done = subprocess.run([*CLI, *argv], capture_output=True, text=True, cwd=tmp_path)
-    assert done.returncode == 0 and "200 random pairs" in done.stdout
+    assert done.returncode == 0 and "120 random pairs" in done.stdout

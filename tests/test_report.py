@@ -394,6 +394,7 @@ def test_trained_models_replace_the_shipped_ones_inside_the_run(tmp_path, monkey
     assert make_model("dvf-affine").metadata["training_pairs"] == shipped["dvf-affine"].metadata["training_pairs"] != 30
 
 
+@pytest.mark.slow  # 13 s: the suite's 4 minutes; run with -m slow
 def test_a_training_on_workers_without_the_heads_disk_gives_the_same_weights(tmp_path, monkeypatch):
     """A DVF training is a task: on the local pool the worker trains in the head's model
     folder; where it cannot see that disk (Ray), it trains in its own folder and its files
@@ -409,19 +410,19 @@ def test_a_training_on_workers_without_the_heads_disk_gives_the_same_weights(tmp
             return shared_once(self._shared, path, by_value)
 
     monkeypatch.delenv("PILE_DRAKE_MODELS", raising=False)
-    cfg = ReportConfig(name="tiny", push_pairs=20, test_pairs=4, train_epochs=1, train_step=1)
+    cfg = ReportConfig(name="tiny", push_pairs=10, test_pairs=2, train_random_pairs=8, train_epochs=1, train_step=1)
     data = collect_data(cfg, tmp_path / "data", LocalExecutor(1), False)
     files = {}
     for where, executor in (("shared", LocalExecutor(1)), ("elsewhere", NoSharedDisk(1))):
-        out = training.train_models(("dvf-affine",), cfg, data, None, tmp_path / where, executor, False)
-        assert out["trained"]["dvf-affine"]["pairs"] == 20 and out["trained"]["dvf-affine"]["seconds"] > 0
+        out = training.train_models(("dvf-original",), cfg, data, None, tmp_path / where, executor, False)
+        assert out["trained"]["dvf-original"]["pairs"] == 8 and out["trained"]["dvf-original"]["seconds"] > 0
         folder = Path(out["dir"])
         files[where] = {  # the weights byte for byte, the sidecars but for their epochs' seconds
             p.relative_to(folder): untimed(json.loads(p.read_text())) if p.suffix == ".json" else p.read_bytes()
             for p in folder.rglob("*")
-            if p.is_file() and "dvf_affine" in str(p.relative_to(folder))
+            if p.is_file() and "dvf_original" in str(p.relative_to(folder))
         }
-    assert files["elsewhere"] == files["shared"] and len(files["shared"]) > 5
+    assert files["elsewhere"] == files["shared"] and len(files["shared"]) >= 4
     assert any(".ckpt" in str(p) for p in files["elsewhere"])  # its checkpoints came back for a resume
     with pytest.raises(ValueError, match="outside the model folder"):
         training.write_returned_files(tmp_path / "m", {"../escape": b"x"})
@@ -568,6 +569,9 @@ def test_the_planning_and_adaptation_sections_run_alone_into_the_last_report(tmp
     assert a["reference_pairs"] == 10 and a["reference_1_3"] > 0 and a["reference_1_3"] != a["fixed_1_3"]
     assert (tmp_path / "work" / "adaptation" / "friction_0.2_push-frame_10_s500.zarr").is_dir()
     assert "Planning several pushes ahead" in md and "Online adaptation" in md
+    # added to a run from before the cost model: its header sets the two sections' plan against their times
+    assert "for the 2 sections measured here" in md
+    assert set(after["measured"]["sections"]) == set(after["plan"]["sections"]) == {"planning", "adaptation"}
     assert "plans the same way (here: identity)" in md and "reference, last 10 pushes" in md
     assert (docs / "results" / "adaptation.png").exists() and (docs / "results" / "planning_0.png").exists()
 

@@ -45,20 +45,21 @@ def _header(cfg, r) -> list[str]:
 
 
 def _cost_lines(r) -> list[str]:
-    """The cost model's projection of the run against what it took (runs older than the
-    cost model have neither)."""
-    plan, measured = r.get("plan"), r.get("measured")
-    if not plan or not measured or not measured.get("sections"):
+    """The cost model's projection of the sections this run (or a later ``--section``)
+    measured against what they took; none for runs older than the cost model."""
+    plan = (r.get("plan") or {}).get("sections", {})
+    measured = (r.get("measured") or {}).get("sections", {})
+    both = [s for s in measured if s in plan]
+    if not both:
         return []
-    sections = measured["sections"]
-    projected = sum(plan["sections"][s]["wall_seconds"] for s in sections if s in plan["sections"])
+    workers = sorted({str(plan[s].get("workers", "?")) for s in both})
     return [
-        f"The cost model projected {projected / 60:.1f} min of wall time on {plan['workers']} workers for the "
-        f"sections measured here ({plan['cpu_seconds'] / 60:.1f} CPU-min for the whole run, in "
-        f"{sum(p['tasks'] for p in plan['sections'].values())} tasks); they took "
-        f"{sum(m['wall_seconds'] for m in sections.values()) / 60:.1f} min and "
-        f"{sum(m['cpu_seconds'] for m in sections.values()) / 60:.1f} CPU-min, in "
-        f"{sum(m['tasks'] for m in sections.values())} tasks (`pile-drake report --plan` prints the plan alone; "
+        f"The cost model projected {sum(plan[s]['wall_seconds'] for s in both) / 60:.1f} min of wall time on "
+        f"{' or '.join(workers)} workers for the {len(both)} sections measured here "
+        f"({sum(plan[s]['cpu_seconds'] for s in both) / 60:.1f} CPU-min in {sum(plan[s]['tasks'] for s in both)} "
+        f"tasks); they took {sum(measured[s]['wall_seconds'] for s in both) / 60:.1f} min and "
+        f"{sum(measured[s]['cpu_seconds'] for s in both) / 60:.1f} CPU-min in "
+        f"{sum(measured[s]['tasks'] for s in both)} tasks (`pile-drake report --plan` prints the plan alone; "
         "docs/cluster.md).",
         "",
     ]

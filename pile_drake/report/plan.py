@@ -98,6 +98,7 @@ class SectionPlan:
 
     def to_dict(self, workers: int) -> dict:
         return {
+            "workers": workers,
             "tasks": self.tasks,
             "kept": self.kept,
             "cpu_seconds": self.cpu_seconds,
