@@ -209,11 +209,10 @@ def main(argv=None) -> int:
         )
     text = "\n".join(lines)
     print(text)
-    out = ROOT / "benchmarks" / "results" / "report_scaling.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(
-        f"# Report scaling\n\n`python benchmarks/report_scaling.py --runs {','.join(wanted)}`, "
-        f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores.\n\n{text}\n"
+    from benchmarks.timing import write_result_page
+
+    write_result_page(
+        "report_scaling", "Report scaling", f"python benchmarks/report_scaling.py --runs {','.join(wanted)}", text
     )
     return 0
 

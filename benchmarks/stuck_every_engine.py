@@ -105,12 +105,10 @@ def main(argv=None) -> int:
         ]
     )
     print(text)
-    out = ROOT / "benchmarks" / "results" / "stuck_every_engine.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(
-        f"# The stuck claim on every engine\n\n`python benchmarks/stuck_every_engine.py --workers {a.workers} "
-        f"--seeds {a.seeds} --pushes {a.pushes}`, {time.strftime('%Y-%m-%d')}.\n\n{text}\n"
-    )
+    from benchmarks.timing import write_result_page
+
+    command = f"python benchmarks/stuck_every_engine.py --workers {a.workers} --seeds {a.seeds} --pushes {a.pushes}"
+    write_result_page("stuck_every_engine", "The stuck claim on every engine", command, text)
     return 0
 
 

@@ -1,5 +1,5 @@
 """Helpers shared by the benchmark scripts (run them from the repository root): timing,
-the machine timed on, and the inputs of one control step."""
+the machine timed on, the inputs of one control step, and a result page."""
 
 import statistics
 import time
@@ -51,3 +51,15 @@ def control_step_inputs(resolution: int = 32):
     board = physics.params.board
     image = PileRasterizer(physics.shapes, board, resolution).render(physics.layout.carrot_poses(state))
     return image, ActionGridSpec().build(board), LyapunovFunction(make_target("square", board), resolution)
+
+
+def write_result_page(name: str, title: str, command: str, text: str):
+    """``benchmarks/results/<name>.md``: ``title``, the ``command`` that measured it, the
+    date, and ``text``; returns its path."""
+    import os
+    from pathlib import Path
+
+    out = Path(__file__).resolve().parent / "results" / f"{name}.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(f"# {title}\n\n`{command}`, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores.\n\n{text}\n")
+    return out

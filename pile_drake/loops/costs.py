@@ -121,21 +121,7 @@ def decision_candidates(scenario) -> int:
 def run_seconds(scenario) -> float:
     """Estimated seconds (s) of one run of ``scenario`` (a
     :class:`~pile_drake.scenario.ClosedLoopScenario`): its start and its pushes."""
-    g = scenario.action_grid
-    return flat_run_seconds(
-        {
-            "model": scenario.model,
-            "pushes": scenario.pushes,
-            "plant": scenario.plant.kind,
-            "camera": scenario.camera.kind,
-            "arm": scenario.uses_arm,
-            "pile": {"count": scenario.pile.count},
-            "horizon": scenario.planner.horizon,
-            "beam": scenario.planner.beam,
-            "action_grid": {"positions": g.positions, "headings": g.headings, "lengths": g.lengths},
-            "oracle_max_simulated": scenario.oracle_max_simulated,
-        }
-    )
+    return flat_run_seconds(scenario.to_dict())
 
 
 def flat_run_seconds(scenario: dict, per_push: float | None = None, threads: int = 2) -> float:

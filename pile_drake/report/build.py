@@ -117,17 +117,23 @@ def executor_workers(executor) -> int:
     return max(1, int(executor.workers))
 
 
-def announce_plan(cfg, work_dir, executor, keys=None, train=()) -> dict:
-    """The cost model's plan of this run (:mod:`.plan`), printed before any work, and its
-    record for ``results.json``."""
-    from .plan import plan_record, plan_report, render_plan
+def _plans(cfg, work_dir, executor, keys=None, train=()) -> tuple[list, int, str]:
+    """The cost model's plans (:mod:`.plan`) of a run of ``cfg`` on ``executor``, its
+    workers, and the plans as a table."""
+    from .plan import plan_report, render_plan
 
     n = executor_workers(executor)
     plans = plan_report(cfg, work_dir, n, keys=keys, train=train, threads=executor.threads_per_worker)
-    print(
-        f"report: the cost model's plan, {work_where(executor)}:\n{render_plan(plans, n, work_where(executor))}",
-        flush=True,
-    )
+    return plans, n, render_plan(plans, n, work_where(executor))
+
+
+def announce_plan(cfg, work_dir, executor, keys=None, train=()) -> dict:
+    """The cost model's plan of this run, printed before any work, and its record for
+    ``results.json``."""
+    from .plan import plan_record
+
+    plans, n, table = _plans(cfg, work_dir, executor, keys, train)
+    print(f"report: the cost model's plan, {work_where(executor)}:\n{table}", flush=True)
     return plan_record(plans, n)
 
 
@@ -136,18 +142,16 @@ def print_plan(cfg, work_dir, workers: int = 2, ray_address=None, section=None, 
     ``work_dir`` on ``workers`` local workers or the Ray cluster at ``ray_address``, and
     the most CPUs it can use; nothing is run or written."""
     from ..util.executor import make_executor
-    from .plan import plan_report, render_plan, speedup_bound
+    from .plan import speedup_bound
 
-    if section is not None and section not in SECTIONS:
-        raise ValueError(f"--section: unknown section {section!r}; sections that run alone: {', '.join(SECTIONS)}")
+    if section is not None:
+        _check_section(section)
     claim_work(work_dir, cfg, write=False)
-    executor = make_executor(workers, ray_address)
-    n = executor_workers(executor)
-    plans = plan_report(
-        cfg, work_dir, n, keys=None if section is None else (section,), train=train, threads=executor.threads_per_worker
+    plans, _, table = _plans(
+        cfg, work_dir, make_executor(workers, ray_address), None if section is None else (section,), train
     )
     print(f"{cfg.name} report{f', section {section}' if section else ''} in {str(work_dir)!r}:")
-    print(render_plan(plans, n, work_where(executor)))
+    print(table)
     bound = speedup_bound(plans)
     print(
         f"CPU time is the tasks' expected seconds; a kept task (a closed loop, a collected chunk, a fit the work "
@@ -212,6 +216,11 @@ def _run_studies(ctx: Context, timer: _Timer, done: dict) -> dict:
 SECTIONS = tuple(s.key for s in STUDIES if s.alone)
 
 
+def _check_section(name: str) -> None:
+    if name not in SECTIONS:
+        raise ValueError(f"--section: unknown section {name!r}; sections that run alone: {', '.join(SECTIONS)}")
+
+
 def build_section(
     cfg: ReportConfig,
     name: str,
@@ -228,8 +237,7 @@ def build_section(
     stay in ``work_dir`` and are not run again)."""
     from ..util.executor import make_executor
 
-    if name not in SECTIONS:
-        raise ValueError(f"--section: unknown section {name!r}; sections that run alone: {', '.join(SECTIONS)}")
+    _check_section(name)
     study = BY_KEY[name]
     out_dir, work_dir = Path(out_dir), Path(work_dir)
     path = out_dir / "results" / "results.json"

@@ -131,6 +131,14 @@ def run_shipped_loops(scenarios: list[dict], executor, what: str, progress: bool
     return results
 
 
+def kept_in(folder: Path, name: str, scenario: dict) -> tuple[Path, dict, dict | None]:
+    """Where the run ``name`` of ``scenario`` is kept in ``folder``, its key, and its kept
+    result (None: it must run)."""
+    cache = Path(folder) / f"{slug(name)}.json"
+    key = run_key(scenario)
+    return cache, key, kept_run(cache, key)
+
+
 def run_cached_loops(jobs: list[tuple], folder: Path, executor, what: str, progress: bool) -> dict:
     """Run ``jobs`` (``(key, name, scenario dict)``; ``name`` names the run's file in
     ``folder``) on ``executor``, the results grouped by key, in the jobs' order. Only this
@@ -141,9 +149,7 @@ def run_cached_loops(jobs: list[tuple], folder: Path, executor, what: str, progr
     folder.mkdir(parents=True, exist_ok=True)
     results, todo = {}, []
     for i, (_, name, scenario) in enumerate(jobs):
-        cache = folder / f"{slug(name)}.json"
-        key = run_key(scenario)
-        kept = kept_run(cache, key)
+        cache, key, kept = kept_in(folder, name, scenario)
         if kept is not None:
             results[i] = kept
         else:

@@ -206,6 +206,13 @@ def fitted_model(data: dict, workers: int, progress: bool, executor) -> str:
     return refit_models(data, path.parent, workers, progress, executor, name=path.stem)["linear_refit"]
 
 
+def letter_target(folder: Path, write: bool = True) -> str:
+    """The ``letter`` target's ``--target``: its mask image in ``folder``, written there
+    unless ``write`` is false (a plan names it without making it)."""
+    path = Path(folder) / "letter_S.png"
+    return str(letter_mask(path) if write else path)
+
+
 def letter_mask(path: Path, letter: str = "S", size: int = 256) -> Path:
     """A square mask image of ``letter`` written to ``path``: the ``letter`` target."""
     import cv2

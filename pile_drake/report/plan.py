@@ -108,15 +108,15 @@ class SectionPlan:
 
 def loop_kind(scenario: dict) -> tuple:
     """What a closed loop's seconds per push depend on, from its scenario dict."""
-    pile = scenario.get("pile") or {}
+    horizon = int(scenario.get("horizon", 1))
     return (
         scenario.get("model"),
         scenario.get("plant", "pymunk"),
         scenario.get("camera", "raster"),
         bool(scenario.get("arm")),
-        int(scenario.get("horizon", 1)),
-        int(scenario.get("beam", 1)) if int(scenario.get("horizon", 1)) > 1 else 1,
-        int(pile.get("count", 0) if isinstance(pile, dict) else getattr(pile, "count", 0)),
+        horizon,
+        int(scenario.get("beam", 1)) if horizon > 1 else 1,
+        int((scenario.get("pile") or {}).get("count", 0)),
     )
 
 
@@ -140,33 +140,35 @@ class Costs:
     here (the kept loops of ``work``) where it can, else :data:`UNIT_SECONDS`."""
 
     def __init__(self, work: Path, workers: int = 2, threads: int = 2):
-        self.work = Path(work)
         self.workers = max(1, int(workers))
         self.threads = max(1, int(threads))  # each worker's (a DVF decision on one is slower)
-        self.measured = kept_push_seconds(self.work)
+        self.measured = kept_push_seconds(work)
         self.planned: set[Path] = set()  # the stores and fits an earlier step makes: a later one finds them
 
     def loop(self, scenario: dict) -> float:
         """Expected seconds of one closed loop of ``scenario`` (a flat scenario dict)."""
         return flat_run_seconds(scenario, self.measured.get(loop_kind(scenario)), self.threads)
 
-    def loops(self, what: str, scenarios, folder: Path | None = None, names=None) -> Batch:
-        """A map of closed loops; with ``folder`` and ``names`` (as
-        :func:`~.cached_runs.run_cached_loops` keeps them) a run kept there is not run
+    def loops(self, what: str, scenarios) -> Batch:
+        """A map of closed loops (scenario dicts), none kept."""
+        return Batch(what, tuple(self.loop(s) for s in scenarios))
+
+    def cached_loops(self, what: str, jobs, folder: Path) -> Batch:
+        """A map of closed loops that :func:`~.cached_runs.run_cached_loops` keeps in
+        ``folder`` (``jobs``: its ``(key, name, scenario)``): a run kept there is not run
         again."""
-        from .cached_runs import kept_run, run_key, slug
+        from .cached_runs import kept_in
 
         todo, kept = [], 0
-        for i, scenario in enumerate(scenarios):
-            if folder is not None:
-                try:
-                    key = run_key(scenario)
-                except OSError:  # its model is not fitted yet: nothing of it can be kept
-                    key = None
-                if key is not None and kept_run(Path(folder) / f"{slug(names[i])}.json", key) is not None:
-                    kept += 1
-                    continue
-            todo.append(self.loop(scenario))
+        for _, name, scenario in jobs:
+            try:
+                found = kept_in(folder, name, scenario)[2]
+            except OSError:  # its model is not fitted yet: nothing of it can be kept
+                found = None
+            if found is None:
+                todo.append(self.loop(scenario))
+            else:
+                kept += 1
         return Batch(what, tuple(todo), kept)
 
     def collection(self, what: str, config, path: Path) -> Batch:
@@ -280,8 +282,9 @@ def render_plan(plans: list[SectionPlan], workers: int, where: str, cluster: tup
 
 
 def speedup_bound(plans: list[SectionPlan]) -> float:
-    """How many workers the longest-running section can keep busy at most (its CPU
-    seconds over its longest chain): more workers than this buy nothing."""
+    """How many workers ``plans`` keep busy on average at most: their CPU seconds over
+    their longest chain (each map's longest task, the head's work whole, one after
+    another). More workers than this shorten the run little."""
     cpu = sum(p.cpu_seconds for p in plans)
     critical = sum(max(b.seconds, default=0.0) if not b.head else sum(b.seconds) for p in plans for b in p.batches)
     return cpu / critical if critical else math.inf

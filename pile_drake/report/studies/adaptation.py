@@ -86,16 +86,12 @@ def plan(ctx: Context, costs) -> list:
     cfg, out, references = ctx.cfg, [], {}
     for name, (kind, n, seed, folder, *rest) in reference_collections(cfg, ctx.work).items():
         config, store = pairs_store(kind, n, seed, folder, *rest)
+        fit = fitted_path(store)
         out.append(costs.collection(f"collect {name}", config, store))
-        out += costs.fit(f"fit on {name}", n, path=fitted_path(store))
-        fit = fitted_path(store)  # not fitted yet: its loops cost the same without it, and none is kept
-        references[name] = (str(fit) if fit.is_file() else "", n)
-    todo = jobs(cfg, references)
-    return out + [
-        costs.loops(
-            "adaptation loops", [s for *_, s in todo], Path(ctx.work) / "adaptation" / "runs", [n for _, n, _ in todo]
-        )
-    ]
+        out += costs.fit(f"fit on {name}", n, path=fit)
+        references[name] = (str(fit) if fit.is_file() else "", n)  # not fitted yet: its loops cost the same, none kept
+    loops = costs.cached_loops("adaptation loops", jobs(cfg, references), Path(ctx.work) / "adaptation" / "runs")
+    return [*out, loops]
 
 
 def jobs(cfg, references: dict) -> list[tuple]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .. import figures
 from ..cached_runs import loop_seconds, run_cached_loops
-from ..common import FLOOR, STUCK_METHOD, fmt, letter_mask, scenario, stuck_cell, summary_row
+from ..common import FLOOR, STUCK_METHOD, fmt, letter_target, scenario, stuck_cell, summary_row
 from ..study import Context, Study
 
 
@@ -23,10 +23,14 @@ def settings(cfg, work: Path, write: bool = True) -> dict[str, dict]:
         for n in cfg.planning_sizes
     }
     for t in cfg.planning_targets:
-        letter = work / "letter_S.png"
-        spec = str(letter_mask(letter) if write else letter) if t == "letter" else t
+        spec = letter_target(work, write) if t == "letter" else t
         out[f"target {t}, 100 carrots"] = {"carrots": 100, "target": spec, "fill": 0.0}
     return out
+
+
+def compared_models(cfg) -> list[tuple]:
+    """The other models on the same piles: ``(model, horizons, seeds, sized squares only)``."""
+    return [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
 
 
 def jobs(cfg, conditions: dict) -> list[tuple]:
@@ -34,7 +38,7 @@ def jobs(cfg, conditions: dict) -> list[tuple]:
     seed."""
     jobs = []
     # seed by seed: a study stopped part way has whole seeds of every row
-    compare = [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
+    compare = compared_models(cfg)
     for seed in range(max([cfg.planning_seeds, cfg.planning_oracle_seeds] + [n for _, _, n, _ in compare])):
         for name, setting in conditions.items():
             rows = [(f"linear, H={h}", "linear", h) for h in cfg.planning_horizons if seed < cfg.planning_seeds]
@@ -70,8 +74,7 @@ def jobs(cfg, conditions: dict) -> list[tuple]:
 def plan(ctx: Context, costs) -> list:
     """One map of closed loops (those kept in the work folder are not run again)."""
     work = Path(ctx.work) / "planning"
-    todo = jobs(ctx.cfg, settings(ctx.cfg, work, write=False))
-    return [costs.loops("planning loops", [s for *_, s in todo], work / "runs", [n for _, n, _ in todo])]
+    return [costs.cached_loops("planning loops", jobs(ctx.cfg, settings(ctx.cfg, work, write=False)), work / "runs")]
 
 
 def run(ctx: Context) -> dict:
@@ -80,7 +83,7 @@ def run(ctx: Context) -> dict:
     cfg = ctx.cfg
     work = Path(ctx.work) / "planning"
     conditions = settings(cfg, work)
-    compare = [(m, tuple(hs), int(n), bool(sized)) for m, hs, n, sized in cfg.planning_compare]
+    compare = compared_models(cfg)
     runs = run_cached_loops(jobs(cfg, conditions), work / "runs", ctx.executor, "planning loops", ctx.progress)
     table = {}
     for i, name in enumerate(conditions):

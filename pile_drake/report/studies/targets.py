@@ -7,15 +7,14 @@ from pathlib import Path
 
 from ...loops.results import summarize_runs
 from .. import figures
-from ..common import STUCK_METHOD, fmt, letter_mask, run_loops, scenario, stuck_cell
+from ..common import STUCK_METHOD, fmt, letter_target, run_loops, scenario, stuck_cell
 from ..study import Context, Study
 
 
 def target_specs(cfg, work: Path, write: bool = True) -> dict[str, str]:
     """Each target's name and its ``--target`` (the letter: its mask image in ``work``,
     written unless ``write`` is false)."""
-    letter = work / "letter_S.png"
-    return {t: (str(letter_mask(letter) if write else letter) if t == "letter" else t) for t in cfg.targets}
+    return {t: letter_target(work, write) if t == "letter" else t for t in cfg.targets}
 
 
 def jobs(cfg, specs: dict) -> list[dict]:

@@ -99,8 +99,7 @@ def plan(ctx: Context, costs) -> list:
     cfg, folder = ctx.cfg, Path(ctx.work) / "transfer" / "runs"
 
     def loops(labels):
-        todo = loop_jobs(cfg, labels)
-        return costs.loops("transfer loops", [s for *_, s in todo], folder, [n for _, n, _ in todo])
+        return costs.cached_loops("transfer loops", loop_jobs(cfg, labels), folder)
 
     stores = {
         (e, kind): pairs_store(*engine_collection(e, kind, cfg, ctx.work))
